@@ -1,0 +1,1 @@
+"""Eye in the Sky application: CLI, configuration, runtime loop and sinks."""

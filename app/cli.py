@@ -1,0 +1,60 @@
+"""The ``eyeinsky`` command line: one subcommand per module in ``app/commands``."""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import logging
+import sys
+
+from app.errors import EyeInSkyError
+
+# Subcommand modules; each exposes ``register(subparsers)`` and sets ``func`` on its parser.
+COMMAND_MODULES = (
+    "app.commands.run",
+    "app.commands.sim",
+    "app.commands.eval",
+    "app.commands.bench",
+    "app.commands.train",
+    "app.commands.listen",
+    "app.commands.data",
+)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """Build the top-level parser with every available subcommand."""
+    parser = argparse.ArgumentParser(
+        prog="eyeinsky",
+        description="Eye in the Sky: detect, track and classify airborne objects from a UAV.",
+    )
+    parser.add_argument("-v", "--verbose", action="store_true", help="debug logging")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name in COMMAND_MODULES:
+        module = importlib.import_module(name)
+        module.register(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``eyeinsky`` console script."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    logging.basicConfig(
+        level=logging.DEBUG if args.verbose else logging.INFO,
+        format="%(asctime)s %(levelname)s %(name)s: %(message)s",
+    )
+    if not getattr(args, "func", None):
+        parser.print_help()
+        return 2
+    try:
+        return int(args.func(args) or 0)
+    except EyeInSkyError as exc:
+        print(f"eyeinsky {args.command}: error: {exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print(f"eyeinsky {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,1 @@
+"""Output sinks: annotated video, track files, MAVLink, Zenoh, console."""

@@ -1,0 +1,1 @@
+"""Performance and accuracy benchmarks (commands that print tables)."""

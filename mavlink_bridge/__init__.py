@@ -1,0 +1,1 @@
+"""MAVLink link to the autopilot: attitude and gimbal in, targets out."""

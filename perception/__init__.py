@@ -1,0 +1,1 @@
+"""Perception stages: ego-motion, detection, tracking, classification, evaluation."""

@@ -1,0 +1,1 @@
+"""Procedural scenario simulator (RGB, thermal, pseudo-IR, telemetry) and a fake autopilot."""
