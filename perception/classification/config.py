@@ -1,0 +1,30 @@
+"""Configuration of the track classifier (encoder + prototypes + voting)."""
+
+from __future__ import annotations
+
+from pydantic import Field
+
+from app.config_loading import StrictModel
+
+
+class ClassifierConfig(StrictModel):
+    """Track classification: embed padded crops, nearest prototype by cosine, vote per track.
+
+    Paths are relative to the working directory (the repository root when run from there).
+    ``unknown_threshold`` None uses the threshold calibrated on validation and stored in the
+    prototype file; a number overrides it (cosine similarity to the best prototype).
+    """
+
+    enabled: bool = True
+    rgb_encoder: str = "models/classifier/rgb_encoder.onnx"
+    ir_encoder: str = "models/classifier/ir_encoder.onnx"
+    rgb_prototypes: str = "models/classifier/prototypes_rgb.npz"
+    ir_prototypes: str = "models/classifier/prototypes_ir.npz"
+    crop_size: int = Field(96, ge=16, le=512)
+    padding: float = Field(1.5, ge=1.0, le=8.0)  # crop side / longer box side
+    min_crop_px: float = Field(32.0, ge=1.0)  # smallest crop side in frame pixels
+    every_n_frames: int = Field(3, ge=1)
+    lock_after_votes: int = Field(5, ge=1)
+    min_confidence: float = Field(0.6, ge=0.0, le=1.0)  # a vote counts toward locking above this
+    unknown_threshold: float | None = Field(None, ge=-1.0, le=1.0)
+    forget_after_frames: int = Field(90, ge=1)  # drop a track's votes after this many unseen frames
