@@ -1,0 +1,90 @@
+"""Configuration of the Zenoh sink (the ``zenoh:`` section of the app config).
+
+Defaults keep all traffic on loopback: peer mode, listening on ``tcp/127.0.0.1:7447``, no multicast
+scouting. A ground station on another host needs explicit ``listen``/``connect`` endpoints (or a
+router); multicast scouting is opt-in because it sends to 224.0.0.224 on every interface.
+"""
+
+from __future__ import annotations
+
+import re
+from typing import Literal
+
+from pydantic import Field, field_validator
+
+from app.config_loading import StrictModel
+
+# protocol/address[#config]; the protocols zenoh 1.x ships in its default build.
+_ENDPOINT_RE = re.compile(r"^(tcp|udp|tls|quic|ws|unixsock-stream|unixpipe|serial|vsock)/[^\s]+$")
+# A key expression prefix without wildcards or empty chunks; ``{vehicle}`` is filled at open().
+_PREFIX_RE = re.compile(r"^[A-Za-z0-9_\-.{}]+(/[A-Za-z0-9_\-.{}]+)*$")
+
+
+def _check_endpoints(v: list[str]) -> list[str]:
+    for ep in v:
+        if not _ENDPOINT_RE.match(ep):
+            raise ValueError(f"not a zenoh endpoint like tcp/127.0.0.1:7447: {ep!r}")
+    return v
+
+
+class ZenohConfig(StrictModel):
+    """Zenoh session and publication settings."""
+
+    enabled: bool = False  # network output is opt-in: `eyeinsky run` opens no session unless asked
+    required: bool = False  # True: failing to open the session is an error; False: warn, run without
+    mode: Literal["peer", "client", "router"] = "peer"
+    connect: list[str] = Field(default_factory=list)
+    listen: list[str] = Field(default_factory=lambda: ["tcp/127.0.0.1:7447"])
+    multicast_scouting: bool = False
+    key_prefix: str = "eyeinsky/{vehicle}"
+    publish_tracks: bool = True
+    publish_detections: bool = True
+    status_rate_hz: float = Field(1.0, gt=0.0, le=50.0)
+    video: bool = False  # annotated JPEG on <prefix>/video
+    video_max_fps: float = Field(5.0, gt=0.0, le=60.0)
+    video_jpeg_quality: int = Field(70, ge=10, le=100)
+    video_max_width: int = Field(640, ge=32)  # wider frames are downscaled before encoding
+    liveliness: bool = True  # token <prefix>/alive for as long as the sink is open
+    queryables: bool = True  # <prefix>/tracks/latest and <prefix>/config
+    queue_size: int = Field(64, ge=1, le=10000)  # write() -> publisher thread; oldest dropped when full
+    express: bool = True  # no batching: lower latency per message
+
+    @field_validator("connect", "listen")
+    @classmethod
+    def _endpoints(cls, v: list[str]) -> list[str]:
+        return _check_endpoints(v)
+
+    @field_validator("key_prefix")
+    @classmethod
+    def _prefix(cls, v: str) -> str:
+        if not _PREFIX_RE.match(v):
+            raise ValueError("key_prefix must be slash-separated chunks without wildcards, "
+                             "e.g. eyeinsky/{vehicle}")
+        return v
+
+    def prefix_for(self, vehicle: str) -> str:
+        """The key prefix with ``{vehicle}`` substituted."""
+        prefix = self.key_prefix.replace("{vehicle}", vehicle)
+        if not _PREFIX_RE.match(prefix) or "{" in prefix or "}" in prefix:
+            raise ValueError(f"key prefix {prefix!r} (vehicle {vehicle!r}) is not a valid key expression")
+        return prefix
+
+
+def session_config(
+    mode: str, connect: list[str], listen: list[str], multicast_scouting: bool
+):  # -> zenoh.Config (imported lazily so a missing zenoh only degrades the sink)
+    """Build a ``zenoh.Config`` from explicit settings; nothing is left to zenoh's network defaults.
+
+    Zenoh's own defaults listen on every interface (``tcp/[::]:0``) and scout by multicast; both are
+    overridden here so the session only uses what the caller asked for.
+    """
+    import json
+
+    import zenoh
+
+    conf = zenoh.Config()
+    conf.insert_json5("mode", json.dumps(mode))
+    conf.insert_json5("connect/endpoints", json.dumps(list(connect)))
+    conf.insert_json5("listen/endpoints", json.dumps(list(listen)))
+    conf.insert_json5("scouting/multicast/enabled", json.dumps(bool(multicast_scouting)))
+    return conf
