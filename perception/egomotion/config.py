@@ -1,0 +1,40 @@
+"""Configuration of the ego-motion stage."""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import Field
+
+from app.config_loading import StrictModel
+
+
+class EgoMotionConfig(StrictModel):
+    """How the frame-to-frame homography is estimated.
+
+    ``mode`` selects the cues (for the ablation): ``none`` always reports identity, ``imu`` uses only
+    the attitude rotation H = K R K^-1, ``flow`` only optical flow + RANSAC, ``imu+flow`` seeds the
+    flow with the IMU rotation and gates it against the IMU prediction.
+    """
+
+    mode: Literal["none", "flow", "imu", "imu+flow"] = "imu+flow"
+    flow_scale: float = Field(0.5, gt=0.05, le=1.0, description="image scale the flow runs at")
+    dis_preset: Literal["ultrafast", "fast", "medium"] = "ultrafast"
+    grid_step_px: int = Field(8, ge=2, description="flow sample spacing, in pixels of the scaled image")
+    min_gradient: float = Field(
+        2.0, ge=0.0, description="mean |gradient| (grey levels/px) a grid cell needs to be sampled"
+    )
+    ransac_reproj_px: float = Field(2.0, gt=0.0, description="RANSAC inlier threshold, full-res px")
+    ransac_max_iters: int = Field(500, ge=10)
+    min_inliers: int = Field(24, ge=4)
+    min_inlier_ratio: float = Field(0.35, ge=0.0, le=1.0)
+    gate_px: float = Field(
+        10.0, gt=0.0, description="max image-corner disagreement (full-res px) between flow and IMU"
+    )
+    max_rotation_rate_rad_s: float = Field(
+        8.0, gt=0.0, description="attitude deltas implying a faster rotation are treated as absurd"
+    )
+    max_rotation_per_frame_rad: float = Field(0.5, gt=0.0)
+    max_frame_dt_s: float = Field(1.0, gt=0.0, description="larger frame gaps invalidate the IMU delta")
+    exclude_margin_px: float = Field(8.0, ge=0.0, description="dilation of excluded boxes, full-res px")
+    seed_with_imu: bool = True

@@ -1,0 +1,301 @@
+"""Frame-to-frame homography from the attitude rotation (H = K R K^-1) refined by optical flow.
+
+Pixel coordinates follow the project convention (origin at the top-left *corner* of the top-left
+pixel); OpenCV's images index pixel centres, so conversions go through :func:`_to_index`.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from perception.egomotion.config import EgoMotionConfig
+from perception.geometry.rotations import camera_rotation, rotation_homography
+from perception.types import Attitude, CameraIntrinsics, Frame, Homography
+
+log = logging.getLogger(__name__)
+
+_PRESETS = {
+    "ultrafast": cv2.DISOPTICAL_FLOW_PRESET_ULTRAFAST,
+    "fast": cv2.DISOPTICAL_FLOW_PRESET_FAST,
+    "medium": cv2.DISOPTICAL_FLOW_PRESET_MEDIUM,
+}
+
+
+def _to_index(scale: float) -> np.ndarray:
+    """Map project (corner-origin, full-res) coordinates to OpenCV index coordinates of a scaled image."""
+    return np.array([[scale, 0.0, 0.5 * scale - 0.5], [0.0, scale, 0.5 * scale - 0.5], [0.0, 0.0, 1.0]])
+
+
+def corner_disagreement(H1: np.ndarray, H2: np.ndarray, width: int, height: int) -> float:  # noqa: N803
+    """Largest distance (px) between where two homographies send the image corners."""
+    c = np.array([[0, 0, 1], [width, 0, 1], [0, height, 1], [width, height, 1]], dtype=float).T
+    a, b = H1 @ c, H2 @ c
+    with np.errstate(divide="ignore", invalid="ignore"):
+        d = np.linalg.norm(a[:2] / a[2] - b[:2] / b[2], axis=0)
+    return float(np.max(d)) if np.all(np.isfinite(d)) else math.inf
+
+
+def _sane(H: np.ndarray | None) -> bool:  # noqa: N803
+    """Finite, orientation-preserving, not wildly scaling: what a frame-to-frame map can be."""
+    if H is None or not np.all(np.isfinite(H)) or abs(H[2, 2]) < 1e-12:
+        return False
+    Hn = H / H[2, 2]  # noqa: N806
+    det = float(np.linalg.det(Hn[:2, :2]))
+    return 0.25 < det < 4.0 and float(np.abs(Hn[2, :2]).max()) < 0.01
+
+
+@dataclass
+class FlowResult:
+    """The flow cue of one frame: homography (full-res, prev -> cur) and its RANSAC support."""
+
+    matrix: np.ndarray | None
+    inlier_ratio: float
+    num_samples: int
+    num_inliers: int
+
+
+class EgoMotionEstimator:
+    """Estimates the homography mapping previous-frame pixels to current-frame pixels.
+
+    Call :meth:`update` once per frame, in order. The last decision is kept in ``last_*`` fields
+    for logging (``last_disagreement_px``, ``last_imu_reason``, ``last_flow``).
+    """
+
+    def __init__(self, cfg: EgoMotionConfig | None = None) -> None:
+        self.cfg = cfg or EgoMotionConfig()
+        self._dis = cv2.DISOpticalFlow_create(_PRESETS[self.cfg.dis_preset])
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the previous frame (next update returns identity)."""
+        self._prev_small: np.ndarray | None = None
+        self._prev_shape: tuple[int, int] | None = None
+        self._prev_R: np.ndarray | None = None
+        self._prev_att_t: float | None = None
+        self._prev_frame_t: float | None = None
+        self.last_disagreement_px: float = math.nan
+        self.last_imu_reason: str = ""
+        self.last_flow: FlowResult | None = None
+
+    # -- IMU cue -------------------------------------------------------------------------------
+    def _camera_R(self, att: Attitude | None) -> tuple[np.ndarray | None, str]:  # noqa: N802
+        if att is None:
+            return None, "no attitude"
+        if not att.is_finite():
+            return None, "non-finite attitude"
+        try:
+            R = camera_rotation(att)  # noqa: N806
+        except ValueError as exc:
+            return None, f"bad attitude: {exc}"
+        if not np.all(np.isfinite(R)):
+            return None, "non-finite rotation"
+        return R, ""
+
+    def _imu_homography(
+        self, K: np.ndarray, R: np.ndarray | None, att: Attitude | None, frame_t: float  # noqa: N803
+    ) -> tuple[np.ndarray | None, str]:
+        if R is None or att is None:
+            return None, "no attitude"
+        if self._prev_R is None:
+            return None, "no previous attitude"
+        if self._prev_att_t is not None and att.timestamp < self._prev_att_t:
+            return None, "attitude time went backwards"
+        dt = frame_t - self._prev_frame_t if self._prev_frame_t is not None else math.nan
+        if not math.isfinite(dt) or dt < 0:
+            return None, "frame time went backwards"
+        if dt > self.cfg.max_frame_dt_s:
+            return None, f"frame gap {dt:.2f}s too long"
+        cos_angle = (float(np.trace(self._prev_R.T @ R)) - 1.0) / 2.0
+        angle = math.acos(max(-1.0, min(1.0, cos_angle)))
+        if angle > self.cfg.max_rotation_per_frame_rad or (
+            dt > 0 and angle / dt > self.cfg.max_rotation_rate_rad_s
+        ):
+            return None, f"absurd rotation {math.degrees(angle):.1f} deg in {dt:.3f}s"
+        H = rotation_homography(K, self._prev_R, R)  # noqa: N806
+        return (H, "") if _sane(H) else (None, "degenerate IMU homography")
+
+    # -- Flow cue ------------------------------------------------------------------------------
+    def _flow_homography(
+        self,
+        cur_small: np.ndarray,
+        seed: np.ndarray | None,
+        exclude_boxes: Sequence[np.ndarray] | None,
+        width: int,
+        height: int,
+    ) -> FlowResult:
+        cfg = self.cfg
+        s = cur_small.shape[1] / width
+        T = _to_index(s)  # noqa: N806
+        prev = self._prev_small
+        assert prev is not None
+        h_s, w_s = cur_small.shape
+        step = cfg.grid_step_px
+        gy, gx = np.mgrid[step // 2 : h_s : step, step // 2 : w_s : step]
+        valid = np.ones(gx.shape, dtype=bool)
+        if seed is not None:
+            # Pre-warp the previous frame by the IMU rotation so flow only finds the residual.
+            Hs = T @ seed @ np.linalg.inv(T)  # noqa: N806
+            prev = cv2.warpPerspective(prev, Hs, (w_s, h_s), flags=cv2.INTER_LINEAR,
+                                       borderMode=cv2.BORDER_REPLICATE)
+            # Samples whose source lies outside the previous image carry no information.
+            pts = np.stack([gx.ravel(), gy.ravel(), np.ones(gx.size)]).astype(float)
+            src = np.linalg.inv(Hs) @ pts
+            sx, sy = src[0] / src[2], src[1] / src[2]
+            m = step / 2.0
+            inside = (sx >= m) & (sx <= w_s - 1 - m) & (sy >= m) & (sy <= h_s - 1 - m)
+            valid &= inside.reshape(gx.shape)
+        # Textureless cells (sky) give meaningless flow.
+        gxx = cv2.Sobel(cur_small, cv2.CV_16S, 1, 0, ksize=3)
+        gyy = cv2.Sobel(cur_small, cv2.CV_16S, 0, 1, ksize=3)
+        grad = cv2.add(cv2.convertScaleAbs(gxx, alpha=0.125), cv2.convertScaleAbs(gyy, alpha=0.125))
+        r = step // 2
+        integ = cv2.integral(grad)
+        y0, y1 = np.clip(gy - r, 0, h_s), np.clip(gy + r, 0, h_s)
+        x0, x1 = np.clip(gx - r, 0, w_s), np.clip(gx + r, 0, w_s)
+        area = np.maximum((y1 - y0) * (x1 - x0), 1)
+        mean_grad = (integ[y1, x1] - integ[y0, x1] - integ[y1, x0] + integ[y0, x0]) / area
+        valid &= mean_grad >= cfg.min_gradient
+        if exclude_boxes is not None and len(exclude_boxes):
+            boxes = np.asarray(exclude_boxes, dtype=float).reshape(-1, 4)
+            mg = cfg.exclude_margin_px
+            # Grid positions back in full-res project coordinates.
+            fx = (gx + 0.5) / s
+            fy = (gy + 0.5) / s
+            for x1b, y1b, x2b, y2b in boxes:
+                valid &= ~((fx >= x1b - mg) & (fx <= x2b + mg) & (fy >= y1b - mg) & (fy <= y2b + mg))
+        n = int(valid.sum())
+        if n < max(cfg.min_inliers, 4):
+            return FlowResult(None, 0.0, n, 0)
+        flow = self._dis.calc(prev, cur_small, None)
+        qx, qy = gx[valid].astype(float), gy[valid].astype(float)
+        f = flow[gy[valid], gx[valid]]
+        # Corner-origin full-res coordinates: x_full = (x_idx + 0.5) / s.
+        src = np.stack([(qx + 0.5) / s, (qy + 0.5) / s], axis=1)
+        dst = np.stack([(qx + f[:, 0] + 0.5) / s, (qy + f[:, 1] + 0.5) / s], axis=1)
+        if not np.all(np.isfinite(dst)):
+            keep = np.all(np.isfinite(dst), axis=1)
+            src, dst = src[keep], dst[keep]
+            if len(src) < max(cfg.min_inliers, 4):
+                return FlowResult(None, 0.0, n, 0)
+        H, mask = cv2.findHomography(  # noqa: N806
+            src, dst, cv2.RANSAC, cfg.ransac_reproj_px, maxIters=cfg.ransac_max_iters, confidence=0.995
+        )
+        if H is None or mask is None:
+            return FlowResult(None, 0.0, n, 0)
+        ninl = int(mask.sum())
+        if seed is not None:
+            H = H @ seed  # noqa: N806
+        return FlowResult(H / H[2, 2], ninl / len(src), len(src), ninl)
+
+    # -- Public API ----------------------------------------------------------------------------
+    def update(
+        self,
+        frame: Frame,
+        attitude: Attitude | None,
+        exclude_boxes: Sequence[np.ndarray] | None = None,
+    ) -> Homography:
+        """Homography from the previous frame to ``frame``.
+
+        Args:
+            frame: the current frame (any size; a size change resets the estimator).
+            attitude: attitude at the frame's timestamp, or None when telemetry is missing.
+            exclude_boxes: optional xyxy boxes (current-frame pixels, e.g. detections or predicted
+                tracks) whose surroundings are left out of the flow fit: moving targets are not
+                background.
+
+        Returns:
+            The homography with the cue that produced it (``source``) and the flow RANSAC
+            inlier ratio (0 when flow was not used).
+        """
+        cfg = self.cfg
+        img = frame.image
+        if img is None or img.ndim < 2 or img.shape[0] < 8 or img.shape[1] < 8:
+            self.reset()
+            return Homography.identity()
+        height, width = img.shape[:2]
+        if self._prev_shape is not None and self._prev_shape != (height, width):
+            log.info("EgoMotionEstimator: frame size changed %s -> %s, resetting", self._prev_shape,
+                     (height, width))
+            self.reset()
+
+        intr = frame.intrinsics
+        if (intr.width, intr.height) != (width, height):
+            intr = intr.scaled_to(width, height)
+        K = intr.K  # noqa: N806
+
+        use_imu = cfg.mode in ("imu", "imu+flow")
+        use_flow = cfg.mode in ("flow", "imu+flow")
+        R, reason = self._camera_R(attitude) if use_imu else (None, "imu disabled")  # noqa: N806
+        H_imu, imu_reason = (  # noqa: N806
+            self._imu_homography(K, R, attitude, frame.timestamp) if use_imu else (None, "imu disabled")
+        )
+        self.last_imu_reason = reason or imu_reason
+
+        cur_small = None
+        if use_flow:
+            cur_small = self._small_grey(img, width, height)
+
+        result = Homography.identity()
+        if self._prev_shape is not None and cfg.mode != "none":
+            result = self._decide(cur_small, H_imu, exclude_boxes, width, height, intr)
+
+        # Keep this frame as the reference for the next one.
+        self._prev_shape = (height, width)
+        self._prev_small = cur_small
+        self._prev_R = R
+        if attitude is not None and R is not None:
+            self._prev_att_t = attitude.timestamp
+        self._prev_frame_t = frame.timestamp
+        return result
+
+    def _small_grey(self, img: np.ndarray, width: int, height: int) -> np.ndarray:
+        grey = img if img.ndim == 2 else cv2.cvtColor(img, cv2.COLOR_BGR2GRAY)
+        if grey.dtype != np.uint8:
+            grey = cv2.normalize(grey, None, 0, 255, cv2.NORM_MINMAX).astype(np.uint8)
+        ws = max(8, round(width * self.cfg.flow_scale))
+        hs = max(8, round(height * self.cfg.flow_scale))
+        return cv2.resize(grey, (ws, hs), interpolation=cv2.INTER_AREA)
+
+    def _decide(
+        self,
+        cur_small: np.ndarray | None,
+        H_imu: np.ndarray | None,  # noqa: N803
+        exclude_boxes: Sequence[np.ndarray] | None,
+        width: int,
+        height: int,
+        intr: CameraIntrinsics,
+    ) -> Homography:
+        cfg = self.cfg
+        self.last_disagreement_px = math.nan
+        flow: FlowResult | None = None
+        if cur_small is not None and self._prev_small is not None:
+            seed = H_imu if (cfg.seed_with_imu and H_imu is not None) else None
+            flow = self._flow_homography(cur_small, seed, exclude_boxes, width, height)
+            self.last_flow = flow
+        flow_ok = (
+            flow is not None
+            and flow.matrix is not None
+            and _sane(flow.matrix)
+            and flow.num_inliers >= cfg.min_inliers
+            and flow.inlier_ratio >= cfg.min_inlier_ratio
+        )
+        if H_imu is not None and flow_ok:
+            assert flow is not None and flow.matrix is not None
+            d = corner_disagreement(flow.matrix, H_imu, width, height)
+            self.last_disagreement_px = d
+            if d <= cfg.gate_px:
+                return Homography(flow.matrix, "imu+flow", flow.inlier_ratio)
+            # Flow locked onto something that is not the background (a big moving target).
+            return Homography(H_imu, "imu", flow.inlier_ratio)
+        if H_imu is not None:
+            return Homography(H_imu, "imu", flow.inlier_ratio if flow is not None else 0.0)
+        if flow_ok:
+            assert flow is not None and flow.matrix is not None
+            return Homography(flow.matrix, "flow", flow.inlier_ratio)
+        return Homography(np.eye(3), "identity", flow.inlier_ratio if flow is not None else 0.0)

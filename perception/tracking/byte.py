@@ -1,0 +1,249 @@
+"""BYTE multi-object tracker with ego-motion compensation of the Kalman states.
+
+Association follows ByteTrack (Zhang et al., 2022): high-score detections are matched first to
+confirmed and lost tracks, low-score detections then to the confirmed tracks still unmatched,
+tentative tracks only to the leftover high detections, and new tracks start only from unmatched
+high detections. Before association every track's Kalman mean and covariance is moved into the
+current image through the frame homography (its Jacobian at the box centre), so a camera pan
+does not look like target motion.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from perception.tracking.config import TrackerConfig
+from perception.tracking.costs import association_cost, linear_assignment
+from perception.tracking.kalman import BoxKalman
+from perception.types import Detection, Homography, Track, TrackState
+
+
+@dataclass
+class _TrackRecord:
+    """Internal state of one track (the public view is :class:`perception.types.Track`)."""
+
+    track_id: int
+    mean: np.ndarray  # (8,)
+    cov: np.ndarray  # (8, 8)
+    state: TrackState
+    score: float
+    hits: int = 1
+    age: int = 0
+    time_since_update: int = 0
+    last_output: Track | None = None
+
+    def box(self) -> np.ndarray:
+        cx, cy, w, h = self.mean[:4]
+        w, h = max(float(w), 1.0), max(float(h), 1.0)
+        return np.array([cx - w / 2, cy - h / 2, cx + w / 2, cy + h / 2])
+
+
+def _xyxy_to_cxcywh(b: np.ndarray) -> np.ndarray:
+    b = np.asarray(b, dtype=float).reshape(-1, 4)
+    cx, cy = (b[:, 0] + b[:, 2]) / 2, (b[:, 1] + b[:, 3]) / 2
+    return np.stack([cx, cy, b[:, 2] - b[:, 0], b[:, 3] - b[:, 1]], 1)
+
+
+def _means_to_xyxy(means: np.ndarray) -> np.ndarray:
+    if len(means) == 0:
+        return np.zeros((0, 4))
+    cx, cy = means[:, 0], means[:, 1]
+    w, h = np.maximum(means[:, 2], 1.0), np.maximum(means[:, 3], 1.0)
+    return np.stack([cx - w / 2, cy - h / 2, cx + w / 2, cy + h / 2], axis=1)
+
+
+class ByteTracker:
+    """Two-stage (BYTE) tracker over detections of one camera.
+
+    Track objects returned by :meth:`update` are fresh each frame (so results already handed to
+    sinks never change), but the classifier's fields (label, label_confidence, class_scores,
+    class_locked) set on the previous frame's object are carried over to the next one.
+    """
+
+    def __init__(self, cfg: TrackerConfig | None = None) -> None:
+        self.cfg = cfg or TrackerConfig()
+        self.kf = BoxKalman(
+            self.cfg.std_weight_position, self.cfg.std_weight_velocity, self.cfg.nominal_fps,
+            self.cfg.min_noise_size_px,
+        )
+        self.reset()
+
+    def reset(self) -> None:
+        """Drop every track; IDs keep counting up so they stay unique within a run."""
+        self._tracks: list[_TrackRecord] = []
+        self._last_t: float | None = None
+        if not hasattr(self, "_next_id"):
+            self._next_id = 1
+        self.frame_count = 0
+
+    @property
+    def num_tracks(self) -> int:
+        """Alive tracks (tentative, confirmed and lost)."""
+        return len(self._tracks)
+
+    def active_boxes(self, include_lost: bool = False) -> np.ndarray:
+        """(N, 4) xyxy boxes of alive tracks in the last processed frame (e.g. flow exclusion)."""
+        recs = [t for t in self._tracks if include_lost or t.state != TrackState.LOST]
+        return np.array([t.box() for t in recs]).reshape(-1, 4)
+
+    def _dt(self, timestamp: float) -> float:
+        nominal = 1.0 / self.cfg.nominal_fps
+        if self._last_t is None:
+            return nominal
+        dt = timestamp - self._last_t
+        return dt if 0.0 < dt < 10.0 else nominal
+
+    def update(self, dets: Sequence[Detection], H: Homography | None, timestamp: float) -> list[Track]:  # noqa: N803
+        """Advance all tracks to ``timestamp`` and associate this frame's detections.
+
+        Args:
+            dets: detections of the current frame (pixels of the current frame).
+            H: homography from the previous frame to this one (None or identity: static camera).
+            timestamp: frame time in seconds (velocities are px/s).
+
+        Returns:
+            Confirmed tracks updated this frame, plus tentative / lost ones when configured.
+        """
+        cfg = self.cfg
+        dt = self._dt(timestamp)
+        self._last_t = timestamp
+        self.frame_count += 1
+        tracks = self._tracks
+
+        # 1) Predict and move every state into the current image.
+        if tracks:
+            means = np.stack([t.mean for t in tracks])
+            covs = np.stack([t.cov for t in tracks])
+            means, covs = self.kf.predict(means, covs, dt)
+            if H is not None and H.matrix is not None and np.all(np.isfinite(H.matrix)):
+                means, covs = self.kf.warp(means, covs, np.asarray(H.matrix, dtype=float))
+            for i, t in enumerate(tracks):
+                t.mean, t.cov = means[i], covs[i]
+                t.age += 1
+            pred_boxes = _means_to_xyxy(means)
+        else:
+            pred_boxes = np.zeros((0, 4))
+
+        # 2) Split detections by score.
+        if dets:
+            boxes = np.array([np.asarray(d.box, dtype=float) for d in dets]).reshape(-1, 4)
+            scores = np.array([float(d.score) for d in dets])
+        else:
+            boxes, scores = np.zeros((0, 4)), np.zeros(0)
+        ok = np.all(np.isfinite(boxes), axis=1) & (boxes[:, 2] > boxes[:, 0]) & (boxes[:, 3] > boxes[:, 1])
+        high = np.flatnonzero(ok & (scores >= cfg.high_thresh))
+        low = np.flatnonzero(ok & (scores >= cfg.low_thresh) & (scores < cfg.high_thresh))
+
+        matched: list[tuple[int, int]] = []  # (track index, detection index)
+        idx_conf = [i for i, t in enumerate(tracks) if t.state == TrackState.CONFIRMED]
+        idx_lost = [i for i, t in enumerate(tracks) if t.state == TrackState.LOST]
+        idx_tent = [i for i, t in enumerate(tracks) if t.state == TrackState.TENTATIVE]
+
+        # 3) First association: confirmed + lost tracks vs high detections.
+        pool = idx_conf + idx_lost
+        m1, um_t, um_d = self._associate(pred_boxes, pool, boxes, high, cfg.match_thresh)
+        matched += m1
+        remaining_high = um_d
+
+        # 4) Second association: still-unmatched confirmed tracks vs low detections.
+        pool2 = [i for i in um_t if tracks[i].state == TrackState.CONFIRMED]
+        m2, um_t2, _ = self._associate(pred_boxes, pool2, boxes, low, cfg.low_match_thresh)
+        matched += m2
+        for i in um_t2:
+            tracks[i].state = TrackState.LOST
+
+        # 5) Tentative tracks vs the high detections nobody took.
+        m3, um_tent, remaining_high = self._associate(
+            pred_boxes, idx_tent, boxes, remaining_high, cfg.tentative_match_thresh
+        )
+        matched += m3
+
+        # 6) Kalman update of every matched track in one batch.
+        if matched:
+            ti = [m[0] for m in matched]
+            di = [m[1] for m in matched]
+            means = np.stack([tracks[i].mean for i in ti])
+            covs = np.stack([tracks[i].cov for i in ti])
+            means, covs = self.kf.update(means, covs, _xyxy_to_cxcywh(boxes[di]))
+            for k, (i, d) in enumerate(matched):
+                t = tracks[i]
+                t.mean, t.cov = means[k], covs[k]
+                t.score = float(scores[d])
+                t.hits += 1
+                t.time_since_update = 0
+                if t.state == TrackState.LOST or (t.state == TrackState.TENTATIVE and t.hits >= cfg.min_hits):
+                    t.state = TrackState.CONFIRMED
+        matched_set = {m[0] for m in matched}
+        for i, t in enumerate(tracks):
+            if i not in matched_set:
+                t.time_since_update += 1
+
+        # 7) Life cycle: drop tentative misses and long-lost tracks; start new tracks.
+        dead = {i for i in um_tent if tracks[i].time_since_update > cfg.tentative_max_misses}
+        dead |= {
+            i for i, t in enumerate(tracks)
+            if t.state == TrackState.LOST and t.time_since_update > cfg.max_lost_frames
+        }
+        self._tracks = [t for i, t in enumerate(tracks) if i not in dead]
+        new = [d for d in remaining_high if scores[d] >= cfg.new_track_thresh]
+        if new:
+            means, covs = self.kf.initiate(_xyxy_to_cxcywh(boxes[new]))
+            for k, d in enumerate(new):
+                state = TrackState.CONFIRMED if cfg.min_hits <= 1 else TrackState.TENTATIVE
+                self._tracks.append(_TrackRecord(self._next_id, means[k], covs[k], state, float(scores[d])))
+                self._next_id += 1
+
+        return self._outputs()
+
+    def _associate(
+        self,
+        pred_boxes: np.ndarray,
+        track_idx: list[int],
+        det_boxes: np.ndarray,
+        det_idx: np.ndarray | list[int],
+        thresh: float,
+    ) -> tuple[list[tuple[int, int]], list[int], list[int]]:
+        det_idx = list(det_idx)
+        if not track_idx or not det_idx:
+            return [], list(track_idx), det_idx
+        cfg = self.cfg
+        cost = association_cost(pred_boxes[track_idx], det_boxes[det_idx], cfg.cost, cfg.distance_min_px)
+        m, ur, uc = linear_assignment(cost, thresh)
+        return (
+            [(track_idx[r], det_idx[c]) for r, c in m],
+            [track_idx[r] for r in ur],
+            [det_idx[c] for c in uc],
+        )
+
+    def _outputs(self) -> list[Track]:
+        cfg = self.cfg
+        out: list[Track] = []
+        for t in self._tracks:
+            # A confirmed track that missed this frame has already turned LOST.
+            if (t.state == TrackState.TENTATIVE and not cfg.output_tentative) or (
+                t.state == TrackState.LOST and not cfg.output_lost
+            ):
+                continue
+            tr = Track(
+                track_id=t.track_id,
+                box=t.box(),
+                score=t.score,
+                state=t.state,
+                age=t.age,
+                hits=t.hits,
+                time_since_update=t.time_since_update,
+                velocity=(float(t.mean[4]), float(t.mean[5])),
+            )
+            prev = t.last_output
+            if prev is not None:
+                tr = dataclasses.replace(
+                    tr, label=prev.label, label_confidence=prev.label_confidence,
+                    class_scores=dict(prev.class_scores), class_locked=prev.class_locked,
+                )
+            t.last_output = tr
+            out.append(tr)
+        return out

@@ -1,0 +1,37 @@
+"""Configuration of the BYTE tracker."""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import Field
+
+from app.config_loading import StrictModel
+
+
+class TrackerConfig(StrictModel):
+    """BYTE association thresholds, track life cycle and Kalman noise.
+
+    Costs are in [0, 1]; a pair is matched only when its cost is at most the stage's threshold.
+    ``cost="iou"`` is 1 - IoU; ``"iou+distance"`` averages 1 - IoU with the centre distance
+    normalised by max(box diagonal, ``distance_min_px``) (saturating at 1), which keeps small,
+    non-overlapping boxes associable.
+    """
+
+    high_thresh: float = Field(0.5, ge=0.0, le=1.0, description="detections >= this are 'high'")
+    low_thresh: float = Field(0.1, ge=0.0, le=1.0, description="detections below this are dropped")
+    new_track_thresh: float = Field(0.6, ge=0.0, le=1.0, description="min score to start a track")
+    match_thresh: float = Field(0.8, ge=0.0, le=1.0, description="max cost, high dets vs tracks")
+    low_match_thresh: float = Field(0.5, ge=0.0, le=1.0, description="max cost, low dets vs tracks")
+    tentative_match_thresh: float = Field(0.7, ge=0.0, le=1.0)
+    cost: Literal["iou", "iou+distance"] = "iou+distance"
+    distance_min_px: float = Field(16.0, gt=0.0, description="floor of the distance normaliser")
+    min_hits: int = Field(3, ge=1, description="hits for a tentative track to be confirmed")
+    tentative_max_misses: int = Field(0, ge=0, description="missed frames before a tentative dies")
+    max_lost_frames: int = Field(30, ge=0, description="frames a lost track is kept for re-finding")
+    output_tentative: bool = False
+    output_lost: bool = False
+    nominal_fps: float = Field(30.0, gt=0.0, description="used when timestamps do not advance")
+    std_weight_position: float = Field(1.0 / 20.0, gt=0.0)
+    std_weight_velocity: float = Field(1.0 / 160.0, gt=0.0)
+    min_noise_size_px: float = Field(4.0, gt=0.0, description="box size floor for Kalman noise")
