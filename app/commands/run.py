@@ -1,0 +1,82 @@
+"""``eyeinsky run``: the pipeline on a video, camera, stream or simulated scenario, writing ./runs/<time>/."""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+from typing import Any
+
+from app.config import load_app_config, resolve_repo_path
+
+
+def cli_overrides(args: argparse.Namespace) -> dict[str, Any]:
+    """The config keys the command-line flags set (they win over ``--config`` and the defaults)."""
+    o: dict[str, Any] = {"source": {}, "outputs": {}, "runtime": {}}
+    if args.source is not None:
+        o["source"]["spec"] = args.source
+    if args.modality is not None:
+        o["source"]["modality"] = args.modality
+    if args.telemetry is not None:
+        o["source"]["telemetry"] = args.telemetry
+    if args.duration is not None:
+        o["source"]["sim_duration_s"] = args.duration
+    if args.mavlink is not None:
+        o["mavlink"] = {"url": args.mavlink}
+    if args.zenoh:
+        o["zenoh"] = {"enabled": True}
+    if args.no_video:
+        o["outputs"]["video"] = False
+    if args.max_frames is not None:
+        o["runtime"]["max_frames"] = args.max_frames
+    if args.no_progress:
+        o["runtime"]["progress"] = False
+    return {k: v for k, v in o.items() if v}
+
+
+def default_out_dir(parent: str) -> Path:
+    """``<parent>/<UTC time>/`` (parent relative to the working directory), unique within the second."""
+    base = Path(parent) / time.strftime("%Y%m%d-%H%M%S", time.gmtime())
+    out, n = base, 1
+    while out.exists():
+        out, n = base.with_name(f"{base.name}-{n}"), n + 1
+    return out
+
+
+def _run(args: argparse.Namespace) -> int:
+    from app.runtime.session import run_session
+    from app.runtime.stats import format_summary_table
+
+    cfg = load_app_config(args.config, cli_overrides(args))
+    out_dir = Path(args.out) if args.out else default_out_dir(cfg.outputs.dir)
+    print(f"eyeinsky run: {cfg.source.spec} ({cfg.source.modality}) -> {out_dir}")
+    summary = run_session(cfg, out_dir)
+    print(format_summary_table(summary))
+    print(f"outputs in {out_dir}")
+    return 0
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add the ``run`` subcommand."""
+    p = sub.add_parser(
+        "run",
+        help="run the pipeline (default: a short simulated scenario) -> runs/<time>/",
+        description="Detect, track and classify airborne objects. With no arguments runs the "
+        "default simulated scenario with the shipped models.",
+    )
+    p.add_argument(
+        "--source",
+        help="video file | camera index | rtsp/http url | GStreamer pipeline | "
+        "sim:<scenario> (default from the config: sim:M2)",
+    )
+    p.add_argument("--modality", choices=("rgb", "ir"), help="camera modality (selects models)")
+    p.add_argument("--telemetry", help="telemetry.csv beside a recorded video (docs/INTERFACES.md)")
+    p.add_argument("--config", help=f"YAML deep-merged over {resolve_repo_path('configs/default.yaml')}")
+    p.add_argument("--mavlink", metavar="URL", help="autopilot link, e.g. udpin:127.0.0.1:14551")
+    p.add_argument("--zenoh", action="store_true", help="publish results on Zenoh (loopback by default)")
+    p.add_argument("--out", help="output directory (default: runs/<UTC time>/)")
+    p.add_argument("--max-frames", type=int, help="stop after this many frames")
+    p.add_argument("--duration", type=float, help="length of a simulated scenario in seconds")
+    p.add_argument("--no-video", action="store_true", help="skip the annotated video")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=_run)

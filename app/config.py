@@ -1,0 +1,128 @@
+"""``AppConfig``: the whole application's configuration, one section per stage.
+
+``configs/default.yaml`` holds the defaults; a user's ``--config FILE`` is deep-merged over it and
+command-line flags over both. Every section is a :class:`StrictModel`, so a typo is an error that
+names the key. Relative model paths are resolved against the repository root, so the same config
+works from any working directory.
+"""
+
+from __future__ import annotations
+
+import importlib
+from pathlib import Path
+from typing import Any, Literal
+
+from pydantic import ConfigDict, Field
+
+from app.config_loading import StrictModel, deep_merge, read_yaml, validate
+
+REPO_ROOT = Path(__file__).resolve().parents[1]
+DEFAULT_CONFIG_PATH = REPO_ROOT / "configs" / "default.yaml"
+
+
+class _PendingSection(StrictModel):
+    """Stand-in for a stage config whose package has not landed yet (accepts its keys as given)."""
+
+    model_config = ConfigDict(extra="allow", frozen=True)
+
+
+def _section(module: str, cls: str) -> type[StrictModel]:
+    """Import a stage's config class by name; a stage not yet in the tree gets a permissive stand-in."""
+    try:
+        return getattr(importlib.import_module(module), cls)
+    except ModuleNotFoundError as exc:
+        if exc.name is None or not module.startswith(exc.name):
+            raise
+        return _PendingSection
+
+
+EgoMotionConfig = _section("perception.egomotion.config", "EgoMotionConfig")
+DetectorConfig = _section("perception.detection.config", "DetectorConfig")
+TrackerConfig = _section("perception.tracking.config", "TrackerConfig")
+ClassifierConfig = _section("perception.classification.config", "ClassifierConfig")
+GeometryConfig = _section("perception.geometry.config", "GeometryConfig")
+MavlinkConfig = _section("mavlink_bridge.config", "MavlinkConfig")
+ZenohConfig = _section("app.sinks.zenoh_config", "ZenohConfig")
+
+
+class SourceConfig(StrictModel):
+    """Where frames come from (``spec``) and how to interpret them."""
+
+    spec: str = Field(
+        "sim:M2", description="video file | camera index | rtsp/http/gstreamer url | sim:<name>"
+    )
+    modality: Literal["rgb", "ir"] = "rgb"
+    telemetry: str | None = Field(None, description="telemetry.csv beside a recorded video")
+    hfov_rad: float = Field(0.6, gt=0.0, lt=3.14, description="camera horizontal FOV when no camera.json")
+    fps: float | None = Field(None, gt=0.0, description="override the frame rate a video reports")
+    # simulated sources
+    sim_duration_s: float | None = Field(12.0, gt=0.0)
+    sim_width: int = Field(360, ge=32)
+    sim_height: int = Field(360, ge=32)
+    sim_seed: int = 0
+    sim_ir_image: Literal["thermal", "pseudo_ir"] = "thermal"
+    # live sources
+    live_queue_size: int = Field(1, ge=1, description="frames buffered by the capture thread (latest wins)")
+    live_read_timeout_s: float = Field(2.0, gt=0.0, description="no frame for this long: the camera is gone")
+
+
+class OutputsConfig(StrictModel):
+    """What the run writes under its output directory."""
+
+    dir: str = Field(
+        "runs", description="parent of the per-run directory runs/<time>/ when --out is not given"
+    )
+    video: bool = True
+    video_name: str = "annotated.mp4"
+    video_fourcc: str = Field("mp4v", min_length=4, max_length=4)
+    draw_tentative: bool = False
+    jsonl: bool = True
+    mot: bool = True
+    async_queue: int = Field(64, ge=1, description="per-sink queue before drop-oldest starts")
+
+
+class RuntimeConfig(StrictModel):
+    """The loop around the stages."""
+
+    max_frames: int | None = Field(None, ge=1)
+    progress: bool = True
+    evaluate_sim: bool = Field(True, description="score a sim run against its ground truth at the end")
+    attitude_max_age_s: float = Field(0.2, gt=0.0)
+    vehicle: str = "uav1"
+
+
+class AppConfig(StrictModel):
+    """The full configuration of ``eyeinsky run``."""
+
+    source: SourceConfig = SourceConfig()
+    egomotion: EgoMotionConfig = EgoMotionConfig()
+    detector: DetectorConfig = DetectorConfig()
+    tracker: TrackerConfig = TrackerConfig()
+    classifier: ClassifierConfig = ClassifierConfig()
+    geometry: GeometryConfig = GeometryConfig()
+    mavlink: MavlinkConfig = MavlinkConfig()
+    zenoh: ZenohConfig = ZenohConfig()
+    outputs: OutputsConfig = OutputsConfig()
+    runtime: RuntimeConfig = RuntimeConfig()
+
+
+def resolve_repo_path(path: str | Path) -> Path:
+    """A path from a config: absolute as given, relative to the repository root otherwise."""
+    p = Path(path).expanduser()
+    return p if p.is_absolute() else REPO_ROOT / p
+
+
+def load_app_config(path: str | Path | None = None, overrides: dict[str, Any] | None = None) -> AppConfig:
+    """Defaults, then ``path`` deep-merged over them, then ``overrides``; validated as a whole.
+
+    Raises:
+        ConfigError: naming the file and the dotted key of every invalid value.
+    """
+    data = read_yaml(DEFAULT_CONFIG_PATH)
+    origin = str(DEFAULT_CONFIG_PATH)
+    if path is not None:
+        data = deep_merge(data, read_yaml(path))
+        origin = str(path)
+    if overrides:
+        data = deep_merge(data, overrides)
+    return validate(data, AppConfig, origin)

@@ -1,0 +1,93 @@
+"""Construct the real stages and sinks from an :class:`AppConfig`."""
+
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+
+from app.config import REPO_ROOT, AppConfig
+from app.errors import ConfigError
+from app.runtime.pipeline import Pipeline
+from app.sinks.async_sink import AsyncSink
+from app.sinks.base import Sink
+from perception.types import Frame, Modality, Track
+
+log = logging.getLogger(__name__)
+
+
+class NoClassifier:
+    """Stands in for the classifier when ``classifier.enabled`` is false: tracks stay ``unknown``."""
+
+    def update(self, frame: Frame, tracks: list[Track]) -> list[Track]:
+        return list(tracks)
+
+
+def build_pipeline(cfg: AppConfig, modality: Modality) -> Pipeline:
+    """The five stages for one camera of ``modality``, configured from ``cfg``."""
+    from perception.classification.voting import build_track_classifier
+    from perception.detection import build_detector
+    from perception.egomotion.estimator import EgoMotionEstimator
+    from perception.geometry import TargetGeometry
+    from perception.tracking import ByteTracker
+
+    try:
+        classifier = (
+            build_track_classifier(cfg.classifier, modality, root=REPO_ROOT)
+            if cfg.classifier.enabled
+            else NoClassifier()
+        )
+    except FileNotFoundError as exc:
+        raise ConfigError(
+            f"classifier: model file missing ({exc}); set classifier.enabled: false to run "
+            "without classification"
+        ) from None
+    return Pipeline(
+        egomotion=EgoMotionEstimator(cfg.egomotion),
+        detector=build_detector(cfg.detector, modality),
+        tracker=ByteTracker(cfg.tracker),
+        classifier=classifier,
+        geometry=TargetGeometry(cfg.geometry),
+    )
+
+
+def build_sinks(cfg: AppConfig, out_dir: Path | None, live: bool) -> list[Sink]:
+    """The enabled sinks, each able to keep up or wrapped so it cannot stall the loop.
+
+    File outputs of an offline run must be complete, so their wrapper blocks when its queue is
+    full; for live sources the wrapper drops the oldest result instead. Network sinks keep their
+    own drop-oldest queues.
+    """
+    from app.sinks.files_sink import FilesSink
+    from app.sinks.video_sink import VideoSink
+
+    out = cfg.outputs
+    policy = "drop_oldest" if live else "block"
+    sinks: list[Sink] = []
+    if out_dir is not None and out.video:
+        sinks.append(
+            AsyncSink(
+                VideoSink(out.video_name, out.video_fourcc, out.draw_tentative),
+                maxsize=out.async_queue,
+                policy=policy,
+            )
+        )
+    if out_dir is not None and (out.jsonl or out.mot):
+        sinks.append(
+            AsyncSink(FilesSink(jsonl=out.jsonl, mot=out.mot), maxsize=out.async_queue, policy=policy)
+        )
+    if cfg.zenoh.enabled:
+        from app.sinks.zenoh_sink import ZenohSink
+
+        sinks.append(ZenohSink(cfg.zenoh))
+    return sinks
+
+
+def sink_drops(sinks: list[Sink]) -> dict[str, int]:
+    """Results each sink discarded because it could not keep up."""
+    out = {}
+    for s in sinks:
+        n = getattr(s, "dropped", None)
+        if n is None:
+            n = getattr(s, "queue_dropped", 0)
+        out[s.name] = int(n)
+    return out

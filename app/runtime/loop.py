@@ -1,0 +1,82 @@
+"""The run loop: source -> pipeline -> sinks, with timing, drop counting and a clean stop."""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import Callable, Sequence
+
+from app.runtime.attitude import AttitudeGate
+from app.runtime.pipeline import Pipeline
+from app.runtime.signals import StopFlag
+from app.runtime.stats import RunStats
+from app.sinks.base import Sink
+from app.sources.base import FrameSource, SourceItem, StreamGuard
+from perception.types import Attitude, VehiclePosition
+
+log = logging.getLogger(__name__)
+
+TelemetryFn = Callable[[float], tuple[Attitude | None, VehiclePosition | None]]
+
+
+def run_loop(
+    source: FrameSource,
+    pipeline: Pipeline,
+    sinks: Sequence[Sink],
+    *,
+    stop: StopFlag | None = None,
+    telemetry: TelemetryFn | None = None,
+    max_frames: int | None = None,
+    progress: bool = False,
+    on_item: Callable[[SourceItem], None] | None = None,
+) -> RunStats:
+    """Process ``source`` until it ends, ``stop`` is set or ``max_frames`` frames are done.
+
+    Sinks must already be open; the caller closes them (also after an exception). Telemetry that
+    rides on an item (the simulator) wins over ``telemetry`` (a buffer read at the frame time).
+    ``on_item`` sees every item before processing (the run uses it to collect simulator GT).
+    """
+    stop = stop or StopFlag()
+    stats = RunStats(warnings=source.warnings)
+    guard = StreamGuard(source.info.fps, stats.warnings)
+    gate = AttitudeGate(stats.warnings)
+    bar = None
+    if progress and not source.info.live:
+        from tqdm import tqdm
+
+        total = source.info.num_frames
+        if max_frames is not None:
+            total = min(total, max_frames) if total else max_frames
+        bar = tqdm(total=total, unit="frame", dynamic_ncols=True, leave=False)
+    t_start = time.perf_counter()
+    try:
+        for item in source:
+            if stop.is_set():
+                break
+            frame = guard.apply(item.frame)
+            att, pos = item.attitude, item.position
+            if att is None and telemetry is not None:
+                att, pos = telemetry(frame.timestamp)
+            att = gate(att, frame.seq)
+            stats.attitude_rejected = gate.rejected
+            if att is None:
+                stats.frames_without_attitude += 1
+            if on_item is not None:
+                on_item(item)
+            result = pipeline.process(frame, att, pos)
+            stats.source_dropped += item.dropped_before
+            result.dropped_frames = item.dropped_before
+            for s in sinks:
+                s.write(result)
+            stats.add(result.timings_ms, result.homography.source)
+            if bar is not None:
+                bar.update(1)
+            if max_frames is not None and stats.frames >= max_frames:
+                stop.set("max_frames")
+    finally:
+        stats.wall_s = time.perf_counter() - t_start
+        stats.stopped_by = stop.reason
+        if bar is not None:
+            bar.close()
+        source.close()
+    return stats

@@ -1,0 +1,143 @@
+"""One ``eyeinsky run``: open the source, build stages and sinks, loop, finalise outputs, summarise."""
+
+from __future__ import annotations
+
+import json
+import logging
+from pathlib import Path
+from typing import Any
+
+from app.config import AppConfig
+from app.runtime.build import build_pipeline, build_sinks, sink_drops
+from app.runtime.loop import run_loop
+from app.runtime.pipeline import Pipeline
+from app.runtime.signals import StopFlag, stop_on_signals
+from app.sinks.base import RunContext, Sink
+from app.sources.base import FrameSource, SourceItem
+from app.sources.factory import open_source
+from perception.types import GTObject
+
+log = logging.getLogger(__name__)
+
+
+def _telemetry_for(cfg: AppConfig, source: FrameSource):
+    """A ``t -> (attitude, position)`` reader for sources without per-frame telemetry, or None."""
+    if cfg.source.telemetry:
+        from app.sources.telemetry import TelemetryReplay, read_telemetry_csv
+        from perception.egomotion.attitude_buffer import AttitudeBuffer
+
+        atts, poss, warns = read_telemetry_csv(cfg.source.telemetry)
+        source.warnings.extend(warns)
+        return TelemetryReplay(atts, poss, AttitudeBuffer(), max_age_s=cfg.runtime.attitude_max_age_s).at
+    return None
+
+
+def evaluate_sim_run(name: str, gt: list[GTObject], num_frames: int, mot_path: Path) -> dict[str, Any] | None:
+    """HOTA & co. of a simulated run's MOT predictions against the scenario's GT (None if not possible)."""
+    try:
+        from perception.evaluation.io import read_mot_pred
+        from perception.evaluation.sequences import sequence_from_gt_objects
+        from perception.evaluation.tracking import evaluate_tracking
+    except ImportError as exc:
+        log.info("evaluation unavailable (%s); skipping", exc)
+        return None
+    gt_seq = sequence_from_gt_objects(name, gt, num_frames=num_frames)
+    pred = read_mot_pred(mot_path, name=name)
+    pred.num_frames = num_frames
+    m = evaluate_tracking({name: gt_seq}, {name: pred}).overall
+    return {
+        "HOTA": 100 * m.hota,
+        "DetA": 100 * m.deta,
+        "AssA": 100 * m.assa,
+        "IDF1": 100 * m.idf1,
+        "MOTA": 100 * m.mota,
+        "IDSW": m.idsw,
+        "Frag": m.frag,
+        "IDs": m.ids,
+        "GT_IDs": m.gt_ids,
+    }
+
+
+def run_session(
+    cfg: AppConfig,
+    out_dir: Path | None,
+    *,
+    pipeline: Pipeline | None = None,
+    source: FrameSource | None = None,
+    extra_sinks: list[Sink] | None = None,
+    stop: StopFlag | None = None,
+    progress: bool | None = None,
+) -> dict[str, Any]:
+    """Run the pipeline over the configured source and return the summary (also in ``summary.json``).
+
+    ``pipeline``/``source`` default to the configured ones (tests and benchmarks pass their own).
+    Every sink is closed whatever happens, so outputs are complete after an error or a signal.
+    """
+    source = source or open_source(cfg.source)
+    info = source.info
+    pipeline = pipeline or build_pipeline(cfg, info.modality)
+    telemetry = _telemetry_for(cfg, source)
+    if out_dir is not None:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        (out_dir / "config.json").write_text(json.dumps(cfg.model_dump(mode="json"), indent=2))
+    sinks = build_sinks(cfg, out_dir, info.live) + list(extra_sinks or [])
+    ctx = RunContext(
+        out_dir=out_dir,
+        modality=info.modality,
+        intrinsics=info.intrinsics,
+        fps=info.fps,
+        simulated=info.simulated,
+        source=info.name,
+        vehicle=cfg.runtime.vehicle,
+        config=cfg.model_dump(mode="json"),
+    )
+    gt: list[GTObject] = []
+
+    def collect(item: SourceItem) -> None:
+        if item.gt:
+            gt.extend(item.gt)
+
+    stop = stop or StopFlag()
+    opened: list[Sink] = []
+    try:
+        for s in sinks:
+            s.open(ctx)
+            opened.append(s)
+        with stop_on_signals(stop):
+            stats = run_loop(
+                source,
+                pipeline,
+                opened,
+                stop=stop,
+                telemetry=telemetry,
+                max_frames=cfg.runtime.max_frames,
+                progress=cfg.runtime.progress if progress is None else progress,
+                on_item=collect if info.simulated else None,
+            )
+    finally:
+        for s in opened:
+            try:
+                s.close()
+            except Exception as exc:  # one sink failing to close must not lose the others' files
+                log.warning("sink %s: close failed (%s: %s)", s.name, type(exc).__name__, exc)
+    summary = stats.summary(sink_drops(opened))
+    summary["source"] = {
+        "name": info.name,
+        "modality": info.modality,
+        "fps": info.fps,
+        "live": info.live,
+        "width": info.intrinsics.width,
+        "height": info.intrinsics.height,
+    }
+    if out_dir is not None:
+        summary["outputs"] = sorted(p.name for p in out_dir.iterdir() if not p.name.startswith("."))
+    mot = out_dir / "mot.txt" if out_dir is not None else None
+    if info.simulated and cfg.runtime.evaluate_sim and mot is not None and mot.is_file() and stats.frames:
+        try:
+            summary["evaluation"] = evaluate_sim_run(info.name.removeprefix("sim:"), gt, stats.frames, mot)
+        except Exception as exc:  # the run's outputs stand even if scoring fails
+            log.warning("evaluation failed: %s: %s", type(exc).__name__, exc)
+            summary["evaluation"] = None
+    if out_dir is not None:
+        (out_dir / "summary.json").write_text(json.dumps(summary, indent=2))
+    return summary

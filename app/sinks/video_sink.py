@@ -1,0 +1,134 @@
+"""Annotated MP4: each tracked object's box, ID, class label, class and detection confidence.
+
+This is the thesis's functional requirement 1.3.1 ("an annotated video output containing
+visualized bounding boxes, predicted class labels, confidence scores, and tracking IDs").
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from app.errors import ConfigError
+from app.sinks.base import RunContext
+from perception.types import FrameResult, Track, TrackState
+
+# BGR colours by class label; unknown is grey so an unclassified track is visibly so.
+CLASS_COLOURS = {
+    "drone": (0, 0, 255),
+    "bird": (0, 200, 0),
+    "airplane": (255, 128, 0),
+    "helicopter": (0, 200, 255),
+}
+UNKNOWN_COLOUR = (200, 200, 200)
+
+
+def track_caption(t: Track) -> str:
+    """``#7 drone 0.91 | det 0.84`` (+ ``~120m`` when a range estimate exists)."""
+    cap = f"#{t.track_id} {t.label} {t.label_confidence:.2f} | det {t.score:.2f}"
+    if t.range is not None and np.isfinite(t.range.range_m):
+        cap += f" ~{t.range.range_m:.0f}m"
+    return cap
+
+
+def annotate(result: FrameResult, draw_tentative: bool = False) -> np.ndarray:
+    """A copy of the frame with every shown track drawn on it and a one-line status header."""
+    img = result.frame.image.copy()
+    h, w = img.shape[:2]
+    scale = max(0.35, min(1.0, w / 1280.0 * 0.9))
+    thick = 1 if w < 800 else 2
+    for t in result.tracks:
+        if t.state == TrackState.TENTATIVE and not draw_tentative:
+            continue
+        if t.state not in (TrackState.CONFIRMED, TrackState.TENTATIVE) or t.time_since_update > 0:
+            continue
+        colour = CLASS_COLOURS.get(t.label, UNKNOWN_COLOUR)
+        x1, y1, x2, y2 = (int(round(float(v))) for v in t.box)
+        cv2.rectangle(img, (x1, y1), (x2, y2), colour, thick if t.state == TrackState.CONFIRMED else 1)
+        cap = track_caption(t)
+        (tw, th), base = cv2.getTextSize(cap, cv2.FONT_HERSHEY_SIMPLEX, scale, 1)
+        ty = y1 - 3 if y1 - th - base - 3 >= 0 else min(h - 1, y2 + th + 3)
+        tx = max(0, min(x1, w - tw - 1))
+        cv2.rectangle(img, (tx, ty - th - 2), (tx + tw + 1, ty + base - 1), (0, 0, 0), -1)
+        cv2.putText(img, cap, (tx, ty), cv2.FONT_HERSHEY_SIMPLEX, scale, colour, 1, cv2.LINE_AA)
+    total = result.timings_ms.get("total")
+    n_shown = sum(1 for t in result.tracks if t.state == TrackState.CONFIRMED and t.time_since_update == 0)
+    head = (
+        f"frame {result.frame.seq}  {result.frame.modality}  ego {result.homography.source}  tracks {n_shown}"
+    )
+    if total is not None:
+        head += f"  {total:.1f} ms"
+    cv2.putText(
+        img, head, (4, int(14 * scale / 0.45)), cv2.FONT_HERSHEY_SIMPLEX, scale, (0, 0, 0), 3, cv2.LINE_AA
+    )
+    cv2.putText(
+        img,
+        head,
+        (4, int(14 * scale / 0.45)),
+        cv2.FONT_HERSHEY_SIMPLEX,
+        scale,
+        (255, 255, 255),
+        1,
+        cv2.LINE_AA,
+    )
+    return img
+
+
+class VideoSink:
+    """Writes the annotated video to a hidden temporary file and renames it into place on close.
+
+    An MP4 is only playable once its index is written at ``release``; writing under a temporary
+    name means the final name never holds a half-written file, and ``close`` (which the run calls
+    on normal end, SIGINT and SIGTERM alike) finalises whatever was written.
+    """
+
+    name = "video"
+
+    def __init__(
+        self, filename: str = "annotated.mp4", fourcc: str = "mp4v", draw_tentative: bool = False
+    ) -> None:
+        self._filename = filename
+        self._fourcc = fourcc
+        self._draw_tentative = draw_tentative
+        self._writer: cv2.VideoWriter | None = None
+        self._size: tuple[int, int] | None = None
+        self._fps = 30.0
+        self.path: Path | None = None
+        self._tmp: Path | None = None
+        self.frames_written = 0
+
+    def open(self, ctx: RunContext) -> None:
+        if ctx.out_dir is None:
+            raise ValueError("VideoSink needs an output directory")
+        ctx.out_dir.mkdir(parents=True, exist_ok=True)
+        self.path = ctx.out_dir / self._filename
+        self._tmp = ctx.out_dir / f".{self.path.stem}.part{self.path.suffix}"
+        self._fps = ctx.fps if ctx.fps and ctx.fps > 0 else 30.0
+
+    def _start(self, w: int, h: int) -> None:
+        self._size = (w, h)
+        self._writer = cv2.VideoWriter(
+            str(self._tmp), cv2.VideoWriter_fourcc(*self._fourcc), self._fps, (w, h)
+        )
+        if not self._writer.isOpened():
+            raise ConfigError(
+                f"outputs.video_fourcc: OpenCV cannot write {self._fourcc!r} video to {self._tmp}"
+            )
+
+    def write(self, result: FrameResult) -> None:
+        img = annotate(result, self._draw_tentative)
+        if self._writer is None:
+            self._start(img.shape[1], img.shape[0])
+        if (img.shape[1], img.shape[0]) != self._size:
+            img = cv2.resize(img, self._size)
+        self._writer.write(img)
+        self.frames_written += 1
+
+    def close(self) -> None:
+        if self._writer is not None:
+            self._writer.release()
+            self._writer = None
+            os.replace(self._tmp, self.path)

@@ -1,0 +1,1 @@
+"""Frame sources for ``eyeinsky run``: simulated scenarios, video files and live cameras/streams."""

@@ -1,0 +1,67 @@
+"""``sim:<scenario>``: frames, attitude, position and ground truth from the procedural simulator."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+
+from app.errors import InputError
+from app.sources.base import SourceInfo, SourceItem
+from perception.types import Frame, Modality
+
+
+class SimSource:
+    """Renders a scenario lazily, one modality, with the scenario's attitude and GT on every item."""
+
+    def __init__(
+        self,
+        scenario: str,
+        modality: Modality = "rgb",
+        *,
+        seed: int = 0,
+        width: int = 360,
+        height: int = 360,
+        hfov: float = 0.6,
+        duration_s: float | None = None,
+        ir_image: str = "thermal",
+    ) -> None:
+        from sim_fixtures.scenario import get_scenario
+
+        try:
+            self._sc = get_scenario(
+                scenario, seed=seed, width=width, height=height, hfov=hfov, duration_s=duration_s
+            )
+        except KeyError as exc:
+            raise InputError(f"sim:{scenario}: unknown scenario ({exc})") from None
+        self._image_key = "rgb" if modality == "rgb" else ir_image
+        self._modality: Modality = modality
+        self.warnings: list[str] = []
+        self.info = SourceInfo(
+            name=f"sim:{self._sc.name}",
+            modality=modality,
+            fps=float(self._sc.fps),
+            intrinsics=self._sc.intrinsics,
+            live=False,
+            num_frames=int(self._sc.num_frames),
+            simulated=True,
+            extra={"description": self._sc.description, "image": self._image_key},
+        )
+
+    @property
+    def scenario(self):
+        """The underlying :class:`sim_fixtures.scenario.Scenario`."""
+        return self._sc
+
+    def __iter__(self) -> Iterator[SourceItem]:
+        for f in self._sc.frames(modalities=(self._image_key,)):
+            frame = Frame(
+                image=f.images[self._image_key],
+                timestamp=float(f.timestamp),
+                seq=int(f.index),
+                modality=self._modality,
+                intrinsics=self._sc.intrinsics,
+                source_id=self.info.name,
+            )
+            yield SourceItem(frame=frame, attitude=f.attitude, position=f.position, gt=list(f.gt))
+
+    def close(self) -> None:
+        """Nothing to release."""

@@ -1,0 +1,42 @@
+# Defaults of `eyeinsky run`. A file given with --config is deep-merged over this one, and
+# command-line flags over both. Unknown keys are errors. Relative model paths are relative to the
+# repository root.
+
+source:
+  spec: "sim:M2"          # video file | camera index | rtsp://... | gstreamer pipeline | sim:<scenario>
+  modality: rgb           # rgb | ir
+  telemetry: null         # telemetry.csv beside a recorded video (layout: docs/INTERFACES.md)
+  hfov_rad: 0.6           # used when the video has no camera.json beside it
+  fps: null               # override what the video file reports
+  sim_duration_s: 12.0
+  sim_width: 360
+  sim_height: 360
+  sim_seed: 0
+  sim_ir_image: thermal   # thermal | pseudo_ir: which simulated image an `ir` run sees
+  live_queue_size: 1      # capture thread keeps only the latest frame(s); older ones are dropped and counted
+  live_read_timeout_s: 2.0
+
+egomotion: {}
+detector: {}
+tracker: {}
+classifier: {}
+geometry: {}
+mavlink: {}
+zenoh: {}
+
+outputs:
+  dir: runs               # parent of runs/<time>/ when --out is not given
+  video: true
+  video_name: annotated.mp4
+  video_fourcc: mp4v
+  draw_tentative: false
+  jsonl: true
+  mot: true
+  async_queue: 64
+
+runtime:
+  max_frames: null
+  progress: true
+  evaluate_sim: true
+  attitude_max_age_s: 0.2
+  vehicle: uav1

@@ -1,0 +1,244 @@
+"""The run loop end to end on synthetic videos with small stand-in stages (fast, no models).
+
+The shipped stages are exercised by test_run_sim.py; here the stages are trivial so the tests
+pin down what the runtime itself guarantees: outputs, interruption, bad input.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from app.config import load_app_config
+from app.runtime.pipeline import Pipeline
+from app.runtime.session import run_session
+from app.sources.base import SourceInfo, SourceItem
+from perception.types import (
+    Attitude,
+    CameraIntrinsics,
+    Detection,
+    Frame,
+    Homography,
+    Track,
+    TrackState,
+)
+
+
+class FakeEgo:
+    def update(self, frame, attitude, exclude_boxes=None):
+        return Homography(np.eye(3), "imu" if attitude is not None else "identity", 0.0)
+
+
+class BlobDetector:
+    """Boxes around bright blobs."""
+
+    def detect(self, frame):
+        grey = cv2.cvtColor(frame.image, cv2.COLOR_BGR2GRAY)
+        n, _, st, _ = cv2.connectedComponentsWithStats((grey > 128).astype(np.uint8))
+        return [Detection(np.array([x, y, x + w, y + h], float), 0.9) for x, y, w, h, _ in st[1:n]]
+
+
+class NearestTracker:
+    """One confirmed track per detection, id kept by nearest centre."""
+
+    def __init__(self):
+        self.prev: list[Track] = []
+        self.next_id = 1
+
+    def update(self, dets, H, timestamp):  # noqa: N803
+        out = []
+        for d in dets:
+            c = np.array(d.center)
+            best = min(self.prev, key=lambda t: np.linalg.norm(np.array(t.center) - c), default=None)
+            if best is not None and np.linalg.norm(np.array(best.center) - c) < 20:
+                tid = best.track_id
+            else:
+                tid, self.next_id = self.next_id, self.next_id + 1
+            out.append(Track(tid, d.box.copy(), d.score, TrackState.CONFIRMED, hits=3))
+        self.prev = out
+        return out
+
+
+class FixedLabel:
+    def update(self, frame, tracks):
+        for t in tracks:
+            t.label, t.label_confidence = "drone", 0.8
+        return list(tracks)
+
+
+class NoGeometry:
+    def annotate(self, track, frame, attitude, position):
+        return track
+
+
+def fake_pipeline() -> Pipeline:
+    return Pipeline(FakeEgo(), BlobDetector(), NearestTracker(), FixedLabel(), NoGeometry())
+
+
+def write_video(path: Path, n: int, size=(96, 72), resize_at: int | None = None, new_size=(128, 96)) -> Path:
+    """MJPG AVI with a white square moving right; from ``resize_at`` on, frames are ``new_size``."""
+    w = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), 30, size)
+    assert w.isOpened()
+    for i in range(n):
+        img = np.zeros((size[1], size[0], 3), np.uint8)
+        x = 5 + i % (size[0] - 20)
+        cv2.rectangle(img, (x, 20), (x + 8, 28), (255, 255, 255), -1)
+        w.write(img)
+    w.release()
+    return path
+
+
+def config_for(spec: str, **runtime):
+    return load_app_config(overrides={"source": {"spec": spec}, "runtime": {"progress": False, **runtime}})
+
+
+def check_outputs(out: Path, frames: int) -> None:
+    """Every output exists, is complete and agrees on the frame count."""
+    lines = (out / "tracks.jsonl").read_text().splitlines()
+    assert len(lines) == frames
+    rows = [json.loads(line) for line in lines]
+    assert [r["frame"] for r in rows] == list(range(frames))
+    mot = np.loadtxt(out / "mot.txt", delimiter=",", usecols=range(10), ndmin=2)
+    assert mot.shape[1] == 10 and mot[:, 0].min() >= 1 and mot[:, 0].max() <= frames
+    assert set(np.unique(mot[:, 7:10])) == {-1}
+    labels = {line.rsplit(",", 1)[1] for line in (out / "mot.txt").read_text().splitlines()}
+    assert labels == {"drone"}
+    cap = cv2.VideoCapture(str(out / "annotated.mp4"))
+    assert cap.isOpened()
+    n = 0
+    while cap.read()[0]:
+        n += 1
+    assert n == frames
+    assert not list(out.glob(".*part*"))  # no temporary file left behind
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["frames"] == frames
+
+
+def test_video_run_writes_every_output(tmp_path):
+    video = write_video(tmp_path / "in.avi", 40)
+    out = tmp_path / "run"
+    summary = run_session(config_for(str(video)), out, pipeline=fake_pipeline())
+    check_outputs(out, 40)
+    lat = summary["latency_ms"]
+    assert {"egomotion", "detect", "track", "classify", "geometry", "total"} <= set(lat)
+    assert lat["total"]["p99"] >= lat["total"]["p50"] > 0
+    assert summary["cues_used"] == {"identity": 40}
+    assert summary["frames_without_attitude"] == 40
+    # the square is found and keeps one id across the clip
+    ids = {t["id"] for line in (out / "tracks.jsonl").read_text().splitlines() for t in json.loads(line)["tracks"]}
+    assert ids == {1}
+
+
+def test_sigint_mid_run_leaves_complete_files(tmp_path):
+    video = write_video(tmp_path / "in.avi", 200)
+
+    class Interrupter:
+        name = "interrupter"
+        n = 0
+
+        def open(self, ctx):
+            pass
+
+        def write(self, result):
+            self.n += 1
+            if self.n == 15:
+                os.kill(os.getpid(), signal.SIGINT)
+
+        def close(self):
+            pass
+
+    out = tmp_path / "run"
+    summary = run_session(config_for(str(video)), out, pipeline=fake_pipeline(), extra_sinks=[Interrupter()])
+    assert summary["stopped_by"] == "SIGINT"
+    assert 15 <= summary["frames"] < 200
+    check_outputs(out, summary["frames"])
+    # the handler is gone again: SIGINT is back to raising KeyboardInterrupt
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+
+
+def test_truncated_video_reports_and_keeps_partial_outputs(tmp_path):
+    full = write_video(tmp_path / "full.avi", 60)
+    data = full.read_bytes()
+    cut = tmp_path / "cut.avi"
+    cut.write_bytes(data[: len(data) // 2])
+    out = tmp_path / "run"
+    summary = run_session(config_for(str(cut)), out, pipeline=fake_pipeline())
+    assert 0 < summary["frames"] < 60
+    assert any("truncated" in w and "of 60 frames" in w for w in summary["warnings"])
+    check_outputs(out, summary["frames"])
+
+
+def test_undecodable_file_is_one_clear_error(tmp_path):
+    from app.errors import InputError
+
+    bad = tmp_path / "notavideo.mp4"
+    bad.write_bytes(b"\x00" * 1000)
+    with pytest.raises(InputError, match="notavideo.mp4: cannot decode"):
+        run_session(config_for(str(bad)), tmp_path / "run", pipeline=fake_pipeline())
+    assert not (tmp_path / "run").exists()
+
+
+class ListSource:
+    """Frames given as a list, with optional attitude per frame."""
+
+    def __init__(self, images, timestamps, attitudes=None):
+        K = CameraIntrinsics.from_hfov(images[0].shape[1], images[0].shape[0], 0.6)  # noqa: N806
+        self.info = SourceInfo("list", "rgb", 30.0, K, live=False, num_frames=len(images))
+        self.warnings = []
+        self._items = [
+            SourceItem(Frame(im, t, i, "rgb", K), attitude=(attitudes[i] if attitudes else None))
+            for i, (im, t) in enumerate(zip(images, timestamps, strict=True))
+        ]
+
+    def __iter__(self):
+        return iter(self._items)
+
+    def close(self):
+        pass
+
+
+def square(w, h, x):
+    img = np.zeros((h, w, 3), np.uint8)
+    cv2.rectangle(img, (x, h // 3), (x + 8, h // 3 + 8), (255, 255, 255), -1)
+    return img
+
+
+def test_frame_size_change_mid_stream_is_resized(tmp_path):
+    images = [square(96, 72, 10 + i) for i in range(10)] + [square(160, 120, 20 + i) for i in range(10)]
+    src = ListSource(images, [i / 30 for i in range(20)])
+    out = tmp_path / "run"
+    summary = run_session(config_for("unused.avi"), out, pipeline=fake_pipeline(), source=src)
+    check_outputs(out, 20)
+    assert any("size changed from 96x72 to 160x120" in w for w in summary["warnings"])
+    rows = [json.loads(x) for x in (out / "tracks.jsonl").read_text().splitlines()]
+    assert {(r["width"], r["height"]) for r in rows} == {(96, 72)}
+
+
+def test_backwards_timestamps_and_bad_attitude_do_not_reach_the_stages(tmp_path):
+    seen: list[tuple[float, Attitude | None]] = []
+
+    class Recorder(FakeEgo):
+        def update(self, frame, attitude, exclude_boxes=None):
+            seen.append((frame.timestamp, attitude))
+            return super().update(frame, attitude)
+
+    ts = [0.0, 1 / 30, 2 / 30, 1 / 30, float("nan"), 5 / 30]
+    good = Attitude(0.0, 0.01, 0.02, 0.5)
+    atts = [good, Attitude(0.0, float("nan"), 0, 0), Attitude(0.0, 0.0, 3.0, 0.0),
+            Attitude(0.0, 0, 0, 0, rollspeed=1e6), good, good]
+    src = ListSource([square(96, 72, 10 + i) for i in range(6)], ts, atts)
+    p = fake_pipeline()
+    p.egomotion = Recorder()
+    summary = run_session(config_for("unused.avi"), tmp_path / "run", pipeline=p, source=src)
+    times = [t for t, _ in seen]
+    assert all(b > a for a, b in zip(times, times[1:], strict=False))
+    assert [a is not None for _, a in seen] == [True, False, False, False, True, True]
+    assert summary["attitude_rejected"] == 3
+    assert any("timestamp" in w for w in summary["warnings"])
+    assert any("attitude rejected" in w for w in summary["warnings"])
