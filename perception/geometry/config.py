@@ -1,0 +1,40 @@
+"""Configuration of the target-geometry stage (bearing, range from size priors, geolocation)."""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import Field
+
+from app.config_loading import StrictModel
+
+
+class SizePrior(StrictModel):
+    """Characteristic size (largest extent, m) of a class with its relative 1-sigma spread."""
+
+    size_m: float = Field(gt=0.0)
+    sigma_rel: float = Field(gt=0.0)
+
+
+def _default_priors() -> dict[str, SizePrior]:
+    return {
+        "drone": SizePrior(size_m=0.35, sigma_rel=0.35),
+        "bird": SizePrior(size_m=0.5, sigma_rel=0.5),
+        "helicopter": SizePrior(size_m=12.0, sigma_rel=0.35),
+        "airplane": SizePrior(size_m=35.0, sigma_rel=0.5),
+    }
+
+
+class GeometryConfig(StrictModel):
+    """How bearings, ranges and geolocations are derived from a track box."""
+
+    size_priors: dict[str, SizePrior] = Field(default_factory=_default_priors)
+    unknown_prior: str = Field("drone", description="prior used for 'unknown' or unlisted labels")
+    unknown_sigma_rel: float = Field(1.0, gt=0.0, description="relative sigma for the unknown prior")
+    size_measure: Literal["max", "mean", "width"] = Field(
+        "max", description="which angular extent of the box is matched to the prior size"
+    )
+    box_sigma_px: float = Field(1.0, ge=0.0, description="1-sigma error of the box extent, px")
+    min_angular_size_rad: float = Field(1e-5, gt=0.0, description="below this no range is given")
+    bearing_sigma_rad: float = Field(0.01, ge=0.0, description="attitude/calibration error for geo sigma")
+    geolocate: bool = True

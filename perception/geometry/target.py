@@ -1,0 +1,139 @@
+"""Bearing, angular size, prior-based range and flat-earth geolocation of a tracked target."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from perception.geometry.config import GeometryConfig
+from perception.geometry.rotations import R_GIMBAL_FROM_CAM, camera_rotation, euler_to_matrix
+from perception.types import (
+    UNKNOWN_LABEL,
+    Attitude,
+    Bearing,
+    CameraIntrinsics,
+    Frame,
+    GeoPoint,
+    RangeEstimate,
+    Track,
+    VehiclePosition,
+)
+
+EARTH_RADIUS_M = 6378137.0  # WGS84 equatorial radius; flat-earth offsets are local anyway
+
+
+def pixel_ray(intr: CameraIntrinsics, u: float, v: float) -> np.ndarray:
+    """Unit ray in the OpenCV camera frame through pixel (u, v) (corner-origin convention)."""
+    r = np.array([(u - intr.cx) / intr.fx, (v - intr.cy) / intr.fy, 1.0])
+    return r / np.linalg.norm(r)
+
+
+def az_el_cam(r: np.ndarray) -> tuple[float, float]:
+    """Azimuth (right +) and elevation (up +) of a camera-frame ray (x right, y down, z forward)."""
+    return math.atan2(r[0], r[2]), math.atan2(-r[1], math.hypot(r[0], r[2]))
+
+
+def az_el_frd(r: np.ndarray) -> tuple[float, float]:
+    """Azimuth (right/east +) and elevation (up +) of a ray in an FRD or NED frame."""
+    return math.atan2(r[1], r[0]), math.atan2(-r[2], math.hypot(r[0], r[1]))
+
+
+def _angle(a: np.ndarray, b: np.ndarray) -> float:
+    return math.atan2(float(np.linalg.norm(np.cross(a, b))), float(np.dot(a, b)))
+
+
+def _usable(att: Attitude | None) -> bool:
+    if att is None or not att.is_finite():
+        return False
+    try:
+        camera_rotation(att)
+    except ValueError:
+        return False
+    return True
+
+
+class TargetGeometry:
+    """Adds bearing, range and geolocation to tracks."""
+
+    def __init__(self, cfg: GeometryConfig | None = None) -> None:
+        self.cfg = cfg or GeometryConfig()
+
+    def annotate(
+        self,
+        track: Track,
+        frame: Frame,
+        attitude: Attitude | None,
+        position: VehiclePosition | None,
+    ) -> Track:
+        """Fill ``track.bearing``, ``track.range`` and ``track.geo`` (in place) and return the track.
+
+        Without a usable attitude the body bearing assumes a camera fixed along the body x axis
+        and the NED bearing and geolocation are left None; without a position there is no geo.
+        """
+        intr = frame.intrinsics
+        if (intr.width, intr.height) != (frame.width, frame.height):
+            intr = intr.scaled_to(frame.width, frame.height)
+        x1, y1, x2, y2 = (float(v) for v in track.box)
+        cu, cv = (x1 + x2) / 2, (y1 + y2) / 2
+        r_cam = pixel_ray(intr, cu, cv)
+        ang_w = _angle(pixel_ray(intr, x1, cv), pixel_ray(intr, x2, cv))
+        ang_h = _angle(pixel_ray(intr, cu, y1), pixel_ray(intr, cu, y2))
+
+        att_ok = _usable(attitude)
+        if att_ok:
+            assert attitude is not None
+            R_ned_from_cam = camera_rotation(attitude)  # noqa: N806
+            R_ned_from_body = euler_to_matrix(attitude.roll, attitude.pitch, attitude.yaw)  # noqa: N806
+            r_body = R_ned_from_body.T @ (R_ned_from_cam @ r_cam)
+            r_ned = R_ned_from_cam @ r_cam
+        else:
+            r_body = R_GIMBAL_FROM_CAM @ r_cam
+            r_ned = None
+        az_c, el_c = az_el_cam(r_cam)
+        az_b, el_b = az_el_frd(r_body)
+        az_n, el_n = az_el_frd(r_ned) if r_ned is not None else (None, None)
+        track.bearing = Bearing(az_c, el_c, az_b, el_b, az_n, el_n, ang_w, ang_h)
+
+        track.range = self.estimate_range(track.label, ang_w, ang_h, intr)
+        track.geo = None
+        if self.cfg.geolocate and r_ned is not None and track.range is not None and position is not None:
+            track.geo = self.geolocate(position, r_ned, track.range)
+        return track
+
+    def estimate_range(
+        self, label: str, ang_w: float, ang_h: float, intr: CameraIntrinsics
+    ) -> RangeEstimate | None:
+        """Range = prior size / angular size, with prior and pixel errors combined in quadrature."""
+        cfg = self.cfg
+        if cfg.size_measure == "max":
+            theta = max(ang_w, ang_h)
+        elif cfg.size_measure == "mean":
+            theta = 0.5 * (ang_w + ang_h)
+        else:
+            theta = ang_w
+        if not math.isfinite(theta) or theta < cfg.min_angular_size_rad:
+            return None
+        if label in cfg.size_priors and label != UNKNOWN_LABEL:
+            prior, sigma_rel, name = cfg.size_priors[label], cfg.size_priors[label].sigma_rel, label
+        else:
+            if cfg.unknown_prior not in cfg.size_priors:
+                return None
+            prior, sigma_rel, name = cfg.size_priors[cfg.unknown_prior], cfg.unknown_sigma_rel, UNKNOWN_LABEL
+        # Exact for a target of the prior size seen face-on: extent subtends theta.
+        rng = prior.size_m / (2.0 * math.tan(theta / 2.0))
+        theta_sigma_rel = (cfg.box_sigma_px / max(intr.fx, 1e-9)) / theta
+        sigma = rng * math.hypot(sigma_rel, theta_sigma_rel)
+        return RangeEstimate(range_m=rng, sigma_m=sigma, prior_class=name)
+
+    def geolocate(self, position: VehiclePosition, r_ned: np.ndarray, rng: RangeEstimate) -> GeoPoint | None:
+        """Flat-earth NED offset of ``rng.range_m`` along ``r_ned`` from the vehicle position."""
+        if not all(math.isfinite(v) for v in (position.lat_deg, position.lon_deg, position.alt_m)):
+            return None
+        n, e, d = (rng.range_m * r_ned).tolist()
+        lat0 = math.radians(position.lat_deg)
+        lat = position.lat_deg + math.degrees(n / EARTH_RADIUS_M)
+        lon = position.lon_deg + math.degrees(e / (EARTH_RADIUS_M * max(math.cos(lat0), 1e-6)))
+        horiz = math.hypot(r_ned[0], r_ned[1])
+        sigma = math.hypot(rng.sigma_m * horiz, rng.range_m * self.cfg.bearing_sigma_rad)
+        return GeoPoint(lat_deg=lat, lon_deg=lon, alt_m=position.alt_m - d, sigma_m=sigma)
