@@ -76,6 +76,8 @@ def run_loop(
     finally:
         stats.wall_s = time.perf_counter() - t_start
         stats.stopped_by = stop.reason
+        # a live source also counts frames it dropped after the last one it delivered
+        stats.source_dropped = max(stats.source_dropped, int(getattr(source, "dropped", 0)))
         if bar is not None:
             bar.close()
         source.close()

@@ -1,0 +1,80 @@
+"""AppConfig loading: defaults, deep merge of --config, errors naming the key, repo-relative paths."""
+
+from __future__ import annotations
+
+import os
+
+import pytest
+
+from app.commands.run import cli_overrides
+from app.config import REPO_ROOT, AppConfig, load_app_config, resolve_repo_path
+from app.errors import ConfigError
+from app.runtime.build import build_sinks
+
+
+def test_defaults_file_matches_model_defaults():
+    # configs/default.yaml must validate, and its stage sections must not drift from the code defaults
+    cfg = load_app_config()
+    assert cfg == AppConfig()
+    assert cfg.source.spec.startswith("sim:")
+
+
+def test_user_file_is_deep_merged(tmp_path):
+    p = tmp_path / "c.yaml"
+    p.write_text("source:\n  modality: ir\noutputs:\n  video: false\n")
+    cfg = load_app_config(p)
+    assert cfg.source.modality == "ir"
+    assert cfg.source.spec == "sim:M2"  # untouched sibling keys survive the merge
+    assert cfg.outputs.video is False and cfg.outputs.jsonl is True
+
+
+@pytest.mark.parametrize(
+    ("text", "key"),
+    [
+        ("source:\n  modalty: ir\n", "source.modalty"),
+        ("outputs:\n  async_queue: 0\n", "outputs.async_queue"),
+        ("tracker:\n  no_such_key: 1\n", "tracker.no_such_key"),
+        ("runtimee: {}\n", "runtimee"),
+    ],
+)
+def test_config_error_names_file_and_key(tmp_path, text, key):
+    p = tmp_path / "bad.yaml"
+    p.write_text(text)
+    with pytest.raises(ConfigError) as ei:
+        load_app_config(p)
+    msg = str(ei.value)
+    assert str(p) in msg and f"{key}:" in msg
+
+
+def test_cli_error_is_one_line(tmp_path, capsys):
+    from app.cli import main
+
+    p = tmp_path / "bad.yaml"
+    p.write_text("source:\n  modality: uv\n")
+    assert main(["run", "--config", str(p), "--out", str(tmp_path / "o")]) == 1
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "source.modality" in err and str(p) in err
+
+
+def test_cli_flags_override_the_file(tmp_path):
+    from app.cli import build_parser
+
+    p = tmp_path / "c.yaml"
+    p.write_text("source:\n  spec: clip.mp4\n  modality: rgb\n")
+    args = build_parser().parse_args(["run", "--modality", "ir", "--no-video", "--max-frames", "5", "--zenoh"])
+    cfg = load_app_config(p, cli_overrides(args))
+    assert (cfg.source.spec, cfg.source.modality) == ("clip.mp4", "ir")
+    assert cfg.outputs.video is False and cfg.runtime.max_frames == 5 and cfg.zenoh.enabled is True
+    assert [s.name for s in build_sinks(cfg, tmp_path, live=False)] == ["files", "zenoh"]
+
+
+def test_repo_relative_paths_resolve_from_any_cwd(tmp_path):
+    here = os.getcwd()
+    try:
+        os.chdir(tmp_path)
+        assert resolve_repo_path("configs/default.yaml") == REPO_ROOT / "configs" / "default.yaml"
+        assert resolve_repo_path("configs/default.yaml").is_file()
+        assert resolve_repo_path(tmp_path / "x.onnx") == tmp_path / "x.onnx"
+        assert load_app_config().source.spec == "sim:M2"  # defaults found from elsewhere too
+    finally:
+        os.chdir(here)
