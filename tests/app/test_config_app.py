@@ -61,7 +61,9 @@ def test_cli_flags_override_the_file(tmp_path):
 
     p = tmp_path / "c.yaml"
     p.write_text("source:\n  spec: clip.mp4\n  modality: rgb\n")
-    args = build_parser().parse_args(["run", "--modality", "ir", "--no-video", "--max-frames", "5", "--zenoh"])
+    args = build_parser().parse_args(
+        ["run", "--modality", "ir", "--no-video", "--max-frames", "5", "--zenoh"]
+    )
     cfg = load_app_config(p, cli_overrides(args))
     assert (cfg.source.spec, cfg.source.modality) == ("clip.mp4", "ir")
     assert cfg.outputs.video is False and cfg.runtime.max_frames == 5 and cfg.zenoh.enabled is True

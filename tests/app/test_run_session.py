@@ -131,7 +131,11 @@ def test_video_run_writes_every_output(tmp_path):
     assert summary["cues_used"] == {"identity": 40}
     assert summary["frames_without_attitude"] == 40
     # the square is found and keeps one id across the clip
-    ids = {t["id"] for line in (out / "tracks.jsonl").read_text().splitlines() for t in json.loads(line)["tracks"]}
+    ids = {
+        t["id"]
+        for line in (out / "tracks.jsonl").read_text().splitlines()
+        for t in json.loads(line)["tracks"]
+    }
     assert ids == {1}
 
 
@@ -230,8 +234,14 @@ def test_backwards_timestamps_and_bad_attitude_do_not_reach_the_stages(tmp_path)
 
     ts = [0.0, 1 / 30, 2 / 30, 1 / 30, float("nan"), 5 / 30]
     good = Attitude(0.0, 0.01, 0.02, 0.5)
-    atts = [good, Attitude(0.0, float("nan"), 0, 0), Attitude(0.0, 0.0, 3.0, 0.0),
-            Attitude(0.0, 0, 0, 0, rollspeed=1e6), good, good]
+    atts = [
+        good,
+        Attitude(0.0, float("nan"), 0, 0),
+        Attitude(0.0, 0.0, 3.0, 0.0),
+        Attitude(0.0, 0, 0, 0, rollspeed=1e6),
+        good,
+        good,
+    ]
     src = ListSource([square(96, 72, 10 + i) for i in range(6)], ts, atts)
     p = fake_pipeline()
     p.egomotion = Recorder()

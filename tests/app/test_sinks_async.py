@@ -12,7 +12,9 @@ from perception.types import CameraIntrinsics, Frame, FrameResult, Homography
 
 def result(i: int) -> FrameResult:
     K = CameraIntrinsics.from_hfov(8, 8, 0.6)  # noqa: N806
-    return FrameResult(Frame(np.zeros((8, 8, 3), np.uint8), i / 30, i, "rgb", K), [], [], Homography.identity())
+    return FrameResult(
+        Frame(np.zeros((8, 8, 3), np.uint8), i / 30, i, "rgb", K), [], [], Homography.identity()
+    )
 
 
 class SlowSink:

@@ -20,7 +20,9 @@ def write_csv(path, rows):
 
 
 def test_replay_interpolates_at_frame_times(tmp_path):
-    rows = [(k / 50, 0.0, 0.0, 0.01 * k, 0, 0, 0.5, 1, 0, 0, 0, 57.7, 11.9, 100 + k, 1, 0, 0) for k in range(200)]
+    rows = [
+        (k / 50, 0.0, 0.0, 0.01 * k, 0, 0, 0.5, 1, 0, 0, 0, 57.7, 11.9, 100 + k, 1, 0, 0) for k in range(200)
+    ]
     atts, poss, warns = read_telemetry_csv(write_csv(tmp_path / "t.csv", rows))
     assert len(atts) == 200 and len(poss) == 200 and warns == []
     assert atts[0].gimbal_q == (1.0, 0.0, 0.0, 0.0)
@@ -36,15 +38,19 @@ def test_replay_interpolates_at_frame_times(tmp_path):
 
 def test_bad_rows_are_skipped_and_reported(tmp_path):
     p = tmp_path / "t.csv"
-    p.write_text(HEADER + "0,0,0,0,0,0,0,,,,,,,,,,\n0.02,abc,0,0,0,0,0,,,,,,,,,,\n0.04,0,0,0,0,0,0,,,,,,,,,,\n")
+    p.write_text(
+        HEADER + "0,0,0,0,0,0,0,,,,,,,,,,\n0.02,abc,0,0,0,0,0,,,,,,,,,,\n0.04,0,0,0,0,0,0,,,,,,,,,,\n"
+    )
     atts, poss, warns = read_telemetry_csv(p)
     assert len(atts) == 2 and poss == [] and atts[0].gimbal_q is None
     assert len(warns) == 1 and "line 3" in warns[0] and str(p) in warns[0]
 
 
 def test_nan_rows_never_come_out_of_the_buffer(tmp_path):
-    rows = [(k / 50, "nan" if k == 5 else 0.1, 0, 0, 0, 0, 0, "", "", "", "", "", "", "", "", "", "")
-            for k in range(10)]
+    rows = [
+        (k / 50, "nan" if k == 5 else 0.1, 0, 0, 0, 0, 0, "", "", "", "", "", "", "", "", "", "")
+        for k in range(10)
+    ]
     atts, _, _ = read_telemetry_csv(write_csv(tmp_path / "t.csv", rows))
     rep = TelemetryReplay(atts, [], AttitudeBuffer())
     for k in range(10):
@@ -63,8 +69,14 @@ def test_missing_file_and_columns_name_the_file(tmp_path):
 
 @pytest.mark.parametrize(
     ("spec", "kind"),
-    [("sim:M2", "sim"), ("0", "live"), ("rtsp://10.0.0.2/live", "live"),
-     ("v4l2src ! videoconvert ! appsink", "live"), ("clip.mp4", "file"), ("/data/a b.avi", "file")],
+    [
+        ("sim:M2", "sim"),
+        ("0", "live"),
+        ("rtsp://10.0.0.2/live", "live"),
+        ("v4l2src ! videoconvert ! appsink", "live"),
+        ("clip.mp4", "file"),
+        ("/data/a b.avi", "file"),
+    ],
 )
 def test_source_kind(spec, kind):
     assert source_kind(spec) == kind
