@@ -1,0 +1,189 @@
+import math
+
+import cv2
+import numpy as np
+import pytest
+
+from app.config_loading import validate
+from app.errors import ConfigError
+from perception.egomotion import EgoMotionConfig, EgoMotionEstimator
+from perception.egomotion.estimator import corner_disagreement
+from perception.egomotion.synthetic import textured_background, translation, view
+from perception.geometry.rotations import camera_rotation, rotation_homography
+from perception.types import Attitude, CameraIntrinsics, Frame
+
+W = H = 360
+INTR = CameraIntrinsics.from_hfov(W, H, 0.6)
+CENTRE = translation(-W / 2, -H / 2)  # canvas (720 x 720) -> view origin
+
+
+@pytest.fixture(scope="module")
+def canvas():
+    return textured_background(np.random.default_rng(1), 2 * W, 2 * H)
+
+
+def _frame(grey, t, seq=0, intr=INTR):
+    return Frame(cv2.cvtColor(grey, cv2.COLOR_GRAY2BGR), t, seq, "rgb", intr)
+
+
+def _rot(deg):
+    a = math.radians(deg)
+    r = np.array([[math.cos(a), -math.sin(a), 0.0], [math.sin(a), math.cos(a), 0.0], [0.0, 0.0, 1.0]])
+    return translation(W / 2, H / 2) @ r @ translation(-W / 2, -H / 2)
+
+
+def _att(t, yaw=0.0, pitch=0.0, roll=0.0):
+    return Attitude(timestamp=t, roll=roll, pitch=pitch, yaw=yaw)
+
+
+def test_no_telemetry_flow_recovers_known_homography(canvas):
+    h_true = _rot(1.2) @ translation(6.3, -3.7)
+    h_true[2, 0] = 2e-5
+    est = EgoMotionEstimator(EgoMotionConfig())
+    first = est.update(_frame(view(canvas, CENTRE, W, H), 0.0), None)
+    assert first.source == "identity"
+    h = est.update(_frame(view(canvas, h_true @ CENTRE, W, H), 1 / 30, 1), None)
+    assert h.source == "flow"
+    assert h.inlier_ratio > 0.8
+    assert corner_disagreement(h.matrix, h_true, W, H) < 1.0
+
+
+def test_nan_attitude_does_not_crash_and_falls_back_to_flow(canvas):
+    h_true = translation(-4.0, 2.5)
+    est = EgoMotionEstimator()
+    est.update(_frame(view(canvas, CENTRE, W, H), 0.0), _att(0.0))
+    bad = Attitude(timestamp=1 / 30, roll=math.nan, pitch=0.0, yaw=0.0)
+    h = est.update(_frame(view(canvas, h_true @ CENTRE, W, H), 1 / 30, 1), bad)
+    assert h.source == "flow"
+    assert corner_disagreement(h.matrix, h_true, W, H) < 1.0
+    assert "non-finite" in est.last_imu_reason
+    # A broken gimbal quaternion is caught too.
+    bad_q = Attitude(timestamp=2 / 30, roll=0.0, pitch=0.0, yaw=0.0, gimbal_q=(0.0, 0.0, 0.0, 0.0))
+    h2 = est.update(_frame(view(canvas, h_true @ h_true @ CENTRE, W, H), 2 / 30, 2), bad_q)
+    assert h2.source == "flow"
+
+
+def _rotating_views(canvas, atts):
+    K = INTR.K  # noqa: N806
+    R0 = camera_rotation(atts[0])  # noqa: N806
+    return [view(canvas, rotation_homography(K, R0, camera_rotation(a)) @ CENTRE, W, H) for a in atts]
+
+
+def test_imu_and_flow_agree_on_a_camera_rotation(canvas):
+    atts = [_att(0.0), _att(1 / 30, yaw=math.radians(0.7), pitch=math.radians(0.3))]
+    imgs = _rotating_views(canvas, atts)
+    h_true = rotation_homography(INTR.K, camera_rotation(atts[0]), camera_rotation(atts[1]))
+    est = EgoMotionEstimator()
+    est.update(_frame(imgs[0], 0.0), atts[0])
+    h = est.update(_frame(imgs[1], 1 / 30, 1), atts[1])
+    assert h.source == "imu+flow"
+    assert corner_disagreement(h.matrix, h_true, W, H) < 1.0
+    assert est.last_disagreement_px < 1.0
+
+
+def test_flow_fixes_a_biased_imu_within_the_gate(canvas):
+    # The scene moves by the IMU rotation plus a 3 px translation the IMU cannot see.
+    atts = [_att(0.0), _att(1 / 30, yaw=math.radians(0.5))]
+    h_imu = rotation_homography(INTR.K, camera_rotation(atts[0]), camera_rotation(atts[1]))
+    h_true = translation(3.0, 0.0) @ h_imu
+    est = EgoMotionEstimator()
+    est.update(_frame(view(canvas, CENTRE, W, H), 0.0), atts[0])
+    h = est.update(_frame(view(canvas, h_true @ CENTRE, W, H), 1 / 30, 1), atts[1])
+    assert h.source == "imu+flow"
+    assert corner_disagreement(h.matrix, h_true, W, H) < 1.0
+    assert corner_disagreement(h_imu, h_true, W, H) > 2.5
+
+
+def test_big_moving_target_covering_the_view_gates_to_imu(canvas):
+    atts = [_att(0.0), _att(1 / 30, yaw=math.radians(0.6))]
+    imgs = _rotating_views(canvas, atts)
+    h_imu = rotation_homography(INTR.K, camera_rotation(atts[0]), camera_rotation(atts[1]))
+    target = textured_background(np.random.default_rng(7), 300, 300, blur=1.5)
+    prev, cur = imgs[0].copy(), imgs[1].copy()
+    prev[30:330, 30:330] = target  # covers ~70 % of the view ...
+    cur[30:330, 42:342] = target  # ... and moves 12 px right, against the pan
+    est = EgoMotionEstimator()
+    est.update(_frame(prev, 0.0), atts[0])
+    h = est.update(_frame(cur, 1 / 30, 1), atts[1])
+    assert est.last_disagreement_px > EgoMotionConfig().gate_px
+    assert h.source == "imu"
+    np.testing.assert_allclose(h.matrix, h_imu, atol=1e-9)
+    # Flow alone would have followed the target.
+    est_flow = EgoMotionEstimator(EgoMotionConfig(mode="flow"))
+    est_flow.update(_frame(prev, 0.0), None)
+    hf = est_flow.update(_frame(cur, 1 / 30, 1), None)
+    assert hf.source == "flow"
+    c = hf.matrix @ np.array([W / 2, H / 2, 1.0])
+    np.testing.assert_allclose(c[:2] / c[2], [W / 2 + 12.0, H / 2], atol=1.0)
+
+
+def test_excluding_the_target_lets_flow_see_the_background(canvas):
+    h_true = translation(-5.0, 0.0)
+    prev = view(canvas, CENTRE, W, H)
+    cur = view(canvas, h_true @ CENTRE, W, H)
+    target = textured_background(np.random.default_rng(3), 120, 120, blur=1.5)
+    prev[100:220, 100:220] = target
+    cur[100:220, 115:235] = target
+    est = EgoMotionEstimator(EgoMotionConfig(mode="flow"))
+    est.update(_frame(prev, 0.0), None)
+    h = est.update(_frame(cur, 1 / 30, 1), None, exclude_boxes=[np.array([115.0, 100.0, 235.0, 220.0])])
+    assert h.source == "flow" and h.inlier_ratio > 0.9
+    assert corner_disagreement(h.matrix, h_true, W, H) < 1.0
+
+
+def test_textureless_sky_uses_imu_and_nothing_gives_identity():
+    sky = np.full((H, W), 170, np.uint8)
+    atts = [_att(0.0), _att(1 / 30, yaw=math.radians(0.5))]
+    h_imu = rotation_homography(INTR.K, camera_rotation(atts[0]), camera_rotation(atts[1]))
+    est = EgoMotionEstimator()
+    est.update(_frame(sky, 0.0), atts[0])
+    h = est.update(_frame(sky, 1 / 30, 1), atts[1])
+    assert h.source == "imu"
+    np.testing.assert_allclose(h.matrix, h_imu)
+    h2 = est.update(_frame(sky, 2 / 30, 2), None)
+    assert h2.source == "identity"
+    np.testing.assert_allclose(h2.matrix, np.eye(3))
+
+
+def test_backwards_and_absurd_attitude_fall_back_to_flow(canvas):
+    h_true = translation(2.0, 1.0)
+    est = EgoMotionEstimator()
+    est.update(_frame(view(canvas, CENTRE, W, H), 1.0), _att(1.0))
+    h = est.update(_frame(view(canvas, h_true @ CENTRE, W, H), 1.02, 1), _att(0.5, yaw=0.01))
+    assert h.source == "flow" and "backwards" in est.last_imu_reason
+    est.reset()
+    est.update(_frame(view(canvas, CENTRE, W, H), 2.0), _att(2.0))
+    h = est.update(_frame(view(canvas, h_true @ CENTRE, W, H), 2.033, 1), _att(2.033, yaw=math.radians(90)))
+    assert h.source == "flow" and "absurd" in est.last_imu_reason
+    assert corner_disagreement(h.matrix, h_true, W, H) < 1.0
+
+
+def test_frame_size_change_resets_instead_of_crashing(canvas):
+    est = EgoMotionEstimator()
+    est.update(_frame(view(canvas, CENTRE, W, H), 0.0), _att(0.0))
+    small = cv2.resize(view(canvas, CENTRE, W, H), (240, 180))
+    intr_small = CameraIntrinsics.from_hfov(240, 180, 0.6)
+    h = est.update(_frame(small, 1 / 30, 1, intr_small), _att(1 / 30))
+    assert h.source == "identity"
+    small2 = cv2.resize(view(canvas, translation(-4.0, 0.0) @ CENTRE, W, H), (240, 180))
+    h2 = est.update(_frame(small2, 2 / 30, 2, intr_small), _att(2 / 30))
+    assert h2.source == "imu+flow"
+    assert corner_disagreement(h2.matrix, translation(-4.0 * 240 / W, 0.0), 240, 180) < 1.0
+
+
+def test_modes_select_the_cue(canvas):
+    atts = [_att(0.0), _att(1 / 30, yaw=math.radians(0.5))]
+    imgs = _rotating_views(canvas, atts)
+    sources = {}
+    for mode in ("none", "imu", "flow", "imu+flow"):
+        est = EgoMotionEstimator(EgoMotionConfig(mode=mode))
+        est.update(_frame(imgs[0], 0.0), atts[0])
+        sources[mode] = est.update(_frame(imgs[1], 1 / 30, 1), atts[1]).source
+    assert sources == {"none": "identity", "imu": "imu", "flow": "flow", "imu+flow": "imu+flow"}
+
+
+def test_config_rejects_unknown_keys_and_bad_modes():
+    with pytest.raises(ConfigError, match="mode"):
+        validate({"mode": "gyro"}, EgoMotionConfig, "cfg.yaml")
+    with pytest.raises(ConfigError, match="grid_stepp"):
+        validate({"grid_stepp": 4}, EgoMotionConfig, "cfg.yaml")

@@ -1,0 +1,132 @@
+import numpy as np
+import pytest
+
+from app.config_loading import validate
+from app.errors import ConfigError
+from perception.egomotion import EgoMotionConfig, EgoMotionEstimator
+from perception.tracking import ByteTracker, TrackerConfig
+from perception.tracking.synthetic import count_id_switches, pan_scenario
+from perception.types import Detection, Frame, Homography, TrackState
+
+
+def _det(cx, cy, size=8.0, score=0.9):
+    return Detection(np.array([cx - size / 2, cy - size / 2, cx + size / 2, cy + size / 2]), score)
+
+
+def _run_pan(use_h: bool):
+    intr, frames = pan_scenario(fps=15.0, duration_s=4.0, yaw_rate_deg_s=20.0)
+    est = EgoMotionEstimator(EgoMotionConfig(mode="imu"))
+    tracker = ByteTracker()
+    blank = np.zeros((intr.height, intr.width, 3), np.uint8)
+    outs = []
+    for k, f in enumerate(frames):
+        h = est.update(Frame(blank, f.timestamp, k, "rgb", intr), f.attitude)
+        if k > 0:
+            assert h.source == "imu"
+            np.testing.assert_allclose(h.matrix, f.homography.matrix, atol=1e-9)
+        outs.append(tracker.update(f.detections, h if use_h else None, f.timestamp))
+    return frames, outs
+
+
+def test_id_survives_a_20_deg_per_s_pan_only_with_the_homography():
+    frames, outs = _run_pan(use_h=True)
+    stats = count_id_switches(frames, outs)
+    ids = {t.track_id for o in outs for t in o}
+    assert ids == {1}
+    assert stats.id_switches == 0
+    # Tracked in every frame after confirmation (min_hits = 3).
+    assert stats.matched >= len(frames) - 2
+
+    frames, outs = _run_pan(use_h=False)
+    stats_no_h = count_id_switches(frames, outs)
+    ids_no_h = {t.track_id for o in outs for t in o}
+    # Without compensation the pan reversals (27 px/frame velocity jumps) break the track.
+    assert len(ids_no_h) > 1 or stats_no_h.matched < 0.5 * len(frames)
+
+
+def test_ten_frame_occlusion_keeps_the_id():
+    tracker = ByteTracker()
+    ident = Homography.identity()
+    seen = []
+    for k in range(40):
+        t = k / 15
+        dets = [] if 15 <= k < 25 else [_det(50 + 45 * t, 100 + 15 * t)]
+        out = tracker.update(dets, ident, t)
+        if 15 <= k < 25:
+            assert out == []  # lost tracks are not output by default
+            assert tracker.num_tracks == 1
+        seen += [o.track_id for o in out]
+    assert set(seen) == {1}
+    assert len(seen) == 40 - 10 - 2  # two tentative frames, ten occluded
+
+
+def test_tentative_tracks_need_min_hits_and_are_output_on_request():
+    cfg = TrackerConfig(min_hits=3, output_tentative=True)
+    tracker = ByteTracker(cfg)
+    states = [tracker.update([_det(100.0, 100.0)], None, k / 30)[0].state for k in range(4)]
+    assert states == [TrackState.TENTATIVE, TrackState.TENTATIVE, TrackState.CONFIRMED, TrackState.CONFIRMED]
+    # Default: tentative ones are hidden.
+    tracker = ByteTracker(TrackerConfig(min_hits=3))
+    assert [len(tracker.update([_det(100.0, 100.0)], None, k / 30)) for k in range(4)] == [0, 0, 1, 1]
+
+
+def test_low_score_detections_keep_tracks_but_never_start_them():
+    tracker = ByteTracker(TrackerConfig(min_hits=1))
+    assert tracker.update([_det(200.0, 200.0, score=0.3)], None, 0.0) == []
+    assert tracker.num_tracks == 0
+    out = tracker.update([_det(100.0, 100.0)], None, 0.1)
+    assert [o.track_id for o in out] == [1]  # the low det consumed no id
+    tid = out[0].track_id
+    for k in range(2, 6):
+        out = tracker.update([_det(100.0 + k, 100.0, score=0.3)], None, k / 10)
+        assert [o.track_id for o in out] == [tid]
+        assert out[0].score == pytest.approx(0.3)
+
+
+def test_lost_tracks_are_removed_after_max_lost_frames():
+    tracker = ByteTracker(TrackerConfig(min_hits=1, max_lost_frames=5, output_lost=True))
+    tracker.update([_det(100.0, 100.0)], None, 0.0)
+    states = [tracker.update([], None, k / 30) for k in range(1, 8)]
+    assert [len(s) for s in states] == [1, 1, 1, 1, 1, 0, 0]
+    assert states[0][0].state == TrackState.LOST and states[0][0].time_since_update == 1
+    assert tracker.num_tracks == 0
+
+
+def test_velocity_is_in_pixels_per_second_and_labels_carry_over():
+    tracker = ByteTracker(TrackerConfig(min_hits=1))
+    out = []
+    for k in range(30):
+        out = tracker.update([_det(50.0 + 60.0 * k / 15, 80.0 - 30.0 * k / 15)], None, k / 15)
+        if k == 10:
+            out[0].label, out[0].label_confidence = "drone", 0.8
+    vx, vy = out[0].velocity
+    assert vx == pytest.approx(60.0, abs=3.0) and vy == pytest.approx(-30.0, abs=3.0)
+    assert out[0].label == "drone" and out[0].label_confidence == 0.8
+    assert out[0].age == 29 and out[0].hits == 30
+
+
+def test_homography_moves_predictions_of_all_tracks():
+    tracker = ByteTracker(TrackerConfig(min_hits=1))
+    dets = [_det(60.0 + 40 * i, 100.0, size=6.0) for i in range(5)]
+    tracker.update(dets, None, 0.0)
+    shift = np.array([[1.0, 0.0, 30.0], [0.0, 1.0, -20.0], [0.0, 0.0, 1.0]])
+    moved = [_det(60.0 + 40 * i + 30.0, 80.0, size=6.0) for i in range(5)]
+    out = tracker.update(moved, Homography(shift, "imu"), 1 / 30)
+    assert sorted(o.track_id for o in out) == [1, 2, 3, 4, 5]
+    for o in out:
+        assert o.center[0] == pytest.approx(60.0 + 40 * (o.track_id - 1) + 30.0, abs=0.5)
+
+
+def test_empty_and_invalid_detections_are_harmless():
+    tracker = ByteTracker()
+    assert tracker.update([], None, 0.0) == []
+    bad = [Detection(np.array([np.nan, 0, 1, 1]), 0.9), Detection(np.array([5.0, 5.0, 5.0, 9.0]), 0.9)]
+    assert tracker.update(bad, Homography.identity(), 0.1) == []
+    assert tracker.num_tracks == 0
+
+
+def test_config_errors_name_the_key():
+    with pytest.raises(ConfigError, match="cost"):
+        validate({"cost": "giou"}, TrackerConfig, "t.yaml")
+    with pytest.raises(ConfigError, match="min_hits"):
+        validate({"min_hits": 0}, TrackerConfig, "t.yaml")
