@@ -66,9 +66,17 @@ def run_loop(
             result = pipeline.process(frame, att, pos)
             stats.source_dropped += item.dropped_before
             result.dropped_frames = item.dropped_before
+            t_sinks = time.perf_counter()
             for s in sinks:
                 s.write(result)
-            stats.add(result.timings_ms, result.homography.source)
+            sinks_ms = (time.perf_counter() - t_sinks) * 1e3
+            # per-frame latency the run sees: the stages plus handing the result to every sink
+            timings = {
+                **result.timings_ms,
+                "sinks": sinks_ms,
+                "frame": result.timings_ms.get("total", 0.0) + sinks_ms,
+            }
+            stats.add(timings, result.homography.source)
             if bar is not None:
                 bar.update(1)
             if max_frames is not None and stats.frames >= max_frames:

@@ -30,8 +30,8 @@ class SimSource:
             self._sc = get_scenario(
                 scenario, seed=seed, width=width, height=height, hfov=hfov, duration_s=duration_s
             )
-        except KeyError as exc:
-            raise InputError(f"sim:{scenario}: unknown scenario ({exc})") from None
+        except ValueError as exc:
+            raise InputError(f"sim:{scenario}: {exc}") from None
         self._image_key = "rgb" if modality == "rgb" else ir_image
         self._modality: Modality = modality
         self.warnings: list[str] = []

@@ -1,0 +1,57 @@
+"""``eyeinsky bench stages|targets|accuracy|ablation|sinks|all``: printed tables, also markdown/JSON files."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from app.config import load_app_config
+
+WHAT = ("stages", "targets", "accuracy", "ablation", "sinks")
+
+
+def _run(args: argparse.Namespace) -> int:
+    from bench.common import DEFAULT_OUT, machine, write_result
+
+    cfg = load_app_config(args.config, {"runtime": {"progress": False}})
+    out = Path(args.out) if args.out else DEFAULT_OUT
+    scenarios = [s.strip() for s in args.scenarios.split(",")] if args.scenarios else None
+    todo = WHAT if args.what == "all" else (args.what,)
+    print(f"machine: {machine()}")
+    for what in todo:
+        if what == "stages":
+            from bench import stages
+
+            data, md = stages.run(cfg, frames=args.frames)
+        elif what == "targets":
+            from bench import targets
+
+            data, md = targets.run(cfg, frames=args.frames)
+        elif what == "accuracy":
+            from bench import accuracy
+
+            data, md = accuracy.run(cfg, out, scenarios=scenarios, duration_s=args.duration)
+        elif what == "ablation":
+            from bench import ablation
+
+            data, md = ablation.run(cfg, scenarios=scenarios, duration_s=args.duration)
+        else:
+            from bench import sinks
+
+            data, md = sinks.run(frames=args.frames)
+        paths = write_result(out, what, data, md)
+        print(md if what not in ("accuracy",) else md.split("\n\n## Sim suite, ")[0])
+        print(f"-> {paths['markdown']}, {paths['json']}\n")
+    return 0
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add the ``bench`` subcommand."""
+    p = sub.add_parser("bench", help="latency, scaling, accuracy, ego-motion ablation and sink benchmarks")
+    p.add_argument("what", choices=(*WHAT, "all"), help="which benchmark (all: every one)")
+    p.add_argument("--config", help="app config YAML merged over configs/default.yaml")
+    p.add_argument("--out", help="directory for the markdown/JSON results (default runs/bench)")
+    p.add_argument("--frames", type=int, default=150, help="timed frames per case (stages, targets, sinks)")
+    p.add_argument("--duration", type=float, help="seconds per scenario (accuracy, ablation; default: full)")
+    p.add_argument("--scenarios", help="comma-separated scenario names (accuracy, ablation)")
+    p.set_defaults(func=_run)

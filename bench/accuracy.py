@@ -1,0 +1,135 @@
+"""Accuracy on the simulated suite (RGB, thermal, pseudo-IR) with the thesis's table layout (4.5-4.8).
+
+Each scenario runs through the shipped pipeline; ``perception.evaluation`` scores detection
+(recall/precision/F1 with the thesis's 3 px centre rule, AP50) and tracking (HOTA, DetA, AssA,
+Frag, IDSW, IDs). A full report per modality (markdown, JSON, plots) goes to
+``<out>/accuracy/<modality>/``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from app.config import AppConfig
+from app.runtime.build import build_pipeline
+from app.sources.sim_source import SimSource
+from bench.common import SimRun, md_table, run_sequence
+
+# name -> (pipeline modality, simulator image)
+MODALITIES = {"rgb": ("rgb", "rgb"), "thermal": ("ir", "thermal"), "pseudo_ir": ("ir", "pseudo_ir")}
+BARS = {"rgb": 60.0, "thermal": 50.0}  # HOTA the integrator checks
+
+
+def default_scenarios() -> list[str]:
+    from sim_fixtures.scenario import SUITE_DEFAULT
+
+    return list(SUITE_DEFAULT)
+
+
+def run_suite(
+    cfg: AppConfig, scenarios: list[str], modality: str, duration_s: float | None, seed: int = 0
+) -> list[SimRun]:
+    """One :class:`SimRun` per scenario for one of :data:`MODALITIES`."""
+    pipe_mod, image = MODALITIES[modality]
+    runs = []
+    for name in scenarios:
+        src = SimSource(
+            name,
+            pipe_mod,
+            seed=seed,
+            width=cfg.source.sim_width,
+            height=cfg.source.sim_height,
+            hfov=cfg.source.hfov_rad,
+            duration_s=duration_s,
+            ir_image=image,
+        )
+        meta = {"description": src.info.extra.get("description", ""), "modality": modality}
+        cam = src.scenario.meta().get("camera")
+        if cam is not None:
+            meta["camera"] = cam
+        runs.append(run_sequence(cfg, src, build_pipeline(cfg, pipe_mod), name, meta))
+    return runs
+
+
+def evaluate_runs(runs: list[SimRun]):
+    """``EvalReport`` of a list of runs (detection and tracking)."""
+    from perception.evaluation import evaluate_sequences
+
+    return evaluate_sequences(
+        {r.name: r.gt for r in runs},
+        {r.name: r.pred for r in runs},
+        tasks=("detection", "tracking"),
+        detections={r.name: r.detections for r in runs},
+    )
+
+
+def headline(report) -> dict[str, Any]:
+    """Overall numbers of a report (scores in percent for tracking, fractions for detection)."""
+    d, t = report.detection.overall, report.tracking.overall
+    return {
+        "Recall": d.centre.recall,
+        "Precision": d.centre.precision,
+        "F1": d.centre.f1,
+        "AP50": d.ap50,
+        "HOTA": 100 * t.hota,
+        "DetA": 100 * t.deta,
+        "AssA": 100 * t.assa,
+        "Frag": t.frag,
+        "IDSW": t.idsw,
+        "IDs": t.ids,
+    }
+
+
+def run(
+    cfg: AppConfig,
+    out_dir: Path,
+    scenarios: list[str] | None = None,
+    duration_s: float | None = None,
+    modalities: tuple[str, ...] = tuple(MODALITIES),
+) -> tuple[dict[str, Any], str]:
+    """Every modality over ``scenarios``; full reports under ``out_dir/accuracy``."""
+    from perception.evaluation import render_markdown, write_report
+
+    scenarios = scenarios or default_scenarios()
+    results: dict[str, Any] = {}
+    md = []
+    for m in modalities:
+        report = evaluate_runs(run_suite(cfg, scenarios, m, duration_s))
+        title = f"Sim suite, {m}"
+        write_report(report, out_dir / "accuracy" / m, title=title)
+        results[m] = {
+            "overall": headline(report),
+            "per_sequence": {n: report.tracking.per_sequence[n].hota * 100 for n in report.sequences},
+        }
+        md.append(render_markdown(report, title).replace("# " + title, "## " + title, 1))
+    rows = []
+    for m, r in results.items():
+        o = r["overall"]
+        bar = BARS.get(m)
+        verdict = "" if bar is None else ("PASS" if o["HOTA"] >= bar else "FAIL") + f" (HOTA >= {bar:g})"
+        rows.append(
+            [
+                m,
+                o["Recall"],
+                o["Precision"],
+                o["F1"],
+                o["AP50"],
+                o["HOTA"],
+                o["DetA"],
+                o["AssA"],
+                o["IDSW"],
+                o["IDs"],
+                verdict,
+            ]
+        )
+    head = ["modality", "Recall", "Precision", "F1", "AP50", "HOTA", "DetA", "AssA", "IDSW", "IDs", "bar"]
+    summary = (
+        f"## Sim suite accuracy ({len(scenarios)} scenarios, "
+        f"{'full length' if duration_s is None else f'{duration_s:g} s each'})\n\n" + md_table(head, rows)
+    )
+    return {
+        "scenarios": scenarios,
+        "duration_s": duration_s,
+        "results": results,
+    }, summary + "\n\n" + "\n".join(md)

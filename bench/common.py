@@ -1,0 +1,136 @@
+"""Shared pieces of the benchmarks: tables, result files, machine description, sim runs in memory."""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from app.config import AppConfig
+from app.runtime.loop import run_loop
+from app.runtime.pipeline import Pipeline
+from app.sinks.files_sink import reportable
+from app.sources.base import FrameSource, SourceItem
+from perception.types import CLASS_NAMES, FrameResult, GTObject
+
+DEFAULT_OUT = Path("runs") / "bench"
+
+
+def machine() -> str:
+    """One line naming the CPU the numbers were measured on."""
+    name = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                name = line.split(":", 1)[1].strip()
+                break
+        flags = Path("/proc/cpuinfo").read_text()
+        simd = "AVX-512" if "avx512f" in flags else ("AVX2" if "avx2" in flags else "")
+    except OSError:
+        simd = ""
+    return f"{os.cpu_count()}-core {simd + ' ' if simd else ''}CPU ({name})"
+
+
+def md_table(headers: list[str], rows: list[list[Any]]) -> str:
+    """A GitHub markdown table; floats get 2 decimals."""
+
+    def cell(v: Any) -> str:
+        if isinstance(v, float):
+            return f"{v:.2f}"
+        return "-" if v is None else str(v)
+
+    out = ["| " + " | ".join(headers) + " |", "|" + "|".join("---" for _ in headers) + "|"]
+    out += ["| " + " | ".join(cell(v) for v in r) + " |" for r in rows]
+    return "\n".join(out)
+
+
+def write_result(out_dir: Path, name: str, data: dict[str, Any], markdown: str) -> dict[str, Path]:
+    """``<out>/<name>.json`` and ``<out>/<name>.md``; returns both paths."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    js, md = out_dir / f"{name}.json", out_dir / f"{name}.md"
+    js.write_text(json.dumps({"machine": machine(), **data}, indent=2, default=float))
+    md.write_text(f"{markdown}\n\nMachine: {machine()}\n")
+    return {"json": js, "markdown": md}
+
+
+class CollectSink:
+    """Keeps every frame's reportable tracks and raw detections in memory as evaluation boxes."""
+
+    name = "collect"
+
+    def __init__(self) -> None:
+        from perception.evaluation import EvalBox
+
+        self._box = EvalBox
+        self.tracks: list = []
+        self.detections: list = []
+        self.frames = 0
+
+    def open(self, ctx) -> None:
+        pass
+
+    def write(self, r: FrameResult) -> None:
+        f = r.frame.seq
+        self.frames = max(self.frames, f + 1)
+        for t in r.tracks:
+            if reportable(t):
+                self.tracks.append(
+                    self._box(
+                        frame=f,
+                        track_id=t.track_id,
+                        box=tuple(float(v) for v in t.box),
+                        score=float(t.score),
+                        label=t.label,
+                    )
+                )
+        for k, d in enumerate(r.detections):
+            label = (
+                CLASS_NAMES[d.class_id]
+                if d.class_id is not None and 0 <= d.class_id < len(CLASS_NAMES)
+                else None
+            )
+            self.detections.append(
+                self._box(
+                    frame=f, track_id=k, box=tuple(float(v) for v in d.box), score=float(d.score), label=label
+                )
+            )
+
+    def close(self) -> None:
+        pass
+
+
+@dataclass
+class SimRun:
+    """One pipeline pass over a simulated sequence, ready for :func:`evaluate_sequences`."""
+
+    name: str
+    gt: Any
+    pred: Any
+    detections: Any
+    summary: dict[str, Any] = field(default_factory=dict)
+
+
+def run_sequence(
+    cfg: AppConfig, source: FrameSource, pipeline: Pipeline, name: str, meta: dict[str, Any] | None = None
+) -> SimRun:
+    """Run ``pipeline`` over ``source`` (which carries GT) and collect GT, tracks and detections."""
+    from perception.evaluation import Sequence, sequence_from_gt_objects
+
+    gt: list[GTObject] = []
+
+    def on_item(item: SourceItem) -> None:
+        gt.extend(item.gt or [])
+
+    sink = CollectSink()
+    stats = run_loop(source, pipeline, [sink], on_item=on_item, max_frames=cfg.runtime.max_frames)
+    n = stats.frames
+    return SimRun(
+        name=name,
+        gt=sequence_from_gt_objects(name, gt, num_frames=n, meta=meta),
+        pred=Sequence(name, sink.tracks, num_frames=n),
+        detections=Sequence(name, sink.detections, num_frames=n),
+        summary=stats.summary(),
+    )

@@ -1,0 +1,105 @@
+"""Per-stage latency and end-to-end rate of the real pipeline at several frame sizes.
+
+Frames are rendered before timing (the simulator is not part of the pipeline). Each size runs
+the full loop with the file and video sinks of an offline run into a temporary directory, so
+``frame`` latency (stages + handing the result to the sinks) and the wall-clock rate are what
+``eyeinsky run`` gets.
+"""
+
+from __future__ import annotations
+
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+from app.config import AppConfig
+from app.runtime.build import build_pipeline, build_sinks
+from app.runtime.loop import run_loop
+from app.runtime.stats import latency_stats
+from app.sinks.base import RunContext
+from app.sources.memory import prerender_sim
+from bench.common import md_table
+
+SIZES = ((360, 360), (640, 512), (1280, 720))
+STAGE_KEYS = ("egomotion", "detect", "track", "classify", "geometry", "total", "sinks", "frame")
+
+
+def bench_size(
+    cfg: AppConfig, width: int, height: int, frames: int, scenario: str, modality: str, warmup: int = 10
+) -> dict[str, Any]:
+    """Time ``frames`` frames of ``scenario`` at ``width`` x ``height`` (first ``warmup`` excluded)."""
+    src = prerender_sim(scenario, modality, width=width, height=height, frames=frames + warmup)
+    pipeline = build_pipeline(cfg, src.info.modality)
+    with tempfile.TemporaryDirectory(prefix="eyeinsky-bench-") as tmp:
+        sinks = build_sinks(cfg, Path(tmp), live=False)
+        ctx = RunContext(
+            out_dir=Path(tmp),
+            modality=src.info.modality,
+            intrinsics=src.info.intrinsics,
+            fps=src.info.fps,
+            simulated=True,
+            source=src.info.name,
+        )
+        for s in sinks:
+            s.open(ctx)
+        try:
+            t0 = time.perf_counter()
+            stats = run_loop(src, pipeline, sinks)
+        finally:
+            for s in sinks:
+                s.close()
+            wall_incl_close = time.perf_counter() - t0
+    timed = {k: v[warmup:] for k, v in stats.timings.items()}
+    per_stage = {k: latency_stats(timed[k]) for k in STAGE_KEYS if k in timed}
+    n = len(timed.get("frame", []))
+    frame_p50 = per_stage["frame"]["p50"]
+    return {
+        "size": f"{width}x{height}",
+        "frames": n,
+        "stages_ms": per_stage,
+        "fps_median": 1000.0 / frame_p50 if frame_p50 > 0 else 0.0,
+        "fps_wall": stats.frames / wall_incl_close,
+        "latency_p50_ms": frame_p50,
+        "latency_p99_ms": per_stage["frame"]["p99"],
+        "cues": dict(stats.cues),
+    }
+
+
+def run(
+    cfg: AppConfig, frames: int = 150, scenario: str = "M2", modality: str = "rgb", sizes=SIZES
+) -> tuple[dict[str, Any], str]:
+    """All sizes; returns the result dict and its markdown."""
+    results = [bench_size(cfg, w, h, frames, scenario, modality) for w, h in sizes]
+    rows = []
+    for r in results:
+        for k, st in r["stages_ms"].items():
+            rows.append([r["size"], k, st["mean"], st["p50"], st["p99"]])
+    md = [
+        f"## Per-stage latency (sim:{scenario}, {modality}, {frames} timed frames per size)",
+        "",
+        md_table(["size", "stage", "mean ms", "p50 ms", "p99 ms"], rows),
+        "",
+        "## End to end (stages + sinks; fps_median = 1000 / median frame latency)",
+        "",
+        md_table(
+            ["size", "fps median", "fps wall", "latency p50 ms", "latency p99 ms", "bar (360x360)"],
+            [
+                [
+                    r["size"],
+                    r["fps_median"],
+                    r["fps_wall"],
+                    r["latency_p50_ms"],
+                    r["latency_p99_ms"],
+                    _bar(r) if r["size"] == "360x360" else "",
+                ]
+                for r in results
+            ],
+        ),
+    ]
+    return {"scenario": scenario, "modality": modality, "results": results}, "\n".join(md)
+
+
+def _bar(r: dict[str, Any]) -> str:
+    ok = r["fps_median"] >= 30.0 and r["latency_p99_ms"] <= 50.0
+    return ("PASS" if ok else "FAIL") + " (>= 30 fps median, p99 <= 50 ms)"
