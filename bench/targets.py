@@ -13,8 +13,8 @@ from typing import Any
 import cv2
 import numpy as np
 
-from app.config import REPO_ROOT, AppConfig
-from app.runtime.build import NoClassifier
+from app.config import AppConfig
+from app.runtime.build import NoClassifier, build_classifier
 from app.runtime.stats import latency_stats
 from bench.common import md_table
 from perception.types import Attitude, CameraIntrinsics, Detection, Frame, Homography, VehiclePosition
@@ -56,17 +56,13 @@ def bench_count(
     seed: int = 0,
 ) -> dict[str, Any]:
     """Per-stage ms for ``n`` targets (first 10 frames excluded: tracks are still being confirmed)."""
-    from perception.classification.voting import build_track_classifier
     from perception.geometry import TargetGeometry
     from perception.tracking import ByteTracker
 
     tracker = ByteTracker(cfg.tracker)
     geometry = TargetGeometry(cfg.geometry)
-    try:
-        classifier = build_track_classifier(cfg.classifier, modality, root=REPO_ROOT)
-        have_classifier = True
-    except (FileNotFoundError, OSError):
-        classifier, have_classifier = NoClassifier(), False
+    classifier = build_classifier(cfg, modality)
+    have_classifier = not isinstance(classifier, NoClassifier)
     K = CameraIntrinsics.from_hfov(width, height, 0.6)  # noqa: N806
     att = Attitude(0.0, 0.0, 0.05, 1.0)
     pos = VehiclePosition(0.0, 57.7, 11.9, 120.0)

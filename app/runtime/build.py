@@ -6,7 +6,7 @@ import logging
 from pathlib import Path
 
 from app.config import REPO_ROOT, AppConfig
-from app.errors import ConfigError
+from app.errors import InputError
 from app.runtime.pipeline import Pipeline
 from app.sinks.async_sink import AsyncSink
 from app.sinks.base import Sink
@@ -22,30 +22,34 @@ class NoClassifier:
         return list(tracks)
 
 
-def build_pipeline(cfg: AppConfig, modality: Modality) -> Pipeline:
-    """The five stages for one camera of ``modality``, configured from ``cfg``."""
+def build_classifier(cfg: AppConfig, modality: Modality, warnings: list[str] | None = None):
+    """The track classifier for ``modality``; without its model files, a warning and :class:`NoClassifier`."""
     from perception.classification.voting import build_track_classifier
+
+    if not cfg.classifier.enabled:
+        return NoClassifier()
+    try:
+        return build_track_classifier(cfg.classifier, modality, root=REPO_ROOT)
+    except InputError as exc:
+        msg = f"classifier unavailable ({exc}); tracks stay 'unknown'"
+        log.warning(msg)
+        if warnings is not None:
+            warnings.append(msg)
+        return NoClassifier()
+
+
+def build_pipeline(cfg: AppConfig, modality: Modality, warnings: list[str] | None = None) -> Pipeline:
+    """The five stages for one camera of ``modality``, configured from ``cfg``."""
     from perception.detection import build_detector
-    from perception.egomotion.estimator import EgoMotionEstimator
+    from perception.egomotion import EgoMotionEstimator
     from perception.geometry import TargetGeometry
     from perception.tracking import ByteTracker
 
-    try:
-        classifier = (
-            build_track_classifier(cfg.classifier, modality, root=REPO_ROOT)
-            if cfg.classifier.enabled
-            else NoClassifier()
-        )
-    except FileNotFoundError as exc:
-        raise ConfigError(
-            f"classifier: model file missing ({exc}); set classifier.enabled: false to run "
-            "without classification"
-        ) from None
     return Pipeline(
         egomotion=EgoMotionEstimator(cfg.egomotion),
         detector=build_detector(cfg.detector, modality),
         tracker=ByteTracker(cfg.tracker),
-        classifier=classifier,
+        classifier=build_classifier(cfg, modality, warnings),
         geometry=TargetGeometry(cfg.geometry),
     )
 

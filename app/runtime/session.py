@@ -75,7 +75,7 @@ def run_session(
     """
     source = source or open_source(cfg.source)
     info = source.info
-    pipeline = pipeline or build_pipeline(cfg, info.modality)
+    pipeline = pipeline or build_pipeline(cfg, info.modality, source.warnings)
     telemetry = _telemetry_for(cfg, source)
     if out_dir is not None:
         out_dir.mkdir(parents=True, exist_ok=True)
