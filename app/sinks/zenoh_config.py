@@ -20,7 +20,8 @@ _ENDPOINT_RE = re.compile(r"^(tcp|udp|tls|quic|ws|unixsock-stream|unixpipe|seria
 _PREFIX_RE = re.compile(r"^[A-Za-z0-9_\-.{}]+(/[A-Za-z0-9_\-.{}]+)*$")
 
 
-def _check_endpoints(v: list[str]) -> list[str]:
+def check_endpoints(v: list[str]) -> list[str]:
+    """Raise ValueError unless every entry looks like a zenoh endpoint (protocol/address)."""
     for ep in v:
         if not _ENDPOINT_RE.match(ep):
             raise ValueError(f"not a zenoh endpoint like tcp/127.0.0.1:7447: {ep!r}")
@@ -52,14 +53,15 @@ class ZenohConfig(StrictModel):
     @field_validator("connect", "listen")
     @classmethod
     def _endpoints(cls, v: list[str]) -> list[str]:
-        return _check_endpoints(v)
+        return check_endpoints(v)
 
     @field_validator("key_prefix")
     @classmethod
     def _prefix(cls, v: str) -> str:
         if not _PREFIX_RE.match(v):
-            raise ValueError("key_prefix must be slash-separated chunks without wildcards, "
-                             "e.g. eyeinsky/{vehicle}")
+            raise ValueError(
+                "key_prefix must be slash-separated chunks without wildcards, e.g. eyeinsky/{vehicle}"
+            )
         return v
 
     def prefix_for(self, vehicle: str) -> str:

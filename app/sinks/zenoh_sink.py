@@ -29,11 +29,12 @@ from app.errors import ConfigError
 from app.sinks.base import RunContext
 from app.sinks.zenoh_config import ZenohConfig, session_config
 from perception.serialize import SCHEMA_VERSION, detection_to_dict, frame_result_to_dict
-from perception.types import FrameResult, TrackState
+from perception.types import Detection, Frame, FrameResult, Track, TrackState
 
 log = logging.getLogger(__name__)
 
 _STOP = object()
+_PIXEL = np.zeros((1, 1, 1), np.uint8)
 
 
 def one_line_error(exc: BaseException) -> str:
@@ -75,12 +76,55 @@ def annotate_jpeg(image: np.ndarray, tracks: list[dict[str, Any]], max_width: in
         else:
             colour = (0, 255, 0) if t["state"] == "confirmed" else (0, 200, 255)
         cv2.rectangle(img, (x1, y1), (x2, y2), colour, 1)
-        cv2.putText(img, f"{t['id']} {t['label']}", (x1, max(10, y1 - 3)), cv2.FONT_HERSHEY_SIMPLEX, 0.4,
-                    colour, 1, cv2.LINE_AA)
+        cv2.putText(
+            img,
+            f"{t['id']} {t['label']}",
+            (x1, max(10, y1 - 3)),
+            cv2.FONT_HERSHEY_SIMPLEX,
+            0.4,
+            colour,
+            1,
+            cv2.LINE_AA,
+        )
     ok, buf = cv2.imencode(".jpg", img, [int(cv2.IMWRITE_JPEG_QUALITY), int(quality)])
     if not ok:
         raise RuntimeError("JPEG encoding failed")
     return buf.tobytes()
+
+
+def _dumps(payload: dict[str, Any]) -> bytes:
+    return json.dumps(payload, separators=(",", ":"), allow_nan=False).encode()
+
+
+def snapshot_result(r: FrameResult) -> FrameResult:
+    """A copy of what serialisation reads, safe to use on another thread while the pipeline goes on.
+
+    Shallow copies plus copied boxes and score dicts; the image is replaced by a zero-size view of its
+    shape (it is not serialised) and
+    bearing/range/geo are frozen dataclasses, shared as they are.
+    """
+    tracks = []
+    for t in r.tracks:
+        c = object.__new__(Track)
+        c.__dict__.update(t.__dict__)
+        c.box = np.array(t.box, dtype=float)
+        c.class_scores = dict(t.class_scores)
+        tracks.append(c)
+    dets = [
+        Detection(box=np.array(d.box, dtype=float), score=d.score, class_id=d.class_id) for d in r.detections
+    ]
+    frame = object.__new__(Frame)
+    frame.__dict__.update(r.frame.__dict__)
+    # keep the shape (width/height are read from it) without holding the pixels while queued
+    frame.image = np.broadcast_to(_PIXEL, r.frame.image.shape)
+    return FrameResult(
+        frame=frame,
+        tracks=tracks,
+        detections=dets,
+        homography=r.homography,
+        timings_ms=dict(r.timings_ms),
+        dropped_frames=r.dropped_frames,
+    )
 
 
 class ZenohSink:
@@ -102,7 +146,6 @@ class ZenohSink:
         self._entities: list[Any] = []
         self._pubs: dict[str, Any] = {}
         self._queue: collections.deque = collections.deque(maxlen=self.cfg.queue_size)
-        self._video_slot: tuple | None = None
         self._cond = threading.Condition()
         self._thread: threading.Thread | None = None
         self._closing = False
@@ -113,8 +156,8 @@ class ZenohSink:
         self.frames = 0
         self.published = 0
         self.queue_dropped = 0
-        self.video_dropped = 0
         self.publish_errors = 0
+        self.background_cpu_s = 0.0  # CPU time of the publisher thread (serialisation, JPEG, put)
         self._t_open = 0.0
         self._next_status = 0.0
         self._next_video = 0.0
@@ -157,8 +200,13 @@ class ZenohSink:
             return
         self._thread = threading.Thread(target=self._run, name="zenoh-sink", daemon=True)
         self._thread.start()
-        log.info("zenoh: publishing on %s/** (%s, listen=%s, connect=%s)", self.prefix, cfg.mode, cfg.listen,
-                 cfg.connect)
+        log.info(
+            "zenoh: publishing on %s/** (%s, listen=%s, connect=%s)",
+            self.prefix,
+            cfg.mode,
+            cfg.listen,
+            cfg.connect,
+        )
 
     def _degrade(self, reason: str) -> None:
         if self.cfg.required:
@@ -172,8 +220,9 @@ class ZenohSink:
         json_enc = zenoh.Encoding.APPLICATION_JSON
 
         def pub(kind: str, enc, priority) -> None:
-            self._pubs[kind] = s.declare_publisher(f"{p}/{kind}", encoding=enc, congestion_control=drop,
-                                                   priority=priority, express=cfg.express)
+            self._pubs[kind] = s.declare_publisher(
+                f"{p}/{kind}", encoding=enc, congestion_control=drop, priority=priority, express=cfg.express
+            )
 
         if cfg.publish_tracks:
             pub("tracks", json_enc.with_schema("tracks.v1"), zenoh.Priority.DATA_HIGH)
@@ -204,8 +253,12 @@ class ZenohSink:
             if self._thread.is_alive():
                 log.warning("zenoh: publisher thread did not finish within 3 s; closing the session anyway")
         self._close_session()
-        log.info("zenoh: closed (%d published, %d dropped in queue, %d errors)", self.published,
-                 self.queue_dropped, self.publish_errors)
+        log.info(
+            "zenoh: closed (%d published, %d dropped in queue, %d errors)",
+            self.published,
+            self.queue_dropped,
+            self.publish_errors,
+        )
 
     def _close_session(self) -> None:
         for e in reversed(self._entities):
@@ -227,31 +280,27 @@ class ZenohSink:
         self.links[name] = state
 
     def write(self, result: FrameResult) -> None:
-        """Snapshot ``result`` and queue it for publication; never blocks on the network."""
+        """Snapshot ``result`` and queue it for publication; never blocks on the network.
+
+        Serialisation happens on the publisher thread, so the pipeline only pays for the snapshot
+        (tracks and detections copied: the tracker may update its objects in place next frame).
+        """
         if not self.active:
             return
         now = time.monotonic()
         self.frames += 1
         self._fps_window.append(now)
-        payload = frame_result_to_dict(result, include_detections=False)
         self._last_result_info = {
             "timings_ms": dict(result.timings_ms),
             "dropped": int(result.dropped_frames),
             "total": len(result.tracks),
             "confirmed": sum(1 for t in result.tracks if t.state == TrackState.CONFIRMED),
         }
-        self._enqueue(("tracks", payload))
-        if self.cfg.publish_detections:
-            self._enqueue(("detections", detections_payload(result)))
+        image = None
         if self.cfg.video and now >= self._next_video:
             self._next_video = now + 1.0 / self.cfg.video_max_fps
-            # the pipeline may reuse its image buffer; the copy is what the encoder thread sees
-            item = ("video", result.frame.image.copy(), payload["tracks"])
-            with self._cond:
-                if self._video_slot is not None:
-                    self.video_dropped += 1
-                self._video_slot = item
-                self._cond.notify()
+            image = result.frame.image.copy()  # the capture side may reuse its buffer
+        self._enqueue(("frame", snapshot_result(result), image))
         if now >= self._next_status:
             self._next_status = now + 1.0 / self.cfg.status_rate_hz
             self._enqueue(("status", self._status("running")))
@@ -302,37 +351,45 @@ class ZenohSink:
     def _run(self) -> None:
         while True:
             with self._cond:
-                while not self._queue and self._video_slot is None:
+                while not self._queue:
                     self._cond.wait()
-                item = self._queue.popleft() if self._queue else None
-                video = None
-                if item is None:
-                    video, self._video_slot = self._video_slot, None
+                item = self._queue.popleft()
             if item is _STOP:
                 return
+            t0 = time.thread_time()
             try:
-                if item is not None:
-                    self._publish(item)
-                elif video is not None:
-                    _, image, tracks = video
-                    jpeg = annotate_jpeg(image, tracks, self.cfg.video_max_width, self.cfg.video_jpeg_quality)
-                    self._pubs["video"].put(jpeg)
-                    self.published += 1
+                self._publish(item)
             except Exception as exc:  # a failing put must not kill the thread: count, log now and then
                 self.publish_errors += 1
                 if self.publish_errors == 1 or self.publish_errors % 100 == 0:
-                    log.warning("zenoh: publish failed (%d so far): %s", self.publish_errors,
-                                one_line_error(exc))
+                    log.warning(
+                        "zenoh: publish failed (%d so far): %s", self.publish_errors, one_line_error(exc)
+                    )
+            finally:
+                self.background_cpu_s += time.thread_time() - t0
 
-    def _publish(self, item: tuple) -> None:
-        kind, payload = item
-        data = json.dumps(payload, separators=(",", ":"), allow_nan=False).encode()
-        if kind == "tracks":
-            self._latest_tracks = data
+    def _put(self, kind: str, data: bytes) -> None:
         pub = self._pubs.get(kind)
         if pub is not None:
             pub.put(data)
             self.published += 1
+
+    def _publish(self, item: tuple) -> None:
+        if item[0] == "status":
+            self._put("status", _dumps(item[1]))
+            return
+        _, result, image = item
+        payload = frame_result_to_dict(result, include_detections=False)
+        data = _dumps(payload)
+        self._latest_tracks = data
+        self._put("tracks", data)
+        if self.cfg.publish_detections:
+            self._put("detections", _dumps(detections_payload(result)))
+        if image is not None:
+            cfg = self.cfg
+            self._put(
+                "video", annotate_jpeg(image, payload["tracks"], cfg.video_max_width, cfg.video_jpeg_quality)
+            )
 
     # ------------------------------------------------------------------ queryables (zenoh threads)
     def _answer_latest(self, query) -> None:
