@@ -15,6 +15,7 @@ from app.runtime.signals import StopFlag, stop_on_signals
 from app.sinks.base import RunContext, Sink
 from app.sources.base import FrameSource, SourceItem
 from app.sources.factory import open_source
+from app.sources.prefetch import Prefetch
 from perception.types import GTObject
 
 log = logging.getLogger(__name__)
@@ -73,7 +74,10 @@ def run_session(
     ``pipeline``/``source`` default to the configured ones (tests and benchmarks pass their own).
     Every sink is closed whatever happens, so outputs are complete after an error or a signal.
     """
-    source = source or open_source(cfg.source)
+    if source is None:
+        source = open_source(cfg.source)
+        if not source.info.live:
+            source = Prefetch(source)
     info = source.info
     pipeline = pipeline or build_pipeline(cfg, info.modality, source.warnings)
     telemetry = _telemetry_for(cfg, source)
