@@ -1,0 +1,643 @@
+"""The MAVLink link to the autopilot: one background thread owns the connection.
+
+In: ATTITUDE, GIMBAL_DEVICE_ATTITUDE_STATUS and GLOBAL_POSITION_INT (requested with
+MAV_CMD_SET_MESSAGE_INTERVAL, ACK checked, retried), mapped onto host monotonic time with
+TIMESYNC, pushed into the attitude / position buffers the pipeline interpolates from.
+
+Out: two components on the vehicle's system id, each with a 1 Hz HEARTBEAT: 191 (onboard
+computer: ADSB_VEHICLE, OBSTACLE_DISTANCE_3D, STATUSTEXT, NAMED_VALUE_FLOAT, TIMESYNC) and 100
+(camera: CAMERA_TRACKING_IMAGE_STATUS, camera protocol v2 answers, TRACK_POINT/RECTANGLE/STOP).
+
+The pipeline thread only calls :meth:`MavlinkBridge.submit` (enqueue, drop-oldest, never blocks);
+everything that touches the socket runs on the bridge thread, so pymavlink is never shared
+between threads. A lost link or a dead socket is retried forever; a malformed or foreign message
+is counted and ignored.
+"""
+
+from __future__ import annotations
+
+import collections
+import logging
+import math
+import select
+import socket
+import threading
+import time
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+from mavlink_bridge.camera import LEGACY_REQUESTS, CameraInfo
+from mavlink_bridge.config import MavlinkConfig
+from mavlink_bridge.mav import connect, mavlink2, new_encoder, signing_secret
+from mavlink_bridge.targets import (
+    FrameSnapshot,
+    PrimarySelector,
+    TargetInfo,
+    adsb_fields,
+    obstacle_xyz_frd,
+    tracking_image_status_fields,
+)
+from mavlink_bridge.telemetry import TelemetryDecoder
+from mavlink_bridge.timesync import ClockMapper
+
+log = logging.getLogger(__name__)
+M = mavlink2
+
+# MAV_TYPEs that are not a vehicle's autopilot even when their autopilot field is set.
+_NON_VEHICLE_TYPES = {
+    M.MAV_TYPE_GCS, M.MAV_TYPE_ONBOARD_CONTROLLER, M.MAV_TYPE_CAMERA, M.MAV_TYPE_GIMBAL, M.MAV_TYPE_ADSB,
+    M.MAV_TYPE_ANTENNA_TRACKER, M.MAV_TYPE_SERVO, M.MAV_TYPE_ODID, M.MAV_TYPE_BATTERY, M.MAV_TYPE_LOG,
+    M.MAV_TYPE_OSD, M.MAV_TYPE_IMU, M.MAV_TYPE_GPS, M.MAV_TYPE_WINCH, M.MAV_TYPE_GENERIC,
+}
+REQUESTED_STREAMS = (
+    ("ATTITUDE", M.MAVLINK_MSG_ID_ATTITUDE, "attitude_rate_hz"),
+    ("GIMBAL_DEVICE_ATTITUDE_STATUS", M.MAVLINK_MSG_ID_GIMBAL_DEVICE_ATTITUDE_STATUS, "gimbal_rate_hz"),
+    ("GLOBAL_POSITION_INT", M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT, "position_rate_hz"),
+    ("SYSTEM_TIME", M.MAVLINK_MSG_ID_SYSTEM_TIME, "system_time_rate_hz"),
+)
+_RESULT_NAMES = {v.name.removeprefix("MAV_RESULT_").lower(): k for k, v in M.enums["MAV_RESULT"].items()}
+_RESULT_BY_VALUE = {v: k for k, v in _RESULT_NAMES.items()}
+
+
+class PushTarget(Protocol):
+    """Anything with ``push`` (``perception.egomotion.AttitudeBuffer``, a list-backed test double)."""
+
+    def push(self, item: Any) -> None: ...
+
+
+@dataclass
+class _Stream:
+    name: str
+    msg_id: int
+    rate_hz: float
+    state: str = "pending"  # pending | sent | accepted | rejected:<result> | no_ack
+    attempts: int = 0
+    t_sent: float = 0.0
+
+
+class MavlinkBridge:
+    """Owns one MAVLink connection; start()/stop() run its background thread."""
+
+    def __init__(self, cfg: MavlinkConfig, attitude_buffer: PushTarget | None = None,
+                 position_buffer: PushTarget | None = None) -> None:
+        if cfg.url is None:
+            raise ValueError("MavlinkConfig.url is None: the MAVLink bridge is disabled")
+        self.cfg = cfg
+        self.attitude_buffer = attitude_buffer
+        self.position_buffer = position_buffer
+        self.clock = ClockMapper()
+        self.decoder = TelemetryDecoder(self.clock.to_host, cfg.gimbal_frame, cfg.gimbal_max_age_s)
+        self.selector = PrimarySelector(auto=cfg.auto_primary)
+        self.camera = CameraInfo(cfg)
+        self.simulated = False
+        self._t0 = time.monotonic()
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self._wake_r, self._wake_w = socket.socketpair()
+        self._wake_r.setblocking(False)
+        self._wake_w.setblocking(False)
+        self._out_lock = threading.Lock()
+        self._out: collections.deque[FrameSnapshot] = collections.deque(maxlen=cfg.output_queue_size)
+        self._conn = None
+        self._enc: dict[int, Any] = {}
+        self.system_id: int | None = cfg.system_id
+        self.autopilot_component: int = cfg.autopilot_component_id
+        self._last_ap_rx: float | None = None
+        self.link_up = False
+        self._streams = self._new_streams()
+        self._inflight: _Stream | None = None
+        self._ts_pending: dict[int, float] = {}
+        self._next: dict[str, float] = collections.defaultdict(float)
+        self._tracking_active = False
+        self._adsb_last: dict[int, float] = {}
+        self._geo_hist: dict[int, tuple[float, float, float, float]] = {}
+        self._vel_cache: dict[int, tuple[float, float, float]] = {}
+        self._announced: collections.OrderedDict[int, None] = collections.OrderedDict()
+        self._statustext_suppressed = 0
+        self._last_statustext = -math.inf
+        self._fps_ema: float | None = None
+        self._last_write_t: float | None = None
+        self._last_latency_ms: float | None = None
+        self._last_ntracks = 0
+        self.counters: collections.Counter[str] = collections.Counter()
+        self.process_ms: collections.deque[float] = collections.deque(maxlen=2000)
+
+    # ----------------------------------------------------------------- public API
+    def start(self) -> MavlinkBridge:
+        """Start the background thread (idempotent)."""
+        if self._thread is None or not self._thread.is_alive():
+            self._stop.clear()
+            self._thread = threading.Thread(target=self._run, name="mavlink-bridge", daemon=True)
+            self._thread.start()
+        return self
+
+    def stop(self, timeout: float = 3.0) -> None:
+        """Stop the thread and close the connection."""
+        self._stop.set()
+        self._wake()
+        if self._thread is not None:
+            self._thread.join(timeout)
+            self._thread = None
+        self._close_conn()
+
+    @property
+    def running(self) -> bool:
+        return self._thread is not None and self._thread.is_alive()
+
+    def submit(self, snap: FrameSnapshot) -> None:
+        """Queue one frame's output for the bridge thread; never blocks (the oldest frame is dropped)."""
+        with self._out_lock:
+            if len(self._out) == self._out.maxlen:
+                self.counters["frames_dropped"] += 1
+            self._out.append(snap)
+            self.counters["frames_in"] += 1
+        self._wake()
+
+    def pending_frames(self) -> int:
+        """Frames queued and not yet sent."""
+        with self._out_lock:
+            return len(self._out)
+
+    def set_video(self, width: int, height: int, fps: float, hfov_rad: float | None, simulated: bool) -> None:
+        """Video geometry for CAMERA_INFORMATION / VIDEO_STREAM_INFORMATION, and the SIMULATED flag."""
+        self.camera.set_video(width, height, fps, hfov_rad)
+        self.simulated = simulated
+
+    def wait_link(self, timeout: float) -> bool:
+        """Block (tests, startup) until the autopilot link is up; False on timeout."""
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            if self.link_up:
+                return True
+            time.sleep(0.01)
+        return self.link_up
+
+    def links_up(self) -> dict[str, bool]:
+        """Which links are up: ``{"autopilot": bool}``."""
+        return {"autopilot": bool(self.link_up)}
+
+    def status(self) -> dict[str, Any]:
+        """A JSON-able snapshot of the link state and counters."""
+        now = time.monotonic()
+        off = self.clock.offset()
+        rtt = self.clock.best_rtt_s()
+        return {
+            "url": self.cfg.url,
+            "running": self.running,
+            "connected": self._conn is not None,
+            "link_up": bool(self.link_up),
+            "links": self.links_up(),
+            "system_id": self.system_id,
+            "autopilot_component": self.autopilot_component,
+            "heartbeat_age_s": None if self._last_ap_rx is None else round(now - self._last_ap_rx, 3),
+            "intervals": {s.name: {"rate_hz": s.rate_hz, "state": s.state, "attempts": s.attempts}
+                          for s in self._streams.values()},
+            "timesync": {"source": None if off is None else off[1],
+                         "offset_s": None if off is None else off[0],
+                         "rtt_ms": None if rtt is None else round(rtt * 1000.0, 3)},
+            "gimbal_flags": self.decoder.gimbal_flags,
+            "primary_target": self.selector.locked_id if self.selector.locked_id is not None
+            else self.selector._auto_id,
+            "counters": dict(self.counters),
+        }
+
+    # ----------------------------------------------------------------- thread
+    def _wake(self) -> None:
+        try:
+            self._wake_w.send(b"x")
+        except OSError:  # buffer full: the thread is awake anyway
+            pass
+
+    def _new_streams(self) -> dict[int, _Stream]:
+        return {mid: _Stream(name, mid, float(getattr(self.cfg, key)))
+                for name, mid, key in REQUESTED_STREAMS if getattr(self.cfg, key) > 0}
+
+    def _run(self) -> None:
+        while not self._stop.is_set():
+            if self._conn is None and not self._open_conn():
+                self._stop.wait(self.cfg.reconnect_interval_s)
+                continue
+            try:
+                self._step()
+            except Exception as exc:  # a dead socket or a pymavlink surprise: reopen, never die
+                log.warning("MAVLink link %s failed (%s: %s); reconnecting", self.cfg.url, type(exc).__name__, exc)
+                self.counters["link_errors"] += 1
+                self._close_conn()
+                self._set_link(False)
+                self._stop.wait(self.cfg.reconnect_interval_s)
+        self._close_conn()
+
+    def _open_conn(self) -> bool:
+        sysid = self.system_id or 1
+        try:
+            conn = connect(self.cfg.url, sysid, self.cfg.onboard_component_id)
+        except Exception as exc:
+            self.counters["connect_failures"] += 1
+            log.debug("MAVLink connect %s failed: %s", self.cfg.url, exc)
+            return False
+
+        def _gone():
+            raise ConnectionError("peer closed the connection")
+        # pymavlink's TCP link swallows EOF when autoreconnect is off; make it visible.
+        conn.handle_eof = _gone
+        conn.handle_disconnect = _gone
+        if self.cfg.signing_key:
+            allow = (lambda mav, msg_id: True) if self.cfg.accept_unsigned else None
+            conn.setup_signing(signing_secret(self.cfg.signing_key), sign_outgoing=True,
+                               allow_unsigned_callback=allow, link_id=self.cfg.signing_link_id)
+        self._conn = conn
+        self._enc = {}
+        if self.system_id is not None:
+            self._make_encoders()
+        self.counters["connects"] += 1
+        log.info("MAVLink connection %s open", self.cfg.url)
+        return True
+
+    def _make_encoders(self) -> None:
+        assert self._conn is not None and self.system_id is not None
+        self._conn.mav.srcSystem = self.system_id
+        for comp in (self.cfg.onboard_component_id, self.cfg.camera_component_id):
+            self._enc[comp] = new_encoder(self._conn, self.system_id, comp)
+
+    def _close_conn(self) -> None:
+        conn, self._conn = self._conn, None
+        self._enc = {}
+        if conn is not None:
+            try:
+                conn.close()
+            except Exception:
+                pass
+
+    def _step(self) -> None:
+        conn = self._conn
+        timeout = max(0.0, min(0.05, self._next_timer() - time.monotonic()))
+        fds = [self._wake_r]
+        if conn.fd is not None:
+            fds.append(conn.fd)
+        readable, _, _ = select.select(fds, [], [], timeout)
+        if self._wake_r in readable:
+            try:
+                while self._wake_r.recv(4096):
+                    pass
+            except (BlockingIOError, InterruptedError):
+                pass
+        if conn.fd is None or conn.fd in readable:
+            for _ in range(500):
+                msg = conn.recv_msg()
+                if msg is None:
+                    break
+                self._handle(msg, time.monotonic())
+        self._drain_outputs()
+        self._timers(time.monotonic())
+
+    def _next_timer(self) -> float:
+        return min(self._next.values(), default=time.monotonic() + 0.05)
+
+    # ----------------------------------------------------------------- link state
+    def _set_link(self, up: bool) -> None:
+        if up == self.link_up:
+            return
+        self.link_up = up
+        if up:
+            self.counters["link_ups"] += 1
+            log.info("MAVLink autopilot link up (system %s component %s)", self.system_id, self.autopilot_component)
+            # The autopilot may have rebooted while we could not hear it: start the clock mapping over.
+            self.clock.reset()
+            self.decoder.reset()
+            self._restart_requests()
+            self._next["timesync"] = 0.0
+        else:
+            self.counters["link_losses"] += 1
+            log.warning("MAVLink autopilot link down: attitude input stops, pipeline runs on optical flow")
+            self._inflight = None
+
+    def _restart_requests(self) -> None:
+        # Message rates are per link and lost on reboot: ask again.
+        self._streams = self._new_streams()
+        self._inflight = None
+
+    # ----------------------------------------------------------------- receive
+    def _handle(self, msg, now: float) -> None:
+        self.counters["rx_messages"] += 1
+        try:
+            mtype = msg.get_type()
+            if mtype == "BAD_DATA" or mtype.startswith("UNKNOWN"):
+                self.counters["rx_bad"] += 1
+                return
+            src, comp = msg.get_srcSystem(), msg.get_srcComponent()
+            if src == self.system_id and comp in (self.cfg.onboard_component_id, self.cfg.camera_component_id):
+                return  # our own messages echoed by a router
+            if mtype == "HEARTBEAT":
+                self._on_heartbeat(msg, src, comp, now)
+                return
+            if mtype in ("COMMAND_LONG", "COMMAND_INT"):
+                self._on_command(msg, src, comp, now)
+                return
+            if src != self.system_id:
+                self.counters["rx_foreign"] += 1
+                return
+            if self.link_up and comp == self.autopilot_component:
+                self._last_ap_rx = now  # any autopilot traffic proves the link (heartbeats are only 1 Hz)
+            if mtype == "ATTITUDE":
+                self._on_timestamped(msg, now)
+                att = self.decoder.on_attitude(msg)
+                if att is not None and self.attitude_buffer is not None:
+                    self.attitude_buffer.push(att)
+                    self.counters["attitude_pushed"] += 1
+            elif mtype == "GIMBAL_DEVICE_ATTITUDE_STATUS":
+                self._on_timestamped(msg, now)
+                if self.decoder.on_gimbal(msg):
+                    self.counters["gimbal_rx"] += 1
+            elif mtype == "GLOBAL_POSITION_INT":
+                self._on_timestamped(msg, now)
+                pos = self.decoder.on_position(msg)
+                if pos is not None and self.position_buffer is not None:
+                    self.position_buffer.push(pos)
+                    self.counters["position_pushed"] += 1
+            elif mtype == "SYSTEM_TIME":
+                self._on_timestamped(msg, now)
+            elif mtype == "TIMESYNC":
+                self._on_timesync(msg, src, comp, now)
+            elif mtype == "COMMAND_ACK":
+                self._on_ack(msg)
+        except Exception as exc:  # one bad message must never stop the link
+            self.counters["rx_errors"] += 1
+            log.debug("ignored MAVLink message %r: %s", msg, exc)
+
+    def _on_heartbeat(self, msg, src: int, comp: int, now: float) -> None:
+        if msg.autopilot == M.MAV_AUTOPILOT_INVALID or msg.type in _NON_VEHICLE_TYPES:
+            return
+        if self.system_id is None:
+            self.system_id = src
+            self._make_encoders()
+            log.info("MAVLink: vehicle system id %d discovered from its heartbeat", src)
+        if src != self.system_id:
+            return
+        self.autopilot_component = comp
+        self._last_ap_rx = now
+        self._set_link(True)
+
+    def _on_timestamped(self, msg, now: float) -> None:
+        boot_s = msg.time_boot_ms / 1000.0
+        if self.clock.check_reboot(boot_s):
+            self.counters["autopilot_reboots"] += 1
+            log.warning("MAVLink: autopilot clock went back (reboot?); re-syncing and re-requesting streams")
+            self.decoder.reset()
+            self._restart_requests()
+            self._next["timesync"] = 0.0
+        self.clock.observe_arrival(boot_s, now)
+
+    def _on_timesync(self, msg, src: int, comp: int, now: float) -> None:
+        if msg.tc1 == 0:
+            # The autopilot syncs its clock to ours: answer with our time (ns).
+            enc = self._enc.get(self.cfg.onboard_component_id)
+            if enc is not None:
+                enc.timesync_send(time.monotonic_ns(), msg.ts1)
+                self.counters["tx_messages"] += 1
+            return
+        t_send = self._ts_pending.pop(int(msg.ts1), None)
+        if t_send is None:
+            return  # an answer to somebody else's request
+        if self.clock.add_timesync(t_send, now, msg.tc1 * 1e-9):
+            self.counters["timesync_samples"] += 1
+
+    def _on_ack(self, msg) -> None:
+        tgt = getattr(msg, "target_system", 0)
+        if tgt not in (0, self.system_id) or msg.command != M.MAV_CMD_SET_MESSAGE_INTERVAL:
+            return
+        s = self._inflight
+        if s is None:
+            return
+        if msg.result == M.MAV_RESULT_ACCEPTED:
+            s.state = "accepted"
+            self._inflight = None
+        elif msg.result == M.MAV_RESULT_IN_PROGRESS:
+            s.t_sent = time.monotonic()
+        elif msg.result == M.MAV_RESULT_TEMPORARILY_REJECTED:
+            pass  # the timeout resends
+        else:
+            s.state = f"rejected:{_RESULT_BY_VALUE.get(msg.result, msg.result)}"
+            self._inflight = None
+            log.warning("MAVLink: autopilot refused %s at %.1f Hz (%s)", s.name, s.rate_hz, s.state)
+
+    def _on_command(self, msg, src: int, comp: int, now: float) -> None:
+        if msg.target_system not in (0, self.system_id) or self.system_id is None:
+            return
+        cam = self.cfg.camera_component_id
+        tc = msg.target_component
+        cmd = msg.command
+        if tc == cam or (tc == 0 and cmd in _CAMERA_COMMANDS):
+            self._camera_command(msg, src, comp, now)
+        elif tc == self.cfg.onboard_component_id:
+            self._ack(self.cfg.onboard_component_id, cmd, M.MAV_RESULT_UNSUPPORTED, src, comp)
+
+    def _ack(self, from_comp: int, cmd: int, result: int, src: int, comp: int) -> None:
+        enc = self._enc.get(from_comp)
+        if enc is not None:
+            enc.command_ack_send(cmd, result, 0, 0, src, comp)
+            self.counters["tx_messages"] += 1
+
+    def _camera_command(self, msg, src: int, comp: int, now: float) -> None:
+        cam = self.cfg.camera_component_id
+        cmd = msg.command
+        p = [float(msg.param1), float(msg.param2), float(msg.param3), float(msg.param4)]
+        if cmd == M.MAV_CMD_REQUEST_MESSAGE or cmd in LEGACY_REQUESTS:
+            msg_id = int(p[0]) if cmd == M.MAV_CMD_REQUEST_MESSAGE else LEGACY_REQUESTS[cmd]
+            out = self.camera.message(msg_id, self._uptime_ms())
+            self._ack(cam, cmd, M.MAV_RESULT_ACCEPTED if out is not None else M.MAV_RESULT_UNSUPPORTED, src, comp)
+            if out is not None:
+                self._send(cam, out)
+            return
+        if cmd == M.MAV_CMD_CAMERA_TRACK_POINT:
+            if not all(0.0 <= v <= 1.0 for v in p[:2]):
+                self._ack(cam, cmd, M.MAV_RESULT_DENIED, src, comp)
+                return
+            tid = self.selector.track_point(p[0], p[1], now)
+        elif cmd == M.MAV_CMD_CAMERA_TRACK_RECTANGLE:
+            if not all(0.0 <= v <= 1.0 for v in p):
+                self._ack(cam, cmd, M.MAV_RESULT_DENIED, src, comp)
+                return
+            tid = self.selector.track_rectangle(*p, now)
+        elif cmd == M.MAV_CMD_CAMERA_STOP_TRACKING:
+            self.selector.stop()
+            tid = None
+        else:
+            self._ack(cam, cmd, M.MAV_RESULT_UNSUPPORTED, src, comp)
+            return
+        self.counters["track_commands"] += 1
+        log.info("MAVLink camera command %d from %d/%d: primary target %s", cmd, src, comp, tid)
+        self._ack(cam, cmd, M.MAV_RESULT_ACCEPTED, src, comp)
+        self._next["tracking_idle"] = 0.0
+
+    # ----------------------------------------------------------------- send
+    def _uptime_ms(self) -> int:
+        return int((time.monotonic() - self._t0) * 1000) & 0xFFFFFFFF
+
+    def _send(self, comp: int, message) -> bool:
+        enc = self._enc.get(comp)
+        if enc is None:
+            return False
+        enc.send(message)
+        self.counters["tx_messages"] += 1
+        return True
+
+    def _timers(self, now: float) -> None:
+        nx = self._next
+        if self.link_up and self._last_ap_rx is not None and now - self._last_ap_rx > self.cfg.link_timeout_s:
+            self._set_link(False)
+        if not self._enc:
+            return
+        if now >= nx["heartbeat"]:
+            nx["heartbeat"] = now + self.cfg.heartbeat_interval_s
+            self._enc[self.cfg.onboard_component_id].heartbeat_send(
+                M.MAV_TYPE_ONBOARD_CONTROLLER, M.MAV_AUTOPILOT_INVALID, 0, 0, M.MAV_STATE_ACTIVE)
+            self._enc[self.cfg.camera_component_id].heartbeat_send(
+                M.MAV_TYPE_CAMERA, M.MAV_AUTOPILOT_INVALID, 0, 0, M.MAV_STATE_ACTIVE)
+            self.counters["tx_messages"] += 2
+        if self.link_up and now >= nx["timesync"]:
+            # A quick burst after link-up narrows the offset interval fast, then the configured pace.
+            burst = self.counters["timesync_samples"] < 5
+            nx["timesync"] = now + (min(0.1, self.cfg.timesync_interval_s) if burst else self.cfg.timesync_interval_s)
+            ts1 = time.monotonic_ns()
+            self._ts_pending = {k: v for k, v in self._ts_pending.items() if now - v < 5.0}
+            self._ts_pending[ts1] = ts1 * 1e-9
+            self._enc[self.cfg.onboard_component_id].timesync_send(0, ts1)
+            self.counters["tx_messages"] += 1
+        if self.link_up:
+            self._service_intervals(now)
+        if now >= nx["tracking_idle"]:
+            nx["tracking_idle"] = now + self.cfg.tracking_status_idle_interval_s
+            if not self._tracking_active:
+                self._send(self.cfg.camera_component_id, M.MAVLink_camera_tracking_image_status_message(
+                    **tracking_image_status_fields(None, 1, 1)))
+        self._named_values(now)
+
+    def _service_intervals(self, now: float) -> None:
+        s = self._inflight
+        if s is not None and now - s.t_sent < self.cfg.command_ack_timeout_s:
+            return
+        if s is not None and s.attempts > self.cfg.command_retries:
+            s.state = "no_ack"
+            log.warning("MAVLink: no COMMAND_ACK for SET_MESSAGE_INTERVAL %s after %d tries", s.name, s.attempts)
+            self._inflight = s = None
+        if s is None:
+            s = next((x for x in self._streams.values() if x.state == "pending"), None)
+            if s is None:
+                return
+            self._inflight = s
+        s.attempts += 1
+        s.state = "sent"
+        s.t_sent = now
+        self._enc[self.cfg.onboard_component_id].command_long_send(
+            self.system_id, self.autopilot_component, M.MAV_CMD_SET_MESSAGE_INTERVAL, min(s.attempts - 1, 255),
+            float(s.msg_id), float(round(1e6 / s.rate_hz)), 0, 0, 0, 0, 0)
+        self.counters["tx_messages"] += 1
+
+    def _named_values(self, now: float) -> None:
+        rate = self.cfg.named_value_rate_hz
+        if rate <= 0 or now < self._next["named_values"] or self._last_write_t is None:
+            return
+        self._next["named_values"] = now + 1.0 / rate
+        enc = self._enc[self.cfg.onboard_component_id]
+        ms = self._uptime_ms()
+        vals = [(b"EIS_FPS", self._fps_ema or 0.0), (b"EIS_NTRK", float(self._last_ntracks))]
+        if self._last_latency_ms is not None:
+            vals.append((b"EIS_LATMS", self._last_latency_ms))
+        for name, v in vals:
+            enc.named_value_float_send(ms, name, float(v))
+            self.counters["tx_messages"] += 1
+
+    def _drain_outputs(self) -> None:
+        while True:
+            with self._out_lock:
+                if not self._out:
+                    return
+                snap = self._out.popleft()
+            t0 = time.perf_counter()
+            if self._enc:
+                self._emit_frame(snap, time.monotonic())
+                self.counters["frames_sent"] += 1
+            else:
+                self.counters["frames_unsent"] += 1  # no system id yet (no autopilot heartbeat)
+            self.process_ms.append((time.perf_counter() - t0) * 1000.0)
+
+    def _emit_frame(self, snap: FrameSnapshot, now: float) -> None:
+        cfg = self.cfg
+        if self._last_write_t is not None and snap.t_write > self._last_write_t:
+            inst = 1.0 / (snap.t_write - self._last_write_t)
+            self._fps_ema = inst if self._fps_ema is None else 0.9 * self._fps_ema + 0.1 * inst
+        self._last_write_t = snap.t_write
+        self._last_latency_ms = snap.latency_ms
+        self._last_ntracks = snap.n_tracks
+
+        primary = self.selector.update(snap, now)
+        if primary is not None or self._tracking_active:
+            self._send(cfg.camera_component_id, M.MAVLink_camera_tracking_image_status_message(
+                **tracking_image_status_fields(primary, snap.width, snap.height)))
+            self._tracking_active = primary is not None
+            self._next["tracking_idle"] = now + cfg.tracking_status_idle_interval_s
+
+        onboard = cfg.onboard_component_id
+        for t in snap.targets:
+            if not t.confirmed:
+                continue
+            if cfg.send_obstacle_distance_3d:
+                xyz = obstacle_xyz_frd(t)
+                if xyz is not None:
+                    self._send(onboard, M.MAVLink_obstacle_distance_3d_message(
+                        self._uptime_ms(), M.MAV_DISTANCE_SENSOR_UNKNOWN, M.MAV_FRAME_BODY_FRD,
+                        t.track_id & 0xFFFF, xyz[0], xyz[1], xyz[2],
+                        cfg.obstacle_min_distance_m, cfg.obstacle_max_distance_m))
+            if cfg.send_adsb and t.geo is not None:
+                vel = self._geo_velocity(t, snap.frame_timestamp)
+                if now - self._adsb_last.get(t.track_id, -math.inf) >= 1.0 / cfg.adsb_rate_hz:
+                    self._adsb_last[t.track_id] = now
+                    self._send(onboard, M.MAVLink_adsb_vehicle_message(
+                        **adsb_fields(t, cfg.adsb_icao_base, self.simulated, vel)))
+            if cfg.statustext and t.label == "drone" and t.track_id not in self._announced:
+                self._announce(t, now)
+        if len(self._adsb_last) > 4096:
+            live = {t.track_id for t in snap.targets}
+            self._adsb_last = {k: v for k, v in self._adsb_last.items() if k in live}
+            self._geo_hist = {k: v for k, v in self._geo_hist.items() if k in live}
+            self._vel_cache = {k: v for k, v in self._vel_cache.items() if k in live}
+
+    def _geo_velocity(self, t: TargetInfo, ts: float) -> tuple[float, float, float] | None:
+        """NED velocity of a geolocated target from its positions >= 0.2 s apart (None until known)."""
+        g = t.geo
+        prev = self._geo_hist.get(t.track_id)
+        if prev is None:
+            self._geo_hist[t.track_id] = (ts, g.lat_deg, g.lon_deg, g.alt_m)
+            return None
+        dt = ts - prev[0]
+        if dt < 0.2:
+            return self._vel_cache.get(t.track_id)
+        dn = math.radians(g.lat_deg - prev[1]) * 6371000.0
+        de = math.radians(g.lon_deg - prev[2]) * 6371000.0 * math.cos(math.radians(g.lat_deg))
+        vel = (dn / dt, de / dt, -(g.alt_m - prev[3]) / dt)
+        self._geo_hist[t.track_id] = (ts, g.lat_deg, g.lon_deg, g.alt_m)
+        self._vel_cache[t.track_id] = vel
+        return vel
+
+    def _announce(self, t: TargetInfo, now: float) -> None:
+        self._announced[t.track_id] = None
+        while len(self._announced) > 1000:
+            self._announced.popitem(last=False)
+        if now - self._last_statustext < self.cfg.statustext_min_interval_s:
+            self._statustext_suppressed += 1
+            return
+        self._last_statustext = now
+        text = f"EyeInSky: drone, track {t.track_id}"
+        if t.bearing is not None:
+            text += f" az {math.degrees(t.bearing.az_body):.0f} el {math.degrees(t.bearing.el_body):.0f}"
+        if t.range_m is not None:
+            text += f" {t.range_m:.0f}m"
+        if self._statustext_suppressed:
+            text += f" (+{self._statustext_suppressed} more)"
+            self._statustext_suppressed = 0
+        self._enc[self.cfg.onboard_component_id].statustext_send(M.MAV_SEVERITY_WARNING, text.encode("ascii")[:50])
+        self.counters["tx_messages"] += 1
+        self.counters["statustext"] += 1
+
+
+_CAMERA_COMMANDS = {M.MAV_CMD_CAMERA_TRACK_POINT, M.MAV_CMD_CAMERA_TRACK_RECTANGLE, M.MAV_CMD_CAMERA_STOP_TRACKING}

@@ -1,0 +1,94 @@
+"""``MavlinkConfig``: the MAVLink link to the autopilot and what the bridge sends on it."""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import Field, field_validator
+
+from app.config_loading import StrictModel
+
+GimbalFrameMode = Literal["body", "earth", "earth_yaw_vehicle", "flags"]
+
+
+class MavlinkConfig(StrictModel):
+    """MAVLink bridge settings (section ``mavlink`` of the app config).
+
+    ``url`` is a pymavlink connection string: ``udpin:127.0.0.1:14551`` (listen, what ArduPilot's
+    ``--out udp:...`` talks to), ``udpout:HOST:PORT``, ``tcp:HOST:PORT`` (SITL serves 5760),
+    ``/dev/ttyUSB0,921600`` (serial). ``None`` disables the bridge.
+    """
+
+    url: str | None = Field(None, description="pymavlink URL; None disables MAVLink")
+    system_id: int | None = Field(
+        None, ge=1, le=255, description="our (= the vehicle's) system id; None: take it from the autopilot heartbeat"
+    )
+    onboard_component_id: int = Field(191, ge=1, le=255, description="MAV_COMP_ID_ONBOARD_COMPUTER")
+    camera_component_id: int = Field(100, ge=100, le=105, description="MAV_COMP_ID_CAMERA..CAMERA6 (QGC needs 100-105)")
+    autopilot_component_id: int = Field(1, ge=1, le=255)
+    # in: rates the bridge asks for with MAV_CMD_SET_MESSAGE_INTERVAL (0 leaves the stream alone)
+    attitude_rate_hz: float = Field(50.0, ge=0.0, le=400.0)
+    gimbal_rate_hz: float = Field(20.0, ge=0.0, le=400.0)
+    position_rate_hz: float = Field(10.0, ge=0.0, le=100.0)
+    system_time_rate_hz: float = Field(1.0, ge=0.0, le=10.0)
+    command_ack_timeout_s: float = Field(0.5, gt=0.0, le=10.0)
+    command_retries: int = Field(5, ge=0, le=50, description="resends after the first try without an ACK")
+    timesync_interval_s: float = Field(1.0, gt=0.0, le=60.0)
+    gimbal_frame: GimbalFrameMode = Field(
+        "body",
+        description="how GIMBAL_DEVICE_ATTITUDE_STATUS.q composes with the vehicle attitude: 'body' (ArduPilot "
+        "servo mounts, verified on SITL whatever the flags say), 'earth', 'earth_yaw_vehicle', or 'flags' "
+        "(trust GIMBAL_DEVICE_FLAGS_YAW_IN_VEHICLE_FRAME / _YAW_IN_EARTH_FRAME)",
+    )
+    gimbal_max_age_s: float = Field(0.5, gt=0.0, description="older gimbal samples are not attached to attitude")
+    # out
+    attitude_output: bool = True
+    heartbeat_interval_s: float = Field(1.0, gt=0.0, le=10.0)
+    tracking_status_idle_interval_s: float = Field(1.0, gt=0.0, description="IDLE CAMERA_TRACKING_IMAGE_STATUS period")
+    auto_primary: bool = Field(True, description="without a TRACK command, report the best confirmed track")
+    send_adsb: bool = Field(False, description="ADSB_VEHICLE per geolocated target: can trigger avoidance, opt-in")
+    adsb_rate_hz: float = Field(2.0, gt=0.0, le=50.0, description="per target")
+    adsb_icao_base: int = Field(0xE00000, ge=0, le=0xFFFFFF - 0xFFFF)
+    send_obstacle_distance_3d: bool = Field(False, description="OBSTACLE_DISTANCE_3D per ranged target, opt-in")
+    obstacle_min_distance_m: float = Field(1.0, ge=0.0)
+    obstacle_max_distance_m: float = Field(2000.0, gt=0.0)
+    statustext: bool = True
+    statustext_min_interval_s: float = Field(5.0, ge=0.0)
+    named_value_rate_hz: float = Field(1.0, ge=0.0, le=50.0, description="0 disables NAMED_VALUE_FLOAT")
+    # camera protocol v2
+    camera_vendor: str = Field("EyeInSky", max_length=31)
+    camera_model: str = Field("tracker", max_length=31)
+    video_stream_url: str | None = Field(None, description="advertised in VIDEO_STREAM_INFORMATION when set")
+    video_stream_thermal: bool = False
+    # security
+    signing_key: str | None = Field(
+        None, description="MAVLink 2 signing: 64 hex chars, or a passphrase (SHA-256 of it, like MAVProxy)"
+    )
+    signing_link_id: int = Field(0, ge=0, le=255)
+    accept_unsigned: bool = Field(False, description="with signing on, still accept unsigned incoming messages")
+    # robustness
+    link_timeout_s: float = Field(3.0, gt=0.0, description="no autopilot heartbeat for this long: link down")
+    reconnect_interval_s: float = Field(1.0, gt=0.0, le=60.0)
+    output_queue_size: int = Field(8, ge=1, le=1024, description="frames queued for sending; oldest dropped")
+
+    @field_validator("signing_key")
+    @classmethod
+    def _key_not_empty(cls, v: str | None) -> str | None:
+        if v is not None and not v.strip():
+            raise ValueError("signing_key must not be empty (use null to disable signing)")
+        return v
+
+    @field_validator("url")
+    @classmethod
+    def _url_shape(cls, v: str | None) -> str | None:
+        if v is None:
+            return v
+        v = v.strip()
+        if not v:
+            return None
+        if v.startswith(("udp:", "udpin:", "udpout:", "udpbcast:", "tcp:", "tcpin:")):
+            host_port = v.split(":", 1)[1]
+            host, _, port = host_port.rpartition(":")
+            if not host or not port.isdigit():
+                raise ValueError(f"expected PREFIX:HOST:PORT, got {v!r}")
+        return v
