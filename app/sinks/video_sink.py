@@ -27,10 +27,10 @@ UNKNOWN_COLOUR = (200, 200, 200)
 
 
 def track_caption(t: Track) -> str:
-    """``#7 drone 0.91 | det 0.84`` (+ ``~120m`` when a range estimate exists)."""
+    """``#7 drone 0.91 | det 0.84`` (+ ``r=120m`` when a range estimate exists)."""
     cap = f"#{t.track_id} {t.label} {t.label_confidence:.2f} | det {t.score:.2f}"
     if t.range is not None and np.isfinite(t.range.range_m):
-        cap += f" ~{t.range.range_m:.0f}m"
+        cap += f" r={t.range.range_m:.0f}m"
     return cap
 
 
@@ -56,24 +56,12 @@ def annotate(result: FrameResult, draw_tentative: bool = False) -> np.ndarray:
         cv2.putText(img, cap, (tx, ty), cv2.FONT_HERSHEY_SIMPLEX, scale, colour, 1, cv2.LINE_AA)
     total = result.timings_ms.get("total")
     n_shown = sum(1 for t in result.tracks if t.state == TrackState.CONFIRMED and t.time_since_update == 0)
-    head = (
-        f"frame {result.frame.seq}  {result.frame.modality}  ego {result.homography.source}  tracks {n_shown}"
-    )
+    head = f"frame {result.frame.seq} {result.frame.modality} ego:{result.homography.source} tracks:{n_shown}"
     if total is not None:
-        head += f"  {total:.1f} ms"
-    cv2.putText(
-        img, head, (4, int(14 * scale / 0.45)), cv2.FONT_HERSHEY_SIMPLEX, scale, (0, 0, 0), 3, cv2.LINE_AA
-    )
-    cv2.putText(
-        img,
-        head,
-        (4, int(14 * scale / 0.45)),
-        cv2.FONT_HERSHEY_SIMPLEX,
-        scale,
-        (255, 255, 255),
-        1,
-        cv2.LINE_AA,
-    )
+        head += f" {total:.1f}ms"
+    (tw, th), base = cv2.getTextSize(head, cv2.FONT_HERSHEY_SIMPLEX, scale, 1)
+    cv2.rectangle(img, (0, 0), (tw + 6, th + base + 5), (0, 0, 0), -1)
+    cv2.putText(img, head, (3, th + 3), cv2.FONT_HERSHEY_SIMPLEX, scale, (255, 255, 255), 1, cv2.LINE_AA)
     return img
 
 
