@@ -58,8 +58,12 @@ def _run(args: argparse.Namespace) -> int:
             args.gt, args.pred, detections=args.what == "detection", allow_missing=args.allow_missing
         )
         dets = None
-    if args.what == "classification" and not any(p.has_labels() for p in pred.values()):
-        raise InputError(f"{args.pred}: predictions carry no class labels (MOT column 11 / jsonl 'label')")
+    if "classification" in tasks and not any(p.has_labels() for p in pred.values()):
+        msg = f"{args.pred}: predictions carry no class labels (MOT column 11 / jsonl 'label')"
+        if args.what == "classification":
+            raise InputError(msg)
+        print(f"{msg}: skipping classification")
+        tasks = tuple(t for t in tasks if t != "classification")
     report = evaluate_sequences(
         gt,
         pred,

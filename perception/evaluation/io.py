@@ -23,6 +23,19 @@ log = logging.getLogger(__name__)
 DEFAULT_JSONL_STATES = frozenset({"confirmed"})
 
 
+def _reported(track: dict, states: frozenset[str] | None) -> bool:
+    """Same rule as ``app/sinks/files_sink.py: reportable`` (what mot.txt holds), on the JSON view.
+
+    A track counts when its state is one of ``states`` and it was updated in this frame
+    (``time_since_update == 0``); fields a file lacks do not exclude the track.
+    """
+    if states is None:
+        return True
+    if track.get("state") is not None and track["state"] not in states:
+        return False
+    return not track.get("time_since_update")
+
+
 def class_name_of_id(class_id: int) -> str | None:
     """MOT class id (1-based index into ``CLASS_NAMES``) to a name; None when it is not one of ours."""
     return CLASS_NAMES[class_id - 1] if 1 <= class_id <= len(CLASS_NAMES) else None
@@ -173,7 +186,8 @@ def read_tracks_jsonl(
         name: sequence name (default: the parent folder's name).
         kind: ``"tracks"`` reads the ``tracks`` list; ``"detections"`` the raw ``detections`` list
             (falls back to tracks when a file has no detections).
-        states: track states to keep (``None``: all); tracks without a ``state`` are kept.
+        states: track states to keep, together with ``time_since_update == 0`` (the rule of
+            ``mot.txt``); ``None`` keeps every track.
     """
     path = Path(path)
     boxes: list[EvalBox] = []
@@ -214,7 +228,7 @@ def read_tracks_jsonl(
             continue
         for t in row.get("tracks", []):
             box = _jsonl_box(t, path, lineno, "track")
-            if states is not None and t.get("state") is not None and t["state"] not in states:
+            if not _reported(t, states):
                 continue
             tid = t.get("id")
             if not isinstance(tid, int):
@@ -336,8 +350,9 @@ def _gt_dir_sequences(gt_dir: Path) -> dict[str, Path]:
 def _pred_file_for(pred_dir: Path, name: str) -> Path | None:
     for cand in (
         pred_dir / f"{name}.txt",
-        pred_dir / name / "tracks.jsonl",
         pred_dir / f"{name}.jsonl",
+        pred_dir / name / "tracks.jsonl",
+        pred_dir / name / "mot.txt",
         pred_dir / name / "tracks.txt",
     ):
         if cand.is_file():
@@ -351,7 +366,8 @@ def load_pairs(
     """Load ground truth and predictions, a single file each or folders matched by sequence name.
 
     Folder layouts: ground truth ``GT/<name>/gt/gt.txt`` (docs/INTERFACES.md); predictions
-    ``PRED/<name>.txt``, ``PRED/<name>/tracks.jsonl``, ``PRED/<name>.jsonl`` or ``PRED/<name>/tracks.txt``.
+    ``PRED/<name>.txt``, ``PRED/<name>.jsonl``, ``PRED/<name>/tracks.jsonl`` or ``PRED/<name>/mot.txt``
+    (an ``eyeinsky run`` output folder per sequence), first found wins.
 
     Args:
         gt: ground-truth file or folder.

@@ -138,3 +138,17 @@ def test_folder_mode_matches_sequences_by_name(tmp_path):
         load_pairs(tmp_path / "gt", tmp_path / "pred")
     _, preds = load_pairs(tmp_path / "gt", tmp_path / "pred", allow_missing=True)
     assert preds["B"].boxes == []
+
+
+def test_jsonl_keeps_only_reported_tracks_like_mot_txt(tmp_path):
+    row = {
+        "frame": 4,
+        "tracks": [
+            {"id": 1, "box": [0, 0, 5, 5], "state": "confirmed", "time_since_update": 0},
+            {"id": 2, "box": [9, 9, 15, 15], "state": "confirmed", "time_since_update": 2},
+            {"id": 3, "box": [20, 20, 25, 25], "state": "lost", "time_since_update": 1},
+        ],
+    }
+    p = _write(tmp_path / "t.jsonl", json.dumps(row) + "\n")
+    assert [b.track_id for b in read_tracks_jsonl(p).boxes] == [1]
+    assert [b.track_id for b in read_tracks_jsonl(p, states=None).boxes] == [1, 2, 3]
