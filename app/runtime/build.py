@@ -87,11 +87,13 @@ def build_sinks(cfg: AppConfig, out_dir: Path | None, live: bool) -> list[Sink]:
 
 
 def sink_drops(sinks: list[Sink]) -> dict[str, int]:
-    """Results each sink discarded because it could not keep up."""
+    """Results each sink discarded because it could not keep up (each sink kind counts in its own field)."""
     out = {}
     for s in sinks:
         n = getattr(s, "dropped", None)
         if n is None:
-            n = getattr(s, "queue_dropped", 0)
-        out[s.name] = int(n)
+            n = getattr(s, "queue_dropped", None)
+        if n is None and hasattr(s, "bridge"):
+            n = s.bridge.counters.get("frames_dropped", 0)
+        out[s.name] = int(n or 0)
     return out

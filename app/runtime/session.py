@@ -9,8 +9,9 @@ from typing import Any
 
 from app.config import AppConfig
 from app.runtime.build import build_pipeline, build_sinks, sink_drops
-from app.runtime.loop import run_loop
+from app.runtime.loop import TelemetryFn, run_loop
 from app.runtime.pipeline import Pipeline
+from app.runtime.position import PositionBuffer
 from app.runtime.signals import StopFlag, stop_on_signals
 from app.sinks.base import RunContext, Sink
 from app.sources.base import FrameSource, SourceItem
@@ -21,16 +22,41 @@ from perception.types import GTObject
 log = logging.getLogger(__name__)
 
 
-def _telemetry_for(cfg: AppConfig, source: FrameSource):
-    """A ``t -> (attitude, position)`` reader for sources without per-frame telemetry, or None."""
+def _telemetry_for(cfg: AppConfig, source: FrameSource) -> tuple[TelemetryFn | None, Sink | None]:
+    """How attitude reaches frames that do not carry it, and the MAVLink sink when one is configured.
+
+    A telemetry file beside a recorded video is replayed on the video's clock; otherwise the
+    MAVLink bridge (if enabled) fills buffers on the host clock, which live frames share.
+    """
+    from perception.egomotion import AttitudeBuffer
+
+    max_age = cfg.runtime.attitude_max_age_s
+    telemetry: TelemetryFn | None = None
+    att_buf, pos_buf = AttitudeBuffer(), PositionBuffer()
     if cfg.source.telemetry:
         from app.sources.telemetry import TelemetryReplay, read_telemetry_csv
-        from perception.egomotion.attitude_buffer import AttitudeBuffer
 
         atts, poss, warns = read_telemetry_csv(cfg.source.telemetry)
         source.warnings.extend(warns)
-        return TelemetryReplay(atts, poss, AttitudeBuffer(), max_age_s=cfg.runtime.attitude_max_age_s).at
-    return None
+        telemetry = TelemetryReplay(atts, poss, att_buf, pos_buf, max_age_s=max_age).at
+    mav_sink = None
+    if cfg.mavlink.url is not None:
+        from app.sinks.mavlink_sink import build_mavlink_sink
+
+        feeds = telemetry is None and not source.info.simulated
+        mav_sink = build_mavlink_sink(cfg.mavlink, att_buf if feeds else None, pos_buf if feeds else None)
+        mav_sink.bridge.start()  # early, so attitude is flowing before the first frame
+        if feeds:
+            if not source.info.live:
+                source.warnings.append(
+                    "MAVLink attitude is on the host clock and cannot be aligned with a recorded video; "
+                    "use --telemetry FILE for recorded footage"
+                )
+
+            def telemetry(t: float):
+                return att_buf.at(t, max_age_s=max_age), pos_buf.at(t)
+
+    return telemetry, mav_sink
 
 
 def evaluate_sim_run(name: str, gt: list[GTObject], num_frames: int, mot_path: Path) -> dict[str, Any] | None:
@@ -80,11 +106,11 @@ def run_session(
             source = Prefetch(source)
     info = source.info
     pipeline = pipeline or build_pipeline(cfg, info.modality, source.warnings)
-    telemetry = _telemetry_for(cfg, source)
+    telemetry, mav_sink = _telemetry_for(cfg, source)
     if out_dir is not None:
         out_dir.mkdir(parents=True, exist_ok=True)
         (out_dir / "config.json").write_text(json.dumps(cfg.model_dump(mode="json"), indent=2))
-    sinks = build_sinks(cfg, out_dir, info.live) + list(extra_sinks or [])
+    sinks = build_sinks(cfg, out_dir, info.live) + ([mav_sink] if mav_sink else []) + list(extra_sinks or [])
     ctx = RunContext(
         out_dir=out_dir,
         modality=info.modality,

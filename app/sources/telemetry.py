@@ -7,7 +7,6 @@ gimbal quaternion relative to the body (empty when there is no gimbal).
 
 from __future__ import annotations
 
-import bisect
 import csv
 import math
 from pathlib import Path
@@ -82,36 +81,32 @@ def read_telemetry_csv(path: str | Path) -> tuple[list[Attitude], list[VehiclePo
 
 
 class TelemetryReplay:
-    """Feeds a recorded telemetry stream into an attitude buffer as the video's clock advances.
+    """Feeds a recorded telemetry stream into attitude/position buffers as the video's clock advances.
 
     Samples are pushed lazily up to ``t + lookahead_s`` (interpolation needs the sample after the
-    frame), so a bounded buffer works just as it does with a live MAVLink feed.
+    frame), so bounded buffers work just as they do with a live MAVLink feed.
     """
 
-    def __init__(
-        self,
-        attitudes: list[Attitude],
-        positions: list[VehiclePosition],
-        buffer,
-        lookahead_s: float = 0.5,
-        max_age_s: float = 0.2,
-    ) -> None:
+    def __init__(self, attitudes: list[Attitude], positions: list[VehiclePosition], buffer,
+                 positions_buffer=None, lookahead_s: float = 0.5, max_age_s: float = 0.2) -> None:
+        from app.runtime.position import PositionBuffer
+
         self._atts = attitudes
         self._pos = positions
-        self._pos_t = [p.timestamp for p in positions]
         self._buffer = buffer
-        self._next = 0
+        self._pos_buffer = positions_buffer if positions_buffer is not None else PositionBuffer()
+        self._next_att = 0
+        self._next_pos = 0
         self._lookahead = lookahead_s
         self._max_age = max_age_s
 
     def at(self, t: float) -> tuple[Attitude | None, VehiclePosition | None]:
-        """Attitude interpolated at ``t`` (via the buffer) and the latest position at or before ``t``."""
-        while self._next < len(self._atts) and self._atts[self._next].timestamp <= t + self._lookahead:
-            self._buffer.push(self._atts[self._next])
-            self._next += 1
-        att = self._buffer.at(t, max_age_s=self._max_age)
-        pos = None
-        i = bisect.bisect_right(self._pos_t, t) - 1
-        if i >= 0 and t - self._pos_t[i] <= max(self._max_age, 1.0):
-            pos = self._pos[i]
-        return att, pos
+        """Attitude interpolated at ``t`` and the latest position at or before ``t`` (None when stale)."""
+        horizon = t + self._lookahead
+        while self._next_att < len(self._atts) and self._atts[self._next_att].timestamp <= horizon:
+            self._buffer.push(self._atts[self._next_att])
+            self._next_att += 1
+        while self._next_pos < len(self._pos) and self._pos[self._next_pos].timestamp <= horizon:
+            self._pos_buffer.push(self._pos[self._next_pos])
+            self._next_pos += 1
+        return self._buffer.at(t, max_age_s=self._max_age), self._pos_buffer.at(t)
