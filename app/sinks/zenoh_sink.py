@@ -244,10 +244,8 @@ class ZenohSink:
         if self._session is None:
             return
         if self._thread is not None:
-            self._enqueue(("status", self._status("stopping")))
             with self._cond:
-                self._closing = True
-                self._queue.append(_STOP)  # after everything already queued: the thread drains, then exits
+                self._closing = True  # the thread drains the queue, sends a last status, then exits
                 self._cond.notify()
             self._thread.join(timeout=3.0)
             if self._thread.is_alive():
@@ -351,11 +349,11 @@ class ZenohSink:
     def _run(self) -> None:
         while True:
             with self._cond:
-                while not self._queue:
+                while not self._queue and not self._closing:
                     self._cond.wait()
-                item = self._queue.popleft()
+                item = self._queue.popleft() if self._queue else _STOP
             if item is _STOP:
-                return
+                item = ("status", self._status("stopping"))
             t0 = time.thread_time()
             try:
                 self._publish(item)
@@ -367,6 +365,8 @@ class ZenohSink:
                     )
             finally:
                 self.background_cpu_s += time.thread_time() - t0
+            if item[0] == "status" and item[1]["state"] == "stopping":
+                return
 
     def _put(self, kind: str, data: bytes) -> None:
         pub = self._pubs.get(kind)
