@@ -80,3 +80,10 @@ def test_repo_relative_paths_resolve_from_any_cwd(tmp_path):
         assert load_app_config().source.spec == "sim:M2"  # defaults found from elsewhere too
     finally:
         os.chdir(here)
+
+
+def test_every_example_config_validates():
+    examples = sorted((REPO_ROOT / "configs" / "examples").glob("*.yaml"))
+    assert examples
+    for p in examples:
+        load_app_config(p)

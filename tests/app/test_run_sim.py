@@ -1,0 +1,91 @@
+"""``eyeinsky run`` with the shipped stages on short simulated scenarios (the README's main command)."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from app.config import REPO_ROOT, load_app_config
+from app.runtime.session import run_session
+
+
+def mp4_frames(path: Path) -> int:
+    cap = cv2.VideoCapture(str(path))
+    assert cap.isOpened(), path
+    n = 0
+    while cap.read()[0]:
+        n += 1
+    return n
+
+
+def assert_complete(out: Path) -> dict:
+    summary = json.loads((out / "summary.json").read_text())
+    n = summary["frames"]
+    rows = [json.loads(x) for x in (out / "tracks.jsonl").read_text().splitlines()]
+    assert len(rows) == n and [r["frame"] for r in rows] == list(range(n))
+    text = (out / "mot.txt").read_text().strip()
+    if text:
+        mot = np.loadtxt(out / "mot.txt", delimiter=",", usecols=range(10), ndmin=2)
+        assert mot[:, 0].min() >= 1 and mot[:, 0].max() <= n
+        assert (mot[:, 4] > 0).all() and (mot[:, 5] > 0).all()
+    assert mp4_frames(out / "annotated.mp4") == n
+    assert not list(out.glob(".*part*"))
+    return summary
+
+
+def test_sim_run_produces_every_output_and_scores_itself(tmp_path):
+    cfg = load_app_config(overrides={"source": {"spec": "sim:S1", "sim_duration_s": 2.0},
+                                     "runtime": {"progress": False}})
+    out = tmp_path / "run"
+    summary = run_session(cfg, out)
+    assert summary["frames"] == 60
+    assert_complete(out)
+    assert set(summary["outputs"]) >= {"annotated.mp4", "tracks.jsonl", "mot.txt", "config.json"}
+    lat = summary["latency_ms"]
+    for stage in ("egomotion", "detect", "track", "classify", "geometry", "total", "frame"):
+        assert lat[stage]["n"] == 60 and lat[stage]["p99"] >= lat[stage]["p50"] >= 0
+    assert sum(summary["cues_used"].values()) == 60
+    assert summary["frames_without_attitude"] == 0  # the simulator supplies attitude with every frame
+    ev = summary["evaluation"]
+    assert ev is not None and 0.0 <= ev["HOTA"] <= 100.0 and ev["GT_IDs"] >= 1
+
+
+def _cli(*args: str) -> subprocess.Popen:
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    return subprocess.Popen([sys.executable, "-m", "app.cli", "run", *args], cwd=REPO_ROOT, env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def test_sigterm_mid_run_leaves_playable_outputs(tmp_path):
+    out = tmp_path / "run"
+    proc = _cli("--source", "sim:S2", "--duration", "30", "--no-progress", "--out", str(out))
+    jsonl = out / "tracks.jsonl"
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and proc.poll() is None:
+        if jsonl.is_file() and len(jsonl.read_text().splitlines()) >= 10:
+            break
+        time.sleep(0.1)
+    assert proc.poll() is None, proc.communicate()
+    proc.send_signal(signal.SIGTERM)
+    stdout, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 0, stderr
+    summary = assert_complete(out)
+    assert summary["stopped_by"] == "SIGTERM"
+    assert 10 <= summary["frames"] < 900
+    assert "stopped by: SIGTERM" in stdout
+
+
+def test_missing_video_is_one_line_error(tmp_path):
+    proc = _cli("--source", str(tmp_path / "nope.mp4"), "--out", str(tmp_path / "o"))
+    _, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 1
+    assert stderr.strip().splitlines()[-1].startswith("eyeinsky run: error: ")
+    assert "nope.mp4: no such file" in stderr and "Traceback" not in stderr
