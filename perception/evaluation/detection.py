@@ -175,6 +175,20 @@ def distance_bin(box: EvalBox, seq: Sequence, edges_m: tuple[float, ...]) -> str
     return str(bin_).upper() if bin_ else "unknown"
 
 
+def _bin_order(label: str, edges_m: tuple[float, ...]) -> tuple[int, str]:
+    """Metric bins near to far, then the real clips' CLOSE/MEDIUM/DISTANT, then anything else."""
+    probe = [*(e - 1e-6 for e in edges_m), edges_m[-1] + 1e-6]
+    metric = [
+        distance_bin(EvalBox(0, 0, (0, 0, 0, 0), distance_m=d), Sequence("", []), edges_m) for d in probe
+    ]
+    named = ["CLOSE", "MEDIUM", "DISTANT"]
+    if label in metric:
+        return metric.index(label), label
+    if label in named:
+        return len(metric) + named.index(label), label
+    return 99, label
+
+
 @dataclass
 class _SeqMatch:
     """Per-sequence intermediate matching results (reused for pooling)."""
@@ -275,7 +289,7 @@ def evaluate_detection(
     iou_threshold: float = 0.5,
     centre_px: float = 3.0,
     min_score: float = 0.0,
-    distance_edges_m: tuple[float, ...] = (50.0, 150.0),
+    distance_edges_m: tuple[float, ...] = (25.0, 50.0, 100.0),
 ) -> DetectionReport:
     """Score detections of every sequence in ``gt`` against the same-named sequence in ``pred``.
 
@@ -321,7 +335,7 @@ def evaluate_detection(
         per_sequence={k: v.metrics for k, v in parts.items()},
         overall=_pooled(list(parts.values())),
         recall_by_class=dict(sorted(by_class.items(), key=lambda kv: (order.get(kv[0], 99), kv[0]))),
-        recall_by_distance=dict(sorted(by_dist.items())),
+        recall_by_distance=dict(sorted(by_dist.items(), key=lambda kv: _bin_order(kv[0], distance_edges_m))),
         per_class=per_class,
         settings={
             "iou_threshold": iou_threshold,
