@@ -16,6 +16,7 @@ from perception.types import Attitude, VehiclePosition
 
 log = logging.getLogger(__name__)
 
+MAX_FAILURES_IN_ROW = 10
 TelemetryFn = Callable[[float], tuple[Attitude | None, VehiclePosition | None]]
 
 
@@ -49,6 +50,7 @@ def run_loop(
             total = min(total, max_frames) if total else max_frames
         bar = tqdm(total=total, unit="frame", dynamic_ncols=True, leave=False)
     t_start = time.perf_counter()
+    failed_in_row = 0
     try:
         for item in source:
             if stop.is_set():
@@ -63,7 +65,22 @@ def run_loop(
                 stats.frames_without_attitude += 1
             if on_item is not None:
                 on_item(item)
-            result = pipeline.process(frame, att, pos)
+            try:
+                result = pipeline.process(frame, att, pos)
+            except Exception as exc:
+                # One bad frame must not end a flight's worth of tracking; a stage that keeps
+                # failing is a bug and ends the run (outputs are still finalised by the caller).
+                failed_in_row += 1
+                stats.frames_failed += 1
+                if stats.frames_failed == 1:
+                    log.exception("frame %d: pipeline failed", frame.seq)
+                    stats.warnings.append(
+                        f"frame {frame.seq}: pipeline failed ({type(exc).__name__}: {exc}); frame skipped"
+                    )
+                if failed_in_row >= MAX_FAILURES_IN_ROW:
+                    raise
+                continue
+            failed_in_row = 0
             stats.source_dropped += item.dropped_before
             result.dropped_frames = item.dropped_before
             t_sinks = time.perf_counter()

@@ -34,6 +34,7 @@ class RunStats:
     source_dropped: int = 0
     attitude_rejected: int = 0
     frames_without_attitude: int = 0
+    frames_failed: int = 0
     stopped_by: str | None = None  # "SIGINT", "SIGTERM", "max_frames" or None (source ended)
     warnings: list[str] = field(default_factory=list)
 
@@ -60,6 +61,7 @@ class RunStats:
             "cues_used": dict(self.cues),
             "attitude_rejected": self.attitude_rejected,
             "frames_without_attitude": self.frames_without_attitude,
+            "frames_failed": self.frames_failed,
             "stopped_by": self.stopped_by,
             "warnings": list(self.warnings),
         }
@@ -78,6 +80,8 @@ def format_summary_table(summary: dict[str, Any]) -> str:
     sink_drops = ", ".join(f"{k} {v}" for k, v in drops["sinks"].items()) or "none"
     lines.append(f"frames dropped: source {drops['source']}; sinks: {sink_drops}")
     lines.append("cues used: " + (", ".join(f"{k} {v}" for k, v in summary["cues_used"].items()) or "none"))
+    if summary.get("frames_failed"):
+        lines.append(f"frames failed in the pipeline (skipped): {summary['frames_failed']}")
     if summary.get("attitude_rejected"):
         lines.append(f"attitude samples rejected: {summary['attitude_rejected']}")
     ev = summary.get("evaluation")

@@ -252,3 +252,33 @@ def test_backwards_timestamps_and_bad_attitude_do_not_reach_the_stages(tmp_path)
     assert summary["attitude_rejected"] == 3
     assert any("timestamp" in w for w in summary["warnings"])
     assert any("attitude rejected" in w for w in summary["warnings"])
+
+
+def test_a_failing_frame_is_skipped_and_a_failing_stage_ends_the_run(tmp_path):
+    class Flaky(BlobDetector):
+        def __init__(self, bad):
+            self.bad, self.n = bad, 0
+
+        def detect(self, frame):
+            self.n += 1
+            if self.bad(self.n):
+                raise RuntimeError("boom")
+            return super().detect(frame)
+
+    video = write_video(tmp_path / "in.avi", 30)
+    p = fake_pipeline()
+    p.detector = Flaky(lambda n: n == 7)
+    out = tmp_path / "run"
+    summary = run_session(config_for(str(video)), out, pipeline=p)
+    assert summary["frames"] == 29 and summary["frames_failed"] == 1
+    assert any("frame 6: pipeline failed (RuntimeError: boom)" in w for w in summary["warnings"])
+    assert len((out / "tracks.jsonl").read_text().splitlines()) == 29
+
+    p = fake_pipeline()
+    p.detector = Flaky(lambda n: n > 5)
+    out2 = tmp_path / "run2"
+    with pytest.raises(RuntimeError, match="boom"):
+        run_session(config_for(str(video)), out2, pipeline=p)
+    # outputs were finalised before the error propagated
+    assert len((out2 / "tracks.jsonl").read_text().splitlines()) == 5
+    assert (out2 / "annotated.mp4").is_file()
