@@ -10,6 +10,7 @@ import configparser
 import json
 import logging
 import math
+from dataclasses import replace
 from pathlib import Path
 from typing import Any, Literal
 
@@ -88,7 +89,8 @@ def read_mot_gt(path: str | Path, name: str | None = None) -> Sequence:
     """Read MOTChallenge ground truth ``frame,id,x,y,w,h,conf,class_id,visibility``.
 
     Rows with ``conf == 0`` are "ignore" rows in MOTChallenge and are dropped. ``seqinfo.ini``
-    beside the ``gt/`` folder (if present) gives the sequence length and name.
+    beside the ``gt/`` folder (if present) gives the sequence length and name; a ``gt.json``
+    sidecar there gives scenario descriptors and per-object distances (see :func:`_object_entries`).
     """
     path = Path(path)
     boxes: list[EvalBox] = []
@@ -122,6 +124,9 @@ def read_mot_gt(path: str | Path, name: str | None = None) -> Sequence:
     seq_dir = path.parent.parent if path.parent.name == "gt" else path.parent
     info = read_seqinfo(seq_dir / "seqinfo.ini")
     meta = read_sidecar_meta(seq_dir / "gt.json")
+    distances = read_sidecar_distances(seq_dir / "gt.json")
+    if distances:
+        boxes = [replace(b, distance_m=distances.get((b.frame, b.track_id), b.distance_m)) for b in boxes]
     seq_name = name or info.get("name") or (seq_dir.name if path.parent.name == "gt" else path.stem)
     length = info.get("seqLength")
     return Sequence(
@@ -277,20 +282,60 @@ def read_seqinfo(path: Path) -> dict[str, Any]:
     return sec
 
 
-def read_sidecar_meta(path: Path) -> dict[str, Any]:
-    """Scalar scenario descriptors from a ``gt.json`` sidecar (its ``scenario``/``meta`` mapping)."""
+def _load_sidecar(path: Path) -> dict[str, Any]:
     if not path.is_file():
         return {}
     try:
         data = json.loads(path.read_text())
     except (OSError, json.JSONDecodeError) as exc:
         raise InputError(f"{path}: invalid JSON sidecar ({exc})") from None
-    if not isinstance(data, dict):
-        return {}
+    return data if isinstance(data, dict) else {}
+
+
+def read_sidecar_meta(path: Path) -> dict[str, Any]:
+    """Scalar scenario descriptors from a ``gt.json`` sidecar (its ``scenario``/``meta`` mapping)."""
+    data = _load_sidecar(path)
     src = data.get("scenario") if isinstance(data.get("scenario"), dict) else data.get("meta", data)
     if not isinstance(src, dict):
         return {}
     return {k: v for k, v in src.items() if isinstance(v, str | int | float | bool)}
+
+
+def _object_entries(data: dict[str, Any]):
+    """``(frame, id, distance_m)`` of a sidecar's per-object records, in either layout it may use.
+
+    Flat: ``"objects": [{"frame", "id"|"track_id", "distance_m"}, ...]``; nested:
+    ``"frames": [{"frame"|"index", "objects"|"gt": [{"id"|"track_id", "distance_m"}, ...]}, ...]``.
+    Frames are 0-based like the simulator's frame index.
+    """
+
+    def ident(o: dict) -> Any:
+        return o.get("id", o.get("track_id"))
+
+    for o in data.get("objects", []) if isinstance(data.get("objects"), list) else []:
+        if isinstance(o, dict):
+            yield o.get("frame"), ident(o), o.get("distance_m")
+    for k, fr in enumerate(data.get("frames", []) if isinstance(data.get("frames"), list) else []):
+        if not isinstance(fr, dict):
+            continue
+        idx = fr.get("frame", fr.get("index", k))
+        for o in fr.get("objects", fr.get("gt", [])) or []:
+            if isinstance(o, dict):
+                yield idx, ident(o), o.get("distance_m")
+
+
+def read_sidecar_distances(path: Path) -> dict[tuple[int, int], float]:
+    """Per-object distances ``{(frame, id): metres}`` from a ``gt.json`` sidecar ({} when it has none)."""
+    out = {}
+    for frame, tid, dist in _object_entries(_load_sidecar(path)):
+        if (
+            isinstance(frame, int)
+            and isinstance(tid, int)
+            and isinstance(dist, int | float)
+            and math.isfinite(dist)
+        ):
+            out[(frame, tid)] = float(dist)
+    return out
 
 
 def write_seqinfo(

@@ -152,3 +152,27 @@ def test_jsonl_keeps_only_reported_tracks_like_mot_txt(tmp_path):
     p = _write(tmp_path / "t.jsonl", json.dumps(row) + "\n")
     assert [b.track_id for b in read_tracks_jsonl(p).boxes] == [1]
     assert [b.track_id for b in read_tracks_jsonl(p, states=None).boxes] == [1, 2, 3]
+
+
+@pytest.mark.parametrize(
+    "sidecar",
+    [
+        {
+            "scenario": {"description": "far away", "camera": "Stationary", "drones": 2},
+            "objects": [{"frame": 0, "id": 1, "class": "drone", "distance_m": 61.5}],
+        },
+        {
+            "scenario": {"description": "far away", "camera": "Stationary", "drones": 2},
+            "frames": [{"index": 0, "objects": [{"track_id": 1, "distance_m": 61.5}]}],
+        },
+    ],
+)
+def test_gt_json_sidecar_gives_meta_and_distances(tmp_path, sidecar):
+    _write(tmp_path / "S6" / "gt" / "gt.txt", "1,1,10,20,5,6,1,1,1\n2,1,11,20,5,6,1,1,1\n")
+    _write(tmp_path / "S6" / "gt.json", json.dumps(sidecar))
+    s = read_mot_gt(tmp_path / "S6" / "gt" / "gt.txt")
+    assert s.meta == {"description": "far away", "camera": "Stationary", "drones": 2}
+    assert [b.distance_m for b in s.boxes] == [61.5, None]
+    _write(tmp_path / "S6" / "gt.json", "{broken")
+    with pytest.raises(InputError, match=r"S6/gt.json: invalid JSON sidecar"):
+        read_mot_gt(tmp_path / "S6" / "gt" / "gt.txt")
