@@ -1,0 +1,262 @@
+"""The Zenoh sink seen from another process, as a ground station sees it (127.0.0.1 only, no multicast)."""
+
+from __future__ import annotations
+
+import json
+import os
+import socket
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import jsonschema
+import numpy as np
+import zenoh
+
+from app.sinks.base import RunContext
+from app.sinks.schemas import SCHEMA_DIR
+from app.sinks.zenoh_config import ZenohConfig, session_config
+from app.sinks.zenoh_sink import ZenohSink
+from bench.sink_latency import synthetic_result
+
+ROOT = Path(__file__).resolve().parents[2]
+ENV = {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONPATH": str(ROOT)}
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def open_sink(port: int, **kw) -> ZenohSink:
+    sink = ZenohSink(ZenohConfig(enabled=True, listen=[f"tcp/127.0.0.1:{port}"], **kw))
+    sink.open(RunContext(out_dir=None, modality="rgb", intrinsics=None, fps=30.0, config={"zenoh": {"x": 1}}))
+    assert sink.active
+    return sink
+
+
+def listen_cmd(port: int, *args: str) -> list[str]:
+    return [sys.executable, "-m", "app.cli", "listen", "--connect", f"tcp/127.0.0.1:{port}", *args]
+
+
+def test_listen_process_receives_tracks_that_validate(tmp_path):
+    port = free_port()
+    sink = open_sink(port)
+    rec = tmp_path / "rec.jsonl"
+    args = ["--key", "eyeinsky/uav1/tracks", "--count", "5", "--validate", "--record", str(rec)]
+    proc = subprocess.Popen(
+        listen_cmd(port, *args, "--timeout", "12", "-q", "--no-liveliness"),
+        cwd=ROOT,
+        env=ENV,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        seq, t0 = 0, time.monotonic()
+        while proc.poll() is None and time.monotonic() - t0 < 14:  # publish until the listener has enough
+            sink.write(synthetic_result(seq, 20))
+            seq += 1
+            time.sleep(0.03)
+        _, err = proc.communicate(timeout=5)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        sink.close()
+    assert proc.returncode == 0, err
+    lines = [json.loads(x) for x in rec.read_text().splitlines()]
+    assert len(lines) == 5
+    schema = json.loads((SCHEMA_DIR / "tracks.v1.json").read_text())
+    frames = []
+    for line in lines:
+        assert line["key"] == "eyeinsky/uav1/tracks" and line["encoding"] == "application/json;tracks.v1"
+        assert line["valid"] is True
+        jsonschema.validate(line["payload"], schema)  # independently of the listener's own check
+        assert len(line["payload"]["tracks"]) == 20
+        frames.append(line["payload"]["frame"])
+    assert frames == sorted(frames) and len(set(frames)) == 5 and max(frames) < seq
+
+
+def test_listen_process_queries_latest_tracks_and_config():
+    port = free_port()
+    sink = open_sink(port)
+    try:
+        for i in range(4):
+            sink.write(synthetic_result(i, 6))
+        deadline = time.monotonic() + 3
+        while sink._latest_tracks is None and time.monotonic() < deadline:
+            time.sleep(0.02)
+        q1 = subprocess.run(
+            listen_cmd(port, "--query", "eyeinsky/uav1/tracks/latest", "--validate"),
+            cwd=ROOT,
+            env=ENV,
+            capture_output=True,
+            text=True,
+            timeout=15,
+        )
+        q2 = subprocess.run(
+            listen_cmd(port, "--query", "eyeinsky/uav1/config"),
+            cwd=ROOT,
+            env=ENV,
+            capture_output=True,
+            text=True,
+            timeout=15,
+        )
+    finally:
+        sink.close()
+    assert q1.returncode == 0, q1.stderr
+    [latest] = [json.loads(x) for x in q1.stdout.splitlines()]
+    assert latest["kind"] == "reply" and latest["valid"] is True
+    assert latest["payload"]["frame"] == 3 and len(latest["payload"]["tracks"]) == 6
+    assert q2.returncode == 0, q2.stderr
+    [config] = [json.loads(x) for x in q2.stdout.splitlines()]
+    assert config["payload"] == {"zenoh": {"x": 1}}
+
+
+def _read_until(proc: subprocess.Popen, pred, timeout: float) -> list[dict]:
+    """Lines of the listener's stdout until one satisfies ``pred`` (fails after ``timeout``)."""
+    import selectors
+
+    seen = []
+    sel = selectors.DefaultSelector()
+    sel.register(proc.stdout, selectors.EVENT_READ)
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if not sel.select(timeout=max(0.0, deadline - time.monotonic())):
+            continue
+        line = proc.stdout.readline()
+        if not line:
+            break
+        seen.append(json.loads(line))
+        if pred(seen[-1]):
+            return seen
+    raise AssertionError(f"condition not met within {timeout} s; saw {seen}")
+
+
+def test_liveliness_token_disappears_when_the_sink_closes():
+    port = free_port()
+    sink = open_sink(port)
+    proc = subprocess.Popen(
+        listen_cmd(port, "--key", "eyeinsky/*/alive", "--timeout", "14"),
+        cwd=ROOT,
+        env=ENV,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        _read_until(proc, lambda r: r["kind"] == "alive" and r["key"] == "eyeinsky/uav1/alive", 10)
+        sink.close()
+        _read_until(proc, lambda r: r["kind"] == "gone" and r["key"] == "eyeinsky/uav1/alive", 5)
+    finally:
+        proc.kill()
+        proc.communicate()
+        sink.close()
+
+
+VEHICLE = textwrap.dedent(
+    """
+    import sys, time
+    from app.sinks.base import RunContext
+    from app.sinks.zenoh_config import ZenohConfig
+    from app.sinks.zenoh_sink import ZenohSink
+    from bench.sink_latency import synthetic_result
+    sink = ZenohSink(ZenohConfig(enabled=True, listen=["tcp/127.0.0.1:" + sys.argv[1]]))
+    sink.open(RunContext(out_dir=None, modality="rgb", intrinsics=None, fps=30.0))
+    print("up", flush=True)
+    i = 0
+    while True:
+        sink.write(synthetic_result(i, 2)); i += 1; time.sleep(0.05)
+    """
+)
+
+
+def test_liveliness_token_disappears_when_the_process_dies():
+    port = free_port()
+    vehicle = subprocess.Popen(
+        [sys.executable, "-c", VEHICLE, str(port)], cwd=ROOT, env=ENV, stdout=subprocess.PIPE, text=True
+    )
+    ground = zenoh.open(session_config("peer", [f"tcp/127.0.0.1:{port}"], [], False))
+    events = []
+    sub = ground.liveliness().declare_subscriber(
+        "eyeinsky/**", lambda s: events.append(str(s.kind)), history=True
+    )
+    try:
+        assert vehicle.stdout.readline().strip() == "up"
+        deadline = time.monotonic() + 10
+        while "SampleKind.PUT" not in events and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert "SampleKind.PUT" in events
+        assert [str(r.ok.key_expr) for r in ground.liveliness().get("eyeinsky/**", timeout=2)] == [
+            "eyeinsky/uav1/alive"
+        ]
+        vehicle.kill()  # no clean close: the token must still go when the link drops
+        vehicle.wait(5)
+        deadline = time.monotonic() + 8
+        while "SampleKind.DELETE" not in events and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert events[-1] == "SampleKind.DELETE"
+        assert list(ground.liveliness().get("eyeinsky/**", timeout=1)) == []
+    finally:
+        if vehicle.poll() is None:
+            vehicle.kill()
+        sub.undeclare()
+        ground.close()
+
+
+STUCK_SUBSCRIBER = textwrap.dedent(
+    """
+    import sys, threading, time, zenoh, json
+    c = zenoh.Config()
+    c.insert_json5("mode", '"peer"')
+    c.insert_json5("connect/endpoints", json.dumps(["tcp/127.0.0.1:" + sys.argv[1]]))
+    c.insert_json5("listen/endpoints", "[]")
+    c.insert_json5("scouting/multicast/enabled", "false")
+    s = zenoh.open(c)
+    never = threading.Event()
+    sub = s.declare_subscriber("eyeinsky/**", lambda sample: never.wait())  # takes one sample, never returns
+    while not (s.info.peers_zid() or s.info.routers_zid()):
+        time.sleep(0.01)
+    print("ready", flush=True)
+    time.sleep(60)
+    """
+)
+
+
+def test_subscriber_that_never_reads_does_not_slow_write():
+    port = free_port()
+    # big annotated JPEGs at up to 60 fps fill the TCP path quickly once the subscriber stops reading
+    sink = open_sink(port, video=True, video_max_fps=60.0, video_jpeg_quality=95, video_max_width=1280)
+    stuck = subprocess.Popen(
+        [sys.executable, "-c", STUCK_SUBSCRIBER, str(port)],
+        cwd=ROOT,
+        env=ENV,
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+    rng = np.random.default_rng(0)
+    images = [rng.integers(0, 255, (480, 640, 3), dtype=np.uint8) for _ in range(4)]
+    results = [synthetic_result(i, 20, image=images[i % 4]) for i in range(300)]
+    try:
+        assert stuck.stdout.readline().strip() == "ready"
+        time.sleep(0.3)  # its subscription reaches the sink
+        times = []
+        for r in results:
+            t = time.perf_counter()
+            sink.write(r)
+            times.append((time.perf_counter() - t) * 1e3)
+            time.sleep(0.005)  # the pipeline's own work between frames
+        published_before_close = sink.published
+        t0 = time.monotonic()
+        sink.close()
+        close_s = time.monotonic() - t0
+    finally:
+        stuck.kill()
+        stuck.communicate()
+    p99 = float(np.percentile(times, 99))
+    assert p99 < 5.0, f"write() p99 {p99:.2f} ms with a stuck subscriber"
+    # the publisher thread was not blocked by the stuck subscriber either (congestion control DROP)
+    assert published_before_close > 300
+    assert close_s < 3.5 and not sink._thread.is_alive()
