@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from app.errors import InputError
+from app.errors import ConfigError, InputError
 
 WHAT = {
     "tracking": ("tracking",),
@@ -50,6 +50,9 @@ def _run(args: argparse.Namespace) -> int:
     from perception.evaluation import evaluate_sequences, load_pairs, write_report
 
     tasks = WHAT[args.what]
+    edges = args.distance_edges
+    if not edges or any(b <= a for a, b in zip(edges, edges[1:], strict=False)) or edges[0] <= 0:
+        raise ConfigError(f"--distance-edges: need increasing positive metres, got {edges}")
     if args.what == "all" and args.detections:
         gt, pred = load_pairs(args.gt, args.pred, allow_missing=args.allow_missing)
         _, dets = load_pairs(args.gt, args.detections, detections=True, allow_missing=args.allow_missing)
@@ -73,6 +76,7 @@ def _run(args: argparse.Namespace) -> int:
         centre_px=args.centre_px,
         min_score=args.min_score,
         track_label=args.track_label,
+        distance_edges_m=tuple(args.distance_edges),
     )
     out = Path(args.out)
     written = write_report(
@@ -102,6 +106,14 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--iou", type=float, default=0.5, help="IoU threshold of a TP (default 0.5)")
     p.add_argument("--centre-px", type=float, default=3.0, help="centre-distance TP rule, px (default 3)")
     p.add_argument("--min-score", type=float, default=0.0, help="ignore predictions below this for P/R/F1")
+    p.add_argument(
+        "--distance-edges",
+        type=float,
+        nargs="+",
+        default=[25.0, 50.0, 100.0],
+        metavar="M",
+        help="distance bin edges in metres for per-distance recall (default 25 50 100)",
+    )
     p.add_argument(
         "--track-label",
         choices=("last", "majority"),

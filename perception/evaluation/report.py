@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import logging
 import math
 from collections.abc import Iterable
 from dataclasses import dataclass, field
@@ -16,6 +17,8 @@ from perception.evaluation.tracking import TrackingReport, evaluate_tracking
 from perception.types import CLASS_NAMES
 
 TASKS = ("detection", "tracking", "classification")
+
+log = logging.getLogger(__name__)
 
 
 @dataclass
@@ -49,6 +52,7 @@ def evaluate_sequences(
     centre_px: float = 3.0,
     min_score: float = 0.0,
     track_label: str = "last",
+    distance_edges_m: tuple[float, ...] = (25.0, 50.0, 100.0),
 ) -> EvalReport:
     """Evaluate predictions of every GT sequence.
 
@@ -62,6 +66,7 @@ def evaluate_sequences(
         centre_px: the thesis's centre-distance TP threshold.
         min_score: predictions below it are ignored for detection P/R/F1.
         track_label: per-track label rule of the classification metrics (``"last"`` / ``"majority"``).
+        distance_edges_m: bin edges (m) of the per-distance recall when GT boxes carry distances.
     """
     tasks = tuple(tasks)
     bad = [t for t in tasks if t not in TASKS]
@@ -72,6 +77,16 @@ def evaluate_sequences(
     for n in names:
         g = gt[n]
         p = pred.get(n)
+        for other in (p, (detections or {}).get(n)):
+            late = sum(b.frame >= g.frame_count(other) for b in other.boxes) if other is not None else 0
+            if late:
+                log.warning(
+                    "%s: %d prediction(s) after the last frame (%d) of %s are ignored",
+                    other.source or n,
+                    late,
+                    g.frame_count(other),
+                    n,
+                )
         info[n] = {
             **g.meta,
             "frames": g.frame_count(p),
@@ -88,6 +103,7 @@ def evaluate_sequences(
             "centre_px": centre_px,
             "min_score": min_score,
             "track_label": track_label,
+            "distance_edges_m": list(distance_edges_m),
         },
     )
     if "detection" in tasks:
@@ -97,6 +113,7 @@ def evaluate_sequences(
             iou_threshold=iou_threshold,
             centre_px=centre_px,
             min_score=min_score,
+            distance_edges_m=distance_edges_m,
         )
     if "tracking" in tasks:
         report.tracking = evaluate_tracking(gt, pred)

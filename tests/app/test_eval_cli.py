@@ -151,3 +151,23 @@ def test_classification_needs_labels(tmp_path, capsys):
         ]
     )
     assert rc == 1 and "carry no class labels" in capsys.readouterr().err
+
+
+def test_distance_edges_option(tmp_path, capsys):
+    _folders(tmp_path)
+    args = [
+        "eval",
+        "detection",
+        "--gt",
+        str(tmp_path / "gt"),
+        "--pred",
+        str(tmp_path / "pred"),
+        "--out",
+        str(tmp_path / "o"),
+        "--no-plots",
+    ]
+    assert main([*args, "--distance-edges", "50", "20"]) == 1
+    assert "--distance-edges: need increasing" in capsys.readouterr().err
+    assert main([*args, "--distance-edges", "10", "20"]) == 0
+    data = json.loads((tmp_path / "o" / "report.json").read_text())
+    assert data["detection"]["settings"]["distance_edges_m"] == [10.0, 20.0]
