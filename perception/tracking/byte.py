@@ -10,7 +10,6 @@ does not look like target motion.
 
 from __future__ import annotations
 
-import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -27,19 +26,12 @@ class _TrackRecord:
     """Internal state of one track (the public view is :class:`perception.types.Track`)."""
 
     track_id: int
-    mean: np.ndarray  # (8,)
-    cov: np.ndarray  # (8, 8)
     state: TrackState
     score: float
     hits: int = 1
     age: int = 0
     time_since_update: int = 0
     last_output: Track | None = None
-
-    def box(self) -> np.ndarray:
-        cx, cy, w, h = self.mean[:4]
-        w, h = max(float(w), 1.0), max(float(h), 1.0)
-        return np.array([cx - w / 2, cy - h / 2, cx + w / 2, cy + h / 2])
 
 
 def _xyxy_to_cxcywh(b: np.ndarray) -> np.ndarray:
@@ -75,6 +67,9 @@ class ByteTracker:
     def reset(self) -> None:
         """Drop every track; IDs keep counting up so they stay unique within a run."""
         self._tracks: list[_TrackRecord] = []
+        # Kalman states of self._tracks, row-aligned, so every filter step is one batched op.
+        self._means = np.zeros((0, 8))
+        self._covs = np.zeros((0, 8, 8))
         self._last_t: float | None = None
         if not hasattr(self, "_next_id"):
             self._next_id = 1
@@ -87,8 +82,8 @@ class ByteTracker:
 
     def active_boxes(self, include_lost: bool = False) -> np.ndarray:
         """(N, 4) xyxy boxes of alive tracks in the last processed frame (e.g. flow exclusion)."""
-        recs = [t for t in self._tracks if include_lost or t.state != TrackState.LOST]
-        return np.array([t.box() for t in recs]).reshape(-1, 4)
+        keep = [include_lost or t.state is not TrackState.LOST for t in self._tracks]
+        return _means_to_xyxy(self._means[np.array(keep, dtype=bool)]) if keep else np.zeros((0, 4))
 
     def _dt(self, timestamp: float) -> float:
         nominal = 1.0 / self.cfg.nominal_fps
@@ -116,21 +111,17 @@ class ByteTracker:
 
         # 1) Predict and move every state into the current image.
         if tracks:
-            means = np.stack([t.mean for t in tracks])
-            covs = np.stack([t.cov for t in tracks])
-            means, covs = self.kf.predict(means, covs, dt)
+            means, covs = self.kf.predict(self._means, self._covs, dt)
             if H is not None and H.matrix is not None and np.all(np.isfinite(H.matrix)):
                 means, covs = self.kf.warp(means, covs, np.asarray(H.matrix, dtype=float))
-            for i, t in enumerate(tracks):
-                t.mean, t.cov = means[i], covs[i]
+            self._means, self._covs = means, covs
+            for t in tracks:
                 t.age += 1
-            pred_boxes = _means_to_xyxy(means)
-        else:
-            pred_boxes = np.zeros((0, 4))
+        pred_boxes = _means_to_xyxy(self._means)
 
         # 2) Split detections by score.
         if dets:
-            boxes = np.array([np.asarray(d.box, dtype=float) for d in dets]).reshape(-1, 4)
+            boxes = np.array([d.box for d in dets], dtype=float).reshape(-1, 4)
             scores = np.array([float(d.score) for d in dets])
         else:
             boxes, scores = np.zeros((0, 4)), np.zeros(0)
@@ -139,9 +130,9 @@ class ByteTracker:
         low = np.flatnonzero(ok & (scores >= cfg.low_thresh) & (scores < cfg.high_thresh))
 
         matched: list[tuple[int, int]] = []  # (track index, detection index)
-        idx_conf = [i for i, t in enumerate(tracks) if t.state == TrackState.CONFIRMED]
-        idx_lost = [i for i, t in enumerate(tracks) if t.state == TrackState.LOST]
-        idx_tent = [i for i, t in enumerate(tracks) if t.state == TrackState.TENTATIVE]
+        idx_conf = [i for i, t in enumerate(tracks) if t.state is TrackState.CONFIRMED]
+        idx_lost = [i for i, t in enumerate(tracks) if t.state is TrackState.LOST]
+        idx_tent = [i for i, t in enumerate(tracks) if t.state is TrackState.TENTATIVE]
 
         # 3) First association: confirmed + lost tracks vs high detections.
         pool = idx_conf + idx_lost
@@ -150,7 +141,7 @@ class ByteTracker:
         remaining_high = um_d
 
         # 4) Second association: still-unmatched confirmed tracks vs low detections.
-        pool2 = [i for i in um_t if tracks[i].state == TrackState.CONFIRMED]
+        pool2 = [i for i in um_t if tracks[i].state is TrackState.CONFIRMED]
         m2, um_t2, _ = self._associate(pred_boxes, pool2, boxes, low, cfg.low_match_thresh)
         matched += m2
         for i in um_t2:
@@ -166,16 +157,14 @@ class ByteTracker:
         if matched:
             ti = [m[0] for m in matched]
             di = [m[1] for m in matched]
-            means = np.stack([tracks[i].mean for i in ti])
-            covs = np.stack([tracks[i].cov for i in ti])
-            means, covs = self.kf.update(means, covs, _xyxy_to_cxcywh(boxes[di]))
-            for k, (i, d) in enumerate(matched):
+            means, covs = self.kf.update(self._means[ti], self._covs[ti], _xyxy_to_cxcywh(boxes[di]))
+            self._means[ti], self._covs[ti] = means, covs
+            for i, d in matched:
                 t = tracks[i]
-                t.mean, t.cov = means[k], covs[k]
                 t.score = float(scores[d])
                 t.hits += 1
                 t.time_since_update = 0
-                if t.state == TrackState.LOST or (t.state == TrackState.TENTATIVE and t.hits >= cfg.min_hits):
+                if t.state is TrackState.LOST or (t.state is TrackState.TENTATIVE and t.hits >= cfg.min_hits):
                     t.state = TrackState.CONFIRMED
         matched_set = {m[0] for m in matched}
         for i, t in enumerate(tracks):
@@ -186,16 +175,21 @@ class ByteTracker:
         dead = {i for i in um_tent if tracks[i].time_since_update > cfg.tentative_max_misses}
         dead |= {
             i for i, t in enumerate(tracks)
-            if t.state == TrackState.LOST and t.time_since_update > cfg.max_lost_frames
+            if t.state is TrackState.LOST and t.time_since_update > cfg.max_lost_frames
         }
-        self._tracks = [t for i, t in enumerate(tracks) if i not in dead]
+        if dead:
+            alive = [i for i in range(len(tracks)) if i not in dead]
+            self._tracks = [tracks[i] for i in alive]
+            self._means, self._covs = self._means[alive], self._covs[alive]
         new = [d for d in remaining_high if scores[d] >= cfg.new_track_thresh]
         if new:
             means, covs = self.kf.initiate(_xyxy_to_cxcywh(boxes[new]))
-            for k, d in enumerate(new):
-                state = TrackState.CONFIRMED if cfg.min_hits <= 1 else TrackState.TENTATIVE
-                self._tracks.append(_TrackRecord(self._next_id, means[k], covs[k], state, float(scores[d])))
+            state = TrackState.CONFIRMED if cfg.min_hits <= 1 else TrackState.TENTATIVE
+            for d in new:
+                self._tracks.append(_TrackRecord(self._next_id, state, float(scores[d])))
                 self._next_id += 1
+            self._means = np.concatenate([self._means, means])
+            self._covs = np.concatenate([self._covs, covs])
 
         return self._outputs()
 
@@ -222,28 +216,28 @@ class ByteTracker:
     def _outputs(self) -> list[Track]:
         cfg = self.cfg
         out: list[Track] = []
-        for t in self._tracks:
+        boxes = _means_to_xyxy(self._means)
+        vel = self._means[:, 4:6].tolist()
+        for i, t in enumerate(self._tracks):
             # A confirmed track that missed this frame has already turned LOST.
-            if (t.state == TrackState.TENTATIVE and not cfg.output_tentative) or (
-                t.state == TrackState.LOST and not cfg.output_lost
+            if (t.state is TrackState.TENTATIVE and not cfg.output_tentative) or (
+                t.state is TrackState.LOST and not cfg.output_lost
             ):
                 continue
+            prev = t.last_output
             tr = Track(
                 track_id=t.track_id,
-                box=t.box(),
+                box=boxes[i],
                 score=t.score,
                 state=t.state,
                 age=t.age,
                 hits=t.hits,
                 time_since_update=t.time_since_update,
-                velocity=(float(t.mean[4]), float(t.mean[5])),
+                velocity=(vel[i][0], vel[i][1]),
             )
-            prev = t.last_output
             if prev is not None:
-                tr = dataclasses.replace(
-                    tr, label=prev.label, label_confidence=prev.label_confidence,
-                    class_scores=dict(prev.class_scores), class_locked=prev.class_locked,
-                )
+                tr.label, tr.label_confidence = prev.label, prev.label_confidence
+                tr.class_scores, tr.class_locked = dict(prev.class_scores), prev.class_locked
             t.last_output = tr
             out.append(tr)
         return out

@@ -25,7 +25,7 @@ class TrackerConfig(StrictModel):
     low_match_thresh: float = Field(0.5, ge=0.0, le=1.0, description="max cost, low dets vs tracks")
     tentative_match_thresh: float = Field(0.7, ge=0.0, le=1.0)
     cost: Literal["iou", "iou+distance"] = "iou+distance"
-    distance_min_px: float = Field(16.0, gt=0.0, description="floor of the distance normaliser")
+    distance_min_px: float = Field(24.0, gt=0.0, description="floor of the distance normaliser")
     min_hits: int = Field(3, ge=1, description="hits for a tentative track to be confirmed")
     tentative_max_misses: int = Field(0, ge=0, description="missed frames before a tentative dies")
     max_lost_frames: int = Field(30, ge=0, description="frames a lost track is kept for re-finding")

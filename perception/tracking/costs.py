@@ -10,11 +10,10 @@ def iou_matrix(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """(N, M) IoU between xyxy boxes ``a`` (N, 4) and ``b`` (M, 4)."""
     if len(a) == 0 or len(b) == 0:
         return np.zeros((len(a), len(b)))
-    ix1 = np.maximum(a[:, None, 0], b[None, :, 0])
-    iy1 = np.maximum(a[:, None, 1], b[None, :, 1])
-    ix2 = np.minimum(a[:, None, 2], b[None, :, 2])
-    iy2 = np.minimum(a[:, None, 3], b[None, :, 3])
-    inter = np.clip(ix2 - ix1, 0, None) * np.clip(iy2 - iy1, 0, None)
+    # Per-coordinate (N, M) arrays: numpy is slow on broadcasts whose last axis has length 2.
+    iw = np.minimum(a[:, 2, None], b[None, :, 2]) - np.maximum(a[:, 0, None], b[None, :, 0])
+    ih = np.minimum(a[:, 3, None], b[None, :, 3]) - np.maximum(a[:, 1, None], b[None, :, 1])
+    inter = np.maximum(iw, 0.0) * np.maximum(ih, 0.0)
     area_a = (a[:, 2] - a[:, 0]) * (a[:, 3] - a[:, 1])
     area_b = (b[:, 2] - b[:, 0]) * (b[:, 3] - b[:, 1])
     union = area_a[:, None] + area_b[None, :] - inter
@@ -25,13 +24,13 @@ def normalised_centre_distance(a: np.ndarray, b: np.ndarray, min_px: float) -> n
     """(N, M) centre distance divided by max(mean box diagonal of the pair, ``min_px``)."""
     if len(a) == 0 or len(b) == 0:
         return np.zeros((len(a), len(b)))
-    ca = (a[:, :2] + a[:, 2:]) / 2
-    cb = (b[:, :2] + b[:, 2:]) / 2
-    d = np.linalg.norm(ca[:, None, :] - cb[None, :, :], axis=2)
+    dx = (a[:, 0, None] + a[:, 2, None]) - (b[None, :, 0] + b[None, :, 2])
+    dy = (a[:, 1, None] + a[:, 3, None]) - (b[None, :, 1] + b[None, :, 3])
     da = np.hypot(a[:, 2] - a[:, 0], a[:, 3] - a[:, 1])
     db = np.hypot(b[:, 2] - b[:, 0], b[:, 3] - b[:, 1])
-    norm = np.maximum((da[:, None] + db[None, :]) / 2, min_px)
-    return d / norm
+    norm = np.maximum(da[:, None] + db[None, :], 2.0 * min_px)
+    # Both the centre difference and the diagonal sum are doubled, so the ratio is unchanged.
+    return np.hypot(dx, dy) / norm
 
 
 def association_cost(a: np.ndarray, b: np.ndarray, kind: str, min_px: float) -> np.ndarray:
@@ -53,7 +52,11 @@ def linear_assignment(cost: np.ndarray, thresh: float) -> tuple[list[tuple[int, 
     # Costs above the threshold are made prohibitive so they never displace a valid pair.
     c = np.where(cost <= thresh, cost, thresh + 1e3)
     rows, cols = linear_sum_assignment(c)
-    matches = [(int(r), int(k)) for r, k in zip(rows, cols, strict=True) if cost[r, k] <= thresh]
-    mr = {r for r, _ in matches}
-    mc = {k for _, k in matches}
-    return matches, [r for r in range(n) if r not in mr], [k for k in range(m) if k not in mc]
+    ok = cost[rows, cols] <= thresh
+    rows, cols = rows[ok], cols[ok]
+    free_r = np.ones(n, dtype=bool)
+    free_r[rows] = False
+    free_c = np.ones(m, dtype=bool)
+    free_c[cols] = False
+    return (list(zip(rows.tolist(), cols.tolist(), strict=True)), np.flatnonzero(free_r).tolist(),
+            np.flatnonzero(free_c).tolist())

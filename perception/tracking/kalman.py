@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 NDIM = 4
+_EYE3 = np.eye(3)
 
 
 class BoxKalman:
@@ -39,7 +40,8 @@ class BoxKalman:
     def transition(self, dt: float) -> np.ndarray:
         """State transition matrix F for a time step ``dt`` (s)."""
         F = np.eye(2 * NDIM)  # noqa: N806
-        F[:NDIM, NDIM:] = dt * np.eye(NDIM)
+        idx = np.arange(NDIM)
+        F[idx, idx + NDIM] = dt
         return F
 
     def process_noise(self, mean: np.ndarray, dt: float) -> np.ndarray:
@@ -82,18 +84,24 @@ class BoxKalman:
         return mean, cov
 
     def update(self, mean: np.ndarray, cov: np.ndarray, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Measurement update of (N, 8) means with (N, 4) boxes (Joseph form, like filterpy)."""
+        """Measurement update of (N, 8) means with (N, 4) boxes.
+
+        The measurement matrix is [I 0], so H P H^T and P H^T are slices of P; the covariance
+        update is the (I - K H) P form, equal to filterpy's Joseph form for the optimal gain.
+        """
         if len(mean) == 0:
             return mean, cov
-        r = self.measurement_noise(z)
-        Hm = self._H  # noqa: N806
-        S = Hm @ cov @ Hm.T + r  # noqa: N806
-        PHt = cov @ Hm.T  # noqa: N806
-        K = np.linalg.solve(S, PHt.transpose(0, 2, 1)).transpose(0, 2, 1)  # noqa: N806
-        y = z - mean @ Hm.T
-        mean = mean + np.einsum("nij,nj->ni", K, y)
-        ikh = np.eye(2 * NDIM) - K @ Hm
-        cov = ikh @ cov @ ikh.transpose(0, 2, 1) + K @ r @ K.transpose(0, 2, 1)
+        s_diag = (self.wp * np.maximum(z[:, 2:4], self.min_size)) ** 2
+        S = cov[:, :NDIM, :NDIM].copy()  # noqa: N806
+        idx = np.arange(NDIM)
+        S[:, idx, idx] += np.concatenate([s_diag, s_diag], axis=1)
+        PHt = cov[:, :, :NDIM]  # noqa: N806
+        K = PHt @ _inv_spd4(S)  # noqa: N806
+        y = z - mean[:, :NDIM]
+        mean = mean + (K @ y[:, :, None])[:, :, 0]
+        cov = cov - K @ cov[:, :NDIM, :]
+        # Symmetrise: the short form drifts by rounding otherwise.
+        cov = 0.5 * (cov + cov.transpose(0, 2, 1))
         return mean, cov
 
     @staticmethod
@@ -103,28 +111,55 @@ class BoxKalman:
         The centre is mapped exactly; velocity and covariance go through the Jacobian J of H at
         the centre, and the sizes scale by the norms of J's columns (rotation-free stretch).
         """
-        if len(mean) == 0 or np.allclose(H, np.eye(3)):
+        if len(mean) == 0 or not np.any(H != _EYE3):
             return mean, cov
         c = mean[:, :2]
-        u = c @ H[0, :2] + H[0, 2]
-        v = c @ H[1, :2] + H[1, 2]
-        w = c @ H[2, :2] + H[2, 2]
+        uvw = c @ H[:, :2].T + H[:, 2]  # (N, 3)
+        w = uvw[:, 2:3]
         w = np.where(np.abs(w) < 1e-9, 1e-9, w)
-        uv = np.stack([u, v], axis=1)
+        uv = uvw[:, :2]
         # d(uv/w)/dc = (H[:2,:2] w - uv H[2,:2]^T) / w^2
-        J = (H[None, :2, :2] * w[:, None, None] - uv[:, :, None] * H[None, 2, None, :2]) / (  # noqa: N806
-            w[:, None, None] ** 2
-        )
-        sx = np.linalg.norm(J[:, :, 0], axis=1)
-        sy = np.linalg.norm(J[:, :, 1], axis=1)
+        J = (H[None, :2, :2] * w[:, :, None] - uv[:, :, None] * H[None, 2:3, :2]) / (w[:, :, None] ** 2)  # noqa: N806
+        sxy = np.sqrt((J * J).sum(axis=1))  # column norms: (N, 2) stretch of w and h
         n = len(mean)
         A = np.zeros((n, 2 * NDIM, 2 * NDIM))  # noqa: N806
         A[:, 0:2, 0:2] = J
         A[:, 4:6, 4:6] = J
-        A[:, 2, 2] = A[:, 6, 6] = sx
-        A[:, 3, 3] = A[:, 7, 7] = sy
-        new_mean = np.einsum("nij,nj->ni", A, mean)
-        new_mean[:, 0] = u / w
-        new_mean[:, 1] = v / w
+        idx = np.array([2, 3, 6, 7])
+        A[:, idx, idx] = np.concatenate([sxy, sxy], axis=1)
+        new_mean = (A @ mean[:, :, None])[:, :, 0]
+        new_mean[:, :2] = uv / w
         new_cov = A @ cov @ A.transpose(0, 2, 1)
         return new_mean, new_cov
+
+
+def _inv_spd4(S: np.ndarray) -> np.ndarray:  # noqa: N803
+    """Inverse of a batch of symmetric positive-definite 4x4 matrices via 2x2 blocks.
+
+    Closed form (Schur complement) is several times faster than ``np.linalg.inv`` on small
+    batches, where LAPACK's per-matrix call overhead dominates.
+    """
+    a, b, d = S[:, :2, :2], S[:, :2, 2:], S[:, 2:, 2:]
+    ai = _inv2(a)
+    ai_b = ai @ b
+    schur = d - b.transpose(0, 2, 1) @ ai_b
+    si = _inv2(schur)
+    top_right = -ai_b @ si
+    top_left = ai - top_right @ ai_b.transpose(0, 2, 1)
+    out = np.empty_like(S)
+    out[:, :2, :2] = top_left
+    out[:, :2, 2:] = top_right
+    out[:, 2:, :2] = top_right.transpose(0, 2, 1)
+    out[:, 2:, 2:] = si
+    return out
+
+
+def _inv2(m: np.ndarray) -> np.ndarray:
+    """Batched closed-form 2x2 inverse."""
+    det = m[:, 0, 0] * m[:, 1, 1] - m[:, 0, 1] * m[:, 1, 0]
+    out = np.empty_like(m)
+    out[:, 0, 0] = m[:, 1, 1]
+    out[:, 1, 1] = m[:, 0, 0]
+    out[:, 0, 1] = -m[:, 0, 1]
+    out[:, 1, 0] = -m[:, 1, 0]
+    return out / det[:, None, None]
