@@ -181,7 +181,7 @@ class ZenohSink:
         self._t_open = time.monotonic()
         try:
             import zenoh
-        except ImportError as exc:  # pragma: no cover - eclipse-zenoh is a hard dependency
+        except ImportError as exc:  # a broken install must not stop the pipeline
             self._degrade(f"eclipse-zenoh is not importable ({exc})")
             return
         cfg = self.cfg
