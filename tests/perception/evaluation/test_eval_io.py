@@ -176,3 +176,37 @@ def test_gt_json_sidecar_gives_meta_and_distances(tmp_path, sidecar):
     _write(tmp_path / "S6" / "gt.json", "{broken")
     with pytest.raises(InputError, match=r"S6/gt.json: invalid JSON sidecar"):
         read_mot_gt(tmp_path / "S6" / "gt" / "gt.txt")
+
+
+def test_files_sink_outputs_read_back_identically(tmp_path):
+    """tracks.jsonl and mot.txt written by the pipeline's FilesSink give the same predictions."""
+    import numpy as np
+
+    from app.sinks.base import RunContext
+    from app.sinks.files_sink import FilesSink
+    from perception.types import CameraIntrinsics, Frame, FrameResult, Homography, Track, TrackState
+
+    intr = CameraIntrinsics.from_hfov(64, 48, 0.6)
+    sink = FilesSink(jsonl=True, mot=True)
+    sink.open(RunContext(out_dir=tmp_path / "S1", modality="rgb", intrinsics=intr, fps=10.0))
+    for seq in range(5):
+        frame = Frame(np.zeros((48, 64, 3), np.uint8), seq / 10.0, seq, "rgb", intr)
+        tracks = [
+            Track(1, np.array([2.0 + seq, 3.0, 12.5 + seq, 11.0]), 0.81, TrackState.CONFIRMED, label="drone"),
+            Track(2, np.array([30.0, 30.0, 40.0, 38.0]), 0.4, TrackState.TENTATIVE),
+            Track(3, np.array([20.0, 5.0, 26.0, 9.0]), 0.7, TrackState.CONFIRMED, time_since_update=seq % 2),
+        ]
+        sink.write(FrameResult(frame=frame, tracks=tracks, detections=[], homography=Homography.identity()))
+    sink.close()
+    from_jsonl = read_tracks_jsonl(tmp_path / "S1" / "tracks.jsonl")
+    from_mot = read_mot_pred(tmp_path / "S1" / "mot.txt")
+
+    def key(s):
+        return sorted(
+            (b.frame, b.track_id, tuple(round(v, 2) for v in b.box), round(b.score, 3), b.label)
+            for b in s.boxes
+        )
+
+    assert key(from_jsonl) == key(from_mot)
+    assert len(from_jsonl.boxes) == 5 + 3  # track 1 every frame, track 3 on the frames it was updated
+    assert from_jsonl.boxes[0].frame == 0 and from_mot.boxes[0].frame == 0
