@@ -17,6 +17,7 @@ is counted and ignored.
 from __future__ import annotations
 
 import collections
+import contextlib
 import logging
 import math
 import select
@@ -45,9 +46,21 @@ M = mavlink2
 
 # MAV_TYPEs that are not a vehicle's autopilot even when their autopilot field is set.
 _NON_VEHICLE_TYPES = {
-    M.MAV_TYPE_GCS, M.MAV_TYPE_ONBOARD_CONTROLLER, M.MAV_TYPE_CAMERA, M.MAV_TYPE_GIMBAL, M.MAV_TYPE_ADSB,
-    M.MAV_TYPE_ANTENNA_TRACKER, M.MAV_TYPE_SERVO, M.MAV_TYPE_ODID, M.MAV_TYPE_BATTERY, M.MAV_TYPE_LOG,
-    M.MAV_TYPE_OSD, M.MAV_TYPE_IMU, M.MAV_TYPE_GPS, M.MAV_TYPE_WINCH, M.MAV_TYPE_GENERIC,
+    M.MAV_TYPE_GCS,
+    M.MAV_TYPE_ONBOARD_CONTROLLER,
+    M.MAV_TYPE_CAMERA,
+    M.MAV_TYPE_GIMBAL,
+    M.MAV_TYPE_ADSB,
+    M.MAV_TYPE_ANTENNA_TRACKER,
+    M.MAV_TYPE_SERVO,
+    M.MAV_TYPE_ODID,
+    M.MAV_TYPE_BATTERY,
+    M.MAV_TYPE_LOG,
+    M.MAV_TYPE_OSD,
+    M.MAV_TYPE_IMU,
+    M.MAV_TYPE_GPS,
+    M.MAV_TYPE_WINCH,
+    M.MAV_TYPE_GENERIC,
 }
 REQUESTED_STREAMS = (
     ("ATTITUDE", M.MAVLINK_MSG_ID_ATTITUDE, "attitude_rate_hz"),
@@ -78,8 +91,12 @@ class _Stream:
 class MavlinkBridge:
     """Owns one MAVLink connection; start()/stop() run its background thread."""
 
-    def __init__(self, cfg: MavlinkConfig, attitude_buffer: PushTarget | None = None,
-                 position_buffer: PushTarget | None = None) -> None:
+    def __init__(
+        self,
+        cfg: MavlinkConfig,
+        attitude_buffer: PushTarget | None = None,
+        position_buffer: PushTarget | None = None,
+    ) -> None:
         if cfg.url is None:
             raise ValueError("MavlinkConfig.url is None: the MAVLink bridge is disabled")
         self.cfg = cfg
@@ -120,7 +137,8 @@ class MavlinkBridge:
         self._last_latency_ms: float | None = None
         self._last_ntracks = 0
         self.counters: collections.Counter[str] = collections.Counter()
-        self.process_ms: collections.deque[float] = collections.deque(maxlen=2000)
+        self.process_ms: collections.deque[float] = collections.deque(maxlen=2000)  # bridge thread, per frame
+        self.write_to_sent_ms: collections.deque[float] = collections.deque(maxlen=2000)  # submit -> sent
 
     # ----------------------------------------------------------------- public API
     def start(self) -> MavlinkBridge:
@@ -190,27 +208,33 @@ class MavlinkBridge:
             "system_id": self.system_id,
             "autopilot_component": self.autopilot_component,
             "heartbeat_age_s": None if self._last_ap_rx is None else round(now - self._last_ap_rx, 3),
-            "intervals": {s.name: {"rate_hz": s.rate_hz, "state": s.state, "attempts": s.attempts}
-                          for s in self._streams.values()},
-            "timesync": {"source": None if off is None else off[1],
-                         "offset_s": None if off is None else off[0],
-                         "rtt_ms": None if rtt is None else round(rtt * 1000.0, 3)},
+            "intervals": {
+                s.name: {"rate_hz": s.rate_hz, "state": s.state, "attempts": s.attempts}
+                for s in self._streams.values()
+            },
+            "timesync": {
+                "source": None if off is None else off[1],
+                "offset_s": None if off is None else off[0],
+                "rtt_ms": None if rtt is None else round(rtt * 1000.0, 3),
+            },
             "gimbal_flags": self.decoder.gimbal_flags,
-            "primary_target": self.selector.locked_id if self.selector.locked_id is not None
+            "primary_target": self.selector.locked_id
+            if self.selector.locked_id is not None
             else self.selector._auto_id,
             "counters": dict(self.counters),
         }
 
     # ----------------------------------------------------------------- thread
     def _wake(self) -> None:
-        try:
+        with contextlib.suppress(OSError):  # buffer full: the thread is awake anyway
             self._wake_w.send(b"x")
-        except OSError:  # buffer full: the thread is awake anyway
-            pass
 
     def _new_streams(self) -> dict[int, _Stream]:
-        return {mid: _Stream(name, mid, float(getattr(self.cfg, key)))
-                for name, mid, key in REQUESTED_STREAMS if getattr(self.cfg, key) > 0}
+        return {
+            mid: _Stream(name, mid, float(getattr(self.cfg, key)))
+            for name, mid, key in REQUESTED_STREAMS
+            if getattr(self.cfg, key) > 0
+        }
 
     def _run(self) -> None:
         while not self._stop.is_set():
@@ -220,7 +244,9 @@ class MavlinkBridge:
             try:
                 self._step()
             except Exception as exc:  # a dead socket or a pymavlink surprise: reopen, never die
-                log.warning("MAVLink link %s failed (%s: %s); reconnecting", self.cfg.url, type(exc).__name__, exc)
+                log.warning(
+                    "MAVLink link %s failed (%s: %s); reconnecting", self.cfg.url, type(exc).__name__, exc
+                )
                 self.counters["link_errors"] += 1
                 self._close_conn()
                 self._set_link(False)
@@ -238,13 +264,18 @@ class MavlinkBridge:
 
         def _gone():
             raise ConnectionError("peer closed the connection")
+
         # pymavlink's TCP link swallows EOF when autoreconnect is off; make it visible.
         conn.handle_eof = _gone
         conn.handle_disconnect = _gone
         if self.cfg.signing_key:
             allow = (lambda mav, msg_id: True) if self.cfg.accept_unsigned else None
-            conn.setup_signing(signing_secret(self.cfg.signing_key), sign_outgoing=True,
-                               allow_unsigned_callback=allow, link_id=self.cfg.signing_link_id)
+            conn.setup_signing(
+                signing_secret(self.cfg.signing_key),
+                sign_outgoing=True,
+                allow_unsigned_callback=allow,
+                link_id=self.cfg.signing_link_id,
+            )
         self._conn = conn
         self._enc = {}
         if self.system_id is not None:
@@ -263,10 +294,8 @@ class MavlinkBridge:
         conn, self._conn = self._conn, None
         self._enc = {}
         if conn is not None:
-            try:
+            with contextlib.suppress(Exception):
                 conn.close()
-            except Exception:
-                pass
 
     def _step(self) -> None:
         conn = self._conn
@@ -300,7 +329,9 @@ class MavlinkBridge:
         self.link_up = up
         if up:
             self.counters["link_ups"] += 1
-            log.info("MAVLink autopilot link up (system %s component %s)", self.system_id, self.autopilot_component)
+            log.info(
+                "MAVLink autopilot link up (system %s component %s)", self.system_id, self.autopilot_component
+            )
             # The autopilot may have rebooted while we could not hear it: start the clock mapping over.
             self.clock.reset()
             self.decoder.reset()
@@ -325,7 +356,10 @@ class MavlinkBridge:
                 self.counters["rx_bad"] += 1
                 return
             src, comp = msg.get_srcSystem(), msg.get_srcComponent()
-            if src == self.system_id and comp in (self.cfg.onboard_component_id, self.cfg.camera_component_id):
+            if src == self.system_id and comp in (
+                self.cfg.onboard_component_id,
+                self.cfg.camera_component_id,
+            ):
                 return  # our own messages echoed by a router
             if mtype == "HEARTBEAT":
                 self._on_heartbeat(msg, src, comp, now)
@@ -444,7 +478,9 @@ class MavlinkBridge:
         if cmd == M.MAV_CMD_REQUEST_MESSAGE or cmd in LEGACY_REQUESTS:
             msg_id = int(p[0]) if cmd == M.MAV_CMD_REQUEST_MESSAGE else LEGACY_REQUESTS[cmd]
             out = self.camera.message(msg_id, self._uptime_ms())
-            self._ack(cam, cmd, M.MAV_RESULT_ACCEPTED if out is not None else M.MAV_RESULT_UNSUPPORTED, src, comp)
+            self._ack(
+                cam, cmd, M.MAV_RESULT_ACCEPTED if out is not None else M.MAV_RESULT_UNSUPPORTED, src, comp
+            )
             if out is not None:
                 self._send(cam, out)
             return
@@ -490,14 +526,18 @@ class MavlinkBridge:
         if now >= nx["heartbeat"]:
             nx["heartbeat"] = now + self.cfg.heartbeat_interval_s
             self._enc[self.cfg.onboard_component_id].heartbeat_send(
-                M.MAV_TYPE_ONBOARD_CONTROLLER, M.MAV_AUTOPILOT_INVALID, 0, 0, M.MAV_STATE_ACTIVE)
+                M.MAV_TYPE_ONBOARD_CONTROLLER, M.MAV_AUTOPILOT_INVALID, 0, 0, M.MAV_STATE_ACTIVE
+            )
             self._enc[self.cfg.camera_component_id].heartbeat_send(
-                M.MAV_TYPE_CAMERA, M.MAV_AUTOPILOT_INVALID, 0, 0, M.MAV_STATE_ACTIVE)
+                M.MAV_TYPE_CAMERA, M.MAV_AUTOPILOT_INVALID, 0, 0, M.MAV_STATE_ACTIVE
+            )
             self.counters["tx_messages"] += 2
         if self.link_up and now >= nx["timesync"]:
             # A quick burst after link-up narrows the offset interval fast, then the configured pace.
             burst = self.counters["timesync_samples"] < 5
-            nx["timesync"] = now + (min(0.1, self.cfg.timesync_interval_s) if burst else self.cfg.timesync_interval_s)
+            nx["timesync"] = now + (
+                min(0.1, self.cfg.timesync_interval_s) if burst else self.cfg.timesync_interval_s
+            )
             ts1 = time.monotonic_ns()
             self._ts_pending = {k: v for k, v in self._ts_pending.items() if now - v < 5.0}
             self._ts_pending[ts1] = ts1 * 1e-9
@@ -508,8 +548,12 @@ class MavlinkBridge:
         if now >= nx["tracking_idle"]:
             nx["tracking_idle"] = now + self.cfg.tracking_status_idle_interval_s
             if not self._tracking_active:
-                self._send(self.cfg.camera_component_id, M.MAVLink_camera_tracking_image_status_message(
-                    **tracking_image_status_fields(None, 1, 1)))
+                self._send(
+                    self.cfg.camera_component_id,
+                    M.MAVLink_camera_tracking_image_status_message(
+                        **tracking_image_status_fields(None, 1, 1)
+                    ),
+                )
         self._named_values(now)
 
     def _service_intervals(self, now: float) -> None:
@@ -518,7 +562,9 @@ class MavlinkBridge:
             return
         if s is not None and s.attempts > self.cfg.command_retries:
             s.state = "no_ack"
-            log.warning("MAVLink: no COMMAND_ACK for SET_MESSAGE_INTERVAL %s after %d tries", s.name, s.attempts)
+            log.warning(
+                "MAVLink: no COMMAND_ACK for SET_MESSAGE_INTERVAL %s after %d tries", s.name, s.attempts
+            )
             self._inflight = s = None
         if s is None:
             s = next((x for x in self._streams.values() if x.state == "pending"), None)
@@ -529,8 +575,18 @@ class MavlinkBridge:
         s.state = "sent"
         s.t_sent = now
         self._enc[self.cfg.onboard_component_id].command_long_send(
-            self.system_id, self.autopilot_component, M.MAV_CMD_SET_MESSAGE_INTERVAL, min(s.attempts - 1, 255),
-            float(s.msg_id), float(round(1e6 / s.rate_hz)), 0, 0, 0, 0, 0)
+            self.system_id,
+            self.autopilot_component,
+            M.MAV_CMD_SET_MESSAGE_INTERVAL,
+            min(s.attempts - 1, 255),
+            float(s.msg_id),
+            float(round(1e6 / s.rate_hz)),
+            0,
+            0,
+            0,
+            0,
+            0,
+        )
         self.counters["tx_messages"] += 1
 
     def _named_values(self, now: float) -> None:
@@ -560,6 +616,7 @@ class MavlinkBridge:
             else:
                 self.counters["frames_unsent"] += 1  # no system id yet (no autopilot heartbeat)
             self.process_ms.append((time.perf_counter() - t0) * 1000.0)
+            self.write_to_sent_ms.append((time.monotonic() - snap.t_write) * 1000.0)
 
     def _emit_frame(self, snap: FrameSnapshot, now: float) -> None:
         cfg = self.cfg
@@ -572,8 +629,12 @@ class MavlinkBridge:
 
         primary = self.selector.update(snap, now)
         if primary is not None or self._tracking_active:
-            self._send(cfg.camera_component_id, M.MAVLink_camera_tracking_image_status_message(
-                **tracking_image_status_fields(primary, snap.width, snap.height)))
+            self._send(
+                cfg.camera_component_id,
+                M.MAVLink_camera_tracking_image_status_message(
+                    **tracking_image_status_fields(primary, snap.width, snap.height)
+                ),
+            )
             self._tracking_active = primary is not None
             self._next["tracking_idle"] = now + cfg.tracking_status_idle_interval_s
 
@@ -584,16 +645,30 @@ class MavlinkBridge:
             if cfg.send_obstacle_distance_3d:
                 xyz = obstacle_xyz_frd(t)
                 if xyz is not None:
-                    self._send(onboard, M.MAVLink_obstacle_distance_3d_message(
-                        self._uptime_ms(), M.MAV_DISTANCE_SENSOR_UNKNOWN, M.MAV_FRAME_BODY_FRD,
-                        t.track_id & 0xFFFF, xyz[0], xyz[1], xyz[2],
-                        cfg.obstacle_min_distance_m, cfg.obstacle_max_distance_m))
+                    self._send(
+                        onboard,
+                        M.MAVLink_obstacle_distance_3d_message(
+                            self._uptime_ms(),
+                            M.MAV_DISTANCE_SENSOR_UNKNOWN,
+                            M.MAV_FRAME_BODY_FRD,
+                            t.track_id & 0xFFFF,
+                            xyz[0],
+                            xyz[1],
+                            xyz[2],
+                            cfg.obstacle_min_distance_m,
+                            cfg.obstacle_max_distance_m,
+                        ),
+                    )
             if cfg.send_adsb and t.geo is not None:
                 vel = self._geo_velocity(t, snap.frame_timestamp)
                 if now - self._adsb_last.get(t.track_id, -math.inf) >= 1.0 / cfg.adsb_rate_hz:
                     self._adsb_last[t.track_id] = now
-                    self._send(onboard, M.MAVLink_adsb_vehicle_message(
-                        **adsb_fields(t, cfg.adsb_icao_base, self.simulated, vel)))
+                    self._send(
+                        onboard,
+                        M.MAVLink_adsb_vehicle_message(
+                            **adsb_fields(t, cfg.adsb_icao_base, self.simulated, vel)
+                        ),
+                    )
             if cfg.statustext and t.label == "drone" and t.track_id not in self._announced:
                 self._announce(t, now)
         if len(self._adsb_last) > 4096:
@@ -635,9 +710,15 @@ class MavlinkBridge:
         if self._statustext_suppressed:
             text += f" (+{self._statustext_suppressed} more)"
             self._statustext_suppressed = 0
-        self._enc[self.cfg.onboard_component_id].statustext_send(M.MAV_SEVERITY_WARNING, text.encode("ascii")[:50])
+        self._enc[self.cfg.onboard_component_id].statustext_send(
+            M.MAV_SEVERITY_WARNING, text.encode("ascii")[:50]
+        )
         self.counters["tx_messages"] += 1
         self.counters["statustext"] += 1
 
 
-_CAMERA_COMMANDS = {M.MAV_CMD_CAMERA_TRACK_POINT, M.MAV_CMD_CAMERA_TRACK_RECTANGLE, M.MAV_CMD_CAMERA_STOP_TRACKING}
+_CAMERA_COMMANDS = {
+    M.MAV_CMD_CAMERA_TRACK_POINT,
+    M.MAV_CMD_CAMERA_TRACK_RECTANGLE,
+    M.MAV_CMD_CAMERA_STOP_TRACKING,
+}

@@ -63,17 +63,33 @@ class CameraInfo:
         c = self.cfg
         if msg_id == M.MAVLINK_MSG_ID_CAMERA_INFORMATION:
             return M.MAVLink_camera_information_message(
-                time_boot_ms, _fixed(c.camera_vendor, 32), _fixed(c.camera_model, 32), 0, 0.0, 0.0, 0.0,
-                self.width, self.height, 0, self.flags, 0, b"", 0, 0)
+                time_boot_ms,
+                _fixed(c.camera_vendor, 32),
+                _fixed(c.camera_model, 32),
+                0,
+                0.0,
+                0.0,
+                0.0,
+                self.width,
+                self.height,
+                0,
+                self.flags,
+                0,
+                b"",
+                0,
+                0,
+            )
         if msg_id == M.MAVLINK_MSG_ID_CAMERA_SETTINGS:
-            return M.MAVLink_camera_settings_message(time_boot_ms, M.CAMERA_MODE_VIDEO, float("nan"),
-                                                     float("nan"), 0)
+            return M.MAVLink_camera_settings_message(
+                time_boot_ms, M.CAMERA_MODE_VIDEO, float("nan"), float("nan"), 0
+            )
         if msg_id == M.MAVLINK_MSG_ID_CAMERA_CAPTURE_STATUS:
             return M.MAVLink_camera_capture_status_message(time_boot_ms, 0, 0, 0.0, 0, float("nan"), 0, 0)
         if msg_id == M.MAVLINK_MSG_ID_STORAGE_INFORMATION:
             # storage_count 0: this camera records nothing
-            return M.MAVLink_storage_information_message(time_boot_ms, 0, 0, M.STORAGE_STATUS_NOT_SUPPORTED,
-                                                         0.0, 0.0, 0.0, 0.0, 0.0, 0, b"", 0)
+            return M.MAVLink_storage_information_message(
+                time_boot_ms, 0, 0, M.STORAGE_STATUS_NOT_SUPPORTED, 0.0, 0.0, 0.0, 0.0, 0.0, 0, b"", 0
+            )
         if msg_id in (M.MAVLINK_MSG_ID_VIDEO_STREAM_INFORMATION, M.MAVLINK_MSG_ID_VIDEO_STREAM_STATUS):
             url = c.video_stream_url
             if not url:
@@ -83,9 +99,23 @@ class CameraInfo:
                 flags |= M.VIDEO_STREAM_STATUS_FLAGS_THERMAL
             hfov = int(round(math.degrees(self.hfov_rad))) if self.hfov_rad else 0
             if msg_id == M.MAVLINK_MSG_ID_VIDEO_STREAM_STATUS:
-                return M.MAVLink_video_stream_status_message(1, flags, self.fps, self.width, self.height, 0,
-                                                             0, hfov, 0)
+                return M.MAVLink_video_stream_status_message(
+                    1, flags, self.fps, self.width, self.height, 0, 0, hfov, 0
+                )
             return M.MAVLink_video_stream_information_message(
-                1, 1, stream_type(url), flags, self.fps, self.width, self.height, 0, 0, hfov,
-                b"eyeinsky", url.encode("utf-8")[:159], 0, 0)
+                1,
+                1,
+                stream_type(url),
+                flags,
+                self.fps,
+                self.width,
+                self.height,
+                0,
+                0,
+                hfov,
+                b"eyeinsky",
+                url.encode("utf-8")[:159],
+                0,
+                0,
+            )
         return None

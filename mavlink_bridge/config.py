@@ -21,10 +21,15 @@ class MavlinkConfig(StrictModel):
 
     url: str | None = Field(None, description="pymavlink URL; None disables MAVLink")
     system_id: int | None = Field(
-        None, ge=1, le=255, description="our (= the vehicle's) system id; None: take it from the autopilot heartbeat"
+        None,
+        ge=1,
+        le=255,
+        description="our (= the vehicle's) system id; None: take it from the autopilot heartbeat",
     )
     onboard_component_id: int = Field(191, ge=1, le=255, description="MAV_COMP_ID_ONBOARD_COMPUTER")
-    camera_component_id: int = Field(100, ge=100, le=105, description="MAV_COMP_ID_CAMERA..CAMERA6 (QGC needs 100-105)")
+    camera_component_id: int = Field(
+        100, ge=100, le=105, description="MAV_COMP_ID_CAMERA..CAMERA6 (QGC needs 100-105)"
+    )
     autopilot_component_id: int = Field(1, ge=1, le=255)
     # in: rates the bridge asks for with MAV_CMD_SET_MESSAGE_INTERVAL (0 leaves the stream alone)
     attitude_rate_hz: float = Field(50.0, ge=0.0, le=400.0)
@@ -36,20 +41,28 @@ class MavlinkConfig(StrictModel):
     timesync_interval_s: float = Field(1.0, gt=0.0, le=60.0)
     gimbal_frame: GimbalFrameMode = Field(
         "body",
-        description="how GIMBAL_DEVICE_ATTITUDE_STATUS.q composes with the vehicle attitude: 'body' (ArduPilot "
-        "servo mounts, verified on SITL whatever the flags say), 'earth', 'earth_yaw_vehicle', or 'flags' "
-        "(trust GIMBAL_DEVICE_FLAGS_YAW_IN_VEHICLE_FRAME / _YAW_IN_EARTH_FRAME)",
+        description="how GIMBAL_DEVICE_ATTITUDE_STATUS.q composes with the vehicle attitude: 'body' "
+        "(ArduPilot servo mounts, verified on SITL whatever the flags say), 'earth', 'earth_yaw_vehicle', "
+        "or 'flags' (trust GIMBAL_DEVICE_FLAGS_YAW_IN_VEHICLE_FRAME / _YAW_IN_EARTH_FRAME)",
     )
-    gimbal_max_age_s: float = Field(0.5, gt=0.0, description="older gimbal samples are not attached to attitude")
+    gimbal_max_age_s: float = Field(
+        0.5, gt=0.0, description="older gimbal samples are not attached to attitude"
+    )
     # out
     attitude_output: bool = True
     heartbeat_interval_s: float = Field(1.0, gt=0.0, le=10.0)
-    tracking_status_idle_interval_s: float = Field(1.0, gt=0.0, description="IDLE CAMERA_TRACKING_IMAGE_STATUS period")
+    tracking_status_idle_interval_s: float = Field(
+        1.0, gt=0.0, description="IDLE CAMERA_TRACKING_IMAGE_STATUS period"
+    )
     auto_primary: bool = Field(True, description="without a TRACK command, report the best confirmed track")
-    send_adsb: bool = Field(False, description="ADSB_VEHICLE per geolocated target: can trigger avoidance, opt-in")
+    send_adsb: bool = Field(
+        False, description="ADSB_VEHICLE per geolocated target: can trigger avoidance, opt-in"
+    )
     adsb_rate_hz: float = Field(2.0, gt=0.0, le=50.0, description="per target")
     adsb_icao_base: int = Field(0xE00000, ge=0, le=0xFFFFFF - 0xFFFF)
-    send_obstacle_distance_3d: bool = Field(False, description="OBSTACLE_DISTANCE_3D per ranged target, opt-in")
+    send_obstacle_distance_3d: bool = Field(
+        False, description="OBSTACLE_DISTANCE_3D per ranged target, opt-in"
+    )
     obstacle_min_distance_m: float = Field(1.0, ge=0.0)
     obstacle_max_distance_m: float = Field(2000.0, gt=0.0)
     statustext: bool = True
@@ -65,7 +78,9 @@ class MavlinkConfig(StrictModel):
         None, description="MAVLink 2 signing: 64 hex chars, or a passphrase (SHA-256 of it, like MAVProxy)"
     )
     signing_link_id: int = Field(0, ge=0, le=255)
-    accept_unsigned: bool = Field(False, description="with signing on, still accept unsigned incoming messages")
+    accept_unsigned: bool = Field(
+        False, description="with signing on, still accept unsigned incoming messages"
+    )
     # robustness
     link_timeout_s: float = Field(3.0, gt=0.0, description="no autopilot heartbeat for this long: link down")
     reconnect_interval_s: float = Field(1.0, gt=0.0, le=60.0)

@@ -25,8 +25,12 @@ __all__ = ["mavutil", "mavlink2", "connect", "signing_secret", "new_encoder"]
 def connect(url: str, source_system: int, source_component: int):
     """Open a pymavlink connection speaking MAVLink 2 (raises OSError/ValueError on failure)."""
     conn = mavutil.mavlink_connection(
-        url, source_system=source_system, source_component=source_component, autoreconnect=False,
-        retries=0, reconnect_delay=0.1,
+        url,
+        source_system=source_system,
+        source_component=source_component,
+        autoreconnect=False,
+        retries=0,
+        reconnect_delay=0.1,
     )
     if getattr(conn, "WIRE_PROTOCOL_VERSION", "2.0") != "2.0" or not isinstance(conn.mav, mavlink2.MAVLink):
         conn.mav = mavlink2.MAVLink(conn, srcSystem=source_system, srcComponent=source_component)

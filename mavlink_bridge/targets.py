@@ -52,27 +52,42 @@ def snapshot_from_result(result: FrameResult, t_write: float) -> FrameSnapshot:
         if tr.state not in (TrackState.CONFIRMED, TrackState.LOST):
             continue
         b = tr.box
-        targets.append(TargetInfo(
-            track_id=int(tr.track_id), box=(float(b[0]), float(b[1]), float(b[2]), float(b[3])),
-            score=float(tr.score), confirmed=tr.state == TrackState.CONFIRMED,
-            coasting=tr.state == TrackState.LOST or tr.time_since_update > 0, label=str(tr.label),
-            bearing=tr.bearing, range_m=None if tr.range is None else float(tr.range.range_m), geo=tr.geo,
-        ))
+        targets.append(
+            TargetInfo(
+                track_id=int(tr.track_id),
+                box=(float(b[0]), float(b[1]), float(b[2]), float(b[3])),
+                score=float(tr.score),
+                confirmed=tr.state == TrackState.CONFIRMED,
+                coasting=tr.state == TrackState.LOST or tr.time_since_update > 0,
+                label=str(tr.label),
+                bearing=tr.bearing,
+                range_m=None if tr.range is None else float(tr.range.range_m),
+                geo=tr.geo,
+            )
+        )
     tm = result.timings_ms or {}
     latency = tm.get("total")
     if latency is None and tm:
         latency = float(sum(v for v in tm.values() if isinstance(v, int | float)))
     return FrameSnapshot(
-        t_write=t_write, frame_timestamp=float(result.frame.timestamp), width=int(result.frame.width),
-        height=int(result.frame.height), targets=tuple(targets), latency_ms=latency,
+        t_write=t_write,
+        frame_timestamp=float(result.frame.timestamp),
+        width=int(result.frame.width),
+        height=int(result.frame.height),
+        targets=tuple(targets),
+        latency_ms=latency,
         n_tracks=sum(1 for t in targets if t.confirmed),
     )
 
 
 def _norm_box(box, w: int, h: int) -> tuple[float, float, float, float]:
     x1, y1, x2, y2 = box
-    return (min(1.0, max(0.0, x1 / w)), min(1.0, max(0.0, y1 / h)),
-            min(1.0, max(0.0, x2 / w)), min(1.0, max(0.0, y2 / h)))
+    return (
+        min(1.0, max(0.0, x1 / w)),
+        min(1.0, max(0.0, y1 / h)),
+        min(1.0, max(0.0, x2 / w)),
+        min(1.0, max(0.0, y2 / h)),
+    )
 
 
 def _iou(a, b) -> float:
@@ -140,6 +155,7 @@ class PrimarySelector:
                 dy = max(y1 - py, 0.0, py - y2)
                 cx, cy = (x1 + x2) / 2, (y1 + y2) / 2
                 return (math.hypot(dx, dy), math.hypot(cx - px, cy - py))
+
             best = min(cands, key=cost)[0]
         else:
             best_iou = max(cands, key=lambda c: _iou(c[1], args))
@@ -147,8 +163,10 @@ class PrimarySelector:
                 best = best_iou[0]
             else:
                 mx, my = (args[0] + args[2]) / 2, (args[1] + args[3]) / 2
-                best = min(cands, key=lambda c: math.hypot((c[1][0] + c[1][2]) / 2 - mx,
-                                                           (c[1][1] + c[1][3]) / 2 - my))[0]
+                best = min(
+                    cands,
+                    key=lambda c: math.hypot((c[1][0] + c[1][2]) / 2 - mx, (c[1][1] + c[1][3]) / 2 - my),
+                )[0]
         self.locked_id, self._pending = best.track_id, None
         return best.track_id
 
@@ -180,18 +198,34 @@ def tracking_image_status_fields(target: TargetInfo | None, width: int, height: 
     """CAMERA_TRACKING_IMAGE_STATUS fields: the target's box as a normalised rectangle, or IDLE."""
     if target is None:
         nan = float("nan")
-        return dict(tracking_status=mavlink2.CAMERA_TRACKING_STATUS_FLAGS_IDLE,
-                    tracking_mode=mavlink2.CAMERA_TRACKING_MODE_NONE, target_data=0,
-                    point_x=nan, point_y=nan, radius=nan, rec_top_x=nan, rec_top_y=nan,
-                    rec_bottom_x=nan, rec_bottom_y=nan)
+        return dict(
+            tracking_status=mavlink2.CAMERA_TRACKING_STATUS_FLAGS_IDLE,
+            tracking_mode=mavlink2.CAMERA_TRACKING_MODE_NONE,
+            target_data=0,
+            point_x=nan,
+            point_y=nan,
+            radius=nan,
+            rec_top_x=nan,
+            rec_top_y=nan,
+            rec_bottom_x=nan,
+            rec_bottom_y=nan,
+        )
     x1, y1, x2, y2 = _norm_box(target.box, width, height)
     status = mavlink2.CAMERA_TRACKING_STATUS_FLAGS_ACTIVE
     if target.coasting:
         status |= mavlink2.CAMERA_TRACKING_STATUS_FLAGS_COASTING
-    return dict(tracking_status=status, tracking_mode=mavlink2.CAMERA_TRACKING_MODE_RECTANGLE,
-                target_data=mavlink2.CAMERA_TRACKING_TARGET_DATA_IN_STATUS,
-                point_x=(x1 + x2) / 2, point_y=(y1 + y2) / 2, radius=max(x2 - x1, y2 - y1) / 2,
-                rec_top_x=x1, rec_top_y=y1, rec_bottom_x=x2, rec_bottom_y=y2)
+    return dict(
+        tracking_status=status,
+        tracking_mode=mavlink2.CAMERA_TRACKING_MODE_RECTANGLE,
+        target_data=mavlink2.CAMERA_TRACKING_TARGET_DATA_IN_STATUS,
+        point_x=(x1 + x2) / 2,
+        point_y=(y1 + y2) / 2,
+        radius=max(x2 - x1, y2 - y1) / 2,
+        rec_top_x=x1,
+        rec_top_y=y1,
+        rec_bottom_x=x2,
+        rec_bottom_y=y2,
+    )
 
 
 def callsign(target: TargetInfo) -> str:
@@ -199,28 +233,39 @@ def callsign(target: TargetInfo) -> str:
     return f"{CALLSIGN_PREFIX.get(target.label, 'UNK')}{target.track_id % 10000:04d}"
 
 
-def adsb_fields(target: TargetInfo, icao_base: int, simulated: bool,
-                velocity_ned: tuple[float, float, float] | None) -> dict:
+def adsb_fields(
+    target: TargetInfo, icao_base: int, simulated: bool, velocity_ned: tuple[float, float, float] | None
+) -> dict:
     """ADSB_VEHICLE fields for a geolocated target (altitude geometric AMSL, mm)."""
     g = target.geo
     assert g is not None
     vn, ve, vd = velocity_ned or (0.0, 0.0, 0.0)
     heading = (math.degrees(math.atan2(ve, vn)) + 360.0) % 360.0
-    flags = (mavlink2.ADSB_FLAGS_VALID_COORDS | mavlink2.ADSB_FLAGS_VALID_ALTITUDE
-             | mavlink2.ADSB_FLAGS_VALID_HEADING | mavlink2.ADSB_FLAGS_VALID_VELOCITY
-             | mavlink2.ADSB_FLAGS_VALID_CALLSIGN)
+    flags = (
+        mavlink2.ADSB_FLAGS_VALID_COORDS
+        | mavlink2.ADSB_FLAGS_VALID_ALTITUDE
+        | mavlink2.ADSB_FLAGS_VALID_HEADING
+        | mavlink2.ADSB_FLAGS_VALID_VELOCITY
+        | mavlink2.ADSB_FLAGS_VALID_CALLSIGN
+    )
     if velocity_ned is not None:
         flags |= mavlink2.ADSB_FLAGS_VERTICAL_VELOCITY_VALID
     if simulated:
         flags |= mavlink2.ADSB_FLAGS_SIMULATED
     return dict(
-        ICAO_address=icao_base + (target.track_id % 0xFFFF), lat=int(round(g.lat_deg * 1e7)),
-        lon=int(round(g.lon_deg * 1e7)), altitude_type=mavlink2.ADSB_ALTITUDE_TYPE_GEOMETRIC,
-        altitude=int(round(g.alt_m * 1000.0)), heading=int(round(heading * 100)) % 36000,
+        ICAO_address=icao_base + (target.track_id % 0xFFFF),
+        lat=int(round(g.lat_deg * 1e7)),
+        lon=int(round(g.lon_deg * 1e7)),
+        altitude_type=mavlink2.ADSB_ALTITUDE_TYPE_GEOMETRIC,
+        altitude=int(round(g.alt_m * 1000.0)),
+        heading=int(round(heading * 100)) % 36000,
         hor_velocity=min(65535, int(round(math.hypot(vn, ve) * 100))),
         ver_velocity=max(-32768, min(32767, int(round(-vd * 100)))),
-        callsign=callsign(target).encode("ascii"), emitter_type=EMITTER_BY_LABEL.get(target.label, 0),
-        tslc=0, flags=flags, squawk=0,
+        callsign=callsign(target).encode("ascii"),
+        emitter_type=EMITTER_BY_LABEL.get(target.label, 0),
+        tslc=0,
+        flags=flags,
+        squawk=0,
     )
 
 

@@ -33,8 +33,13 @@ class TelemetryDecoder:
     servo mounts report body-relative quaternions whatever their flags say, hence "body").
     """
 
-    def __init__(self, to_host, gimbal_frame: str = "body", gimbal_max_age_s: float = 0.5,
-                 gimbal_device_id: int | None = None) -> None:
+    def __init__(
+        self,
+        to_host,
+        gimbal_frame: str = "body",
+        gimbal_max_age_s: float = 0.5,
+        gimbal_device_id: int | None = None,
+    ) -> None:
         self._to_host = to_host
         self._mode = gimbal_frame
         self._max_age = gimbal_max_age_s
@@ -72,9 +77,15 @@ class TelemetryDecoder:
         if self._gimbal is not None and abs(self._gimbal[0] - boot_s) <= self._max_age:
             gq, gframe = self._gimbal[1], self._gimbal[2]
         att = Attitude(
-            timestamp=t, roll=float(msg.roll), pitch=float(msg.pitch), yaw=float(msg.yaw),
-            rollspeed=_finite(msg.rollspeed), pitchspeed=_finite(msg.pitchspeed), yawspeed=_finite(msg.yawspeed),
-            gimbal_q=gq, gimbal_frame=gframe,
+            timestamp=t,
+            roll=float(msg.roll),
+            pitch=float(msg.pitch),
+            yaw=float(msg.yaw),
+            rollspeed=_finite(msg.rollspeed),
+            pitchspeed=_finite(msg.pitchspeed),
+            yawspeed=_finite(msg.yawspeed),
+            gimbal_q=gq,
+            gimbal_frame=gframe,
         )
         return att if att.is_finite() else None
 
@@ -84,8 +95,14 @@ class TelemetryDecoder:
         if t is None or (msg.lat == 0 and msg.lon == 0):
             return None  # no fix yet
         return VehiclePosition(
-            timestamp=t, lat_deg=msg.lat * 1e-7, lon_deg=msg.lon * 1e-7, alt_m=msg.alt / 1000.0,
-            relative_alt_m=msg.relative_alt / 1000.0, vn=msg.vx / 100.0, ve=msg.vy / 100.0, vd=msg.vz / 100.0,
+            timestamp=t,
+            lat_deg=msg.lat * 1e-7,
+            lon_deg=msg.lon * 1e-7,
+            alt_m=msg.alt / 1000.0,
+            relative_alt_m=msg.relative_alt / 1000.0,
+            vn=msg.vx / 100.0,
+            ve=msg.vy / 100.0,
+            vd=msg.vz / 100.0,
         )
 
 

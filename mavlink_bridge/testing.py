@@ -46,8 +46,9 @@ def wait_for(pred, timeout: float = 5.0, step: float = 0.01) -> bool:
     return bool(pred())
 
 
-def make_track(tid: int, box, state: TrackState = TrackState.CONFIRMED, label: str = "drone", score: float = 0.9,
-               **kw) -> Track:
+def make_track(
+    tid: int, box, state: TrackState = TrackState.CONFIRMED, label: str = "drone", score: float = 0.9, **kw
+) -> Track:
     """A track with an xyxy pixel box."""
     return Track(track_id=tid, box=np.asarray(box, dtype=float), score=score, state=state, label=label, **kw)
 
@@ -55,11 +56,22 @@ def make_track(tid: int, box, state: TrackState = TrackState.CONFIRMED, label: s
 _IMAGES: dict[tuple[int, int], np.ndarray] = {}
 
 
-def make_result(tracks, width: int = 640, height: int = 480, t: float = 0.0, seq: int = 0,
-                total_ms: float = 12.5) -> FrameResult:
+def make_result(
+    tracks, width: int = 640, height: int = 480, t: float = 0.0, seq: int = 0, total_ms: float = 12.5
+) -> FrameResult:
     """A FrameResult around a (shared, black) image of the given size."""
     img = _IMAGES.setdefault((width, height), np.zeros((height, width, 3), np.uint8))
-    frame = Frame(image=img, timestamp=t, seq=seq, modality="rgb",
-                  intrinsics=CameraIntrinsics.from_hfov(width, height, 0.6))
-    return FrameResult(frame=frame, tracks=list(tracks), detections=[], homography=Homography.identity(),
-                       timings_ms={"total": total_ms})
+    frame = Frame(
+        image=img,
+        timestamp=t,
+        seq=seq,
+        modality="rgb",
+        intrinsics=CameraIntrinsics.from_hfov(width, height, 0.6),
+    )
+    return FrameResult(
+        frame=frame,
+        tracks=list(tracks),
+        detections=[],
+        homography=Homography.identity(),
+        timings_ms={"total": total_ms},
+    )

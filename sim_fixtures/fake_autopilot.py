@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import collections
+import contextlib
 import csv
 import logging
 import math
@@ -36,10 +37,30 @@ from perception.types import Attitude, VehiclePosition
 log = logging.getLogger(__name__)
 M = mavlink2
 Sample = tuple[Attitude, VehiclePosition | None]
-CSV_COLUMNS = ("t", "roll", "pitch", "yaw", "rollspeed", "pitchspeed", "yawspeed", "gq_w", "gq_x", "gq_y", "gq_z",
-               "lat", "lon", "alt", "vn", "ve", "vd")
-ARDUPILOT_GIMBAL_FLAGS = (M.GIMBAL_DEVICE_FLAGS_ROLL_LOCK | M.GIMBAL_DEVICE_FLAGS_PITCH_LOCK
-                          | M.GIMBAL_DEVICE_FLAGS_YAW_IN_VEHICLE_FRAME)  # 44, what SITL sends
+CSV_COLUMNS = (
+    "t",
+    "roll",
+    "pitch",
+    "yaw",
+    "rollspeed",
+    "pitchspeed",
+    "yawspeed",
+    "gq_w",
+    "gq_x",
+    "gq_y",
+    "gq_z",
+    "lat",
+    "lon",
+    "alt",
+    "vn",
+    "ve",
+    "vd",
+)
+ARDUPILOT_GIMBAL_FLAGS = (
+    M.GIMBAL_DEVICE_FLAGS_ROLL_LOCK
+    | M.GIMBAL_DEVICE_FLAGS_PITCH_LOCK
+    | M.GIMBAL_DEVICE_FLAGS_YAW_IN_VEHICLE_FRAME
+)  # 44, what SITL sends
 
 
 class TelemetryError(ValueError):
@@ -57,18 +78,31 @@ def telemetry_from_csv(path: str | Path) -> list[Sample]:
         rd = csv.DictReader(fh)
         missing = [c for c in ("t", "roll", "pitch", "yaw") if c not in (rd.fieldnames or [])]
         if missing:
-            raise TelemetryError(f"{p}: missing column(s) {', '.join(missing)} (expected {','.join(CSV_COLUMNS)})")
+            raise TelemetryError(
+                f"{p}: missing column(s) {', '.join(missing)} (expected {','.join(CSV_COLUMNS)})"
+            )
         for i, row in enumerate(rd, start=2):
             try:
+
                 def f(k: str, default: float | None = 0.0, row=row) -> float | None:
                     v = (row.get(k) or "").strip()
                     return default if v == "" else float(v)
+
                 t = float(row["t"])
                 gq = None
                 if all((row.get(k) or "").strip() for k in ("gq_w", "gq_x", "gq_y", "gq_z")):
                     gq = (f("gq_w"), f("gq_x"), f("gq_y"), f("gq_z"))
-                att = Attitude(t, float(row["roll"]), float(row["pitch"]), float(row["yaw"]), f("rollspeed"),
-                               f("pitchspeed"), f("yawspeed"), gimbal_q=gq, gimbal_frame="body")
+                att = Attitude(
+                    t,
+                    float(row["roll"]),
+                    float(row["pitch"]),
+                    float(row["yaw"]),
+                    f("rollspeed"),
+                    f("pitchspeed"),
+                    f("yawspeed"),
+                    gimbal_q=gq,
+                    gimbal_frame="body",
+                )
                 pos = None
                 if (row.get("lat") or "").strip() and (row.get("lon") or "").strip():
                     pos = VehiclePosition(t, f("lat"), f("lon"), f("alt"), 0.0, f("vn"), f("ve"), f("vd"))
@@ -92,7 +126,9 @@ def telemetry_from_tlog(path: str | Path, system_id: int = 1, component_id: int 
     t0: float | None = None
     try:
         while True:
-            msg = log_conn.recv_match(type=["ATTITUDE", "GIMBAL_DEVICE_ATTITUDE_STATUS", "GLOBAL_POSITION_INT"])
+            msg = log_conn.recv_match(
+                type=["ATTITUDE", "GIMBAL_DEVICE_ATTITUDE_STATUS", "GLOBAL_POSITION_INT"]
+            )
             if msg is None:
                 break
             if msg.get_srcSystem() != system_id or msg.get_srcComponent() != component_id:
@@ -108,13 +144,29 @@ def telemetry_from_tlog(path: str | Path, system_id: int = 1, component_id: int 
                 tb = msg.time_boot_ms / 1000.0
                 t0 = tb if t0 is None else t0
                 t = tb - t0
-                att = Attitude(t, msg.roll, msg.pitch, msg.yaw, msg.rollspeed, msg.pitchspeed, msg.yawspeed,
-                               gimbal_q=gq, gimbal_frame="body")
+                att = Attitude(
+                    t,
+                    msg.roll,
+                    msg.pitch,
+                    msg.yaw,
+                    msg.rollspeed,
+                    msg.pitchspeed,
+                    msg.yawspeed,
+                    gimbal_q=gq,
+                    gimbal_frame="body",
+                )
                 pos = None
                 if pos_raw is not None and (pos_raw.lat or pos_raw.lon):
-                    pos = VehiclePosition(t, pos_raw.lat * 1e-7, pos_raw.lon * 1e-7, pos_raw.alt / 1000.0,
-                                          pos_raw.relative_alt / 1000.0, pos_raw.vx / 100.0, pos_raw.vy / 100.0,
-                                          pos_raw.vz / 100.0)
+                    pos = VehiclePosition(
+                        t,
+                        pos_raw.lat * 1e-7,
+                        pos_raw.lon * 1e-7,
+                        pos_raw.alt / 1000.0,
+                        pos_raw.relative_alt / 1000.0,
+                        pos_raw.vx / 100.0,
+                        pos_raw.vy / 100.0,
+                        pos_raw.vz / 100.0,
+                    )
                 out.append((att, pos))
     finally:
         log_conn.close()
@@ -141,8 +193,17 @@ def synthetic_telemetry(duration_s: float = 20.0, rate_hz: float = 50.0) -> list
         roll, pitch = 0.05 * math.sin(0.7 * t), -0.04 + 0.03 * math.sin(0.5 * t)
         yaw = 0.3 * math.sin(0.2 * t)
         gq = gimbal_euler_to_quat(0.0, math.radians(-35.0) - pitch, 0.0)
-        att = Attitude(t, roll, pitch, yaw, 0.035 * math.cos(0.7 * t), 0.015 * math.cos(0.5 * t),
-                       0.06 * math.cos(0.2 * t), gimbal_q=gq, gimbal_frame="body")
+        att = Attitude(
+            t,
+            roll,
+            pitch,
+            yaw,
+            0.035 * math.cos(0.7 * t),
+            0.015 * math.cos(0.5 * t),
+            0.06 * math.cos(0.2 * t),
+            gimbal_q=gq,
+            gimbal_frame="body",
+        )
         pos = VehiclePosition(t, 47.397742 + 1e-6 * t, 8.545594, 518.0, 30.0, 0.11, 0.0, 0.0)
         out.append((att, pos))
     return out
@@ -172,11 +233,21 @@ class FakeAutopilot:
         M.MAVLINK_MSG_ID_SYSTEM_TIME: 1.0,
     }
 
-    def __init__(self, url: str = "udpout:127.0.0.1:14551", samples: Sequence[Sample] | None = None, *,
-                 system_id: int = 1, component_id: int = 1, rates_hz: dict[int, float] | None = None,
-                 gimbal_flags: int = ARDUPILOT_GIMBAL_FLAGS, loop: bool = True, ignore_interval_commands: int = 0,
-                 timesync_request_interval_s: float = 10.0, clock_drift_ppm: float = 0.0,
-                 record_limit: int = 20000) -> None:
+    def __init__(
+        self,
+        url: str = "udpout:127.0.0.1:14551",
+        samples: Sequence[Sample] | None = None,
+        *,
+        system_id: int = 1,
+        component_id: int = 1,
+        rates_hz: dict[int, float] | None = None,
+        gimbal_flags: int = ARDUPILOT_GIMBAL_FLAGS,
+        loop: bool = True,
+        ignore_interval_commands: int = 0,
+        timesync_request_interval_s: float = 10.0,
+        clock_drift_ppm: float = 0.0,
+        record_limit: int = 20000,
+    ) -> None:
         self.url = url
         self.samples = list(samples) if samples is not None else synthetic_telemetry()
         if not self.samples:
@@ -268,8 +339,10 @@ class FakeAutopilot:
         try:
             while not self._stop.is_set():
                 now = time.monotonic()
-                wake = min([next_t["hb"], next_t["timesync"]]
-                           + [next_t[f"m{mid}"] for mid, r in self.rates_hz.items() if r > 0])
+                wake = min(
+                    [next_t["hb"], next_t["timesync"]]
+                    + [next_t[f"m{mid}"] for mid, r in self.rates_hz.items() if r > 0]
+                )
                 r, _, _ = select.select([conn.fd], [], [], max(0.0, min(0.02, wake - now)))
                 if r:
                     for _ in range(200):
@@ -282,18 +355,20 @@ class FakeAutopilot:
                         self._handle(msg)
                 self._emit(time.monotonic(), next_t)
         finally:
-            try:
+            with contextlib.suppress(Exception):
                 conn.close()
-            except Exception:
-                pass
 
     def _emit(self, now: float, next_t: dict[str, float]) -> None:
         mav = self._conn.mav
         if now >= next_t["hb"]:
             next_t["hb"] = now + 1.0
-            mav.heartbeat_send(M.MAV_TYPE_QUADROTOR, M.MAV_AUTOPILOT_ARDUPILOTMEGA,
-                               M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | M.MAV_MODE_FLAG_STABILIZE_ENABLED, 4,
-                               M.MAV_STATE_ACTIVE)
+            mav.heartbeat_send(
+                M.MAV_TYPE_QUADROTOR,
+                M.MAV_AUTOPILOT_ARDUPILOTMEGA,
+                M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | M.MAV_MODE_FLAG_STABILIZE_ENABLED,
+                4,
+                M.MAV_STATE_ACTIVE,
+            )
         if self.timesync_request_interval_s > 0 and now >= next_t["timesync"]:
             next_t["timesync"] = now + self.timesync_request_interval_s
             mav.timesync_send(0, int(self.boot_s(now) * 1e9))
@@ -312,23 +387,42 @@ class FakeAutopilot:
         mav = self._conn.mav
         att, pos = self.sample_at(boot_ms / 1000.0)
         if mid == M.MAVLINK_MSG_ID_ATTITUDE:
-            mav.attitude_send(boot_ms, att.roll, att.pitch, att.yaw, att.rollspeed, att.pitchspeed, att.yawspeed)
-            self.sent_attitudes.append(SentAttitude(boot_ms, now, self.host_time_of_boot_ms(boot_ms), att.roll,
-                                                    att.pitch, att.yaw, att.gimbal_q))
+            mav.attitude_send(
+                boot_ms, att.roll, att.pitch, att.yaw, att.rollspeed, att.pitchspeed, att.yawspeed
+            )
+            self.sent_attitudes.append(
+                SentAttitude(
+                    boot_ms,
+                    now,
+                    self.host_time_of_boot_ms(boot_ms),
+                    att.roll,
+                    att.pitch,
+                    att.yaw,
+                    att.gimbal_q,
+                )
+            )
         elif mid == M.MAVLINK_MSG_ID_GIMBAL_DEVICE_ATTITUDE_STATUS:
             if att.gimbal_q is None:
                 return False
             nan = float("nan")
-            mav.gimbal_device_attitude_status_send(0, 0, boot_ms, self.gimbal_flags, list(att.gimbal_q),
-                                                   nan, nan, nan, 0, nan, nan, 1)
+            mav.gimbal_device_attitude_status_send(
+                0, 0, boot_ms, self.gimbal_flags, list(att.gimbal_q), nan, nan, nan, 0, nan, nan, 1
+            )
         elif mid == M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT:
             if pos is None:
                 return False
             hdg = int(round(math.degrees(att.yaw) % 360.0 * 100)) % 36000
-            mav.global_position_int_send(boot_ms, int(round(pos.lat_deg * 1e7)), int(round(pos.lon_deg * 1e7)),
-                                         int(round(pos.alt_m * 1000)), int(round(pos.relative_alt_m * 1000)),
-                                         int(round(pos.vn * 100)), int(round(pos.ve * 100)),
-                                         int(round(pos.vd * 100)), hdg)
+            mav.global_position_int_send(
+                boot_ms,
+                int(round(pos.lat_deg * 1e7)),
+                int(round(pos.lon_deg * 1e7)),
+                int(round(pos.alt_m * 1000)),
+                int(round(pos.relative_alt_m * 1000)),
+                int(round(pos.vn * 100)),
+                int(round(pos.ve * 100)),
+                int(round(pos.vd * 100)),
+                hdg,
+            )
         elif mid == M.MAVLINK_MSG_ID_SYSTEM_TIME:
             mav.system_time_send(0, boot_ms)  # Unix time 0: no GPS time (SITL before lock)
         elif mid == M.MAVLINK_MSG_ID_HEARTBEAT:
@@ -352,7 +446,10 @@ class FakeAutopilot:
             else:
                 self.timesync_rtts_ms.append((self.boot_s() - msg.ts1 * 1e-9) * 1000.0)
         elif mt == "COMMAND_LONG":
-            if msg.target_system not in (0, self.system_id) or msg.target_component not in (0, self.component_id):
+            if msg.target_system not in (0, self.system_id) or msg.target_component not in (
+                0,
+                self.component_id,
+            ):
                 return
             params = (msg.param1, msg.param2, msg.param3, msg.param4, msg.param5, msg.param6, msg.param7)
             self.commands.append((msg.command, src, comp, params))
@@ -384,20 +481,29 @@ class FakeAutopilot:
 # ----------------------------------------------------------------------------- CLI
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``eyeinsky sim autopilot`` (and ``python -m sim_fixtures.fake_autopilot``)."""
-    parser.add_argument("--url", default="udpout:127.0.0.1:14551",
-                        help="pymavlink URL to serve on (default udpout:127.0.0.1:14551, what the bridge's "
-                             "default udpin:127.0.0.1:14551 listens on)")
+    parser.add_argument(
+        "--url",
+        default="udpout:127.0.0.1:14551",
+        help="pymavlink URL to serve on (default udpout:127.0.0.1:14551, what the bridge's "
+        "default udpin:127.0.0.1:14551 listens on)",
+    )
     src = parser.add_mutually_exclusive_group()
     src.add_argument("--scenario", help="simulator scenario name (e.g. M2)")
     src.add_argument("--csv", type=Path, help="telemetry.csv to replay")
     src.add_argument("--tlog", type=Path, help="MAVLink .tlog to replay (system 1 component 1 traffic)")
     parser.add_argument("--seed", type=int, default=0, help="scenario seed")
-    parser.add_argument("--rate-hz", type=float, default=50.0, help="ATTITUDE rate before any interval request")
+    parser.add_argument(
+        "--rate-hz", type=float, default=50.0, help="ATTITUDE rate before any interval request"
+    )
     parser.add_argument("--sysid", type=int, default=1, help="system id (default 1)")
     parser.add_argument("--duration", type=float, default=None, help="stop after this many seconds")
     parser.add_argument("--no-loop", action="store_true", help="hold the last sample instead of looping")
-    parser.add_argument("--gimbal-flags", type=int, default=ARDUPILOT_GIMBAL_FLAGS,
-                        help="GIMBAL_DEVICE_ATTITUDE_STATUS flags (default 44, like ArduPilot)")
+    parser.add_argument(
+        "--gimbal-flags",
+        type=int,
+        default=ARDUPILOT_GIMBAL_FLAGS,
+        help="GIMBAL_DEVICE_ATTITUDE_STATUS flags (default 44, like ArduPilot)",
+    )
 
 
 def load_samples(args: argparse.Namespace) -> list[Sample]:
@@ -421,15 +527,24 @@ def run_from_args(args: argparse.Namespace) -> int:
         raise InputError(str(exc)) from None
     rates = dict(FakeAutopilot.DEFAULT_RATES_HZ)
     rates[M.MAVLINK_MSG_ID_ATTITUDE] = args.rate_hz
-    fake = FakeAutopilot(args.url, samples, system_id=args.sysid, rates_hz=rates, gimbal_flags=args.gimbal_flags,
-                         loop=not args.no_loop)
+    fake = FakeAutopilot(
+        args.url,
+        samples,
+        system_id=args.sysid,
+        rates_hz=rates,
+        gimbal_flags=args.gimbal_flags,
+        loop=not args.no_loop,
+    )
     try:
         fake.start()
     except RuntimeError as exc:
         raise InputError(str(exc)) from None
     span = samples[-1][0].timestamp - samples[0][0].timestamp
-    print(f"fake autopilot: system {args.sysid} on {args.url}, {len(samples)} samples ({span:.1f} s), "
-          f"ATTITUDE {args.rate_hz:g} Hz", flush=True)
+    print(
+        f"fake autopilot: system {args.sysid} on {args.url}, {len(samples)} samples ({span:.1f} s), "
+        f"ATTITUDE {args.rate_hz:g} Hz",
+        flush=True,
+    )
     try:
         end = None if args.duration is None else time.monotonic() + args.duration
         while end is None or time.monotonic() < end:
@@ -438,8 +553,11 @@ def run_from_args(args: argparse.Namespace) -> int:
         pass
     finally:
         fake.stop()
-    print(f"fake autopilot: sent {len(fake.sent_attitudes)} ATTITUDE, received "
-          f"{sum(fake.received.values())} messages", flush=True)
+    print(
+        f"fake autopilot: sent {len(fake.sent_attitudes)} ATTITUDE, received "
+        f"{sum(fake.received.values())} messages",
+        flush=True,
+    )
     return 0
 
 

@@ -72,8 +72,9 @@ class MavlinkSink:
         return self.bridge.status()
 
 
-def build_mavlink_sink(cfg: MavlinkConfig, attitude_buffer: PushTarget | None = None,
-                       position_buffer: PushTarget | None = None) -> MavlinkSink | None:
+def build_mavlink_sink(
+    cfg: MavlinkConfig, attitude_buffer: PushTarget | None = None, position_buffer: PushTarget | None = None
+) -> MavlinkSink | None:
     """A sink with its own bridge feeding ``attitude_buffer`` / ``position_buffer``; None when disabled."""
     if cfg.url is None:
         return None

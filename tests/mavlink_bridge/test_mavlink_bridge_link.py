@@ -16,8 +16,13 @@ from sim_fixtures.fake_autopilot import FakeAutopilot
 
 
 def _bridge(port: int, **kw):
-    cfg = MavlinkConfig(url=f"udpin:127.0.0.1:{port}", link_timeout_s=0.6, reconnect_interval_s=0.1,
-                        command_ack_timeout_s=0.15, **kw)
+    cfg = MavlinkConfig(
+        url=f"udpin:127.0.0.1:{port}",
+        link_timeout_s=0.6,
+        reconnect_interval_s=0.1,
+        command_ack_timeout_s=0.15,
+        **kw,
+    )
     att, pos = ListBuffer(), ListBuffer()
     return MavlinkBridge(cfg, att, pos), att, pos
 
@@ -81,7 +86,9 @@ def test_set_message_interval_ack_is_checked_and_retried():
     fake = FakeAutopilot(f"udpout:127.0.0.1:{port}", ignore_interval_commands=2).start()
     try:
         assert bridge.wait_link(3.0)
-        assert wait_for(lambda: all(v["state"] == "accepted" for v in bridge.status()["intervals"].values()), 4.0)
+        assert wait_for(
+            lambda: all(v["state"] == "accepted" for v in bridge.status()["intervals"].values()), 4.0
+        )
         st = bridge.status()["intervals"]
         assert st["ATTITUDE"]["attempts"] == 3
         first = [r for r in fake.interval_requests if r[0] == mavlink2.MAVLINK_MSG_ID_ATTITUDE]
@@ -153,10 +160,13 @@ def test_garbage_and_foreign_messages_are_ignored():
         assert bridge.wait_link(3.0)
         rng = np.random.default_rng(0)
         for i in range(200):
-            junk.sendto(rng.integers(0, 256, int(rng.integers(1, 300)), dtype=np.uint8).tobytes(),
-                        ("127.0.0.1", port))
+            junk.sendto(
+                rng.integers(0, 256, int(rng.integers(1, 300)), dtype=np.uint8).tobytes(), ("127.0.0.1", port)
+            )
             if i % 20 == 0:  # truncated / corrupted MAVLink frames too
-                buf = bytearray(fake._conn.mav.attitude_encode(1, 9.0, 9.0, 9.0, 0, 0, 0).pack(fake._conn.mav))
+                buf = bytearray(
+                    fake._conn.mav.attitude_encode(1, 9.0, 9.0, 9.0, 0, 0, 0).pack(fake._conn.mav)
+                )
                 buf[-3] ^= 0xFF
                 junk.sendto(bytes(buf), ("127.0.0.1", port))
                 junk.sendto(bytes(buf[:7]), ("127.0.0.1", port))
@@ -188,6 +198,7 @@ def test_signed_link_accepts_signed_and_rejects_unsigned():
         fake = FakeAutopilot(f"udpout:127.0.0.1:{port}")
         fake.start()
         from mavlink_bridge.mav import signing_secret
+
         fake._conn.setup_signing(signing_secret("correct horse battery staple"), sign_outgoing=True)
         assert bridge.wait_link(3.0)
         assert wait_for(lambda: len(att.snapshot()) > 5, 3.0)
