@@ -41,6 +41,16 @@ def corner_disagreement(H1: np.ndarray, H2: np.ndarray, width: int, height: int)
     return float(np.max(d)) if np.all(np.isfinite(d)) else math.inf
 
 
+def _warp_boxes(H: np.ndarray, boxes: np.ndarray) -> np.ndarray:  # noqa: N803
+    """Axis-aligned bounds of xyxy boxes after a homography."""
+    x1, y1, x2, y2 = boxes.T
+    pts = np.stack([np.stack([x1, y1]), np.stack([x2, y1]), np.stack([x1, y2]), np.stack([x2, y2])])
+    hom = np.concatenate([pts, np.ones((4, 1, len(boxes)))], axis=1)  # (4 corners, 3, N)
+    m = np.einsum("ij,cjn->cin", H, hom)
+    xy = m[:, :2] / m[:, 2:3]
+    return np.stack([xy[:, 0].min(0), xy[:, 1].min(0), xy[:, 0].max(0), xy[:, 1].max(0)], axis=1)
+
+
 def _sane(H: np.ndarray | None) -> bool:  # noqa: N803
     """Finite, orientation-preserving, not wildly scaling: what a frame-to-frame map can be."""
     if H is None or not np.all(np.isfinite(H)) or abs(H[2, 2]) < 1e-12:
@@ -163,6 +173,10 @@ class EgoMotionEstimator:
         valid &= mean_grad >= cfg.min_gradient
         if exclude_boxes is not None and len(exclude_boxes):
             boxes = np.asarray(exclude_boxes, dtype=float).reshape(-1, 4)
+            boxes = boxes[np.all(np.isfinite(boxes), axis=1)]
+            if seed is not None and len(boxes):
+                # Boxes may come from the previous frame: also exclude where the rotation moves them.
+                boxes = np.concatenate([boxes, _warp_boxes(seed, boxes)])
             mg = cfg.exclude_margin_px
             # Grid positions back in full-res project coordinates.
             fx = (gx + 0.5) / s
@@ -205,9 +219,10 @@ class EgoMotionEstimator:
         Args:
             frame: the current frame (any size; a size change resets the estimator).
             attitude: attitude at the frame's timestamp, or None when telemetry is missing.
-            exclude_boxes: optional xyxy boxes (current-frame pixels, e.g. detections or predicted
-                tracks) whose surroundings are left out of the flow fit: moving targets are not
-                background.
+            exclude_boxes: optional xyxy boxes (e.g. the previous frame's tracks or current
+                detections) whose surroundings (``exclude_margin_px``) are left out of the flow fit:
+                moving targets are not background. With an IMU seed each box is also excluded where
+                the camera rotation moves it, so previous-frame boxes work during a pan.
 
         Returns:
             The homography with the cue that produced it (``source``) and the flow RANSAC

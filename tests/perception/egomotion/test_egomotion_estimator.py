@@ -187,3 +187,21 @@ def test_config_rejects_unknown_keys_and_bad_modes():
         validate({"mode": "gyro"}, EgoMotionConfig, "cfg.yaml")
     with pytest.raises(ConfigError, match="grid_stepp"):
         validate({"grid_stepp": 4}, EgoMotionConfig, "cfg.yaml")
+
+
+def test_previous_frame_boxes_are_excluded_where_the_pan_moves_them(canvas):
+    atts = [_att(0.0), _att(1 / 30, yaw=math.radians(3.0))]  # ~30 px pan
+    imgs = _rotating_views(canvas, atts)
+    h_imu = rotation_homography(INTR.K, camera_rotation(atts[0]), camera_rotation(atts[1]))
+    prev, cur = imgs[0].copy(), imgs[1].copy()
+    target = textured_background(np.random.default_rng(5), 160, 160, blur=1.5)
+    prev[100:260, 100:260] = target
+    p = h_imu @ np.array([180.0, 180.0, 1.0])
+    cx, cy = round(p[0] / p[2]), round(p[1] / p[2])
+    cur[cy - 80 + 6 : cy + 80 + 6, cx - 80 : cx + 80] = target  # the target also moves 6 px down
+    est = EgoMotionEstimator(EgoMotionConfig(min_inlier_ratio=0.95))
+    est.update(_frame(prev, 0.0), atts[0])
+    h = est.update(_frame(cur, 1 / 30, 1), atts[1], exclude_boxes=[np.array([100.0, 100.0, 260.0, 260.0])])
+    # Every sample left is background: the fit is clean and agrees with the IMU.
+    assert h.source == "imu+flow" and h.inlier_ratio > 0.95
+    assert corner_disagreement(h.matrix, h_imu, W, H) < 1.0
