@@ -130,7 +130,7 @@ def measure_sink_latency(
     Returns:
         ``mean_ms``, ``p50_ms``, ``p99_ms``, ``max_ms`` of ``write()`` plus ``frames``, ``n_tracks``,
         ``open_ms``, ``close_ms`` and, for sinks exposing ``background_cpu_s``,
-        ``background_cpu_ms_per_frame``.
+        ``background_cpu_ms_per_frame``; ``dropped`` for sinks counting discarded results.
     """
     ctx = ctx or default_context(width, height)
     image = np.zeros((height, width, 3), np.uint8)
@@ -157,6 +157,10 @@ def measure_sink_latency(
     extra = {}
     if hasattr(sink, "background_cpu_s"):  # sinks that serialise/publish on their own thread
         extra["background_cpu_ms_per_frame"] = float(sink.background_cpu_s) * 1e3 / len(results)
+    for attr in ("queue_dropped", "dropped"):  # results a queueing sink discarded (it fell behind)
+        if isinstance(getattr(sink, attr, None), int):
+            extra["dropped"] = int(getattr(sink, attr))
+            break
     return {
         **extra,
         "mean_ms": sum(s) / len(s),
@@ -198,7 +202,8 @@ def main(argv: list[str] | None = None) -> int:
     )
     if "background_cpu_ms_per_frame" in res:
         print(
-            f"  + publisher thread CPU {res['background_cpu_ms_per_frame']:.3f} ms/frame (off the write path)"
+            f"  + publisher thread CPU {res['background_cpu_ms_per_frame']:.3f} ms/frame (not in write()), "
+            f"{res.get('dropped', 0)} results dropped"
         )
     return 0
 
