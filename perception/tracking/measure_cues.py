@@ -2,6 +2,8 @@
 
 Run ``python -m perception.tracking.measure_cues [--seeds 4] [--targets 8]``. The scene is a static
 camera with small (3-8 px) manoeuvring targets, jittery boxes and 10 % missed detections.
+"tracked %" is the share of target-frames covered by an output track; IDSW/1k is ID switches per
+1000 tracked target-frames.
 """
 
 from __future__ import annotations
@@ -55,11 +57,12 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--speed", type=float, default=60.0, help="mean target speed, px/s at 15 fps")
     args = ap.parse_args(argv)
     print(f"small-target scene: {args.targets} targets x {args.seeds} seeds, 300 frames, {args.speed} px/s")
-    print(f"{'cost':<14}{'ID switches':>12}{'track IDs':>11}{'GT IDs':>8}{'tracked %':>11}")
+    print(f"{'cost':<14}{'ID switches':>12}{'track IDs':>11}{'GT IDs':>8}{'tracked %':>11}{'IDSW/1k':>9}")
     for cost in ("iou", "iou+distance"):
         s = id_stats(cost, args.seeds, args.targets, args.speed)
         print(f"{cost:<14}{s.id_switches:>12}{s.distinct_ids:>11}{args.targets * args.seeds:>8}"
-              f"{100.0 * s.matched / max(s.gt_total, 1):>10.1f}%")
+              f"{100.0 * s.matched / max(s.gt_total, 1):>10.1f}%"
+              f"{1000.0 * s.id_switches / max(s.matched, 1):>9.1f}")
     med, p95, cpu = update_time_ms()
     print(f"tracker update, 50 targets (with a homography warp): wall median {med:.3f} ms, "
           f"p95 {p95:.3f} ms; CPU median {cpu:.3f} ms")
