@@ -139,26 +139,43 @@ def _table(header: list[str], rows: list[list[str]]) -> list[str]:
     return out + [""]
 
 
-def _desc_cols(report: EvalReport) -> tuple[list[str], list[str]]:
-    """Optional descriptor columns (thesis tables: Description, Camera) present in any sequence's meta."""
-    keys = [
+def _desc_cols(report: EvalReport) -> list[str]:
+    """Prefix columns: ID, Description, Objects, Camera, ... (the thesis's tables), as present in meta."""
+    present = [
         k
         for k in ("description", "camera", "modality", "distance_bin")
         if any(k in report.info[n] for n in report.sequences)
     ]
-    return keys, [k.replace("_", " ").capitalize() for k in keys]
+    cols = (
+        ["id", *present[:1], "gt_ids", *present[1:]]
+        if "description" in present
+        else ["id", "gt_ids", *present]
+    )
+    return cols
 
 
-def _seq_prefix(report: EvalReport, name: str, keys: list[str]) -> list[str]:
+_COL_TITLES = {"id": "ID", "gt_ids": "Objects", "distance_bin": "Distance"}
+
+
+def _prefix_header(cols: list[str]) -> list[str]:
+    return [_COL_TITLES.get(c, c.replace("_", " ").capitalize()) for c in cols]
+
+
+def _seq_prefix(report: EvalReport, name: str, cols: list[str]) -> list[str]:
     inf = report.info[name]
-    return [name] + [str(inf.get(k, "")) for k in keys] + [str(inf["gt_ids"])]
+    return [name if c == "id" else str(inf.get(c, "")) for c in cols]
+
+
+def _overall_prefix(report: EvalReport, cols: list[str]) -> list[str]:
+    total = str(sum(report.info[n]["gt_ids"] for n in report.sequences))
+    return ["Overall" if c == "id" else total if c == "gt_ids" else "" for c in cols]
 
 
 def render_markdown(report: EvalReport, title: str) -> str:
     """The report as markdown: per-scenario tables in the layout of the thesis's tables 4.4-4.8."""
-    keys, key_titles = _desc_cols(report)
-    head = ["ID", *key_titles, "Objects"]
-    blank = ["Overall"] + [""] * len(keys) + [str(sum(report.info[n]["gt_ids"] for n in report.sequences))]
+    keys = _desc_cols(report)
+    head = _prefix_header(keys)
+    blank = _overall_prefix(report, keys)
     lines = [
         f"# {title}",
         "",

@@ -48,9 +48,9 @@ def test_write_report_files_and_numbers(tmp_path, make_gt, make_tracker):
     assert data["tracking"]["overall"]["raw"]["HOTA"]["HOTA"][0] >= data["tracking"]["overall"]["hota"]
     md = written["markdown"].read_text()
     assert md.startswith("# Sim RGB")
-    assert "| ID | Description | Camera | Objects | Recall | Precision | F1 | AP50 |" in md
+    assert "| ID | Description | Objects | Camera | Recall | Precision | F1 | AP50 |" in md
     hota = report.tracking.per_sequence["S1"].hota
-    assert f"| S1 | scenario S1 | Stationary | 2 | {100 * hota:.2f} |" in md
+    assert f"| S1 | scenario S1 | 2 | Stationary | {100 * hota:.2f} |" in md
     assert "| Overall |" in md and "Confusion (rows GT, columns predicted)" in md
 
 
