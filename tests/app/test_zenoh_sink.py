@@ -200,3 +200,34 @@ def test_video_is_rate_limited_annotated_jpeg(vehicle_port, ground):
     assert img.shape == (240, 320, 3)  # downscaled to video_max_width
     # boxes are drawn: some pixels differ clearly from the flat grey background
     assert (np.abs(img.astype(int) - 128).max(axis=2) > 60).sum() > 50
+
+
+def test_client_vehicle_through_a_router():
+    port = free_port()
+    router = zenoh.open(session_config("router", [], [f"tcp/127.0.0.1:{port}"], False))
+    ep = [f"tcp/127.0.0.1:{port}"]
+    ground = zenoh.open(session_config("client", ep, [], False))
+    got: list[dict] = []
+    sub = ground.declare_subscriber(
+        "eyeinsky/uav1/tracks", lambda s: got.append(json.loads(s.payload.to_bytes()))
+    )
+    sink = ZenohSink(ZenohConfig(enabled=True, mode="client", connect=ep, listen=[]))
+    try:
+        sink.open(ctx())
+        assert sink.active
+        assert sink._session.info.routers_zid() == [router.zid()]
+        seq = 0
+        deadline = time.monotonic() + 5
+        while len(got) < 3 and time.monotonic() < deadline:
+            sink.write(synthetic_result(seq, 2))
+            seq += 1
+            time.sleep(0.03)
+        assert len(got) >= 3 and all(validation_errors("tracks", d) == [] for d in got)
+        # the router answers liveliness for the vehicle it serves
+        replies = list(ground.liveliness().get("eyeinsky/*/alive", timeout=2))
+        assert [str(r.ok.key_expr) for r in replies] == ["eyeinsky/uav1/alive"]
+    finally:
+        sink.close()
+        sub.undeclare()
+        ground.close()
+        router.close()
