@@ -53,9 +53,8 @@ def _split(args: argparse.Namespace) -> int:
 
 
 def _to_mot(args: argparse.Namespace) -> int:
-    from perception.datasets import real_footage as rf
     from perception.evaluation.io import write_mot_gt
-    from perception.evaluation.sequences import sequence_from_gt_objects
+    from perception.evaluation.real_clips import clip_sequence
 
     train, val = _clips(args)
     clips = {"train": train, "val": val, "all": train + val}[args.split]
@@ -64,19 +63,10 @@ def _to_mot(args: argparse.Namespace) -> int:
     out = Path(args.out)
     n_boxes = n_ids = 0
     for clip in clips:
-        objects = rf.link_tracks(rf.read_labels(clip), max_gap=args.max_gap, max_jump=args.max_jump)
-        meta = {
-            "description": f"{clip.sensor} {clip.cls}",
-            "modality": clip.modality,
-            "distance_bin": clip.distance_bin,
-            "class": clip.cls,
-            "source": clip.source,
-            "video": str(clip.video_path),
-            "split": "val" if clip in val_set else "train",
-        }
-        seq = sequence_from_gt_objects(clip.name, objects, num_frames=clip.frames, meta=meta)
+        split = "val" if clip in val_set else "train"
+        seq = clip_sequence(clip, split, max_gap=args.max_gap, max_jump=args.max_jump)
         write_mot_gt(seq, out / clip.name, width=clip.width, height=clip.height, fps=clip.fps)
-        (out / clip.name / "gt.json").write_text(json.dumps({"meta": meta}, indent=1))
+        (out / clip.name / "gt.json").write_text(json.dumps({"meta": seq.meta}, indent=1))
         n_boxes += len(seq.boxes)
         n_ids += len(seq.track_ids)
     print(

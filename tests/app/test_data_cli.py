@@ -86,3 +86,20 @@ def test_data_missing_manifest_is_one_line_error(tmp_path, capsys):
     assert main(["data", "split", "--root", str(tmp_path / "none")]) == 1
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "manifest.csv: dataset manifest not found" in err
+
+
+def test_real_clip_sequences_library_matches_the_command(tmp_path, capsys):
+    from perception.evaluation.real_clips import real_clip_sequences
+
+    root = _fake_root(tmp_path)
+    seqs = real_clip_sequences("val", root=root)
+    _, val = rf.split_clips(rf.read_manifest(root))
+    assert sorted(seqs) == sorted(c.name for c in val)
+    assert main(["data", "to-mot", "--root", str(root), "--out", str(tmp_path / "m"), "--split", "val"]) == 0
+    for name, s in seqs.items():
+        disk = read_mot_gt(tmp_path / "m" / name / "gt" / "gt.txt")
+        assert [(b.frame, b.track_id, b.label) for b in disk.boxes] == [
+            (b.frame, b.track_id, b.label) for b in sorted(s.boxes, key=lambda b: (b.frame, b.track_id))
+        ]
+        assert disk.meta["description"] == s.meta["description"]
+    assert len(real_clip_sequences("all", sensor="IR", root=root, limit=4)) == 4
