@@ -24,6 +24,7 @@ import select
 import socket
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, Protocol
 
@@ -137,6 +138,7 @@ class MavlinkBridge:
         self._last_latency_ms: float | None = None
         self._last_ntracks = 0
         self.counters: collections.Counter[str] = collections.Counter()
+        self._listeners: list[Callable[[str, bool], None]] = []
         self.process_ms: collections.deque[float] = collections.deque(maxlen=2000)  # bridge thread, per frame
         self.write_to_sent_ms: collections.deque[float] = collections.deque(maxlen=2000)  # submit -> sent
 
@@ -189,6 +191,14 @@ class MavlinkBridge:
                 return True
             time.sleep(0.01)
         return self.link_up
+
+    def add_link_listener(self, fn: Callable[[str, bool], None]) -> None:
+        """Call ``fn(link_name, up)`` on the bridge thread whenever a link goes up or down.
+
+        E.g. ``add_link_listener(lambda n, up: zenoh.set_link_state("mavlink", "up" if up else "lost"))``.
+        It must be quick and must not raise into the bridge (exceptions are logged and dropped).
+        """
+        self._listeners.append(fn)
 
     def links_up(self) -> dict[str, bool]:
         """Which links are up: ``{"autopilot": bool}``."""
@@ -327,6 +337,11 @@ class MavlinkBridge:
         if up == self.link_up:
             return
         self.link_up = up
+        for fn in list(self._listeners):
+            try:
+                fn("autopilot", up)
+            except Exception:
+                log.exception("MAVLink link listener failed")
         if up:
             self.counters["link_ups"] += 1
             log.info(

@@ -25,6 +25,7 @@ import csv
 import logging
 import math
 import select
+import socket
 import threading
 import time
 from collections.abc import Sequence
@@ -344,6 +345,8 @@ class FakeAutopilot:
                     + [next_t[f"m{mid}"] for mid, r in self.rates_hz.items() if r > 0]
                 )
                 r, _, _ = select.select([conn.fd], [], [], max(0.0, min(0.02, wake - now)))
+                if r and self._peer_closed(conn):
+                    continue
                 if r:
                     for _ in range(200):
                         try:
@@ -357,6 +360,24 @@ class FakeAutopilot:
         finally:
             with contextlib.suppress(Exception):
                 conn.close()
+
+    @staticmethod
+    def _peer_closed(conn) -> bool:
+        """tcpin: the client hung up (pymavlink would keep returning empty reads); wait for the next one."""
+        port = getattr(conn, "port", None)
+        if not isinstance(conn, mavutil.mavtcpin) or port is None or conn.fd != port.fileno():
+            return False
+        try:
+            if port.recv(1, socket.MSG_PEEK) != b"":
+                return False
+        except (BlockingIOError, InterruptedError):
+            return False
+        except OSError:
+            pass
+        port.close()
+        conn.port = None
+        conn.fd = conn.listen.fileno()
+        return True
 
     def _emit(self, now: float, next_t: dict[str, float]) -> None:
         mav = self._conn.mav

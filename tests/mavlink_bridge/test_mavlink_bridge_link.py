@@ -122,6 +122,8 @@ def test_rejected_interval_is_not_retried_forever():
 def test_autopilot_killed_and_restarted_bridge_relinks_and_data_flows():
     port = free_udp_port()
     bridge, att, _ = _bridge(port)
+    events = []
+    bridge.add_link_listener(lambda name, up: events.append((name, up)))
     bridge.start()
     fake = FakeAutopilot(f"udpout:127.0.0.1:{port}").start()
     try:
@@ -144,6 +146,7 @@ def test_autopilot_killed_and_restarted_bridge_relinks_and_data_flows():
         assert st["counters"]["link_losses"] == 1 and st["counters"]["link_ups"] == 2
         assert all(v["state"] == "accepted" for v in st["intervals"].values())  # re-requested
         assert fake.interval_requests  # the new autopilot got the requests again
+        assert events == [("autopilot", True), ("autopilot", False), ("autopilot", True)]
     finally:
         fake.stop()
         bridge.stop()
@@ -206,6 +209,33 @@ def test_signed_link_accepts_signed_and_rejects_unsigned():
         msg = fake.last_received.get("HEARTBEAT")
         assert msg is not None and msg._signed
         assert math.isfinite(att.snapshot()[-1].roll)
+    finally:
+        fake.stop()
+        bridge.stop()
+
+
+def test_tcp_link_autopilot_restart_reconnects():
+    """SITL style: the autopilot serves TCP, the bridge is the client and must reconnect by itself."""
+    s = socket.socket()
+    s.bind(("127.0.0.1", 0))
+    port = s.getsockname()[1]
+    s.close()
+    att = ListBuffer()
+    cfg = MavlinkConfig(url=f"tcp:127.0.0.1:{port}", link_timeout_s=0.6, reconnect_interval_s=0.1)
+    bridge = MavlinkBridge(cfg, att).start()
+    time.sleep(0.3)  # nothing listening yet: connection refused, retried
+    assert bridge.running and not bridge.link_up and bridge.counters["connect_failures"] >= 1
+    fake = FakeAutopilot(f"tcpin:127.0.0.1:{port}").start()
+    try:
+        assert bridge.wait_link(3.0)
+        assert wait_for(lambda: len(att.snapshot()) > 10, 3.0)
+        fake.stop()
+        assert wait_for(lambda: not bridge.link_up, 3.0)
+        fake = FakeAutopilot(f"tcpin:127.0.0.1:{port}").start()
+        assert bridge.wait_link(5.0)
+        n = len(att.snapshot())
+        assert wait_for(lambda: len(att.snapshot()) > n + 10, 3.0)
+        assert bridge.counters["connects"] >= 2
     finally:
         fake.stop()
         bridge.stop()

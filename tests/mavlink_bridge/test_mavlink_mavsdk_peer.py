@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import threading
 import time
 
@@ -151,4 +152,37 @@ def test_mavsdk_decodes_heartbeats_tracking_status_and_drives_track_commands():
         if th.is_alive():
             th.join(2)
         sink.close()
+        gcs.destroy()
+
+
+def test_mavsdk_sees_the_fake_autopilot_as_an_ardupilot_quad_and_reads_its_attitude():
+    from mavsdk.plugins.telemetry.telemetry import Telemetry
+
+    from sim_fixtures.fake_autopilot import FakeAutopilot
+
+    port = free_udp_port()
+    gcs = mavsdk.Mavsdk(mavsdk.Configuration.create_with_component_type(mavsdk.ComponentType.GROUND_STATION))
+    gcs.add_any_connection(f"udpin://127.0.0.1:{port}")
+    fake = FakeAutopilot(f"udpout:127.0.0.1:{port}").start()
+    got = []
+    try:
+        ap = gcs.first_autopilot(3.0)
+        assert ap is not None and ap.get_system_id() == 1
+        assert ap.autopilot_type().name == "ARDUPILOT" and ap.vehicle_type().name in (
+            "QUADROTOR",
+            "MULTICOPTER",
+        )
+        tel = Telemetry(ap)
+        tel.subscribe_attitude_euler(lambda e, _ud=None: got.append((e.roll_deg, e.pitch_deg, e.yaw_deg)))
+        assert wait_for(lambda: len(got) > 10, 3.0)
+        sent = list(fake.sent_attitudes)
+        for r, p, y in got[-5:]:
+            assert any(
+                abs(math.radians(r) - s.roll) < 1e-5
+                and abs(math.radians(p) - s.pitch) < 1e-5
+                and abs(math.radians(y) - s.yaw) < 1e-5
+                for s in sent
+            )
+    finally:
+        fake.stop()
         gcs.destroy()
