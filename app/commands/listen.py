@@ -23,6 +23,7 @@ from app.sinks.schemas import kind_of_key, validation_errors
 from app.sinks.zenoh_config import check_endpoints, session_config
 
 DEFAULT_CONNECT = "tcp/127.0.0.1:7447"
+INBOX_SIZE = 1000  # samples waiting to be printed; more are dropped (and counted) rather than blocking zenoh
 
 
 def sample_record(
@@ -151,13 +152,25 @@ def _query(session, args: argparse.Namespace, out: _Output) -> int:
 
 
 def _listen(session, args: argparse.Namespace, out: _Output, connect: list[str]) -> int:
-    inbox: queue.Queue = queue.Queue()
+    inbox: queue.Queue = queue.Queue(maxsize=INBOX_SIZE)
+    dropped = [0]
 
-    def on_sample(s) -> None:  # zenoh thread: hand over, do nothing slow here
-        inbox.put(("sample", str(s.key_expr), str(s.kind), str(s.encoding), s.payload.to_bytes()))
+    def hand_over(item: tuple) -> None:  # zenoh thread: never block it, drop when we fall behind
+        try:
+            inbox.put_nowait(item)
+        except queue.Full:
+            dropped[0] += 1
+
+    def on_sample(s) -> None:
+        hand_over(("sample", str(s.key_expr), str(s.kind), str(s.encoding), s.payload.to_bytes()))
 
     def on_alive(s) -> None:
-        inbox.put(("alive", str(s.key_expr), str(s.kind), "", None))
+        hand_over(("alive", str(s.key_expr), str(s.kind), "", None))
+
+    video_dir = Path(args.video_dir) if args.video_dir else None
+    if video_dir is not None:
+        video_dir.mkdir(parents=True, exist_ok=True)
+    n_video = 0
 
     subs = [session.declare_subscriber(args.key, on_sample)]
     if not args.no_liveliness:
@@ -186,12 +199,20 @@ def _listen(session, args: argparse.Namespace, out: _Output, connect: list[str])
                 }
             )
             continue
-        out.emit(
-            sample_record(key, "put" if kind.endswith("PUT") else "delete", encoding, payload, args.validate)
+        rec = sample_record(
+            key, "put" if kind.endswith("PUT") else "delete", encoding, payload, args.validate
         )
+        if video_dir is not None and encoding.startswith("image/jpeg") and payload:
+            path = video_dir / f"{key.replace('/', '_')}_{n_video:06d}.jpg"
+            path.write_bytes(payload)
+            rec["file"] = str(path)
+            n_video += 1
+        out.emit(rec)
         received += 1
     for s in subs:
         s.undeclare()
+    if dropped[0]:
+        print(f"eyeinsky listen: fell behind, {dropped[0]} samples dropped", file=sys.stderr)
     if args.count is not None and received < args.count:
         print(
             f"eyeinsky listen: timeout after {args.timeout} s: received {received} of {args.count} samples",
@@ -247,5 +268,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--no-liveliness", action="store_true", help="do not report alive tokens appearing/disappearing"
     )
+    p.add_argument("--video-dir", metavar="DIR", help="save received JPEG frames into DIR")
     p.add_argument("-q", "--quiet", action="store_true", help="do not print records on stdout")
     p.set_defaults(func=_run)

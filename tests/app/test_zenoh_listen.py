@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import socket
 import sys
 
@@ -85,3 +86,52 @@ def test_required_sink_raises_a_one_line_config_error(monkeypatch):
     sink = ZenohSink(ZenohConfig(enabled=True, required=True))
     with pytest.raises(ConfigError, match=r"^zenoh: eclipse-zenoh is not importable"):
         sink.open(RunContext(out_dir=None, modality="rgb", intrinsics=None, fps=30.0))
+
+
+def test_listen_records_and_saves_video_frames(tmp_path):
+    import json
+    import threading
+    import time
+
+    import cv2
+    import numpy as np
+
+    port = free_port()
+    sink = ZenohSink(
+        ZenohConfig(enabled=True, listen=[f"tcp/127.0.0.1:{port}"], video=True, video_max_fps=20)
+    )
+    sink.open(RunContext(out_dir=None, modality="rgb", intrinsics=None, fps=30.0))
+    rec = tmp_path / "video.jsonl"
+    argv = [
+        "listen",
+        "--connect",
+        f"tcp/127.0.0.1:{port}",
+        "--key",
+        "eyeinsky/uav1/video",
+        "--count",
+        "2",
+        "--video-dir",
+        str(tmp_path / "frames"),
+        "--record",
+        str(rec),
+        "-q",
+        "--timeout",
+        "8",
+    ]
+    rc: list[int] = []
+    listener = threading.Thread(target=lambda: rc.append(main(argv)))
+    listener.start()
+    image = np.full((120, 160, 3), 90, np.uint8)
+    seq = 0
+    while listener.is_alive() and seq < 400:
+        sink.write(synthetic_result(seq, 3, width=160, height=120, image=image))
+        seq += 1
+        time.sleep(0.02)
+    listener.join(5)
+    sink.close()
+    assert rc == [0]
+    lines = [json.loads(x) for x in rec.read_text().splitlines()]
+    assert [x["encoding"] for x in lines] == ["image/jpeg", "image/jpeg"]
+    for x in lines:
+        img = cv2.imread(x["file"])
+        assert img.shape == (120, 160, 3) and x["bytes"] == os.path.getsize(x["file"])
