@@ -1,0 +1,77 @@
+"""Latency of the detector: batch-1 ``detect()`` (resize + onnxruntime + decode) at given frame sizes."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+
+from perception.detection.config import DetectorConfig
+from perception.detection.onnx_detector import build_detector
+from perception.types import CameraIntrinsics, Frame, Modality
+
+
+def measure_latency(
+    model_path: str | Path,
+    sizes: list[tuple[int, int]] | None = None,
+    modalities: tuple[Modality, ...] = ("rgb", "ir"),
+    runs: int = 50,
+    warmup: int = 5,
+    threads: int = 2,
+    cfg: DetectorConfig | None = None,
+) -> list[dict]:
+    """Median/p90 milliseconds of ``detect()`` per frame size and modality.
+
+    Args:
+        model_path: the ONNX model.
+        sizes: frame sizes as (width, height); default 360x360 and 640x512.
+        modalities: each uses its input scale from the config (RGB 0.5, IR 1.0 by default).
+        runs: timed calls per row after ``warmup`` untimed ones.
+        threads: onnxruntime intra-op threads.
+        cfg: detector config (model path and threads are overridden).
+
+    Returns:
+        One dict per (size, modality): frame, modality, input (model input WxH), median_ms, p90_ms, runs.
+    """
+    sizes = sizes or [(360, 360), (640, 512)]
+    base = (cfg or DetectorConfig()).model_dump()
+    base.update(model=str(Path(model_path).resolve()), model_ir=None, threads=threads,
+                providers=["CPUExecutionProvider"])
+    rows = []
+    rng = np.random.default_rng(0)
+    for modality in modalities:
+        det = build_detector(DetectorConfig(**base), modality)
+        for w, h in sizes:
+            img = rng.integers(0, 255, (h, w, 3), dtype=np.uint8)
+            frame = Frame(image=img, timestamp=0.0, seq=0, modality=modality,
+                          intrinsics=CameraIntrinsics.from_hfov(w, h, 0.6))
+            for _ in range(warmup):
+                det.detect(frame)
+            times = []
+            for _ in range(runs):
+                t0 = time.perf_counter()
+                det.detect(frame)
+                times.append((time.perf_counter() - t0) * 1000.0)
+            iw, ih = det.input_size(w, h) if hasattr(det, "input_size") else (w, h)
+            rows.append({"frame": f"{w}x{h}", "modality": modality, "input": f"{iw}x{ih}",
+                         "median_ms": float(np.median(times)), "p90_ms": float(np.percentile(times, 90)),
+                         "runs": runs})
+    return rows
+
+
+def format_table(rows: list[dict]) -> str:
+    """Markdown table of :func:`measure_latency` rows."""
+    lines = ["| frame | modality | model input | median ms | p90 ms |", "|---|---|---|---|---|"]
+    for r in rows:
+        lines.append(
+            f"| {r['frame']} | {r['modality']} | {r['input']} | {r['median_ms']:.1f} | {r['p90_ms']:.1f} |"
+        )
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":
+    import sys
+
+    model = sys.argv[1] if len(sys.argv) > 1 else "models/detector/eyeinsky_det.onnx"
+    print(format_table(measure_latency(model)))

@@ -1,0 +1,38 @@
+"""Configuration of the detection stage (``detector:`` section of the app config)."""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import Field
+
+from app.config_loading import StrictModel
+
+DEFAULT_MODEL = "models/detector/eyeinsky_det.onnx"
+
+
+class DetectorConfig(StrictModel):
+    """How frames become detections.
+
+    ``backend: onnx`` runs the shipped centre-heatmap detector (one model for RGB and IR: IR frames are
+    grey in three channels). ``backend: rfdetr_onnx`` runs a user's RF-DETR export (outputs ``dets``
+    1xQx4 normalised cxcywh and ``labels`` 1xQx(C+1) logits).
+    """
+
+    backend: Literal["onnx", "rfdetr_onnx"] = "onnx"
+    model: str = Field(DEFAULT_MODEL, description="ONNX file; relative paths are relative to the repo root")
+    model_ir: str | None = Field(None, description="separate model for IR frames (default: same as model)")
+    # The model sees the frame resized by this factor (then rounded to a multiple of 16); boxes are mapped
+    # back to frame pixels. 0.5 for RGB matches training (RGB 640x512 clips were halved to 320x256).
+    input_scale_rgb: float = Field(0.5, gt=0.0, le=4.0)
+    input_scale_ir: float = Field(1.0, gt=0.0, le=4.0)
+    rfdetr_input_size: int = Field(384, ge=32, description="square input of an RF-DETR export (fixed shape)")
+    # Low-score detections are kept for BYTE's second association stage.
+    score_threshold: float = Field(0.1, ge=0.0, le=1.0)
+    nms_iou: float = Field(0.5, gt=0.0, le=1.0)
+    max_detections: int = Field(100, ge=1)
+    threads: int = Field(2, ge=1, description="onnxruntime intra-op threads")
+    providers: list[str] = Field(
+        default_factory=lambda: ["CUDAExecutionProvider", "CPUExecutionProvider"],
+        description="onnxruntime execution providers in order of preference; unavailable ones are skipped",
+    )

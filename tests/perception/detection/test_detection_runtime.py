@@ -1,0 +1,111 @@
+"""Runtime detector: boxes mapped back to frame pixels, clear errors for bad model files, RF-DETR adapter."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from app.config_loading import validate
+from app.errors import ConfigError, InputError
+from perception.detection import DetectorConfig, build_detector
+from perception.detection.bench import measure_latency
+from perception.types import CameraIntrinsics, Frame
+
+
+def _frame(img: np.ndarray, modality: str = "rgb") -> Frame:
+    h, w = img.shape[:2]
+    return Frame(image=img, timestamp=0.0, seq=0, modality=modality,
+                 intrinsics=CameraIntrinsics.from_hfov(w, h, 0.6))
+
+
+def _cfg(path: Path, **kw) -> DetectorConfig:
+    return DetectorConfig(model=str(path), providers=["CPUExecutionProvider"], threads=1, **kw)
+
+
+def test_box_mapped_back_to_frame_pixels(centernet_onnx: Path) -> None:
+    # 128x64 RGB frame, scale 0.5 -> 64x32 input; an 8x8 bright square at frame (40..48, 16..24) fills
+    # exactly the stride-4 cell (5, 2) of the input, whose centre is (22, 10); ltrb 4 px -> (18,6,26,14) in
+    # input pixels -> (36,12,52,28) in frame pixels.
+    img = np.zeros((64, 128, 3), np.uint8)
+    img[16:24, 40:48] = 255
+    det = build_detector(_cfg(centernet_onnx), "rgb")
+    assert det.input_size(128, 64) == (64, 32)
+    dets = det.detect(_frame(img))
+    assert len(dets) == 1
+    np.testing.assert_allclose(dets[0].box, [36, 12, 52, 28], atol=1e-4)
+    assert dets[0].score == pytest.approx(1.0)
+    assert dets[0].class_scores.shape == (4,)
+
+
+def test_ir_scale_one_and_grey_frames(centernet_onnx: Path) -> None:
+    img = np.zeros((64, 64), np.uint8)  # a single-channel grey frame is accepted
+    img[8:12, 16:20] = 200
+    det = build_detector(_cfg(centernet_onnx), "ir")
+    dets = det.detect(_frame(img, "ir"))
+    assert len(dets) == 1
+    np.testing.assert_allclose(dets[0].box, [14, 6, 22, 14], atol=1e-4)
+    assert dets[0].score == pytest.approx(200 / 255, rel=1e-5)
+
+
+def test_score_threshold_and_empty_frame(centernet_onnx: Path) -> None:
+    img = np.zeros((64, 64, 3), np.uint8)
+    img[8:12, 16:20] = 20  # score 20/255 ~ 0.08 < 0.1
+    det = build_detector(_cfg(centernet_onnx, score_threshold=0.1), "ir")
+    assert det.detect(_frame(img, "ir")) == []
+    det_low = build_detector(_cfg(centernet_onnx, score_threshold=0.05), "ir")
+    assert len(det_low.detect(_frame(img, "ir"))) == 1
+
+
+def test_missing_truncated_and_wrong_models_name_the_file(
+    tmp_path: Path, centernet_onnx: Path, rfdetr_graph
+) -> None:
+    missing = tmp_path / "nope.onnx"
+    with pytest.raises(InputError, match="nope.onnx.*not found"):
+        build_detector(_cfg(missing), "rgb")
+    trunc = tmp_path / "trunc.onnx"
+    trunc.write_bytes(centernet_onnx.read_bytes()[:200])
+    with pytest.raises(InputError, match="trunc.onnx"):
+        build_detector(_cfg(trunc), "rgb")
+    rf = rfdetr_graph(tmp_path / "rf.onnx", np.zeros((1, 5, 4)), np.zeros((1, 5, 3)))
+    with pytest.raises(InputError, match="rf.onnx.*rfdetr_onnx"):
+        build_detector(_cfg(rf), "rgb")  # an RF-DETR file under the default backend
+    with pytest.raises(InputError, match="tiny_det.onnx.*RF-DETR"):
+        build_detector(_cfg(centernet_onnx, backend="rfdetr_onnx"), "rgb")
+
+
+def test_config_is_strict() -> None:
+    with pytest.raises(ConfigError, match="score_treshold"):
+        validate({"score_treshold": 0.2}, DetectorConfig, "cfg.yaml")
+    with pytest.raises(ConfigError, match="backend"):
+        validate({"backend": "yolo"}, DetectorConfig, "cfg.yaml")
+
+
+def test_rfdetr_adapter_maps_normalised_cxcywh_to_pixels(tmp_path: Path, rfdetr_graph) -> None:
+    q, c = 300, 4
+    dets = np.full((1, q, 4), 0.05, np.float32)
+    labels = np.full((1, q, c + 1), -8.0, np.float32)
+    dets[0, 0] = [0.5, 0.25, 0.1, 0.2]
+    labels[0, 0, 2] = 3.0  # class 2, sigmoid ~0.95
+    dets[0, 1] = [0.2, 0.8, 0.05, 0.05]
+    labels[0, 1, 0] = 0.0  # class 0, sigmoid 0.5
+    labels[0, 2, c] = 9.0  # only the no-object slot is high: not a detection
+    path = rfdetr_graph(tmp_path / "rfdetr.onnx", dets, labels, size=64)
+    det = build_detector(_cfg(path, backend="rfdetr_onnx"), "rgb")
+    img = np.zeros((512, 640, 3), np.uint8)
+    out = det.detect(_frame(img))
+    assert len(out) == 2
+    np.testing.assert_allclose(out[0].box, [288.0, 76.8, 352.0, 179.2], atol=1e-3)
+    assert out[0].class_id == 2 and out[0].score == pytest.approx(1 / (1 + np.exp(-3.0)), rel=1e-5)
+    np.testing.assert_allclose(out[1].box, [112.0, 396.8, 144.0, 422.4], atol=1e-3)
+    assert out[1].class_id == 0 and out[1].score == pytest.approx(0.5)
+
+
+def test_measure_latency_rows(centernet_onnx: Path) -> None:
+    rows = measure_latency(centernet_onnx, sizes=[(640, 512), (360, 360)], runs=3, warmup=1, threads=1)
+    by = {(r["frame"], r["modality"]): r for r in rows}
+    assert by[("640x512", "rgb")]["input"] == "320x256"
+    assert by[("640x512", "ir")]["input"] == "640x512"
+    assert by[("360x360", "ir")]["input"] == "352x352"
+    assert all(r["median_ms"] > 0 and r["p90_ms"] >= r["median_ms"] for r in rows)
