@@ -19,6 +19,7 @@ def _factories(tmp: Path) -> dict[str, Any]:
     zcfg = ZenohConfig(enabled=True, listen=["tcp/127.0.0.1:0"])
     return {
         "files (inline)": lambda: FilesSink(),
+        "files (async)": lambda: AsyncSink(FilesSink(), policy="drop_oldest"),
         "video (inline)": lambda: VideoSink(),
         "video (async)": lambda: AsyncSink(VideoSink(), policy="drop_oldest"),
         "zenoh": lambda: ZenohSink(zcfg),
@@ -44,9 +45,20 @@ def run(frames: int = 300, tracks: int = 20) -> tuple[dict[str, Any], str]:
 
 
 def _mavlink(frames: int, tracks: int) -> dict[str, Any]:
-    """The MAVLink bridge's own measurement, when the bridge provides one."""
+    """The MAVLink bridge's own measurement (paced at 30 fps, all outputs on), in this table's units."""
     try:
-        from mavlink_bridge.bench import measure_bridge_latency
+        from mavlink_bridge.bench import measure_sink_latency as measure_mavlink
     except ImportError:
         return {}
-    return {"mavlink": measure_bridge_latency(frames=frames, n_tracks=tracks)}
+    r = measure_mavlink(n_tracks=tracks, frames=frames, width=640, height=480)
+    return {
+        "mavlink": {
+            "mean_ms": r["write_us_mean"] / 1e3,
+            "p50_ms": r["write_us_p50"] / 1e3,
+            "p99_ms": r["write_us_p99"] / 1e3,
+            "max_ms": r["write_us_max"] / 1e3,
+            "write_to_sent_ms_p99": r["write_to_sent_ms_p99"],
+            "frames_sent": r["frames_sent"],
+            "frames_dropped": r["frames_dropped"],
+        }
+    }
