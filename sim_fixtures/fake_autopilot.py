@@ -544,7 +544,7 @@ def run_from_args(args: argparse.Namespace) -> int:
 
     try:
         samples = load_samples(args)
-    except TelemetryError as exc:
+    except (TelemetryError, ValueError) as exc:  # ValueError: unknown scenario name
         raise InputError(str(exc)) from None
     rates = dict(FakeAutopilot.DEFAULT_RATES_HZ)
     rates[M.MAVLINK_MSG_ID_ATTITUDE] = args.rate_hz

@@ -147,3 +147,35 @@ def test_separate_process_autopilot_feeds_the_bridge(sitl_dir):
         out = proc.communicate(timeout=5)[0]
         bridge.stop()
     assert "fake autopilot: system 1 on udpout:127.0.0.1" in out
+
+
+def test_eyeinsky_sim_autopilot_replays_a_scenario(capsys):
+    from app.cli import main
+
+    port = free_udp_port()
+    gcs = connect(f"udpin:127.0.0.1:{port}", 1, 191)
+    try:
+        assert main(["sim", "autopilot", "--scenario", "nope", "--duration", "0.1"]) == 1
+        assert "unknown scenario" in capsys.readouterr().err
+        assert (
+            main(
+                [
+                    "sim",
+                    "autopilot",
+                    "--scenario",
+                    "M2",
+                    "--url",
+                    f"udpout:127.0.0.1:{port}",
+                    "--duration",
+                    "0.5",
+                ]
+            )
+            == 0
+        )
+        out = capsys.readouterr().out
+        assert "fake autopilot: system 1" in out and "(32.0 s)" in out
+        att = gcs.recv_match(type="ATTITUDE", blocking=True, timeout=1)
+        first = fa.telemetry_from_scenario("M2")[0][0]
+        assert att is not None and att.yaw == pytest.approx(first.yaw, abs=0.05)  # starts at t = 0
+    finally:
+        gcs.close()
