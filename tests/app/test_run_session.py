@@ -19,6 +19,7 @@ from app.config import load_app_config
 from app.runtime.pipeline import Pipeline
 from app.runtime.session import run_session
 from app.sources.base import SourceInfo, SourceItem
+from app.sources.memory import MemorySource
 from perception.types import (
     Attitude,
     CameraIntrinsics,
@@ -188,23 +189,14 @@ def test_undecodable_file_is_one_clear_error(tmp_path):
     assert not (tmp_path / "run").exists()
 
 
-class ListSource:
+def list_source(images, timestamps, attitudes=None) -> MemorySource:
     """Frames given as a list, with optional attitude per frame."""
-
-    def __init__(self, images, timestamps, attitudes=None):
-        K = CameraIntrinsics.from_hfov(images[0].shape[1], images[0].shape[0], 0.6)  # noqa: N806
-        self.info = SourceInfo("list", "rgb", 30.0, K, live=False, num_frames=len(images))
-        self.warnings = []
-        self._items = [
-            SourceItem(Frame(im, t, i, "rgb", K), attitude=(attitudes[i] if attitudes else None))
-            for i, (im, t) in enumerate(zip(images, timestamps, strict=True))
-        ]
-
-    def __iter__(self):
-        return iter(self._items)
-
-    def close(self):
-        pass
+    K = CameraIntrinsics.from_hfov(images[0].shape[1], images[0].shape[0], 0.6)  # noqa: N806
+    items = [
+        SourceItem(Frame(im, t, i, "rgb", K), attitude=(attitudes[i] if attitudes else None))
+        for i, (im, t) in enumerate(zip(images, timestamps, strict=True))
+    ]
+    return MemorySource(items, SourceInfo("list", "rgb", 30.0, K, live=False, num_frames=len(images)))
 
 
 def square(w, h, x):
@@ -215,7 +207,7 @@ def square(w, h, x):
 
 def test_frame_size_change_mid_stream_is_resized(tmp_path):
     images = [square(96, 72, 10 + i) for i in range(10)] + [square(160, 120, 20 + i) for i in range(10)]
-    src = ListSource(images, [i / 30 for i in range(20)])
+    src = list_source(images, [i / 30 for i in range(20)])
     out = tmp_path / "run"
     summary = run_session(config_for("unused.avi"), out, pipeline=fake_pipeline(), source=src)
     check_outputs(out, 20)
@@ -242,7 +234,7 @@ def test_backwards_timestamps_and_bad_attitude_do_not_reach_the_stages(tmp_path)
         good,
         good,
     ]
-    src = ListSource([square(96, 72, 10 + i) for i in range(6)], ts, atts)
+    src = list_source([square(96, 72, 10 + i) for i in range(6)], ts, atts)
     p = fake_pipeline()
     p.egomotion = Recorder()
     summary = run_session(config_for("unused.avi"), tmp_path / "run", pipeline=p, source=src)
