@@ -47,12 +47,20 @@ def md_table(headers: list[str], rows: list[list[Any]]) -> str:
     return "\n".join(out)
 
 
+def load_average() -> str:
+    """The 1/5/15-minute load average: numbers from a busy shared machine need it beside them."""
+    try:
+        return "load average " + ", ".join(f"{v:.1f}" for v in os.getloadavg())
+    except OSError:
+        return "load average unknown"
+
+
 def write_result(out_dir: Path, name: str, data: dict[str, Any], markdown: str) -> dict[str, Path]:
     """``<out>/<name>.json`` and ``<out>/<name>.md``; returns both paths."""
     out_dir.mkdir(parents=True, exist_ok=True)
     js, md = out_dir / f"{name}.json", out_dir / f"{name}.md"
-    js.write_text(json.dumps({"machine": machine(), **data}, indent=2, default=float))
-    md.write_text(f"{markdown}\n\nMachine: {machine()}\n")
+    js.write_text(json.dumps({"machine": machine(), "load": load_average(), **data}, indent=2, default=float))
+    md.write_text(f"{markdown}\n\nMachine: {machine()}; {load_average()} at the end of the run.\n")
     return {"json": js, "markdown": md}
 
 

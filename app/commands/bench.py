@@ -11,13 +11,13 @@ WHAT = ("stages", "targets", "accuracy", "ablation", "sinks")
 
 
 def _run(args: argparse.Namespace) -> int:
-    from bench.common import DEFAULT_OUT, machine, write_result
+    from bench.common import DEFAULT_OUT, load_average, machine, write_result
 
     cfg = load_app_config(args.config, {"runtime": {"progress": False}})
     out = Path(args.out) if args.out else DEFAULT_OUT
     scenarios = [s.strip() for s in args.scenarios.split(",")] if args.scenarios else None
     todo = WHAT if args.what == "all" else (args.what,)
-    print(f"machine: {machine()}")
+    print(f"machine: {machine()}; {load_average()}")
     for what in todo:
         if what == "stages":
             from bench import stages

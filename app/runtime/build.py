@@ -47,7 +47,7 @@ def build_pipeline(cfg: AppConfig, modality: Modality, warnings: list[str] | Non
 
     return Pipeline(
         egomotion=EgoMotionEstimator(cfg.egomotion),
-        detector=build_detector(cfg.detector, modality),
+        detector=build_detector(cfg.detector, modality, root=REPO_ROOT),
         tracker=ByteTracker(cfg.tracker),
         classifier=build_classifier(cfg, modality, warnings),
         geometry=TargetGeometry(cfg.geometry),
