@@ -38,3 +38,14 @@ class EgoMotionConfig(StrictModel):
     max_frame_dt_s: float = Field(1.0, gt=0.0, description="larger frame gaps invalidate the IMU delta")
     exclude_margin_px: float = Field(8.0, ge=0.0, description="dilation of excluded boxes, full-res px")
     seed_with_imu: bool = True
+    seeded_residual_model: Literal["similarity", "affine", "homography"] = Field(
+        "similarity",
+        description="model of the flow residual after the IMU pre-warp; few DOF extrapolate safely "
+        "from the small textured regions of sky-heavy frames",
+    )
+    flow_model: Literal["auto", "homography", "affine", "similarity"] = Field(
+        "auto",
+        description="model fitted by flow alone (no IMU seed); auto = homography when inliers lie in "
+        "at least min_homography_support of a 4x4 grid of image cells, else similarity",
+    )
+    min_homography_support: float = Field(0.75, ge=0.0, le=1.0)

@@ -197,15 +197,37 @@ class EgoMotionEstimator:
             src, dst = src[keep], dst[keep]
             if len(src) < max(cfg.min_inliers, 4):
                 return FlowResult(None, 0.0, n, 0)
-        H, mask = cv2.findHomography(  # noqa: N806
-            src, dst, cv2.RANSAC, cfg.ransac_reproj_px, maxIters=cfg.ransac_max_iters, confidence=0.995
-        )
+        model = cfg.seeded_residual_model if seed is not None else cfg.flow_model
+        H, mask = self._fit(src, dst, "homography" if model == "auto" else model)  # noqa: N806
+        if model == "auto" and H is not None and mask is not None:
+            inl = src[mask.ravel().astype(bool)]
+            # Share of a 4 x 4 grid of image cells holding inliers.
+            cells = np.unique(np.minimum((inl[:, 1] * 4 // height) * 4 + inl[:, 0] * 4 // width, 15))
+            if len(cells) / 16.0 < cfg.min_homography_support:
+                # Support confined to a small patch (sky-heavy frame): perspective terms would
+                # extrapolate wildly, a similarity does not.
+                H, mask = self._fit(src, dst, "similarity")  # noqa: N806
         if H is None or mask is None:
             return FlowResult(None, 0.0, n, 0)
         ninl = int(mask.sum())
         if seed is not None:
             H = H @ seed  # noqa: N806
         return FlowResult(H / H[2, 2], ninl / len(src), len(src), ninl)
+
+    def _fit(
+        self, src: np.ndarray, dst: np.ndarray, model: str
+    ) -> tuple[np.ndarray | None, np.ndarray | None]:
+        cfg = self.cfg
+        if model == "homography":
+            return cv2.findHomography(
+                src, dst, cv2.RANSAC, cfg.ransac_reproj_px, maxIters=cfg.ransac_max_iters, confidence=0.995
+            )
+        fit = cv2.estimateAffinePartial2D if model == "similarity" else cv2.estimateAffine2D
+        A, mask = fit(  # noqa: N806
+            src, dst, method=cv2.RANSAC, ransacReprojThreshold=cfg.ransac_reproj_px,
+            maxIters=cfg.ransac_max_iters, confidence=0.995, refineIters=10,
+        )
+        return (None if A is None else np.vstack([A, [0.0, 0.0, 1.0]])), mask
 
     # -- Public API ----------------------------------------------------------------------------
     def update(

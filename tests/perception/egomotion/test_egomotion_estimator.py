@@ -205,3 +205,23 @@ def test_previous_frame_boxes_are_excluded_where_the_pan_moves_them(canvas):
     # Every sample left is background: the fit is clean and agrees with the IMU.
     assert h.source == "imu+flow" and h.inlier_ratio > 0.95
     assert corner_disagreement(h.matrix, h_imu, W, H) < 1.0
+
+
+def test_sky_heavy_frame_flow_only_stays_accurate(canvas):
+    # Ground only in the bottom quarter: a homography fitted there would extrapolate badly into
+    # the sky where the targets are; the auto model falls back to a similarity.
+    atts = [_att(0.0, pitch=math.radians(1.0)), _att(1 / 30, yaw=math.radians(0.8), pitch=math.radians(1.2))]
+    imgs = _rotating_views(canvas, atts)
+    h_true = rotation_homography(INTR.K, camera_rotation(atts[0]), camera_rotation(atts[1]))
+    for img in imgs:
+        img[: 3 * H // 4] = 200
+    est = EgoMotionEstimator(EgoMotionConfig(mode="flow"))
+    est.update(_frame(imgs[0], 0.0), None)
+    h = est.update(_frame(imgs[1], 1 / 30, 1), None)
+    assert h.source == "flow"
+    assert abs(h.matrix[2, 0]) < 1e-12 and abs(h.matrix[2, 1]) < 1e-12  # similarity
+    err = corner_disagreement(h.matrix, h_true, W, H)
+    assert err < 3.0  # what a similarity can do against a 0.8 deg rotation's perspective terms
+    forced = EgoMotionEstimator(EgoMotionConfig(mode="flow", flow_model="homography"))
+    forced.update(_frame(imgs[0], 0.0), None)
+    assert corner_disagreement(forced.update(_frame(imgs[1], 1 / 30, 1), None).matrix, h_true, W, H) > 2 * err
