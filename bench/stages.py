@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from app.config import AppConfig
+from app.errors import ConfigError
 from app.runtime.build import build_pipeline, build_sinks
 from app.runtime.loop import run_loop
 from app.runtime.stats import latency_stats
@@ -23,6 +24,17 @@ from bench.common import md_table
 
 SIZES = ((360, 360), (640, 512), (1280, 720))
 STAGE_KEYS = ("egomotion", "detect", "track", "classify", "geometry", "total", "sinks", "frame")
+
+
+def parse_sizes(text: str) -> tuple[tuple[int, int], ...]:
+    """``"360x360,640x512"`` -> ((360, 360), (640, 512)); ConfigError naming the bad entry."""
+    out = []
+    for part in text.split(","):
+        w, _, h = part.strip().lower().partition("x")
+        if not (w.isdigit() and h.isdigit()):
+            raise ConfigError(f"--sizes: expected WIDTHxHEIGHT, got {part.strip()!r}")
+        out.append((int(w), int(h)))
+    return tuple(out)
 
 
 def bench_size(

@@ -22,7 +22,8 @@ def _run(args: argparse.Namespace) -> int:
         if what == "stages":
             from bench import stages
 
-            data, md = stages.run(cfg, frames=args.frames)
+            sizes = stages.parse_sizes(args.sizes) if args.sizes else stages.SIZES
+            data, md = stages.run(cfg, frames=args.frames, sizes=sizes)
         elif what == "targets":
             from bench import targets
 
@@ -53,5 +54,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", help="directory for the markdown/JSON results (default runs/bench)")
     p.add_argument("--frames", type=int, default=150, help="timed frames per case (stages, targets, sinks)")
     p.add_argument("--duration", type=float, help="seconds per scenario (accuracy, ablation; default: full)")
+    p.add_argument("--sizes", help="WxH,WxH... frame sizes (stages; default 360x360,640x512,1280x720)")
     p.add_argument("--scenarios", help="comma-separated scenario names (accuracy, ablation)")
     p.set_defaults(func=_run)
