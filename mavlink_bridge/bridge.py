@@ -139,6 +139,7 @@ class MavlinkBridge:
         self._last_ntracks = 0
         self.counters: collections.Counter[str] = collections.Counter()
         self._listeners: list[Callable[[str, bool], None]] = []
+        self._last_pushed: dict[str, float] = {}
         self.process_ms: collections.deque[float] = collections.deque(maxlen=2000)  # bridge thread, per frame
         self.write_to_sent_ms: collections.deque[float] = collections.deque(maxlen=2000)  # submit -> sent
 
@@ -391,8 +392,7 @@ class MavlinkBridge:
                 self._on_timestamped(msg, now)
                 att = self.decoder.on_attitude(msg)
                 if att is not None and self.attitude_buffer is not None:
-                    self.attitude_buffer.push(att)
-                    self.counters["attitude_pushed"] += 1
+                    self._push("attitude", self.attitude_buffer, att)
             elif mtype == "GIMBAL_DEVICE_ATTITUDE_STATUS":
                 self._on_timestamped(msg, now)
                 if self.decoder.on_gimbal(msg):
@@ -401,8 +401,7 @@ class MavlinkBridge:
                 self._on_timestamped(msg, now)
                 pos = self.decoder.on_position(msg)
                 if pos is not None and self.position_buffer is not None:
-                    self.position_buffer.push(pos)
-                    self.counters["position_pushed"] += 1
+                    self._push("position", self.position_buffer, pos)
             elif mtype == "SYSTEM_TIME":
                 self._on_timestamped(msg, now)
             elif mtype == "TIMESYNC":
@@ -412,6 +411,17 @@ class MavlinkBridge:
         except Exception as exc:  # one bad message must never stop the link
             self.counters["rx_errors"] += 1
             log.debug("ignored MAVLink message %r: %s", msg, exc)
+
+    def _push(self, kind: str, buf: PushTarget, item) -> None:
+        # Buffers want strictly increasing times: a repeated time_boot_ms (or the mapping moving
+        # back by more than a sample period while it converges) would only be rejected there.
+        last = self._last_pushed.get(kind)
+        if last is not None and item.timestamp <= last:
+            self.counters[f"{kind}_not_newer"] += 1
+            return
+        self._last_pushed[kind] = item.timestamp
+        buf.push(item)
+        self.counters[f"{kind}_pushed"] += 1
 
     def _on_heartbeat(self, msg, src: int, comp: int, now: float) -> None:
         if msg.autopilot == M.MAV_AUTOPILOT_INVALID or msg.type in _NON_VEHICLE_TYPES:

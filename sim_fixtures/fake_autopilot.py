@@ -271,6 +271,7 @@ class FakeAutopilot:
         self._thread: threading.Thread | None = None
         self._ready = threading.Event()
         self._conn = None
+        self._last_ms: dict[int, int] = {}
         self.error: BaseException | None = None
         self.t_start = 0.0
         self._dur = max(self.samples[-1][0].timestamp - self.samples[0][0].timestamp, 1e-3)
@@ -333,6 +334,7 @@ class FakeAutopilot:
             self._ready.set()
             return
         self.t_start = time.monotonic()
+        self._last_ms = {}
         self._ready.set()
         conn = self._conn
         next_t: dict[str, float] = collections.defaultdict(float)
@@ -402,6 +404,9 @@ class FakeAutopilot:
             # Keep the schedule (not now + period) so the mean rate is exact; resync after a stall.
             nt = next_t[key] + 1.0 / rate
             next_t[key] = nt if nt > now else now + 1.0 / rate
+            if self._last_ms.get(mid) == boot_ms:
+                continue  # catching up after a stall: an autopilot never stamps two samples alike
+            self._last_ms[mid] = boot_ms
             self._send_stream(mid, boot_ms, now)
 
     def _send_stream(self, mid: int, boot_ms: int, now: float) -> bool:

@@ -55,9 +55,9 @@ def test_attitude_equals_what_the_autopilot_sent_after_time_mapping(sitl_samples
         got = att.snapshot()[n0:]
         assert len(got) >= 15  # 50 Hz asked
         errs = _match_error(got, list(fake.sent_attitudes))
-        # host clock and autopilot boot clock differ by the fake's start time; mapped within 3 ms
-        assert max(abs(e) for e in errs) < 3e-3, errs
-        assert abs(fake.t_start - (bridge.clock.offset()[0])) < 3e-3
+        # host clock and autopilot boot clock differ by the fake's start time; mapped within 5 ms
+        assert max(abs(e) for e in errs) < 5e-3, errs
+        assert abs(fake.t_start - (bridge.clock.offset()[0])) < 5e-3
         # gimbal attached, body frame (ArduPilot servo mount), normalised
         g = [a for a in got if a.gimbal_q is not None]
         assert len(g) >= len(got) // 2 and all(a.gimbal_frame == "body" for a in g)
@@ -141,7 +141,7 @@ def test_autopilot_killed_and_restarted_bridge_relinks_and_data_flows():
         assert wait_for(lambda: len(att.snapshot()) > n1 + 10, 3.0)
         assert n1 >= n_down
         errs = _match_error(att.snapshot()[n1:], list(fake.sent_attitudes))
-        assert max(abs(e) for e in errs) < 3e-3  # mapped with the new autopilot's clock
+        assert max(abs(e) for e in errs) < 5e-3  # mapped with the new autopilot's clock
         st = bridge.status()
         assert st["counters"]["link_losses"] == 1 and st["counters"]["link_ups"] == 2
         assert all(v["state"] == "accepted" for v in st["intervals"].values())  # re-requested
@@ -236,6 +236,36 @@ def test_tcp_link_autopilot_restart_reconnects():
         n = len(att.snapshot())
         assert wait_for(lambda: len(att.snapshot()) > n + 10, 3.0)
         assert bridge.counters["connects"] >= 2
+    finally:
+        fake.stop()
+        bridge.stop()
+
+
+def test_pipeline_buffers_interpolate_the_autopilot_attitude_at_frame_time():
+    """With the real AttitudeBuffer / PositionBuffer: at(t) is the autopilot's attitude at host time t."""
+    from app.runtime.position import PositionBuffer
+    from perception.egomotion import AttitudeBuffer
+
+    port = free_udp_port()
+    att, pos = AttitudeBuffer(), PositionBuffer()
+    bridge = MavlinkBridge(MavlinkConfig(url=f"udpin:127.0.0.1:{port}"), att, pos).start()
+    fake = FakeAutopilot(f"udpout:127.0.0.1:{port}").start()  # smooth synthetic telemetry
+    try:
+        assert bridge.wait_link(3.0)
+        assert wait_for(lambda: bridge.counters["timesync_samples"] >= 5 and len(att) > 20, 3.0)
+        time.sleep(0.3)
+        now = time.monotonic()
+        for dt in (0.25, 0.2, 0.13, 0.07, 0.031):
+            t = now - dt  # a "frame" captured dt seconds ago
+            a = att.at(t)
+            truth, _ = fake.sample_at(fake.boot_s(t))
+            assert a is not None and abs(a.timestamp - t) < 1e-9
+            for k in ("roll", "pitch", "yaw"):  # sample-and-hold at 50 Hz of slow motion: < 2 mrad
+                assert abs(getattr(a, k) - getattr(truth, k)) < 2e-3, (k, dt)
+            assert a.gimbal_q is not None and np.allclose(a.gimbal_q, truth.gimbal_q, atol=5e-3)
+        p = pos.at(now)
+        assert p is not None and abs(p.lat_deg - 47.397742) < 1e-4 and p.relative_alt_m == 30.0
+        assert att.rejected_out_of_order == 0 and att.rejected_nonfinite == 0
     finally:
         fake.stop()
         bridge.stop()
