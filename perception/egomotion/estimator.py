@@ -292,9 +292,19 @@ class EgoMotionEstimator:
         return result
 
     def _small_grey(self, img: np.ndarray, width: int, height: int) -> np.ndarray:
-        grey = img if img.ndim == 2 else cv2.cvtColor(img, cv2.COLOR_BGR2GRAY)
-        if grey.dtype != np.uint8:
-            grey = cv2.normalize(grey, None, 0, 255, cv2.NORM_MINMAX).astype(np.uint8)
+        if img.ndim == 2:
+            grey = img
+        elif img.shape[2] == 1:
+            grey = img[:, :, 0]
+        else:
+            grey = cv2.cvtColor(img, cv2.COLOR_BGRA2GRAY if img.shape[2] == 4 else cv2.COLOR_BGR2GRAY)
+        if grey.dtype == np.uint16:
+            grey = (grey >> 8).astype(np.uint8)
+        elif grey.dtype != np.uint8:
+            # A fixed mapping (not per-frame min/max) keeps brightness constant between frames.
+            g = np.nan_to_num(grey.astype(np.float32), nan=0.0, posinf=0.0, neginf=0.0)
+            scale = 255.0 if float(g.max(initial=0.0)) <= 1.0 else 1.0
+            grey = np.clip(g * scale, 0, 255).astype(np.uint8)
         ws = max(8, round(width * self.cfg.flow_scale))
         hs = max(8, round(height * self.cfg.flow_scale))
         return cv2.resize(grey, (ws, hs), interpolation=cv2.INTER_AREA)

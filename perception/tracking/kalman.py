@@ -44,14 +44,18 @@ class BoxKalman:
         F[idx, idx + NDIM] = dt
         return F
 
-    def process_noise(self, mean: np.ndarray, dt: float) -> np.ndarray:
-        """(N, 8, 8) diagonal Q; variances grow linearly with dt (in nominal frames)."""
+    def process_noise_diag(self, mean: np.ndarray, dt: float) -> np.ndarray:
+        """(N, 8) variances of the diagonal Q; they grow linearly with dt (in nominal frames)."""
         s = self._scale(mean[:, 2:4])
         r = max(dt * self.fps, 1e-3)
         std = np.concatenate([self.wp * s, self.wv * self.fps * s], axis=1)
+        return std**2 * r
+
+    def process_noise(self, mean: np.ndarray, dt: float) -> np.ndarray:
+        """(N, 8, 8) diagonal Q."""
         q = np.zeros((len(mean), 2 * NDIM, 2 * NDIM))
         idx = np.arange(2 * NDIM)
-        q[:, idx, idx] = std**2 * r
+        q[:, idx, idx] = self.process_noise_diag(mean, dt)
         return q
 
     def measurement_noise(self, z: np.ndarray) -> np.ndarray:
@@ -78,9 +82,11 @@ class BoxKalman:
         if len(mean) == 0:
             return mean, cov
         F = self.transition(dt)  # noqa: N806
-        q = self.process_noise(mean, dt)
+        q = self.process_noise_diag(mean, dt)
         mean = mean @ F.T
-        cov = F @ cov @ F.T + q
+        cov = F @ cov @ F.T
+        idx = np.arange(2 * NDIM)
+        cov[:, idx, idx] += q
         return mean, cov
 
     def update(self, mean: np.ndarray, cov: np.ndarray, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

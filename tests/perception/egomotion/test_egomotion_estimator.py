@@ -225,3 +225,20 @@ def test_sky_heavy_frame_flow_only_stays_accurate(canvas):
     forced = EgoMotionEstimator(EgoMotionConfig(mode="flow", flow_model="homography"))
     forced.update(_frame(imgs[0], 0.0), None)
     assert corner_disagreement(forced.update(_frame(imgs[1], 1 / 30, 1), None).matrix, h_true, W, H) > 2 * err
+
+
+@pytest.mark.parametrize("layout", ["grey2d", "grey1", "bgra", "float"])
+def test_other_image_layouts_work(canvas, layout):
+    h_true = translation(3.0, -2.0)
+    imgs = [view(canvas, CENTRE, W, H), view(canvas, h_true @ CENTRE, W, H)]
+    conv = {
+        "grey2d": lambda g: g,
+        "grey1": lambda g: g[:, :, None],
+        "bgra": lambda g: cv2.cvtColor(g, cv2.COLOR_GRAY2BGRA),
+        "float": lambda g: cv2.cvtColor(g, cv2.COLOR_GRAY2BGR).astype(np.float32) / 255.0,
+    }[layout]
+    est = EgoMotionEstimator()
+    est.update(Frame(conv(imgs[0]), 0.0, 0, "ir", INTR), None)
+    h = est.update(Frame(conv(imgs[1]), 1 / 30, 1, "ir", INTR), None)
+    assert h.source == "flow"
+    assert corner_disagreement(h.matrix, h_true, W, H) < 1.0
