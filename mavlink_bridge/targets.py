@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
 
 from mavlink_bridge.mav import mavlink2
 from perception.types import Bearing, FrameResult, GeoPoint, TrackState
@@ -17,9 +20,11 @@ EMITTER_BY_LABEL = {
 CALLSIGN_PREFIX = {"drone": "DRN", "airplane": "AIR", "helicopter": "HEL", "bird": "BRD"}
 
 
-@dataclass(frozen=True)
-class TargetInfo:
-    """The part of a :class:`Track` the MAVLink output needs (immutable, safe across threads)."""
+class TargetInfo(NamedTuple):
+    """The part of a :class:`Track` the MAVLink output needs (immutable, safe across threads).
+
+    A NamedTuple because the pipeline thread builds one per track per frame (cheap to create).
+    """
 
     track_id: int
     box: tuple[float, float, float, float]
@@ -48,21 +53,25 @@ class FrameSnapshot:
 def snapshot_from_result(result: FrameResult, t_write: float) -> FrameSnapshot:
     """Copy what the output needs out of a :class:`FrameResult` (tentative/removed tracks are skipped)."""
     targets = []
+    confirmed_state, lost_state = TrackState.CONFIRMED, TrackState.LOST
     for tr in result.tracks:
-        if tr.state not in (TrackState.CONFIRMED, TrackState.LOST):
+        state = tr.state
+        confirmed = state == confirmed_state
+        lost = not confirmed and state == lost_state
+        if not (confirmed or lost):
             continue
-        b = tr.box
+        b = tr.box.tolist() if isinstance(tr.box, np.ndarray) else [float(v) for v in tr.box]
         targets.append(
             TargetInfo(
-                track_id=int(tr.track_id),
-                box=(float(b[0]), float(b[1]), float(b[2]), float(b[3])),
-                score=float(tr.score),
-                confirmed=tr.state == TrackState.CONFIRMED,
-                coasting=tr.state == TrackState.LOST or tr.time_since_update > 0,
-                label=str(tr.label),
-                bearing=tr.bearing,
-                range_m=None if tr.range is None else float(tr.range.range_m),
-                geo=tr.geo,
+                int(tr.track_id),
+                (b[0], b[1], b[2], b[3]),
+                float(tr.score),
+                confirmed,
+                lost or tr.time_since_update > 0,
+                str(tr.label),
+                tr.bearing,
+                None if tr.range is None else float(tr.range.range_m),
+                tr.geo,
             )
         )
     tm = result.timings_ms or {}
