@@ -44,10 +44,11 @@ def run_suite(
             duration_s=duration_s,
             ir_image=image,
         )
-        meta = {"description": src.info.extra.get("description", ""), "modality": modality}
-        cam = src.scenario.meta().get("camera")
-        if cam is not None:
-            meta["camera"] = cam
+        desc = src.info.extra.get("description", "")
+        meta = {"description": desc, "modality": modality}
+        first = desc.split(",", 1)[0].strip()
+        if first in ("Stationary", "Moving"):  # the thesis's Camera column
+            meta["camera"] = first
         runs.append(run_sequence(cfg, src, build_pipeline(cfg, pipe_mod), name, meta))
     return runs
 
