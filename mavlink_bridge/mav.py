@@ -22,7 +22,7 @@ if getattr(mavutil.mavlink, "WIRE_PROTOCOL_VERSION", "1.0") != "2.0":  # importe
 __all__ = ["mavutil", "mavlink2", "connect", "signing_secret", "new_encoder"]
 
 
-def connect(url: str, source_system: int, source_component: int):
+def connect(url: str, source_system: int, source_component: int, udp_client_timeout_s: float = 10.0):
     """Open a pymavlink connection speaking MAVLink 2 (raises OSError/ValueError on failure)."""
     conn = mavutil.mavlink_connection(
         url,
@@ -31,6 +31,9 @@ def connect(url: str, source_system: int, source_component: int):
         autoreconnect=False,
         retries=0,
         reconnect_delay=0.1,
+        # udpin answers every peer it has heard; forget peers silent for this long (a restarted
+        # autopilot comes back from a new port, a one-off garbage sender should not stay a client)
+        udp_timeout=udp_client_timeout_s,
     )
     if getattr(conn, "WIRE_PROTOCOL_VERSION", "2.0") != "2.0" or not isinstance(conn.mav, mavlink2.MAVLink):
         conn.mav = mavlink2.MAVLink(conn, srcSystem=source_system, srcComponent=source_component)
