@@ -184,7 +184,7 @@ def affine_crop(
     # Maps source (x, y) to crop: x' = sx*(x-cx) + size/2, y' = s*(y-cy) + size/2.
     m = np.array([[sx, 0, size / 2 - sx * cx], [0, s, size / 2 - s * cy]], np.float32)
     interp = cv2.INTER_AREA if s < 1 else cv2.INTER_LINEAR
-    out = cv2.warpAffine(img, m, (size, size), flags=interp, borderMode=cv2.BORDER_REFLECT_101)
+    out = cv2.warpAffine(img, m, (size, size), flags=interp, borderMode=cv2.BORDER_REPLICATE)
     if out.ndim == 2:
         out = out[:, :, None]
     nb, nc = np.zeros((0, 4), np.float32), np.zeros((0,), np.int64)
@@ -208,27 +208,35 @@ def affine_crop(
 
 
 def copy_paste(sample: Sample, donor: Sample, rng: np.random.Generator, max_n: int = 2) -> Sample:
-    """Paste up to ``max_n`` target patches of ``donor`` (same modality) at random places in ``sample``."""
+    """Paste up to ``max_n`` target patches of ``donor`` (same modality) at random places in ``sample``.
+
+    The patch keeps a 2-pixel margin around the box; its background level (median of the margin ring) is
+    shifted to the destination's, and pixels blend in by how much they differ from that background, so
+    the pasted target carries its own contrast and no square edge.
+    """
     img, boxes, cls = sample.image.copy(), [sample.boxes], [sample.cls]
     size = img.shape[0]
+    dh, dw = donor.image.shape[:2]
+    m = 2
     for k in rng.permutation(len(donor.boxes))[:max_n]:
         x1, y1, x2, y2 = donor.boxes[k]
-        xa, ya = int(np.floor(x1)), int(np.floor(y1))
-        xb, yb = int(np.ceil(x2)), int(np.ceil(y2))
+        xa, ya = max(int(np.floor(x1)) - m, 0), max(int(np.floor(y1)) - m, 0)
+        xb, yb = min(int(np.ceil(x2)) + m, dw), min(int(np.ceil(y2)) + m, dh)
         pw, ph = xb - xa, yb - ya
-        if pw < 2 or ph < 2 or pw > size // 2 or ph > size // 2:
+        if pw < 4 or ph < 4 or pw > size // 2 or ph > size // 2:
             continue
         patch = donor.image[ya:yb, xa:xb].astype(np.float32)
         tx, ty = int(rng.integers(0, size - pw)), int(rng.integers(0, size - ph))
         region = img[ty : ty + ph, tx : tx + pw].astype(np.float32)
-        # Match the donor's local background level so the paste is not a bright square.
-        patch = patch - np.median(patch, axis=(0, 1)) + np.median(region, axis=(0, 1))
-        # Soft mask: keep patch pixels that differ from the patch border (the target), feather the rest.
-        border = np.concatenate([patch[0], patch[-1], patch[:, 0], patch[:, -1]])
-        diff = np.abs(patch - np.median(border, axis=0)).max(axis=2)
-        mask = np.clip(diff / (diff.max() + 1e-6) * 2.0, 0, 1)[:, :, None]
-        mask = cv2.GaussianBlur(mask, (3, 3), 0.7)[:, :, None] if min(pw, ph) >= 3 else mask
-        img[ty : ty + ph, tx : tx + pw] = np.clip(region * (1 - mask) + patch * mask, 0, 255).astype(np.uint8)
+
+        def ring(a: np.ndarray) -> np.ndarray:
+            return np.median(np.concatenate([a[0], a[-1], a[:, 0], a[:, -1]]), axis=0)
+
+        bg_d, bg_r = ring(patch), ring(region)
+        diff = np.abs(patch - bg_d).max(axis=2)
+        mask = np.clip(diff / (diff.max() + 1e-6) * 3.0, 0, 1)[:, :, None]
+        pasted = region * (1 - mask) + (patch - bg_d + bg_r) * mask
+        img[ty : ty + ph, tx : tx + pw] = np.clip(pasted, 0, 255).astype(np.uint8)
         off = np.array([tx - xa, ty - ya, tx - xa, ty - ya], np.float32)
         boxes.append((donor.boxes[k] + off)[None])
         cls.append(donor.cls[k : k + 1])

@@ -55,6 +55,7 @@ class DetectorTrainConfig(StrictModel):
     threads: int = 2
     p_ir: float = 0.5
     sim_fraction: float = 0.2
+    sim_pool_glob: str = "work/detector/sim_pool_*.npz"  # pre-rendered simulator samples (rendering is slow)
     p_copy_paste: float = 0.3
     giou_weight: float = 2.0
     cls_weight: float = 0.2
@@ -157,30 +158,39 @@ def compute_loss(
 # ----------------------------------------------------------------------------------------------------------
 
 
-def _sim_sampler():
-    """``random_training_sample`` from the simulator fixtures, or None while it is not available."""
-    try:
-        from sim_fixtures.samples import random_training_sample
-    except Exception:  # noqa: BLE001 - the simulator may be absent or broken; train on real data then
-        return None
-    return random_training_sample
+class SimPool:
+    """Simulator samples pre-rendered by ``detector_simpool`` (one render takes seconds on this CPU)."""
 
+    def __init__(self, pattern: str) -> None:
+        self.pattern = pattern
+        self.files: list[str] = []
+        self.images: list[np.ndarray] = []
+        self.boxes: list[np.ndarray] = []
+        self.cls: list[np.ndarray] = []
 
-def _sim_crop(fn, rng: np.random.Generator, size: int) -> Sample | None:
-    from perception.types import CLASS_NAMES
+    def refresh(self) -> int:
+        import glob
 
-    try:
-        s = fn(rng, width=320, height=256)
-        key = "rgb" if rng.random() < 0.5 else ("thermal" if rng.random() < 0.6 else "pseudo_ir")
-        img = s.images.get(key)
-        if img is None:
-            img = next(iter(s.images.values()))
-        boxes = np.asarray([g.box for g in s.gt], np.float32).reshape(-1, 4)
-        idx = {n: i for i, n in enumerate(CLASS_NAMES)}
-        cls = np.asarray([idx.get(g.class_name, 0) for g in s.gt], np.int64)
-        return affine_crop(img, boxes, cls, size, rng)
-    except Exception:  # noqa: BLE001 - one bad simulator sample must not stop training
-        return None
+        for f in sorted(glob.glob(self.pattern)):
+            if f in self.files:
+                continue
+            try:
+                d = np.load(f)
+                imgs, starts, boxes, cls = d["images"], d["box_start"], d["boxes"], d["cls"]
+            except Exception:  # noqa: BLE001 - a chunk being written right now; next refresh
+                continue
+            self.files.append(f)
+            for i in range(len(imgs)):
+                self.images.append(imgs[i])
+                self.boxes.append(boxes[starts[i] : starts[i + 1]])
+                self.cls.append(cls[starts[i] : starts[i + 1]])
+        return len(self.images)
+
+    def crop(self, rng: np.random.Generator, size: int) -> Sample | None:
+        if not self.images:
+            return None
+        i = int(rng.integers(len(self.images)))
+        return affine_crop(self.images[i], self.boxes[i], self.cls[i], size, rng)
 
 
 def make_batch(caches: dict[str, FrameCache], cfg: DetectorTrainConfig, rng: np.random.Generator, sim_fn):
@@ -189,7 +199,7 @@ def make_batch(caches: dict[str, FrameCache], cfg: DetectorTrainConfig, rng: np.
     for _ in range(cfg.batch):
         s = None
         if sim_fn is not None and rng.random() < cfg.sim_fraction:
-            s = _sim_crop(sim_fn, rng, cfg.crop)
+            s = sim_fn.crop(rng, cfg.crop)
             grey = False
         if s is None:
             sensor = "IR" if rng.random() < cfg.p_ir else "RGB"
@@ -306,8 +316,8 @@ def run(config_path: str | None, resume: bool = True, out_dir: str | None = None
         step, elapsed, best = ck["step"], ck["elapsed"], ck.get("best", -1.0)
         log(f"resumed at step {step}, {elapsed / 60:.1f} min")
     rng = np.random.default_rng(cfg.seed + step)
-    sim_fn = _sim_sampler()
-    log(f"simulator samples: {'on' if sim_fn else 'off'}")
+    sim_fn = SimPool(cfg.sim_pool_glob)
+    log(f"simulator samples in pool: {sim_fn.refresh()}")
 
     def save(path: Path) -> None:
         torch.save({"model": model.state_dict(), "opt": opt.state_dict(), "step": step, "elapsed": elapsed,
@@ -317,8 +327,7 @@ def run(config_path: str | None, resume: bool = True, out_dir: str | None = None
     train_mode(model)
     t_start = time.time() - elapsed
     last_ckpt = last_eval = time.time()
-    if sim_fn is None:
-        last_sim_check = time.time()
+    last_sim_check = time.time()
     agg: dict[str, float] = {}
     t_data = 0.0
     while True:
@@ -346,11 +355,11 @@ def run(config_path: str | None, resume: bool = True, out_dir: str | None = None
             log(f"step {step} prog {progress:.3f} lr {f:.3f} {msg} | {step / max(elapsed, 1):.2f} it/s "
                 f"data {t_data / max(elapsed, 1) * 100:.0f}%")
             agg = {}
-        if sim_fn is None and time.time() - last_sim_check > 300:
-            sim_fn = _sim_sampler()
+        if time.time() - last_sim_check > 240:
+            n_before = len(sim_fn.images)
+            if sim_fn.refresh() != n_before:
+                log(f"simulator samples in pool: {len(sim_fn.images)}")
             last_sim_check = time.time()
-            if sim_fn is not None:
-                log("simulator samples: now on")
         if time.time() - last_ckpt > cfg.ckpt_every_min * 60:
             elapsed = time.time() - t_start
             save(ckpt_last)
