@@ -88,6 +88,7 @@ def run(
     scenarios: list[str] | None = None,
     duration_s: float | None = None,
     modalities: tuple[str, ...] = tuple(MODALITIES),
+    plots: bool = True,
 ) -> tuple[dict[str, Any], str]:
     """Every modality over ``scenarios``; full reports under ``out_dir/accuracy``."""
     from perception.evaluation import render_markdown, write_report
@@ -98,7 +99,7 @@ def run(
     for m in modalities:
         report = evaluate_runs(run_suite(cfg, scenarios, m, duration_s))
         title = f"Sim suite, {m}"
-        write_report(report, out_dir / "accuracy" / m, title=title)
+        write_report(report, out_dir / "accuracy" / m, title=title, plots=plots)
         results[m] = {
             "overall": headline(report),
             "per_sequence": {n: report.tracking.per_sequence[n].hota * 100 for n in report.sequences},

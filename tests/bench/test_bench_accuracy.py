@@ -1,0 +1,73 @@
+"""Accuracy and ablation harness: an oracle detector (the GT boxes) must score well through the real
+tracker, and every table/report the benchmark promises must be written."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from app.config import load_app_config
+from app.runtime.build import NoClassifier
+from app.runtime.pipeline import Pipeline
+from bench import ablation, accuracy
+from perception.egomotion import EgoMotionEstimator
+from perception.geometry import TargetGeometry
+from perception.tracking import ByteTracker
+from perception.types import Detection
+
+
+class Oracle:
+    """Detections = this frame's GT boxes (filled by the source wrapper below)."""
+
+    gt: dict[int, list] = {}
+
+    def detect(self, frame):
+        return [Detection(np.array(g.box, float), 0.9) for g in self.gt.get(frame.seq, [])]
+
+
+@pytest.fixture
+def oracle(monkeypatch):
+    real_source = accuracy.SimSource
+
+    class TappedSource(real_source):
+        def __iter__(self):
+            for item in super().__iter__():
+                Oracle.gt[item.frame.seq] = item.gt
+                yield item
+
+    def pipeline(cfg, modality, warnings=None):
+        return Pipeline(
+            EgoMotionEstimator(cfg.egomotion),
+            Oracle(),
+            ByteTracker(cfg.tracker),
+            NoClassifier(),
+            TargetGeometry(cfg.geometry),
+        )
+
+    monkeypatch.setattr(accuracy, "SimSource", TappedSource)
+    monkeypatch.setattr(accuracy, "build_pipeline", pipeline)
+    return load_app_config()
+
+
+def test_accuracy_benchmark_scores_an_oracle_highly_and_writes_reports(oracle, tmp_path):
+    data, md = accuracy.run(
+        oracle, tmp_path, scenarios=["S1"], duration_s=1.0, modalities=("rgb", "thermal"), plots=False
+    )
+    for m in ("rgb", "thermal"):
+        o = data["results"][m]["overall"]
+        assert o["Recall"] > 0.9 and o["HOTA"] > 50 and o["IDs"] == 1
+        report = json.loads((tmp_path / "accuracy" / m / "report.json").read_text())
+        assert report["sequences"] == ["S1"]
+        assert (tmp_path / "accuracy" / m / "report.md").is_file()
+    assert "| rgb |" in md and "PASS" in md  # an oracle clears the bars
+    assert "Stationary" in md  # the thesis's Description / Camera columns
+
+
+def test_ablation_reports_every_cue_set(oracle):
+    data, md = ablation.run(oracle, scenarios=["M1"], duration_s=0.6)
+    assert set(data["results"]) == {"none", "flow", "imu", "imu+flow"}
+    for r in data["results"].values():
+        assert 0.0 <= r["overall"]["HOTA"] <= 100.0 and set(r["per_sequence"]) == {"M1"}
+    assert md.count("\n| ") == 5  # header + one row per cue set
