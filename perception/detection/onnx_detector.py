@@ -117,8 +117,9 @@ class RFDETROnnxDetector:
     """Adapter for RF-DETR ONNX exports: ``dets`` (1,Q,4) cxcywh in [0,1], ``labels`` (1,Q,C+1) logits.
 
     The input is the frame resized to the export's fixed square size, RGB, ImageNet-normalised (as RF-DETR
-    trains); boxes come back in frame pixels. Scores are the sigmoid of the best class logit (RF-DETR
-    trains with sigmoid focal loss; the last logit column is the no-object slot and is ignored).
+    trains); boxes come back in frame pixels. As in RF-DETR's own post-processing (sigmoid focal loss, no
+    softmax), a query's score is the sigmoid of its best logit and ``class_id`` is that logit's column
+    index (the dataset's category id; COCO-style exports leave column 0 unused).
     """
 
     MEAN = np.array([0.485, 0.456, 0.406], np.float32)
@@ -150,8 +151,7 @@ class RFDETROnnxDetector:
         """Raw outputs of one image -> detections in pixels of a ``width`` x ``height`` frame."""
         dets = np.asarray(dets, np.float32).reshape(-1, 4)
         logits = np.asarray(logits, np.float32).reshape(dets.shape[0], -1)
-        cls_logits = logits[:, :-1] if logits.shape[1] > 1 else logits
-        probs = 1.0 / (1.0 + np.exp(-cls_logits))
+        probs = 1.0 / (1.0 + np.exp(-logits))
         scores = probs.max(axis=1)
         keep = np.nonzero(scores >= self.cfg.score_threshold)[0]
         cx, cy, bw, bh = (dets[keep, i] for i in range(4))

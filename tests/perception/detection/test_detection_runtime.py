@@ -90,12 +90,15 @@ def test_rfdetr_adapter_maps_normalised_cxcywh_to_pixels(tmp_path: Path, rfdetr_
     labels[0, 0, 2] = 3.0  # class 2, sigmoid ~0.95
     dets[0, 1] = [0.2, 0.8, 0.05, 0.05]
     labels[0, 1, 0] = 0.0  # class 0, sigmoid 0.5
-    labels[0, 2, c] = 9.0  # only the no-object slot is high: not a detection
+    labels[0, 3, c] = 2.0  # the last column is a class like any other (RF-DETR post-processing)
+    dets[0, 3] = [0.9, 0.9, 0.1, 0.1]
     path = rfdetr_graph(tmp_path / "rfdetr.onnx", dets, labels, size=64)
     det = build_detector(_cfg(path, backend="rfdetr_onnx"), "rgb")
     img = np.zeros((512, 640, 3), np.uint8)
     out = det.detect(_frame(img))
-    assert len(out) == 2
+    assert len(out) == 3  # every other query scores sigmoid(-8) < 0.1
+    assert out[1].class_id == c and out[1].score == pytest.approx(1 / (1 + np.exp(-2.0)), rel=1e-5)
+    out = [out[0], out[2]]
     np.testing.assert_allclose(out[0].box, [288.0, 76.8, 352.0, 179.2], atol=1e-3)
     assert out[0].class_id == 2 and out[0].score == pytest.approx(1 / (1 + np.exp(-3.0)), rel=1e-5)
     np.testing.assert_allclose(out[1].box, [112.0, 396.8, 144.0, 422.4], atol=1e-3)
