@@ -151,6 +151,9 @@ def test_backwards_and_absurd_attitude_fall_back_to_flow(canvas):
     est.update(_frame(view(canvas, CENTRE, W, H), 1.0), _att(1.0))
     h = est.update(_frame(view(canvas, h_true @ CENTRE, W, H), 1.02, 1), _att(0.5, yaw=0.01))
     assert h.source == "flow" and "backwards" in est.last_imu_reason
+    # Frame clock going backwards (attitude fine) is just as suspicious.
+    h = est.update(_frame(view(canvas, h_true @ h_true @ CENTRE, W, H), 0.9, 2), _att(1.04))
+    assert h.source == "flow" and "frame time went backwards" in est.last_imu_reason
     est.reset()
     est.update(_frame(view(canvas, CENTRE, W, H), 2.0), _att(2.0))
     h = est.update(_frame(view(canvas, h_true @ CENTRE, W, H), 2.033, 1), _att(2.033, yaw=math.radians(90)))
