@@ -1,5 +1,14 @@
 """Frame-to-frame homography from the attitude rotation (H = K R K^-1) refined by optical flow.
 
+Per frame: the IMU cue is the rotation between the two frames' camera attitudes (vehicle +
+gimbal); it is rejected when missing, non-finite, going backwards in time or implying an absurd
+rotation. The flow cue is DIS optical flow on a downscaled grey image, sampled on a grid of
+textured cells away from excluded boxes, with a RANSAC fit. When the IMU cue is there the previous
+image is pre-warped by it, flow only finds the residual (fitted as a similarity), and the result is
+accepted ("imu+flow") only if it moves the image corners less than ``gate_px`` away from the IMU
+prediction; otherwise flow locked onto a moving target and the IMU homography is used ("imu").
+Without IMU the flow homography is used alone ("flow"); with neither, identity.
+
 Pixel coordinates follow the project convention (origin at the top-left *corner* of the top-left
 pixel); OpenCV's images index pixel centres, so conversions go through :func:`_to_index`.
 """
