@@ -133,7 +133,10 @@ def run_sequence(
         gt.extend(item.gt or [])
 
     sink = CollectSink()
-    stats = run_loop(source, pipeline, [sink], on_item=on_item, max_frames=cfg.runtime.max_frames)
+    try:
+        stats = run_loop(source, pipeline, [sink], on_item=on_item, max_frames=cfg.runtime.max_frames)
+    finally:
+        source.close()
     n = stats.frames
     return SimRun(
         name=name,

@@ -33,7 +33,7 @@ def run_loop(
 ) -> RunStats:
     """Process ``source`` until it ends, ``stop`` is set or ``max_frames`` frames are done.
 
-    Sinks must already be open; the caller closes them (also after an exception). Telemetry that
+    Source and sinks must already be open; the caller closes them (also after an exception). Telemetry that
     rides on an item (the simulator) wins over ``telemetry`` (a buffer read at the frame time).
     ``on_item`` sees every item before processing (the run uses it to collect simulator GT).
     """
@@ -105,5 +105,4 @@ def run_loop(
         stats.source_dropped = max(stats.source_dropped, int(getattr(source, "dropped", 0)))
         if bar is not None:
             bar.close()
-        source.close()
     return stats

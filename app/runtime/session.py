@@ -105,12 +105,21 @@ def run_session(
         if not source.info.live:
             source = Prefetch(source)
     info = source.info
-    pipeline = pipeline or build_pipeline(cfg, info.modality, source.warnings)
-    telemetry, mav_sink = _telemetry_for(cfg, source)
-    if out_dir is not None:
-        out_dir.mkdir(parents=True, exist_ok=True)
-        (out_dir / "config.json").write_text(json.dumps(cfg.model_dump(mode="json"), indent=2))
-    sinks = build_sinks(cfg, out_dir, info.live) + ([mav_sink] if mav_sink else []) + list(extra_sinks or [])
+    mav_sink = None
+    try:
+        pipeline = pipeline or build_pipeline(cfg, info.modality, source.warnings)
+        telemetry, mav_sink = _telemetry_for(cfg, source)
+        if out_dir is not None:
+            out_dir.mkdir(parents=True, exist_ok=True)
+            (out_dir / "config.json").write_text(json.dumps(cfg.model_dump(mode="json"), indent=2))
+        sinks = (
+            build_sinks(cfg, out_dir, info.live) + ([mav_sink] if mav_sink else []) + list(extra_sinks or [])
+        )
+    except BaseException:
+        source.close()
+        if mav_sink is not None:
+            mav_sink.close()
+        raise
     ctx = RunContext(
         out_dir=out_dir,
         modality=info.modality,
@@ -122,10 +131,12 @@ def run_session(
         config=cfg.model_dump(mode="json"),
     )
     gt: list[GTObject] = []
+    seen_frames = 0
 
     def collect(item: SourceItem) -> None:
-        if item.gt:
-            gt.extend(item.gt)
+        nonlocal seen_frames
+        gt.extend(item.gt or [])
+        seen_frames = item.frame.seq + 1
 
     stop = stop or StopFlag()
     opened: list[Sink] = []
@@ -145,11 +156,14 @@ def run_session(
                 on_item=collect if info.simulated else None,
             )
     finally:
+        source.close()
         for s in opened:
             try:
                 s.close()
             except Exception as exc:  # one sink failing to close must not lose the others' files
                 log.warning("sink %s: close failed (%s: %s)", s.name, type(exc).__name__, exc)
+        if mav_sink is not None and mav_sink not in opened:
+            mav_sink.close()
     summary = stats.summary(sink_drops(opened))
     summary["source"] = {
         "name": info.name,
@@ -164,7 +178,7 @@ def run_session(
     mot = out_dir / "mot.txt" if out_dir is not None else None
     if info.simulated and cfg.runtime.evaluate_sim and mot is not None and mot.is_file() and stats.frames:
         try:
-            summary["evaluation"] = evaluate_sim_run(info.name.removeprefix("sim:"), gt, stats.frames, mot)
+            summary["evaluation"] = evaluate_sim_run(info.name.removeprefix("sim:"), gt, seen_frames, mot)
         except Exception as exc:  # the run's outputs stand even if scoring fails
             log.warning("evaluation failed: %s: %s", type(exc).__name__, exc)
             summary["evaluation"] = None
