@@ -331,7 +331,23 @@ class MavlinkBridge:
         self._timers(time.monotonic())
 
     def _next_timer(self) -> float:
-        return min(self._next.values(), default=time.monotonic() + 0.05)
+        """When the next periodic job is due (only jobs that can run now count, or the loop would spin)."""
+        now = time.monotonic()
+        nx, cfg = self._next, self.cfg
+        due = [now + 0.05]
+        if self.link_up and self._last_ap_rx is not None:
+            due.append(self._last_ap_rx + cfg.link_timeout_s)
+        if self._enc:
+            due += [nx["heartbeat"], nx["tracking_idle"]]
+            if self.link_up:
+                due.append(nx["timesync"])
+                if self._inflight is not None:
+                    due.append(self._inflight.t_sent + cfg.command_ack_timeout_s)
+                elif any(x.state == "pending" for x in self._streams.values()):
+                    due.append(now)
+            if cfg.named_value_rate_hz > 0 and self._last_write_t is not None:
+                due.append(nx["named_values"])
+        return min(due)
 
     # ----------------------------------------------------------------- link state
     def _set_link(self, up: bool) -> None:

@@ -343,7 +343,7 @@ class FakeAutopilot:
             while not self._stop.is_set():
                 now = time.monotonic()
                 wake = min(
-                    [next_t["hb"], next_t["timesync"]]
+                    [next_t["hb"], next_t["timesync"] if self.timesync_request_interval_s > 0 else now + 1.0]
                     + [next_t[f"m{mid}"] for mid, r in self.rates_hz.items() if r > 0]
                 )
                 r, _, _ = select.select([conn.fd], [], [], max(0.0, min(0.02, wake - now)))

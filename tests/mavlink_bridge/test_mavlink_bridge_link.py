@@ -269,3 +269,20 @@ def test_pipeline_buffers_interpolate_the_autopilot_attitude_at_frame_time():
     finally:
         fake.stop()
         bridge.stop()
+
+
+def test_idle_bridge_does_not_spin():
+    """No autopilot, no frames: the thread sleeps between its 1 Hz jobs instead of polling."""
+    import resource
+
+    bridge = MavlinkBridge(MavlinkConfig(url=f"udpin:127.0.0.1:{free_udp_port()}", system_id=1)).start()
+    try:
+        time.sleep(0.2)
+        r0, t0 = resource.getrusage(resource.RUSAGE_SELF), time.monotonic()
+        time.sleep(1.0)
+        r1, t1 = resource.getrusage(resource.RUSAGE_SELF), time.monotonic()
+        cpu = (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
+        assert cpu / (t1 - t0) < 0.1
+        assert bridge.counters["tx_messages"] >= 2  # still heartbeating
+    finally:
+        bridge.stop()
