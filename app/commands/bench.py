@@ -16,6 +16,7 @@ def _run(args: argparse.Namespace) -> int:
     cfg = load_app_config(args.config, {"runtime": {"progress": False}})
     out = Path(args.out) if args.out else DEFAULT_OUT
     scenarios = [s.strip() for s in args.scenarios.split(",")] if args.scenarios else None
+    duration = args.duration if args.duration and args.duration > 0 else None
     todo = WHAT if args.what == "all" else (args.what,)
     print(f"machine: {machine()}; {load_average()}")
     for what in todo:
@@ -31,11 +32,11 @@ def _run(args: argparse.Namespace) -> int:
         elif what == "accuracy":
             from bench import accuracy
 
-            data, md = accuracy.run(cfg, out, scenarios=scenarios, duration_s=args.duration)
+            data, md = accuracy.run(cfg, out, scenarios=scenarios, duration_s=duration)
         elif what == "ablation":
             from bench import ablation
 
-            data, md = ablation.run(cfg, scenarios=scenarios, duration_s=args.duration)
+            data, md = ablation.run(cfg, scenarios=scenarios, duration_s=duration)
         else:
             from bench import sinks
 
@@ -53,7 +54,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--config", help="app config YAML merged over configs/default.yaml")
     p.add_argument("--out", help="directory for the markdown/JSON results (default runs/bench)")
     p.add_argument("--frames", type=int, default=150, help="timed frames per case (stages, targets, sinks)")
-    p.add_argument("--duration", type=float, help="seconds per scenario (accuracy, ablation; default: full)")
+    p.add_argument("--duration", type=float, default=10.0,
+                   help="seconds per scenario (accuracy, ablation; default 10; 0: the full 30 s scenarios)")
     p.add_argument("--sizes", help="WxH,WxH... frame sizes (stages; default 360x360,640x512,1280x720)")
     p.add_argument("--scenarios", help="comma-separated scenario names (accuracy, ablation)")
     p.set_defaults(func=_run)
