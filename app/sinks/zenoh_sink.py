@@ -217,6 +217,8 @@ class ZenohSink:
     def _declare(self, zenoh) -> None:
         s, cfg, p = self._session, self.cfg, self.prefix
         drop = zenoh.CongestionControl.DROP
+        # plain APPLICATION_JSON (no encoding schema suffix): ground tools compare against exactly that;
+        # the payload's schema_version and the key name the schema
         json_enc = zenoh.Encoding.APPLICATION_JSON
 
         def pub(kind: str, enc, priority) -> None:
@@ -225,10 +227,10 @@ class ZenohSink:
             )
 
         if cfg.publish_tracks:
-            pub("tracks", json_enc.with_schema("tracks.v1"), zenoh.Priority.DATA_HIGH)
+            pub("tracks", json_enc, zenoh.Priority.DATA_HIGH)
         if cfg.publish_detections:
-            pub("detections", json_enc.with_schema("detections.v1"), zenoh.Priority.DATA)
-        pub("status", json_enc.with_schema("status.v1"), zenoh.Priority.DATA)
+            pub("detections", json_enc, zenoh.Priority.DATA)
+        pub("status", json_enc, zenoh.Priority.DATA)
         if cfg.video:
             pub("video", zenoh.Encoding.IMAGE_JPEG, zenoh.Priority.DATA_LOW)
         self._entities.extend(self._pubs.values())
@@ -397,7 +399,7 @@ class ZenohSink:
         if data is None:
             query.reply_err(json.dumps({"error": "no frame published yet"}).encode(), encoding=self._json_enc)
         else:
-            enc = self._json_enc.with_schema("tracks.v1")
+            enc = self._json_enc
             query.reply(f"{self.prefix}/tracks/latest", data, encoding=enc)
 
     def _answer_config(self, query) -> None:

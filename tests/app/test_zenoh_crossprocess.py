@@ -71,7 +71,7 @@ def test_listen_process_receives_tracks_that_validate(tmp_path):
     schema = json.loads((SCHEMA_DIR / "tracks.v1.json").read_text())
     frames = []
     for line in lines:
-        assert line["key"] == "eyeinsky/uav1/tracks" and line["encoding"] == "application/json;tracks.v1"
+        assert line["key"] == "eyeinsky/uav1/tracks" and line["encoding"] == "application/json"
         assert line["valid"] is True
         jsonschema.validate(line["payload"], schema)  # independently of the listener's own check
         assert len(line["payload"]["tracks"]) == 20
@@ -208,15 +208,15 @@ def test_liveliness_token_disappears_when_the_process_dies():
 
 STUCK_SUBSCRIBER = textwrap.dedent(
     """
-    import sys, threading, time, zenoh, json
+    import sys, time, zenoh, json
     c = zenoh.Config()
     c.insert_json5("mode", '"peer"')
     c.insert_json5("connect/endpoints", json.dumps(["tcp/127.0.0.1:" + sys.argv[1]]))
     c.insert_json5("listen/endpoints", "[]")
     c.insert_json5("scouting/multicast/enabled", "false")
     s = zenoh.open(c)
-    never = threading.Event()
-    sub = s.declare_subscriber("eyeinsky/**", lambda sample: never.wait())  # takes one sample, never returns
+    # a bounded channel nobody reads: once full, zenoh's network thread blocks and the link stalls
+    sub = s.declare_subscriber("eyeinsky/**", zenoh.handlers.FifoChannel(4))
     while not (s.info.peers_zid() or s.info.routers_zid()):
         time.sleep(0.01)
     print("ready", flush=True)
@@ -227,8 +227,7 @@ STUCK_SUBSCRIBER = textwrap.dedent(
 
 def test_subscriber_that_never_reads_does_not_slow_write():
     port = free_port()
-    # big annotated JPEGs at up to 60 fps fill the TCP path quickly once the subscriber stops reading
-    sink = open_sink(port, video=True, video_max_fps=60.0, video_jpeg_quality=95, video_max_width=1280)
+    sink = open_sink(port, video=True, video_max_fps=20.0)
     stuck = subprocess.Popen(
         [sys.executable, "-c", STUCK_SUBSCRIBER, str(port)],
         cwd=ROOT,
@@ -236,12 +235,20 @@ def test_subscriber_that_never_reads_does_not_slow_write():
         stdout=subprocess.PIPE,
         text=True,
     )
-    rng = np.random.default_rng(0)
-    images = [rng.integers(0, 255, (480, 640, 3), dtype=np.uint8) for _ in range(4)]
-    results = [synthetic_result(i, 20, image=images[i % 4]) for i in range(300)]
+    results = [synthetic_result(i, 20) for i in range(300)]
     try:
         assert stuck.stdout.readline().strip() == "ready"
         time.sleep(0.3)  # its subscription reaches the sink
+        # Fill the link to the stuck subscriber first (cheap big payloads on the same session, at the
+        # tracks' priority), so the sink's own publications meet a full link from the first frame on.
+        filler = sink._session.declare_publisher(
+            "eyeinsky/uav1/fill",
+            congestion_control=zenoh.CongestionControl.DROP,
+            priority=zenoh.Priority.DATA_HIGH,
+        )
+        for _ in range(16):
+            filler.put(bytes(1 << 20))
+        filler.undeclare()
         times = []
         for r in results:
             t = time.perf_counter()
@@ -256,7 +263,11 @@ def test_subscriber_that_never_reads_does_not_slow_write():
         stuck.kill()
         stuck.communicate()
     p99 = float(np.percentile(times, 99))
+    print(
+        f"write() with a stuck subscriber: p50 {np.median(times):.3f} p99 {p99:.3f} max {max(times):.3f} ms"
+    )
     assert p99 < 5.0, f"write() p99 {p99:.2f} ms with a stuck subscriber"
-    # the publisher thread was not blocked by the stuck subscriber either (congestion control DROP)
-    assert published_before_close > 300
+    # The publisher thread was not blocked by the stuck subscriber either (congestion control DROP):
+    # it kept up with tracks + detections of every frame. With BLOCK it stalls at the first put.
+    assert published_before_close > 500, published_before_close
     assert close_s < 3.5 and not sink._thread.is_alive()

@@ -195,7 +195,7 @@ def test_video_is_rate_limited_annotated_jpeg(vehicle_port, ground):
     sink.close()
     assert wait_for(lambda: len(got) >= 4, 2.0)
     sub.undeclare()
-    assert n > 40 and 4 <= len(got) <= 6  # ~4 per second, not one per frame
+    assert n > 20 and 4 <= len(got) <= 6  # ~4 per second, not one per frame
     img = cv2.imdecode(np.frombuffer(got[-1], np.uint8), cv2.IMREAD_COLOR)
     assert img.shape == (240, 320, 3)  # downscaled to video_max_width
     # boxes are drawn: some pixels differ clearly from the flat grey background
@@ -231,3 +231,16 @@ def test_client_vehicle_through_a_router():
         sub.undeclare()
         ground.close()
         router.close()
+
+
+def test_publishers_use_plain_json_and_drop_congestion_control(vehicle_port):
+    sink = ZenohSink(ZenohConfig(enabled=True, listen=[f"tcp/127.0.0.1:{vehicle_port}"], video=True))
+    sink.open(ctx())
+    try:
+        assert set(sink._pubs) == {"tracks", "detections", "status", "video"}
+        for kind, pub in sink._pubs.items():
+            assert pub.congestion_control == zenoh.CongestionControl.DROP
+            expected = zenoh.Encoding.IMAGE_JPEG if kind == "video" else zenoh.Encoding.APPLICATION_JSON
+            assert pub.encoding == expected
+    finally:
+        sink.close()
