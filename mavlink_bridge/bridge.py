@@ -652,8 +652,17 @@ class MavlinkBridge:
                 snap = self._out.popleft()
             t0 = time.perf_counter()
             if self._enc:
-                self._emit_frame(snap, time.monotonic())
-                self.counters["frames_sent"] += 1
+                try:
+                    self._emit_frame(snap, time.monotonic())
+                    self.counters["frames_sent"] += 1
+                except OSError:
+                    raise  # the link itself failed: reconnect
+                except Exception as exc:  # a value no message can carry: drop this frame, not the link
+                    self.counters["frame_errors"] += 1
+                    if self.counters["frame_errors"] & (self.counters["frame_errors"] - 1) == 0:
+                        log.warning(
+                            "MAVLink: could not encode a frame's output (%s: %s)", type(exc).__name__, exc
+                        )
             else:
                 self.counters["frames_unsent"] += 1  # no system id yet (no autopilot heartbeat)
             self.process_ms.append((time.perf_counter() - t0) * 1000.0)
@@ -685,7 +694,7 @@ class MavlinkBridge:
                 continue
             if cfg.send_obstacle_distance_3d:
                 xyz = obstacle_xyz_frd(t)
-                if xyz is not None:
+                if xyz is not None and _finite(*xyz):
                     self._send(
                         onboard,
                         M.MAVLink_obstacle_distance_3d_message(
@@ -700,7 +709,7 @@ class MavlinkBridge:
                             cfg.obstacle_max_distance_m,
                         ),
                     )
-            if cfg.send_adsb and t.geo is not None:
+            if cfg.send_adsb and t.geo is not None and _finite(t.geo.lat_deg, t.geo.lon_deg, t.geo.alt_m):
                 vel = self._geo_velocity(t, snap.frame_timestamp)
                 if now - self._adsb_last.get(t.track_id, -math.inf) >= 1.0 / cfg.adsb_rate_hz:
                     self._adsb_last[t.track_id] = now
@@ -756,6 +765,10 @@ class MavlinkBridge:
         )
         self.counters["tx_messages"] += 1
         self.counters["statustext"] += 1
+
+
+def _finite(*vals: float) -> bool:
+    return all(math.isfinite(v) for v in vals)
 
 
 _CAMERA_COMMANDS = {

@@ -249,6 +249,9 @@ def adsb_fields(
     g = target.geo
     assert g is not None
     vn, ve, vd = velocity_ned or (0.0, 0.0, 0.0)
+    if not all(math.isfinite(v) for v in (vn, ve, vd)):
+        vn, ve, vd = 0.0, 0.0, 0.0
+        velocity_ned = None
     heading = (math.degrees(math.atan2(ve, vn)) + 360.0) % 360.0
     flags = (
         mavlink2.ADSB_FLAGS_VALID_COORDS

@@ -168,3 +168,37 @@ def test_measure_sink_latency_at_20_tracks():
     assert 0 < r["write_us_p50"] < 5000  # the pipeline thread only copies and enqueues
     # per frame: tracking status + 20 obstacles (+ ADSB at 2 Hz per target)
     assert r["tx_messages"] >= 40 * 21 and r["datagrams_received"] >= 0.9 * r["tx_messages"]
+
+
+def test_unencodable_frame_values_drop_that_output_not_the_link():
+    port = free_udp_port()
+    peer = connect(f"udpin:127.0.0.1:{port}", 255, 190)
+    cfg = MavlinkConfig(
+        url=f"udpout:127.0.0.1:{port}", system_id=1, send_adsb=True, send_obstacle_distance_3d=True
+    )
+    sink = build_mavlink_sink(cfg)
+    nan = float("nan")
+    bad = [
+        make_track(
+            1,
+            (10, 10, 20, 20),
+            geo=GeoPoint(nan, 8.0, 600.0),
+            bearing=Bearing(0, 0, nan, 0),
+            range=RangeEstimate(50.0, 5.0, "drone"),
+        ),
+        make_track(2, (30, 10, 40, 20), geo=GeoPoint(47.0, 8.0, 1e12)),  # altitude overflows int32 mm
+    ]
+    good = [make_track(3, (50, 10, 60, 20), geo=GeoPoint(47.0, 8.0, 600.0))]
+    try:
+        sink.open(_ctx())
+        sink.write(make_result(bad, W, H, t=0.0))
+        sink.write(make_result(good, W, H, t=0.05, seq=1))
+        got = _collect(peer, 0.5)
+    finally:
+        sink.close()
+        peer.close()
+    c = sink.bridge.counters
+    assert c["frame_errors"] == 1 and c["frames_sent"] == 1 and c["connects"] == 1
+    adsb = [m for m in got if m.get_type() == "ADSB_VEHICLE"]
+    assert [m.callsign for m in adsb] == ["DRN0003"]
+    assert not [m for m in got if m.get_type() == "OBSTACLE_DISTANCE_3D"]
