@@ -16,6 +16,8 @@ source:
   live_queue_size: 1      # capture thread keeps only the latest frame(s); older ones are dropped and counted
   live_read_timeout_s: 2.0
 
+# Stage sections: the stages' own defaults apply (see `eyeinsky run --print-config` for every
+# value); set only what you change, e.g. `tracker: {min_hits: 2}`.
 egomotion: {}
 detector: {}
 tracker: {}

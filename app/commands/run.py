@@ -48,6 +48,11 @@ def _run(args: argparse.Namespace) -> int:
     from app.runtime.stats import format_summary_table
 
     cfg = load_app_config(args.config, cli_overrides(args))
+    if args.print_config:
+        import yaml
+
+        print(yaml.safe_dump(cfg.model_dump(mode="json"), sort_keys=False), end="")
+        return 0
     out_dir = Path(args.out) if args.out else default_out_dir(cfg.outputs.dir)
     print(f"eyeinsky run: {cfg.source.spec} ({cfg.source.modality}) -> {out_dir}")
     summary = run_session(cfg, out_dir)
@@ -79,4 +84,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--duration", type=float, help="length of a simulated scenario in seconds")
     p.add_argument("--no-video", action="store_true", help="skip the annotated video")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--print-config", action="store_true",
+                   help="print the resolved configuration (every stage's values) as YAML and exit")
     p.set_defaults(func=_run)

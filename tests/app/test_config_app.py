@@ -87,3 +87,18 @@ def test_every_example_config_validates():
     assert examples
     for p in examples:
         load_app_config(p)
+
+
+def test_print_config_round_trips(tmp_path, capsys):
+    import yaml
+
+    from app.cli import main
+
+    assert main(["run", "--print-config", "--modality", "ir", "--max-frames", "3"]) == 0
+    printed = yaml.safe_load(capsys.readouterr().out)
+    assert printed["source"]["modality"] == "ir" and printed["runtime"]["max_frames"] == 3
+    assert "min_hits" in printed["tracker"]  # every stage value is shown, not just what YAML set
+    p = tmp_path / "resolved.yaml"
+    p.write_text(yaml.safe_dump(printed))
+    assert load_app_config(p) == load_app_config(overrides={"source": {"modality": "ir"},
+                                                            "runtime": {"max_frames": 3}})
