@@ -58,15 +58,16 @@ def test_sim_run_produces_every_output_and_scores_itself(tmp_path):
     assert ev is not None and 0.0 <= ev["HOTA"] <= 100.0 and ev["GT_IDs"] >= 1
 
 
-def _cli(*args: str) -> subprocess.Popen:
+def _cli(*args: str, cwd: Path = REPO_ROOT) -> subprocess.Popen:
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
-    return subprocess.Popen([sys.executable, "-m", "app.cli", "run", *args], cwd=REPO_ROOT, env=env,
+    return subprocess.Popen([sys.executable, "-m", "app.cli", "run", *args], cwd=cwd, env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
 def test_sigterm_mid_run_leaves_playable_outputs(tmp_path):
     out = tmp_path / "run"
-    proc = _cli("--source", "sim:S2", "--duration", "30", "--no-progress", "--out", str(out))
+    # started outside the repository: the shipped models must still be found
+    proc = _cli("--source", "sim:S2", "--duration", "30", "--no-progress", "--out", str(out), cwd=tmp_path)
     jsonl = out / "tracks.jsonl"
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline and proc.poll() is None:
