@@ -21,6 +21,7 @@ import json
 import logging
 import threading
 import time
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -142,6 +143,7 @@ class ZenohSink:
         self.prefix = ""
         self.degraded_reason: str | None = None
         self.links: dict[str, str] = {}  # other links' states for the status message (e.g. mavlink)
+        self._link_fns: dict[str, Callable[[], str]] = {}
         self._session = None
         self._entities: list[Any] = []
         self._pubs: dict[str, Any] = {}
@@ -279,6 +281,23 @@ class ZenohSink:
         """Report another link's state (e.g. ``mavlink`` -> ``up``/``lost``) in the status messages."""
         self.links[name] = state
 
+    def add_link(self, name: str, state_fn: Callable[[], str]) -> None:
+        """Poll ``state_fn`` for link ``name`` each time a status message is built.
+
+        Example: ``zsink.add_link("mavlink", lambda: "up" if mav_sink.bridge.link_up else "lost")``.
+        """
+        self._link_fns[name] = state_fn
+
+    def _link_states(self) -> dict[str, str]:
+        out = {"zenoh": "up", **self.links}
+        for name, fn in self._link_fns.items():
+            try:
+                out[name] = str(fn())
+            except Exception as exc:  # a broken probe must not break status publishing
+                log.debug("zenoh: link state of %s failed: %s", name, exc)
+                out[name] = "unknown"
+        return out
+
     def write(self, result: FrameResult) -> None:
         """Snapshot ``result`` and queue it for publication; never blocks on the network.
 
@@ -337,7 +356,7 @@ class ZenohSink:
             "source": ctx.source,
             "simulated": bool(ctx.simulated),
             "model_versions": {k: str(v) for k, v in ctx.model_versions.items()},
-            "links": {"zenoh": "up", **self.links},
+            "links": self._link_states(),
             "zenoh": {
                 "mode": self.cfg.mode,
                 "published": self.published,

@@ -77,9 +77,11 @@ def test_status_payload_validates():
         model_versions={"detector": "yolo-v1"},
     )
     sink.set_link_state("mavlink", "lost")
+    sink.add_link("camera", lambda: "up")
+    sink.add_link("broken", lambda: 1 / 0)
     status = json.loads(json.dumps(sink._status("running")))
     assert validation_errors("status", status) == []
-    assert status["links"] == {"zenoh": "up", "mavlink": "lost"}
+    assert status["links"] == {"zenoh": "up", "mavlink": "lost", "camera": "up", "broken": "unknown"}
     assert status["fps"] is None and status["latency_ms"] is None  # nothing written yet
 
 
