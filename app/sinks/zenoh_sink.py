@@ -19,6 +19,7 @@ from __future__ import annotations
 import collections
 import json
 import logging
+import math
 import threading
 import time
 from collections.abc import Callable
@@ -93,6 +94,12 @@ def annotate_jpeg(image: np.ndarray, tracks: list[dict[str, Any]], max_width: in
     return buf.tobytes()
 
 
+def _finite(v: float | None, nd: int = 3) -> float | None:
+    if v is None or not math.isfinite(float(v)):
+        return None
+    return round(float(v), nd)
+
+
 def _dumps(payload: dict[str, Any]) -> bytes:
     return json.dumps(payload, separators=(",", ":"), allow_nan=False).encode()
 
@@ -100,9 +107,9 @@ def _dumps(payload: dict[str, Any]) -> bytes:
 def snapshot_result(r: FrameResult) -> FrameResult:
     """A copy of what serialisation reads, safe to use on another thread while the pipeline goes on.
 
-    Shallow copies plus copied boxes and score dicts; the image is replaced by a zero-size view of its
-    shape (it is not serialised) and
-    bearing/range/geo are frozen dataclasses, shared as they are.
+    Shallow copies plus copied boxes and score dicts; bearing/range/geo are frozen dataclasses and
+    shared. The image is replaced by a zero-stride view of its shape: it is not serialised, and queued
+    snapshots should not keep frames alive.
     """
     tracks = []
     for t in r.tracks:
@@ -348,8 +355,8 @@ class ZenohSink:
             "uptime_s": round(now - self._t_open, 3),
             "frames": self.frames,
             "fps": None if fps is None else round(fps, 2),
-            "latency_ms": None if latency is None else round(float(latency), 3),
-            "timings_ms": {k: round(float(v), 3) for k, v in timings.items()},
+            "latency_ms": _finite(latency),
+            "timings_ms": {k: _finite(v) for k, v in timings.items()},
             "pipeline_dropped_frames": info.get("dropped", 0),
             "tracks": {"total": info.get("total", 0), "confirmed": info.get("confirmed", 0)},
             "modality": ctx.modality,

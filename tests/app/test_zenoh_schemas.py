@@ -83,6 +83,15 @@ def test_status_payload_validates():
     assert validation_errors("status", status) == []
     assert status["links"] == {"zenoh": "up", "mavlink": "lost", "camera": "up", "broken": "unknown"}
     assert status["fps"] is None and status["latency_ms"] is None  # nothing written yet
+    sink._last_result_info = {
+        "timings_ms": {"detect": float("nan"), "total": 31.25},
+        "total": 3,
+        "confirmed": 1,
+    }
+    status = json.loads(json.dumps(sink._status("running"), allow_nan=False))
+    assert status["latency_ms"] == 31.25 and status["timings_ms"]["detect"] is None
+    assert status["tracks"] == {"total": 3, "confirmed": 1}
+    assert validation_errors("status", status) == []
 
 
 @pytest.mark.parametrize(
