@@ -232,8 +232,17 @@ class MavlinkBridge:
             "primary_target": self.selector.locked_id
             if self.selector.locked_id is not None
             else self.selector._auto_id,
-            "counters": dict(self.counters),
+            "counters": self._counters_copy(),
         }
+
+    def _counters_copy(self) -> dict[str, int]:
+        # The bridge thread may add a key while we copy; retrying is cheaper than locking every count.
+        for _ in range(5):
+            try:
+                return dict(self.counters)
+            except RuntimeError:
+                continue
+        return {}
 
     # ----------------------------------------------------------------- thread
     def _wake(self) -> None:

@@ -49,7 +49,6 @@ class MavlinkConfig(StrictModel):
         0.5, gt=0.0, description="older gimbal samples are not attached to attitude"
     )
     # out
-    attitude_output: bool = True
     heartbeat_interval_s: float = Field(1.0, gt=0.0, le=10.0)
     tracking_status_idle_interval_s: float = Field(
         1.0, gt=0.0, description="IDLE CAMERA_TRACKING_IMAGE_STATUS period"

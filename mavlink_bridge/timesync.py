@@ -32,7 +32,7 @@ class TimesyncSample:
 class ClockMapper:
     """Thread-safe autopilot-boot-time to host-monotonic-time mapping."""
 
-    def __init__(self, window: int = 5, arrival_window_s: float = 5.0, max_rtt_s: float = 0.5) -> None:
+    def __init__(self, window: int = 5, arrival_window_s: float = 2.0, max_rtt_s: float = 0.5) -> None:
         """Keep ``window`` TIMESYNC samples and ``arrival_window_s`` of arrival bounds."""
         self._lock = threading.Lock()
         self._window = window

@@ -286,3 +286,21 @@ def test_idle_bridge_does_not_spin():
         assert bridge.counters["tx_messages"] >= 2  # still heartbeating
     finally:
         bridge.stop()
+
+
+def test_mapping_holds_with_a_drifting_autopilot_clock():
+    """ArduPilot's clock runs ~135 ppm slow on SITL; exaggerated here to 1000 ppm."""
+    port = free_udp_port()
+    bridge, att, _ = _bridge(port, timesync_interval_s=0.2)
+    bridge.start()
+    fake = FakeAutopilot(f"udpout:127.0.0.1:{port}", clock_drift_ppm=-1000.0).start()
+    try:
+        assert bridge.wait_link(3.0)
+        time.sleep(2.0)  # the offset moves by 2 ms meanwhile
+        n0 = len(att.snapshot())
+        time.sleep(0.5)
+        errs = _match_error(att.snapshot()[n0:], list(fake.sent_attitudes))
+        assert len(errs) > 10 and max(abs(e) for e in errs) < 2.5e-3, errs
+    finally:
+        fake.stop()
+        bridge.stop()
