@@ -131,3 +131,55 @@ def load_real_cache(path: Path) -> dict[str, CropSet]:
         "ir_train": ir.subset(~iv),
         "ir_val": ir.subset(iv),
     }
+
+
+def build_sim_cache(
+    out: Path,
+    n_samples: int,
+    size: int = 96,
+    padding: float = 1.5,
+    min_size: float = 32.0,
+    min_box_px: float = 4.0,
+    seed: int = 0,
+    width: int = 320,
+    height: int = 256,
+    save_every: int = 50,
+) -> Path:
+    """Paired simulator crops: ``rgb`` (teacher input) and ``thermal`` (student input) per object.
+
+    Saved every ``save_every`` samples so that a partly finished run is still usable.
+    """
+    from sim_fixtures.samples import random_training_sample
+
+    rng = np.random.default_rng(seed)
+    rgb, thermal, labels = [], [], []
+
+    def _save() -> None:
+        if labels:
+            tmp = out.with_name(out.stem + ".tmp.npz")
+            np.savez(tmp, rgb=np.stack(rgb), thermal=np.stack(thermal)[..., 0], y=np.array(labels, np.int64))
+            tmp.replace(out)
+
+    out.parent.mkdir(parents=True, exist_ok=True)
+    for i in range(n_samples):
+        s = random_training_sample(rng, width=width, height=height)
+        for g in s.gt:
+            x1, y1, x2, y2 = g.box
+            if g.class_name not in CLASS_NAMES or max(x2 - x1, y2 - y1) < min_box_px:
+                continue
+            rgb.append(square_crop(s.images["rgb"], g.box, size, padding, min_size))
+            thermal.append(square_crop(s.images["thermal"], g.box, size, padding, min_size))
+            labels.append(CLASS_NAMES.index(g.class_name))
+        if (i + 1) % save_every == 0:
+            _save()
+            log.info("sim crops: %d samples, %d crops", i + 1, len(labels))
+    _save()
+    return out
+
+
+def load_sim_cache(path: Path) -> CropSet | None:
+    """Simulated thermal crops with their RGB crop in ``paired``; None when the file is absent."""
+    if not Path(path).is_file():
+        return None
+    z = np.load(path)
+    return CropSet(_grey3(z["thermal"]), z["y"], np.array(["sim"] * len(z["y"])), paired=z["rgb"])
