@@ -222,9 +222,21 @@ def _listen(session, args: argparse.Namespace, out: _Output, connect: list[str])
     return 1 if out.invalid else 0
 
 
+def _check_key(flag: str, key: str) -> None:
+    import zenoh
+
+    try:
+        zenoh.KeyExpr(key)
+    except Exception as exc:
+        from app.sinks.zenoh_sink import one_line_error
+
+        raise ConfigError(f"{flag} {key!r}: not a zenoh key expression: {one_line_error(exc)}") from None
+
+
 def _run(args: argparse.Namespace) -> int:
     if args.count is not None and args.count < 1:
         raise ConfigError("--count must be >= 1")
+    _check_key("--query" if args.query else "--key", (args.query or args.key).split("?")[0])
     out = _Output(args.record, args.quiet)
     session, connect, _ = _open_session(args)
     try:

@@ -29,6 +29,14 @@ def test_bad_endpoint_is_a_one_line_error(capsys):
     assert "\n" not in err
 
 
+@pytest.mark.parametrize("flag", ["--key", "--query"])
+def test_bad_key_expression_is_a_one_line_error(flag, capsys):
+    assert main(["listen", flag, "eyeinsky//uav1", "--count", "1"]) == 1
+    err = capsys.readouterr().err.strip()
+    assert err.startswith(f"eyeinsky listen: error: {flag} 'eyeinsky//uav1': not a zenoh key expression")
+    assert "\n" not in err
+
+
 def test_client_without_router_is_a_one_line_error(capsys):
     rc = main(["listen", "--mode", "client", "--connect", f"tcp/127.0.0.1:{free_port()}", "--count", "1"])
     assert rc == 1
