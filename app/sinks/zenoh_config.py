@@ -39,7 +39,8 @@ class ZenohConfig(StrictModel):
     multicast_scouting: bool = False
     key_prefix: str = "eyeinsky/{vehicle}"
     publish_tracks: bool = True
-    publish_detections: bool = True
+    publish_detections: bool = True  # <prefix>/detections
+    tracks_include_detections: bool = False  # True: tracks messages carry detections too, as tracks.jsonl
     status_rate_hz: float = Field(1.0, gt=0.0, le=50.0)
     video: bool = False  # annotated JPEG on <prefix>/video
     video_max_fps: float = Field(5.0, gt=0.0, le=60.0)

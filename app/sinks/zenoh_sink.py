@@ -407,7 +407,7 @@ class ZenohSink:
             self._put("status", _dumps(item[1]))
             return
         _, result, image = item
-        payload = frame_result_to_dict(result, include_detections=False)
+        payload = frame_result_to_dict(result, include_detections=self.cfg.tracks_include_detections)
         data = _dumps(payload)
         self._latest_tracks = data
         self._put("tracks", data)

@@ -109,6 +109,23 @@ def test_payload_is_a_snapshot_of_write_time(vehicle_port):
     assert latest["tracks"][0]["class_scores"]["drone"] == 0.25
 
 
+def test_tracks_message_is_frame_result_to_dict(vehicle_port):
+    from perception.serialize import frame_result_to_dict
+
+    r = synthetic_result(11, 5)
+    for include in (False, True):
+        cfg = ZenohConfig(
+            enabled=True, listen=[f"tcp/127.0.0.1:{vehicle_port}"], tracks_include_detections=include
+        )
+        sink = ZenohSink(cfg)
+        sink.open(ctx())
+        sink.write(r)
+        assert wait_for(lambda s=sink: s._latest_tracks is not None)
+        sink.close()
+        expected = json.loads(json.dumps(frame_result_to_dict(r, include_detections=include)))
+        assert json.loads(sink._latest_tracks) == expected
+
+
 def test_port_in_use_degrades_with_one_line_warning(caplog):
     with socket.socket() as blocker:
         blocker.bind(("127.0.0.1", 0))
