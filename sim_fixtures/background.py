@@ -1,0 +1,323 @@
+"""Procedural sky panorama and ground plane, looked up per pixel through the camera pose.
+
+Every pixel's viewing ray is rotated into NED with the frame's camera rotation: rays above the
+horizon sample an equirectangular sky panorama (gradient, clouds, sun); rays below it hit the
+ground plane at z = 0 and sample a ground texture at the hit point's (north, east). Background
+motion in the images is therefore exactly the motion the pose implies (pure rotation moves the sky
+by H = K R K^-1; translation gives correct ground parallax).
+
+Both sources carry four channels: B, G, R and the encoded temperature (see ``raster.encode_temp``).
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from sim_fixtures.raster import Camera, encode_temp
+
+
+def fbm(
+    rng: np.random.Generator,
+    h: int,
+    w: int,
+    base_cells: int,
+    octaves: int,
+    persistence: float = 0.5,
+    wrap_x: bool = True,
+) -> np.ndarray:
+    """Fractal value noise in [0, 1] (periodic in x when ``wrap_x``), built by resizing random grids."""
+    out = np.zeros((h, w), np.float32)
+    amp, total = 1.0, 0.0
+    cells = base_cells
+    for _ in range(octaves):
+        gw = max(2, cells)
+        gh = max(2, int(round(cells * h / w)))
+        g = rng.random((gh, gw)).astype(np.float32)
+        if wrap_x:
+            pad = 3
+            gp = np.concatenate([g[:, -pad:], g, g[:, :pad]], axis=1)
+            big_w = int(round(w * (gw + 2 * pad) / gw))
+            up = cv2.resize(gp, (big_w, h), interpolation=cv2.INTER_CUBIC)
+            x0 = int(round(w * pad / gw))
+            layer = up[:, x0 : x0 + w]
+            if layer.shape[1] < w:
+                layer = np.pad(layer, ((0, 0), (0, w - layer.shape[1])), mode="edge")
+        else:
+            layer = cv2.resize(g, (w, h), interpolation=cv2.INTER_CUBIC)
+        out += amp * layer
+        total += amp
+        amp *= persistence
+        cells *= 2
+        if cells > w:
+            break
+    return np.clip(out / total, 0, 1)
+
+
+def _smoothstep(e0: float, e1: float, x: np.ndarray) -> np.ndarray:
+    t = np.clip((x - e0) / (e1 - e0), 0, 1)
+    return t * t * (3 - 2 * t)
+
+
+@dataclass(frozen=True)
+class SkyParams:
+    """Appearance of the sky; all randomisable for training samples."""
+
+    seed: int = 0
+    sun_az: float = 2.2  # rad from north
+    sun_el: float = 0.6  # rad
+    cloud_cover: float = 0.45  # 0 clear .. 1 overcast
+    zenith_bgr: tuple[float, float, float] = (190.0, 120.0, 50.0)
+    horizon_bgr: tuple[float, float, float] = (235.0, 220.0, 205.0)
+    cloud_drift_rad_s: float = 0.0012
+    width: int = 2048
+
+
+@functools.lru_cache(maxsize=6)
+def sky_panorama(p: SkyParams) -> np.ndarray:
+    """Equirectangular sky (rows: elevation +pi/2 .. -pi/2; columns: azimuth 0 .. 2 pi), BGR + temperature."""
+    W = p.width  # noqa: N806
+    H = W // 2  # noqa: N806
+    rng = np.random.default_rng(p.seed)
+    el = (math.pi / 2 - (np.arange(H, dtype=np.float32) + 0.5) / H * math.pi)[:, None]
+    az = ((np.arange(W, dtype=np.float32) + 0.5) / W * 2 * math.pi)[None, :]
+    up = np.clip(el, 0, None)
+    # Gradient: deep blue at the zenith to a pale haze at the horizon; slightly darker below.
+    f = (1.0 - up / (math.pi / 2)) ** 5
+    zen = np.array(p.zenith_bgr, np.float32)
+    hor = np.array(p.horizon_bgr, np.float32)
+    col = zen[None, None, :] * (1 - f[..., None]) + hor[None, None, :] * f[..., None]
+    below = np.clip(-el, 0, None)
+    col = col * (1 - 0.25 * np.clip(below / 0.5, 0, 1))[..., None]
+    col = np.broadcast_to(col, (H, W, 3)).astype(np.float32).copy()
+    # Clouds: thresholded fractal noise, with shading from a second noise field.
+    n1 = fbm(rng, H, W, 6, 8, 0.55)
+    n2 = fbm(rng, H, W, 12, 6, 0.5)
+    thr = 0.62 - 0.3 * p.cloud_cover
+    dens = _smoothstep(thr, thr + 0.18, n1) * _smoothstep(-0.02, 0.06, el)
+    dens = dens * (0.85 + 0.15 * _smoothstep(0.0, 0.5, el))
+    shade = 0.68 + 0.32 * n2
+    cloud_col = np.stack([248 * shade, 246 * shade, 244 * shade], -1)
+    col = col * (1 - dens[..., None]) + cloud_col * dens[..., None]
+    # Sun disc and glow.
+    sd = np.array(
+        [
+            math.cos(p.sun_el) * math.cos(p.sun_az),
+            math.cos(p.sun_el) * math.sin(p.sun_az),
+            math.sin(p.sun_el),
+        ],
+        np.float32,
+    )
+    dirs_cos = np.cos(el) * np.cos(az) * sd[0] + np.cos(el) * np.sin(az) * sd[1] + np.sin(el) * sd[2]
+    ang = np.arccos(np.clip(dirs_cos, -1, 1))
+    glow = 120 * np.exp(-ang / 0.05) + 60 * np.exp(-ang / 0.3)
+    glow = glow * (1 - 0.6 * dens)
+    col = col + glow[..., None] * np.array([0.85, 0.95, 1.0], np.float32)
+    col[ang < 0.0093] = 255.0
+    # Temperatures: cold clear sky, warmer towards the horizon and under clouds, very hot sun.
+    t_sky = -45.0 + 50.0 * np.clip(1 - up / (math.pi / 2), 0, 1) ** 6 + 5.0 * (below > 0)
+    t_cloud = -12.0 + 12.0 * (1 - shade)
+    temp = t_sky * (1 - dens) + t_cloud * dens
+    temp = np.where(ang < 0.02, 200.0, temp)
+    out = np.empty((H, W, 4), np.uint8)
+    out[..., :3] = np.clip(col, 0, 255)
+    out[..., 3] = encode_temp(np.broadcast_to(temp, (H, W)))
+    return out
+
+
+@dataclass(frozen=True)
+class GroundParams:
+    """Ground texture parameters."""
+
+    seed: int = 0
+    m_per_px: float = 1.0
+    size: int = 1024
+    palette: int = 0  # 0 summer fields, 1 dry, 2 mixed urban
+
+
+_PALETTES = [
+    [
+        ((60, 120, 70), 24.0),
+        ((50, 105, 60), 22.0),
+        ((70, 150, 140), 30.0),
+        ((60, 90, 110), 33.0),
+        ((40, 90, 50), 20.0),
+    ],
+    [
+        ((90, 150, 170), 38.0),
+        ((80, 130, 150), 36.0),
+        ((60, 110, 110), 30.0),
+        ((100, 160, 190), 42.0),
+        ((50, 100, 80), 26.0),
+    ],
+    [
+        ((110, 110, 110), 40.0),
+        ((60, 110, 70), 25.0),
+        ((130, 130, 135), 42.0),
+        ((70, 90, 100), 33.0),
+        ((45, 95, 55), 22.0),
+    ],
+]
+
+
+@functools.lru_cache(maxsize=4)
+def ground_texture(p: GroundParams) -> list[np.ndarray]:
+    """Tileable ground texture (BGR + temperature) as a mip pyramid (each level 4x coarser)."""
+    n = p.size
+    rng = np.random.default_rng(10_000 + p.seed)
+    pal = _PALETTES[p.palette % len(_PALETTES)]
+    fields = np.stack([fbm(rng, n, n, 4, 3, 0.5) for _ in range(len(pal))], 0)
+    cls = np.argmax(fields, axis=0)
+    colors = np.array([c for c, _ in pal], np.float32)
+    temps = np.array([t for _, t in pal], np.float32)
+    col = colors[cls]
+    temp = temps[cls]
+    detail = fbm(rng, n, n, 64, 5, 0.6)
+    col = col * (0.75 + 0.5 * detail)[..., None]
+    temp = temp + 6.0 * (detail - 0.5)
+    img = np.empty((n, n, 4), np.uint8)
+    img[..., :3] = np.clip(col, 0, 255)
+    img[..., 3] = encode_temp(temp)
+    # Roads: hot, grey, straight.
+    for _ in range(int(rng.integers(1, 4))):
+        pt1 = (int(rng.integers(0, n)), 0)
+        pt2 = (int(rng.integers(0, n)), n - 1)
+        if rng.random() < 0.5:
+            pt1, pt2 = (0, pt1[0]), (n - 1, pt2[0])
+        cv2.line(img, pt1, pt2, (95, 100, 105, float(encode_temp(45.0))), max(2, int(6 / p.m_per_px)))
+    levels = [img]
+    while levels[-1].shape[0] >= 16:
+        prev = levels[-1]
+        levels.append(
+            cv2.resize(
+                cv2.GaussianBlur(prev, (0, 0), 1.2, borderType=cv2.BORDER_WRAP)
+                if hasattr(cv2, "BORDER_WRAP")
+                else prev,
+                (prev.shape[1] // 4, prev.shape[0] // 4),
+                interpolation=cv2.INTER_AREA,
+            )
+        )
+    return levels
+
+
+def remap_flat(src: np.ndarray, mx: np.ndarray, my: np.ndarray) -> np.ndarray:
+    """``cv2.remap`` for flat coordinate lists (N,) -> (N, C), wrapping at the borders."""
+    n = len(mx)
+    cols = 1024
+    rows = (n + cols - 1) // cols
+    pad = rows * cols - n
+    mxp = np.pad(mx.astype(np.float32), (0, pad)).reshape(rows, cols)
+    myp = np.pad(my.astype(np.float32), (0, pad)).reshape(rows, cols)
+    out = cv2.remap(src, mxp, myp, cv2.INTER_LINEAR, borderMode=cv2.BORDER_WRAP)
+    return out.reshape(rows * cols, -1)[:n]
+
+
+@dataclass
+class Background:
+    """Renders the background (sky + optional ground) for a camera pose."""
+
+    sky: SkyParams
+    ground: GroundParams | None
+    haze_bgr: np.ndarray
+    visibility_m: float = 6000.0
+    air_temp_c: float = 15.0
+
+    def __post_init__(self) -> None:
+        self._pano = sky_panorama(self.sky)
+        self._tex = ground_texture(self.ground) if self.ground is not None else None
+        self._rays_key: tuple | None = None
+        self._rays: np.ndarray | None = None
+
+    def rays(self, K: np.ndarray, width: int, height: int) -> np.ndarray:  # noqa: N803
+        """Unit viewing rays of the pixel centres in the camera frame, (H*W, 3) float32, cached."""
+        key = (width, height, *np.asarray(K).ravel().tolist())
+        if self._rays_key != key:
+            u, v = np.meshgrid(
+                np.arange(width, dtype=np.float64) + 0.5, np.arange(height, dtype=np.float64) + 0.5
+            )
+            d = np.stack([(u - K[0, 2]) / K[0, 0], (v - K[1, 2]) / K[1, 1], np.ones_like(u)], -1).reshape(
+                -1, 3
+            )
+            d /= np.linalg.norm(d, axis=1, keepdims=True)
+            self._rays = d.astype(np.float32)
+            self._rays_key = key
+        return self._rays
+
+    def render(self, cam: Camera, t: float) -> np.ndarray:
+        """H x W x 4 uint8 background for the camera at time ``t``."""
+        W, H = cam.width, cam.height  # noqa: N806
+        d = self.rays(cam.K, W, H) @ cam.R_ned_from_cam.T.astype(np.float32)
+        out = np.empty((H * W, 4), np.uint8)
+        ground = (d[:, 2] > 1e-4) if self._tex is not None else np.zeros(len(d), bool)
+        sky_idx = np.flatnonzero(~ground)
+        if len(sky_idx):
+            ds = d[sky_idx]
+            pw = self._pano.shape[1]
+            ph = self._pano.shape[0]
+            az = np.arctan2(ds[:, 1], ds[:, 0])
+            el = np.arcsin(np.clip(-ds[:, 2], -1, 1))
+            mx = ((az + self.sky.cloud_drift_rad_s * t) * (pw / (2 * math.pi))) % pw - 0.5
+            my = (math.pi / 2 - el) * (ph / math.pi) - 0.5
+            out[sky_idx] = remap_flat(self._pano, mx, my)
+        g_idx = np.flatnonzero(ground)
+        if len(g_idx):
+            out[g_idx] = self._ground(d[g_idx], cam)
+        return out.reshape(H, W, 4)
+
+    def _ground(self, dg: np.ndarray, cam: Camera) -> np.ndarray:
+        levels = self._tex
+        gp = self.ground
+        h = max(0.05, -float(cam.C[2]))
+        n_px = len(dg)
+        cols = 1024
+        rows = (n_px + cols - 1) // cols
+        pad = rows * cols - n_px
+        dz = np.pad(dg[:, 2], (0, pad), constant_values=1.0)
+        dn = np.pad(dg[:, 0], (0, pad))
+        de = np.pad(dg[:, 1], (0, pad))
+        tdist = np.minimum(np.float32(h) / dz, np.float32(30000.0))
+        size_m = np.float32(gp.size * gp.m_per_px)
+        inv = np.float32(1.0 / gp.m_per_px)
+        nn = np.float32(cam.C[0]) + tdist * dn
+        ee = np.float32(cam.C[1]) + tdist * de
+        # Wrap into one tile (cheaper than np.mod) so float32 keeps sub-pixel precision far away.
+        nn -= np.floor(nn / size_m) * size_m
+        ee -= np.floor(ee / size_m) * size_m
+        u = (ee * inv - np.float32(0.5)).reshape(rows, cols)
+        v = (nn * inv - np.float32(0.5)).reshape(rows, cols)
+        # Trilinear-style filtering: pick the pyramid level whose texels match the pixel footprint
+        # (the larger, along-slope footprint), so far ground does not alias or shimmer.
+        fpx = tdist / (np.float32(cam.K[0, 0]) * np.maximum(dz, np.float32(1e-3)))
+        lev = np.clip(
+            np.log2(np.maximum(fpx * inv * np.float32(1.2), np.float32(1e-6))) * np.float32(0.5),
+            0,
+            len(levels) - 1,
+        ).reshape(rows, cols)
+        col = None
+        for li in range(len(levels) - 1, -1, -1):
+            tex = levels[li]
+            fs = np.float32(tex.shape[0] / levels[0].shape[0])
+            if li == 0:
+                s_img = cv2.remap(tex, u, v, cv2.INTER_LINEAR, borderMode=cv2.BORDER_WRAP)
+            else:
+                s_img = cv2.remap(
+                    tex,
+                    (u + np.float32(0.5)) * fs - np.float32(0.5),
+                    (v + np.float32(0.5)) * fs - np.float32(0.5),
+                    cv2.INTER_LINEAR,
+                    borderMode=cv2.BORDER_WRAP,
+                )
+            if col is None:
+                col = s_img
+            else:
+                w = np.clip(lev - np.float32(li), 0, 1)
+                col = cv2.blendLinear(s_img, col, np.float32(1.0) - w, w)
+        fog = np.exp(-tdist * np.float32(1.0 / self.visibility_m)).reshape(rows, cols)
+        haze = np.empty_like(col)
+        haze[...] = (*self.haze_bgr.tolist(), float(encode_temp(self.air_temp_c)))
+        col = cv2.blendLinear(col, haze, fog, np.float32(1.0) - fog)
+        return col.reshape(rows * cols, 4)[:n_px]

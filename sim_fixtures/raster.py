@@ -1,0 +1,196 @@
+"""Pinhole projection and painter's-order rasterisation of boxes and ellipsoids.
+
+The frame buffer is H x W x 4 uint8: B, G, R and an encoded temperature channel (see
+:func:`encode_temp`), drawn in one pass. An id buffer (uint16) is drawn with the same primitives in
+the same order without anti-aliasing; the visible pixels of a target are where the id buffer holds
+its id, which makes the ground-truth boxes occlusion-aware by construction.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from sim_fixtures.shapes import AIR_TEMP_C, Prim
+
+SHIFT = 4  # sub-pixel bits for OpenCV drawing
+SCALE = float(1 << SHIFT)
+NEAR_M = 0.2
+OCCLUDER_ID = 60000
+TEMP_MIN_C, TEMP_STEP_C = -50.0, 0.5  # temperature channel: (T - TEMP_MIN_C) / TEMP_STEP_C
+
+
+def encode_temp(temp_c: np.ndarray | float) -> np.ndarray | float:
+    """Temperature (deg C) to the 0..255 value stored in the 4th channel (-50 .. 77.5 C)."""
+    return np.clip((np.asarray(temp_c) - TEMP_MIN_C) / TEMP_STEP_C, 0, 255)
+
+
+def decode_temp(v: np.ndarray) -> np.ndarray:
+    return v.astype(np.float32) * TEMP_STEP_C + TEMP_MIN_C
+
+
+@dataclass(frozen=True)
+class Camera:
+    """Pose and intrinsics of the camera for one frame."""
+
+    K: np.ndarray  # noqa: N815
+    R_ned_from_cam: np.ndarray  # noqa: N815
+    C: np.ndarray  # (3,) NED position
+    width: int
+    height: int
+
+    def to_cam(self, X: np.ndarray) -> np.ndarray:  # noqa: N803
+        """NED points (N,3) into the camera frame."""
+        return (np.asarray(X) - self.C) @ self.R_ned_from_cam
+
+    def project(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # noqa: N803
+        """NED points (N,3) to pixel coordinates (N,2) (pixel-corner origin) and depths (N,)."""
+        pc = self.to_cam(X)
+        z = pc[:, 2]
+        zs = np.where(np.abs(z) < 1e-9, 1e-9, z)
+        u = self.K[0, 0] * pc[:, 0] / zs + self.K[0, 2]
+        v = self.K[1, 1] * pc[:, 1] / zs + self.K[1, 2]
+        return np.stack([u, v], 1), z
+
+
+@dataclass
+class Lighting:
+    """Sun direction (unit vector towards the sun, NED), haze colour and visibility ranges."""
+
+    sun: np.ndarray
+    haze_bgr: np.ndarray
+    visibility_m: float = 6000.0
+    ir_visibility_m: float = 9000.0
+    air_temp_c: float = AIR_TEMP_C
+
+
+_BOX_SIGNS = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], dtype=float)
+# Faces of the box as (axis, sign, corner indices in cyclic order).
+_FACES = []
+for _ax in range(3):
+    for _sg in (-1, 1):
+        idx = [i for i in range(8) if _BOX_SIGNS[i, _ax] == _sg]
+        o = [a for a in range(3) if a != _ax]
+        # order the 4 corners cyclically in the two other axes
+        key = {(-1, -1): 0, (-1, 1): 1, (1, 1): 2, (1, -1): 3}
+        idx.sort(key=lambda i, o=o: key[(int(_BOX_SIGNS[i, o[0]]), int(_BOX_SIGNS[i, o[1]]))])
+        _FACES.append((_ax, _sg, idx))
+
+
+def _shade_factor(n: np.ndarray, light: Lighting) -> float:
+    return 0.42 + 0.58 * max(0.0, float(n @ light.sun)) + 0.18 * max(0.0, -float(n[2]))
+
+
+def _fog(color: tuple, temp: float, dist: float, light: Lighting, k: float) -> tuple[tuple, float]:
+    f = math.exp(-dist / light.visibility_m)
+    fi = math.exp(-dist / light.ir_visibility_m)
+    c = tuple(float(color[i]) * k * f + float(light.haze_bgr[i]) * (1 - f) for i in range(3))
+    return c, light.air_temp_c + (temp - light.air_temp_c) * fi
+
+
+@dataclass
+class Shape2D:
+    """A projected primitive ready to draw: polygons or an ellipse, with colour and depth."""
+
+    depth: float
+    obj_id: int
+    polys: list[tuple[np.ndarray, tuple]]  # (int32 Nx2 shifted points, BGRT colour)
+    ellipse: tuple | None = None  # (center, axes, angle, BGRT colour) in shifted units
+    bbox: tuple[float, float, float, float] = (0, 0, 0, 0)
+
+
+def project_prim(p: Prim, cam: Camera, light: Lighting) -> Shape2D | None:
+    """Project one primitive; ``None`` when it is behind the camera or crosses the near plane."""
+    rel = p.center - cam.C
+    dist = float(np.linalg.norm(rel))
+    radius = float(np.linalg.norm(p.axes, axis=0).max())
+    zc = float(rel @ cam.R_ned_from_cam[:, 2])
+    if zc - radius < NEAR_M:
+        return None
+    if p.kind == "box":
+        corners = p.center + _BOX_SIGNS @ p.axes.T
+        uv, _ = cam.project(corners)
+        pts = np.round(uv * SCALE).astype(np.int32)
+        polys = []
+        for ax, sg, idx in _FACES:
+            nrm = p.axes[:, ax] * sg
+            nn = float(np.linalg.norm(nrm))
+            if nn < 1e-12:
+                continue
+            nrm = nrm / nn
+            fc = p.center + p.axes[:, ax] * sg
+            if float(nrm @ (fc - cam.C)) >= 0:  # back face
+                continue
+            base = p.top_color if (p.top_color is not None and nrm[2] < -0.7) else p.color
+            col, temp = _fog(
+                base,
+                p.temp + (8.0 if nrm[2] < -0.7 and p.top_color else 0.0),
+                dist,
+                light,
+                _shade_factor(nrm, light),
+            )
+            polys.append((pts[idx], (*col, float(encode_temp(temp)))))
+        if not polys:
+            return None
+        return Shape2D(
+            -dist, p.obj_id, polys, None, (uv[:, 0].min(), uv[:, 1].min(), uv[:, 0].max(), uv[:, 1].max())
+        )
+    # Ellipsoid: project its dual quadric to the dual conic C* = P Q* P^T.
+    R_cn = cam.R_ned_from_cam.T  # noqa: N806
+    P = cam.K @ np.hstack([R_cn, (-R_cn @ cam.C)[:, None]])  # noqa: N806
+    T = np.eye(4)  # noqa: N806
+    T[:3, :3] = p.axes
+    T[:3, 3] = p.center
+    Qs = T @ np.diag([1.0, 1.0, 1.0, -1.0]) @ T.T  # noqa: N806
+    Cs = P @ Qs @ P.T  # noqa: N806
+    if abs(Cs[2, 2]) < 1e-12:
+        return None
+    Cs = Cs / (-Cs[2, 2])  # noqa: N806
+    x0 = -Cs[:2, 2]
+    M = Cs[:2, :2] + np.outer(x0, x0)  # noqa: N806
+    w, V = np.linalg.eigh(M)  # noqa: N806
+    if w[0] <= 0:
+        return None
+    a, b = math.sqrt(w[1]), math.sqrt(w[0])
+    ang = math.degrees(math.atan2(V[1, 1], V[0, 1]))
+    view = rel / max(dist, 1e-9)
+    col, temp = _fog(p.color, p.temp, dist, light, _shade_factor(-view, light))
+    ell = (
+        (int(round(x0[0] * SCALE)), int(round(x0[1] * SCALE))),
+        (max(1, int(round(a * SCALE))), max(1, int(round(b * SCALE)))),
+        ang,
+        (*col, float(encode_temp(temp))),
+    )
+    return Shape2D(-dist, p.obj_id, [], ell, (x0[0] - a, x0[1] - a, x0[0] + a, x0[1] + a))
+
+
+def draw_shape(
+    buf: np.ndarray, ids: np.ndarray | None, s: Shape2D, offset: tuple[int, int] = (0, 0), aa: bool = True
+) -> None:
+    """Draw a projected primitive into the colour buffer (anti-aliased) and the id buffer."""
+    ox, oy = int(offset[0] * SCALE), int(offset[1] * SCALE)
+    lt = cv2.LINE_AA if aa else cv2.LINE_8
+    for pts, col in s.polys:
+        q = pts - np.array([ox, oy], np.int32) if (ox or oy) else pts
+        if buf is not None:
+            cv2.fillConvexPoly(buf, q, col, lt, SHIFT)
+        if ids is not None:
+            cv2.fillConvexPoly(ids, q, s.obj_id, cv2.LINE_8, SHIFT)
+    if s.ellipse is not None:
+        (cx, cy), axes, ang, col = s.ellipse
+        c = (cx - ox, cy - oy)
+        if buf is not None:
+            cv2.ellipse(buf, c, axes, ang, 0, 360, col, -1, lt, SHIFT)
+        if ids is not None:
+            cv2.ellipse(ids, c, axes, ang, 0, 360, s.obj_id, -1, cv2.LINE_8, SHIFT)
+
+
+def cull(shapes: list[Shape2D], width: int, height: int) -> list[Shape2D]:
+    return [
+        s
+        for s in shapes
+        if s.bbox[2] >= -1 and s.bbox[3] >= -1 and s.bbox[0] <= width + 1 and s.bbox[1] <= height + 1
+    ]

@@ -1,0 +1,232 @@
+"""Scenarios: a world, a camera platform and targets over time, rendered lazily frame by frame.
+
+>>> sc = get_scenario("M2", seed=0, width=360, height=360, hfov=0.6)
+>>> for f in sc.frames(modalities=("rgb",)):
+...     f.images["rgb"], f.gt, f.attitude
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from perception.geometry.rotations import camera_rotation, rotation_homography
+from perception.types import Attitude, CameraIntrinsics, GTObject, VehiclePosition
+from sim_fixtures.pose import PlatformMotion
+from sim_fixtures.raster import Camera
+from sim_fixtures.render import Scene
+from sim_fixtures.sensor import Degradations, ThermalSensor, add_noise, exposure, jpeg, motion_blur, pseudo_ir
+
+MODALITIES = ("rgb", "thermal", "pseudo_ir")
+
+
+@dataclass
+class SimFrame:
+    """One rendered frame with its ground truth and the pose it was rendered from."""
+
+    index: int
+    timestamp: float
+    images: dict[str, np.ndarray]
+    gt: list[GTObject]
+    attitude: Attitude
+    position: VehiclePosition
+
+
+@dataclass
+class ScenarioSpec:
+    """What a scenario is made of (built by ``sim_fixtures.suite``)."""
+
+    name: str
+    description: str
+    duration_s: float
+    platform: PlatformMotion
+    scene: Scene
+    degradations: Degradations = field(default_factory=Degradations)
+    fps: float = 30.0
+    meta: dict = field(default_factory=dict)
+
+
+class Scenario:
+    """A renderable scenario; frames are produced lazily and deterministically from the seed."""
+
+    def __init__(self, spec: ScenarioSpec, seed: int, width: int, height: int, hfov: float) -> None:
+        self.spec = spec
+        self.seed = int(seed)
+        self.name = spec.name
+        self.description = spec.description
+        self.fps = float(spec.fps)
+        self.duration_s = float(spec.duration_s)
+        self.num_frames = int(round(self.duration_s * self.fps))
+        self.hfov = float(hfov)
+        self.intrinsics = CameraIntrinsics.from_hfov(width, height, hfov)
+        self.degradations = spec.degradations
+        d = spec.degradations
+        self._thermal = ThermalSensor(
+            width, height, seed=self.seed, noise=d.thermal_noise, blur=d.thermal_blur, fpn=d.thermal_fpn
+        )
+
+    # --- pose -----------------------------------------------------------------------------------
+    def attitude_at(self, t: float) -> Attitude:
+        """Vehicle + gimbal attitude at ``t`` seconds from the scenario start (exact, analytic)."""
+        return self.spec.platform.attitude_at(t)
+
+    def position_at(self, t: float) -> VehiclePosition:
+        return self.spec.platform.position_at(t)
+
+    def camera_at(self, t: float) -> Camera:
+        """The camera (intrinsics, R_ned_from_cam, NED position) at ``t``."""
+        R = camera_rotation(self.attitude_at(t))  # noqa: N806
+        i = self.intrinsics
+        return Camera(i.K, R, np.asarray(self.spec.platform.position(t), float), i.width, i.height)
+
+    def homography(self, t_prev: float, t_cur: float) -> np.ndarray:
+        """Pure-rotation homography between two instants, pixel-corner convention."""
+        return rotation_homography(
+            self.intrinsics.K,
+            camera_rotation(self.attitude_at(t_prev)),
+            camera_rotation(self.attitude_at(t_cur)),
+        )
+
+    def telemetry(self, rate_hz: float = 50.0) -> list[tuple[Attitude, VehiclePosition]]:
+        """(Attitude, VehiclePosition) at t = k / rate_hz over the scenario."""
+        if not (math.isfinite(rate_hz) and rate_hz > 0):
+            raise ValueError(f"telemetry rate must be > 0 Hz, got {rate_hz}")
+        n = int(math.floor(self.duration_s * rate_hz + 1e-9)) + 1
+        return [(self.attitude_at(k / rate_hz), self.position_at(k / rate_hz)) for k in range(n)]
+
+    # --- frames -----------------------------------------------------------------------------------
+    def frames(
+        self, modalities: Sequence[str] = ("rgb",), start: int = 0, stop: int | None = None
+    ) -> Iterator[SimFrame]:
+        """Render frames ``start`` .. ``stop`` (exclusive) with only the requested modalities."""
+        mods = tuple(modalities)
+        for m in mods:
+            if m not in MODALITIES:
+                raise ValueError(f"unknown modality {m!r}; choose from {', '.join(MODALITIES)}")
+        stop = self.num_frames if stop is None else min(stop, self.num_frames)
+        for i in range(start, stop):
+            yield self.render_frame(i, mods)
+
+    def render_frame(self, index: int, modalities: Sequence[str] = ("rgb",)) -> SimFrame:
+        """Render one frame (deterministic: depends only on the seed and the index)."""
+        t = index / self.fps
+        cam = self.camera_at(t)
+        buf, ids, gt = self.spec.scene.render(cam, t, index)
+        d = self.degradations
+        rng = np.random.default_rng([self.seed, index, 7])
+        blur_dxy = self._blur_vector(t) if d.motion_blur_s > 0 else (0.0, 0.0)
+        images: dict[str, np.ndarray] = {}
+        rgb = None
+        if "rgb" in modalities or "pseudo_ir" in modalities:
+            rgb = np.ascontiguousarray(buf[..., :3])
+            rgb = motion_blur(rgb, *blur_dxy)
+            if d.exposure_amp > 0:
+                rgb = exposure(
+                    rgb, 1.0 + d.exposure_amp * math.sin(2 * math.pi * t / d.exposure_period_s + self.seed)
+                )
+            rgb = add_noise(rgb, d.noise_sigma, rng)
+            rgb = jpeg(rgb, d.jpeg_quality)
+        if "rgb" in modalities:
+            images["rgb"] = rgb
+        if "pseudo_ir" in modalities:
+            images["pseudo_ir"] = pseudo_ir(rgb)
+        if "thermal" in modalities:
+            tch = motion_blur(np.ascontiguousarray(buf[..., 3]), *blur_dxy)
+            images["thermal"] = self._thermal.render(tch, rng, smooth_agc=False)
+        return SimFrame(index, t, images, gt, self.attitude_at(t), self.position_at(t))
+
+    def _blur_vector(self, t: float) -> tuple[float, float]:
+        e = self.degradations.motion_blur_s
+        H = self.homography(t - e / 2, t + e / 2)  # noqa: N806
+        c = np.array([self.intrinsics.cx, self.intrinsics.cy, 1.0])
+        q = H @ c
+        return float(q[0] / q[2] - c[0]), float(q[1] / q[2] - c[1])
+
+    def meta(self) -> dict:
+        """JSON-serialisable description of the scenario."""
+        i = self.intrinsics
+        return {
+            "name": self.name,
+            "description": self.description,
+            "seed": self.seed,
+            "fps": self.fps,
+            "num_frames": self.num_frames,
+            "duration_s": self.duration_s,
+            "width": i.width,
+            "height": i.height,
+            "hfov": self.hfov,
+            "fx": i.fx,
+            "fy": i.fy,
+            "cx": i.cx,
+            "cy": i.cy,
+            **self.spec.meta,
+        }
+
+
+def _suite():
+    from sim_fixtures import suite
+
+    return suite
+
+
+SUITE_DEFAULT: list[str] = [
+    "S1",
+    "S2",
+    "S3",
+    "S4",
+    "S5",
+    "S6",
+    "S7",
+    "S8",
+    "M1",
+    "M2",
+    "M3",
+    "M4",
+    "M5",
+    "M6",
+    "M7",
+    "X1",
+    "X2",
+    "X3",
+]
+
+
+def get_scenario(
+    name: str,
+    seed: int = 0,
+    width: int = 360,
+    height: int = 360,
+    hfov: float = 0.6,
+    duration_s: float | None = None,
+    degradations: Degradations | None = None,
+) -> Scenario:
+    """Build a named scenario of the suite (see ``SUITE_DEFAULT``); raises ``ValueError`` on bad args."""
+    key = str(name).upper()
+    if key not in SUITE_DEFAULT:
+        raise ValueError(f"unknown scenario {name!r}; choose from {', '.join(SUITE_DEFAULT)}")
+    if (
+        not (isinstance(width, int) and isinstance(height, int))
+        or width < 16
+        or height < 16
+        or width > 8192
+        or height > 8192
+    ):
+        raise ValueError(f"image size must be integers in 16..8192, got {width}x{height}")
+    if not (math.isfinite(hfov) and 0.02 < hfov < 3.0):
+        raise ValueError(f"hfov must be in (0.02, 3.0) rad, got {hfov}")
+    if duration_s is not None and not (math.isfinite(duration_s) and 0 < duration_s <= 3600):
+        raise ValueError(f"duration must be in (0, 3600] s, got {duration_s}")
+    if degradations is not None:
+        degradations.validate()
+    spec = _suite().build(key, seed=int(seed), width=width, height=height, hfov=hfov, duration_s=duration_s)
+    if degradations is not None:
+        spec.degradations = degradations
+    return Scenario(spec, seed, width, height, hfov)
+
+
+def describe_suite() -> list[tuple[str, str]]:
+    """(name, description) of every suite scenario."""
+    return [(n, _suite().DESCRIPTIONS[n]) for n in SUITE_DEFAULT]
