@@ -75,3 +75,30 @@ def make_result(
         homography=Homography.identity(),
         timings_ms={"total": total_ms},
     )
+
+
+def attitude_mapping_errors(received, sent) -> list[float]:
+    """Host-time error of each received Attitude against the fake autopilot's ATTITUDE sent nearest in time.
+
+    ``sent`` are ``sim_fixtures.fake_autopilot.SentAttitude`` records. The nearest one (by the host
+    time its ``time_boot_ms`` stands for) must carry the same angles (to float32 precision): with
+    ATTITUDE every 20 ms, a mapping more than 10 ms off would pick a neighbour and fail here.
+    """
+    import bisect
+
+    sent = sorted(sent, key=lambda s: s.t_true)
+    times = [s.t_true for s in sent]
+    errs = []
+    for a in received:
+        i = bisect.bisect_left(times, a.timestamp)
+        cands = [sent[j] for j in (i - 1, i) if 0 <= j < len(sent)]
+        if not cands:
+            raise AssertionError(f"nothing was sent near {a}")
+        s = min(cands, key=lambda c: abs(c.t_true - a.timestamp))
+        for k in ("roll", "pitch", "yaw"):
+            if abs(getattr(a, k) - getattr(s, k)) > 1e-6:
+                raise AssertionError(
+                    f"{k} {getattr(a, k)} received at {a.timestamp} but {getattr(s, k)} sent then"
+                )
+        errs.append(a.timestamp - s.t_true)
+    return errs
