@@ -135,6 +135,14 @@ def test_mavsdk_decodes_heartbeats_tracking_status_and_drives_track_commands():
             lambda: any(m[3]["tracking_status"] == 0 for m in msgs("CAMERA_TRACKING_IMAGE_STATUS", 100)[n:]),
             3.0,
         )
+        assert sink.status()["primary_target"] is None
+
+        # TRACK_RECTANGLE drawn around the drone selects it again; out-of-range coordinates are denied
+        rect = (BOX_A[0] / W - 0.02, BOX_A[1] / H - 0.02, BOX_A[2] / W + 0.02, BOX_A[3] / H + 0.02)
+        assert _command(md, mavlink2.MAV_CMD_CAMERA_TRACK_RECTANGLE, *rect) == mavlink2.MAV_RESULT_ACCEPTED
+        assert wait_for(lambda: sink.status()["primary_target"] == 1, 3.0)
+        assert _command(md, mavlink2.MAV_CMD_CAMERA_TRACK_POINT, 1.5, 0.5) == mavlink2.MAV_RESULT_DENIED
+        assert sink.status()["primary_target"] == 1
 
         # telemetry for the GCS: drone alert once, fps / latency / track count
         assert wait_for(
