@@ -122,9 +122,16 @@ def _wait_connected(session, timeout: float) -> bool:
     return False
 
 
-def _query(session, args: argparse.Namespace, out: _Output) -> int:
-    deadline = time.monotonic() + args.query_timeout
+def _query_all(session, args: argparse.Namespace, out: _Output) -> int:
     _wait_connected(session, args.query_timeout)
+    rc = 0
+    for selector in args.query:
+        rc = max(rc, _query(session, selector, args, out))
+    return rc
+
+
+def _query(session, selector: str, args: argparse.Namespace, out: _Output) -> int:
+    deadline = time.monotonic() + args.query_timeout
     n = 0
     # A queryable declared by a peer we have just met may not have reached us yet: ask again until
     # something answers or the time is up.
@@ -132,7 +139,7 @@ def _query(session, args: argparse.Namespace, out: _Output) -> int:
         left = deadline - time.monotonic()
         if left <= 0:
             break
-        for reply in session.get(args.query, timeout=min(left, 1.0)):
+        for reply in session.get(selector, timeout=min(left, 1.0)):
             if reply.ok is not None:
                 s = reply.ok
                 rec = sample_record(
@@ -140,13 +147,13 @@ def _query(session, args: argparse.Namespace, out: _Output) -> int:
                 )
             else:
                 e = reply.err
-                rec = sample_record(args.query, "reply_error", str(e.encoding), e.payload.to_bytes(), False)
+                rec = sample_record(selector, "reply_error", str(e.encoding), e.payload.to_bytes(), False)
             out.emit(rec)
             n += 1
         if n == 0:
             time.sleep(0.1)
     if n == 0:
-        print(f"eyeinsky listen: no reply to {args.query} within {args.query_timeout} s", file=sys.stderr)
+        print(f"eyeinsky listen: no reply to {selector} within {args.query_timeout} s", file=sys.stderr)
         return 1
     return 1 if out.invalid else 0
 
@@ -236,12 +243,14 @@ def _check_key(flag: str, key: str) -> None:
 def _run(args: argparse.Namespace) -> int:
     if args.count is not None and args.count < 1:
         raise ConfigError("--count must be >= 1")
-    _check_key("--query" if args.query else "--key", (args.query or args.key).split("?")[0])
+    for sel in args.query or []:
+        _check_key("--query", sel.split("?")[0])
+    _check_key("--key", args.key)
     out = _Output(args.record, args.quiet)
     session, connect, _ = _open_session(args)
     try:
         if args.query:
-            return _query(session, args, out)
+            return _query_all(session, args, out)
         return _listen(session, args, out, connect)
     finally:
         out.close()
@@ -273,8 +282,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--validate", action="store_true", help="check JSON payloads against schemas/*.v1.json")
     p.add_argument(
         "--query",
+        action="append",
         metavar="SELECTOR",
-        help="query instead of subscribing, e.g. eyeinsky/uav1/tracks/latest or eyeinsky/uav1/config",
+        help="query instead of subscribing (repeatable), e.g. eyeinsky/uav1/tracks/latest",
     )
     p.add_argument("--query-timeout", type=float, default=3.0, help="seconds to wait for replies (default 3)")
     p.add_argument(
@@ -283,3 +293,24 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--video-dir", metavar="DIR", help="save received JPEG frames into DIR")
     p.add_argument("-q", "--quiet", action="store_true", help="do not print records on stdout")
     p.set_defaults(func=_run)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m app.commands.listen ...``: the same command without importing the whole CLI."""
+    from app.errors import EyeInSkyError
+
+    parser = argparse.ArgumentParser(prog="eyeinsky")
+    register(parser.add_subparsers(dest="command"))
+    args = parser.parse_args(["listen", *(sys.argv[1:] if argv is None else argv)])
+    try:
+        return int(args.func(args) or 0)
+    except EyeInSkyError as exc:
+        print(f"eyeinsky listen: error: {exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("eyeinsky listen: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -38,8 +38,10 @@ def open_sink(port: int, **kw) -> ZenohSink:
     return sink
 
 
-def listen_cmd(port: int, *args: str) -> list[str]:
-    return [sys.executable, "-m", "app.cli", "listen", "--connect", f"tcp/127.0.0.1:{port}", *args]
+def listen_cmd(port: int, *args: str, full_cli: bool = False) -> list[str]:
+    # ``python -m app.commands.listen`` is the same command without importing every other subcommand
+    entry = ["app.cli", "listen"] if full_cli else ["app.commands.listen"]
+    return [sys.executable, "-m", *entry, "--connect", f"tcp/127.0.0.1:{port}", *args]
 
 
 def test_listen_process_receives_tracks_that_validate(tmp_path):
@@ -48,7 +50,7 @@ def test_listen_process_receives_tracks_that_validate(tmp_path):
     rec = tmp_path / "rec.jsonl"
     args = ["--key", "eyeinsky/uav1/tracks", "--count", "5", "--validate", "--record", str(rec)]
     proc = subprocess.Popen(
-        listen_cmd(port, *args, "--timeout", "12", "-q", "--no-liveliness"),
+        listen_cmd(port, *args, "--timeout", "12", "-q", "--no-liveliness", full_cli=True),
         cwd=ROOT,
         env=ENV,
         stderr=subprocess.PIPE,
@@ -88,16 +90,15 @@ def test_listen_process_queries_latest_tracks_and_config():
         deadline = time.monotonic() + 3
         while sink._latest_tracks is None and time.monotonic() < deadline:
             time.sleep(0.02)
-        q1 = subprocess.run(
-            listen_cmd(port, "--query", "eyeinsky/uav1/tracks/latest", "--validate"),
-            cwd=ROOT,
-            env=ENV,
-            capture_output=True,
-            text=True,
-            timeout=15,
-        )
-        q2 = subprocess.run(
-            listen_cmd(port, "--query", "eyeinsky/uav1/config"),
+        q = subprocess.run(
+            listen_cmd(
+                port,
+                "--query",
+                "eyeinsky/uav1/tracks/latest",
+                "--query",
+                "eyeinsky/uav1/config",
+                "--validate",
+            ),
             cwd=ROOT,
             env=ENV,
             capture_output=True,
@@ -106,12 +107,12 @@ def test_listen_process_queries_latest_tracks_and_config():
         )
     finally:
         sink.close()
-    assert q1.returncode == 0, q1.stderr
-    [latest] = [json.loads(x) for x in q1.stdout.splitlines()]
-    assert latest["kind"] == "reply" and latest["valid"] is True
+    assert q.returncode == 0, q.stderr
+    latest, config = [json.loads(x) for x in q.stdout.splitlines()]
+    assert latest["key"] == "eyeinsky/uav1/tracks/latest" and latest["kind"] == "reply"
+    assert latest["valid"] is True
     assert latest["payload"]["frame"] == 3 and len(latest["payload"]["tracks"]) == 6
-    assert q2.returncode == 0, q2.stderr
-    [config] = [json.loads(x) for x in q2.stdout.splitlines()]
+    assert config["key"] == "eyeinsky/uav1/config" and config["kind"] == "reply"
     assert config["payload"] == {"zenoh": {"x": 1}}
 
 
