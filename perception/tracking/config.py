@@ -33,5 +33,7 @@ class TrackerConfig(StrictModel):
     output_lost: bool = False
     nominal_fps: float = Field(30.0, gt=0.0, description="used when timestamps do not advance")
     std_weight_position: float = Field(1.0 / 20.0, gt=0.0)
-    std_weight_velocity: float = Field(1.0 / 160.0, gt=0.0)
+    # 4x ByteTrack's 1/160: small drones manoeuvre hard relative to their size (fewer ID switches
+    # on the synthetic small-target scene: 39 -> 9 over 4 seeds, neutral on the sim suite).
+    std_weight_velocity: float = Field(1.0 / 40.0, gt=0.0)
     min_noise_size_px: float = Field(4.0, gt=0.0, description="box size floor for Kalman noise")

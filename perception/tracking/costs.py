@@ -20,20 +20,26 @@ def iou_matrix(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return inter / np.maximum(union, 1e-9)
 
 
-def normalised_centre_distance(a: np.ndarray, b: np.ndarray, min_px: float) -> np.ndarray:
-    """(N, M) centre distance divided by max(mean box diagonal of the pair, ``min_px``)."""
+def normalised_centre_distance(
+    a: np.ndarray, b: np.ndarray, min_px: float | np.ndarray
+) -> np.ndarray:
+    """(N, M) centre distance divided by max(mean box diagonal of the pair, ``min_px``).
+
+    ``min_px`` may be a per-row (N,) array, e.g. grown with each track's position uncertainty.
+    """
     if len(a) == 0 or len(b) == 0:
         return np.zeros((len(a), len(b)))
     dx = (a[:, 0, None] + a[:, 2, None]) - (b[None, :, 0] + b[None, :, 2])
     dy = (a[:, 1, None] + a[:, 3, None]) - (b[None, :, 1] + b[None, :, 3])
     da = np.hypot(a[:, 2] - a[:, 0], a[:, 3] - a[:, 1])
     db = np.hypot(b[:, 2] - b[:, 0], b[:, 3] - b[:, 1])
-    norm = np.maximum(da[:, None] + db[None, :], 2.0 * min_px)
+    floor = 2.0 * (np.asarray(min_px, dtype=float)[:, None] if np.ndim(min_px) else float(min_px))
+    norm = np.maximum(da[:, None] + db[None, :], floor)
     # Both the centre difference and the diagonal sum are doubled, so the ratio is unchanged.
     return np.hypot(dx, dy) / norm
 
 
-def association_cost(a: np.ndarray, b: np.ndarray, kind: str, min_px: float) -> np.ndarray:
+def association_cost(a: np.ndarray, b: np.ndarray, kind: str, min_px: float | np.ndarray) -> np.ndarray:
     """Cost in [0, 1]: ``1 - IoU`` or its average with the saturated normalised centre distance."""
     c = 1.0 - iou_matrix(a, b)
     if kind == "iou+distance":
