@@ -7,6 +7,8 @@ from functools import cache
 from pathlib import Path
 from typing import Any
 
+from app.errors import InputError
+
 SCHEMA_DIR = Path(__file__).resolve().parents[2] / "schemas"
 # Payload kind -> schema file; the kind is also the last chunk of the Zenoh key it is published on.
 SCHEMA_FILES = {
@@ -21,7 +23,10 @@ def load_schema(kind: str) -> dict[str, Any]:
     """The JSON Schema of payload ``kind`` (``tracks``, ``detections`` or ``status``)."""
     if kind not in SCHEMA_FILES:
         raise KeyError(f"no schema for payload kind {kind!r}; known: {sorted(SCHEMA_FILES)}")
-    return json.loads((SCHEMA_DIR / SCHEMA_FILES[kind]).read_text())
+    path = SCHEMA_DIR / SCHEMA_FILES[kind]
+    if not path.is_file():  # schemas/ lives in the source tree, beside the packages
+        raise InputError(f"{path}: JSON Schema not found (schemas/ is part of the source checkout)")
+    return json.loads(path.read_text())
 
 
 @cache
