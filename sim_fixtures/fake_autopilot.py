@@ -510,8 +510,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--url",
         default="udpout:127.0.0.1:14551",
-        help="pymavlink URL to serve on (default udpout:127.0.0.1:14551, what the bridge's "
-        "default udpin:127.0.0.1:14551 listens on)",
+        help="pymavlink URL to serve on (default udpout:127.0.0.1:14551, what "
+        "'eyeinsky run --mavlink udpin:127.0.0.1:14551' listens on)",
     )
     src = parser.add_mutually_exclusive_group()
     src.add_argument("--scenario", help="simulator scenario name (e.g. M2)")
