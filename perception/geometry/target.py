@@ -29,18 +29,43 @@ def pixel_ray(intr: CameraIntrinsics, u: float, v: float) -> np.ndarray:
     return r / np.linalg.norm(r)
 
 
-def az_el_cam(r: np.ndarray) -> tuple[float, float]:
+def az_el_cam(r: np.ndarray | tuple[float, float, float]) -> tuple[float, float]:
     """Azimuth (right +) and elevation (up +) of a camera-frame ray (x right, y down, z forward)."""
     return math.atan2(r[0], r[2]), math.atan2(-r[1], math.hypot(r[0], r[2]))
 
 
-def az_el_frd(r: np.ndarray) -> tuple[float, float]:
+def az_el_frd(r: np.ndarray | tuple[float, float, float]) -> tuple[float, float]:
     """Azimuth (right/east +) and elevation (up +) of a ray in an FRD or NED frame."""
     return math.atan2(r[1], r[0]), math.atan2(-r[2], math.hypot(r[0], r[1]))
 
 
 def _angle(a: np.ndarray, b: np.ndarray) -> float:
     return math.atan2(float(np.linalg.norm(np.cross(a, b))), float(np.dot(a, b)))
+
+
+def _ray(intr: CameraIntrinsics, u: float, v: float) -> tuple[float, float, float]:
+    x, y = (u - intr.cx) / intr.fx, (v - intr.cy) / intr.fy
+    n = math.sqrt(x * x + y * y + 1.0)
+    return x / n, y / n, 1.0 / n
+
+
+def _mat_vec(m: list[list[float]], r: tuple[float, float, float]) -> tuple[float, float, float]:
+    return (
+        m[0][0] * r[0] + m[0][1] * r[1] + m[0][2] * r[2],
+        m[1][0] * r[0] + m[1][1] * r[1] + m[1][2] * r[2],
+        m[2][0] * r[0] + m[2][1] * r[1] + m[2][2] * r[2],
+    )
+
+
+_GIMBAL_FROM_CAM = R_GIMBAL_FROM_CAM.tolist()
+
+
+def _ray_angle(intr: CameraIntrinsics, u1: float, v1: float, u2: float, v2: float) -> float:
+    """Angle between the rays through two pixels (plain floats: this runs per track)."""
+    ax, ay = (u1 - intr.cx) / intr.fx, (v1 - intr.cy) / intr.fy
+    bx, by = (u2 - intr.cx) / intr.fx, (v2 - intr.cy) / intr.fy
+    cx, cy, cz = ay - by, bx - ax, ax * by - ay * bx  # a x b with a = (ax, ay, 1), b = (bx, by, 1)
+    return math.atan2(math.sqrt(cx * cx + cy * cy + cz * cz), ax * bx + ay * by + 1.0)
 
 
 def _usable(att: Attitude | None) -> bool:
@@ -58,6 +83,23 @@ class TargetGeometry:
 
     def __init__(self, cfg: GeometryConfig | None = None) -> None:
         self.cfg = cfg or GeometryConfig()
+        # annotate() runs once per track with the same attitude: rotations are cached per attitude.
+        self._cached_att: Attitude | None = None
+        self._cached_rot: tuple[list[list[float]], list[list[float]]] | None = None
+
+    def _rotations(self, att: Attitude | None) -> tuple[list[list[float]], list[list[float]]] | None:
+        """(R_ned_from_cam, R_body_from_cam) for a usable attitude, else None."""
+        if att is None:
+            return None
+        if att is self._cached_att:
+            return self._cached_rot
+        rot = None
+        if _usable(att):
+            R_ned_from_cam = camera_rotation(att)  # noqa: N806
+            R_ned_from_body = euler_to_matrix(att.roll, att.pitch, att.yaw)  # noqa: N806
+            rot = (R_ned_from_cam.tolist(), (R_ned_from_body.T @ R_ned_from_cam).tolist())
+        self._cached_att, self._cached_rot = att, rot
+        return rot
 
     def annotate(
         self,
@@ -76,20 +118,17 @@ class TargetGeometry:
             intr = intr.scaled_to(frame.width, frame.height)
         x1, y1, x2, y2 = (float(v) for v in track.box)
         cu, cv = (x1 + x2) / 2, (y1 + y2) / 2
-        r_cam = pixel_ray(intr, cu, cv)
-        ang_w = _angle(pixel_ray(intr, x1, cv), pixel_ray(intr, x2, cv))
-        ang_h = _angle(pixel_ray(intr, cu, y1), pixel_ray(intr, cu, y2))
+        r_cam = _ray(intr, cu, cv)
+        ang_w = _ray_angle(intr, x1, cv, x2, cv)
+        ang_h = _ray_angle(intr, cu, y1, cu, y2)
 
-        att_ok = _usable(attitude)
-        if att_ok:
-            assert attitude is not None
-            R_ned_from_cam = camera_rotation(attitude)  # noqa: N806
-            R_ned_from_body = euler_to_matrix(attitude.roll, attitude.pitch, attitude.yaw)  # noqa: N806
-            r_body = R_ned_from_body.T @ (R_ned_from_cam @ r_cam)
-            r_ned = R_ned_from_cam @ r_cam
+        rot = self._rotations(attitude)
+        r_ned: tuple[float, float, float] | None = None
+        if rot is not None:
+            r_ned = _mat_vec(rot[0], r_cam)
+            r_body = _mat_vec(rot[1], r_cam)
         else:
-            r_body = R_GIMBAL_FROM_CAM @ r_cam
-            r_ned = None
+            r_body = _mat_vec(_GIMBAL_FROM_CAM, r_cam)
         az_c, el_c = az_el_cam(r_cam)
         az_b, el_b = az_el_frd(r_body)
         az_n, el_n = az_el_frd(r_ned) if r_ned is not None else (None, None)
@@ -126,11 +165,13 @@ class TargetGeometry:
         sigma = rng * math.hypot(sigma_rel, theta_sigma_rel)
         return RangeEstimate(range_m=rng, sigma_m=sigma, prior_class=name)
 
-    def geolocate(self, position: VehiclePosition, r_ned: np.ndarray, rng: RangeEstimate) -> GeoPoint | None:
+    def geolocate(
+        self, position: VehiclePosition, r_ned: np.ndarray | tuple[float, float, float], rng: RangeEstimate
+    ) -> GeoPoint | None:
         """Flat-earth NED offset of ``rng.range_m`` along ``r_ned`` from the vehicle position."""
         if not all(math.isfinite(v) for v in (position.lat_deg, position.lon_deg, position.alt_m)):
             return None
-        n, e, d = (rng.range_m * r_ned).tolist()
+        n, e, d = (rng.range_m * float(c) for c in r_ned)
         lat0 = math.radians(position.lat_deg)
         lat = position.lat_deg + math.degrees(n / EARTH_RADIUS_M)
         lon = position.lon_deg + math.degrees(e / (EARTH_RADIUS_M * max(math.cos(lat0), 1e-6)))
