@@ -83,7 +83,8 @@ class EgoMotionEstimator:
     """Estimates the homography mapping previous-frame pixels to current-frame pixels.
 
     Call :meth:`update` once per frame, in order. The last decision is kept in ``last_*`` fields
-    for logging (``last_disagreement_px``, ``last_imu_reason``, ``last_flow``).
+    for logging (``last_disagreement_px``, ``last_imu_reason``, ``last_flow``); ``size_changed``
+    is True after an update that reset the estimator because the frame size changed.
     """
 
     def __init__(self, cfg: EgoMotionConfig | None = None) -> None:
@@ -101,6 +102,7 @@ class EgoMotionEstimator:
         self.last_disagreement_px: float = math.nan
         self.last_imu_reason: str = ""
         self.last_flow: FlowResult | None = None
+        self.size_changed = False
 
     # -- IMU cue -------------------------------------------------------------------------------
     def _camera_R(self, att: Attitude | None) -> tuple[np.ndarray | None, str]:  # noqa: N802
@@ -265,10 +267,13 @@ class EgoMotionEstimator:
             self.reset()
             return Homography.identity()
         height, width = img.shape[:2]
-        if self._prev_shape is not None and self._prev_shape != (height, width):
+        size_changed = self._prev_shape is not None and self._prev_shape != (height, width)
+        if size_changed:
             log.info("EgoMotionEstimator: frame size changed %s -> %s, resetting", self._prev_shape,
                      (height, width))
             self.reset()
+        # Lets the caller reset what lives in pixel coordinates of the old size (the tracker).
+        self.size_changed = size_changed
 
         intr = frame.intrinsics
         if (intr.width, intr.height) != (width, height):

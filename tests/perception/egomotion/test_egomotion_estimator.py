@@ -166,11 +166,12 @@ def test_frame_size_change_resets_instead_of_crashing(canvas):
     est.update(_frame(view(canvas, CENTRE, W, H), 0.0), _att(0.0))
     small = cv2.resize(view(canvas, CENTRE, W, H), (240, 180))
     intr_small = CameraIntrinsics.from_hfov(240, 180, 0.6)
+    assert not est.size_changed
     h = est.update(_frame(small, 1 / 30, 1, intr_small), _att(1 / 30))
-    assert h.source == "identity"
+    assert h.source == "identity" and est.size_changed
     small2 = cv2.resize(view(canvas, translation(-4.0, 0.0) @ CENTRE, W, H), (240, 180))
     h2 = est.update(_frame(small2, 2 / 30, 2, intr_small), _att(2 / 30))
-    assert h2.source == "imu+flow"
+    assert h2.source == "imu+flow" and not est.size_changed
     assert corner_disagreement(h2.matrix, translation(-4.0 * 240 / W, 0.0), 240, 180) < 1.0
 
 
