@@ -84,9 +84,11 @@ def test_sigterm_mid_run_leaves_playable_outputs(tmp_path):
     assert "stopped by: SIGTERM" in stdout
 
 
-def test_missing_video_is_one_line_error(tmp_path):
-    proc = _cli("--source", str(tmp_path / "nope.mp4"), "--out", str(tmp_path / "o"))
-    _, stderr = proc.communicate(timeout=60)
-    assert proc.returncode == 1
-    assert stderr.strip().splitlines()[-1].startswith("eyeinsky run: error: ")
-    assert "nope.mp4: no such file" in stderr and "Traceback" not in stderr
+def test_missing_video_is_one_line_error(tmp_path, capsys):
+    from app.cli import main
+
+    assert main(["run", "--source", str(tmp_path / "nope.mp4"), "--out", str(tmp_path / "o")]) == 1
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("eyeinsky run: error: ") and err.count("\n") == 0
+    assert "nope.mp4: no such file" in err
+    assert not (tmp_path / "o").exists()
