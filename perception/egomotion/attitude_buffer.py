@@ -20,7 +20,7 @@ def slerp(q0: np.ndarray, q1: np.ndarray, u: float) -> np.ndarray:
     dot = float(np.dot(q0, q1))
     if dot < 0.0:
         q1, dot = -q1, -dot
-    if dot > 0.9995:
+    if dot > 1.0 - 1e-10:
         # Nearly parallel: lerp is exact to float precision and avoids dividing by sin(~0).
         q = q0 + u * (q1 - q0)
         return q / np.linalg.norm(q)
@@ -34,10 +34,16 @@ def _unit_quat(q: tuple[float, float, float, float]) -> np.ndarray:
     return a / np.linalg.norm(a)
 
 
-def interpolate_attitude(a: Attitude, b: Attitude, t: float) -> Attitude:
-    """Attitude at ``t`` between samples ``a`` and ``b`` (slerp for vehicle and gimbal orientation)."""
+def interpolate_attitude(a: Attitude, b: Attitude, t: float, extrapolate: bool = False) -> Attitude:
+    """Attitude at ``t`` between samples ``a`` and ``b`` (slerp for vehicle and gimbal orientation).
+
+    With ``extrapolate`` a ``t`` after ``b`` continues both rotations at the angular velocity
+    from ``a`` to ``b`` (slerp past u = 1); rates are then held at ``b``'s.
+    """
     dt = b.timestamp - a.timestamp
-    u = 0.0 if dt <= 0 else min(1.0, max(0.0, (t - a.timestamp) / dt))
+    u = 0.0 if dt <= 0 else max(0.0, (t - a.timestamp) / dt)
+    if not extrapolate:
+        u = min(1.0, u)
     qa = np.array(matrix_to_quat(euler_to_matrix(a.roll, a.pitch, a.yaw)))
     qb = np.array(matrix_to_quat(euler_to_matrix(b.roll, b.pitch, b.yaw)))
     roll, pitch, yaw = matrix_to_euler(quat_to_matrix(slerp(qa, qb, u)))
@@ -50,9 +56,9 @@ def interpolate_attitude(a: Attitude, b: Attitude, t: float) -> Attitude:
         roll=roll,
         pitch=pitch,
         yaw=yaw,
-        rollspeed=a.rollspeed + u * (b.rollspeed - a.rollspeed),
-        pitchspeed=a.pitchspeed + u * (b.pitchspeed - a.pitchspeed),
-        yawspeed=a.yawspeed + u * (b.yawspeed - a.yawspeed),
+        rollspeed=a.rollspeed + min(u, 1.0) * (b.rollspeed - a.rollspeed),
+        pitchspeed=a.pitchspeed + min(u, 1.0) * (b.pitchspeed - a.pitchspeed),
+        yawspeed=a.yawspeed + min(u, 1.0) * (b.yawspeed - a.yawspeed),
         gimbal_q=gq,
         gimbal_frame=near.gimbal_frame,
     )
@@ -65,10 +71,13 @@ class AttitudeBuffer:
     ``rejected_out_of_order``, with a rate-limited warning). ``at`` interpolates.
     """
 
-    def __init__(self, max_samples: int = 1024) -> None:
+    def __init__(self, max_samples: int = 1024, max_extrapolation_s: float = 0.1) -> None:
         if max_samples < 2:
             raise ValueError(f"max_samples must be >= 2, got {max_samples}")
         self.max_samples = max_samples
+        # Frames often arrive slightly after the newest telemetry sample (link latency); holding
+        # the last attitude would then lag a 20 deg/s pan by several pixels. 0 disables.
+        self.max_extrapolation_s = max_extrapolation_s
         self._times: list[float] = []
         self._samples: list[Attitude] = []
         self._lock = threading.Lock()
@@ -114,7 +123,9 @@ class AttitudeBuffer:
 
         Returns None when the buffer is empty, when ``t`` lies more than ``max_age_s`` before the
         first or after the last sample, or when it falls in a gap where both neighbours are older
-        than ``max_age_s``. Just outside the buffer the nearest sample is returned (retimed to ``t``).
+        than ``max_age_s``. After the newest sample (up to ``max_age_s``) the rotation of the last
+        two samples is continued for at most ``max_extrapolation_s``, vehicle and gimbal alike;
+        before the oldest sample that sample is returned, retimed to ``t``.
         """
         if not math.isfinite(t):
             return None
@@ -127,7 +138,14 @@ class AttitudeBuffer:
                 return _retimed(first, t) if first.timestamp - t <= max_age_s else None
             if i == len(self._times):
                 last = self._samples[-1]
-                return _retimed(last, t) if t - last.timestamp <= max_age_s else None
+                if t - last.timestamp > max_age_s:
+                    return None
+                prev = self._samples[-2] if len(self._samples) > 1 else None
+                gap = last.timestamp - prev.timestamp if prev is not None else math.inf
+                if prev is None or self.max_extrapolation_s <= 0 or gap > max_age_s:
+                    return _retimed(last, t)
+                t_ex = min(t, last.timestamp + self.max_extrapolation_s)
+                return _retimed(interpolate_attitude(prev, last, t_ex, extrapolate=True), t)
             a, b = self._samples[i - 1], self._samples[i]
         if t - a.timestamp > max_age_s and b.timestamp - t > max_age_s:
             return None

@@ -59,7 +59,7 @@ def test_outside_buffer_by_more_than_max_age_is_none():
     assert buf.at(0.0) is None
     buf.push(_att(1.0, yaw=0.1))
     buf.push(_att(2.0, yaw=0.2))
-    assert buf.at(2.1, max_age_s=0.2).yaw == pytest.approx(0.2)  # nearest, retimed
+    assert buf.at(2.1, max_age_s=0.2).yaw == pytest.approx(0.2)  # nearest (zero rates), retimed
     assert buf.at(2.1, max_age_s=0.2).timestamp == 2.1
     assert buf.at(2.5, max_age_s=0.2) is None
     assert buf.at(0.85, max_age_s=0.2).yaw == pytest.approx(0.1)
@@ -77,3 +77,24 @@ def test_ring_keeps_the_newest_samples():
     assert len(buf) <= 20
     assert buf.at(99 * 0.02).yaw == pytest.approx(0.099)
     assert buf.at(0.0) is None
+
+
+def test_extrapolates_past_the_newest_sample_vehicle_and_gimbal():
+    rate = math.radians(20.0)
+    buf = AttitudeBuffer(max_extrapolation_s=0.1)
+    for k in range(6):
+        t = k * 0.02
+        gq = gimbal_euler_to_quat(0.0, math.radians(-10.0) + rate * t, 0.0)
+        buf.push(Attitude(t, roll=0.0, pitch=math.radians(5.0), yaw=1.0 + rate * t, gimbal_q=gq))
+    a = buf.at(0.14)  # 40 ms after the newest sample
+    expected = Attitude(0.14, roll=0.0, pitch=math.radians(5.0), yaw=1.0 + rate * 0.14,
+                        gimbal_q=gimbal_euler_to_quat(0.0, math.radians(-10.0) + rate * 0.14, 0.0))
+    np.testing.assert_allclose(camera_rotation(a), camera_rotation(expected), atol=1e-9)
+    assert a.timestamp == 0.14
+    # The horizon is capped: 0.25 s after the newest sample the rotation stops at +0.1 s.
+    far = buf.at(0.35, max_age_s=0.3)
+    assert far.yaw == pytest.approx(1.0 + rate * 0.2, abs=1e-9)
+    held = AttitudeBuffer(max_extrapolation_s=0.0)
+    held.push(Attitude(0.08, roll=0.0, pitch=0.0, yaw=0.2))
+    held.push(Attitude(0.1, roll=0.0, pitch=0.0, yaw=0.3))
+    assert held.at(0.14).yaw == pytest.approx(0.3)
