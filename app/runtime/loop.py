@@ -41,8 +41,9 @@ def run_loop(
     stats = RunStats(warnings=source.warnings)
     guard = StreamGuard(source.info.fps, stats.warnings)
     gate = AttitudeGate(stats.warnings)
+    live = source.info.live
     bar = None
-    if progress and not source.info.live:
+    if progress and not live:
         from tqdm import tqdm
 
         total = source.info.num_frames
@@ -93,11 +94,14 @@ def run_loop(
                 "sinks": sinks_ms,
                 "frame": result.timings_ms.get("total", 0.0) + sinks_ms,
             }
+            if live:  # capture to output, queueing included (live timestamps are host monotonic)
+                timings["capture_to_output"] = (time.monotonic() - frame.timestamp) * 1e3
             stats.add(timings, result.homography.source)
             if bar is not None:
                 bar.update(1)
             if max_frames is not None and stats.frames >= max_frames:
                 stop.set("max_frames")
+                break
     finally:
         stats.wall_s = time.perf_counter() - t_start
         stats.stopped_by = stop.reason

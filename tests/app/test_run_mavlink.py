@@ -80,3 +80,5 @@ def test_mavlink_attitude_reaches_the_stages_and_targets_go_out(tmp_path):
     assert len(with_att) >= 30  # once samples flow, every frame has attitude
     assert all(abs(a.roll) < 0.06 for a in with_att)  # the synthetic telemetry's roll stays within 0.05 rad
     assert summary["frames_dropped"]["sinks"]["mavlink"] == 0
+    lat = summary["latency_ms"]
+    assert lat["capture_to_output"]["p50"] >= lat["frame"]["p50"]  # capture age includes the stages
