@@ -19,6 +19,9 @@ class EgoMotionConfig(StrictModel):
 
     mode: Literal["none", "flow", "imu", "imu+flow"] = "imu+flow"
     flow_scale: float = Field(0.5, gt=0.05, le=1.0, description="image scale the flow runs at")
+    flow_max_width_px: int = Field(
+        320, ge=32, description="cap on the flow image width, so large frames stay within budget"
+    )
     dis_preset: Literal["ultrafast", "fast", "medium"] = "ultrafast"
     grid_step_px: int = Field(8, ge=2, description="flow sample spacing, in pixels of the scaled image")
     min_gradient: float = Field(

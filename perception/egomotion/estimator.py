@@ -319,8 +319,9 @@ class EgoMotionEstimator:
             g = np.nan_to_num(grey.astype(np.float32), nan=0.0, posinf=0.0, neginf=0.0)
             scale = 255.0 if float(g.max(initial=0.0)) <= 1.0 else 1.0
             grey = np.clip(g * scale, 0, 255).astype(np.uint8)
-        ws = max(8, round(width * self.cfg.flow_scale))
-        hs = max(8, round(height * self.cfg.flow_scale))
+        scale = min(self.cfg.flow_scale, self.cfg.flow_max_width_px / width)
+        ws = max(8, round(width * scale))
+        hs = max(8, round(height * scale))
         return cv2.resize(grey, (ws, hs), interpolation=cv2.INTER_AREA)
 
     def _decide(

@@ -22,7 +22,11 @@ from perception.types import Attitude, CameraIntrinsics, Frame
 
 
 def measure(mode: str, size: int, num_frames: int, seed: int = 0) -> dict[str, float]:
-    """Wall/CPU time per update (ms), median corner error (px) and the share of each cue."""
+    """Wall/CPU time per update (ms), median corner error (px) and the share of each cue.
+
+    CPU is process time (all threads, OpenCV's workers included); on a shared machine wall time
+    also counts waiting for a core.
+    """
     rng = np.random.default_rng(seed)
     intr = CameraIntrinsics.from_hfov(size, size, 0.6)
     canvas = textured_background(rng, 2 * size, 2 * size)
@@ -44,10 +48,10 @@ def measure(mode: str, size: int, num_frames: int, seed: int = 0) -> dict[str, f
             est.reset()
         img = cv2.cvtColor(view(canvas, drift @ to_canvas, size, size), cv2.COLOR_GRAY2BGR)
         frame = Frame(img, t, k, "rgb", intr)
-        t0, c0 = time.perf_counter(), time.thread_time()
+        t0, c0 = time.perf_counter(), time.process_time()
         h = est.update(frame, att)
         walls.append(time.perf_counter() - t0)
-        cpus.append(time.thread_time() - c0)
+        cpus.append(time.process_time() - c0)
         if k % 30 != 0:
             errs.append(corner_disagreement(h.matrix, step @ h_rot, size, size))
             sources.append(h.source)
