@@ -34,7 +34,7 @@ def id_stats(cost: str, seeds: int, n_targets: int, speed: float) -> IdStats:
 def update_time_ms(n_targets: int = 50, num_frames: int = 200) -> tuple[float, float, float]:
     """Tracker update time with ``n_targets`` targets: wall median, wall p95, CPU median (ms).
 
-    The CPU (thread) time is printed too because on a shared machine wall time includes waiting
+    The CPU (process) time is printed too because on a shared machine wall time includes waiting
     for a core.
     """
     frames = small_target_scenario(n_targets=n_targets, num_frames=num_frames, speed_px_s=30.0, seed=1)
@@ -42,10 +42,10 @@ def update_time_ms(n_targets: int = 50, num_frames: int = 200) -> tuple[float, f
     H = Homography(np.array([[1.0, 0.002, 3.0], [-0.002, 1.0, -1.0], [0.0, 0.0, 1.0]]), "imu")  # noqa: N806
     wall, cpu = [], []
     for f in frames:
-        t0, c0 = time.perf_counter(), time.thread_time()
+        t0, c0 = time.perf_counter(), time.process_time()
         tracker.update(f.detections, H, f.timestamp)
         wall.append(time.perf_counter() - t0)
-        cpu.append(time.thread_time() - c0)
+        cpu.append(time.process_time() - c0)
     w, c = np.array(wall[10:]) * 1e3, np.array(cpu[10:]) * 1e3
     return float(np.median(w)), float(np.percentile(w, 95)), float(np.median(c))
 

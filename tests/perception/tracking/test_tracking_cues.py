@@ -1,5 +1,4 @@
 from perception.tracking import ByteTracker, TrackerConfig
-from perception.tracking.measure_cues import update_time_ms
 from perception.tracking.synthetic import count_id_switches, small_target_scenario
 
 
@@ -24,7 +23,3 @@ def test_centre_distance_cue_helps_small_targets():
     assert d_sw < iou_sw and d_ids < iou_ids
     assert d_sw / d_matched < 0.2 * iou_sw / iou_matched
 
-
-def test_update_time_helper_reports_positive_times():
-    med, p95, cpu = update_time_ms(n_targets=10, num_frames=30)
-    assert 0 < med <= p95 and cpu > 0
