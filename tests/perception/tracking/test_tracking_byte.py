@@ -130,3 +130,16 @@ def test_config_errors_name_the_key():
         validate({"cost": "giou"}, TrackerConfig, "t.yaml")
     with pytest.raises(ConfigError, match="min_hits"):
         validate({"min_hits": 0}, TrackerConfig, "t.yaml")
+
+
+def test_occlusion_during_a_pan_keeps_the_id_with_the_homography():
+    intr, frames = pan_scenario(fps=15.0, duration_s=4.0, yaw_rate_deg_s=20.0)
+    est = EgoMotionEstimator(EgoMotionConfig(mode="imu"))
+    tracker = ByteTracker()
+    blank = np.zeros((intr.height, intr.width, 3), np.uint8)
+    ids = set()
+    for k, f in enumerate(frames):
+        h = est.update(Frame(blank, f.timestamp, k, "rgb", intr), f.attitude)
+        dets = [] if 20 <= k < 30 else f.detections  # 10 frames hidden, across a pan reversal
+        ids |= {t.track_id for t in tracker.update(dets, h, f.timestamp)}
+    assert ids == {1}
