@@ -189,11 +189,14 @@ class EgoMotionEstimator:
                 # Boxes may come from the previous frame: also exclude where the rotation moves them.
                 boxes = np.concatenate([boxes, _warp_boxes(seed, boxes)])
             mg = cfg.exclude_margin_px
-            # Grid positions back in full-res project coordinates.
-            fx = (gx + 0.5) / s
-            fy = (gy + 0.5) / s
-            for x1b, y1b, x2b, y2b in boxes:
-                valid &= ~((fx >= x1b - mg) & (fx <= x2b + mg) & (fy >= y1b - mg) & (fy <= y2b + mg))
+            # Grid positions back in full-res project coordinates; a column / row is covered by
+            # a box when it lies within its (dilated) x / y range: (boxes, grid) broadcasts.
+            fx = (gx[0] + 0.5) / s
+            fy = (gy[:, 0] + 0.5) / s
+            in_x = (fx[None, :] >= boxes[:, 0:1] - mg) & (fx[None, :] <= boxes[:, 2:3] + mg)
+            in_y = (fy[None, :] >= boxes[:, 1:2] - mg) & (fy[None, :] <= boxes[:, 3:4] + mg)
+            covered = (in_y.astype(np.int32).T @ in_x.astype(np.int32)) > 0  # (rows, cols)
+            valid &= ~covered
         n = int(valid.sum())
         if n < max(cfg.min_inliers, 4):
             return FlowResult(None, 0.0, n, 0)
