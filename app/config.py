@@ -86,7 +86,9 @@ class RuntimeConfig(StrictModel):
 
     max_frames: int | None = Field(None, ge=1)
     progress: bool = True
-    evaluate_sim: bool = Field(True, description="score a sim run against its ground truth at the end")
+    evaluate: bool = Field(
+        True, description="score the run when it has ground truth (the simulator, or gt/gt.txt by a video)"
+    )
     attitude_max_age_s: float = Field(0.2, gt=0.0)
     vehicle: str = "uav1"
 

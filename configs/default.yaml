@@ -39,6 +39,6 @@ outputs:
 runtime:
   max_frames: null
   progress: true
-  evaluate_sim: true
+  evaluate: true          # score against ground truth when there is some (sim, or gt/gt.txt beside a video)
   attitude_max_age_s: 0.2
   vehicle: uav1

@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 import logging
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from app.config import AppConfig
 from app.runtime.build import build_pipeline, build_sinks, sink_drops
@@ -18,6 +18,9 @@ from app.sources.base import FrameSource, SourceItem
 from app.sources.factory import open_source
 from app.sources.prefetch import Prefetch
 from perception.types import GTObject
+
+if TYPE_CHECKING:
+    from perception.evaluation import Sequence as EvalSequence
 
 log = logging.getLogger(__name__)
 
@@ -59,19 +62,14 @@ def _telemetry_for(cfg: AppConfig, source: FrameSource) -> tuple[TelemetryFn | N
     return telemetry, mav_sink
 
 
-def evaluate_sim_run(name: str, gt: list[GTObject], num_frames: int, mot_path: Path) -> dict[str, Any] | None:
-    """HOTA & co. of a simulated run's MOT predictions against the scenario's GT (None if not possible)."""
-    try:
-        from perception.evaluation.io import read_mot_pred
-        from perception.evaluation.sequences import sequence_from_gt_objects
-        from perception.evaluation.tracking import evaluate_tracking
-    except ImportError as exc:
-        log.info("evaluation unavailable (%s); skipping", exc)
-        return None
-    gt_seq = sequence_from_gt_objects(name, gt, num_frames=num_frames)
-    pred = read_mot_pred(mot_path, name=name)
+def evaluate_run(gt: EvalSequence, num_frames: int, mot_path: Path) -> dict[str, Any]:
+    """HOTA & co. of a run's ``mot.txt`` against ground truth, over the first ``num_frames`` frames."""
+    from perception.evaluation import evaluate_tracking, read_mot_pred
+
+    gt.num_frames = num_frames
+    pred = read_mot_pred(mot_path, name=gt.name)
     pred.num_frames = num_frames
-    m = evaluate_tracking({name: gt_seq}, {name: pred}).overall
+    m = evaluate_tracking({gt.name: gt}, {gt.name: pred}).overall
     return {
         "HOTA": 100 * m.hota,
         "DetA": 100 * m.deta,
@@ -83,6 +81,16 @@ def evaluate_sim_run(name: str, gt: list[GTObject], num_frames: int, mot_path: P
         "IDs": m.ids,
         "GT_IDs": m.gt_ids,
     }
+
+
+def _ground_truth(info, gt_objects: list[GTObject]) -> EvalSequence | None:
+    """The run's GT: the simulator's objects, or ``gt/gt.txt`` beside a recorded video (sim render layout)."""
+    from perception.evaluation import read_mot_gt, sequence_from_gt_objects
+
+    if info.simulated:
+        return sequence_from_gt_objects(info.name.removeprefix("sim:"), gt_objects)
+    gt_path = info.extra.get("gt_path")
+    return read_mot_gt(gt_path) if gt_path else None
 
 
 def run_session(
@@ -135,7 +143,8 @@ def run_session(
 
     def collect(item: SourceItem) -> None:
         nonlocal seen_frames
-        gt.extend(item.gt or [])
+        if item.gt:
+            gt.extend(item.gt)
         seen_frames = item.frame.seq + 1
 
     stop = stop or StopFlag()
@@ -153,7 +162,7 @@ def run_session(
                 telemetry=telemetry,
                 max_frames=cfg.runtime.max_frames,
                 progress=cfg.runtime.progress if progress is None else progress,
-                on_item=collect if info.simulated else None,
+                on_item=collect,
             )
     finally:
         source.close()
@@ -176,9 +185,11 @@ def run_session(
     if out_dir is not None:
         summary["outputs"] = sorted(p.name for p in out_dir.iterdir() if not p.name.startswith("."))
     mot = out_dir / "mot.txt" if out_dir is not None else None
-    if info.simulated and cfg.runtime.evaluate_sim and mot is not None and mot.is_file() and stats.frames:
+    if cfg.runtime.evaluate and mot is not None and mot.is_file() and stats.frames:
         try:
-            summary["evaluation"] = evaluate_sim_run(info.name.removeprefix("sim:"), gt, seen_frames, mot)
+            gt_seq = _ground_truth(info, gt)
+            if gt_seq is not None:
+                summary["evaluation"] = evaluate_run(gt_seq, seen_frames, mot)
         except Exception as exc:  # the run's outputs stand even if scoring fails
             log.warning("evaluation failed: %s: %s", type(exc).__name__, exc)
             summary["evaluation"] = None

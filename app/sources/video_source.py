@@ -67,6 +67,7 @@ class VideoFileSource:
         elif (K.width, K.height) != (w, h):
             K = K.scaled_to(w, h)  # noqa: N806
         self.warnings: list[str] = []
+        gt = self.path.parent / "gt" / "gt.txt"  # `eyeinsky sim render` / MOTChallenge layout
         self.info = SourceInfo(
             name=str(self.path),
             modality=modality,
@@ -74,6 +75,7 @@ class VideoFileSource:
             intrinsics=K,
             live=False,
             num_frames=count if count > 0 else None,
+            extra={"gt_path": str(gt)} if gt.is_file() else {},
         )
         self._modality: Modality = modality
 

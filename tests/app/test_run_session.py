@@ -274,3 +274,15 @@ def test_a_failing_frame_is_skipped_and_a_failing_stage_ends_the_run(tmp_path):
     # outputs were finalised before the error propagated
     assert len((out2 / "tracks.jsonl").read_text().splitlines()) == 5
     assert (out2 / "annotated.mp4").is_file()
+
+
+def test_video_with_ground_truth_beside_it_is_scored(tmp_path):
+    (tmp_path / "clip" / "gt").mkdir(parents=True)
+    video = write_video(tmp_path / "clip" / "rgb.avi", 40)
+    # the square drawn by write_video: x = 5 + i, y 20..28 (cv2.rectangle includes both ends: 9 px)
+    rows = [f"{i + 1},1,{5 + i},20,9,9,1,1,1\n" for i in range(40)]
+    (tmp_path / "clip" / "gt" / "gt.txt").write_text("".join(rows))
+    summary = run_session(config_for(str(video)), tmp_path / "run", pipeline=fake_pipeline())
+    ev = summary["evaluation"]
+    assert ev["GT_IDs"] == 1 and ev["IDs"] == 1 and ev["IDSW"] == 0
+    assert ev["HOTA"] > 80  # the blob detector finds the square's exact extent (JPEG edges aside)
