@@ -32,7 +32,8 @@ def measure_latency(
         cfg: detector config (model path and threads are overridden).
 
     Returns:
-        One dict per (size, modality): frame, modality, input (model input WxH), median_ms, p90_ms, runs.
+        One dict per (size, modality): frame, modality, input (model input WxH), median_ms, p90_ms, min_ms
+        (the least disturbed run: on a shared machine the closest to an idle one's median), runs.
     """
     sizes = sizes or [(360, 360), (640, 512)]
     base = (cfg or DetectorConfig()).model_dump()
@@ -56,16 +57,17 @@ def measure_latency(
             iw, ih = det.input_size(w, h) if hasattr(det, "input_size") else (w, h)
             rows.append({"frame": f"{w}x{h}", "modality": modality, "input": f"{iw}x{ih}",
                          "median_ms": float(np.median(times)), "p90_ms": float(np.percentile(times, 90)),
-                         "runs": runs})
+                         "min_ms": float(np.min(times)), "runs": runs})
     return rows
 
 
 def format_table(rows: list[dict]) -> str:
     """Markdown table of :func:`measure_latency` rows."""
-    lines = ["| frame | modality | model input | median ms | p90 ms |", "|---|---|---|---|---|"]
+    lines = ["| frame | modality | model input | median ms | p90 ms | min ms |", "|---|---|---|---|---|---|"]
     for r in rows:
         lines.append(
-            f"| {r['frame']} | {r['modality']} | {r['input']} | {r['median_ms']:.1f} | {r['p90_ms']:.1f} |"
+            f"| {r['frame']} | {r['modality']} | {r['input']} | {r['median_ms']:.1f} | {r['p90_ms']:.1f} "
+            f"| {r.get('min_ms', float('nan')):.1f} |"
         )
     return "\n".join(lines)
 

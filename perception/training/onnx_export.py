@@ -104,7 +104,8 @@ def quantize_static_qdq(fp32_path: str | Path, out_path: str | Path, frames: lis
             return {INPUT_NAME: f.transpose(2, 0, 1)[None].astype(np.float32)}
 
     pre = Path(out_path).with_suffix(".pre.onnx")
-    quant_pre_process(str(fp32_path), str(pre))
+    # Symbolic shape inference cannot follow the dynamic-size Resize ops; ONNX shape inference is enough.
+    quant_pre_process(str(fp32_path), str(pre), skip_symbolic_shape=True)
     quantize_static(str(pre), str(out_path), Reader(), quant_format=QuantFormat.QDQ,
                     activation_type=QuantType.QUInt8, weight_type=QuantType.QInt8, per_channel=True)
     pre.unlink()
