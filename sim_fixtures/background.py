@@ -21,6 +21,22 @@ import numpy as np
 from sim_fixtures.raster import Camera, encode_temp
 
 
+def _grid_up(g: np.ndarray, w: int, h: int, wrap_x: bool) -> np.ndarray:
+    """Cubic upsampling of a random grid to (h, w), periodic in x when ``wrap_x``."""
+    if not wrap_x:
+        return cv2.resize(g, (w, h), interpolation=cv2.INTER_CUBIC)
+    gh, gw = g.shape
+    pad = 2
+    gp = np.concatenate([g[:, -pad:], g, g[:, :pad]], axis=1)
+    big_w = int(round(w * (gw + 2 * pad) / gw))
+    up = cv2.resize(gp, (big_w, h), interpolation=cv2.INTER_CUBIC)
+    x0 = int(round(w * pad / gw))
+    layer = up[:, x0 : x0 + w]
+    if layer.shape[1] < w:
+        layer = np.pad(layer, ((0, 0), (0, w - layer.shape[1])), mode="edge")
+    return layer
+
+
 def fbm(
     rng: np.random.Generator,
     h: int,
@@ -30,32 +46,35 @@ def fbm(
     persistence: float = 0.5,
     wrap_x: bool = True,
 ) -> np.ndarray:
-    """Fractal value noise in [0, 1] (periodic in x when ``wrap_x``), built by resizing random grids."""
-    out = np.zeros((h, w), np.float32)
+    """Fractal value noise in [0, 1] (periodic in x when ``wrap_x``).
+
+    Built coarse to fine: each octave is rendered at ~8 px per cell and the running sum is upsampled
+    as it goes, so the cost is a small multiple of one full-resolution resize.
+    """
+    acc: np.ndarray | None = None
     amp, total = 1.0, 0.0
     cells = base_cells
     for _ in range(octaves):
+        if cells > w:
+            break
         gw = max(2, cells)
         gh = max(2, int(round(cells * h / w)))
         g = rng.random((gh, gw)).astype(np.float32)
-        if wrap_x:
-            pad = 3
-            gp = np.concatenate([g[:, -pad:], g, g[:, :pad]], axis=1)
-            big_w = int(round(w * (gw + 2 * pad) / gw))
-            up = cv2.resize(gp, (big_w, h), interpolation=cv2.INTER_CUBIC)
-            x0 = int(round(w * pad / gw))
-            layer = up[:, x0 : x0 + w]
-            if layer.shape[1] < w:
-                layer = np.pad(layer, ((0, 0), (0, w - layer.shape[1])), mode="edge")
+        rw = min(w, gw * 8)
+        rh = max(2, min(h, int(round(rw * h / w))))
+        layer = _grid_up(g, rw, rh, wrap_x)
+        if acc is None:
+            acc = amp * layer
         else:
-            layer = cv2.resize(g, (w, h), interpolation=cv2.INTER_CUBIC)
-        out += amp * layer
+            if acc.shape != (rh, rw):
+                acc = cv2.resize(acc, (rw, rh), interpolation=cv2.INTER_LINEAR)
+            acc += amp * layer
         total += amp
         amp *= persistence
         cells *= 2
-        if cells > w:
-            break
-    return np.clip(out / total, 0, 1)
+    if acc.shape != (h, w):
+        acc = cv2.resize(acc, (w, h), interpolation=cv2.INTER_LINEAR)
+    return np.clip(acc / total, 0, 1)
 
 
 def _smoothstep(e0: float, e1: float, x: np.ndarray) -> np.ndarray:
@@ -227,10 +246,23 @@ class Background:
     air_temp_c: float = 15.0
 
     def __post_init__(self) -> None:
-        self._pano = sky_panorama(self.sky)
-        self._tex = ground_texture(self.ground) if self.ground is not None else None
+        # Textures are generated on first use (a second or two), so building scenarios is cheap.
+        self._pano_img: np.ndarray | None = None
+        self._tex_levels: list[np.ndarray] | None = None
         self._rays_key: tuple | None = None
         self._rays: np.ndarray | None = None
+
+    @property
+    def _pano(self) -> np.ndarray:
+        if self._pano_img is None:
+            self._pano_img = sky_panorama(self.sky)
+        return self._pano_img
+
+    @property
+    def _tex(self) -> list[np.ndarray] | None:
+        if self._tex_levels is None and self.ground is not None:
+            self._tex_levels = ground_texture(self.ground)
+        return self._tex_levels
 
     def rays(self, K: np.ndarray, width: int, height: int) -> np.ndarray:  # noqa: N803
         """Unit viewing rays of the pixel centres in the camera frame, (H*W, 3) float32, cached."""
@@ -250,74 +282,81 @@ class Background:
     def render(self, cam: Camera, t: float) -> np.ndarray:
         """H x W x 4 uint8 background for the camera at time ``t``."""
         W, H = cam.width, cam.height  # noqa: N806
-        d = self.rays(cam.K, W, H) @ cam.R_ned_from_cam.T.astype(np.float32)
-        out = np.empty((H * W, 4), np.uint8)
-        ground = (d[:, 2] > 1e-4) if self._tex is not None else np.zeros(len(d), bool)
-        sky_idx = np.flatnonzero(~ground)
-        if len(sky_idx):
-            ds = d[sky_idx]
-            pw = self._pano.shape[1]
-            ph = self._pano.shape[0]
-            az = np.arctan2(ds[:, 1], ds[:, 0])
-            el = np.arcsin(np.clip(-ds[:, 2], -1, 1))
-            mx = ((az + self.sky.cloud_drift_rad_s * t) * (pw / (2 * math.pi))) % pw - 0.5
-            my = (math.pi / 2 - el) * (ph / math.pi) - 0.5
-            out[sky_idx] = remap_flat(self._pano, mx, my)
-        g_idx = np.flatnonzero(ground)
-        if len(g_idx):
-            out[g_idx] = self._ground(d[g_idx], cam)
-        return out.reshape(H, W, 4)
+        rays = self.rays(cam.K, W, H).reshape(H, W, 3)
+        d = cv2.transform(rays, cam.R_ned_from_cam.astype(np.float32))  # (H, W, 3) NED directions
+        pano = self._pano
+        ph, pw = pano.shape[:2]
+        # Sky for every pixel (one coherent remap); the ground overwrites the rays that hit it.
+        az = np.arctan2(d[..., 1], d[..., 0])
+        el = np.arcsin(np.clip(d[..., 2], -1.0, 1.0))  # = -elevation (NED z is down)
+        drift = self.sky.cloud_drift_rad_s * t * pw / (2 * math.pi) - 0.5
+        mx = az * np.float32(pw / (2 * math.pi)) + np.float32(drift)
+        my = el * np.float32(ph / math.pi) + np.float32(ph / 2 - 0.5)
+        out = cv2.remap(pano, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_WRAP)
+        if self.ground is not None:
+            gmask = d[..., 2] > 1e-4
+            rows = np.flatnonzero(gmask.any(axis=1))
+            if len(rows):
+                r0, r1 = int(rows[0]), int(rows[-1]) + 1
+                g = self._ground(d[r0:r1], cam)
+                cv2.copyTo(g, gmask[r0:r1].astype(np.uint8), out[r0:r1])
+        return out
 
-    def _ground(self, dg: np.ndarray, cam: Camera) -> np.ndarray:
+    def _ground(self, d: np.ndarray, cam: Camera) -> np.ndarray:
+        """Ground colour + temperature for a block of NED rays (h, W, 3); rays not hitting it are junk."""
         levels = self._tex
         gp = self.ground
         h = max(0.05, -float(cam.C[2]))
-        n_px = len(dg)
-        cols = 1024
-        rows = (n_px + cols - 1) // cols
-        pad = rows * cols - n_px
-        dz = np.pad(dg[:, 2], (0, pad), constant_values=1.0)
-        dn = np.pad(dg[:, 0], (0, pad))
-        de = np.pad(dg[:, 1], (0, pad))
+        dz = np.maximum(d[..., 2], np.float32(1e-4))
         tdist = np.minimum(np.float32(h) / dz, np.float32(30000.0))
         size_m = np.float32(gp.size * gp.m_per_px)
         inv = np.float32(1.0 / gp.m_per_px)
-        nn = np.float32(cam.C[0]) + tdist * dn
-        ee = np.float32(cam.C[1]) + tdist * de
+        nn = np.float32(cam.C[0]) + tdist * d[..., 0]
+        ee = np.float32(cam.C[1]) + tdist * d[..., 1]
         # Wrap into one tile (cheaper than np.mod) so float32 keeps sub-pixel precision far away.
         nn -= np.floor(nn / size_m) * size_m
         ee -= np.floor(ee / size_m) * size_m
-        u = (ee * inv - np.float32(0.5)).reshape(rows, cols)
-        v = (nn * inv - np.float32(0.5)).reshape(rows, cols)
+        u = ee * inv - np.float32(0.5)
+        v = nn * inv - np.float32(0.5)
         # Trilinear-style filtering: pick the pyramid level whose texels match the pixel footprint
         # (the larger, along-slope footprint), so far ground does not alias or shimmer.
         fpx = tdist / (np.float32(cam.K[0, 0]) * np.maximum(dz, np.float32(1e-3)))
         lev = np.clip(
-            np.log2(np.maximum(fpx * inv * np.float32(1.2), np.float32(1e-6))) * np.float32(0.5),
+            np.log2(np.maximum(fpx * (inv * np.float32(1.2)), np.float32(1e-6))) * np.float32(0.5),
             0,
             len(levels) - 1,
-        ).reshape(rows, cols)
+        )
+        lo, hi = int(math.floor(float(lev.min()))), int(math.ceil(float(lev.max())))
+        # Distance (and so the level) changes mostly from row to row: sample each level only on the
+        # rows where it contributes.
+        row_min, row_max = lev.min(axis=1), lev.max(axis=1)
+        nrows = lev.shape[0]
         col = None
-        for li in range(len(levels) - 1, -1, -1):
+        for li in range(hi, lo - 1, -1):
             tex = levels[li]
-            fs = np.float32(tex.shape[0] / levels[0].shape[0])
+            rows = (
+                np.flatnonzero((row_max > li - 1) & (row_min < li + 1))
+                if col is not None
+                else np.arange(nrows)
+            )
+            if len(rows) == 0:
+                continue
+            r0, r1 = int(rows[0]), int(rows[-1]) + 1
+            uu, vv = u[r0:r1], v[r0:r1]
             if li == 0:
-                s_img = cv2.remap(tex, u, v, cv2.INTER_LINEAR, borderMode=cv2.BORDER_WRAP)
+                s_img = cv2.remap(tex, uu, vv, cv2.INTER_LINEAR, borderMode=cv2.BORDER_WRAP)
             else:
+                fs = np.float32(tex.shape[0] / levels[0].shape[0])
+                off = np.float32(0.5 * fs - 0.5)
                 s_img = cv2.remap(
-                    tex,
-                    (u + np.float32(0.5)) * fs - np.float32(0.5),
-                    (v + np.float32(0.5)) * fs - np.float32(0.5),
-                    cv2.INTER_LINEAR,
-                    borderMode=cv2.BORDER_WRAP,
+                    tex, uu * fs + off, vv * fs + off, cv2.INTER_LINEAR, borderMode=cv2.BORDER_WRAP
                 )
             if col is None:
                 col = s_img
             else:
-                w = np.clip(lev - np.float32(li), 0, 1)
-                col = cv2.blendLinear(s_img, col, np.float32(1.0) - w, w)
-        fog = np.exp(-tdist * np.float32(1.0 / self.visibility_m)).reshape(rows, cols)
+                w = np.clip(lev[r0:r1] - np.float32(li), 0, 1)
+                col[r0:r1] = cv2.blendLinear(s_img, col[r0:r1], np.float32(1.0) - w, w)
+        fog = np.exp(-tdist * np.float32(1.0 / self.visibility_m))
         haze = np.empty_like(col)
         haze[...] = (*self.haze_bgr.tolist(), float(encode_temp(self.air_temp_c)))
-        col = cv2.blendLinear(col, haze, fog, np.float32(1.0) - fog)
-        return col.reshape(rows * cols, 4)[:n_px]
+        return cv2.blendLinear(col, haze, fog, np.float32(1.0) - fog)

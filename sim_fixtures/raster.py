@@ -25,6 +25,8 @@ TEMP_MIN_C, TEMP_STEP_C = -50.0, 0.5  # temperature channel: (T - TEMP_MIN_C) / 
 
 def encode_temp(temp_c: np.ndarray | float) -> np.ndarray | float:
     """Temperature (deg C) to the 0..255 value stored in the 4th channel (-50 .. 77.5 C)."""
+    if isinstance(temp_c, float | int):
+        return min(255.0, max(0.0, (float(temp_c) - TEMP_MIN_C) / TEMP_STEP_C))
     return np.clip((np.asarray(temp_c) - TEMP_MIN_C) / TEMP_STEP_C, 0, 255)
 
 
@@ -102,19 +104,45 @@ class Shape2D:
     bbox: tuple[float, float, float, float] = (0, 0, 0, 0)
 
 
+def _clip_project(poly_cam: np.ndarray, K: np.ndarray) -> np.ndarray | None:  # noqa: N803
+    """Clip a convex polygon (camera frame) to z >= NEAR_M (Sutherland-Hodgman) and project it."""
+    out = []
+    n = len(poly_cam)
+    for i in range(n):
+        a, b = poly_cam[i], poly_cam[(i + 1) % n]
+        ina, inb = a[2] >= NEAR_M, b[2] >= NEAR_M
+        if ina:
+            out.append(a)
+        if ina != inb:
+            s = (NEAR_M - a[2]) / (b[2] - a[2])
+            out.append(a + s * (b - a))
+    if len(out) < 3:
+        return None
+    q = np.array(out)
+    # Far from the image, coordinates are clamped (OpenCV needs them within int32 after shifting).
+    u = np.clip(K[0, 0] * q[:, 0] / q[:, 2] + K[0, 2], -1e5, 1e5)
+    v = np.clip(K[1, 1] * q[:, 1] / q[:, 2] + K[1, 2], -1e5, 1e5)
+    return np.stack([u, v], 1)
+
+
 def project_prim(p: Prim, cam: Camera, light: Lighting) -> Shape2D | None:
     """Project one primitive; ``None`` when it is behind the camera or crosses the near plane."""
     rel = p.center - cam.C
     dist = float(np.linalg.norm(rel))
-    radius = float(np.linalg.norm(p.axes, axis=0).max())
+    radius = float(np.linalg.norm(p.axes, axis=0).sum())
     zc = float(rel @ cam.R_ned_from_cam[:, 2])
-    if zc - radius < NEAR_M:
+    if zc + radius < NEAR_M:
         return None
     if p.kind == "box":
         corners = p.center + _BOX_SIGNS @ p.axes.T
+        pc = cam.to_cam(corners)
+        if pc[:, 2].max() < NEAR_M:
+            return None
+        clipped = pc[:, 2].min() < NEAR_M
         uv, _ = cam.project(corners)
         pts = np.round(uv * SCALE).astype(np.int32)
         polys = []
+        all_uv = [] if clipped else [uv]
         for ax, sg, idx in _FACES:
             nrm = p.axes[:, ax] * sg
             nn = float(np.linalg.norm(nrm))
@@ -132,12 +160,23 @@ def project_prim(p: Prim, cam: Camera, light: Lighting) -> Shape2D | None:
                 light,
                 _shade_factor(nrm, light),
             )
-            polys.append((pts[idx], (*col, float(encode_temp(temp)))))
+            bgrt = (*col, float(encode_temp(temp)))
+            if clipped:
+                face_uv = _clip_project(pc[idx], cam.K)
+                if face_uv is None:
+                    continue
+                all_uv.append(face_uv)
+                polys.append((np.round(face_uv * SCALE).astype(np.int32), bgrt))
+            else:
+                polys.append((pts[idx], bgrt))
         if not polys:
             return None
+        a = np.concatenate(all_uv)
         return Shape2D(
-            -dist, p.obj_id, polys, None, (uv[:, 0].min(), uv[:, 1].min(), uv[:, 0].max(), uv[:, 1].max())
+            -dist, p.obj_id, polys, None, (a[:, 0].min(), a[:, 1].min(), a[:, 0].max(), a[:, 1].max())
         )
+    if zc - float(np.linalg.norm(p.axes, axis=0).max()) < NEAR_M:
+        return None
     # Ellipsoid: project its dual quadric to the dual conic C* = P Q* P^T.
     R_cn = cam.R_ned_from_cam.T  # noqa: N806
     P = cam.K @ np.hstack([R_cn, (-R_cn @ cam.C)[:, None]])  # noqa: N806
@@ -194,3 +233,119 @@ def cull(shapes: list[Shape2D], width: int, height: int) -> list[Shape2D]:
         for s in shapes
         if s.bbox[2] >= -1 and s.bbox[3] >= -1 and s.bbox[0] <= width + 1 and s.bbox[1] <= height + 1
     ]
+
+
+def project_prims(prims: list[Prim], cam: Camera, light: Lighting) -> list[Shape2D]:
+    """Vectorised :func:`project_prim` for many primitives (same results, much less Python per primitive)."""
+    if not prims:
+        return []
+    out: list[Shape2D] = []
+    boxes = [p for p in prims if p.kind == "box"]
+    ells = [p for p in prims if p.kind != "box"]
+    Rnc = cam.R_ned_from_cam  # noqa: N806
+    fx, fy, cx, cy = cam.K[0, 0], cam.K[1, 1], cam.K[0, 2], cam.K[1, 2]
+    if boxes:
+        c = np.array([p.center for p in boxes])  # (N, 3)
+        A = np.array([p.axes for p in boxes])  # (N, 3, 3)  # noqa: N806
+        corners = c[:, None, :] + np.einsum("kj,nij->nki", _BOX_SIGNS, A)  # (N, 8, 3)
+        pc = (corners - cam.C) @ Rnc
+        z = pc[..., 2]
+        zmin, zmax = z.min(axis=1), z.max(axis=1)
+        zs = np.where(np.abs(z) < 1e-9, 1e-9, z)
+        uv = np.stack([fx * pc[..., 0] / zs + cx, fy * pc[..., 1] / zs + cy], -1)  # (N, 8, 2)
+        pts_all = np.round(uv * SCALE).astype(np.int64)
+        dist = np.linalg.norm(c - cam.C, axis=1)
+        fog = np.exp(-dist / light.visibility_m)
+        fog_ir = np.exp(-dist / light.ir_visibility_m)
+        # Per-face normals (N, 6, 3), visibility and shading.
+        nrm = np.concatenate(
+            [A.transpose(0, 2, 1) * -1.0, A.transpose(0, 2, 1)], axis=1
+        )  # faces (ax,-),(ax,+)
+        order = [0, 3, 1, 4, 2, 5]  # -> (ax0-, ax0+, ax1-, ax1+, ax2-, ax2+) like _FACES
+        nrm = nrm[:, order]
+        nlen = np.linalg.norm(nrm, axis=2)
+        nun = nrm / np.maximum(nlen, 1e-12)[..., None]
+        fc = c[:, None, :] + nrm
+        vis = ((nun * (fc - cam.C)).sum(axis=2) < 0) & (nlen > 1e-12)
+        shade = 0.42 + 0.58 * np.maximum(0.0, nun @ light.sun) + 0.18 * np.maximum(0.0, -nun[..., 2])
+        haze = np.asarray(light.haze_bgr, float)
+        for i, p in enumerate(boxes):
+            if zmax[i] < NEAR_M:
+                continue
+            if zmin[i] < NEAR_M or np.abs(pts_all[i]).max() > 2**30:
+                s = project_prim(p, cam, light)  # crosses the near plane: clip per face
+                if s is not None:
+                    out.append(s)
+                continue
+            polys = []
+            base = np.asarray(p.color, float)
+            top = None if p.top_color is None else np.asarray(p.top_color, float)
+            pts_i = pts_all[i].astype(np.int32)
+            for f, (_ax, _sg, idx) in enumerate(_FACES):
+                if not vis[i, f]:
+                    continue
+                is_top = top is not None and nun[i, f, 2] < -0.7
+                col = (top if is_top else base) * shade[i, f] * fog[i] + haze * (1 - fog[i])
+                temp = light.air_temp_c + (p.temp + (8.0 if is_top else 0.0) - light.air_temp_c) * fog_ir[i]
+                polys.append(
+                    (pts_i[idx], (float(col[0]), float(col[1]), float(col[2]), float(encode_temp(temp))))
+                )
+            if polys:
+                u, v = uv[i, :, 0], uv[i, :, 1]
+                out.append(
+                    Shape2D(-float(dist[i]), p.obj_id, polys, None, (u.min(), v.min(), u.max(), v.max()))
+                )
+    if ells:
+        c = np.array([p.center for p in ells])
+        A = np.array([p.axes for p in ells])  # noqa: N806
+        rel = c - cam.C
+        dist = np.linalg.norm(rel, axis=1)
+        zc = rel @ Rnc[:, 2]
+        rmax = np.linalg.norm(A, axis=1).max(axis=1)
+        R_cn = Rnc.T  # noqa: N806
+        P = cam.K @ np.hstack([R_cn, (-R_cn @ cam.C)[:, None]])  # noqa: N806
+        n = len(ells)
+        T = np.zeros((n, 4, 4))  # noqa: N806
+        T[:, :3, :3] = A
+        T[:, :3, 3] = c
+        T[:, 3, 3] = 1.0
+        D = np.diag([1.0, 1.0, 1.0, -1.0])  # noqa: N806
+        Cs = P @ (T @ D @ T.transpose(0, 2, 1)) @ P.T  # noqa: N806
+        c33 = Cs[:, 2, 2]
+        ok = (zc - rmax >= NEAR_M) & (np.abs(c33) > 1e-12)
+        Cs = Cs / np.where(ok, -c33, 1.0)[:, None, None]  # noqa: N806
+        x0 = -Cs[:, :2, 2]
+        M = Cs[:, :2, :2] + x0[:, :, None] * x0[:, None, :]  # noqa: N806
+        w, V = np.linalg.eigh(M)  # noqa: N806
+        ok &= w[:, 0] > 0
+        a = np.sqrt(np.maximum(w[:, 1], 0))
+        b = np.sqrt(np.maximum(w[:, 0], 0))
+        ang = np.degrees(np.arctan2(V[:, 1, 1], V[:, 0, 1]))
+        view = -rel / np.maximum(dist, 1e-9)[:, None]
+        shade = 0.42 + 0.58 * np.maximum(0.0, view @ light.sun) + 0.18 * np.maximum(0.0, -view[:, 2])
+        fog = np.exp(-dist / light.visibility_m)
+        fog_ir = np.exp(-dist / light.ir_visibility_m)
+        haze = np.asarray(light.haze_bgr, float)
+        for i, p in enumerate(ells):
+            if not ok[i]:
+                continue
+            col = np.asarray(p.color, float) * shade[i] * fog[i] + haze * (1 - fog[i])
+            temp = light.air_temp_c + (p.temp - light.air_temp_c) * fog_ir[i]
+            if max(abs(x0[i, 0]), abs(x0[i, 1]), a[i]) * SCALE > 2**30:
+                continue
+            ell = (
+                (int(round(x0[i, 0] * SCALE)), int(round(x0[i, 1] * SCALE))),
+                (max(1, int(round(a[i] * SCALE))), max(1, int(round(b[i] * SCALE)))),
+                float(ang[i]),
+                (float(col[0]), float(col[1]), float(col[2]), float(encode_temp(temp))),
+            )
+            out.append(
+                Shape2D(
+                    -float(dist[i]),
+                    p.obj_id,
+                    [],
+                    ell,
+                    (x0[i, 0] - a[i], x0[i, 1] - a[i], x0[i, 0] + a[i], x0[i, 1] + a[i]),
+                )
+            )
+    return out

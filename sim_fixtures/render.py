@@ -19,7 +19,7 @@ from sim_fixtures.raster import (
     cull,
     draw_shape,
     encode_temp,
-    project_prim,
+    project_prims,
 )
 from sim_fixtures.shapes import Prim, TargetModel
 from sim_fixtures.trajectories import Path, body_frame
@@ -67,10 +67,7 @@ class Scene:
         buf = self.background.render(cam, t)
         ids = np.zeros((H, W), np.uint16)
         shapes: list[Shape2D] = []
-        for p in self.occluders:
-            s = _project(p, cam, self.lighting)
-            if s is not None:
-                shapes.append(s)
+        shapes = project_prims([self.occluders[i] for i in self._visible_occluders(cam)], cam, self.lighting)
         shapes = cull(shapes, W, H)
         per_target: dict[int, list[Shape2D]] = {}
         blobs: list[tuple[float, Target, np.ndarray, float, list[Prim]]] = []
@@ -91,7 +88,7 @@ class Scene:
             if size_px < MIN_BLOB_PX:
                 blobs.append((float(np.linalg.norm(pos - cam.C)), tg, np.array([u, v]), size_px, prims))
                 continue
-            ts = [s for s in (_project(p, cam, self.lighting) for p in prims) if s is not None]
+            ts = project_prims(prims, cam, self.lighting)
             per_target[tg.track_id] = ts
             shapes.extend(ts)
         shapes.sort(key=lambda s: s.depth)
@@ -103,6 +100,24 @@ class Scene:
             _draw_blob(buf, ids, tg.track_id, uv, size_px, bs, dist, shapes)
         gt = self._ground_truth(cam, t, ids, per_target, blobs, frame_index)
         return buf, ids, gt
+
+    def _visible_occluders(self, cam: Camera) -> np.ndarray:
+        """Indices of occluder primitives that may be visible (vectorised frustum and size culling)."""
+        if not self.occluders:
+            return np.zeros(0, int)
+        if getattr(self, "_occ_n", -1) != len(self.occluders):
+            self._occ_c = np.array([p.center for p in self.occluders])
+            self._occ_r = np.array([float(np.linalg.norm(p.axes, axis=0).sum()) for p in self.occluders])
+            self._occ_n = len(self.occluders)
+        pc = (self._occ_c - cam.C) @ cam.R_ned_from_cam
+        r = self._occ_r
+        z = pc[:, 2]
+        tx = cam.width / 2 / cam.K[0, 0]
+        ty = cam.height / 2 / cam.K[1, 1]
+        zp = np.maximum(z, 1e-3)
+        keep = (z + r > 0.2) & (np.abs(pc[:, 0]) < z * tx + 1.5 * r) & (np.abs(pc[:, 1]) < z * ty + 1.5 * r)
+        keep &= (r * cam.K[0, 0] / zp > 0.3) | (z < r)
+        return np.flatnonzero(keep)
 
     def _ground_truth(
         self,
@@ -180,10 +195,6 @@ class Scene:
             return np.array([], int), np.array([], int)
         ys, xs = np.nonzero(ids[y0:y1, x0:x1] == tid)
         return ys + y0, xs + x0
-
-
-def _project(p: Prim, cam: Camera, light: Lighting) -> Shape2D | None:
-    return project_prim(p, cam, light)
 
 
 def _blob_shape(b: tuple, cam: Camera, light: Lighting) -> tuple[tuple, float]:

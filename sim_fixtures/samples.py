@@ -12,6 +12,7 @@ import functools
 import math
 from dataclasses import dataclass, field
 
+import cv2
 import numpy as np
 
 from perception.geometry.rotations import R_GIMBAL_FROM_CAM, euler_to_matrix
@@ -177,7 +178,7 @@ def random_training_sample(
     noise = float(rng.uniform(0.5, 4.0))
     q = int(rng.integers(35, 95)) if rng.random() < 0.35 else 0
     gain = float(rng.uniform(0.75, 1.25)) if rng.random() < 0.4 else 1.0
-    rgb = motion_blur(np.ascontiguousarray(buf[..., :3]), *blur)
+    rgb = motion_blur(cv2.cvtColor(buf, cv2.COLOR_BGRA2BGR), *blur)
     rgb = jpeg(add_noise(exposure(rgb, gain), noise, rng), q)
     if "rgb" in modalities:
         images["rgb"] = rgb
@@ -185,7 +186,7 @@ def random_training_sample(
         images["pseudo_ir"] = pseudo_ir(rgb)
     if "thermal" in modalities:
         th = _thermal(width, height).render(
-            motion_blur(np.ascontiguousarray(buf[..., 3]), *blur), rng, smooth_agc=False
+            motion_blur(cv2.extractChannel(buf, 3), *blur), rng, smooth_agc=False
         )
         images["thermal"] = jpeg(th, q)
     meta = {

@@ -11,6 +11,7 @@ import math
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 
+import cv2
 import numpy as np
 
 from perception.geometry.rotations import camera_rotation, rotation_homography
@@ -63,6 +64,7 @@ class Scenario:
         self.hfov = float(hfov)
         self.intrinsics = CameraIntrinsics.from_hfov(width, height, hfov)
         self.degradations = spec.degradations
+        self._att_cache: dict[float, Attitude] = {}
         d = spec.degradations
         self._thermal = ThermalSensor(
             width, height, seed=self.seed, noise=d.thermal_noise, blur=d.thermal_blur, fpn=d.thermal_fpn
@@ -71,10 +73,17 @@ class Scenario:
     # --- pose -----------------------------------------------------------------------------------
     def attitude_at(self, t: float) -> Attitude:
         """Vehicle + gimbal attitude at ``t`` seconds from the scenario start (exact, analytic)."""
-        return self.spec.platform.attitude_at(t)
+        t = float(t)
+        a = self._att_cache.get(t)
+        if a is None:
+            if len(self._att_cache) > 256:
+                self._att_cache.clear()
+            a = self._att_cache[t] = self.spec.platform.attitude_at(t)
+        return a
 
     def position_at(self, t: float) -> VehiclePosition:
-        return self.spec.platform.position_at(t)
+        """Vehicle position (WGS84, AMSL) and NED velocity at ``t``."""
+        return self.spec.platform.position_at(float(t))
 
     def camera_at(self, t: float) -> Camera:
         """The camera (intrinsics, R_ned_from_cam, NED position) at ``t``."""
@@ -121,7 +130,7 @@ class Scenario:
         images: dict[str, np.ndarray] = {}
         rgb = None
         if "rgb" in modalities or "pseudo_ir" in modalities:
-            rgb = np.ascontiguousarray(buf[..., :3])
+            rgb = cv2.cvtColor(buf, cv2.COLOR_BGRA2BGR)
             rgb = motion_blur(rgb, *blur_dxy)
             if d.exposure_amp > 0:
                 rgb = exposure(
@@ -134,7 +143,7 @@ class Scenario:
         if "pseudo_ir" in modalities:
             images["pseudo_ir"] = pseudo_ir(rgb)
         if "thermal" in modalities:
-            tch = motion_blur(np.ascontiguousarray(buf[..., 3]), *blur_dxy)
+            tch = motion_blur(cv2.extractChannel(buf, 3), *blur_dxy)
             images["thermal"] = self._thermal.render(tch, rng, smooth_agc=False)
         return SimFrame(index, t, images, gt, self.attitude_at(t), self.position_at(t))
 
