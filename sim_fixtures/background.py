@@ -96,7 +96,7 @@ class SkyParams:
     width: int = 2048
 
 
-@functools.lru_cache(maxsize=6)
+@functools.lru_cache(maxsize=12)
 def sky_panorama(p: SkyParams) -> np.ndarray:
     """Equirectangular sky (rows: elevation +pi/2 .. -pi/2; columns: azimuth 0 .. 2 pi), BGR + temperature."""
     W = p.width  # noqa: N806
@@ -183,7 +183,7 @@ _PALETTES = [
 ]
 
 
-@functools.lru_cache(maxsize=4)
+@functools.lru_cache(maxsize=8)
 def ground_texture(p: GroundParams) -> list[np.ndarray]:
     """Tileable ground texture (BGR + temperature) as a mip pyramid (each level 4x coarser)."""
     n = p.size
@@ -235,6 +235,17 @@ def remap_flat(src: np.ndarray, mx: np.ndarray, my: np.ndarray) -> np.ndarray:
     return out.reshape(rows * cols, -1)[:n]
 
 
+@functools.lru_cache(maxsize=48)
+def pixel_rays(width: int, height: int, fx: float, fy: float, cx: float, cy: float) -> np.ndarray:
+    """Unit rays (camera frame) through the pixel centres, (H*W, 3) float32; read-only, shared."""
+    u, v = np.meshgrid(np.arange(width, dtype=np.float64) + 0.5, np.arange(height, dtype=np.float64) + 0.5)
+    d = np.stack([(u - cx) / fx, (v - cy) / fy, np.ones_like(u)], -1).reshape(-1, 3)
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    r = d.astype(np.float32)
+    r.flags.writeable = False
+    return r
+
+
 @dataclass
 class Background:
     """Renders the background (sky + optional ground) for a camera pose."""
@@ -249,8 +260,6 @@ class Background:
         # Textures are generated on first use (a second or two), so building scenarios is cheap.
         self._pano_img: np.ndarray | None = None
         self._tex_levels: list[np.ndarray] | None = None
-        self._rays_key: tuple | None = None
-        self._rays: np.ndarray | None = None
 
     @property
     def _pano(self) -> np.ndarray:
@@ -266,18 +275,8 @@ class Background:
 
     def rays(self, K: np.ndarray, width: int, height: int) -> np.ndarray:  # noqa: N803
         """Unit viewing rays of the pixel centres in the camera frame, (H*W, 3) float32, cached."""
-        key = (width, height, *np.asarray(K).ravel().tolist())
-        if self._rays_key != key:
-            u, v = np.meshgrid(
-                np.arange(width, dtype=np.float64) + 0.5, np.arange(height, dtype=np.float64) + 0.5
-            )
-            d = np.stack([(u - K[0, 2]) / K[0, 0], (v - K[1, 2]) / K[1, 1], np.ones_like(u)], -1).reshape(
-                -1, 3
-            )
-            d /= np.linalg.norm(d, axis=1, keepdims=True)
-            self._rays = d.astype(np.float32)
-            self._rays_key = key
-        return self._rays
+        k = np.asarray(K, float)
+        return pixel_rays(width, height, float(k[0, 0]), float(k[1, 1]), float(k[0, 2]), float(k[1, 2]))
 
     def render(self, cam: Camera, t: float) -> np.ndarray:
         """H x W x 4 uint8 background for the camera at time ``t``."""

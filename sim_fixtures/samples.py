@@ -68,7 +68,7 @@ def _sky(k: int) -> SkyParams:
     )
 
 
-@functools.lru_cache(maxsize=SKY_POOL * GROUND_POOL + 1)
+@functools.lru_cache(maxsize=SKY_POOL * (GROUND_POOL + 1) * 3)
 def _background(k_sky: int, k_ground: int, vis_bin: int) -> tuple[Background, Lighting]:
     sp = _sky(k_sky)
     gp = GroundParams(seed=500 + k_ground, palette=k_ground) if k_ground >= 0 else None
@@ -113,7 +113,7 @@ def random_training_sample(
     for c in classes:
         if c not in CLASS_NAMES:
             raise ValueError(f"unknown class {c!r}; choose from {', '.join(CLASS_NAMES)}")
-    hfov = float(rng.uniform(0.3, 1.2))
+    hfov = round(float(rng.uniform(0.3, 1.2)) / 0.02) * 0.02  # quantised so pixel rays can be cached
     intr = CameraIntrinsics.from_hfov(width, height, hfov)
     alt = float(math.exp(rng.uniform(math.log(3.0), math.log(400.0))))
     ground = rng.random() < 0.85

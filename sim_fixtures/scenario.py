@@ -125,6 +125,8 @@ class Scenario:
         cam = self.camera_at(t)
         buf, ids, gt = self.spec.scene.render(cam, t, index)
         d = self.degradations
+        if d.rolling_shutter_s > 0:
+            buf, ids, gt = self._rolling_shutter(buf, ids, gt, t)
         rng = np.random.default_rng([self.seed, index, 7])
         blur_dxy = self._blur_vector(t) if d.motion_blur_s > 0 else (0.0, 0.0)
         images: dict[str, np.ndarray] = {}
@@ -146,6 +148,44 @@ class Scenario:
             tch = motion_blur(cv2.extractChannel(buf, 3), *blur_dxy)
             images["thermal"] = self._thermal.render(tch, rng, smooth_agc=False)
         return SimFrame(index, t, images, gt, self.attitude_at(t), self.position_at(t))
+
+    def _rolling_shutter(self, buf: np.ndarray, ids: np.ndarray, gt: list[GTObject], t: float):
+        """Rows read out over ``rolling_shutter_s``: row y sees the scene with the attitude at its read time.
+
+        The global-shutter frame (attitude at ``t``, the middle row) is resampled per row through
+        H_y = K R(t)^T R(t_y) K^-1 (rotation only); boxes are recomputed from the warped id buffer.
+        """
+        Hh, Ww = ids.shape  # noqa: N806
+        ro = self.degradations.rolling_shutter_s
+        K = self.intrinsics.K  # noqa: N806
+        Kinv = np.linalg.inv(K)  # noqa: N806
+        R_mid = camera_rotation(self.attitude_at(t))  # noqa: N806
+        # Rotation at a few instants across the read-out, interpolated per row (small angles).
+        ts = np.linspace(-0.5, 0.5, 5) * ro
+        rvecs = np.array(
+            [cv2.Rodrigues(R_mid.T @ camera_rotation(self.attitude_at(t + dt)))[0].ravel() for dt in ts]
+        )
+        row_dt = ((np.arange(Hh) + 0.5) / Hh - 0.5) * ro
+        rv = np.stack([np.interp(row_dt, ts, rvecs[:, k]) for k in range(3)], 1)
+        Hs = []  # noqa: N806
+        for r in rv:
+            Hs.append(K @ cv2.Rodrigues(r)[0] @ Kinv)
+        Hs = np.array(Hs)  # noqa: N806
+        xs = np.arange(Ww) + 0.5
+        p = np.stack(np.broadcast_arrays(xs[None, :], (np.arange(Hh) + 0.5)[:, None], np.ones((1, 1))), -1)
+        q = np.einsum("yij,yxj->yxi", Hs, p)
+        mx = (q[..., 0] / q[..., 2] - 0.5).astype(np.float32)
+        my = (q[..., 1] / q[..., 2] - 0.5).astype(np.float32)
+        out = cv2.remap(buf, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+        ids2 = cv2.remap(ids, mx, my, cv2.INTER_NEAREST, borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+        new_gt = []
+        for g in gt:
+            ys, xs_ = np.nonzero(ids2 == g.track_id)
+            if len(xs_) == 0:
+                continue
+            box = (float(xs_.min()), float(ys.min()), float(xs_.max() + 1), float(ys.max() + 1))
+            new_gt.append(GTObject(g.frame, g.track_id, g.class_name, box, g.distance_m, g.visibility))
+        return out, ids2, new_gt
 
     def _blur_vector(self, t: float) -> tuple[float, float]:
         e = self.degradations.motion_blur_s

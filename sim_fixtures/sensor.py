@@ -75,14 +75,14 @@ _NOISE_BANK: dict[tuple, np.ndarray] = {}
 
 def _noise_bank(shape: tuple[int, ...], sigma: float) -> np.ndarray:
     """Four frames of Gaussian noise (int16) a little larger than ``shape``, made once per shape."""
-    key = (*shape, round(sigma, 3))
+    key = (*shape, sigma)
     bank = _NOISE_BANK.get(key)
     if bank is None:
         r = np.random.default_rng(12345)
         bank = np.round(
             r.standard_normal((4, shape[0] + 16, shape[1] + 16, *shape[2:]), dtype=np.float32) * sigma
         ).astype(np.int16)
-        if len(_NOISE_BANK) > 16:
+        if len(_NOISE_BANK) > 48:
             _NOISE_BANK.clear()
         _NOISE_BANK[key] = bank
     return bank
@@ -92,6 +92,7 @@ def add_noise(img: np.ndarray, sigma: float, rng: np.random.Generator) -> np.nda
     """Gaussian noise: a randomly shifted window of a precomputed noise bank (fast, deterministic)."""
     if sigma <= 0:
         return img
+    sigma = max(0.25, round(sigma * 4) / 4)  # quantised so a few noise banks serve all samples
     bank = _noise_bank(img.shape, sigma)
     k, dy, dx = int(rng.integers(0, 4)), int(rng.integers(0, 16)), int(rng.integers(0, 16))
     n = bank[k, dy : dy + img.shape[0], dx : dx + img.shape[1]]

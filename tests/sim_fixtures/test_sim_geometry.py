@@ -111,3 +111,26 @@ def test_telemetry_rate_and_agreement_with_frames():
     dn = (p1.lat_deg - p0.lat_deg) * np.pi / 180 * 6378137.0
     assert abs(dn / 0.1 - (p0.vn + p1.vn) / 2) < 0.3
     assert np.hypot(p0.vn, p0.ve) > 2.0
+
+
+def test_rolling_shutter_rows_see_their_own_read_out_time():
+    ro = 0.06
+    gs = get_scenario("M1", seed=3, width=200, height=160, duration_s=3.0, degradations=CLEAN)
+    rs = get_scenario(
+        "M1",
+        seed=3,
+        width=200,
+        height=160,
+        duration_s=3.0,
+        degradations=Degradations(noise_sigma=0.0, rolling_shutter_s=ro),
+    )
+    k = 40
+    t = k / gs.fps
+    img_rs = rs.render_frame(k).images["rgb"].astype(np.float32)
+    img_gs = gs.render_frame(k).images["rgb"].astype(np.float32)
+    # The middle row is read at t; the top rows at about t - ro/2.
+    assert np.abs(img_rs[78:82] - img_gs[78:82]).mean() < 0.5
+    cam_early = gs.camera_at(t - ro / 2 * (1 - 2 * 6.5 / 160))
+    early = gs.spec.scene.render(cam_early, t, k)[0][..., :3].astype(np.float32)
+    top_rs, top_gs, top_early = img_rs[4:9, 10:-10], img_gs[4:9, 10:-10], early[4:9, 10:-10]
+    assert np.abs(top_rs - top_early).mean() < 0.5 * np.abs(top_rs - top_gs).mean()
