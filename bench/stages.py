@@ -56,12 +56,13 @@ def bench_size(
         for s in sinks:
             s.open(ctx)
         try:
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             stats = run_loop(src, pipeline, sinks)
         finally:
             for s in sinks:
                 s.close()
             wall_incl_close = time.perf_counter() - t0
+            cpu_s = time.process_time() - c0
     timed = {k: v[warmup:] for k, v in stats.timings.items()}
     per_stage = {k: latency_stats(timed[k]) for k in STAGE_KEYS if k in timed}
     n = len(timed.get("frame", []))
@@ -74,6 +75,8 @@ def bench_size(
         "fps_wall": stats.frames / wall_incl_close,
         "latency_p50_ms": frame_p50,
         "latency_p99_ms": per_stage["frame"]["p99"],
+        # CPU seconds of every thread per frame (x1000): what the work costs, whatever else shares the machine
+        "cpu_ms_per_frame": 1e3 * cpu_s / stats.frames,
         "cues": dict(stats.cues),
     }
 
@@ -95,7 +98,15 @@ def run(
         "## End to end (stages + sinks; fps_median = 1000 / median frame latency)",
         "",
         md_table(
-            ["size", "fps median", "fps wall", "latency p50 ms", "latency p99 ms", "bar (360x360)"],
+            [
+                "size",
+                "fps median",
+                "fps wall",
+                "latency p50 ms",
+                "latency p99 ms",
+                "CPU ms/frame",
+                "bar (360x360)",
+            ],
             [
                 [
                     r["size"],
@@ -103,6 +114,7 @@ def run(
                     r["fps_wall"],
                     r["latency_p50_ms"],
                     r["latency_p99_ms"],
+                    r["cpu_ms_per_frame"],
                     _bar(r) if r["size"] == "360x360" else "",
                 ]
                 for r in results
