@@ -1,0 +1,31 @@
+"""The stages benchmark times the shipped pipeline with its sinks on pre-rendered frames."""
+
+from __future__ import annotations
+
+import pytest
+
+from app.config import load_app_config
+from app.errors import ConfigError
+from bench import stages
+
+
+def test_stage_benchmark_measures_every_stage():
+    cfg = load_app_config()
+    r = stages.bench_size(cfg, 160, 128, frames=8, scenario="S1", modality="rgb", warmup=2)
+    assert r["size"] == "160x128" and r["frames"] == 8
+    st = r["stages_ms"]
+    assert set(st) == set(stages.STAGE_KEYS)
+    for k in stages.STAGE_KEYS:
+        assert st[k]["n"] == 8 and 0 <= st[k]["p50"] <= st[k]["p99"]
+    # the pipeline total is the sum of its stages, and a frame is the total plus the sink hand-off
+    parts = sum(st[k]["mean"] for k in ("egomotion", "detect", "track", "classify", "geometry"))
+    assert st["total"]["mean"] == pytest.approx(parts, rel=0.05, abs=0.05)
+    assert st["frame"]["mean"] == pytest.approx(st["total"]["mean"] + st["sinks"]["mean"], rel=0.01)
+    assert r["fps_median"] == pytest.approx(1000 / st["frame"]["p50"])
+    assert r["cpu_ms_per_frame"] > 0
+
+
+def test_sizes_option_parses_and_names_bad_entries():
+    assert stages.parse_sizes("360x360, 640X512") == ((360, 360), (640, 512))
+    with pytest.raises(ConfigError, match="'640-512'"):
+        stages.parse_sizes("360x360,640-512")
