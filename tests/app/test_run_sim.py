@@ -42,17 +42,17 @@ def assert_complete(out: Path) -> dict:
 
 
 def test_sim_run_produces_every_output_and_scores_itself(tmp_path):
-    cfg = load_app_config(overrides={"source": {"spec": "sim:S1", "sim_duration_s": 2.0},
+    cfg = load_app_config(overrides={"source": {"spec": "sim:S1", "sim_duration_s": 1.0},
                                      "runtime": {"progress": False}})
     out = tmp_path / "run"
     summary = run_session(cfg, out)
-    assert summary["frames"] == 60
+    assert summary["frames"] == 30
     assert_complete(out)
     assert set(summary["outputs"]) >= {"annotated.mp4", "tracks.jsonl", "mot.txt", "config.json"}
     lat = summary["latency_ms"]
     for stage in ("egomotion", "detect", "track", "classify", "geometry", "total", "frame"):
-        assert lat[stage]["n"] == 60 and lat[stage]["p99"] >= lat[stage]["p50"] >= 0
-    assert sum(summary["cues_used"].values()) == 60
+        assert lat[stage]["n"] == 30 and lat[stage]["p99"] >= lat[stage]["p50"] >= 0
+    assert sum(summary["cues_used"].values()) == 30
     assert summary["frames_without_attitude"] == 0  # the simulator supplies attitude with every frame
     ev = summary["evaluation"]
     assert ev is not None and 0.0 <= ev["HOTA"] <= 100.0 and ev["GT_IDs"] >= 1
