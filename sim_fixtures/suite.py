@@ -135,6 +135,7 @@ def polar_path(
     cam_h_half: float,
     leg_s: float = 5.0,
     bearing_bias: float = 0.0,
+    min_height: float | None = None,
 ) -> PolarAroundPath:
     """Random smooth path around ``centre`` inside a bearing sector and a range/height band."""
     n = max(3, int(math.ceil(duration / leg_s)) + 2)
@@ -145,6 +146,8 @@ def polar_path(
     dh = rng.uniform(-1, 1, n) * lim
     if dh_max <= 0:
         dh = rng.uniform(-0.3, 0.3, n)
+    if min_height is not None:  # stay above the ground (heights are relative to the camera)
+        dh = np.maximum(dh, min_height)
     return PolarAroundPath(centre, times, rr, bb, dh)
 
 
@@ -297,11 +300,28 @@ def build(
             for k in range(n_drones):
                 targets.append(
                     drone(
-                        k + 1, polar_path(rng, centre, dur, yaw0, bhalf, dmin, dmax, dh_max, vhalf, leg_s=6.0)
+                        k + 1,
+                        polar_path(
+                            rng,
+                            centre,
+                            dur,
+                            yaw0,
+                            bhalf,
+                            dmin,
+                            dmax,
+                            dh_max,
+                            vhalf,
+                            leg_s=6.0,
+                            min_height=-2.5,
+                        ),
                     )
                 )
-            # Trees between the camera and the drones, and a treeline behind.
-            occluders += scatter_trees(rng, home, 9, 12, 27, yaw0, bhalf * 1.3, (5.0, 9.0))
+            # A few trees between the camera and the drones, and a treeline behind them.
+            for k, side in enumerate((-1.0, 1.0)):
+                b = yaw0 + side * bhalf * float(rng.uniform(0.35, 0.8))
+                r = float(rng.uniform(22, 28))
+                base = np.array([r * math.cos(b), r * math.sin(b), 0.0])
+                occluders += tree_prims(base, float(rng.uniform(4.0, 6.0)), rng, OCCLUDER_ID + 200 + k)
             occluders += scatter_trees(rng, home, 40, 60, 140, yaw0, 0.7, (8.0, 16.0), first_id=100)
         elif name == "S8":
             t_c = 0.55 * dur
@@ -310,7 +330,7 @@ def build(
                 side = -1 if k == 0 else 1
                 perp = np.array([-math.sin(yaw0), math.cos(yaw0), 0.0])
                 along = np.array([math.cos(yaw0), math.sin(yaw0), 0.0])
-                start = meet + side * perp * 9 + along * float(rng.uniform(-8, 12))
+                start = meet + side * perp * 5 + along * float(rng.uniform(-3, 10))
                 wp_t = np.array([-2.0, 0.3 * t_c, 0.7 * t_c, t_c, t_c + 2.0])
                 mid = meet + side * perp * 4 + along * float(rng.uniform(-5, 5))
                 wps = np.stack([start + side * perp * 2, start, mid, meet, meet - side * perp * 3])
@@ -358,31 +378,36 @@ def build(
         else:
             path = Static(home)
             pos = path
-        amp1, amp2 = (0.45, 0.22) if name != "X3" else (0.35, 0.0)
+        amp1, amp2 = (0.3, 0.12) if name != "X3" else (0.35, 0.0)
         ph = float(rng.uniform(0, 2 * math.pi))
-
-        def euler(t: float, ph=ph, amp1=amp1, amp2=amp2) -> np.ndarray:
-            y = yaw0 + amp1 * math.sin(2 * math.pi * t / 14.0 + ph) + amp2 * math.sin(2 * math.pi * t / 5.3)
-            return np.array([0.0, 0.0, y])
-
-        def extra(t: float, ph=ph) -> tuple[float, float]:
-            return 0.07 * math.sin(2 * math.pi * t / 9.0 + ph), 0.0
-
-        platform = PlatformMotion(
-            position=lambda t, pos=pos: pos(t),
-            euler=euler,
-            gimbal=_stabilised_gimbal(euler, None, pos, 0.02, extra=extra),
-            vibration=vib,
-        )
         for k in range(n_drones):
             targets.append(
                 drone(
                     k + 1,
-                    polar_path(
-                        rng, path, dur, yaw0, amp1 + bhalf * 0.5, dmin + 2, dmax, dh_max, vhalf, leg_s=5.0
-                    ),
+                    polar_path(rng, path, dur, yaw0, 0.9, dmin + 2, dmax, dh_max, vhalf, leg_s=5.0),
                 )
             )
+        drone_paths = [tg.path for tg in targets]
+
+        def aim(t: float, paths=drone_paths) -> np.ndarray:
+            return np.mean([p(t) for p in paths], axis=0)
+
+        def euler(t: float, ph=ph, amp1=amp1, amp2=amp2, aim=aim) -> np.ndarray:
+            # The operator pans after the drones with a lag and overshoot, so they drift through the view.
+            d = aim(t - 1.2) - pos(t)
+            y = math.atan2(d[1], d[0]) + amp1 * math.sin(2 * math.pi * t / 11.0 + ph)
+            y += amp2 * math.sin(2 * math.pi * t / 4.3)
+            return np.array([0.0, 0.0, y])
+
+        def extra(t: float, ph=ph) -> tuple[float, float]:
+            return 0.06 * math.sin(2 * math.pi * t / 9.0 + ph), 0.0
+
+        platform = PlatformMotion(
+            position=lambda t, pos=pos: pos(t),
+            euler=euler,
+            gimbal=_stabilised_gimbal(euler, aim, pos, 0.0, lag=1.2, extra=extra),
+            vibration=vib,
+        )
         if name == "X3":
             for k in range(2):
                 targets.append(
