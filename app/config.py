@@ -8,41 +8,22 @@ works from any working directory.
 
 from __future__ import annotations
 
-import importlib
 from pathlib import Path
 from typing import Any, Literal
 
-from pydantic import ConfigDict, Field
+from pydantic import Field
 
 from app.config_loading import StrictModel, deep_merge, read_yaml, validate
+from app.sinks.zenoh_config import ZenohConfig
+from mavlink_bridge.config import MavlinkConfig
+from perception.classification.config import ClassifierConfig
+from perception.detection.config import DetectorConfig
+from perception.egomotion.config import EgoMotionConfig
+from perception.geometry.config import GeometryConfig
+from perception.tracking.config import TrackerConfig
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_CONFIG_PATH = REPO_ROOT / "configs" / "default.yaml"
-
-
-class _PendingSection(StrictModel):
-    """Stand-in for a stage config whose package has not landed yet (accepts its keys as given)."""
-
-    model_config = ConfigDict(extra="allow", frozen=True)
-
-
-def _section(module: str, cls: str) -> type[StrictModel]:
-    """Import a stage's config class by name; a stage not yet in the tree gets a permissive stand-in."""
-    try:
-        return getattr(importlib.import_module(module), cls)
-    except ModuleNotFoundError as exc:
-        if exc.name is None or not module.startswith(exc.name):
-            raise
-        return _PendingSection
-
-
-EgoMotionConfig = _section("perception.egomotion.config", "EgoMotionConfig")
-DetectorConfig = _section("perception.detection.config", "DetectorConfig")
-TrackerConfig = _section("perception.tracking.config", "TrackerConfig")
-ClassifierConfig = _section("perception.classification.config", "ClassifierConfig")
-GeometryConfig = _section("perception.geometry.config", "GeometryConfig")
-MavlinkConfig = _section("mavlink_bridge.config", "MavlinkConfig")
-ZenohConfig = _section("app.sinks.zenoh_config", "ZenohConfig")
 
 
 class SourceConfig(StrictModel):

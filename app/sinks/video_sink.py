@@ -14,6 +14,7 @@ import numpy as np
 
 from app.errors import ConfigError
 from app.sinks.base import RunContext
+from app.sinks.files_sink import reportable
 from perception.types import FrameResult, Track, TrackState
 
 # BGR colours by class label; unknown is grey so an unclassified track is visibly so.
@@ -55,7 +56,7 @@ def annotate(result: FrameResult, draw_tentative: bool = False) -> np.ndarray:
         cv2.rectangle(img, (tx, ty - th - 2), (tx + tw + 1, ty + base - 1), (0, 0, 0), -1)
         cv2.putText(img, cap, (tx, ty), cv2.FONT_HERSHEY_SIMPLEX, scale, colour, 1, cv2.LINE_AA)
     total = result.timings_ms.get("total")
-    n_shown = sum(1 for t in result.tracks if t.state == TrackState.CONFIRMED and t.time_since_update == 0)
+    n_shown = sum(1 for t in result.tracks if reportable(t))
     head = f"frame {result.frame.seq} {result.frame.modality} ego:{result.homography.source} tracks:{n_shown}"
     if total is not None:
         head += f" {total:.1f}ms"
