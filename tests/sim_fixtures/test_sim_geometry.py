@@ -31,7 +31,9 @@ def test_rendered_background_moves_by_telemetry_homography():
     sc = get_scenario("M1", seed=3, width=200, height=160, hfov=0.6, duration_s=4.0, degradations=CLEAN)
     K = sc.intrinsics.K
     checked = 0
-    for k in (20, 61, 95):
+    # The three frame pairs (k, k+4) with the most rotation in the first 4 s.
+    moves = [(np.abs(sc.homography(k / 30, (k + 4) / 30)[:2, 2]).max(), k) for k in range(0, 110, 3)]
+    for _, k in sorted(moves)[-3:]:
         f0 = sc.render_frame(k)
         f1 = sc.render_frame(k + 4)
         R0 = camera_rotation(sc.attitude_at(f0.timestamp))
@@ -114,7 +116,7 @@ def test_telemetry_rate_and_agreement_with_frames():
 
 
 def test_rolling_shutter_rows_see_their_own_read_out_time():
-    ro = 0.06
+    ro = 0.08
     gs = get_scenario("M1", seed=3, width=200, height=160, duration_s=3.0, degradations=CLEAN)
     rs = get_scenario(
         "M1",
@@ -124,13 +126,18 @@ def test_rolling_shutter_rows_see_their_own_read_out_time():
         duration_s=3.0,
         degradations=Degradations(noise_sigma=0.0, rolling_shutter_s=ro),
     )
-    k = 40
+    # The frame with the fastest rotation in the first 2.5 s.
+    k = max(range(0, 75, 2), key=lambda i: np.abs(gs.homography(i / 30 - 0.01, i / 30 + 0.01)[:2, 2]).max())
     t = k / gs.fps
     img_rs = rs.render_frame(k).images["rgb"].astype(np.float32)
     img_gs = gs.render_frame(k).images["rgb"].astype(np.float32)
-    # The middle row is read at t; the top rows at about t - ro/2.
+    # The middle row is read at t.
     assert np.abs(img_rs[78:82] - img_gs[78:82]).mean() < 0.5
-    cam_early = gs.camera_at(t - ro / 2 * (1 - 2 * 6.5 / 160))
-    early = gs.spec.scene.render(cam_early, t, k)[0][..., :3].astype(np.float32)
-    top_rs, top_gs, top_early = img_rs[4:9, 10:-10], img_gs[4:9, 10:-10], early[4:9, 10:-10]
-    assert np.abs(top_rs - top_early).mean() < 0.5 * np.abs(top_rs - top_gs).mean()
+    # Rows near the top/bottom are read about ro/2 earlier/later: they match a frame rendered then.
+    for rows in (slice(3, 9), slice(151, 157)):
+        y = (rows.start + rows.stop) / 2
+        cam_then = gs.camera_at(t + (y / 160 - 0.5) * ro)
+        then = gs.spec.scene.render(cam_then, t, k)[0][..., :3].astype(np.float32)
+        a, b, c = img_rs[rows, 10:-10], img_gs[rows, 10:-10], then[rows, 10:-10]
+        assert np.abs(a - b).mean() > 0.3  # visibly different from the global-shutter frame
+        assert np.abs(a - c).mean() < 0.5 * np.abs(a - b).mean()
