@@ -301,6 +301,47 @@ class Background:
                 cv2.copyTo(g, gmask[r0:r1].astype(np.uint8), out[r0:r1])
         return out
 
+    def sun_dir(self) -> np.ndarray:
+        """Unit vector towards the sun (NED)."""
+        a, e = self.sky.sun_az, self.sky.sun_el
+        return np.array([math.cos(e) * math.cos(a), math.cos(e) * math.sin(a), -math.sin(e)])
+
+    def add_glare(self, buf: np.ndarray, cam: Camera) -> None:
+        """Veiling glare and lens-flare ghosts when the sun is in or near the view (colour channels only)."""
+        s_cam = cam.R_ned_from_cam.T @ self.sun_dir()
+        W, H = cam.width, cam.height  # noqa: N806
+        half_diag = math.atan(math.hypot(W / 2 / cam.K[0, 0], H / 2 / cam.K[1, 1]))
+        off_axis = math.acos(max(-1.0, min(1.0, float(s_cam[2]))))
+        if off_axis > half_diag + 0.5:
+            return
+        cosang = self.rays(cam.K, W, H) @ s_cam.astype(np.float32)
+        ang = np.arccos(np.clip(cosang, -1.0, 1.0))
+        g = (70.0 * np.exp(-ang / 0.12) + 25.0 * np.exp(-ang / 0.45)).reshape(H, W)
+        layer = np.zeros((H, W, 4), np.float32)
+        layer[..., 0] = g * 0.85
+        layer[..., 1] = g * 0.95
+        layer[..., 2] = g
+        if s_cam[2] > 0.05:
+            # Ghosts along the line from the sun through the image centre.
+            u = cam.K[0, 0] * s_cam[0] / s_cam[2] + cam.K[0, 2]
+            v = cam.K[1, 1] * s_cam[1] / s_cam[2] + cam.K[1, 2]
+            cx, cy = cam.K[0, 2], cam.K[1, 2]
+            ghosts = np.zeros_like(layer)
+            for k, (f, r, a) in enumerate(((-0.4, 0.05, 18.0), (-0.8, 0.09, 12.0), (-1.3, 0.04, 22.0))):
+                px, py = cx + f * (u - cx), cy + f * (v - cy)
+                col = (a * 0.6, a * 0.9, a * (1.0 if k != 1 else 0.6), 0.0)
+                cv2.circle(
+                    ghosts,
+                    (int(round(px * 16)), int(round(py * 16))),
+                    int(round(r * W * 16)),
+                    col,
+                    -1,
+                    cv2.LINE_AA,
+                    4,
+                )
+            layer += ghosts
+        cv2.add(buf, layer.astype(np.uint8), dst=buf)
+
     def _ground(self, d: np.ndarray, cam: Camera) -> np.ndarray:
         """Ground colour + temperature for a block of NED rays (h, W, 3); rays not hitting it are junk."""
         levels = self._tex

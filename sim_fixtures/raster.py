@@ -102,6 +102,7 @@ class Shape2D:
     polys: list[tuple[np.ndarray, tuple]]  # (int32 Nx2 shifted points, BGRT colour)
     ellipse: tuple | None = None  # (center, axes, angle, BGRT colour) in shifted units
     bbox: tuple[float, float, float, float] = (0, 0, 0, 0)
+    highlight: tuple | None = None  # a smaller, brighter ellipse on the sun-lit side (colour only)
 
 
 def _clip_project(poly_cam: np.ndarray, K: np.ndarray) -> np.ndarray | None:  # noqa: N803
@@ -223,6 +224,9 @@ def draw_shape(
         c = (cx - ox, cy - oy)
         if buf is not None:
             cv2.ellipse(buf, c, axes, ang, 0, 360, col, -1, lt, SHIFT)
+            if s.highlight is not None:
+                (hx, hy), haxes, hang, hcol = s.highlight
+                cv2.ellipse(buf, (hx - ox, hy - oy), haxes, hang, 0, 360, hcol, -1, lt, SHIFT)
         if ids is not None:
             cv2.ellipse(ids, c, axes, ang, 0, 360, s.obj_id, -1, cv2.LINE_8, SHIFT)
 
@@ -326,10 +330,14 @@ def project_prims(prims: list[Prim], cam: Camera, light: Lighting) -> list[Shape
         fog = np.exp(-dist / light.visibility_m)
         fog_ir = np.exp(-dist / light.ir_visibility_m)
         haze = np.asarray(light.haze_bgr, float)
+        sun_c = R_cn @ light.sun  # sun direction in the camera frame
+        s2 = sun_c[:2] / max(float(np.linalg.norm(sun_c[:2])), 1e-6)
+        front_lit = 0.5 + 0.5 * max(0.0, -float(sun_c[2]))  # sun behind the camera: strong highlight
         for i, p in enumerate(ells):
             if not ok[i]:
                 continue
-            col = np.asarray(p.color, float) * shade[i] * fog[i] + haze * (1 - fog[i])
+            base = np.asarray(p.color, float)
+            col = base * (shade[i] * 0.85) * fog[i] + haze * (1 - fog[i])
             temp = light.air_temp_c + (p.temp - light.air_temp_c) * fog_ir[i]
             if max(abs(x0[i, 0]), abs(x0[i, 1]), a[i]) * SCALE > 2**30:
                 continue
@@ -339,6 +347,21 @@ def project_prims(prims: list[Prim], cam: Camera, light: Lighting) -> list[Shape
                 float(ang[i]),
                 (float(col[0]), float(col[1]), float(col[2]), float(encode_temp(temp))),
             )
+            hl = None
+            if b[i] >= 3.0:
+                # Lambert-like gradient in two steps: a brighter inner ellipse towards the sun.
+                k = min(1.6, shade[i] + 0.4 * front_lit)
+                hcol = np.minimum(base * k, 255.0) * fog[i] + haze * (1 - fog[i])
+                off = 0.3 * b[i]
+                hl = (
+                    (
+                        int(round((x0[i, 0] + s2[0] * off) * SCALE)),
+                        int(round((x0[i, 1] + s2[1] * off) * SCALE)),
+                    ),
+                    (max(1, int(round(a[i] * 0.6 * SCALE))), max(1, int(round(b[i] * 0.6 * SCALE)))),
+                    float(ang[i]),
+                    (float(hcol[0]), float(hcol[1]), float(hcol[2]), float(encode_temp(temp))),
+                )
             out.append(
                 Shape2D(
                     -float(dist[i]),
@@ -346,6 +369,7 @@ def project_prims(prims: list[Prim], cam: Camera, light: Lighting) -> list[Shape
                     [],
                     ell,
                     (x0[i, 0] - a[i], x0[i, 1] - a[i], x0[i, 0] + a[i], x0[i, 1] + a[i]),
+                    hl,
                 )
             )
     return out

@@ -98,6 +98,7 @@ class Scene:
         # Blobs are tiny and far: draw them last except where a nearer occluder already covers them.
         for (dist, tg, uv, size_px, _), bs in zip(blobs, blob_shapes, strict=True):
             _draw_blob(buf, ids, tg.track_id, uv, size_px, bs, dist, shapes)
+        self.background.add_glare(buf, cam)
         gt = self._ground_truth(cam, t, ids, per_target, blobs, frame_index)
         return buf, ids, gt
 
