@@ -40,7 +40,6 @@ def _list(args: argparse.Namespace) -> int:
 
 
 def _render(args: argparse.Namespace) -> int:
-    from sim_fixtures.export import render_to_dir
     from sim_fixtures.scenario import SUITE_DEFAULT, get_scenario
 
     width, height = _parse_size(args.size)
@@ -66,21 +65,51 @@ def _render(args: argparse.Namespace) -> int:
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         raise InputError(f"--out {out} exists and is not a directory")
-    summaries = []
-    for name in names:
+    degr = _degradation_overrides(args)
+    jobs = int(args.jobs)
+    if jobs < 1:
+        raise ConfigError(f"--jobs must be >= 1, got {jobs}")
+    tasks = [
+        (
+            name,
+            args.seed,
+            width,
+            height,
+            args.hfov,
+            args.duration,
+            degr,
+            str(out / name),
+            mods,
+            args.telemetry_hz,
+        )
+        for name in names
+    ]
+    # Validate every scenario up front so a bad argument fails before any rendering.
+    for name, *_ in tasks:
         try:
-            sc = get_scenario(
+            get_scenario(
                 name, seed=args.seed, width=width, height=height, hfov=args.hfov, duration_s=args.duration
             )
         except ValueError as exc:
             raise ConfigError(str(exc)) from None
-        s = render_to_dir(sc, out / name, mods, telemetry_hz=args.telemetry_hz)
+    summaries = []
+    if jobs == 1:
+        results = map(_render_one, tasks)
+    else:
+        import multiprocessing as mp
+
+        pool = mp.get_context("spawn").Pool(min(jobs, len(tasks)))
+        results = pool.imap(_render_one, tasks)
+    for s in results:
         summaries.append(s)
         print(
-            f"{name}: {s['frames']} frames, {s['objects']} boxes, {s['fps_rendered']} frames/s"
-            f" -> {out / name}",
+            f"{s['name']}: {s['frames']} frames, {s['objects']} boxes, {s['fps_rendered']} frames/s"
+            f" -> {out / s['name']}",
             file=sys.stderr,
         )
+    if jobs > 1:
+        pool.close()
+        pool.join()
     with open(out / "suite.json", "w") as fh:
         json.dump(
             {"seed": args.seed, "size": [width, height], "hfov": args.hfov, "scenarios": summaries},
@@ -88,6 +117,47 @@ def _render(args: argparse.Namespace) -> int:
             indent=1,
         )
     return 0
+
+
+def _render_one(task: tuple) -> dict:
+    """Render one scenario to its directory (also the unit of work of ``--jobs``)."""
+    from sim_fixtures.export import render_to_dir
+    from sim_fixtures.scenario import get_scenario
+
+    name, seed, width, height, hfov, duration, degr, out_dir, mods, tel_hz = task
+    sc = get_scenario(name, seed=seed, width=width, height=height, hfov=hfov, duration_s=duration)
+    if degr:
+        import dataclasses
+
+        sc.degradations = dataclasses.replace(sc.degradations, **degr)
+        sc.degradations.validate()
+    return render_to_dir(sc, out_dir, mods, telemetry_hz=tel_hz)
+
+
+DEGRADATION_FLAGS = {
+    "noise": "noise_sigma",
+    "motion_blur": "motion_blur_s",
+    "jpeg": "jpeg_quality",
+    "exposure": "exposure_amp",
+    "rolling_shutter": "rolling_shutter_s",
+}
+
+
+def _degradation_overrides(args: argparse.Namespace) -> dict:
+    """Degradation fields set on the command line (validated), overriding each scenario's defaults."""
+    from sim_fixtures.sensor import Degradations
+
+    out = {}
+    for flag, field in DEGRADATION_FLAGS.items():
+        v = getattr(args, flag, None)
+        if v is not None:
+            out[field] = int(v) if field == "jpeg_quality" else float(v)
+    try:
+        Degradations(**out).validate()
+    except ValueError as exc:
+        bad = next((f for f, fld in DEGRADATION_FLAGS.items() if fld in str(exc)), "degradation")
+        raise ConfigError(f"--{bad.replace('_', '-')}: {exc}") from None
+    return out
 
 
 AUTOPILOT_MODULE = "sim_fixtures.fake_autopilot"
@@ -126,6 +196,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     pr.add_argument("--hfov", type=float, default=0.6, help="horizontal field of view in rad (default 0.6)")
     pr.add_argument("--seed", type=int, default=0, help="random seed (same seed, same frames)")
     pr.add_argument("--telemetry-hz", type=float, default=50.0, help="telemetry.csv rate (default 50)")
+    pr.add_argument("--jobs", type=int, default=1, help="render this many scenarios in parallel processes")
+    g = pr.add_argument_group("degradations (override the scenario defaults)")
+    g.add_argument("--noise", type=float, help="Gaussian noise sigma in grey levels")
+    g.add_argument("--motion-blur", type=float, help="exposure time in s for camera-motion blur (0 off)")
+    g.add_argument("--jpeg", type=int, help="JPEG re-encode quality 1..100 (0 off): codec block artefacts")
+    g.add_argument("--exposure", type=float, help="relative amplitude of slow exposure changes (0 off)")
+    g.add_argument("--rolling-shutter", type=float, help="sensor read-out time in s (0 off)")
     pr.set_defaults(func=_render)
 
     pa = ssub.add_parser(

@@ -77,8 +77,11 @@ def test_cli_errors_are_one_line(capsys, tmp_path):
     assert main(["sim", "render", "--scenario", "Z3", "--out", str(tmp_path)]) == 1
     assert main(["sim", "render", "--size", "12xq", "--out", str(tmp_path)]) == 1
     assert main(["sim", "render", "--modalities", "rgb,depth", "--out", str(tmp_path)]) == 1
+    assert main(["sim", "render", "--scenario", "S1", "--noise", "-1", "--out", str(tmp_path)]) == 1
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 3 and all(line.startswith("eyeinsky sim: error:") for line in err)
+    assert len(err) == 4 and all(line.startswith("eyeinsky sim: error:") for line in err)
+    assert "--noise" in err[3]
+    assert not any(tmp_path.iterdir())  # nothing rendered on bad arguments
 
 
 def test_cli_render_writes_the_layout(tmp_path, capsys):
