@@ -175,6 +175,8 @@ def affine_crop(
     s = float(np.exp(rng.uniform(np.log(scale_range[0]), np.log(scale_range[1]))))
     if len(boxes) and rng.random() < p_center_target:
         b = boxes[rng.integers(len(boxes))]
+        # A large target must fit in the crop (else it is cut off and greyed out, never seen whole).
+        s = min(s, 0.8 * size / max(float(b[2] - b[0]), float(b[3] - b[1]), 1.0))
         cx = (b[0] + b[2]) / 2 + rng.uniform(-0.4, 0.4) * size / s
         cy = (b[1] + b[3]) / 2 + rng.uniform(-0.4, 0.4) * size / s
     else:

@@ -23,7 +23,7 @@ from perception.types import CameraIntrinsics, Frame
 
 
 def evaluate_model(model_path: str | Path, step: int = 10, threads: int = 2, max_clips: int | None = None,
-                   cfg: DetectorConfig | None = None) -> dict:
+                   cfg: DetectorConfig | None = None, modalities: tuple[str, ...] = ("ir", "rgb")) -> dict:
     """Per-modality results ``{"ir": {"all": {...}, "CLOSE": {...}, ...}, "rgb": {...}}``."""
     base = (cfg or DetectorConfig()).model_dump()
     base.update(model=str(Path(model_path).resolve()), model_ir=None, threads=threads,
@@ -31,6 +31,8 @@ def evaluate_model(model_path: str | Path, step: int = 10, threads: int = 2, max
     _, val = split_clips(read_manifest())
     results: dict = {}
     for modality, sensor in (("ir", "IR"), ("rgb", "RGB")):
+        if modality not in modalities:
+            continue
         det = build_detector(DetectorConfig(**base), modality)
         per_bin: dict[str, DetectionStats] = {}
         clips = [c for c in val if c.sensor == sensor][:max_clips]
@@ -83,8 +85,17 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--step", type=int, default=10, help="evaluate every Nth frame of each val clip")
     ap.add_argument("--max-clips", type=int, default=None)
     ap.add_argument("--json", help="write the results here")
+    ap.add_argument("--scale-rgb", type=float, default=None, help="override input_scale_rgb")
+    ap.add_argument("--scale-ir", type=float, default=None, help="override input_scale_ir")
+    ap.add_argument("--only", choices=["ir", "rgb"], default=None, help="evaluate one modality")
     args = ap.parse_args(argv)
-    res = evaluate_model(args.model, args.step, max_clips=args.max_clips)
+    over = {}
+    if args.scale_rgb:
+        over["input_scale_rgb"] = args.scale_rgb
+    if args.scale_ir:
+        over["input_scale_ir"] = args.scale_ir
+    res = evaluate_model(args.model, args.step, max_clips=args.max_clips, cfg=DetectorConfig(**over),
+                         modalities=(args.only,) if args.only else ("ir", "rgb"))
     if args.json:
         Path(args.json).write_text(json.dumps(res, indent=1))
     print(markdown(res))
