@@ -314,9 +314,13 @@ class Background:
         off_axis = math.acos(max(-1.0, min(1.0, float(s_cam[2]))))
         if off_axis > half_diag + 0.5:
             return
-        cosang = self.rays(cam.K, W, H) @ s_cam.astype(np.float32)
+        # The glow is smooth: evaluate it on a 4x coarser grid and upsample.
+        sub = self.rays(cam.K, W, H).reshape(H, W, 3)[1::4, 1::4]
+        cosang = sub @ s_cam.astype(np.float32)
         ang = np.arccos(np.clip(cosang, -1.0, 1.0))
-        g = (70.0 * np.exp(-ang / 0.12) + 25.0 * np.exp(-ang / 0.45)).reshape(H, W)
+        g = cv2.resize(
+            70.0 * np.exp(-ang / 0.12) + 25.0 * np.exp(-ang / 0.45), (W, H), interpolation=cv2.INTER_LINEAR
+        )
         layer = np.zeros((H, W, 4), np.float32)
         layer[..., 0] = g * 0.85
         layer[..., 1] = g * 0.95

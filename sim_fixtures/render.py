@@ -66,10 +66,9 @@ class Scene:
         W, H = cam.width, cam.height  # noqa: N806
         buf = self.background.render(cam, t)
         ids = np.zeros((H, W), np.uint16)
-        shapes: list[Shape2D] = []
-        shapes = project_prims([self.occluders[i] for i in self._visible_occluders(cam)], cam, self.lighting)
-        shapes = cull(shapes, W, H)
-        per_target: dict[int, list[Shape2D]] = {}
+        # All primitives (visible occluders and resolved targets) are projected in one vectorised call.
+        all_prims = [self.occluders[i] for i in self._visible_occluders(cam)]
+        target_ids: set[int] = set()
         blobs: list[tuple[float, Target, np.ndarray, float, list[Prim]]] = []
         for tg in self.targets:
             if not (tg.active_from <= t <= tg.active_to):
@@ -88,9 +87,15 @@ class Scene:
             if size_px < MIN_BLOB_PX:
                 blobs.append((float(np.linalg.norm(pos - cam.C)), tg, np.array([u, v]), size_px, prims))
                 continue
-            ts = project_prims(prims, cam, self.lighting)
-            per_target[tg.track_id] = ts
-            shapes.extend(ts)
+            all_prims.extend(prims)
+            target_ids.add(tg.track_id)
+        projected = project_prims(all_prims, cam, self.lighting)
+        # Targets keep their off-image parts too, so visibility counts truncation at the border.
+        per_target: dict[int, list[Shape2D]] = {tid: [] for tid in target_ids}
+        for sh in projected:
+            if sh.obj_id in per_target:
+                per_target[sh.obj_id].append(sh)
+        shapes = cull(projected, W, H)
         shapes.sort(key=lambda s: s.depth)
         blob_shapes = [_blob_shape(b, cam, self.lighting) for b in blobs]
         for s in shapes:
