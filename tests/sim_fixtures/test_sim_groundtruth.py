@@ -91,3 +91,18 @@ def test_tiny_far_targets_still_have_pixels_and_a_box():
     assert liner and liner[0].class_name == "airplane" and liner[0].distance_m > 3000
     x1, y1, x2, y2 = liner[0].box
     assert 1 <= x2 - x1 <= 8 and 1 <= y2 - y1 <= 8
+
+
+def test_thermal_and_pseudo_ir_show_targets_hot_on_the_sky():
+    from sim_fixtures.sensor import ThermalSensor, pseudo_ir
+
+    scene, cam = _occlusion_scene(-20.0)
+    buf, _, gt = scene.render(cam, 0.0)
+    x1, y1, x2, y2 = (int(v) for v in gt[0].box)
+    th = ThermalSensor(200, 200, seed=0, noise=1.0).render(buf[..., 3].copy(), np.random.default_rng(0))
+    pir = pseudo_ir(np.ascontiguousarray(buf[..., :3]))
+    for img in (th, pir):
+        grey = img[..., 0].astype(float)
+        target = grey[y1:y2, x1:x2].max()
+        ring = np.concatenate([grey[y1 - 8 : y1 - 4, x1:x2].ravel(), grey[y2 + 4 : y2 + 8, x1:x2].ravel()])
+        assert target > ring.mean() + 40
