@@ -25,7 +25,11 @@ def free_port() -> int:
 
 
 class SlowStart:
-    """Offline frames after a pause that lets the ground station's session connect."""
+    """Frames at camera pace after a pause that lets the ground station's session connect.
+
+    (Zenoh publishes with congestion control DROP: a burst far faster than any camera may be
+    thinned on the wire by design, so the stream is paced like a real one.)
+    """
 
     def __init__(self, n: int):
         K = CameraIntrinsics.from_hfov(64, 48, 0.6)  # noqa: N806
@@ -36,6 +40,7 @@ class SlowStart:
     def __iter__(self):
         time.sleep(1.0)
         for i in range(self.n):
+            time.sleep(1 / 30)
             yield SourceItem(Frame(np.zeros((48, 64, 3), np.uint8), i / 30, i, "rgb", self.info.intrinsics))
 
     def close(self):
