@@ -111,14 +111,21 @@ def scatter_trees(
 
 
 def scatter_buildings(
-    rng: np.random.Generator, centre: np.ndarray, n: int, r_min: float, r_max: float, first_id: int = 3000
+    rng: np.random.Generator,
+    centre: np.ndarray,
+    n: int,
+    r_min: float,
+    r_max: float,
+    first_id: int = 3000,
+    h_max: float = 18.0,
 ) -> list:
+    """``n`` box buildings between ``r_min`` and ``r_max`` from ``centre``, at most ``h_max`` tall."""
     prims = []
     for k in range(n):
         r = float(rng.uniform(r_min, r_max))
         b = float(rng.uniform(-math.pi, math.pi))
         base = centre + np.array([r * math.cos(b), r * math.sin(b), 0.0])
-        size = (float(rng.uniform(8, 25)), float(rng.uniform(8, 25)), float(rng.uniform(5, 18)))
+        size = (float(rng.uniform(8, 25)), float(rng.uniform(8, 25)), float(rng.uniform(4, max(4.5, h_max))))
         prims += building_prims(base, size, float(rng.uniform(0, math.pi)), rng, OCCLUDER_ID + first_id + k)
     return prims
 
@@ -455,8 +462,9 @@ def build(
         )
         if low:
             c = home * np.array([1, 1, 0])
-            occluders += scatter_trees(rng, c, 260, 20, 400, None, math.pi, (6.0, 15.0))
-            occluders += scatter_buildings(rng, c, 20, 60, 400)
+            # Trees stay below the flight altitude (the platform flies over them, not through them).
+            occluders += scatter_trees(rng, c, 260, 20, 400, None, math.pi, (5.0, min(15.0, 0.7 * alt)))
+            occluders += scatter_buildings(rng, c, 20, 60, 400, h_max=min(18.0, 0.7 * alt))
         degr = Degradations(noise_sigma=1.5, motion_blur_s=0.004)
     scene = Scene(bg, light, occluders, targets)
     return ScenarioSpec(name, desc, dur, platform, scene, degr, 30.0, meta)
