@@ -120,9 +120,12 @@ def run_session(
         if out_dir is not None:
             out_dir.mkdir(parents=True, exist_ok=True)
             (out_dir / "config.json").write_text(json.dumps(cfg.model_dump(mode="json"), indent=2))
-        sinks = (
-            build_sinks(cfg, out_dir, info.live) + ([mav_sink] if mav_sink else []) + list(extra_sinks or [])
-        )
+        sinks = build_sinks(cfg, out_dir, info.live) + list(extra_sinks or [])
+        if mav_sink is not None:
+            for s in sinks:
+                if hasattr(s, "add_link"):  # the Zenoh status message reports the autopilot link
+                    s.add_link("mavlink", lambda: "up" if mav_sink.bridge.link_up else "lost")
+            sinks.append(mav_sink)
     except BaseException:
         source.close()
         if mav_sink is not None:
