@@ -286,3 +286,45 @@ def test_video_with_ground_truth_beside_it_is_scored(tmp_path):
     ev = summary["evaluation"]
     assert ev["GT_IDs"] == 1 and ev["IDs"] == 1 and ev["IDSW"] == 0
     assert ev["HOTA"] > 80  # the blob detector finds the square's exact extent (JPEG edges aside)
+
+
+def test_live_source_slower_pipeline_drops_and_reports(tmp_path):
+    import time
+
+    from app.sources.live_source import LiveSource
+
+    class FastCamera:  # 200 frames at ~500 fps, then unplugged
+        n = 0
+
+        def isOpened(self):  # noqa: N802
+            return True
+
+        def read(self):
+            time.sleep(0.002)
+            if self.n >= 200:
+                return False, None
+            self.n += 1
+            return True, square(96, 72, 10 + self.n % 60)
+
+        def get(self, prop):
+            return 0.0
+
+        def release(self):
+            pass
+
+    class SlowDetector(BlobDetector):
+        def detect(self, frame):
+            time.sleep(0.01)
+            return super().detect(frame)
+
+    src = LiveSource("fakecam", capture_factory=lambda s: FastCamera(), read_timeout_s=0.2)
+    p = fake_pipeline()
+    p.detector = SlowDetector()
+    out = tmp_path / "run"
+    summary = run_session(config_for("fakecam"), out, pipeline=p, source=src)
+    n = summary["frames"]
+    assert n + summary["frames_dropped"]["source"] == 200 and summary["frames_dropped"]["source"] > 50
+    assert any("fakecam" in w and "lost" in w for w in summary["warnings"])
+    rows = [json.loads(x) for x in (out / "tracks.jsonl").read_text().splitlines()]
+    assert len(rows) == n and [r["frame"] for r in rows] == sorted(r["frame"] for r in rows)
+    assert "capture_to_output" in summary["latency_ms"]
