@@ -6,6 +6,7 @@ teacher_config: configs/train/classifier.yaml
 teacher_dir: work/classifier/teacher
 cache: work/classifier/cache_96_s5.npz
 feature_dir: work/classifier/ir_features
+flip_augment: false
 crop_size: 96
 dim: 128
 lora_r: 8
@@ -15,7 +16,7 @@ lr: 0.0005
 weight_decay: 0.01
 paired_batch: 64
 ir_batch: 64
-epochs: 3
+epochs: 2
 lambda_clip: 0.5
 lambda_kl: 1.0
 lambda_focal: 0.3

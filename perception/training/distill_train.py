@@ -60,6 +60,7 @@ class DistillConfig(StrictModel):
     teacher_dir: str = "work/classifier/teacher"
     cache: str = "work/classifier/cache_96_s5.npz"
     feature_dir: str = "work/classifier/ir_features"  # frozen-block features, shared by both modes
+    flip_augment: bool = False  # also train on mirrored crops (doubles the feature cache)
     sim_cache: str | None = None  # paired simulator rgb/thermal crops (classifier_data.build_sim_cache)
     crop_size: int = 96
     dim: int = 128
@@ -70,7 +71,7 @@ class DistillConfig(StrictModel):
     weight_decay: float = 0.01
     paired_batch: int = 64
     ir_batch: int = 64
-    epochs: int = 3
+    epochs: int = 2
     lambda_clip: float = 0.5
     lambda_kl: float = 1.0
     lambda_focal: float = 0.3
@@ -106,24 +107,19 @@ def student_data(cfg: DistillConfig, student, teacher) -> dict:
     fdir = Path(cfg.feature_dir)
     fdir.mkdir(parents=True, exist_ok=True)
     pir, ir, ir_val = sets["pir_train"], sets["ir_train"], sets["ir_val"]
+    pir_f = [cached_features(student, pir.images, fdir / "feat_pir_train.pt")]
+    ir_f = [cached_features(student, ir.images, fdir / "feat_ir_train.pt")]
+    if cfg.flip_augment:
+        pir_f.append(cached_features(student, pir.images, fdir / "feat_pir_train_flip.pt", flip=True))
+        ir_f.append(cached_features(student, ir.images, fdir / "feat_ir_train_flip.pt", flip=True))
+    copies = len(pir_f)
     d = {
-        "pir": torch.cat(
-            [
-                cached_features(student, pir.images, fdir / "feat_pir_train.pt"),
-                cached_features(student, pir.images, fdir / "feat_pir_train_flip.pt", flip=True),
-            ]
-        ),
-        "pir_y": np.concatenate([pir.labels, pir.labels]),
-        "ir": torch.cat(
-            [
-                cached_features(student, ir.images, fdir / "feat_ir_train.pt"),
-                cached_features(student, ir.images, fdir / "feat_ir_train_flip.pt", flip=True),
-            ]
-        ),
-        "ir_y": np.concatenate([ir.labels, ir.labels]),
+        "pir": torch.cat(pir_f),
+        "pir_y": np.concatenate([pir.labels] * copies),
+        "ir": torch.cat(ir_f),
+        "ir_y": np.concatenate([ir.labels] * copies),
         "ir_val": cached_features(student, ir_val.images, fdir / "feat_ir_val.pt"),
         "ir_val_y": ir_val.labels,
-        "ir_train_plain": None,
     }
     d["ir_train_plain"] = d["ir"][: len(ir)]
     d["ir_train_plain_y"] = ir.labels
@@ -134,13 +130,9 @@ def student_data(cfg: DistillConfig, student, teacher) -> dict:
         d["pir_y"] = np.concatenate([d["pir_y"], sim.labels])
     if teacher is not None:
         # Teacher embeddings of the RGB crops the pseudo-IR crops were made from (plain + flipped).
-        rgb_feats = torch.cat(
-            [
-                torch.load(tdir / "feat_rgb_train.pt", weights_only=True),
-                torch.load(tdir / "feat_rgb_train_flip.pt", weights_only=True),
-            ]
-        )
-        if rgb_feats.shape[0] != 2 * len(pir):
+        names = ["feat_rgb_train.pt", "feat_rgb_train_flip.pt"][:copies]
+        rgb_feats = torch.cat([torch.load(tdir / n, weights_only=True) for n in names])
+        if rgb_feats.shape[0] != copies * len(pir):
             raise RuntimeError(
                 "teacher feature cache does not match the pseudo-IR crops; retrain the teacher"
             )
