@@ -61,10 +61,11 @@ class CenterNetOnnxDetector:
     The frame is resized by ``scale`` (to multiples of 16) and boxes are mapped back to frame pixels.
     """
 
-    def __init__(self, path: str | Path, cfg: DetectorConfig, scale: float) -> None:
+    def __init__(self, path: str | Path, cfg: DetectorConfig, scale: float, box_scale: float = 1.0) -> None:
         self.path = Path(path)
         self.cfg = cfg
         self.scale = scale
+        self.box_scale = box_scale
         self.session = open_session(self.path, cfg.providers, cfg.threads)
         inputs, outputs = self.session.get_inputs(), self.session.get_outputs()
         shape = inputs[0].shape if len(inputs) == 1 else None
@@ -101,6 +102,10 @@ class CenterNetOnnxDetector:
                                       self.cfg.nms_iou)
         sx, sy = w0 / w, h0 / h
         boxes = boxes * np.array([sx, sy, sx, sy], np.float32)
+        if self.box_scale != 1.0 and len(boxes):
+            c = (boxes[:, :2] + boxes[:, 2:]) / 2
+            half = (boxes[:, 2:] - boxes[:, :2]) / 2 * self.box_scale
+            boxes = np.concatenate([c - half, c + half], axis=1)
         boxes[:, [0, 2]] = boxes[:, [0, 2]].clip(0, w0)
         boxes[:, [1, 3]] = boxes[:, [1, 3]].clip(0, h0)
         out = []
@@ -192,4 +197,5 @@ def build_detector(cfg: DetectorConfig, modality: Modality, root: Path | None = 
     scale = cfg.input_scale_ir if modality == "ir" else cfg.input_scale_rgb
     if not math.isfinite(scale):
         scale = 1.0
-    return CenterNetOnnxDetector(path, cfg, scale)
+    box_scale = cfg.box_scale_ir if modality == "ir" else cfg.box_scale_rgb
+    return CenterNetOnnxDetector(path, cfg, scale, box_scale)

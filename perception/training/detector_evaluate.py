@@ -87,6 +87,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--json", help="write the results here")
     ap.add_argument("--scale-rgb", type=float, default=None, help="override input_scale_rgb")
     ap.add_argument("--scale-ir", type=float, default=None, help="override input_scale_ir")
+    ap.add_argument("--box-scale-rgb", type=float, default=None)
+    ap.add_argument("--box-scale-ir", type=float, default=None)
     ap.add_argument("--only", choices=["ir", "rgb"], default=None, help="evaluate one modality")
     args = ap.parse_args(argv)
     over = {}
@@ -94,6 +96,10 @@ def main(argv: list[str] | None = None) -> int:
         over["input_scale_rgb"] = args.scale_rgb
     if args.scale_ir:
         over["input_scale_ir"] = args.scale_ir
+    if args.box_scale_rgb:
+        over["box_scale_rgb"] = args.box_scale_rgb
+    if args.box_scale_ir:
+        over["box_scale_ir"] = args.box_scale_ir
     res = evaluate_model(args.model, args.step, max_clips=args.max_clips, cfg=DetectorConfig(**over),
                          modalities=(args.only,) if args.only else ("ir", "rgb"))
     if args.json:

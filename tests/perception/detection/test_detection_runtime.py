@@ -39,6 +39,13 @@ def test_box_mapped_back_to_frame_pixels(centernet_onnx: Path) -> None:
     assert dets[0].class_scores.shape == (4,)
 
 
+def test_box_scale_grows_boxes_about_their_centre(centernet_onnx: Path) -> None:
+    img = np.zeros((64, 128, 3), np.uint8)
+    img[16:24, 40:48] = 255
+    det = build_detector(_cfg(centernet_onnx, box_scale_rgb=1.25), "rgb")
+    np.testing.assert_allclose(det.detect(_frame(img))[0].box, [34, 10, 54, 30], atol=1e-4)
+
+
 def test_ir_scale_one_and_grey_frames(centernet_onnx: Path) -> None:
     img = np.zeros((64, 64), np.uint8)  # a single-channel grey frame is accepted
     img[8:12, 16:20] = 200
