@@ -131,8 +131,12 @@ def sky_panorama(p: SkyParams) -> np.ndarray:
         ],
         np.float32,
     )
-    dirs_cos = np.cos(el) * np.cos(az) * sd[0] + np.cos(el) * np.sin(az) * sd[1] + np.sin(el) * sd[2]
-    ang = np.arccos(np.clip(dirs_cos, -1, 1))
+    # Angle to the sun on a 4x coarser grid (it is smooth), upsampled.
+    el4, az4 = el[1::4], az[:, 1::4]
+    dirs_cos = np.cos(el4) * np.cos(az4) * sd[0] + np.cos(el4) * np.sin(az4) * sd[1] + np.sin(el4) * sd[2]
+    ang = cv2.resize(
+        np.arccos(np.clip(dirs_cos, -1, 1)).astype(np.float32), (W, H), interpolation=cv2.INTER_LINEAR
+    )
     glow = 120 * np.exp(-ang / 0.05) + 60 * np.exp(-ang / 0.3)
     glow = glow * (1 - 0.6 * dens)
     col = col + glow[..., None] * np.array([0.85, 0.95, 1.0], np.float32)
