@@ -21,6 +21,7 @@ def _frame(img: np.ndarray, modality: str = "rgb") -> Frame:
 
 
 def _cfg(path: Path, **kw) -> DetectorConfig:
+    kw = {"box_scale_rgb": 1.0, "box_scale_ir": 1.0, **kw}
     return DetectorConfig(model=str(path), providers=["CPUExecutionProvider"], threads=1, **kw)
 
 
@@ -42,7 +43,7 @@ def test_box_mapped_back_to_frame_pixels(centernet_onnx: Path) -> None:
 def test_box_scale_grows_boxes_about_their_centre(centernet_onnx: Path) -> None:
     img = np.zeros((64, 128, 3), np.uint8)
     img[16:24, 40:48] = 255
-    det = build_detector(_cfg(centernet_onnx, box_scale_rgb=1.25), "rgb")
+    det = build_detector(_cfg(centernet_onnx, box_scale_rgb=1.25, box_scale_ir=1.0), "rgb")
     np.testing.assert_allclose(det.detect(_frame(img))[0].box, [34, 10, 54, 30], atol=1e-4)
 
 
