@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 
 from perception.geometry.rotations import R_GIMBAL_FROM_CAM, euler_to_matrix
 from perception.types import CameraIntrinsics
@@ -30,8 +31,9 @@ def _target_pixels(sc, index):
     return diff, gt
 
 
-def test_gt_boxes_enclose_rendered_target_pixels():
-    sc = get_scenario("S4", seed=2, width=240, height=200, duration_s=3.0, degradations=CLEAN)
+@pytest.mark.parametrize("name", ["S4", "M5"])
+def test_gt_boxes_enclose_rendered_target_pixels(name):
+    sc = get_scenario(name, seed=2, width=240, height=200, duration_s=3.0, degradations=CLEAN)
     seen = 0
     for index in (0, 30, 60, 89):
         diff, gt = _target_pixels(sc, index)
