@@ -5,7 +5,7 @@ from __future__ import annotations
 import logging
 import math
 from collections.abc import Iterator
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Protocol
 
 import cv2
@@ -88,14 +88,7 @@ class StreamGuard:
             self._warn_once(
                 "resized", f"frame {frame.seq}: size changed from {W}x{H} to {w}x{h}; resizing to {W}x{H}"
             )
-            frame = Frame(
-                cv2.resize(frame.image, (W, H), interpolation=cv2.INTER_AREA),
-                frame.timestamp,
-                frame.seq,
-                frame.modality,
-                frame.intrinsics,
-                frame.source_id,
-            )
+            frame = replace(frame, image=cv2.resize(frame.image, (W, H), interpolation=cv2.INTER_AREA))
         t = frame.timestamp
         if self._last_t is None and not math.isfinite(t):
             frame.timestamp = t = 0.0
