@@ -46,18 +46,20 @@ def _telemetry_for(cfg: AppConfig, source: FrameSource) -> tuple[TelemetryFn | N
     if cfg.mavlink.url is not None:
         from app.sinks.mavlink_sink import build_mavlink_sink
 
-        feeds = telemetry is None and not source.info.simulated
+        # Bridge attitude is on the host clock, which only live frames share.
+        feeds = telemetry is None and source.info.live
         mav_sink = build_mavlink_sink(cfg.mavlink, att_buf if feeds else None, pos_buf if feeds else None)
         mav_sink.bridge.start()  # early, so attitude is flowing before the first frame
         if feeds:
-            if not source.info.live:
-                source.warnings.append(
-                    "MAVLink attitude is on the host clock and cannot be aligned with a recorded video; "
-                    "use --telemetry FILE for recorded footage"
-                )
 
             def telemetry(t: float):
                 return att_buf.at(t, max_age_s=max_age), pos_buf.at(t)
+
+        elif telemetry is None and not source.info.simulated:
+            source.warnings.append(
+                "MAVLink attitude cannot be aligned with a recorded video's clock; the video runs without "
+                "attitude (give its telemetry with --telemetry FILE)"
+            )
 
     return telemetry, mav_sink
 
