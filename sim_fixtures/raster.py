@@ -103,6 +103,7 @@ class Shape2D:
     ellipse: tuple | None = None  # (center, axes, angle, BGRT colour) in shifted units
     bbox: tuple[float, float, float, float] = (0, 0, 0, 0)
     highlight: tuple | None = None  # a smaller, brighter ellipse on the sun-lit side (colour only)
+    alpha: float = 1.0  # translucent shapes are blended into the colour buffer
 
 
 def _clip_project(poly_cam: np.ndarray, K: np.ndarray) -> np.ndarray | None:  # noqa: N803
@@ -207,10 +208,27 @@ def project_prim(p: Prim, cam: Camera, light: Lighting) -> Shape2D | None:
     return Shape2D(-dist, p.obj_id, [], ell, (x0[0] - a, x0[1] - a, x0[0] + a, x0[1] + a))
 
 
+def _draw_translucent(buf: np.ndarray, s: Shape2D) -> None:
+    """Blend a shape into ``buf`` with its alpha (only its bounding box is touched)."""
+    H, W = buf.shape[:2]  # noqa: N806
+    x0, y0 = max(0, int(math.floor(s.bbox[0])) - 1), max(0, int(math.floor(s.bbox[1])) - 1)
+    x1, y1 = min(W, int(math.ceil(s.bbox[2])) + 2), min(H, int(math.ceil(s.bbox[3])) + 2)
+    if x1 <= x0 or y1 <= y0:
+        return
+    roi = buf[y0:y1, x0:x1]
+    layer = roi.copy()
+    opaque = Shape2D(s.depth, s.obj_id, s.polys, s.ellipse, s.bbox, None, 1.0)
+    draw_shape(layer, None, opaque, offset=(x0, y0))
+    cv2.addWeighted(layer, s.alpha, roi, 1.0 - s.alpha, 0.0, dst=roi)
+
+
 def draw_shape(
     buf: np.ndarray, ids: np.ndarray | None, s: Shape2D, offset: tuple[int, int] = (0, 0), aa: bool = True
 ) -> None:
     """Draw a projected primitive into the colour buffer (anti-aliased) and the id buffer."""
+    if s.alpha < 1.0 and buf is not None:
+        _draw_translucent(buf, s)
+        buf = None
     ox, oy = int(offset[0] * SCALE), int(offset[1] * SCALE)
     lt = cv2.LINE_AA if aa else cv2.LINE_8
     for pts, col in s.polys:
@@ -369,7 +387,8 @@ def project_prims(prims: list[Prim], cam: Camera, light: Lighting) -> list[Shape
                     [],
                     ell,
                     (x0[i, 0] - a[i], x0[i, 1] - a[i], x0[i, 0] + a[i], x0[i, 1] + a[i]),
-                    hl,
+                    None if p.alpha < 1.0 else hl,
+                    p.alpha,
                 )
             )
     return out

@@ -26,6 +26,7 @@ class Prim:
     temp: float  # deg C
     obj_id: int = 0
     top_color: tuple[float, float, float] | None = None  # boxes: colour of the face pointing up
+    alpha: float = 1.0  # < 1: translucent (spinning-rotor discs)
 
 
 def _rz(a: float) -> np.ndarray:
@@ -106,9 +107,11 @@ class TargetModel:
     def prims(self, t: float, pos: np.ndarray, R: np.ndarray, obj_id: int) -> list[Prim]:  # noqa: N803
         """Primitives in NED for an object at ``pos`` with attitude ``R`` (R_ned_from_body)."""
         out = []
-        for kind, c, Rl, half, color, temp in self.parts(t):
+        for part in self.parts(t):
+            kind, c, Rl, half, color, temp = part[:6]
             axes = R @ Rl * np.asarray(half)[None, :]
-            out.append(Prim(kind, pos + R @ np.asarray(c), axes, color, temp, obj_id))
+            alpha = float(part[6]) if len(part) > 6 else 1.0
+            out.append(Prim(kind, pos + R @ np.asarray(c), axes, color, temp, obj_id, alpha=alpha))
         return out
 
 
@@ -150,6 +153,8 @@ def _quad(m: TargetModel, t: float) -> list[Part]:
         parts.append(
             ("box", (mx, my, -0.03 * s), _rz(spin), (prop_r, 0.012 * s, 0.002 * s), (70, 70, 70), 22.0)
         )
+        # The blur disc a spinning propeller leaves in a 1/30 s exposure.
+        parts.append(("ell", (mx, my, -0.031 * s), _I3, (prop_r, prop_r, 0.002 * s), (95, 95, 95), 20.0, 0.3))
     return parts
 
 
