@@ -29,5 +29,5 @@ supcon_temperature: 0.2
 unknown_percentile: 2.0
 threads: 1
 seed: 0
-export_encoder: models/classifier/ir_encoder.onnx
-export_prototypes: models/classifier/prototypes_ir.npz
+export_encoder: models/classifier/ir_encoder_distilled.onnx
+export_prototypes: models/classifier/prototypes_ir_distilled.npz

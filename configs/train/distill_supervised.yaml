@@ -1,5 +1,5 @@
-# Undistilled baseline: the same IR student trained with the supervised terms only (focal + SupCon),
-# no teacher. Compared with configs/train/distill.yaml on the real IR validation clips.
+# Undistilled IR encoder (the shipped models/classifier/ir_encoder.onnx): the same student as
+# distill.yaml trained with the supervised terms only (focal + SupCon), no teacher.
 mode: supervised
 out_dir: work/classifier/student_supervised
 teacher_config: configs/train/classifier.yaml
@@ -28,5 +28,5 @@ supcon_temperature: 0.2
 unknown_percentile: 2.0
 threads: 1
 seed: 0
-export_encoder: null
-export_prototypes: null
+export_encoder: models/classifier/ir_encoder.onnx
+export_prototypes: models/classifier/prototypes_ir.npz
