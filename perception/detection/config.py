@@ -28,8 +28,8 @@ class DetectorConfig(StrictModel):
     input_scale_ir: float = Field(1.0, gt=0.0, le=4.0)
     # Box width/height multiplier about the centre, calibrated on the TRAIN clips of the real dataset (its
     # labels carry a margin around the visible object that the model under-predicts); 1.0 = raw model.
-    box_scale_rgb: float = Field(1.16, gt=0.0, le=4.0)
-    box_scale_ir: float = Field(1.19, gt=0.0, le=4.0)
+    box_scale_rgb: float = Field(1.15, gt=0.0, le=4.0)
+    box_scale_ir: float = Field(1.1, gt=0.0, le=4.0)
     rfdetr_input_size: int = Field(384, ge=32, description="square input of an RF-DETR export (fixed shape)")
     # Low-score detections are kept for BYTE's second association stage.
     score_threshold: float = Field(0.1, ge=0.0, le=1.0)
