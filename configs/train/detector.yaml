@@ -16,7 +16,7 @@ max_steps: 20000
 time_budget_min: 78
 threads: 2
 p_ir: 0.5
-sim_fraction: 0.2
+sim_fraction: 0.1
 p_copy_paste: 0.3
 giou_weight: 2.0
 cls_weight: 0.2
