@@ -48,10 +48,11 @@ def test_slow_consumer_gets_latest_frames_and_drops_are_counted():
         time.sleep(0.02)  # a pipeline 10x slower than the camera
     src.close()
     assert cap.released.is_set()
-    assert got == sorted(got) and len(got) < 100
+    assert got == sorted(got) and got[-1] == 299  # the newest frame is never the one dropped
+    assert src.dropped > 0  # (how many depends on how the shared CPU schedules the two threads)
     # every captured frame was either delivered or counted as dropped
     assert len(got) + src.dropped == 300
-    assert dropped == src.dropped - (300 - 1 - got[-1])  # drops after the last delivered frame are pending
+    assert dropped == src.dropped  # each drop rides on the next delivered item
     assert any("lost" in w for w in src.warnings)
 
 
