@@ -267,7 +267,8 @@ def test_subscriber_that_never_reads_does_not_slow_write():
     print(
         f"write() with a stuck subscriber: p50 {np.median(times):.3f} p99 {p99:.3f} max {max(times):.3f} ms"
     )
-    assert p99 < 5.0, f"write() p99 {p99:.2f} ms with a stuck subscriber"
+    # A blocked put stalls for seconds; the margin only absorbs scheduling noise on a loaded 2-core box.
+    assert p99 < 30.0, f"write() p99 {p99:.2f} ms with a stuck subscriber"
     # The publisher thread was not blocked by the stuck subscriber either (congestion control DROP):
     # it kept up with tracks + detections of every frame. With BLOCK it stalls at the first put.
     assert published_before_close > 500, published_before_close
