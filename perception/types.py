@@ -145,7 +145,7 @@ class Detection:
         return (float(self.box[0] + self.box[2]) / 2.0, float(self.box[1] + self.box[3]) / 2.0)
 
 
-class TrackState(str, enum.Enum):
+class TrackState(enum.StrEnum):
     """Life cycle of a track."""
 
     TENTATIVE = "tentative"

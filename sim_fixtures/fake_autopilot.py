@@ -21,7 +21,6 @@ from __future__ import annotations
 import argparse
 import collections
 import contextlib
-import csv
 import logging
 import math
 import select
@@ -38,25 +37,6 @@ from perception.types import Attitude, VehiclePosition
 log = logging.getLogger(__name__)
 M = mavlink2
 Sample = tuple[Attitude, VehiclePosition | None]
-CSV_COLUMNS = (
-    "t",
-    "roll",
-    "pitch",
-    "yaw",
-    "rollspeed",
-    "pitchspeed",
-    "yawspeed",
-    "gq_w",
-    "gq_x",
-    "gq_y",
-    "gq_z",
-    "lat",
-    "lon",
-    "alt",
-    "vn",
-    "ve",
-    "vd",
-)
 ARDUPILOT_GIMBAL_FLAGS = (
     M.GIMBAL_DEVICE_FLAGS_ROLL_LOCK
     | M.GIMBAL_DEVICE_FLAGS_PITCH_LOCK
@@ -70,49 +50,24 @@ class TelemetryError(ValueError):
 
 # ----------------------------------------------------------------------------- providers
 def telemetry_from_csv(path: str | Path) -> list[Sample]:
-    """Read a ``telemetry.csv`` (the simulator's render layout; gimbal and position columns may be empty)."""
-    p = Path(path)
-    if not p.is_file():
-        raise TelemetryError(f"{p}: telemetry file not found")
-    out: list[Sample] = []
-    with p.open(newline="") as fh:
-        rd = csv.DictReader(fh)
-        missing = [c for c in ("t", "roll", "pitch", "yaw") if c not in (rd.fieldnames or [])]
-        if missing:
-            raise TelemetryError(
-                f"{p}: missing column(s) {', '.join(missing)} (expected {','.join(CSV_COLUMNS)})"
-            )
-        for i, row in enumerate(rd, start=2):
-            try:
+    """Read a ``telemetry.csv`` (the simulator's render layout; gimbal and position columns may be empty).
 
-                def f(k: str, default: float | None = 0.0, row=row) -> float | None:
-                    v = (row.get(k) or "").strip()
-                    return default if v == "" else float(v)
+    Parsing is the runtime's own (``app.sources.telemetry``), so the fake autopilot replays exactly what
+    ``eyeinsky run --telemetry`` would read; here a bad row is an error rather than a skipped line.
+    """
+    from app.errors import InputError
+    from app.sources.telemetry import read_telemetry_csv
 
-                t = float(row["t"])
-                gq = None
-                if all((row.get(k) or "").strip() for k in ("gq_w", "gq_x", "gq_y", "gq_z")):
-                    gq = (f("gq_w"), f("gq_x"), f("gq_y"), f("gq_z"))
-                att = Attitude(
-                    t,
-                    float(row["roll"]),
-                    float(row["pitch"]),
-                    float(row["yaw"]),
-                    f("rollspeed"),
-                    f("pitchspeed"),
-                    f("yawspeed"),
-                    gimbal_q=gq,
-                    gimbal_frame="body",
-                )
-                pos = None
-                if (row.get("lat") or "").strip() and (row.get("lon") or "").strip():
-                    pos = VehiclePosition(t, f("lat"), f("lon"), f("alt"), 0.0, f("vn"), f("ve"), f("vd"))
-            except (TypeError, ValueError) as exc:
-                raise TelemetryError(f"{p}:{i}: bad value ({exc})") from None
-            out.append((att, pos))
-    if not out:
-        raise TelemetryError(f"{p}: no telemetry rows")
-    return out
+    try:
+        atts, poss, warnings = read_telemetry_csv(path)
+    except InputError as exc:
+        raise TelemetryError(str(exc)) from None
+    if warnings:
+        raise TelemetryError(warnings[0])
+    if not atts:
+        raise TelemetryError(f"{path}: no telemetry rows")
+    by_t = {p.timestamp: p for p in poss}
+    return [(a, by_t.get(a.timestamp)) for a in atts]
 
 
 def telemetry_from_tlog(path: str | Path, system_id: int = 1, component_id: int = 1) -> list[Sample]:

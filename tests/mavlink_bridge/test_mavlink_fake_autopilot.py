@@ -44,10 +44,10 @@ def test_csv_provider(tmp_path):
 def test_csv_provider_errors_name_file_and_line(tmp_path):
     p = tmp_path / "bad.csv"
     p.write_text("t,roll,pitch\n0,0,0\n")
-    with pytest.raises(fa.TelemetryError, match=r"bad\.csv: missing column\(s\) yaw"):
+    with pytest.raises(fa.TelemetryError, match=r"bad\.csv: telemetry CSV lacks column\(s\) yaw"):
         fa.telemetry_from_csv(p)
     p.write_text("t,roll,pitch,yaw\n0,0,0,0\n0.02,x,0,0\n")
-    with pytest.raises(fa.TelemetryError, match=r"bad\.csv:3: bad value"):
+    with pytest.raises(fa.TelemetryError, match=r"bad\.csv: skipped 1 unparseable .*line 3"):
         fa.telemetry_from_csv(p)
     with pytest.raises(fa.TelemetryError, match="not found"):
         fa.telemetry_from_csv(tmp_path / "nope.csv")
