@@ -19,7 +19,14 @@ source:
 # Stage sections: the stages' own defaults apply (see `eyeinsky run --print-config` for every
 # value); set only what you change, e.g. `tracker: {min_hits: 2}`.
 egomotion: {}
-detector: {}
+# The built-in source is the simulated 360x360 camera, whose ground truth is the tight visible
+# extent: full-resolution input and raw boxes. The dataset's 640x512 RGB / 320x256 IR cameras use
+# 0.5 / 1.0 input scale and the label-margin box scales 1.15 / 1.1 (the stage defaults, see
+# models/detector/MODEL_CARD.md); configs/examples/real_camera.yaml sets them back.
+detector:
+  input_scale_rgb: 1.0
+  box_scale_rgb: 1.0
+  box_scale_ir: 1.0
 tracker: {}
 classifier: {}
 geometry: {}

@@ -6,6 +6,9 @@ source:
   modality: rgb
   hfov_rad: 1.2             # the lens, for bearings and the IMU homography
   live_queue_size: 1        # always process the newest frame
+detector:                   # a 640x512-class camera: see configs/examples/real_camera.yaml
+  input_scale_rgb: 0.5
+  box_scale_rgb: 1.0        # tight boxes (1.15 only reproduces the dataset's label margin)
 mavlink:
   url: udpin:127.0.0.1:14551
 zenoh:

@@ -1,0 +1,8 @@
+# A real camera like the drone-detection dataset's (RGB 640x512, IR 320x256): the detector settings
+# its validation numbers were measured with (models/detector/MODEL_CARD.md). Merge it with your source:
+#   eyeinsky run --config configs/examples/real_camera.yaml --source flight.mp4 --modality ir
+detector:
+  input_scale_rgb: 0.5
+  input_scale_ir: 1.0
+  box_scale_rgb: 1.15
+  box_scale_ir: 1.1
