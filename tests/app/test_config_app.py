@@ -15,7 +15,12 @@ from app.runtime.build import build_sinks
 def test_defaults_file_matches_model_defaults():
     # configs/default.yaml must validate, and its stage sections must not drift from the code defaults
     cfg = load_app_config()
-    assert cfg == AppConfig()
+    # The one deliberate difference: the built-in simulated camera runs the detector at full resolution
+    # with raw boxes (tight visible-extent GT), see the comment in configs/default.yaml.
+    assert cfg.model_dump(exclude={"detector"}) == AppConfig().model_dump(exclude={"detector"})
+    assert cfg.detector == AppConfig().detector.model_copy(
+        update={"input_scale_rgb": 1.0, "box_scale_rgb": 1.0, "box_scale_ir": 1.0}
+    )
     assert cfg.source.spec.startswith("sim:")
 
 

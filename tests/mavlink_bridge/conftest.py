@@ -7,7 +7,8 @@ from pathlib import Path
 import pytest
 
 REPO = Path(__file__).resolve().parents[2]
-SITL = REPO.parent / "shared" / "fixtures" / "sitl"  # real ArduPilot SITL tlogs (see its README)
+# Real ArduPilot SITL tlogs (see their README), copied from ../shared/fixtures/sitl so a bare clone has them.
+SITL = REPO / "sim_fixtures" / "sitl_logs"
 
 
 @pytest.fixture(scope="session")
