@@ -23,7 +23,10 @@ egomotion: {}
 # extent: full-resolution input and raw boxes. The dataset's 640x512 RGB / 320x256 IR cameras use
 # 0.5 / 1.0 input scale and the label-margin box scales 1.15 / 1.1 (the stage defaults, see
 # models/detector/MODEL_CARD.md); configs/examples/real_camera.yaml sets them back.
+# The simulated camera also uses the detector's second training phase (35 % simulator samples,
+# configs/train/detector_finetune.yaml): better on rendered frames, worse on real footage.
 detector:
+  model: models/detector/eyeinsky_det_sim.onnx
   input_scale_rgb: 1.0
   box_scale_rgb: 1.0
   box_scale_ir: 1.0

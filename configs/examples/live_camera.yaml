@@ -7,6 +7,7 @@ source:
   hfov_rad: 1.2             # the lens, for bearings and the IMU homography
   live_queue_size: 1        # always process the newest frame
 detector:                   # a 640x512-class camera: see configs/examples/real_camera.yaml
+  model: models/detector/eyeinsky_det.onnx
   input_scale_rgb: 0.5
   box_scale_rgb: 1.0        # tight boxes (1.15 only reproduces the dataset's label margin)
 mavlink:

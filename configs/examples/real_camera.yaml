@@ -2,6 +2,7 @@
 # its validation numbers were measured with (models/detector/MODEL_CARD.md). Merge it with your source:
 #   eyeinsky run --config configs/examples/real_camera.yaml --source flight.mp4 --modality ir
 detector:
+  model: models/detector/eyeinsky_det.onnx
   input_scale_rgb: 0.5
   input_scale_ir: 1.0
   box_scale_rgb: 1.15
