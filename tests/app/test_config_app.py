@@ -19,7 +19,12 @@ def test_defaults_file_matches_model_defaults():
     # with raw boxes (tight visible-extent GT), see the comment in configs/default.yaml.
     assert cfg.model_dump(exclude={"detector"}) == AppConfig().model_dump(exclude={"detector"})
     assert cfg.detector == AppConfig().detector.model_copy(
-        update={"model": "models/detector/eyeinsky_det_sim.onnx", "input_scale_rgb": 1.0, "box_scale_rgb": 1.0, "box_scale_ir": 1.0}
+        update={
+            "model": "models/detector/eyeinsky_det_sim.onnx",
+            "input_scale_rgb": 1.0,
+            "box_scale_rgb": 1.0,
+            "box_scale_ir": 1.0,
+        }
     )
     assert cfg.source.spec.startswith("sim:")
 
