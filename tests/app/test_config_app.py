@@ -20,7 +20,7 @@ def test_defaults_file_matches_model_defaults():
     assert cfg.model_dump(exclude={"detector"}) == AppConfig().model_dump(exclude={"detector"})
     assert cfg.detector == AppConfig().detector.model_copy(
         update={
-            "model": "models/detector/eyeinsky_det_sim.onnx",
+            "model": "models/detector/eyeinsky_det_sim_int8.onnx",
             "input_scale_rgb": 1.0,
             "box_scale_rgb": 1.0,
             "box_scale_ir": 1.0,
