@@ -26,7 +26,7 @@ egomotion: {}
 # The simulated camera also uses the detector's second training phase (35 % simulator samples,
 # configs/train/detector_finetune.yaml): better on rendered frames, worse on real footage.
 detector:
-  model: models/detector/eyeinsky_det_sim.onnx
+  model: models/detector/eyeinsky_det_sim_int8.onnx   # static int8 QDQ; simulator F1 0.542 vs fp32 0.539
   input_scale_rgb: 1.0
   box_scale_rgb: 1.0
   box_scale_ir: 1.0
