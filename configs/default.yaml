@@ -30,6 +30,7 @@ detector:
   input_scale_rgb: 1.0
   box_scale_rgb: 1.0
   box_scale_ir: 1.0
+  refine_small_boxes: true   # simulator ground truth is the tight visible extent (see box_refine.py)
 tracker: {}
 classifier: {}
 geometry: {}

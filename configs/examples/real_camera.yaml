@@ -7,3 +7,4 @@ detector:
   input_scale_ir: 1.0
   box_scale_rgb: 1.15
   box_scale_ir: 1.1
+  refine_small_boxes: false # the dataset labels carry a margin; refinement would shrink boxes below it

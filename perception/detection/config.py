@@ -30,6 +30,12 @@ class DetectorConfig(StrictModel):
     # labels carry a margin around the visible object that the model under-predicts); 1.0 = raw model.
     box_scale_rgb: float = Field(1.15, gt=0.0, le=4.0)
     box_scale_ir: float = Field(1.1, gt=0.0, le=4.0)
+    # Tight boxes for small objects from local contrast (perception/detection/box_refine.py). For cameras
+    # whose ground truth is the visible extent (the simulator); the real dataset's labels carry a margin.
+    refine_small_boxes: bool = False
+    refine_max_size_px: float = Field(24.0, gt=0.0, description="longer box side up to which to refine")
+    refine_threshold_frac: float = Field(0.5, gt=0.0, lt=1.0, description="blob = contrast >= this x peak")
+    refine_min_score: float = Field(0.25, ge=0.0, le=1.0, description="lower-scored boxes are not refined")
     rfdetr_input_size: int = Field(384, ge=32, description="square input of an RF-DETR export (fixed shape)")
     # Low-score detections are kept for BYTE's second association stage.
     score_threshold: float = Field(0.1, ge=0.0, le=1.0)

@@ -10,6 +10,7 @@ import cv2
 import numpy as np
 
 from app.errors import InputError
+from perception.detection.box_refine import refine_boxes
 from perception.detection.config import DetectorConfig
 from perception.detection.decode import decode, nms
 from perception.types import Detection, Frame, Modality
@@ -102,6 +103,9 @@ class CenterNetOnnxDetector:
                                       self.cfg.nms_iou)
         sx, sy = w0 / w, h0 / h
         boxes = boxes * np.array([sx, sy, sx, sy], np.float32)
+        if self.cfg.refine_small_boxes:
+            boxes = refine_boxes(frame.image, boxes, scores, self.cfg.refine_max_size_px,
+                                 self.cfg.refine_threshold_frac, self.cfg.refine_min_score)
         if self.box_scale != 1.0 and len(boxes):
             c = (boxes[:, :2] + boxes[:, 2:]) / 2
             half = (boxes[:, 2:] - boxes[:, :2]) / 2 * self.box_scale

@@ -1,0 +1,113 @@
+"""Tighten the boxes of small detections to the object's visible extent by local contrast.
+
+The detector's boxes have a floor of about 10-13 px: it learned them from the real dataset, whose
+labels carry a margin around small objects. On a camera whose targets are a few pixels (far drones,
+birds) that floor alone puts IoU with the true extent below 0.5 (a 4 px drone in a 13 px box has IoU
+~0.1), which is what cost the thesis most of its AP50/HOTA. A small airborne object is a compact blob
+that differs from the sky/ground around it, so its extent can be read from the image: estimate the
+background from the ring of a window twice the box size, threshold the contrast at a fraction of the
+peak inside the box, and take the bounding box of the connected blob holding the peak.
+
+The refined box is used only when the evidence is clear: the peak stands out of the ring's noise, the
+blob does not touch the window edge (that is clutter or a larger object) and is no larger than the
+model's box. Otherwise the model's box stays.
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+
+def _grey(image: np.ndarray) -> np.ndarray:
+    if image.ndim == 2:
+        return image
+    if image.shape[2] == 1:
+        return image[:, :, 0]
+    return cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
+
+
+def refine_box(
+    grey: np.ndarray,
+    box: np.ndarray,
+    max_size_px: float = 24.0,
+    threshold_frac: float = 0.5,
+    min_snr: float = 4.0,
+) -> np.ndarray:
+    """The tight box of the blob inside ``box`` (x1, y1, x2, y2 in ``grey``'s pixels), or ``box``.
+
+    Args:
+        grey: single-channel frame.
+        box: the detector's box.
+        max_size_px: boxes whose longer side exceeds this are returned unchanged.
+        threshold_frac: blob pixels differ from the background by at least this fraction of the peak.
+        min_snr: the peak must exceed this many robust standard deviations of the background ring.
+    """
+    x0, y0, x1, y1 = (float(v) for v in box)
+    w, h = x1 - x0, y1 - y0
+    if not (0.0 < max(w, h) <= max_size_px):
+        return box
+    cx, cy = (x0 + x1) / 2, (y0 + y1) / 2
+    r = max(w, h, 8.0)  # half-window = box size: the ring lies well outside the object
+    hh, ww = grey.shape[:2]
+    a0, b0 = max(0, int(np.floor(cx - r))), max(0, int(np.floor(cy - r)))
+    a1, b1 = min(ww, int(np.ceil(cx + r))), min(hh, int(np.ceil(cy + r)))
+    win = grey[b0:b1, a0:a1].astype(np.float32)
+    if win.shape[0] < 5 or win.shape[1] < 5:
+        return box
+    ring = np.concatenate([win[0], win[-1], win[1:-1, 0], win[1:-1, -1]])
+    bg = float(np.median(ring))
+    sigma = 1.4826 * float(np.median(np.abs(ring - bg))) + 1.0  # +1: 8-bit quantisation floor
+    contrast = np.abs(win - bg)
+    ix0, iy0 = max(0, int(np.floor(x0)) - a0), max(0, int(np.floor(y0)) - b0)
+    ix1, iy1 = min(win.shape[1], int(np.ceil(x1)) - a0), min(win.shape[0], int(np.ceil(y1)) - b0)
+    inner = contrast[iy0:iy1, ix0:ix1]
+    if inner.size == 0:
+        return box
+    k = int(np.argmax(inner))
+    peak = float(inner.flat[k])
+    if peak < min_snr * sigma:
+        return box
+    py, px = divmod(k, inner.shape[1])
+    mask = (contrast >= max(threshold_frac * peak, 2.5 * sigma)).astype(np.uint8)
+    _, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
+    lab = labels[py + iy0, px + ix0]
+    sx, sy, sw, sh, _ = (int(v) for v in stats[lab])
+    touches_edge = sx == 0 or sy == 0 or sx + sw == win.shape[1] or sy + sh == win.shape[0]
+    if lab == 0 or touches_edge or sw > w or sh > h:
+        return box
+    return np.array([a0 + sx, b0 + sy, a0 + sx + sw, b0 + sy + sh], dtype=box.dtype)
+
+
+def refine_boxes(
+    image: np.ndarray,
+    boxes: np.ndarray,
+    scores: np.ndarray,
+    max_size_px: float,
+    threshold_frac: float,
+    min_score: float,
+) -> np.ndarray:
+    """``refine_box`` on every box with score >= ``min_score`` and longer side <= ``max_size_px``.
+
+    Args:
+        image: the frame (BGR or grey) the boxes are in.
+        boxes: N x 4 (x1, y1, x2, y2) frame pixels; not modified.
+        scores: N detection scores.
+        max_size_px: see ``refine_box``.
+        threshold_frac: see ``refine_box``.
+        min_score: lower-scored boxes are left alone (they are many and rarely decide a match).
+
+    Returns:
+        A new N x 4 array.
+    """
+    out = boxes.copy()
+    if len(boxes) == 0:
+        return out
+    side = np.maximum(boxes[:, 2] - boxes[:, 0], boxes[:, 3] - boxes[:, 1])
+    todo = np.flatnonzero((scores >= min_score) & (side <= max_size_px))
+    if len(todo) == 0:
+        return out
+    grey = _grey(image)
+    for i in todo:
+        out[i] = refine_box(grey, boxes[i], max_size_px, threshold_frac)
+    return out
