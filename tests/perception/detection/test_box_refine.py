@@ -1,0 +1,88 @@
+"""Small-box refinement: tight on clear blobs, hands-off when the evidence is not clear."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from perception.detection import DetectorConfig, build_detector
+from perception.detection.box_refine import refine_box, refine_boxes
+from perception.types import Frame
+from sim_fixtures.samples import random_training_sample
+
+REPO = Path(__file__).resolve().parents[3]
+
+
+def _sky(seed: int = 0, level: float = 150.0, noise: float = 2.0) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    return np.clip(rng.normal(level, noise, (120, 160)), 0, 255).astype(np.uint8)
+
+
+def _iou(a: np.ndarray, b: np.ndarray) -> float:
+    ix = max(0.0, min(a[2], b[2]) - max(a[0], b[0]))
+    iy = max(0.0, min(a[3], b[3]) - max(a[1], b[1]))
+    inter = ix * iy
+    return inter / ((a[2] - a[0]) * (a[3] - a[1]) + (b[2] - b[0]) * (b[3] - b[1]) - inter)
+
+
+@pytest.mark.parametrize("value", [40, 250])  # dark drone on bright sky, hot target in thermal
+def test_a_few_pixel_blob_gets_its_own_extent(value: int) -> None:
+    g = _sky()
+    g[50:53, 70:74] = value  # 4 x 3 px object
+    model_box = np.array([65.5, 45.0, 78.5, 58.0])  # the detector's ~13 px floor
+    out = refine_box(g, model_box)
+    np.testing.assert_allclose(out, [70, 50, 74, 53])
+    assert _iou(model_box, out) < 0.1  # the model's box would have missed at IoU 0.5
+
+
+def test_faint_blob_clutter_and_large_boxes_keep_the_model_box() -> None:
+    g = _sky(noise=3.0)
+    g[50:53, 70:74] = 154  # 4 grey levels above a noise of 3: not clear evidence
+    box = np.array([65.5, 45.0, 78.5, 58.0])
+    np.testing.assert_array_equal(refine_box(g, box), box)
+
+    g = _sky()
+    g[50:53, 60:100] = 40  # a wire/branch running through the window: the blob touches its edge
+    np.testing.assert_array_equal(refine_box(g, box), box)
+
+    g = _sky()
+    g[40:70, 60:95] = 40
+    big = np.array([58.0, 38.0, 97.0, 72.0])  # beyond max_size_px: the model's box is trusted
+    np.testing.assert_array_equal(refine_box(g, big, max_size_px=24.0), big)
+
+
+def test_refine_boxes_skips_low_scores_and_does_not_modify_its_input() -> None:
+    g = _sky()
+    g[50:53, 70:74] = 40
+    boxes = np.array([[65.5, 45.0, 78.5, 58.0], [65.5, 45.0, 78.5, 58.0]], np.float32)
+    before = boxes.copy()
+    out = refine_boxes(np.dstack([g, g, g]), boxes, np.array([0.9, 0.1]), 24.0, 0.5, 0.25)
+    np.testing.assert_array_equal(boxes, before)
+    np.testing.assert_allclose(out[0], [70, 50, 74, 53])
+    np.testing.assert_array_equal(out[1], before[1])
+
+
+def test_refinement_raises_iou_on_simulated_frames() -> None:
+    """On fresh random simulator frames (not the suite), more GT boxes are found at IoU >= 0.5."""
+    rng = np.random.default_rng(2024)
+    raw = DetectorConfig(model="models/detector/eyeinsky_det_sim_int8.onnx", input_scale_rgb=1.0,
+                         box_scale_rgb=1.0, threads=1, providers=["CPUExecutionProvider"])
+    det_raw = build_detector(raw, "rgb", REPO)
+    det_ref = build_detector(raw.model_copy(update={"refine_small_boxes": True}), "rgb", REPO)
+    hits = {"raw": 0, "refined": 0}
+    n_gt = 0
+    for i in range(24):
+        s = random_training_sample(rng, 320, 256, modalities=("rgb",))
+        frame = Frame(image=s.images["rgb"], timestamp=0.0, seq=i, modality="rgb",
+                      intrinsics=s.intrinsics)
+        for name, det in (("raw", det_raw), ("refined", det_ref)):
+            boxes = [d.box for d in det.detect(frame) if d.score >= 0.3]
+            for g in s.gt:
+                gb = np.asarray(g.box, float)
+                if name == "raw":
+                    n_gt += 1
+                hits[name] += any(_iou(b, gb) >= 0.5 for b in boxes)
+    assert n_gt >= 30
+    assert hits["refined"] >= hits["raw"] + 0.1 * n_gt, hits
