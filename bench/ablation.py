@@ -12,9 +12,9 @@ MODES = ("none", "flow", "imu", "imu+flow")
 
 
 def default_scenarios() -> list[str]:
-    from sim_fixtures.scenario import SUITE_DEFAULT
+    from sim_fixtures.scenario import REPLAY_SCENARIOS, SUITE_DEFAULT
 
-    return [s for s in SUITE_DEFAULT if s.startswith("M")]
+    return [s for s in SUITE_DEFAULT if s.startswith("M")] + REPLAY_SCENARIOS
 
 
 def run(

@@ -241,6 +241,9 @@ SUITE_DEFAULT: list[str] = [
     "X2",
     "X3",
 ]
+# Camera attitude replayed from the real SITL logs: the ego-motion ablation's scenarios (not in the
+# accuracy suite, which follows the thesis's table 3.3).
+REPLAY_SCENARIOS: list[str] = ["T1", "T2"]
 
 
 def get_scenario(
@@ -254,8 +257,10 @@ def get_scenario(
 ) -> Scenario:
     """Build a named scenario of the suite (see ``SUITE_DEFAULT``); raises ``ValueError`` on bad args."""
     key = str(name).upper()
-    if key not in SUITE_DEFAULT:
-        raise ValueError(f"unknown scenario {name!r}; choose from {', '.join(SUITE_DEFAULT)}")
+    if key not in SUITE_DEFAULT + REPLAY_SCENARIOS:
+        raise ValueError(
+            f"unknown scenario {name!r}; choose from {', '.join(SUITE_DEFAULT + REPLAY_SCENARIOS)}"
+        )
     if (
         not (isinstance(width, int) and isinstance(height, int))
         or width < 16
@@ -278,4 +283,4 @@ def get_scenario(
 
 def describe_suite() -> list[tuple[str, str]]:
     """(name, description) of every suite scenario."""
-    return [(n, _suite().DESCRIPTIONS[n]) for n in SUITE_DEFAULT]
+    return [(n, _suite().DESCRIPTIONS[n]) for n in SUITE_DEFAULT + REPLAY_SCENARIOS]

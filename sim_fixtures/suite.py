@@ -48,6 +48,9 @@ TABLE: dict[str, tuple[str, int, float, float, float, float, float]] = {
     "X1": ("Mixed: drone with birds nearby, low stationary camera over fields", 1, 30, 60, 8, 8, 25),
     "X2": ("Mixed: drones, a bird, a light aircraft and a far airliner", 2, 120, 70, 10, 10, 25),
     "X3": ("Mixed: drones, birds and a helicopter, panning camera", 2, 80, 60, 10, 8, 25),
+    # Attitude replayed from the real ArduPilot SITL logs in sim_fixtures/sitl_logs (the ego-motion case).
+    "T1": ("Replay: SITL yaw sweep 20 deg/s back and forth, 3 drones in the swept sector", 3, 60, 60, 20, 6, 24),
+    "T2": ("Replay: SITL square with sharp turns (yaw rate to 71 deg/s, tilt to 30 deg), 4 drones", 4, 60, 60, 20, 6, 24),
 }
 DESCRIPTIONS = {k: v[0] for k, v in TABLE.items()}
 
@@ -434,6 +437,37 @@ def build(
         degr = Degradations(noise_sigma=1.5, motion_blur_s=0.004)
         if name == "M3":
             occluders += scatter_buildings(rng, home * np.array([1, 1, 0]), 25, 150, 900)
+    elif name in ("T1", "T2"):
+        from sim_fixtures.replay import SITL_LOG_DIR, AttitudeReplay
+
+        log, t0 = ("b_yaw_sweep", 3.0) if name == "T1" else ("c_square_land", 8.0)
+        replay = AttitudeReplay(SITL_LOG_DIR / f"{log}.tlog", t0)
+        # The logged vehicle flies its own heading; turn it so the sweep's middle faces yaw0.
+        y_mid = 0.5 * (replay.rpy[:, 2].min() + replay.rpy[:, 2].max())
+
+        def euler(t: float, replay=replay, off=yaw0 - y_mid) -> np.ndarray:
+            return replay(t) + np.array([0.0, 0.0, off])
+
+        centre = Static(home)
+        platform = PlatformMotion(
+            position=lambda t: home,
+            euler=euler,
+            # Pitch held level by the mount (the log's own gimbal looks at the ground).
+            gimbal=_stabilised_gimbal(euler, None, lambda t: home, 0.03),
+            vibration=vib,
+        )
+        y_lo, y_hi = replay.rpy[:, 2].min() - y_mid, replay.rpy[:, 2].max() - y_mid
+        if name == "T1":  # spread over the swept sector, inside it by half a field of view
+            bearings = np.linspace(y_lo + hfov / 2, y_hi - hfov / 2, n_drones)
+        else:  # one drone ahead of each leg of the square
+            legs = np.arange(n_drones) * (math.pi / 2) + (replay(1.0)[2] - y_mid)
+            bearings = np.array([b for b in legs])
+        for k, b in enumerate(bearings):
+            targets.append(
+                drone(k + 1, polar_path(rng, centre, dur, yaw0, 0.12, dmin, dmax, dh_max, vhalf,
+                                        leg_s=5.0, bearing_bias=float(b)))
+            )
+        degr = Degradations(noise_sigma=1.5, motion_blur_s=0.004)
     else:  # follow scenarios M4..M7
         speed = {"M4": 6.0, "M5": 5.0, "M6": 6.0, "M7": 7.0}[name]
         lead1 = dmin if name != "M7" else 12.0

@@ -16,10 +16,17 @@ def clip_loss(z_teacher: torch.Tensor, z_student: torch.Tensor, logit_scale: tor
     return F.cross_entropy(s, target) + F.cross_entropy(s.T, target)
 
 
-def relational_kl(z_teacher: torch.Tensor, z_student: torch.Tensor, temperature: float) -> torch.Tensor:
-    """KL between teacher-teacher and student-teacher similarity distributions (eq. 3.6-3.8)."""
-    p_log = F.log_softmax(z_teacher @ z_teacher.T / temperature, dim=1)
-    q_log = F.log_softmax(z_student @ z_teacher.T / temperature, dim=1)
+def relational_kl(
+    z_teacher: torch.Tensor, z_student: torch.Tensor, temperature: float, logit_scale: float | torch.Tensor = 1.0
+) -> torch.Tensor:
+    """KL between teacher-teacher and student-teacher similarity distributions (eq. 3.6-3.8).
+
+    The similarities are ``logit_scale * cos / temperature``. With CLIP the similarities are its logits
+    (cosine x ~100), so the thesis's temperature 4 acts on a range of +-25; on bare cosines (scale 1) the
+    same temperature leaves both distributions nearly uniform and the term carries almost no signal.
+    """
+    p_log = F.log_softmax(logit_scale * (z_teacher @ z_teacher.T) / temperature, dim=1)
+    q_log = F.log_softmax(logit_scale * (z_student @ z_teacher.T) / temperature, dim=1)
     kl = F.kl_div(q_log, p_log, log_target=True, reduction="batchmean")
     return temperature**2 * kl
 

@@ -79,6 +79,12 @@ class DistillConfig(StrictModel):
     focal_gamma: float = 0.0
     focal_logit_scale: float = 14.0
     kd_temperature: float = 4.0
+    # "cosine": KD on bare cosines (first run); "clip_logits": on cosine x the learned CLIP logit scale,
+    # as CLIP's own logits are in the thesis (see classifier_losses.relational_kl).
+    kd_logits: Literal["cosine", "clip_logits"] = "cosine"
+    # Distill mode: focal-loss anchors start at the teacher's RGB prototypes; learn_anchors lets them move
+    # (the first run kept them fixed, like the thesis's text embeddings).
+    learn_anchors: bool = False
     supcon_temperature: float = 0.2
     unknown_percentile: float = Field(2.0, ge=0.0, le=50.0)
     threads: int = 1
@@ -168,11 +174,11 @@ def run(config_path: str | None, resume: bool = True, out_dir: str | None = None
     weights = class_weights_from_labels(torch.cat([pir_y, ir_y]), NUM_CLASSES)
     logit_scale = torch.nn.Parameter(torch.tensor(np.log(1 / 0.07), dtype=torch.float32))
     if distill:
-        anchors = torch.nn.Parameter(torch.from_numpy(t_protos).float(), requires_grad=False)
+        anchors = torch.nn.Parameter(torch.from_numpy(t_protos).float(), requires_grad=cfg.learn_anchors)
     else:
         anchors = torch.nn.Parameter(torch.randn(NUM_CLASSES, cfg.dim) * 0.1)
     params = [p for p in student.parameters() if p.requires_grad] + [logit_scale]
-    if not distill:
+    if not distill or cfg.learn_anchors:
         params.append(anchors)
     opt = torch.optim.AdamW(params, lr=cfg.lr, weight_decay=cfg.weight_decay)
     ckpt = out / "last.pt"
@@ -212,7 +218,8 @@ def run(config_path: str | None, resume: bool = True, out_dir: str | None = None
             if distill:
                 zs, zt = z[: len(pi)], d["teacher_emb"][pi]
                 terms["clip"] = cfg.lambda_clip * clip_loss(zt, zs, logit_scale.exp().clamp(max=100.0))
-                terms["kl"] = cfg.lambda_kl * relational_kl(zt, zs, cfg.kd_temperature)
+                kd_scale = logit_scale.exp().clamp(max=100.0).detach() if cfg.kd_logits == "clip_logits" else 1.0
+                terms["kl"] = cfg.lambda_kl * relational_kl(zt, zs, cfg.kd_temperature, kd_scale)
             loss = sum(terms.values())
             opt.zero_grad()
             loss.backward()
