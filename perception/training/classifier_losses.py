@@ -17,7 +17,10 @@ def clip_loss(z_teacher: torch.Tensor, z_student: torch.Tensor, logit_scale: tor
 
 
 def relational_kl(
-    z_teacher: torch.Tensor, z_student: torch.Tensor, temperature: float, logit_scale: float | torch.Tensor = 1.0
+    z_teacher: torch.Tensor,
+    z_student: torch.Tensor,
+    temperature: float,
+    logit_scale: float | torch.Tensor = 1.0,
 ) -> torch.Tensor:
     """KL between teacher-teacher and student-teacher similarity distributions (eq. 3.6-3.8).
 

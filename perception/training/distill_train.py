@@ -218,7 +218,9 @@ def run(config_path: str | None, resume: bool = True, out_dir: str | None = None
             if distill:
                 zs, zt = z[: len(pi)], d["teacher_emb"][pi]
                 terms["clip"] = cfg.lambda_clip * clip_loss(zt, zs, logit_scale.exp().clamp(max=100.0))
-                kd_scale = logit_scale.exp().clamp(max=100.0).detach() if cfg.kd_logits == "clip_logits" else 1.0
+                kd_scale = 1.0
+                if cfg.kd_logits == "clip_logits":
+                    kd_scale = logit_scale.exp().clamp(max=100.0).detach()
                 terms["kl"] = cfg.lambda_kl * relational_kl(zt, zs, cfg.kd_temperature, kd_scale)
             loss = sum(terms.values())
             opt.zero_grad()
