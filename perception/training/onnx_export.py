@@ -9,7 +9,9 @@ Usage::
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -103,13 +105,16 @@ def quantize_static_qdq(fp32_path: str | Path, out_path: str | Path, frames: lis
                 return None
             return {INPUT_NAME: f.transpose(2, 0, 1)[None].astype(np.float32)}
 
-    pre = Path(out_path).with_suffix(".pre.onnx")
-    # Symbolic shape inference cannot follow the dynamic-size Resize ops; ONNX shape inference is enough.
-    quant_pre_process(str(fp32_path), str(pre), skip_symbolic_shape=True)
-    quantize_static(str(pre), str(out_path), Reader(), quant_format=QuantFormat.QDQ,
-                    activation_type=QuantType.QUInt8, weight_type=QuantType.QInt8, per_channel=True)
-    pre.unlink()
-    return Path(out_path)
+    fp32_path, out_path = Path(fp32_path).resolve(), Path(out_path).resolve()
+    # The quantiser writes scratch models (shape-inference and augmented copies) into the working
+    # directory; run it in a temporary one so nothing is left behind in the user's tree.
+    with tempfile.TemporaryDirectory(prefix="eyeinsky-quant-") as tmp, contextlib.chdir(tmp):
+        pre = Path(tmp) / "pre.onnx"
+        # Symbolic shape inference cannot follow the dynamic-size Resize ops; ONNX shape inference is enough.
+        quant_pre_process(str(fp32_path), str(pre), skip_symbolic_shape=True)
+        quantize_static(str(pre), str(out_path), Reader(), quant_format=QuantFormat.QDQ,
+                        activation_type=QuantType.QUInt8, weight_type=QuantType.QInt8, per_channel=True)
+    return out_path
 
 
 def main(argv: list[str] | None = None) -> int:
