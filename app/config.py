@@ -45,6 +45,9 @@ class SourceConfig(StrictModel):
     # live sources
     live_queue_size: int = Field(1, ge=1, description="frames buffered by the capture thread (latest wins)")
     live_read_timeout_s: float = Field(2.0, gt=0.0, description="no frame for this long: the camera is gone")
+    live_reconnect_s: float = Field(
+        10.0, ge=0.0, description="keep reopening a lost camera/stream this long before stopping (0: never)"
+    )
 
 
 class OutputsConfig(StrictModel):

@@ -15,6 +15,7 @@ source:
   sim_ir_image: thermal   # thermal | pseudo_ir: which simulated image an `ir` run sees
   live_queue_size: 1      # capture thread keeps only the latest frame(s); older ones are dropped and counted
   live_read_timeout_s: 2.0
+  live_reconnect_s: 10.0  # a lost camera/stream is reopened for this long (growing pauses) before the run stops
 
 # Stage sections: the stages' own defaults apply (see `eyeinsky run --print-config` for every
 # value); set only what you change, e.g. `tracker: {min_hits: 2}`.

@@ -50,6 +50,7 @@ def open_source(cfg: SourceConfig) -> FrameSource:
             hfov_rad=cfg.hfov_rad,
             queue_size=cfg.live_queue_size,
             read_timeout_s=cfg.live_read_timeout_s,
+            reconnect_s=cfg.live_reconnect_s,
         )
     from app.sources.video_source import VideoFileSource
 

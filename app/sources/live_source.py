@@ -34,7 +34,8 @@ class LiveSource:
     discarded and counted, and the count since the previous item rides on the next
     :class:`SourceItem`. Timestamps are the host monotonic clock at grab time (the clock the
     MAVLink bridge maps attitude onto). When no frame arrives for ``read_timeout_s`` (camera
-    unplugged, stream gone) the stream ends with a warning instead of hanging.
+    unplugged, RTSP stream dropped by a radio link) the capture is reopened with growing pauses for
+    up to ``reconnect_s`` seconds; only then does the stream end, with a warning, instead of hanging.
     """
 
     def __init__(
@@ -45,9 +46,14 @@ class LiveSource:
         hfov_rad: float = 0.6,
         queue_size: int = 1,
         read_timeout_s: float = 2.0,
+        reconnect_s: float = 0.0,
         capture_factory: Callable[[str], Any] = open_capture,
         clock: Callable[[], float] = time.monotonic,
     ) -> None:
+        self._spec = spec
+        self._factory = capture_factory
+        self._reconnect_s = reconnect_s
+        self.reconnects = 0
         self._cap = capture_factory(spec)
         if self._cap is None or not self._cap.isOpened():
             raise InputError(f"{spec}: cannot open camera/stream")
@@ -94,28 +100,54 @@ class LiveSource:
             self._seq += 1
             self._cond.notify()
 
+    def _warn(self, msg: str) -> None:
+        log.warning(msg)
+        self.warnings.append(msg)
+
+    def _reopen_once(self) -> None:
+        """One attempt to reopen the capture; a failure leaves a closed one that reads nothing."""
+        try:
+            self._cap.release()
+            cap = self._factory(self._spec)
+        except Exception as exc:  # a failed reopen is one more attempt, not the end of the process
+            log.debug("reopen %s failed: %s", self._spec, exc)
+            return
+        if cap is not None:
+            self._cap = cap
+
     def _reader(self) -> None:
         last_ok = self._clock()
+        outage = False  # reopening after a loss
+        pause = 0.25
         try:
             while not self._stop.is_set():
-                ok, img = self._cap.read()
+                ok, img = self._cap.read() if self._cap.isOpened() else (False, None)
                 now = self._clock()
                 if ok and img is not None:
+                    if outage:
+                        self.reconnects += 1
+                        self._warn(f"{self.info.name}: reconnected (reconnect #{self.reconnects})")
+                        outage, pause = False, 0.25
                     last_ok = now
                     self._push(img, now)
                 elif now - last_ok > self._timeout:
-                    msg = (
-                        f"{self.info.name}: no frame for {self._timeout:.1f} s; camera/stream lost, stopping"
-                    )
-                    log.warning(msg)
-                    self.warnings.append(msg)
+                    quiet = f"{self.info.name}: no frame for {now - last_ok:.1f} s"
+                    # The budget runs from the last good frame, so a capture that opens but never
+                    # delivers cannot keep the run alive forever.
+                    if self._reconnect_s > 0 and now - last_ok < self._timeout + self._reconnect_s:
+                        if not outage:
+                            self._warn(f"{quiet}; reconnecting for up to {self._reconnect_s:g} s")
+                            outage = True
+                        self._reopen_once()
+                        self._stop.wait(pause)  # growing pauses: 0.25, 0.5, 1, 2, 2 ... s
+                        pause = min(2 * pause, 2.0)
+                        continue
+                    self._warn(f"{quiet}; camera/stream lost, stopping")
                     break
                 else:
                     time.sleep(0.005)
         except Exception as exc:  # a backend crash must end the stream, not the process
-            msg = f"{self.info.name}: capture failed ({type(exc).__name__}: {exc}); stopping"
-            log.warning(msg)
-            self.warnings.append(msg)
+            self._warn(f"{self.info.name}: capture failed ({type(exc).__name__}: {exc}); stopping")
         finally:
             with self._cond:
                 self._ended = True

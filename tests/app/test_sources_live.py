@@ -82,3 +82,45 @@ def test_unopenable_camera_is_an_input_error():
         LiveSource("cam9", capture_factory=lambda s: FakeCapture(opened=False))
     with pytest.raises(InputError, match="delivers no frames"):
         LiveSource("cam9", capture_factory=lambda s: FakeCapture(fail_after=0))
+
+
+def test_stream_that_drops_is_reopened_and_frames_keep_coming():
+    caps = [
+        FakeCapture(period=0.001, fail_after=5),
+        FakeCapture(opened=False),
+        FakeCapture(period=0.001, fail_after=7),
+    ]
+    calls = []
+
+    def factory(spec):
+        calls.append(spec)
+        return caps[min(len(calls) - 1, len(caps) - 1)]
+
+    src = LiveSource("rtsp://127.0.0.1/x", capture_factory=factory, queue_size=64, read_timeout_s=0.05,
+                     reconnect_s=1.0)
+    items = list(src)
+    src.close()
+    assert len(items) == 12  # 5 before the drop, 7 after the second reopen (the first one failed)
+    assert [i.frame.seq for i in items] == list(range(12))
+    assert src.reconnects == 1 and len(calls) >= 3  # it keeps trying the dead third capture until 1 s
+    assert caps[0].released.is_set()
+    assert any("reconnected" in w for w in src.warnings)
+    assert "lost" in src.warnings[-1]  # the second capture ends too and no third one opens
+
+
+def test_reconnect_gives_up_after_its_budget():
+    first = FakeCapture(period=0.001, fail_after=3)
+    n = {"calls": 0}
+
+    def factory(spec):
+        n["calls"] += 1
+        return first if n["calls"] == 1 else FakeCapture(opened=False)
+
+    src = LiveSource("cam3", capture_factory=factory, queue_size=8, read_timeout_s=0.05, reconnect_s=0.6)
+    t0 = time.perf_counter()
+    items = list(src)
+    src.close()
+    assert len(items) == 3
+    assert 0.5 < time.perf_counter() - t0 < 3.0
+    assert n["calls"] >= 3  # several attempts with growing pauses, not a busy loop
+    assert src.reconnects == 0 and "lost" in src.warnings[-1]
