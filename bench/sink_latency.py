@@ -115,6 +115,7 @@ def measure_sink_latency(
     height: int = 480,
     warmup: int = 5,
     interval_s: float = 0.0,
+    before_close: Callable[[Sink], None] | None = None,
 ) -> dict[str, Any]:
     """Open a sink, time ``write()`` on ``frames`` synthetic results, close it.
 
@@ -126,6 +127,7 @@ def measure_sink_latency(
         width, height: synthetic image size.
         warmup: untimed frames first (first-call costs such as lazy imports).
         interval_s: sleep between frames, standing in for the pipeline's own work.
+        before_close: called with the sink after the last write (e.g. to wait until it has flushed).
 
     Returns:
         ``mean_ms``, ``p50_ms``, ``p99_ms``, ``max_ms`` of ``write()`` plus ``frames``, ``n_tracks``,
@@ -149,6 +151,8 @@ def measure_sink_latency(
                 times.append(dt)
             if interval_s > 0:
                 time.sleep(interval_s)
+        if before_close is not None:
+            before_close(sink)
     finally:
         t0 = time.perf_counter()
         sink.close()

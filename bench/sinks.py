@@ -45,20 +45,9 @@ def run(frames: int = 300, tracks: int = 20) -> tuple[dict[str, Any], str]:
 
 
 def _mavlink(frames: int, tracks: int) -> dict[str, Any]:
-    """The MAVLink bridge's own measurement (paced at 30 fps, all outputs on), in this table's units."""
-    try:
-        from mavlink_bridge.bench import measure_sink_latency as measure_mavlink
-    except ImportError:
-        return {}
-    r = measure_mavlink(n_tracks=tracks, frames=frames, width=640, height=480)
-    return {
-        "mavlink": {
-            "mean_ms": r["write_us_mean"] / 1e3,
-            "p50_ms": r["write_us_p50"] / 1e3,
-            "p99_ms": r["write_us_p99"] / 1e3,
-            "max_ms": r["write_us_max"] / 1e3,
-            "write_to_sent_ms_p99": r["write_to_sent_ms_p99"],
-            "frames_sent": r["frames_sent"],
-            "frames_dropped": r["frames_dropped"],
-        }
-    }
+    """The MAVLink sink to a local UDP peer (paced at 30 fps, all outputs on)."""
+    from bench.mavlink_latency import measure_mavlink_latency
+
+    r = measure_mavlink_latency(n_tracks=tracks, frames=frames, width=640, height=480)
+    keep = ("mean_ms", "p50_ms", "p99_ms", "max_ms", "write_to_sent_ms_p99", "frames_sent", "frames_dropped")
+    return {"mavlink": {k: r[k] for k in keep}}

@@ -10,7 +10,6 @@ from app.config_loading import validate
 from app.errors import ConfigError
 from app.sinks.base import RunContext, Sink
 from app.sinks.mavlink_sink import MavlinkSink, build_mavlink_sink
-from mavlink_bridge.bench import measure_sink_latency
 from mavlink_bridge.bridge import MavlinkBridge
 from mavlink_bridge.config import MavlinkConfig
 from mavlink_bridge.mav import connect
@@ -160,14 +159,6 @@ def test_outputs_are_opt_in_and_camera_requests_are_answered():
     assert bytes(info.vendor_name).rstrip(b"\0") == b"EyeInSky" and info.resolution_h == W
     vs = next(m for m in got if m.get_type() == "VIDEO_STREAM_INFORMATION")
     assert vs.uri == "rtsp://127.0.0.1:8554/cam" and vs.type == M.VIDEO_STREAM_TYPE_RTSP and vs.hfov == 34
-
-
-def test_measure_sink_latency_at_20_tracks():
-    r = measure_sink_latency(n_tracks=20, frames=40, fps=40.0)
-    assert r["frames_sent"] + r["frames_dropped"] == 40 and r["frames_dropped"] == 0
-    assert 0 < r["write_us_p50"] < 5000  # the pipeline thread only copies and enqueues
-    # per frame: tracking status + 20 obstacles (+ ADSB at 2 Hz per target)
-    assert r["tx_messages"] >= 40 * 21 and r["datagrams_received"] >= 0.9 * r["tx_messages"]
 
 
 def test_unencodable_frame_values_drop_that_output_not_the_link():
