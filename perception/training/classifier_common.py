@@ -9,12 +9,37 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from pydantic import Field
 from torch import nn
 
+from app.config_loading import StrictModel
 from perception.classification.prototypes import PrototypeClassifier, build_prototypes
 from perception.training.classifier_metrics import per_class_f1
 from perception.training.classifier_model import base_encoder, export_onnx, merged_encoder
 from perception.types import CLASS_NAMES
+
+
+class EncoderTrainConfig(StrictModel):
+    """Settings shared by the RGB teacher and the IR student: data cache, encoder, LoRA, optimiser,
+    calibration and export. Each command's config adds its own loss and schedule settings."""
+
+    out_dir: str = "work/classifier/teacher"
+    cache: str = "work/classifier/cache_96_s5.npz"
+    crop_size: int = 96
+    dim: int = 128
+    lora_r: int = 8
+    lora_alpha: int = 32
+    lora_dropout: float = 0.0
+    lr: float = 5e-4
+    weight_decay: float = 0.01
+    epochs: int = 4
+    focal_gamma: float = 2.0
+    supcon_temperature: float = 0.2
+    unknown_percentile: float = Field(2.0, ge=0.0, le=50.0)
+    threads: int = 1
+    seed: int = 0
+    export_encoder: str | None = "models/classifier/rgb_encoder.onnx"
+    export_prototypes: str | None = "models/classifier/prototypes_rgb.npz"
 
 log = logging.getLogger(__name__)
 NUM_CLASSES = len(CLASS_NAMES)

@@ -16,11 +16,11 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from pydantic import Field
 
-from app.config_loading import StrictModel, load_yaml_model
+from app.config_loading import load_yaml_model
 from perception.training.classifier_common import (
     NUM_CLASSES,
+    EncoderTrainConfig,
     cached_features,
     calibrate,
     embed_features,
@@ -41,32 +41,17 @@ from perception.training.classifier_model import base_encoder, build_encoder
 log = logging.getLogger(__name__)
 
 
-class TrainClassifierConfig(StrictModel):
+class TrainClassifierConfig(EncoderTrainConfig):
     """Teacher training settings (configs/train/classifier.yaml)."""
 
-    out_dir: str = "work/classifier/teacher"
-    cache: str = "work/classifier/cache_96_s5.npz"
-    crop_size: int = 96
+    export_encoder: str = "models/classifier/rgb_encoder.onnx"  # the teacher always exports
+    export_prototypes: str = "models/classifier/prototypes_rgb.npz"
     frame_step: int = 5
     padding: float = 1.5
     min_crop_px: float = 32.0
-    dim: int = 128
-    lora_r: int = 8
-    lora_alpha: int = 32
-    lora_dropout: float = 0.0
-    lr: float = 5e-4
-    weight_decay: float = 0.01
     batch_size: int = 128
-    epochs: int = 4
-    focal_gamma: float = 2.0
     logit_scale: float = 14.0
     supcon_weight: float = 0.5
-    supcon_temperature: float = 0.2
-    unknown_percentile: float = Field(2.0, ge=0.0, le=50.0)
-    threads: int = 1
-    seed: int = 0
-    export_encoder: str = "models/classifier/rgb_encoder.onnx"
-    export_prototypes: str = "models/classifier/prototypes_rgb.npz"
 
 
 def _setup(cfg_out: Path) -> None:

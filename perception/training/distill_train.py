@@ -19,12 +19,12 @@ from typing import Literal
 
 import numpy as np
 import torch
-from pydantic import Field
 
-from app.config_loading import StrictModel, load_yaml_model
+from app.config_loading import load_yaml_model
 from perception.classification.prototypes import PrototypeClassifier
 from perception.training.classifier_common import (
     NUM_CLASSES,
+    EncoderTrainConfig,
     cached_features,
     calibrate,
     embed_features,
@@ -51,24 +51,16 @@ from perception.types import CLASS_NAMES
 log = logging.getLogger(__name__)
 
 
-class DistillConfig(StrictModel):
+class DistillConfig(EncoderTrainConfig):
     """Student training settings (configs/train/distill.yaml). Loss weights start from table 3.2."""
 
     mode: Literal["distill", "supervised"] = "distill"
     out_dir: str = "work/classifier/student"
     teacher_config: str = "configs/train/classifier.yaml"
     teacher_dir: str = "work/classifier/teacher"
-    cache: str = "work/classifier/cache_96_s5.npz"
     feature_dir: str = "work/classifier/ir_features"  # frozen-block features, shared by both modes
     flip_augment: bool = False  # also train on mirrored crops (doubles the feature cache)
     sim_cache: str | None = None  # paired simulator rgb/thermal crops (classifier_data.build_sim_cache)
-    crop_size: int = 96
-    dim: int = 128
-    lora_r: int = 8
-    lora_alpha: int = 32
-    lora_dropout: float = 0.0
-    lr: float = 5e-4
-    weight_decay: float = 0.01
     paired_batch: int = 64
     ir_batch: int = 64
     epochs: int = 2
@@ -85,10 +77,6 @@ class DistillConfig(StrictModel):
     # Distill mode: focal-loss anchors start at the teacher's RGB prototypes; learn_anchors lets them move
     # (the first run kept them fixed, like the thesis's text embeddings).
     learn_anchors: bool = False
-    supcon_temperature: float = 0.2
-    unknown_percentile: float = Field(2.0, ge=0.0, le=50.0)
-    threads: int = 1
-    seed: int = 0
     export_encoder: str | None = "models/classifier/ir_encoder.onnx"
     export_prototypes: str | None = "models/classifier/prototypes_ir.npz"
 
