@@ -48,7 +48,8 @@ def run(
     ]
     md = (
         f"## Ego-motion ablation (HOTA, {modality}, "
-        f"{'full length' if duration_s is None else f'{duration_s:g} s per scenario'})\n\n"
+        f"{'full length' if duration_s is None else f'{duration_s:g} s per scenario'}, "
+        f"{cfg.source.fps or 30:g} fps)\n\n"
         + md_table(["cues", *scenarios, "overall HOTA", "overall AssA", "IDSW"], rows)
     )
     return {"scenarios": scenarios, "modality": modality, "duration_s": duration_s, "results": results}, md

@@ -43,6 +43,7 @@ def run_suite(
             hfov=cfg.source.hfov_rad,
             duration_s=duration_s,
             ir_image=image,
+            fps=cfg.source.fps,
         )
         desc = src.info.extra.get("description", "")
         meta = {"description": desc, "modality": modality}

@@ -7,7 +7,7 @@ source:
   modality: rgb           # rgb | ir
   telemetry: null         # telemetry.csv beside a recorded video (layout: docs/INTERFACES.md)
   hfov_rad: 0.6           # used when the video has no camera.json beside it
-  fps: null               # override what the video file reports
+  fps: null               # override what the video file reports; sim: render at this rate
   sim_duration_s: 12.0
   sim_width: 360
   sim_height: 360

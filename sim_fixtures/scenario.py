@@ -254,6 +254,7 @@ def get_scenario(
     hfov: float = 0.6,
     duration_s: float | None = None,
     degradations: Degradations | None = None,
+    fps: float | None = None,
 ) -> Scenario:
     """Build a named scenario of the suite (see ``SUITE_DEFAULT``); raises ``ValueError`` on bad args."""
     key = str(name).upper()
@@ -275,7 +276,11 @@ def get_scenario(
         raise ValueError(f"duration must be in (0, 3600] s, got {duration_s}")
     if degradations is not None:
         degradations.validate()
+    if fps is not None and not (math.isfinite(fps) and 0 < fps <= 1000):
+        raise ValueError(f"fps must be in (0, 1000], got {fps}")
     spec = _suite().build(key, seed=int(seed), width=width, height=height, hfov=hfov, duration_s=duration_s)
+    if fps is not None:  # a slower camera (or a pipeline that keeps only every k-th frame)
+        spec.fps = float(fps)
     if degradations is not None:
         spec.degradations = degradations
     return Scenario(spec, seed, width, height, hfov)

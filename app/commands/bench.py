@@ -13,7 +13,10 @@ WHAT = ("stages", "targets", "accuracy", "ablation", "sinks")
 def _run(args: argparse.Namespace) -> int:
     from bench.common import DEFAULT_OUT, load_average, machine, write_result
 
-    cfg = load_app_config(args.config, {"runtime": {"progress": False}})
+    overrides: dict = {"runtime": {"progress": False}}
+    if args.fps is not None:
+        overrides["source"] = {"fps": args.fps}
+    cfg = load_app_config(args.config, overrides)
     out = Path(args.out) if args.out else DEFAULT_OUT
     scenarios = [s.strip() for s in args.scenarios.split(",")] if args.scenarios else None
     duration = args.duration if args.duration and args.duration > 0 else None
@@ -58,4 +61,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="seconds per scenario (accuracy, ablation; default 10; 0: the full 30 s scenarios)")
     p.add_argument("--sizes", help="WxH,WxH... frame sizes (stages; default 360x360,640x512,1280x720)")
     p.add_argument("--scenarios", help="comma-separated scenario names (accuracy, ablation)")
+    p.add_argument("--fps", type=float,
+                   help="render the scenarios at this frame rate (accuracy, ablation; default 30): a slower "
+                        "camera, or a pipeline keeping every k-th frame of a live one")
     p.set_defaults(func=_run)

@@ -40,6 +40,7 @@ def open_source(cfg: SourceConfig) -> FrameSource:
             hfov=cfg.hfov_rad,
             duration_s=cfg.sim_duration_s,
             ir_image=cfg.sim_ir_image,
+            fps=cfg.fps,
         )
     if kind == "live":
         from app.sources.live_source import LiveSource

@@ -23,12 +23,13 @@ class SimSource:
         hfov: float = 0.6,
         duration_s: float | None = None,
         ir_image: str = "thermal",
+        fps: float | None = None,
     ) -> None:
         from sim_fixtures.scenario import get_scenario
 
         try:
             self._sc = get_scenario(
-                scenario, seed=seed, width=width, height=height, hfov=hfov, duration_s=duration_s
+                scenario, seed=seed, width=width, height=height, hfov=hfov, duration_s=duration_s, fps=fps
             )
         except ValueError as exc:
             raise InputError(f"sim:{scenario}: {exc}") from None
