@@ -35,7 +35,7 @@ class SourceConfig(StrictModel):
     modality: Literal["rgb", "ir"] = "rgb"
     telemetry: str | None = Field(None, description="telemetry.csv beside a recorded video")
     hfov_rad: float = Field(0.6, gt=0.0, lt=3.14, description="camera horizontal FOV when no camera.json")
-    fps: float | None = Field(None, gt=0.0, description="override a video's frame rate; sim: render at this rate")
+    fps: float | None = Field(None, gt=0.0, description="override a video's frame rate; sim: render rate")
     # simulated sources
     sim_duration_s: float | None = Field(12.0, gt=0.0)
     sim_width: int = Field(360, ge=32)
