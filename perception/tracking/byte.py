@@ -6,6 +6,12 @@ tentative tracks only to the leftover high detections, and new tracks start only
 high detections. Before association every track's Kalman mean and covariance is moved into the
 current image through the frame homography (its Jacobian at the box centre), so a camera pan
 does not look like target motion.
+
+That warp assumes the target holds still in the world. A camera that follows its target (a gimbal
+or a pilot keeping it centred) breaks the assumption: the target stays put in the image while the
+warp moves its prediction by the camera's turn. With ``motion_hypotheses: warped+raw`` each track is
+also predicted without the warp, a detection is matched on the cheaper of the two predictions, and
+the matched track is updated from that prior (two motion models, world-fixed and camera-fixed).
 """
 
 from __future__ import annotations
@@ -71,6 +77,8 @@ class ByteTracker:
         self._means = np.zeros((0, 8))
         self._covs = np.zeros((0, 8, 8))
         self._last_t: float | None = None
+        self._raw_boxes: np.ndarray | None = None
+        self._used_raw: set[int] = set()
         if not hasattr(self, "_next_id"):
             self._next_id = 1
         self.frame_count = 0
@@ -110,14 +118,18 @@ class ByteTracker:
         tracks = self._tracks
 
         # 1) Predict and move every state into the current image.
+        raw: tuple[np.ndarray, np.ndarray] | None = None  # camera-fixed prediction, when kept
         if tracks:
             means, covs = self.kf.predict(self._means, self._covs, dt)
             if H is not None and H.matrix is not None and np.all(np.isfinite(H.matrix)):
+                if cfg.motion_hypotheses == "warped+raw":
+                    raw = (means, covs)
                 means, covs = self.kf.warp(means, covs, np.asarray(H.matrix, dtype=float))
             self._means, self._covs = means, covs
             for t in tracks:
                 t.age += 1
         pred_boxes = _means_to_xyxy(self._means)
+        self._raw_boxes = _means_to_xyxy(raw[0]) if raw is not None else None
 
         # 2) Split detections by score.
         if dets:
@@ -153,7 +165,11 @@ class ByteTracker:
         )
         matched += m3
 
-        # 6) Kalman update of every matched track in one batch.
+        # 6) Kalman update of every matched track in one batch, from the prior it was matched on.
+        if raw is not None and self._used_raw:
+            ri = sorted(self._used_raw)
+            self._means[ri], self._covs[ri] = raw[0][ri], raw[1][ri]
+        self._used_raw = set()
         if matched:
             ti = [m[0] for m in matched]
             di = [m[1] for m in matched]
@@ -206,7 +222,16 @@ class ByteTracker:
             return [], list(track_idx), det_idx
         cfg = self.cfg
         cost = association_cost(pred_boxes[track_idx], det_boxes[det_idx], cfg.cost, cfg.distance_min_px)
+        raw_better = None
+        if self._raw_boxes is not None:
+            cost_raw = association_cost(
+                self._raw_boxes[track_idx], det_boxes[det_idx], cfg.cost, cfg.distance_min_px
+            )
+            raw_better = cost_raw < cost
+            cost = np.minimum(cost, cost_raw)
         m, ur, uc = linear_assignment(cost, thresh)
+        if raw_better is not None:
+            self._used_raw |= {track_idx[r] for r, c in m if raw_better[r, c]}
         return (
             [(track_idx[r], det_idx[c]) for r, c in m],
             [track_idx[r] for r in ur],

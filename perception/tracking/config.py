@@ -25,6 +25,9 @@ class TrackerConfig(StrictModel):
     low_match_thresh: float = Field(0.5, ge=0.0, le=1.0, description="max cost, low dets vs tracks")
     tentative_match_thresh: float = Field(0.7, ge=0.0, le=1.0)
     cost: Literal["iou", "iou+distance"] = "iou+distance"
+    # "warped": predictions follow the homography (world-fixed targets); "warped+raw": also try the
+    # unwarped prediction (a target the camera follows) and match on the cheaper (see byte.py).
+    motion_hypotheses: Literal["warped", "warped+raw"] = "warped"
     distance_min_px: float = Field(24.0, gt=0.0, description="floor of the distance normaliser")
     min_hits: int = Field(3, ge=1, description="hits for a tentative track to be confirmed")
     tentative_max_misses: int = Field(0, ge=0, description="missed frames before a tentative dies")

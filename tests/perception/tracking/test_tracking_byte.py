@@ -143,3 +143,29 @@ def test_occlusion_during_a_pan_keeps_the_id_with_the_homography():
         dets = [] if 20 <= k < 30 else f.detections  # 10 frames hidden, across a pan reversal
         ids |= {t.track_id for t in tracker.update(dets, h, f.timestamp)}
     assert ids == {1}
+
+
+def _follow_run(hyp: str, world_fixed: bool) -> tuple[set[int], int]:
+    """The camera turns 40 px/frame back and forth; the target either stays centred (the camera
+    follows it) or holds still in the world (it moves with the opposite of the turn)."""
+    tracker = ByteTracker(TrackerConfig(motion_hypotheses=hyp))
+    ids, x, tracked = set(), 200.0, 0
+    for k in range(40):
+        shift = 40.0 if (k // 8) % 2 == 0 else -40.0  # direction reverses every 8 frames
+        H = Homography(np.array([[1.0, 0, -shift], [0, 1, 0], [0, 0, 1]]), "imu", 1.0)  # noqa: N806
+        if world_fixed:
+            x -= shift if k else 0.0
+        out = tracker.update([_det(x, 120.0)], H if k else None, k / 10.0)
+        ids |= {t.track_id for t in out}
+        tracked += bool(out)
+    return ids, tracked
+
+
+def test_camera_fixed_hypothesis_keeps_a_followed_target_and_world_fixed_still_works():
+    # A target the gimbal keeps centred: the warped prediction jumps 40 px per frame away from it.
+    ids, tracked = _follow_run("warped", world_fixed=False)
+    assert tracked < 10  # never (or hardly ever) confirmed
+    assert _follow_run("warped+raw", world_fixed=False) == ({1}, 38)  # confirmed at the 3rd frame
+    # A target fixed in the world: the warp is right, and the extra hypothesis does not break it.
+    assert _follow_run("warped", world_fixed=True) == ({1}, 38)
+    assert _follow_run("warped+raw", world_fixed=True) == ({1}, 38)
