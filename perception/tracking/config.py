@@ -27,7 +27,9 @@ class TrackerConfig(StrictModel):
     cost: Literal["iou", "iou+distance"] = "iou+distance"
     # "warped": predictions follow the homography (world-fixed targets); "warped+raw": also try the
     # unwarped prediction (a target the camera follows) and match on the cheaper (see byte.py).
-    motion_hypotheses: Literal["warped", "warped+raw"] = "warped"
+    # Moving-camera scenarios M1-M7 + T1/T2, imu+flow, RGB HOTA: 58.11 -> 59.34 at 30 fps (10 s each),
+    # 45.77 -> 47.12 at 10 fps; IDSW 12 -> 10 at 30 fps.
+    motion_hypotheses: Literal["warped", "warped+raw"] = "warped+raw"
     distance_min_px: float = Field(24.0, gt=0.0, description="floor of the distance normaliser")
     min_hits: int = Field(3, ge=1, description="hits for a tentative track to be confirmed")
     tentative_max_misses: int = Field(0, ge=0, description="missed frames before a tentative dies")
