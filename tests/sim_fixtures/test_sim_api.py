@@ -117,3 +117,17 @@ def test_cli_render_writes_the_layout(tmp_path, capsys):
     side = json.loads((d / "gt.json").read_text())
     assert side["scenario"]["name"] == "S8" and len(side["frames"]) == 12
     assert "seqLength=12" in (d / "seqinfo.ini").read_text()
+
+
+def test_a_lower_frame_rate_renders_the_same_motion_at_fewer_frames():
+    fast = get_scenario("M2", seed=0, width=64, height=48, duration_s=2.0)
+    slow = get_scenario("M2", seed=0, width=64, height=48, duration_s=2.0, fps=10.0)
+    assert (fast.num_frames, slow.num_frames) == (60, 20)
+    a, b = fast.render_frame(30, ("rgb",)), slow.render_frame(10, ("rgb",))
+    assert a.timestamp == pytest.approx(b.timestamp) == pytest.approx(1.0)
+    # Same scene at the same instant (sensor noise is drawn per frame index, so pixels differ slightly).
+    assert [g.box for g in a.gt] == [g.box for g in b.gt]
+    diff = np.abs(a.images["rgb"].astype(float) - b.images["rgb"].astype(float))
+    assert diff.mean() < 4.0
+    with pytest.raises(ValueError, match="fps"):
+        get_scenario("M2", fps=0.0)
