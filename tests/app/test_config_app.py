@@ -16,7 +16,7 @@ def test_defaults_file_matches_model_defaults():
     # configs/default.yaml must validate, and its stage sections must not drift from the code defaults
     cfg = load_app_config()
     # The one deliberate difference: the built-in simulated camera runs the detector at full resolution
-    # with raw boxes (tight visible-extent GT), see the comment in configs/default.yaml.
+    # with raw boxes refined to the blob extent (tight visible-extent GT), see configs/default.yaml.
     assert cfg.model_dump(exclude={"detector"}) == AppConfig().model_dump(exclude={"detector"})
     assert cfg.detector == AppConfig().detector.model_copy(
         update={
@@ -24,6 +24,7 @@ def test_defaults_file_matches_model_defaults():
             "input_scale_rgb": 1.0,
             "box_scale_rgb": 1.0,
             "box_scale_ir": 1.0,
+            "refine_small_boxes": True,
         }
     )
     assert cfg.source.spec.startswith("sim:")
