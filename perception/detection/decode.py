@@ -8,6 +8,13 @@ import numpy as np
 OUT_STRIDE = 4
 
 
+def scale_boxes(boxes: np.ndarray, k: float) -> np.ndarray:
+    """Grow (or shrink) xyxy boxes by ``k`` about their centres."""
+    c = (boxes[:, :2] + boxes[:, 2:]) / 2
+    half = (boxes[:, 2:] - boxes[:, :2]) / 2 * k
+    return np.concatenate([c - half, c + half], axis=1)
+
+
 def nms(boxes: np.ndarray, scores: np.ndarray, iou: float) -> np.ndarray:
     """Indices kept by greedy IoU non-maximum suppression, highest score first."""
     order = np.argsort(-scores)

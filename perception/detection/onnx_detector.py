@@ -12,7 +12,7 @@ import numpy as np
 from app.errors import InputError
 from perception.detection.box_refine import refine_boxes
 from perception.detection.config import DetectorConfig
-from perception.detection.decode import decode, nms
+from perception.detection.decode import decode, nms, scale_boxes
 from perception.types import Detection, Frame, Modality
 
 
@@ -107,9 +107,7 @@ class CenterNetOnnxDetector:
             boxes = refine_boxes(frame.image, boxes, scores, self.cfg.refine_max_size_px,
                                  self.cfg.refine_threshold_frac, self.cfg.refine_min_score)
         if self.box_scale != 1.0 and len(boxes):
-            c = (boxes[:, :2] + boxes[:, 2:]) / 2
-            half = (boxes[:, 2:] - boxes[:, :2]) / 2 * self.box_scale
-            boxes = np.concatenate([c - half, c + half], axis=1)
+            boxes = scale_boxes(boxes, self.box_scale)
         boxes[:, [0, 2]] = boxes[:, [0, 2]].clip(0, w0)
         boxes[:, [1, 3]] = boxes[:, [1, 3]].clip(0, h0)
         out = []

@@ -17,18 +17,12 @@ import numpy as np
 
 from perception.datasets.real_footage import iter_frames, read_labels, read_manifest, split_clips
 from perception.detection.config import DetectorConfig
+from perception.detection.decode import scale_boxes
 from perception.detection.onnx_detector import build_detector
 from perception.training.detector_eval import DetectionStats
 from perception.types import CameraIntrinsics, Frame
 
 SCALES = (1.0, 1.05, 1.1, 1.15, 1.2, 1.25, 1.3)
-
-
-def scale_boxes(boxes: np.ndarray, k: float) -> np.ndarray:
-    """Grow xyxy boxes by ``k`` about their centres."""
-    c = (boxes[:, :2] + boxes[:, 2:]) / 2
-    half = (boxes[:, 2:] - boxes[:, :2]) / 2 * k
-    return np.concatenate([c - half, c + half], axis=1)
 
 
 def calibrate(model_path: str | Path, clip_stride: int = 3, frame_step: int = 40) -> dict:
