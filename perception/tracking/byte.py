@@ -17,7 +17,7 @@ the matched track is updated from that prior (two motion models, world-fixed and
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -38,6 +38,16 @@ class _TrackRecord:
     age: int = 0
     time_since_update: int = 0
     last_output: Track | None = None
+
+
+@dataclass
+class _Predictions:
+    """This frame's predicted boxes of every track: warped by the homography (world-fixed) and, when
+    kept, unwarped (camera-fixed); ``used_camera`` collects the tracks matched on the latter."""
+
+    world: np.ndarray
+    camera: np.ndarray | None = None
+    used_camera: set[int] = field(default_factory=set)
 
 
 def _xyxy_to_cxcywh(b: np.ndarray) -> np.ndarray:
@@ -77,8 +87,6 @@ class ByteTracker:
         self._means = np.zeros((0, 8))
         self._covs = np.zeros((0, 8, 8))
         self._last_t: float | None = None
-        self._raw_boxes: np.ndarray | None = None
-        self._used_raw: set[int] = set()
         if not hasattr(self, "_next_id"):
             self._next_id = 1
         self.frame_count = 0
@@ -128,8 +136,7 @@ class ByteTracker:
             self._means, self._covs = means, covs
             for t in tracks:
                 t.age += 1
-        pred_boxes = _means_to_xyxy(self._means)
-        self._raw_boxes = _means_to_xyxy(raw[0]) if raw is not None else None
+        preds = _Predictions(_means_to_xyxy(self._means), _means_to_xyxy(raw[0]) if raw is not None else None)
 
         # 2) Split detections by score.
         if dets:
@@ -148,28 +155,27 @@ class ByteTracker:
 
         # 3) First association: confirmed + lost tracks vs high detections.
         pool = idx_conf + idx_lost
-        m1, um_t, um_d = self._associate(pred_boxes, pool, boxes, high, cfg.match_thresh)
+        m1, um_t, um_d = self._associate(preds, pool, boxes, high, cfg.match_thresh)
         matched += m1
         remaining_high = um_d
 
         # 4) Second association: still-unmatched confirmed tracks vs low detections.
         pool2 = [i for i in um_t if tracks[i].state is TrackState.CONFIRMED]
-        m2, um_t2, _ = self._associate(pred_boxes, pool2, boxes, low, cfg.low_match_thresh)
+        m2, um_t2, _ = self._associate(preds, pool2, boxes, low, cfg.low_match_thresh)
         matched += m2
         for i in um_t2:
             tracks[i].state = TrackState.LOST
 
         # 5) Tentative tracks vs the high detections nobody took.
         m3, um_tent, remaining_high = self._associate(
-            pred_boxes, idx_tent, boxes, remaining_high, cfg.tentative_match_thresh
+            preds, idx_tent, boxes, remaining_high, cfg.tentative_match_thresh
         )
         matched += m3
 
         # 6) Kalman update of every matched track in one batch, from the prior it was matched on.
-        if raw is not None and self._used_raw:
-            ri = sorted(self._used_raw)
+        if raw is not None and preds.used_camera:
+            ri = sorted(preds.used_camera)
             self._means[ri], self._covs[ri] = raw[0][ri], raw[1][ri]
-        self._used_raw = set()
         if matched:
             ti = [m[0] for m in matched]
             di = [m[1] for m in matched]
@@ -211,7 +217,7 @@ class ByteTracker:
 
     def _associate(
         self,
-        pred_boxes: np.ndarray,
+        preds: _Predictions,
         track_idx: list[int],
         det_boxes: np.ndarray,
         det_idx: np.ndarray | list[int],
@@ -221,17 +227,16 @@ class ByteTracker:
         if not track_idx or not det_idx:
             return [], list(track_idx), det_idx
         cfg = self.cfg
-        cost = association_cost(pred_boxes[track_idx], det_boxes[det_idx], cfg.cost, cfg.distance_min_px)
-        raw_better = None
-        if self._raw_boxes is not None:
-            cost_raw = association_cost(
-                self._raw_boxes[track_idx], det_boxes[det_idx], cfg.cost, cfg.distance_min_px
-            )
-            raw_better = cost_raw < cost
-            cost = np.minimum(cost, cost_raw)
+        dets = det_boxes[det_idx]
+        cost = association_cost(preds.world[track_idx], dets, cfg.cost, cfg.distance_min_px)
+        camera_better = None
+        if preds.camera is not None:  # match on the cheaper of the two predictions
+            cost_camera = association_cost(preds.camera[track_idx], dets, cfg.cost, cfg.distance_min_px)
+            camera_better = cost_camera < cost
+            cost = np.minimum(cost, cost_camera)
         m, ur, uc = linear_assignment(cost, thresh)
-        if raw_better is not None:
-            self._used_raw |= {track_idx[r] for r, c in m if raw_better[r, c]}
+        if camera_better is not None:
+            preds.used_camera |= {track_idx[r] for r, c in m if camera_better[r, c]}
         return (
             [(track_idx[r], det_idx[c]) for r, c in m],
             [track_idx[r] for r in ur],
