@@ -7,11 +7,32 @@ case ego-motion compensation exists for.
 
 from __future__ import annotations
 
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
 
 SITL_LOG_DIR = Path(__file__).resolve().parent / "sitl_logs"
+
+
+@lru_cache(maxsize=8)
+def _logged_attitude(tlog: Path) -> tuple[np.ndarray, np.ndarray]:
+    """(t from 0, roll/pitch/unwrapped yaw) of a log; parsed once per process (~0.4 s a log), as
+    benchmarks build the same scenario once per modality and cue set."""
+    from sim_fixtures.fake_autopilot import telemetry_from_tlog
+
+    samples = telemetry_from_tlog(tlog)
+    t = np.array([a.timestamp for a, _ in samples], float)
+    rpy = np.stack(
+        [
+            np.array([a.roll for a, _ in samples], float),
+            np.array([a.pitch for a, _ in samples], float),
+            np.unwrap(np.array([a.yaw for a, _ in samples], float)),
+        ],
+        axis=1,
+    )
+    t.flags.writeable = rpy.flags.writeable = False  # shared between scenarios
+    return t, rpy
 
 
 class AttitudeReplay:
@@ -21,19 +42,8 @@ class AttitudeReplay:
     """
 
     def __init__(self, tlog: str | Path, t0: float) -> None:
-        from sim_fixtures.fake_autopilot import telemetry_from_tlog
-
-        samples = telemetry_from_tlog(tlog)
-        self.t = np.array([a.timestamp for a, _ in samples], float) - float(t0)
-        self.rpy = np.stack(
-            [
-                np.array([a.roll for a, _ in samples], float),
-                np.array([a.pitch for a, _ in samples], float),
-                np.unwrap(np.array([a.yaw for a, _ in samples], float)),
-            ],
-            axis=1,
-        )
-        self.span = float(self.t[-1])
+        t, self.rpy = _logged_attitude(Path(tlog).resolve())
+        self.t = t - float(t0)
 
     def __call__(self, t: float) -> np.ndarray:
         return np.array([np.interp(t, self.t, self.rpy[:, k]) for k in range(3)])

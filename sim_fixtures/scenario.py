@@ -244,6 +244,7 @@ SUITE_DEFAULT: list[str] = [
 # Camera attitude replayed from the real SITL logs: the ego-motion ablation's scenarios (not in the
 # accuracy suite, which follows the thesis's table 3.3).
 REPLAY_SCENARIOS: list[str] = ["T1", "T2"]
+ALL_SCENARIOS: list[str] = SUITE_DEFAULT + REPLAY_SCENARIOS  # every name get_scenario accepts
 
 
 def get_scenario(
@@ -258,10 +259,8 @@ def get_scenario(
 ) -> Scenario:
     """Build a named scenario of the suite (see ``SUITE_DEFAULT``); raises ``ValueError`` on bad args."""
     key = str(name).upper()
-    if key not in SUITE_DEFAULT + REPLAY_SCENARIOS:
-        raise ValueError(
-            f"unknown scenario {name!r}; choose from {', '.join(SUITE_DEFAULT + REPLAY_SCENARIOS)}"
-        )
+    if key not in ALL_SCENARIOS:
+        raise ValueError(f"unknown scenario {name!r}; choose from {', '.join(ALL_SCENARIOS)}")
     if (
         not (isinstance(width, int) and isinstance(height, int))
         or width < 16
@@ -288,4 +287,4 @@ def get_scenario(
 
 def describe_suite() -> list[tuple[str, str]]:
     """(name, description) of every suite scenario."""
-    return [(n, _suite().DESCRIPTIONS[n]) for n in SUITE_DEFAULT + REPLAY_SCENARIOS]
+    return [(n, _suite().DESCRIPTIONS[n]) for n in ALL_SCENARIOS]

@@ -462,8 +462,7 @@ def build(
         if name == "T1":  # spread over the swept sector, inside it by half a field of view
             bearings = np.linspace(y_lo + hfov / 2, y_hi - hfov / 2, n_drones)
         else:  # one drone ahead of each leg of the square
-            legs = np.arange(n_drones) * (math.pi / 2) + (replay(1.0)[2] - y_mid)
-            bearings = np.array([b for b in legs])
+            bearings = np.arange(n_drones) * (math.pi / 2) + (replay(1.0)[2] - y_mid)
         for k, b in enumerate(bearings):
             targets.append(
                 drone(k + 1, polar_path(rng, centre, dur, yaw0, 0.12, dmin, dmax, dh_max, vhalf,

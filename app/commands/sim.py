@@ -40,17 +40,17 @@ def _list(args: argparse.Namespace) -> int:
 
 
 def _render(args: argparse.Namespace) -> int:
-    from sim_fixtures.scenario import REPLAY_SCENARIOS, SUITE_DEFAULT, get_scenario
+    from sim_fixtures.scenario import ALL_SCENARIOS, SUITE_DEFAULT, get_scenario
 
     width, height = _parse_size(args.size)
     mods = _parse_modalities(args.modalities)
     if args.scenario:
         names = [n.strip().upper() for n in args.scenario.split(",") if n.strip()]
-        bad = [n for n in names if n not in SUITE_DEFAULT + REPLAY_SCENARIOS]
+        bad = [n for n in names if n not in ALL_SCENARIOS]
         if bad or not names:
             raise ConfigError(
                 f"--scenario: unknown scenario {','.join(bad) or args.scenario!r}; "
-                f"choose from {', '.join(SUITE_DEFAULT + REPLAY_SCENARIOS)}"
+                f"choose from {', '.join(ALL_SCENARIOS)}"
             )
     elif args.suite == "default":
         names = list(SUITE_DEFAULT)
