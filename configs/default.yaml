@@ -22,8 +22,9 @@ source:
 egomotion: {}
 # The built-in source is the simulated 360x360 camera, whose ground truth is the tight visible
 # extent: full-resolution input and raw boxes. The dataset's 640x512 RGB / 320x256 IR cameras use
-# 0.5 / 1.0 input scale and the label-margin box scales 1.15 / 1.1 (the stage defaults, see
-# models/detector/MODEL_CARD.md); configs/examples/real_camera.yaml sets them back.
+# 0.5 / 1.0 input scale and the label-margin box calibration (scale 0.9 / 0.85, then +3 / +1.5 px
+# per side: the stage defaults, see models/detector/MODEL_CARD.md); configs/examples/real_camera.yaml
+# sets them back.
 # The simulated camera also uses the detector's second training phase (35 % simulator samples,
 # configs/train/detector_finetune.yaml): better on rendered frames, worse on real footage.
 detector:
@@ -31,6 +32,8 @@ detector:
   input_scale_rgb: 1.0
   box_scale_rgb: 1.0
   box_scale_ir: 1.0
+  box_pad_rgb: 0.0
+  box_pad_ir: 0.0
   refine_small_boxes: true   # simulator ground truth is the tight visible extent (see box_refine.py)
 tracker: {}
 classifier: {}

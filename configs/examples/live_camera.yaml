@@ -9,7 +9,8 @@ source:
 detector:                   # a 640x512-class camera: see configs/examples/real_camera.yaml
   model: models/detector/eyeinsky_det.onnx
   input_scale_rgb: 0.5
-  box_scale_rgb: 1.0        # tight boxes (1.15 only reproduces the dataset's label margin)
+  box_scale_rgb: 1.0        # tight boxes (the calibrated scale/pad only reproduce the dataset's label margin)
+  box_pad_rgb: 0.0
 mavlink:
   url: udpin:127.0.0.1:14551
 zenoh:

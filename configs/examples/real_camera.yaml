@@ -5,6 +5,8 @@ detector:
   model: models/detector/eyeinsky_det.onnx
   input_scale_rgb: 0.5
   input_scale_ir: 1.0
-  box_scale_rgb: 1.15
-  box_scale_ir: 1.1
+  box_scale_rgb: 0.9        # label-margin calibration on the TRAIN clips (detector_calibrate)
+  box_scale_ir: 0.85
+  box_pad_rgb: 3.0          # frame pixels per side, after the scale
+  box_pad_ir: 1.5
   refine_small_boxes: false # the dataset labels carry a margin; refinement would shrink boxes below it

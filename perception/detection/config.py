@@ -26,10 +26,14 @@ class DetectorConfig(StrictModel):
     # back to frame pixels. 0.5 for RGB matches training (RGB 640x512 clips were halved to 320x256).
     input_scale_rgb: float = Field(0.5, gt=0.0, le=4.0)
     input_scale_ir: float = Field(1.0, gt=0.0, le=4.0)
-    # Box width/height multiplier about the centre, calibrated on the TRAIN clips of the real dataset (its
-    # labels carry a margin around the visible object that the model under-predicts); 1.0 = raw model.
-    box_scale_rgb: float = Field(1.15, gt=0.0, le=4.0)
-    box_scale_ir: float = Field(1.1, gt=0.0, le=4.0)
+    # Box width/height multiplier about the centre, then a margin in frame pixels on every side, both
+    # calibrated on the TRAIN clips of the real dataset (its labels carry a roughly constant margin around
+    # the visible object, which a multiplier alone over-grows on large and under-grows on small boxes);
+    # 1.0 and 0.0 = raw model.
+    box_scale_rgb: float = Field(0.9, gt=0.0, le=4.0)
+    box_scale_ir: float = Field(0.85, gt=0.0, le=4.0)
+    box_pad_rgb: float = Field(3.0, ge=-8.0, le=32.0, description="pixels added on every side (RGB)")
+    box_pad_ir: float = Field(1.5, ge=-8.0, le=32.0, description="pixels added on every side (IR)")
     # Tight boxes for small objects from local contrast (perception/detection/box_refine.py). For cameras
     # whose ground truth is the visible extent (the simulator); the real dataset's labels carry a margin.
     refine_small_boxes: bool = False

@@ -8,10 +8,10 @@ import numpy as np
 OUT_STRIDE = 4
 
 
-def scale_boxes(boxes: np.ndarray, k: float) -> np.ndarray:
-    """Grow (or shrink) xyxy boxes by ``k`` about their centres."""
+def scale_boxes(boxes: np.ndarray, k: float, pad: float = 0.0) -> np.ndarray:
+    """Grow (or shrink) xyxy boxes by ``k`` about their centres, then add ``pad`` pixels on every side."""
     c = (boxes[:, :2] + boxes[:, 2:]) / 2
-    half = (boxes[:, 2:] - boxes[:, :2]) / 2 * k
+    half = (boxes[:, 2:] - boxes[:, :2]) / 2 * k + pad
     return np.concatenate([c - half, c + half], axis=1)
 
 

@@ -62,11 +62,13 @@ class CenterNetOnnxDetector:
     The frame is resized by ``scale`` (to multiples of 16) and boxes are mapped back to frame pixels.
     """
 
-    def __init__(self, path: str | Path, cfg: DetectorConfig, scale: float, box_scale: float = 1.0) -> None:
+    def __init__(self, path: str | Path, cfg: DetectorConfig, scale: float, box_scale: float = 1.0,
+                 box_pad: float = 0.0) -> None:
         self.path = Path(path)
         self.cfg = cfg
         self.scale = scale
         self.box_scale = box_scale
+        self.box_pad = box_pad
         self.session = open_session(self.path, cfg.providers, cfg.threads)
         inputs, outputs = self.session.get_inputs(), self.session.get_outputs()
         shape = inputs[0].shape if len(inputs) == 1 else None
@@ -106,8 +108,8 @@ class CenterNetOnnxDetector:
         if self.cfg.refine_small_boxes:
             boxes = refine_boxes(frame.image, boxes, scores, self.cfg.refine_max_size_px,
                                  self.cfg.refine_threshold_frac, self.cfg.refine_min_score)
-        if self.box_scale != 1.0 and len(boxes):
-            boxes = scale_boxes(boxes, self.box_scale)
+        if (self.box_scale != 1.0 or self.box_pad != 0.0) and len(boxes):
+            boxes = scale_boxes(boxes, self.box_scale, self.box_pad)
         boxes[:, [0, 2]] = boxes[:, [0, 2]].clip(0, w0)
         boxes[:, [1, 3]] = boxes[:, [1, 3]].clip(0, h0)
         out = []
@@ -200,4 +202,5 @@ def build_detector(cfg: DetectorConfig, modality: Modality, root: Path | None = 
     if not math.isfinite(scale):
         scale = 1.0
     box_scale = cfg.box_scale_ir if modality == "ir" else cfg.box_scale_rgb
-    return CenterNetOnnxDetector(path, cfg, scale, box_scale)
+    box_pad = cfg.box_pad_ir if modality == "ir" else cfg.box_pad_rgb
+    return CenterNetOnnxDetector(path, cfg, scale, box_scale, box_pad)

@@ -89,6 +89,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--scale-ir", type=float, default=None, help="override input_scale_ir")
     ap.add_argument("--box-scale-rgb", type=float, default=None)
     ap.add_argument("--box-scale-ir", type=float, default=None)
+    ap.add_argument("--box-pad-rgb", type=float, default=None)
+    ap.add_argument("--box-pad-ir", type=float, default=None)
     ap.add_argument("--only", choices=["ir", "rgb"], default=None, help="evaluate one modality")
     args = ap.parse_args(argv)
     over = {}
@@ -100,6 +102,9 @@ def main(argv: list[str] | None = None) -> int:
         over["box_scale_rgb"] = args.box_scale_rgb
     if args.box_scale_ir:
         over["box_scale_ir"] = args.box_scale_ir
+    for name in ("box_pad_rgb", "box_pad_ir"):
+        if getattr(args, name) is not None:
+            over[name] = getattr(args, name)
     res = evaluate_model(args.model, args.step, max_clips=args.max_clips, cfg=DetectorConfig(**over),
                          modalities=(args.only,) if args.only else ("ir", "rgb"))
     if args.json:

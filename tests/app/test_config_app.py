@@ -24,6 +24,8 @@ def test_defaults_file_matches_model_defaults():
             "input_scale_rgb": 1.0,
             "box_scale_rgb": 1.0,
             "box_scale_ir": 1.0,
+            "box_pad_rgb": 0.0,
+            "box_pad_ir": 0.0,
             "refine_small_boxes": True,
         }
     )

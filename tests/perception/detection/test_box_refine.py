@@ -68,7 +68,7 @@ def test_refinement_raises_iou_on_simulated_frames() -> None:
     """On fresh random simulator frames (not the suite), more GT boxes are found at IoU >= 0.5."""
     rng = np.random.default_rng(2024)
     raw = DetectorConfig(model="models/detector/eyeinsky_det_sim_int8.onnx", input_scale_rgb=1.0,
-                         box_scale_rgb=1.0, threads=1, providers=["CPUExecutionProvider"])
+                         box_scale_rgb=1.0, box_pad_rgb=0.0, threads=1, providers=["CPUExecutionProvider"])
     det_raw = build_detector(raw, "rgb", REPO)
     det_ref = build_detector(raw.model_copy(update={"refine_small_boxes": True}), "rgb", REPO)
     hits = {"raw": 0, "refined": 0}

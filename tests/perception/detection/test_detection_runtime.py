@@ -21,7 +21,7 @@ def _frame(img: np.ndarray, modality: str = "rgb") -> Frame:
 
 
 def _cfg(path: Path, **kw) -> DetectorConfig:
-    kw = {"box_scale_rgb": 1.0, "box_scale_ir": 1.0, **kw}
+    kw = {"box_scale_rgb": 1.0, "box_scale_ir": 1.0, "box_pad_rgb": 0.0, "box_pad_ir": 0.0, **kw}
     return DetectorConfig(model=str(path), providers=["CPUExecutionProvider"], threads=1, **kw)
 
 
@@ -45,6 +45,17 @@ def test_box_scale_grows_boxes_about_their_centre(centernet_onnx: Path) -> None:
     img[16:24, 40:48] = 255
     det = build_detector(_cfg(centernet_onnx, box_scale_rgb=1.25, box_scale_ir=1.0), "rgb")
     np.testing.assert_allclose(det.detect(_frame(img))[0].box, [34, 10, 54, 30], atol=1e-4)
+
+
+def test_box_pad_adds_a_constant_margin_after_the_scale(centernet_onnx: Path) -> None:
+    # raw (36,12,52,28): 16x16 -> x0.75 = 12x12 about (44,20) -> + 2 px each side = 16x16 again; the IR
+    # settings must not leak into RGB.
+    img = np.zeros((64, 128, 3), np.uint8)
+    img[16:24, 40:48] = 255
+    det = build_detector(_cfg(centernet_onnx, box_scale_rgb=0.75, box_pad_rgb=2.0, box_pad_ir=5.0), "rgb")
+    np.testing.assert_allclose(det.detect(_frame(img))[0].box, [36, 12, 52, 28], atol=1e-4)
+    det = build_detector(_cfg(centernet_onnx, box_pad_rgb=3.0), "rgb")
+    np.testing.assert_allclose(det.detect(_frame(img))[0].box, [33, 9, 55, 31], atol=1e-4)
 
 
 def test_ir_scale_one_and_grey_frames(centernet_onnx: Path) -> None:
