@@ -21,7 +21,13 @@ class Detector(Protocol):
 
 
 class Tracker(Protocol):
-    def update(self, dets: list[Detection], H: Homography, timestamp: float) -> list[Track]: ...  # noqa: N803
+    def update(
+        self,
+        dets: list[Detection],
+        H: Homography,  # noqa: N803
+        timestamp: float,
+        image_size: tuple[int, int] | None = None,
+    ) -> list[Track]: ...
 
 
 class Classifier(Protocol):
@@ -57,7 +63,8 @@ class Pipeline:
         t1 = clock()
         dets = self.detector.detect(frame)
         t2 = clock()
-        tracks = self.tracker.update(dets, H, frame.timestamp)
+        h, w = frame.image.shape[:2]
+        tracks = self.tracker.update(dets, H, frame.timestamp, (w, h))
         t3 = clock()
         tracks = self.classifier.update(frame, tracks)
         t4 = clock()

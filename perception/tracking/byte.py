@@ -7,6 +7,12 @@ high detections. Before association every track's Kalman mean and covariance is 
 current image through the frame homography (its Jacobian at the box centre), so a camera pan
 does not look like target motion.
 
+Targets that leave the view (a panning camera, a target crossing it) are kept longer than other
+lost tracks (``reentry_max_frames``): a new track born near where one left, in the image (a camera
+that follows its target sees it come back at the same edge) or where the homography has carried the
+exit point (a camera that swept away and back), inherits the old ID when it is confirmed; a false
+birth that dies tentative leaves the old track waiting.
+
 That warp assumes the target holds still in the world. A camera that follows its target (a gimbal
 or a pilot keeping it centred) breaks the assumption: the target stays put in the image while the
 warp moves its prediction by the camera's turn. With ``motion_hypotheses: warped+raw`` each track is
@@ -38,6 +44,12 @@ class _TrackRecord:
     age: int = 0
     time_since_update: int = 0
     last_output: Track | None = None
+    # Re-entry bookkeeping: where the track left the view (cx, cy clipped to the frame, w, h), whether
+    # a tentative heir has claimed it, and for a heir the exited record whose ID it will take.
+    exit_point: tuple[float, float, float, float] | None = None
+    claimed: bool = False
+    heir_of: _TrackRecord | None = None
+    last_det: np.ndarray | None = None  # the detection box matched this frame (None when missed)
 
 
 @dataclass
@@ -108,13 +120,20 @@ class ByteTracker:
         dt = timestamp - self._last_t
         return dt if 0.0 < dt < 10.0 else nominal
 
-    def update(self, dets: Sequence[Detection], H: Homography | None, timestamp: float) -> list[Track]:  # noqa: N803
+    def update(
+        self,
+        dets: Sequence[Detection],
+        H: Homography | None,  # noqa: N803
+        timestamp: float,
+        image_size: tuple[int, int] | None = None,
+    ) -> list[Track]:
         """Advance all tracks to ``timestamp`` and associate this frame's detections.
 
         Args:
             dets: detections of the current frame (pixels of the current frame).
             H: homography from the previous frame to this one (None or identity: static camera).
             timestamp: frame time in seconds (velocities are px/s).
+            image_size: (width, height) of the frame; enables re-entry of tracks that left the view.
 
         Returns:
             Confirmed tracks updated this frame, plus tentative / lost ones when configured.
@@ -150,7 +169,7 @@ class ByteTracker:
 
         matched: list[tuple[int, int]] = []  # (track index, detection index)
         idx_conf = [i for i, t in enumerate(tracks) if t.state is TrackState.CONFIRMED]
-        idx_lost = [i for i, t in enumerate(tracks) if t.state is TrackState.LOST]
+        idx_lost = [i for i, t in enumerate(tracks) if t.state is TrackState.LOST and not t.claimed]
         idx_tent = [i for i, t in enumerate(tracks) if t.state is TrackState.TENTATIVE]
 
         # 3) First association: confirmed + lost tracks vs high detections.
@@ -165,6 +184,11 @@ class ByteTracker:
         matched += m2
         for i in um_t2:
             tracks[i].state = TrackState.LOST
+            tracks[i].exit_point = self._exit_point(preds.world[i], image_size)
+            if tracks[i].exit_point is not None:
+                # Out of view nothing corrects the velocity: hold the exit point still in the world
+                # instead of extrapolating it for seconds.
+                self._means[i, 4:] = 0.0
 
         # 5) Tentative tracks vs the high detections nobody took.
         m3, um_tent, remaining_high = self._associate(
@@ -186,34 +210,119 @@ class ByteTracker:
                 t.score = float(scores[d])
                 t.hits += 1
                 t.time_since_update = 0
+                t.exit_point = None
+                t.last_det = boxes[d].copy()
                 if t.state is TrackState.LOST or (t.state is TrackState.TENTATIVE and t.hits >= cfg.min_hits):
                     t.state = TrackState.CONFIRMED
         matched_set = {m[0] for m in matched}
+        dead: set[int] = set()
+        for i in matched_set:  # a confirmed heir takes over the ID of the track that left
+            heir = tracks[i]
+            if heir.state is TrackState.CONFIRMED and heir.heir_of is not None:
+                gone = heir.heir_of
+                heir.track_id, heir.last_output, heir.heir_of = gone.track_id, gone.last_output, None
+                dead |= {j for j, t in enumerate(tracks) if t is gone}
         for i, t in enumerate(tracks):
             if i not in matched_set:
                 t.time_since_update += 1
+                t.last_det = None
 
         # 7) Life cycle: drop tentative misses and long-lost tracks; start new tracks.
-        dead = {i for i in um_tent if tracks[i].time_since_update > cfg.tentative_max_misses}
+        for i in um_tent:
+            if tracks[i].time_since_update > cfg.tentative_max_misses:
+                dead.add(i)
+                if tracks[i].heir_of is not None:  # a false re-entry: the exited track waits on
+                    tracks[i].heir_of.claimed = False
+        exited_max = max(cfg.max_lost_frames, cfg.reentry_max_frames)
         dead |= {
             i for i, t in enumerate(tracks)
-            if t.state is TrackState.LOST and t.time_since_update > cfg.max_lost_frames
+            if t.state is TrackState.LOST and not t.claimed
+            and t.time_since_update > (cfg.max_lost_frames if t.exit_point is None else exited_max)
         }
+        new = [d for d in remaining_high if scores[d] >= cfg.new_track_thresh]
+        heirs = self._reentries(preds, boxes, new, image_size, dead)
         if dead:
             alive = [i for i in range(len(tracks)) if i not in dead]
             self._tracks = [tracks[i] for i in alive]
             self._means, self._covs = self._means[alive], self._covs[alive]
-        new = [d for d in remaining_high if scores[d] >= cfg.new_track_thresh]
         if new:
             means, covs = self.kf.initiate(_xyxy_to_cxcywh(boxes[new]))
             state = TrackState.CONFIRMED if cfg.min_hits <= 1 else TrackState.TENTATIVE
             for d in new:
-                self._tracks.append(_TrackRecord(self._next_id, state, float(scores[d])))
-                self._next_id += 1
+                gone = heirs.get(d)
+                if gone is not None and state is TrackState.CONFIRMED:  # no tentative phase: take over now
+                    rec = _TrackRecord(gone.track_id, state, float(scores[d]), last_output=gone.last_output,
+                                       last_det=boxes[d].copy())
+                    self._drop(gone)
+                else:
+                    rec = _TrackRecord(self._next_id, state, float(scores[d]), heir_of=gone,
+                                       last_det=boxes[d].copy())
+                    self._next_id += 1
+                self._tracks.append(rec)
             self._means = np.concatenate([self._means, means])
             self._covs = np.concatenate([self._covs, covs])
 
         return self._outputs()
+
+    def _exit_point(
+        self, box: np.ndarray, image_size: tuple[int, int] | None
+    ) -> tuple[float, float, float, float] | None:
+        """(cx, cy, w, h) where a just-lost track left the view, or None when it was lost inside it."""
+        if image_size is None or self.cfg.reentry_max_frames <= 0:
+            return None
+        w, h = image_size
+        margin = self.cfg.reentry_border_frac * min(w, h)
+        x0, y0, x1, y1 = (float(v) for v in box)
+        if x0 > margin and y0 > margin and x1 < w - margin and y1 < h - margin:
+            return None
+        cx, cy = (x0 + x1) / 2, (y0 + y1) / 2
+        return float(np.clip(cx, 0, w)), float(np.clip(cy, 0, h)), x1 - x0, y1 - y0
+
+    def _reentries(
+        self,
+        preds: _Predictions,
+        boxes: np.ndarray,
+        new: list[int],
+        image_size: tuple[int, int] | None,
+        dead: set[int],
+    ) -> dict[int, _TrackRecord]:
+        """Match this frame's new-track detections to tracks that left the view: {det index: record}.
+
+        The distance is the smaller of detection centre to exit point (camera-fixed) and to the warped
+        prediction (world-fixed), over the image diagonal; sizes must agree with the size at exit
+        within 3x (the warped box is no guide: a sharp turn stretches it).
+        """
+        if not new or image_size is None:
+            return {}
+        cand = [
+            i for i, t in enumerate(self._tracks)
+            if t.state is TrackState.LOST and t.exit_point is not None and not t.claimed and i not in dead
+        ]
+        if not cand:
+            return {}
+        diag = float(np.hypot(*image_size))
+        det_c = _xyxy_to_cxcywh(boxes[new])
+        trk_c = _xyxy_to_cxcywh(preds.world[cand])
+        exits = np.array([self._tracks[i].exit_point for i in cand], dtype=float)
+        d_world = np.linalg.norm(det_c[None, :, :2] - trk_c[:, None, :2], axis=2)
+        d_exit = np.linalg.norm(det_c[None, :, :2] - exits[:, None, :2], axis=2)
+        cost = np.minimum(d_world, d_exit) / diag
+        size_ratio = np.sqrt(
+            (det_c[None, :, 2] * det_c[None, :, 3]) / np.maximum(exits[:, None, 2] * exits[:, None, 3], 1e-6)
+        )
+        cost[(size_ratio > 3.0) | (size_ratio < 1 / 3)] = np.inf
+        m, _, _ = linear_assignment(np.where(np.isfinite(cost), cost, 1e6), self.cfg.reentry_max_dist)
+        out = {}
+        for r, c in m:
+            rec = self._tracks[cand[r]]
+            rec.claimed = True
+            out[new[c]] = rec
+        return out
+
+    def _drop(self, rec: _TrackRecord) -> None:
+        keep = [i for i, t in enumerate(self._tracks) if t is not rec]
+        self._tracks = [self._tracks[i] for i in keep]
+        self._means, self._covs = self._means[keep], self._covs[keep]
 
     def _associate(
         self,
@@ -255,9 +364,12 @@ class ByteTracker:
             ):
                 continue
             prev = t.last_output
+            box = boxes[i]
+            if cfg.output_box == "detection" and t.last_det is not None:
+                box = t.last_det
             tr = Track(
                 track_id=t.track_id,
-                box=boxes[i],
+                box=box,
                 score=t.score,
                 state=t.state,
                 age=t.age,

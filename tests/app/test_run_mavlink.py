@@ -48,7 +48,7 @@ class OneTarget:
     def detect(self, frame):
         return [Detection(np.array([40.0, 30.0, 50.0, 36.0]), 0.9)]
 
-    def update(self, dets, H, timestamp):  # noqa: N803 - tracker role
+    def update(self, dets, H, timestamp, image_size=None):  # noqa: N803 - tracker role
         return [Track(1, d.box.copy(), d.score, TrackState.CONFIRMED, hits=5) for d in dets]
 
 

@@ -52,7 +52,7 @@ class NearestTracker:
         self.prev: list[Track] = []
         self.next_id = 1
 
-    def update(self, dets, H, timestamp):  # noqa: N803
+    def update(self, dets, H, timestamp, image_size=None):  # noqa: N803
         out = []
         for d in dets:
             c = np.array(d.center)

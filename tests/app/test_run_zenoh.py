@@ -49,7 +49,7 @@ class SlowStart:
 
 class Stages:
     def update(self, *args, **kwargs):  # ego-motion and tracker roles
-        if len(args) == 3:
+        if len(args) == 4:  # tracker: dets, H, timestamp, image_size
             return [Track(7, d.box.copy(), d.score, TrackState.CONFIRMED) for d in args[0]]
         return Homography.identity()
 

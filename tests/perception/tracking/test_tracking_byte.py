@@ -169,3 +169,83 @@ def test_camera_fixed_hypothesis_keeps_a_followed_target_and_world_fixed_still_w
     # A target fixed in the world: the warp is right, and the extra hypothesis does not break it.
     assert _follow_run("warped", world_fixed=True) == ({1}, 38)
     assert _follow_run("warped+raw", world_fixed=True) == ({1}, 38)
+
+
+SIZE = (360, 360)
+
+
+def _exit_and_return(tracker, image_size, gap, back_y=200.0, spurious=None):
+    """A target crosses to the right edge at 8 px/frame (leaving at y 130), is out of view for ``gap``
+    frames, comes back at the same edge 70 px lower (the camera catches up with it; too far for the
+    ordinary association) and moves left. Returns the IDs output before / after and the labels after."""
+    before, after, k = [], [], 0
+    for k in range(40):  # x 40 -> 352, then out
+        out = tracker.update([_det(40.0 + 8 * k, 150.0 - 0.5 * k)], None, k / 30, image_size)
+        for o in out:
+            o.label, o.label_confidence, o.class_locked = "drone", 0.9, True
+        before += [o.track_id for o in out]
+    for j in range(gap):
+        k += 1
+        dets = [_det(*spurious)] if spurious is not None and j == gap // 2 else []
+        tracker.update(dets, None, k / 30, image_size)
+    labels = []
+    for j in range(30):
+        k += 1
+        out = tracker.update([_det(354.0 - 4 * j, back_y + j)], None, k / 30, image_size)
+        after += [o.track_id for o in out]
+        labels += [(o.label, o.class_locked) for o in out]
+    return before, after, labels
+
+
+def test_a_target_that_leaves_the_view_and_comes_back_keeps_its_id_and_class():
+    before, after, labels = _exit_and_return(ByteTracker(), SIZE, gap=90)
+    assert set(before) == {1}
+    assert set(after) == {1} and len(after) == 30 - 2  # confirmed again after min_hits, same ID
+    assert set(labels) == {("drone", True)}  # the locked class survives the absence
+    # Without the frame size (or with re-entry off) the lost track has long expired: a new ID.
+    _, after_off, _ = _exit_and_return(ByteTracker(), None, gap=90)
+    assert set(after_off) == {2}
+    _, after_off, _ = _exit_and_return(ByteTracker(TrackerConfig(reentry_max_frames=0)), SIZE, gap=90)
+    assert set(after_off) == {2}
+
+
+def test_reentry_is_gated_by_time_distance_and_confirmation():
+    # Past reentry_max_frames, or far from where it left: a new target, a new ID.
+    _, after, _ = _exit_and_return(ByteTracker(), SIZE, gap=200)
+    assert set(after) == {2}
+    _, after, _ = _exit_and_return(ByteTracker(), SIZE, gap=90, back_y=320.0)
+    assert 1 not in set(after)
+    # A one-frame false detection near the exit dies tentative and does not use up the old ID.
+    _, after, _ = _exit_and_return(ByteTracker(), SIZE, gap=90, spurious=(350.0, 175.0))
+    assert set(after) == {1}
+
+
+def _swept_away_and_back(tracker):
+    x, y, ids, out_frames = 300.0, 100.0, [], 0
+    moves = [(4.0, 0.0)] * 30 + [(4.0, 6.0)] * 25 + [(-4.0, 0.0)] * 60
+    for k, (dx, dy) in enumerate(moves):
+        x, y = x + dx, y + dy
+        H = Homography(np.array([[1.0, 0, dx], [0, 1.0, dy], [0, 0, 1.0]]), "imu")  # noqa: N806
+        dets = [_det(x, y)] if x < 356 else []
+        out_frames += not dets
+        ids += [o.track_id for o in tracker.update(dets, H, k / 30, SIZE)]
+    return ids, out_frames, y
+
+
+def test_a_target_the_camera_swept_away_from_comes_back_where_the_homography_says():
+    # A world-fixed target; the camera turns so it leaves over the right edge, tilts, and turns back.
+    # It re-enters 140 px below where it left (beyond the exit-point gate), where the warp has carried
+    # the held exit point: the exited track is re-found by the ordinary association, because it was
+    # kept beyond max_lost_frames.
+    ids, out_frames, y = _swept_away_and_back(ByteTracker())
+    assert set(ids) == {1}
+    assert y > 240 and out_frames > 30
+    ids, _, _ = _swept_away_and_back(ByteTracker(TrackerConfig(reentry_max_frames=0)))
+    assert set(ids) == {1, 2}
+
+
+def test_a_track_lost_inside_the_view_still_expires_after_max_lost_frames():
+    tracker = ByteTracker(TrackerConfig(min_hits=1, max_lost_frames=5, output_lost=True))
+    tracker.update([_det(100.0, 100.0)], None, 0.0, SIZE)
+    states = [tracker.update([], None, k / 30, SIZE) for k in range(1, 8)]
+    assert [len(s) for s in states] == [1, 1, 1, 1, 1, 0, 0]
