@@ -43,8 +43,12 @@ class TrackerConfig(StrictModel):
     reentry_border_frac: float = Field(0.05, ge=0.0, le=0.5,
                                        description="lost within this fraction of the frame size of "
                                                    "the border counts as having left the view")
-    # Reported box of a track matched this frame: the Kalman posterior or the detection itself.
-    output_box: Literal["kalman", "detection"] = "kalman"
+    # Reported box of a track matched this frame: the matched detection or the Kalman posterior. On
+    # 2-40 px targets the posterior lags size changes and blurs the refined extent: sim suite (8 s,
+    # 18 scenarios) HOTA RGB 59.77 -> 60.39, thermal 48.72 -> 49.33 with "detection"; on the held-out
+    # seed 1 of the suite 58.76 -> 59.38 and 44.95 -> 45.39. Lost tracks (output_lost) report the
+    # prediction either way.
+    output_box: Literal["kalman", "detection"] = "detection"
     output_tentative: bool = False
     output_lost: bool = False
     nominal_fps: float = Field(30.0, gt=0.0, description="used when timestamps do not advance")

@@ -249,3 +249,28 @@ def test_a_track_lost_inside_the_view_still_expires_after_max_lost_frames():
     tracker.update([_det(100.0, 100.0)], None, 0.0, SIZE)
     states = [tracker.update([], None, k / 30, SIZE) for k in range(1, 8)]
     assert [len(s) for s in states] == [1, 1, 1, 1, 1, 0, 0]
+
+
+def test_output_box_is_the_kalman_posterior_or_the_matched_detection():
+    outs = {}
+    for mode in ("kalman", "detection"):
+        tracker = ByteTracker(TrackerConfig(min_hits=1, output_box=mode))
+        rng = np.random.default_rng(0)
+        boxes = []
+        for k in range(20):
+            jx, jy, js = rng.normal(0, [1.5, 1.5, 1.0])
+            d = _det(100.0 + 3 * k + jx, 100.0 + jy, size=8 + js)
+            out = tracker.update([d], None, k / 30)
+            boxes.append((out[0].box.copy(), d.box.copy()))
+        outs[mode] = boxes
+    for reported, det in outs["detection"]:
+        np.testing.assert_array_equal(reported, det)
+    # The posterior smooths the jitter: it differs from the detections after the first frame.
+    diffs = [np.abs(r - d).max() for r, d in outs["kalman"][1:]]
+    assert min(diffs) > 0 and np.mean(diffs) > 0.2
+    # A missed frame reports nothing by default, and the predicted box when lost tracks are output.
+    tracker = ByteTracker(TrackerConfig(min_hits=1, output_box="detection", output_lost=True))
+    tracker.update([_det(100.0, 100.0)], None, 0.0)
+    tracker.update([_det(103.0, 100.0)], None, 1 / 30)
+    lost = tracker.update([], None, 2 / 30)[0]
+    assert lost.state is TrackState.LOST and lost.center[0] > 103.0
