@@ -8,7 +8,7 @@ current image through the frame homography (its Jacobian at the box centre), so 
 does not look like target motion.
 
 Targets that leave the view (a panning camera, a target crossing it) are kept longer than other
-lost tracks (``reentry_max_frames``): a new track born near where one left, in the image (a camera
+lost tracks (``reentry_max_s``): a new track born near where one left, in the image (a camera
 that follows its target sees it come back at the same edge) or where the homography has carried the
 exit point (a camera that swept away and back), inherits the old ID when it is confirmed; a false
 birth that dies tentative leaves the old track waiting.
@@ -47,6 +47,7 @@ class _TrackRecord:
     # Re-entry bookkeeping: where the track left the view (cx, cy clipped to the frame, w, h), whether
     # a tentative heir has claimed it, and for a heir the exited record whose ID it will take.
     exit_point: tuple[float, float, float, float] | None = None
+    exit_time: float = 0.0  # tracker clock (s) when it left
     claimed: bool = False
     heir_of: _TrackRecord | None = None
     last_det: np.ndarray | None = None  # the detection box matched this frame (None when missed)
@@ -99,6 +100,7 @@ class ByteTracker:
         self._means = np.zeros((0, 8))
         self._covs = np.zeros((0, 8, 8))
         self._last_t: float | None = None
+        self._clock = 0.0
         if not hasattr(self, "_next_id"):
             self._next_id = 1
         self.frame_count = 0
@@ -141,6 +143,7 @@ class ByteTracker:
         cfg = self.cfg
         dt = self._dt(timestamp)
         self._last_t = timestamp
+        self._clock += dt  # monotonic even when timestamps jump or repeat
         self.frame_count += 1
         tracks = self._tracks
 
@@ -185,6 +188,7 @@ class ByteTracker:
         for i in um_t2:
             tracks[i].state = TrackState.LOST
             tracks[i].exit_point = self._exit_point(preds.world[i], image_size)
+            tracks[i].exit_time = self._clock
             if tracks[i].exit_point is not None:
                 # Out of view nothing corrects the velocity: hold the exit point still in the world
                 # instead of extrapolating it for seconds.
@@ -233,11 +237,10 @@ class ByteTracker:
                 dead.add(i)
                 if tracks[i].heir_of is not None:  # a false re-entry: the exited track waits on
                     tracks[i].heir_of.claimed = False
-        exited_max = max(cfg.max_lost_frames, cfg.reentry_max_frames)
         dead |= {
             i for i, t in enumerate(tracks)
-            if t.state is TrackState.LOST and not t.claimed
-            and t.time_since_update > (cfg.max_lost_frames if t.exit_point is None else exited_max)
+            if t.state is TrackState.LOST and not t.claimed and t.time_since_update > cfg.max_lost_frames
+            and (t.exit_point is None or self._clock - t.exit_time > cfg.reentry_max_s)
         }
         new = [d for d in remaining_high if scores[d] >= cfg.new_track_thresh]
         heirs = self._reentries(preds, boxes, new, image_size, dead)
@@ -268,7 +271,7 @@ class ByteTracker:
         self, box: np.ndarray, image_size: tuple[int, int] | None
     ) -> tuple[float, float, float, float] | None:
         """(cx, cy, w, h) where a just-lost track left the view, or None when it was lost inside it."""
-        if image_size is None or self.cfg.reentry_max_frames <= 0:
+        if image_size is None or self.cfg.reentry_max_s <= 0:
             return None
         w, h = image_size
         margin = self.cfg.reentry_border_frac * min(w, h)

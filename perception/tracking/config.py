@@ -34,11 +34,14 @@ class TrackerConfig(StrictModel):
     min_hits: int = Field(3, ge=1, description="hits for a tentative track to be confirmed")
     tentative_max_misses: int = Field(0, ge=0, description="missed frames before a tentative dies")
     max_lost_frames: int = Field(30, ge=0, description="frames a lost track is kept for re-finding")
-    # Re-entry: a track lost at (or beyond) the image border is kept this many frames, and a new track
-    # born within reentry_max_dist (fraction of the image diagonal) of where it left, or of where the
+    # Re-entry: a track lost at (or beyond) the image border is kept this long, and a new track born
+    # within reentry_max_dist (fraction of the image diagonal) of where it left, or of where the
     # homography has carried it since, takes its ID once confirmed. Targets that drift out of a panning
-    # camera's view and come back keep their ID (M1/M2/M7 otherwise count 1-2 switches each). 0 = off.
-    reentry_max_frames: int = Field(150, ge=0, description="frames an exited track waits for re-entry")
+    # camera's view and come back keep their ID (M1/M2/M7 otherwise count 1-2 switches each; their
+    # absences last 2.3-3.1 s). Longer windows hand IDs to other targets: T2 at 10 fps (4 drones,
+    # 71 deg/s turns) lost AssA 61 -> 36 with a 15 s window. Seconds, so the frame rate does not
+    # change it. 0 = off.
+    reentry_max_s: float = Field(4.0, ge=0.0, description="seconds an exited track waits for re-entry")
     reentry_max_dist: float = Field(0.3, gt=0.0, le=2.0, description="gate, fraction of the diagonal")
     reentry_border_frac: float = Field(0.05, ge=0.0, le=0.5,
                                        description="lost within this fraction of the frame size of "

@@ -205,13 +205,13 @@ def test_a_target_that_leaves_the_view_and_comes_back_keeps_its_id_and_class():
     # Without the frame size (or with re-entry off) the lost track has long expired: a new ID.
     _, after_off, _ = _exit_and_return(ByteTracker(), None, gap=90)
     assert set(after_off) == {2}
-    _, after_off, _ = _exit_and_return(ByteTracker(TrackerConfig(reentry_max_frames=0)), SIZE, gap=90)
+    _, after_off, _ = _exit_and_return(ByteTracker(TrackerConfig(reentry_max_s=0)), SIZE, gap=90)
     assert set(after_off) == {2}
 
 
 def test_reentry_is_gated_by_time_distance_and_confirmation():
-    # Past reentry_max_frames, or far from where it left: a new target, a new ID.
-    _, after, _ = _exit_and_return(ByteTracker(), SIZE, gap=200)
+    # Past reentry_max_s (4 s at 30 fps), or far from where it left: a new target, a new ID.
+    _, after, _ = _exit_and_return(ByteTracker(), SIZE, gap=130)
     assert set(after) == {2}
     _, after, _ = _exit_and_return(ByteTracker(), SIZE, gap=90, back_y=320.0)
     assert 1 not in set(after)
@@ -240,7 +240,7 @@ def test_a_target_the_camera_swept_away_from_comes_back_where_the_homography_say
     ids, out_frames, y = _swept_away_and_back(ByteTracker())
     assert set(ids) == {1}
     assert y > 240 and out_frames > 30
-    ids, _, _ = _swept_away_and_back(ByteTracker(TrackerConfig(reentry_max_frames=0)))
+    ids, _, _ = _swept_away_and_back(ByteTracker(TrackerConfig(reentry_max_s=0)))
     assert set(ids) == {1, 2}
 
 
