@@ -159,12 +159,14 @@ def test_sigint_mid_run_leaves_complete_files(tmp_path):
             pass
 
     out = tmp_path / "run"
+    # A background job (``cmd &`` in a script) starts with SIGINT ignored; the run must install its own
+    # handler either way and give back whichever one it found.
+    before = signal.getsignal(signal.SIGINT)
     summary = run_session(config_for(str(video)), out, pipeline=fake_pipeline(), extra_sinks=[Interrupter()])
     assert summary["stopped_by"] == "SIGINT"
     assert 15 <= summary["frames"] < 200
     check_outputs(out, summary["frames"])
-    # the handler is gone again: SIGINT is back to raising KeyboardInterrupt
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    assert signal.getsignal(signal.SIGINT) is before
 
 
 def test_truncated_video_reports_and_keeps_partial_outputs(tmp_path):
