@@ -30,6 +30,7 @@ import numpy as np
 from perception.tracking.config import TrackerConfig
 from perception.tracking.costs import association_cost, linear_assignment
 from perception.tracking.kalman import BoxKalman
+from perception.tracking.reentry import ExitPoint, exit_point, match_reentries
 from perception.types import Detection, Homography, Track, TrackState
 
 
@@ -46,7 +47,7 @@ class _TrackRecord:
     last_output: Track | None = None
     # Re-entry bookkeeping: where the track left the view (cx, cy clipped to the frame, w, h), whether
     # a tentative heir has claimed it, and for a heir the exited record whose ID it will take.
-    exit_point: tuple[float, float, float, float] | None = None
+    exit_point: ExitPoint | None = None
     exit_time: float = 0.0  # tracker clock (s) when it left
     claimed: bool = False
     heir_of: _TrackRecord | None = None
@@ -267,19 +268,10 @@ class ByteTracker:
 
         return self._outputs()
 
-    def _exit_point(
-        self, box: np.ndarray, image_size: tuple[int, int] | None
-    ) -> tuple[float, float, float, float] | None:
-        """(cx, cy, w, h) where a just-lost track left the view, or None when it was lost inside it."""
+    def _exit_point(self, box: np.ndarray, image_size: tuple[int, int] | None) -> ExitPoint | None:
         if image_size is None or self.cfg.reentry_max_s <= 0:
             return None
-        w, h = image_size
-        margin = self.cfg.reentry_border_frac * min(w, h)
-        x0, y0, x1, y1 = (float(v) for v in box)
-        if x0 > margin and y0 > margin and x1 < w - margin and y1 < h - margin:
-            return None
-        cx, cy = (x0 + x1) / 2, (y0 + y1) / 2
-        return float(np.clip(cx, 0, w)), float(np.clip(cy, 0, h)), x1 - x0, y1 - y0
+        return exit_point(box, image_size, self.cfg.reentry_border_frac)
 
     def _reentries(
         self,
@@ -289,12 +281,7 @@ class ByteTracker:
         image_size: tuple[int, int] | None,
         dead: set[int],
     ) -> dict[int, _TrackRecord]:
-        """Match this frame's new-track detections to tracks that left the view: {det index: record}.
-
-        The distance is the smaller of detection centre to exit point (camera-fixed) and to the warped
-        prediction (world-fixed), over the image diagonal; sizes must agree with the size at exit
-        within 3x (the warped box is no guide: a sharp turn stretches it).
-        """
+        """This frame's new-track detections that come back as a track that left: {det index: record}."""
         if not new or image_size is None:
             return {}
         cand = [
@@ -303,20 +290,13 @@ class ByteTracker:
         ]
         if not cand:
             return {}
-        diag = float(np.hypot(*image_size))
-        det_c = _xyxy_to_cxcywh(boxes[new])
-        trk_c = _xyxy_to_cxcywh(preds.world[cand])
         exits = np.array([self._tracks[i].exit_point for i in cand], dtype=float)
-        d_world = np.linalg.norm(det_c[None, :, :2] - trk_c[:, None, :2], axis=2)
-        d_exit = np.linalg.norm(det_c[None, :, :2] - exits[:, None, :2], axis=2)
-        cost = np.minimum(d_world, d_exit) / diag
-        size_ratio = np.sqrt(
-            (det_c[None, :, 2] * det_c[None, :, 3]) / np.maximum(exits[:, None, 2] * exits[:, None, 3], 1e-6)
+        pairs = match_reentries(
+            _xyxy_to_cxcywh(boxes[new]), _xyxy_to_cxcywh(preds.world[cand]), exits, image_size,
+            self.cfg.reentry_max_dist,
         )
-        cost[(size_ratio > 3.0) | (size_ratio < 1 / 3)] = np.inf
-        m, _, _ = linear_assignment(np.where(np.isfinite(cost), cost, 1e6), self.cfg.reentry_max_dist)
         out = {}
-        for r, c in m:
+        for r, c in pairs:
             rec = self._tracks[cand[r]]
             rec.claimed = True
             out[new[c]] = rec

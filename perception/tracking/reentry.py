@@ -1,0 +1,66 @@
+"""Re-entry of tracks that left the view: where a track left, and which new detections come back.
+
+A target that drifts out of a panning camera's view, or crosses it and is caught up with, comes back
+either at the edge where it left (a camera that follows it) or where the frame homography has carried
+its exit point (a camera that swept away and back). :class:`perception.tracking.byte.ByteTracker`
+keeps such tracks for ``reentry_max_s`` and lets a new track inherit the ID of the one matched here.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from perception.tracking.costs import linear_assignment
+
+ExitPoint = tuple[float, float, float, float]  # cx, cy (clipped to the frame), w, h at exit
+
+
+def exit_point(box: np.ndarray, image_size: tuple[int, int], border_frac: float) -> ExitPoint | None:
+    """(cx, cy, w, h) where a just-lost track left the view, or None when it was lost inside it.
+
+    Args:
+        box: the track's predicted xyxy box in the frame where it was lost.
+        image_size: (width, height) of the frame.
+        border_frac: a box within this fraction of min(width, height) of the border has left the view.
+    """
+    w, h = image_size
+    margin = border_frac * min(w, h)
+    x0, y0, x1, y1 = (float(v) for v in box)
+    if x0 > margin and y0 > margin and x1 < w - margin and y1 < h - margin:
+        return None
+    cx, cy = (x0 + x1) / 2, (y0 + y1) / 2
+    return float(np.clip(cx, 0, w)), float(np.clip(cy, 0, h)), x1 - x0, y1 - y0
+
+
+def match_reentries(
+    det_cxcywh: np.ndarray,
+    warped_cxcywh: np.ndarray,
+    exits: np.ndarray,
+    image_size: tuple[int, int],
+    max_dist: float,
+    max_size_ratio: float = 3.0,
+) -> list[tuple[int, int]]:
+    """Pairs (exited track row, detection row) by the Hungarian method.
+
+    The distance is the smaller of detection centre to exit point (camera-fixed) and to the warped
+    prediction (world-fixed), over the image diagonal, at most ``max_dist``; sizes must agree with
+    the size at exit within ``max_size_ratio`` (the warped box is no guide: a sharp turn stretches it).
+
+    Args:
+        det_cxcywh: (D, 4) candidate detections.
+        warped_cxcywh: (T, 4) the exited tracks' predictions in this frame.
+        exits: (T, 4) their :data:`ExitPoint` rows.
+        image_size: (width, height).
+        max_dist: gate, fraction of the image diagonal.
+        max_size_ratio: gate on sqrt(area) ratio, either way.
+    """
+    diag = float(np.hypot(*image_size))
+    d_world = np.linalg.norm(det_cxcywh[None, :, :2] - warped_cxcywh[:, None, :2], axis=2)
+    d_exit = np.linalg.norm(det_cxcywh[None, :, :2] - exits[:, None, :2], axis=2)
+    cost = np.minimum(d_world, d_exit) / diag
+    det_area = det_cxcywh[:, 2] * det_cxcywh[:, 3]
+    exit_area = np.maximum(exits[:, 2] * exits[:, 3], 1e-6)
+    ratio = np.sqrt(det_area[None, :] / exit_area[:, None])
+    cost[(ratio > max_size_ratio) | (ratio < 1 / max_size_ratio)] = 1e6
+    matches, _, _ = linear_assignment(cost, max_dist)
+    return matches
