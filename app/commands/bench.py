@@ -1,4 +1,4 @@
-"""``eyeinsky bench stages|targets|accuracy|ablation|sinks|all``: printed tables, also markdown/JSON files."""
+"""``eyeinsky bench stages|targets|accuracy|ablation|sinks|real|all``: printed tables, markdown/JSON files."""
 
 from __future__ import annotations
 
@@ -7,7 +7,8 @@ from pathlib import Path
 
 from app.config import load_app_config
 
-WHAT = ("stages", "targets", "accuracy", "ablation", "sinks")
+WHAT = ("stages", "targets", "accuracy", "ablation", "sinks")  # "all"; "real" needs the dataset
+REAL_CONFIG = "configs/examples/real_camera.yaml"
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -16,7 +17,8 @@ def _run(args: argparse.Namespace) -> int:
     overrides: dict = {"runtime": {"progress": False}}
     if args.fps is not None:
         overrides["source"] = {"fps": args.fps}
-    cfg = load_app_config(args.config, overrides)
+    config = args.config or (REAL_CONFIG if args.what == "real" else None)
+    cfg = load_app_config(config, overrides)
     out = Path(args.out) if args.out else DEFAULT_OUT
     scenarios = [s.strip() for s in args.scenarios.split(",")] if args.scenarios else None
     duration = args.duration if args.duration and args.duration > 0 else None
@@ -36,6 +38,10 @@ def _run(args: argparse.Namespace) -> int:
             from bench import accuracy
 
             data, md = accuracy.run(cfg, out, scenarios=scenarios, duration_s=duration)
+        elif what == "real":
+            from bench import real_clips
+
+            data, md = real_clips.run(cfg, duration_s=duration, limit=args.limit)
         elif what == "ablation":
             from bench import ablation
 
@@ -53,12 +59,16 @@ def _run(args: argparse.Namespace) -> int:
 def register(sub: argparse._SubParsersAction) -> None:
     """Add the ``bench`` subcommand."""
     p = sub.add_parser("bench", help="latency, scaling, accuracy, ego-motion ablation and sink benchmarks")
-    p.add_argument("what", choices=(*WHAT, "all"), help="which benchmark (all: every one)")
-    p.add_argument("--config", help="app config YAML merged over configs/default.yaml")
+    p.add_argument("what", choices=(*WHAT, "real", "all"),
+                   help="which benchmark (all: every one but real; real: the real validation clips)")
+    p.add_argument("--config", help="app config YAML merged over configs/default.yaml "
+                                    f"(real: default {REAL_CONFIG})")
     p.add_argument("--out", help="directory for the markdown/JSON results (default runs/bench)")
     p.add_argument("--frames", type=int, default=150, help="timed frames per case (stages, targets, sinks)")
     p.add_argument("--duration", type=float, default=10.0,
-                   help="seconds per scenario (accuracy, ablation; default 10; 0: the full 30 s scenarios)")
+                   help="seconds per scenario or real clip (accuracy, ablation, real; default 10; 0: the "
+                        "full scenarios / clips)")
+    p.add_argument("--limit", type=int, default=0, help="real: at most this many clips per sensor (0: all)")
     p.add_argument("--sizes", help="WxH,WxH... frame sizes (stages; default 360x360,640x512,1280x720)")
     p.add_argument("--scenarios", help="comma-separated scenario names (accuracy, ablation)")
     p.add_argument("--fps", type=float,

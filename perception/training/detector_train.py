@@ -56,6 +56,11 @@ class DetectorTrainConfig(StrictModel):
     p_ir: float = 0.5
     sim_fraction: float = 0.2
     sim_pool_glob: str = "work/detector/sim_pool_*.npz"  # pre-rendered simulator samples (rendering is slow)
+    # Only the pool's grey renders (thermal, pseudo-IR): for a thermal-camera fine-tune.
+    sim_grey_only: bool = False
+    # Warm start for a new run directory: the checkpoint (model, optimiser, step, elapsed time) a
+    # fine-tune continues from when out_dir has no ckpt_last.pt yet; its schedule carries on from there.
+    init_from: str | None = None
     p_copy_paste: float = 0.3
     giou_weight: float = 2.0
     cls_weight: float = 0.2
@@ -158,11 +163,18 @@ def compute_loss(
 # ----------------------------------------------------------------------------------------------------------
 
 
+def _is_grey(img: np.ndarray) -> bool:
+    return img.ndim == 3 and bool(
+        np.array_equal(img[..., 0], img[..., 1]) and np.array_equal(img[..., 1], img[..., 2])
+    )
+
+
 class SimPool:
     """Simulator samples pre-rendered by ``detector_simpool`` (one render takes seconds on this CPU)."""
 
-    def __init__(self, pattern: str) -> None:
+    def __init__(self, pattern: str, grey_only: bool = False) -> None:
         self.pattern = pattern
+        self.grey_only = grey_only
         self.files: list[str] = []
         self.images: list[np.ndarray] = []
         self.boxes: list[np.ndarray] = []
@@ -181,6 +193,8 @@ class SimPool:
                 continue
             self.files.append(f)
             for i in range(len(imgs)):
+                if self.grey_only and not _is_grey(imgs[i]):
+                    continue
                 self.images.append(imgs[i])
                 self.boxes.append(boxes[starts[i] : starts[i + 1]])
                 self.cls.append(cls[starts[i] : starts[i + 1]])
@@ -309,14 +323,19 @@ def run(config_path: str | None, resume: bool = True, out_dir: str | None = None
     )
     step, elapsed, best = 0, 0.0, -1.0
     ckpt_last = out / "ckpt_last.pt"
-    if resume and ckpt_last.is_file():
-        ck = torch.load(ckpt_last, map_location="cpu", weights_only=False)
+    start_ckpt = ckpt_last if resume and ckpt_last.is_file() else None
+    if start_ckpt is None and cfg.init_from:
+        start_ckpt = Path(cfg.init_from)
+        if not start_ckpt.is_file():
+            raise FileNotFoundError(f"init_from: no checkpoint at {start_ckpt}")
+    if start_ckpt is not None:
+        ck = torch.load(start_ckpt, map_location="cpu", weights_only=False)
         model.load_state_dict(ck["model"])
         opt.load_state_dict(ck["opt"])
         step, elapsed, best = ck["step"], ck["elapsed"], ck.get("best", -1.0)
-        log(f"resumed at step {step}, {elapsed / 60:.1f} min")
+        log(f"resumed from {start_ckpt} at step {step}, {elapsed / 60:.1f} min")
     rng = np.random.default_rng(cfg.seed + step)
-    sim_fn = SimPool(cfg.sim_pool_glob)
+    sim_fn = SimPool(cfg.sim_pool_glob, cfg.sim_grey_only)
     log(f"simulator samples in pool: {sim_fn.refresh()}")
 
     def save(path: Path) -> None:

@@ -8,7 +8,7 @@ import pytest
 from perception.detection.decode import decode, nms
 from perception.training.detector_data import Sample, affine_crop, copy_paste
 from perception.training.detector_eval import DetectionStats, match_frame
-from perception.training.detector_train import make_targets
+from perception.training.detector_train import SimPool, make_targets
 
 
 def test_targets_peak_at_centre_and_weights_sum_to_one_per_box() -> None:
@@ -78,3 +78,23 @@ def test_decode_peaks_and_nms() -> None:
     np.testing.assert_allclose(boxes[0], [16, 12, 28, 24])
     b = np.array([[0, 0, 10, 10], [1, 1, 11, 11], [30, 30, 40, 40]], np.float32)
     assert list(nms(b, np.array([0.5, 0.9, 0.1]), 0.5)) == [1, 2]
+
+
+def test_sim_pool_grey_only_keeps_the_thermal_and_pseudo_ir_renders(tmp_path) -> None:
+    rng = np.random.default_rng(0)
+    colour = rng.integers(0, 255, (16, 16, 3), dtype=np.uint8)
+    grey = np.repeat(rng.integers(0, 255, (16, 16, 1), dtype=np.uint8), 3, axis=2)
+    # One render: rgb, thermal, pseudo-IR (as detector_simpool writes them), one box each.
+    np.savez(
+        tmp_path / "sim_pool_000.npz",
+        images=np.stack([colour, grey, 255 - grey]),
+        box_start=np.array([0, 1, 2, 3]),
+        boxes=np.tile(np.array([[2, 2, 8, 8]], np.float32), (3, 1)),
+        cls=np.zeros(3, np.int64),
+    )
+    pattern = str(tmp_path / "sim_pool_*.npz")
+    assert SimPool(pattern).refresh() == 3
+    pool = SimPool(pattern, grey_only=True)
+    assert pool.refresh() == 2
+    assert all(np.array_equal(im[..., 0], im[..., 2]) for im in pool.images)
+    assert all(len(b) == 1 for b in pool.boxes)
