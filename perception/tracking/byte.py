@@ -293,7 +293,7 @@ class ByteTracker:
         exits = np.array([self._tracks[i].exit_point for i in cand], dtype=float)
         pairs = match_reentries(
             _xyxy_to_cxcywh(boxes[new]), _xyxy_to_cxcywh(preds.world[cand]), exits, image_size,
-            self.cfg.reentry_max_dist,
+            self.cfg.reentry_max_dist, ambiguity_ratio=self.cfg.reentry_ambiguity_ratio,
         )
         out = {}
         for r, c in pairs:

@@ -43,6 +43,8 @@ class TrackerConfig(StrictModel):
     # change it. 0 = off.
     reentry_max_s: float = Field(4.0, ge=0.0, description="seconds an exited track waits for re-entry")
     reentry_max_dist: float = Field(0.3, gt=0.0, le=2.0, description="gate, fraction of the diagonal")
+    reentry_ambiguity_ratio: float = Field(0.0, ge=0.0, description="refuse a re-entry when a second exited "
+                                           "track is within this factor of the best one's distance")
     reentry_border_frac: float = Field(0.05, ge=0.0, le=0.5,
                                        description="lost within this fraction of the frame size of "
                                                    "the border counts as having left the view")

@@ -39,6 +39,7 @@ def match_reentries(
     image_size: tuple[int, int],
     max_dist: float,
     max_size_ratio: float = 3.0,
+    ambiguity_ratio: float = 0.0,
 ) -> list[tuple[int, int]]:
     """Pairs (exited track row, detection row) by the Hungarian method.
 
@@ -53,6 +54,9 @@ def match_reentries(
         image_size: (width, height).
         max_dist: gate, fraction of the image diagonal.
         max_size_ratio: gate on sqrt(area) ratio, either way.
+        ambiguity_ratio: a detection is not paired at all when another exited track lies within this
+            factor of its best track's distance (two look-alike targets that left at the same edge:
+            a fresh ID is better than the other target's ID). 0 = no check.
     """
     diag = float(np.hypot(*image_size))
     d_world = np.linalg.norm(det_cxcywh[None, :, :2] - warped_cxcywh[:, None, :2], axis=2)
@@ -63,4 +67,9 @@ def match_reentries(
     ratio = np.sqrt(det_area[None, :] / exit_area[:, None])
     cost[(ratio > max_size_ratio) | (ratio < 1 / max_size_ratio)] = 1e6
     matches, _, _ = linear_assignment(cost, max_dist)
+    if ambiguity_ratio > 0 and cost.shape[0] > 1:
+        gated = np.where(cost <= max_dist, cost, np.inf)
+        two = np.sort(gated, axis=0)[:2]  # best and second-best track per detection
+        ambiguous = two[1] <= ambiguity_ratio * two[0]
+        matches = [(r, c) for r, c in matches if not ambiguous[c]]
     return matches

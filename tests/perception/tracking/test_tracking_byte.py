@@ -274,3 +274,27 @@ def test_output_box_is_the_kalman_posterior_or_the_matched_detection():
     tracker.update([_det(103.0, 100.0)], None, 1 / 30)
     lost = tracker.update([], None, 2 / 30)[0]
     assert lost.state is TrackState.LOST and lost.center[0] > 103.0
+
+
+def _two_exit_one_returns(cfg: TrackerConfig) -> tuple[set[int], set[int]]:
+    """Two look-alike targets leave over the right edge 36 px apart; after 2 s one comes back at the same
+    edge, 40 px below the lower exit and 76 px below the upper one (too far for the ordinary association
+    of lost tracks). Returns the IDs before and the IDs of the one that returned."""
+    tracker, before, after, k = ByteTracker(cfg), set(), set(), 0
+    for k in range(40):
+        out = tracker.update([_det(40.0 + 8 * k, 130.0), _det(40.0 + 8 * k, 166.0)], None, k / 30, SIZE)
+        before |= {o.track_id for o in out}
+    for _ in range(60):
+        k += 1
+        tracker.update([], None, k / 30, SIZE)
+    for j in range(20):
+        k += 1
+        after |= {o.track_id for o in tracker.update([_det(354.0 - 4 * j, 206.0)], None, k / 30, SIZE)}
+    return before, after
+
+
+def test_a_reentry_that_two_exited_tracks_could_claim_gets_a_fresh_id():
+    before, after = _two_exit_one_returns(TrackerConfig(reentry_ambiguity_ratio=3.0))
+    assert before == {1, 2} and after == {3}  # not the other target's ID
+    before, after = _two_exit_one_returns(TrackerConfig(reentry_ambiguity_ratio=0.0))
+    assert before == {1, 2} and after == {2}  # without the check the nearer exit wins

@@ -27,3 +27,20 @@ def test_match_uses_the_nearer_of_exit_point_and_warped_prediction_with_gates():
     big = dets.copy()
     big[0, 2:] = 32.0
     assert (0, 0) not in match_reentries(big, warped, exits, SIZE, 0.3)
+
+
+def test_ambiguous_reentry_between_two_exited_tracks_is_refused():
+    # Two look-alike drones left over the right edge 35 px apart; one comes back between the exits,
+    # 10 px from the lower exit and 26 px from the upper one (the demo M2 case).
+    exits = np.array([[360.0, 165.0, 4.0, 6.0], [360.0, 130.0, 8.0, 6.0]])
+    warped = exits + np.array([[-40.0, 30.0, 0, 0], [16.0, 36.0, 0, 0]])
+    det = np.array([[351.0, 161.0, 7.0, 3.0]])
+    assert match_reentries(det, warped, exits, SIZE, 0.3) == [(0, 0)]
+    assert match_reentries(det, warped, exits, SIZE, 0.3, ambiguity_ratio=3.0) == []
+    # Unambiguous: the second exit is far (over 3x the distance), or alone.
+    far = exits.copy()
+    far[1, :2] = (360.0, 40.0)
+    assert match_reentries(det, warped[:1].repeat(2, 0), far, SIZE, 0.3, ambiguity_ratio=3.0) == [(0, 0)]
+    assert match_reentries(det, warped[:1], exits[:1], SIZE, 0.3, ambiguity_ratio=3.0) == [(0, 0)]
+    # A second track outside the gate does not make it ambiguous.
+    assert match_reentries(det, warped, exits, SIZE, 0.03, ambiguity_ratio=3.0) == [(0, 0)]
