@@ -40,6 +40,11 @@ class DetectorConfig(StrictModel):
     refine_max_size_px: float = Field(24.0, gt=0.0, description="longer box side up to which to refine")
     refine_threshold_frac: float = Field(0.5, gt=0.0, lt=1.0, description="blob = contrast >= this x peak")
     refine_min_score: float = Field(0.25, ge=0.0, le=1.0, description="lower-scored boxes are not refined")
+    # Test-time augmentation: the mirrored frame runs in the same batch and its maps are averaged in
+    # (about 1.8x the detector's cost). Real RGB validation clips: F1 0.833 -> 0.851, AP50 0.804 -> 0.816
+    # (models/detector/MODEL_CARD.md).
+    flip_tta_rgb: bool = False
+    flip_tta_ir: bool = False
     rfdetr_input_size: int = Field(384, ge=32, description="square input of an RF-DETR export (fixed shape)")
     # Low-score detections are kept for BYTE's second association stage.
     score_threshold: float = Field(0.1, ge=0.0, le=1.0)

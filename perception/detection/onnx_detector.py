@@ -63,10 +63,11 @@ class CenterNetOnnxDetector:
     """
 
     def __init__(self, path: str | Path, cfg: DetectorConfig, scale: float, box_scale: float = 1.0,
-                 box_pad: float = 0.0) -> None:
+                 box_pad: float = 0.0, flip_tta: bool = False) -> None:
         self.path = Path(path)
         self.cfg = cfg
         self.scale = scale
+        self.flip_tta = flip_tta
         self.box_scale = box_scale
         self.box_pad = box_pad
         self.session = open_session(self.path, cfg.providers, cfg.threads)
@@ -98,9 +99,17 @@ class CenterNetOnnxDetector:
             interp = cv2.INTER_AREA if w < w0 else cv2.INTER_LINEAR
             img = cv2.resize(img, (w, h), interpolation=interp)
         x = np.ascontiguousarray(img.transpose(2, 0, 1)[None], dtype=np.float32)
+        if self.flip_tta:
+            x = np.concatenate([x, x[..., ::-1]])
         outs = self.session.run(None, {self.input_name: x})
         heat, ltrb = outs[0][0], outs[1][0]
         cls = outs[2][0] if self.has_cls and len(outs) > 2 else None
+        if self.flip_tta:
+            # The mirrored pass's maps, mirrored back (its left/right distances swap places), averaged in.
+            heat = 0.5 * (heat + outs[0][1][..., ::-1])
+            ltrb = 0.5 * (ltrb + outs[1][1][[2, 1, 0, 3], :, ::-1])
+            if cls is not None:
+                cls = 0.5 * (cls + outs[2][1][..., ::-1])
         boxes, scores, probs = decode(heat, ltrb, cls, self.cfg.score_threshold, self.cfg.max_detections,
                                       self.cfg.nms_iou)
         sx, sy = w0 / w, h0 / h
@@ -203,4 +212,5 @@ def build_detector(cfg: DetectorConfig, modality: Modality, root: Path | None = 
         scale = 1.0
     box_scale = cfg.box_scale_ir if modality == "ir" else cfg.box_scale_rgb
     box_pad = cfg.box_pad_ir if modality == "ir" else cfg.box_pad_rgb
-    return CenterNetOnnxDetector(path, cfg, scale, box_scale, box_pad)
+    flip_tta = cfg.flip_tta_ir if modality == "ir" else cfg.flip_tta_rgb
+    return CenterNetOnnxDetector(path, cfg, scale, box_scale, box_pad, flip_tta)

@@ -92,17 +92,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--box-pad-rgb", type=float, default=None)
     ap.add_argument("--box-pad-ir", type=float, default=None)
     ap.add_argument("--only", choices=["ir", "rgb"], default=None, help="evaluate one modality")
+    ap.add_argument("--flip-tta", action="store_true", help="average in the mirrored frame's maps")
     args = ap.parse_args(argv)
-    over = {}
-    if args.scale_rgb:
-        over["input_scale_rgb"] = args.scale_rgb
-    if args.scale_ir:
-        over["input_scale_ir"] = args.scale_ir
-    if args.box_scale_rgb:
-        over["box_scale_rgb"] = args.box_scale_rgb
-    if args.box_scale_ir:
-        over["box_scale_ir"] = args.box_scale_ir
-    for name in ("box_pad_rgb", "box_pad_ir"):
+    over: dict = {"flip_tta_rgb": args.flip_tta, "flip_tta_ir": args.flip_tta}
+    for name in ("scale_rgb", "scale_ir"):
+        if getattr(args, name) is not None:
+            over[f"input_{name}"] = getattr(args, name)
+    for name in ("box_scale_rgb", "box_scale_ir", "box_pad_rgb", "box_pad_ir"):
         if getattr(args, name) is not None:
             over[name] = getattr(args, name)
     res = evaluate_model(args.model, args.step, max_clips=args.max_clips, cfg=DetectorConfig(**over),

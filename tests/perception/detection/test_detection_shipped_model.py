@@ -41,6 +41,30 @@ def test_shipped_model_finds_nothing_in_empty_sky() -> None:
     assert confident == []
 
 
+def test_flip_tta_makes_detection_mirror_equivariant() -> None:
+    # Two small dark targets on a textured sky, placed asymmetrically.
+    rng = np.random.default_rng(1)
+    img = np.clip(rng.normal(170, 6, (256, 320, 3)), 0, 255).astype(np.uint8)
+    img[100:106, 60:72] = 40
+    img[180:184, 250:256] = 50
+
+    def boxes(cfg: DetectorConfig, image: np.ndarray) -> np.ndarray:
+        det = build_detector(cfg, "rgb")
+        b = np.array([d.box for d in det.detect(_frame(image, "rgb")) if d.score >= 0.3]).reshape(-1, 4)
+        return b[np.lexsort((b[:, 1], b[:, 0]))]
+
+    base = dict(threads=1, providers=["CPUExecutionProvider"], input_scale_rgb=1.0)
+    tta = DetectorConfig(**base, flip_tta_rgb=True)
+    mirrored = np.ascontiguousarray(img[:, ::-1])
+    a, b = boxes(tta, img), boxes(tta, mirrored)
+    assert len(a) == 2
+    back = np.stack([320 - b[:, 2], b[:, 1], 320 - b[:, 0], b[:, 3]], axis=1)
+    back = back[np.lexsort((back[:, 1], back[:, 0]))]
+    np.testing.assert_allclose(a, back, atol=0.51)  # equal up to the decoder's pixel grid
+    # Each target is still found where it is, and the flip does not shift boxes.
+    assert abs((a[0, 0] + a[0, 2]) / 2 - 66) < 3 and abs((a[1, 1] + a[1, 3]) / 2 - 182) < 3
+
+
 @pytest.mark.slow
 def test_shipped_model_on_real_validation_clips() -> None:
     from perception.datasets.real_footage import iter_frames, read_labels, read_manifest, split_clips
