@@ -10,3 +10,7 @@ detector:
   box_pad_rgb: 3.0          # frame pixels per side, after the scale
   box_pad_ir: 1.5
   refine_small_boxes: false # the dataset labels carry a margin; refinement would shrink boxes below it
+# Mirrored-frame test-time augmentation on RGB: validation F1 0.833 -> 0.851, AP50 0.804 -> 0.816 for
+# ~1.8x the detector's time (640x512: the detect stage goes from ~17 to ~30 ms). IR meets its targets
+# without it (0.866; 0.873 with it, for twice the time). Set false for the faster pipeline.
+  flip_tta_rgb: true

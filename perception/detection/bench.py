@@ -73,7 +73,12 @@ def format_table(rows: list[dict]) -> str:
 
 
 if __name__ == "__main__":
-    import sys
+    import argparse
 
-    model = sys.argv[1] if len(sys.argv) > 1 else "models/detector/eyeinsky_det.onnx"
-    print(format_table(measure_latency(model)))
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("model", nargs="?", default="models/detector/eyeinsky_det.onnx")
+    ap.add_argument("--flip-tta", action="store_true", help="with the mirrored-frame test-time augmentation")
+    ap.add_argument("--runs", type=int, default=50)
+    args = ap.parse_args()
+    tta = DetectorConfig(flip_tta_rgb=args.flip_tta, flip_tta_ir=args.flip_tta)
+    print(format_table(measure_latency(args.model, runs=args.runs, cfg=tta)))

@@ -43,7 +43,11 @@ class TrackerConfig(StrictModel):
     # change it. 0 = off.
     reentry_max_s: float = Field(4.0, ge=0.0, description="seconds an exited track waits for re-entry")
     reentry_max_dist: float = Field(0.3, gt=0.0, le=2.0, description="gate, fraction of the diagonal")
-    reentry_ambiguity_ratio: float = Field(0.0, ge=0.0, description="refuse a re-entry when a second exited "
+    # Two look-alike targets that left at the same edge: when the second-nearest exited track is within
+    # this factor of the nearest one's distance, the newcomer gets a fresh ID instead of a guessed one.
+    # The 12-s demo (sim:M2) handed the wrong ID (26 px vs 10 px): HOTA 55.1 -> 62.0; the 8-s suite is
+    # unchanged to the digit (RGB 60.39, thermal 49.33). 0 = off.
+    reentry_ambiguity_ratio: float = Field(3.0, ge=0.0, description="refuse a re-entry when a second exited "
                                            "track is within this factor of the best one's distance")
     reentry_border_frac: float = Field(0.05, ge=0.0, le=0.5,
                                        description="lost within this fraction of the frame size of "
