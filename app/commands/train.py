@@ -11,7 +11,7 @@ from app.errors import ConfigError
 TRAINERS = {
     "detector": ("perception.training.detector_train", "configs/train/detector.yaml"),
     "classifier": ("perception.training.classifier_train", "configs/train/classifier.yaml"),
-    "distill": ("perception.training.distill_train", "configs/train/distill.yaml"),
+    "distill": ("perception.training.distill_train", "configs/train/distill_flip.yaml"),
 }
 
 

@@ -1,4 +1,4 @@
-# IR student by cross-modal distillation from the RGB teacher (thesis eq. 3.12).
+# First IR student run (plain crops, 2 epochs; macro-F1 0.801): the shipped one is distill_flip.yaml.
 # Loss weights from thesis table 3.2 "LoRA + CMKD (IR)": lambda_clip 0.5, lambda_kl 1,
 # lambda_cross (focal) 0.3, focal gamma 0, KD temperature 4, LoRA r 8 / alpha 32; SupCon 0.1 (T 0.2).
 mode: distill
@@ -29,5 +29,5 @@ supcon_temperature: 0.2
 unknown_percentile: 2.0
 threads: 1
 seed: 0
-export_encoder: models/classifier/ir_encoder_distilled.onnx
-export_prototypes: models/classifier/prototypes_ir_distilled.npz
+export_encoder: work/classifier/first_run/ir_encoder_distilled.onnx
+export_prototypes: work/classifier/first_run/prototypes_ir_distilled.npz

@@ -1,8 +1,10 @@
-# IR student by cross-modal distillation from the RGB teacher (thesis eq. 3.12).
-# Loss weights from thesis table 3.2 "LoRA + CMKD (IR)": lambda_clip 0.5, lambda_kl 1,
-# lambda_cross (focal) 0.3, focal gamma 0, KD temperature 4, LoRA r 8 / alpha 32; SupCon 0.1 (T 0.2).
+# Shipped IR student (models/classifier/ir_encoder_distilled.onnx): cross-modal distillation from the
+# RGB teacher (thesis eq. 3.12), loss weights from thesis table 3.2 "LoRA + CMKD (IR)": lambda_clip
+# 0.5, lambda_kl 1, lambda_cross (focal) 0.3, focal gamma 0, KD temperature 4, LoRA r 8 / alpha 32;
+# SupCon 0.1 (T 0.2). Mirrored crops (flip_augment) and 3 epochs: real IR val macro-F1 0.816
+# (configs/train/distill.yaml, plain crops, 2 epochs: 0.801).
 mode: distill
-out_dir: work/cls6/distill_flip
+out_dir: work/classifier/student_flip
 teacher_config: configs/train/classifier.yaml
 teacher_dir: work/classifier/teacher
 cache: work/classifier/cache_96_s5.npz
@@ -29,5 +31,5 @@ supcon_temperature: 0.2
 unknown_percentile: 2.0
 threads: 1
 seed: 0
-export_encoder: work/cls6/distill_flip/ir_encoder_distilled.onnx
-export_prototypes: work/cls6/distill_flip/prototypes_ir_distilled.npz
+export_encoder: models/classifier/ir_encoder_distilled.onnx
+export_prototypes: models/classifier/prototypes_ir_distilled.npz

@@ -1,8 +1,7 @@
-# IR student by cross-modal distillation from the RGB teacher (thesis eq. 3.12).
-# Loss weights from thesis table 3.2 "LoRA + CMKD (IR)": lambda_clip 0.5, lambda_kl 1,
-# lambda_cross (focal) 0.3, focal gamma 0, KD temperature 4, LoRA r 8 / alpha 32; SupCon 0.1 (T 0.2).
+# Variant of distill_flip.yaml with a lighter contrastive term (lambda_clip 0.1 instead of 0.5): real IR
+# val macro-F1 0.816, the same as with 0.5; not shipped.
 mode: distill
-out_dir: work/cls6/distill_light_flip
+out_dir: work/classifier/student_light_flip
 teacher_config: configs/train/classifier.yaml
 teacher_dir: work/classifier/teacher
 cache: work/classifier/cache_96_s5.npz
@@ -29,5 +28,5 @@ supcon_temperature: 0.2
 unknown_percentile: 2.0
 threads: 1
 seed: 0
-export_encoder: work/cls6/distill_light_flip/ir_encoder_distilled.onnx
-export_prototypes: work/cls6/distill_light_flip/prototypes_ir_distilled.npz
+export_encoder: work/classifier/student_light_flip/ir_encoder_distilled.onnx
+export_prototypes: work/classifier/student_light_flip/prototypes_ir_distilled.npz

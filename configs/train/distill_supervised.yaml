@@ -1,5 +1,5 @@
-# Undistilled IR encoder (the shipped models/classifier/ir_encoder.onnx): the same student as
-# distill.yaml trained with the supervised terms only (focal + SupCon), no teacher.
+# First undistilled IR encoder run (plain crops, 2 epochs; macro-F1 0.805): the shipped one is
+# distill_supervised_flip.yaml. Same student as distill.yaml, focal + SupCon only, no teacher.
 mode: supervised
 out_dir: work/classifier/student_supervised
 teacher_config: configs/train/classifier.yaml
@@ -28,5 +28,5 @@ supcon_temperature: 0.2
 unknown_percentile: 2.0
 threads: 1
 seed: 0
-export_encoder: models/classifier/ir_encoder.onnx
-export_prototypes: models/classifier/prototypes_ir.npz
+export_encoder: work/classifier/first_run/ir_encoder.onnx
+export_prototypes: work/classifier/first_run/prototypes_ir.npz

@@ -1,7 +1,8 @@
-# Undistilled IR encoder (the shipped models/classifier/ir_encoder.onnx): the same student as
-# distill.yaml trained with the supervised terms only (focal + SupCon), no teacher.
+# Shipped IR encoder (models/classifier/ir_encoder.onnx): the same student as distill_flip.yaml trained
+# with the supervised terms only (focal + SupCon), no teacher -- the undistilled baseline, which scores
+# best here. Mirrored crops and 3 epochs: real IR val macro-F1 0.823 (distill_supervised.yaml: 0.805).
 mode: supervised
-out_dir: work/cls6/distill_supervised_flip
+out_dir: work/classifier/student_supervised_flip
 teacher_config: configs/train/classifier.yaml
 teacher_dir: work/classifier/teacher
 cache: work/classifier/cache_96_s5.npz
@@ -28,5 +29,5 @@ supcon_temperature: 0.2
 unknown_percentile: 2.0
 threads: 1
 seed: 0
-export_encoder: work/cls6/distill_supervised_flip/ir_encoder.onnx
-export_prototypes: work/cls6/distill_supervised_flip/prototypes_ir.npz
+export_encoder: models/classifier/ir_encoder.onnx
+export_prototypes: models/classifier/prototypes_ir.npz
