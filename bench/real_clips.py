@@ -54,7 +54,7 @@ def _row(sensor: str, cls: str, runs: list[SimRun], min_score: float) -> list[An
     frames = sum(r.pred.num_frames for r in runs)
     return [sensor, cls, len(runs), frames, d.centre.recall, d.centre.precision, d.iou.f1, d.ap50,
             100 * t.hota, 100 * t.deta, 100 * t.assa, 100 * t.idf1, t.idsw, t.ids, t.gt_ids,
-            c.macro_f1, c.accuracy]
+            c.macro_f1 if cls == "all" else None, c.accuracy]  # one true class per row: macro-F1 moot
 
 
 def run(

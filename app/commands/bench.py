@@ -29,7 +29,7 @@ def _run(args: argparse.Namespace) -> int:
             from bench import stages
 
             sizes = stages.parse_sizes(args.sizes) if args.sizes else stages.SIZES
-            data, md = stages.run(cfg, frames=args.frames, sizes=sizes)
+            data, md = stages.run(cfg, frames=args.frames, sizes=sizes, modality=args.modality)
         elif what == "targets":
             from bench import targets
 
@@ -70,6 +70,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "full scenarios / clips)")
     p.add_argument("--limit", type=int, default=0, help="real: at most this many clips per sensor (0: all)")
     p.add_argument("--sizes", help="WxH,WxH... frame sizes (stages; default 360x360,640x512,1280x720)")
+    p.add_argument("--modality", choices=("rgb", "ir"), default="rgb",
+                   help="stages: the camera (ir: the simulator's thermal image)")
     p.add_argument("--scenarios", help="comma-separated scenario names (accuracy, ablation)")
     p.add_argument("--fps", type=float,
                    help="render the scenarios at this frame rate (accuracy, ablation; default 30): a slower "
