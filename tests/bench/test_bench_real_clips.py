@@ -102,3 +102,14 @@ def real_clips_config() -> str:
     from app.commands.bench import REAL_CONFIG
 
     return REAL_CONFIG
+
+
+def test_bench_real_command_prints_the_table_and_writes_files(tmp_path, blob_pipeline, monkeypatch, capsys):
+    from app.cli import main
+
+    monkeypatch.setenv("EYEINSKY_REAL_DATA", str(_fake_root(tmp_path)))
+    out = tmp_path / "bench"
+    assert main(["bench", "real", "--duration", "0", "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "whole clips" in text and "| IR | all | 2 | 48 |" in text
+    assert (out / "real.md").is_file() and (out / "real.json").is_file()
