@@ -16,7 +16,8 @@ def test_defaults_file_matches_model_defaults():
     # configs/default.yaml must validate, and its stage sections must not drift from the code defaults
     cfg = load_app_config()
     # The one deliberate difference: the built-in simulated camera runs the detector at full resolution
-    # with raw boxes refined to the blob extent (tight visible-extent GT), see configs/default.yaml.
+    # with raw boxes refined to the blob extent (tight visible-extent GT), and the thermal camera with
+    # the detector's mirrored-frame TTA, see configs/default.yaml.
     assert cfg.model_dump(exclude={"detector"}) == AppConfig().model_dump(exclude={"detector"})
     assert cfg.detector == AppConfig().detector.model_copy(
         update={
@@ -27,6 +28,7 @@ def test_defaults_file_matches_model_defaults():
             "box_pad_rgb": 0.0,
             "box_pad_ir": 0.0,
             "refine_small_boxes": True,
+            "flip_tta_ir": True,
         }
     )
     assert cfg.source.spec.startswith("sim:")
