@@ -29,3 +29,14 @@ def test_sizes_option_parses_and_names_bad_entries():
     assert stages.parse_sizes("360x360, 640X512") == ((360, 360), (640, 512))
     with pytest.raises(ConfigError, match="'640-512'"):
         stages.parse_sizes("360x360,640-512")
+
+
+def test_stages_command_times_the_thermal_camera(tmp_path, capsys):
+    from app.cli import main
+
+    out = tmp_path / "b"
+    args = ["bench", "stages", "--modality", "ir", "--sizes", "96x96", "--frames", "4", "--out", str(out)]
+    assert main(args) == 0
+    text = capsys.readouterr().out
+    assert "sim:M2, ir, 4 timed frames" in text and "| 96x96 |" in text
+    assert (out / "stages.json").is_file()
