@@ -1,10 +1,11 @@
-# Shipped IR student (models/classifier/ir_encoder_distilled.onnx): cross-modal distillation from the
-# RGB teacher (thesis eq. 3.12), loss weights from thesis table 3.2 "LoRA + CMKD (IR)": lambda_clip
-# 0.5, lambda_kl 1, lambda_cross (focal) 0.3, focal gamma 0, KD temperature 4, LoRA r 8 / alpha 32;
-# SupCon 0.1 (T 0.2). Mirrored crops (flip_augment) and 3 epochs: real IR val macro-F1 0.816
-# (configs/train/distill.yaml, plain crops, 2 epochs: 0.801).
+# Shipped IR encoder (models/classifier/ir_encoder.onnx, the runtime default): the IR student by
+# cross-modal distillation from the RGB teacher (thesis eq. 3.12), loss weights from thesis table 3.2
+# "LoRA + CMKD (IR)": lambda_clip 0.5, lambda_kl 1, lambda_cross (focal) 0.3, focal gamma 0, KD
+# temperature 4, LoRA r 8 / alpha 32; SupCon 0.1 (T 0.2). Crops and their mirror images
+# (flip_augment), 6 epochs: real IR val macro-F1 0.846 (3 epochs: 0.816; distill.yaml, plain crops,
+# 2 epochs: 0.801).
 mode: distill
-out_dir: work/classifier/student_flip
+out_dir: work/classifier/student_flip6
 teacher_config: configs/train/classifier.yaml
 teacher_dir: work/classifier/teacher
 cache: work/classifier/cache_96_s5.npz
@@ -19,7 +20,7 @@ lr: 0.0005
 weight_decay: 0.01
 paired_batch: 64
 ir_batch: 64
-epochs: 3
+epochs: 6
 lambda_clip: 0.5
 lambda_kl: 1.0
 lambda_focal: 0.3
@@ -31,5 +32,5 @@ supcon_temperature: 0.2
 unknown_percentile: 2.0
 threads: 1
 seed: 0
-export_encoder: models/classifier/ir_encoder_distilled.onnx
-export_prototypes: models/classifier/prototypes_ir_distilled.npz
+export_encoder: models/classifier/ir_encoder.onnx
+export_prototypes: models/classifier/prototypes_ir.npz

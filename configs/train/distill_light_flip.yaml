@@ -1,5 +1,5 @@
-# Variant of distill_flip.yaml with a lighter contrastive term (lambda_clip 0.1 instead of 0.5): real IR
-# val macro-F1 0.816, the same as with 0.5; not shipped.
+# Variant of distill_flip.yaml at 3 epochs with a lighter contrastive term (lambda_clip 0.1 instead of
+# 0.5): real IR val macro-F1 0.816, the same as 0.5 at 3 epochs; not shipped.
 mode: distill
 out_dir: work/classifier/student_light_flip
 teacher_config: configs/train/classifier.yaml

@@ -1,8 +1,9 @@
-# Shipped IR encoder (models/classifier/ir_encoder.onnx): the same student as distill_flip.yaml trained
-# with the supervised terms only (focal + SupCon), no teacher -- the undistilled baseline, which scores
-# best here. Mirrored crops and 3 epochs: real IR val macro-F1 0.823 (distill_supervised.yaml: 0.805).
+# The undistilled baseline (models/classifier/ir_encoder_undistilled.onnx): the same student as
+# distill_flip.yaml, same data and schedule, trained with the supervised terms only (focal + SupCon),
+# no teacher. 6 epochs: real IR val macro-F1 0.834 vs 0.846 distilled (3 epochs: 0.823 vs 0.816;
+# distill_supervised.yaml, plain crops, 2 epochs: 0.805 vs 0.801).
 mode: supervised
-out_dir: work/classifier/student_supervised_flip
+out_dir: work/classifier/student_supervised_flip6
 teacher_config: configs/train/classifier.yaml
 teacher_dir: work/classifier/teacher
 cache: work/classifier/cache_96_s5.npz
@@ -17,7 +18,7 @@ lr: 0.0005
 weight_decay: 0.01
 paired_batch: 64
 ir_batch: 64
-epochs: 3
+epochs: 6
 lambda_clip: 0.5
 lambda_kl: 1.0
 lambda_focal: 0.3
@@ -29,5 +30,5 @@ supcon_temperature: 0.2
 unknown_percentile: 2.0
 threads: 1
 seed: 0
-export_encoder: models/classifier/ir_encoder.onnx
-export_prototypes: models/classifier/prototypes_ir.npz
+export_encoder: models/classifier/ir_encoder_undistilled.onnx
+export_prototypes: models/classifier/prototypes_ir_undistilled.npz
