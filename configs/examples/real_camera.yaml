@@ -14,3 +14,4 @@ detector:
 # ~1.8x the detector's time (640x512: the detect stage goes from ~17 to ~30 ms). IR meets its targets
 # without it (0.866; 0.873 with it, for twice the time). Set false for the faster pipeline.
   flip_tta_rgb: true
+  flip_tta_ir: false        # configs/default.yaml turns it on for the simulated thermal camera
