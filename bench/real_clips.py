@@ -68,20 +68,19 @@ def run(
     from perception.datasets import real_footage as rf
 
     _, val = rf.split_clips(rf.read_manifest(root))
+    thr = cfg.tracker.high_thresh  # detection P/R/F1 count what the tracker calls a confident detection
     rows = []
     for sensor in sensors:
         clips = sorted((c for c in val if c.sensor == sensor), key=lambda c: c.name)[: limit or None]
         if not clips:
             continue
         runs = run_clips(cfg, clips, duration_s)
-        thr = cfg.tracker.high_thresh
         rows.append(_row(sensor, "all", runs, thr))
         by_class: dict[str, list[SimRun]] = {}
         for clip, r in zip(clips, runs, strict=True):
             by_class.setdefault(clip.cls.lower(), []).append(r)
         rows += [_row(sensor, k, v, thr) for k, v in sorted(by_class.items())]
     span = "whole clips" if duration_s is None else f"first {duration_s:g} s of each"
-    thr = cfg.tracker.high_thresh
     md = (
         f"## Real validation clips ({span}; drone-detection-dataset, held out by clip)\n\n"
         f"Recall/Precision: the thesis's 3 px centre rule on the detections scored >= {thr:g} (the "

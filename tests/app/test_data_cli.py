@@ -4,17 +4,15 @@ from __future__ import annotations
 
 import json
 
+import pytest
+
 from app.cli import main
 from perception.datasets import real_footage as rf
 from perception.evaluation.io import read_mot_gt
 
-HEADER = (
-    "video,sensor,cls,width,height,fps,frames_decoded,frames_with_box,max_boxes_per_frame,"
-    "boxes_AIRPLANE,boxes_BIRD,boxes_DRONE,boxes_HELICOPTER,distance_bin,drone_type_or_source\n"
-)
 
-
-def _fake_root(tmp_path):
+@pytest.fixture
+def fake_root(tmp_path, manifest_header):
     root = tmp_path / "ds"
     rows = []
     for cls in ("DRONE", "BIRD"):
@@ -29,12 +27,12 @@ def _fake_root(tmp_path):
                 if f >= 4:  # a second object appearing later, far away from the first
                     lines.append(f"{f},{cls},{200 - f},{150},8,6,")
             lab.write_text("\n".join(lines) + "\n")
-    (root / "manifest.csv").write_text(HEADER + "".join(rows))
+    (root / "manifest.csv").write_text(manifest_header + "".join(rows))
     return root
 
 
-def test_data_split_prints_and_writes_the_loader_split(tmp_path, capsys):
-    root = _fake_root(tmp_path)
+def test_data_split_prints_and_writes_the_loader_split(fake_root, tmp_path, capsys):
+    root = fake_root
     out = tmp_path / "split.json"
     assert main(["data", "split", "--root", str(root), "--out", str(out), "--list"]) == 0
     text = capsys.readouterr().out
@@ -45,8 +43,8 @@ def test_data_split_prints_and_writes_the_loader_split(tmp_path, capsys):
     assert "IR     drone          2     1" in text
 
 
-def test_data_to_mot_writes_gt_that_evaluates_perfectly_against_itself(tmp_path, capsys):
-    root = _fake_root(tmp_path)
+def test_data_to_mot_writes_gt_that_evaluates_perfectly_against_itself(fake_root, tmp_path, capsys):
+    root = fake_root
     out = tmp_path / "mot"
     assert main(["data", "to-mot", "--root", str(root), "--out", str(out), "--split", "val"]) == 0
     _, val = rf.split_clips(rf.read_manifest(root))
@@ -88,10 +86,10 @@ def test_data_missing_manifest_is_one_line_error(tmp_path, capsys):
     assert len(err.splitlines()) == 1 and "manifest.csv: dataset manifest not found" in err
 
 
-def test_real_clip_sequences_library_matches_the_command(tmp_path, capsys):
+def test_real_clip_sequences_library_matches_the_command(fake_root, tmp_path, capsys):
     from perception.evaluation.real_clips import real_clip_sequences
 
-    root = _fake_root(tmp_path)
+    root = fake_root
     seqs = real_clip_sequences("val", root=root)
     _, val = rf.split_clips(rf.read_manifest(root))
     assert sorted(seqs) == sorted(c.name for c in val)

@@ -7,6 +7,7 @@ import cv2
 import numpy as np
 import pytest
 
+from app.commands.bench import REAL_CONFIG
 from app.config import load_app_config
 from app.runtime.build import NoClassifier
 from app.runtime.pipeline import Pipeline
@@ -17,10 +18,6 @@ from perception.geometry import TargetGeometry
 from perception.tracking import ByteTracker
 from perception.types import Detection
 
-HEADER = (
-    "video,sensor,cls,width,height,fps,frames_decoded,frames_with_box,max_boxes_per_frame,"
-    "boxes_AIRPLANE,boxes_BIRD,boxes_DRONE,boxes_HELICOPTER,distance_bin,drone_type_or_source\n"
-)
 W, H, N = 320, 256, 24
 
 
@@ -28,7 +25,8 @@ def _box(f: int, k: int) -> tuple[int, int, int, int]:
     return 40 + 4 * f + 30 * k, 60 + 2 * f, 12, 8  # x, y, w, h
 
 
-def _fake_root(tmp_path):
+@pytest.fixture
+def fake_root(tmp_path, manifest_header):
     root = tmp_path / "ds"
     rows = []
     for cls in ("DRONE", "BIRD"):
@@ -49,7 +47,7 @@ def _fake_root(tmp_path):
                 lines.append(f"{f + 1},{cls},{x},{y},{w},{h},")
             vw.release()
             (root / "labels" / "IR" / f"{name}.csv").write_text("\n".join(lines) + "\n")
-    (root / "manifest.csv").write_text(HEADER + "".join(rows))
+    (root / "manifest.csv").write_text(manifest_header + "".join(rows))
     return root
 
 
@@ -74,10 +72,10 @@ def blob_pipeline(monkeypatch):
     monkeypatch.setattr(real_clips, "build_pipeline", pipeline)
 
 
-def test_real_clip_benchmark_scores_val_clips_per_sensor_and_class(tmp_path, blob_pipeline):
-    root = _fake_root(tmp_path)
+def test_real_clip_benchmark_scores_val_clips_per_sensor_and_class(fake_root, blob_pipeline):
+    root = fake_root
     _, val = rf.split_clips(rf.read_manifest(root))
-    cfg = load_app_config(real_clips_config(), {"runtime": {"progress": False}, "outputs": {"video": False}})
+    cfg = load_app_config(REAL_CONFIG, {"runtime": {"progress": False}, "outputs": {"video": False}})
     data, md = real_clips.run(cfg, duration_s=None, sensors=("IR", "RGB"), root=root)
     rows = {(r["sensor"], r["class"]): r for r in data["rows"]}
     assert set(rows) == {("IR", "all"), ("IR", "bird"), ("IR", "drone")}  # no RGB clips: no RGB rows
@@ -89,25 +87,21 @@ def test_real_clip_benchmark_scores_val_clips_per_sensor_and_class(tmp_path, blo
     assert "| IR | drone | 1 |" in md and "held out by clip" in md
 
 
-def test_real_clip_benchmark_cuts_each_clip_to_the_duration(tmp_path, blob_pipeline):
-    root = _fake_root(tmp_path)
-    cfg = load_app_config(real_clips_config(), {"runtime": {"progress": False}, "outputs": {"video": False}})
+def test_real_clip_benchmark_cuts_each_clip_to_the_duration(fake_root, blob_pipeline):
+    root = fake_root
+    cfg = load_app_config(REAL_CONFIG, {"runtime": {"progress": False}, "outputs": {"video": False}})
     data, _ = real_clips.run(cfg, duration_s=0.5, sensors=("IR",), root=root, limit=1)
     r = data["rows"][0]
     assert r["clips"] == 1 and r["frames"] == 15  # 0.5 s at 30 fps
     assert r["Recall"] > 0.95  # the GT was cut to the same frames: no unmatched GT after frame 15
 
 
-def real_clips_config() -> str:
-    from app.commands.bench import REAL_CONFIG
-
-    return REAL_CONFIG
-
-
-def test_bench_real_command_prints_the_table_and_writes_files(tmp_path, blob_pipeline, monkeypatch, capsys):
+def test_bench_real_command_prints_the_table_and_writes_files(
+    fake_root, tmp_path, blob_pipeline, monkeypatch, capsys
+):
     from app.cli import main
 
-    monkeypatch.setenv("EYEINSKY_REAL_DATA", str(_fake_root(tmp_path)))
+    monkeypatch.setenv("EYEINSKY_REAL_DATA", str(fake_root))
     out = tmp_path / "bench"
     assert main(["bench", "real", "--duration", "0", "--out", str(out)]) == 0
     text = capsys.readouterr().out
