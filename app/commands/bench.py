@@ -1,4 +1,4 @@
-"""``eyeinsky bench stages|targets|accuracy|ablation|sinks|real|all``: printed tables, markdown/JSON files."""
+"""``eyeinsky bench stages|targets|accuracy|ablation|sinks|models|real|all``: printed tables and files."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ from pathlib import Path
 
 from app.config import load_app_config
 
-WHAT = ("stages", "targets", "accuracy", "ablation", "sinks")  # "all"; "real" needs the dataset
+WHAT = ("stages", "targets", "accuracy", "ablation", "sinks", "models")  # "all"; "real" needs the dataset
 REAL_CONFIG = "configs/examples/real_camera.yaml"
 
 
@@ -46,6 +46,10 @@ def _run(args: argparse.Namespace) -> int:
             from bench import ablation
 
             data, md = ablation.run(cfg, scenarios=scenarios, duration_s=duration)
+        elif what == "models":
+            from bench import models
+
+            data, md = models.run(cfg, runs=args.frames)
         else:
             from bench import sinks
 
@@ -58,13 +62,15 @@ def _run(args: argparse.Namespace) -> int:
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add the ``bench`` subcommand."""
-    p = sub.add_parser("bench", help="latency, scaling, accuracy, ego-motion ablation and sink benchmarks")
+    p = sub.add_parser("bench", help="latency, scaling, accuracy, ego-motion ablation, sink and "
+                                                  "per-model ONNX latency benchmarks")
     p.add_argument("what", choices=(*WHAT, "real", "all"),
                    help="which benchmark (all: every one but real; real: the real validation clips)")
     p.add_argument("--config", help="app config YAML merged over configs/default.yaml "
                                     f"(real: default {REAL_CONFIG})")
     p.add_argument("--out", help="directory for the markdown/JSON results (default runs/bench)")
-    p.add_argument("--frames", type=int, default=150, help="timed frames per case (stages, targets, sinks)")
+    p.add_argument("--frames", type=int, default=150,
+                   help="timed frames per case (stages, targets, sinks; models: timed calls per row)")
     p.add_argument("--duration", type=float, default=10.0,
                    help="seconds per scenario or real clip (accuracy, ablation, real; default 10; 0: the "
                         "full scenarios / clips)")

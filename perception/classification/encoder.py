@@ -46,10 +46,22 @@ def l2_normalize(x: np.ndarray, eps: float = 1e-12) -> np.ndarray:
 class OnnxEncoder:
     """ONNX Runtime crop encoder (CPU by default)."""
 
-    def __init__(self, path: str | Path, providers: list[str] | None = None, threads: int = 1) -> None:
+    def __init__(
+        self, path: str | Path, providers: list[str] | None = None, threads: int = 1, flip_tta: bool = False
+    ) -> None:
+        """Load ``path``.
+
+        Args:
+            path: ONNX encoder, N x 3 x S x S in, N x D out.
+            providers: onnxruntime execution providers (CPU when None).
+            threads: intra-op threads.
+            flip_tta: embed each crop and its mirror image in one batch and average the two
+                embeddings (mirror-invariant; the encoders are trained on mirrored crops too).
+        """
         import onnxruntime as ort
 
         self.path = Path(path)
+        self.flip_tta = flip_tta
         if not self.path.is_file():
             raise InputError(f"{self.path}: classifier encoder model not found")
         opts = ort.SessionOptions()
@@ -80,5 +92,11 @@ class OnnxEncoder:
         if not crops:
             return np.zeros((0, self.dim), np.float32)
         x = crops_to_tensor(crops, self.input_size)
-        (emb,) = self.session.run(None, {self.input_name: x})[:1]
-        return l2_normalize(emb)
+        n = len(x)
+        if self.flip_tta:
+            x = np.concatenate([x, x[..., ::-1]])
+        (emb,) = self.session.run(None, {self.input_name: np.ascontiguousarray(x)})[:1]
+        emb = l2_normalize(emb)
+        if self.flip_tta:
+            emb = l2_normalize(emb[:n] + emb[n:])
+        return emb

@@ -140,7 +140,8 @@ def build_track_classifier(
     root = Path(root)
     enc_path = cfg.rgb_encoder if modality == "rgb" else cfg.ir_encoder
     proto_path = cfg.rgb_prototypes if modality == "rgb" else cfg.ir_prototypes
-    encoder = OnnxEncoder(root / enc_path)
+    flip_tta = cfg.flip_tta_rgb if modality == "rgb" else cfg.flip_tta_ir
+    encoder = OnnxEncoder(root / enc_path, flip_tta=flip_tta)
     classifier = PrototypeClassifier.load(root / proto_path, cfg.unknown_threshold, expected_dim=encoder.dim)
     return TrackClassifier(encoder, classifier, cfg)
 

@@ -5,6 +5,9 @@ track (ground-truth boxes as confirmed tracks fed to :class:`TrackClassifier`; t
 ends with, and whether it locked).
 
     python -m perception.training.classifier_eval --modality ir --out work/classifier/eval_ir.json
+    python -m perception.training.classifier_eval --modality ir --no-flip-tta \
+        --encoder models/classifier/ir_encoder_undistilled.onnx \
+        --prototypes models/classifier/prototypes_ir_undistilled.npz
 """
 
 from __future__ import annotations
@@ -78,8 +81,18 @@ def main() -> None:
     ap.add_argument("--modality", choices=["rgb", "ir"], required=True)
     ap.add_argument("--out", type=Path)
     ap.add_argument("--max-clips", type=int)
+    ap.add_argument("--no-flip-tta", action="store_true", help="embed crops without their mirror image")
+    ap.add_argument("--encoder", help="encoder ONNX for --modality (default: the shipped one)")
+    ap.add_argument("--prototypes", help="prototype file for --modality (default: the shipped one)")
     args = ap.parse_args()
-    res = evaluate(args.modality, ClassifierConfig(), max_clips=args.max_clips)
+    over: dict = {}
+    if args.no_flip_tta:
+        over |= {"flip_tta_rgb": False, "flip_tta_ir": False}
+    if args.encoder:
+        over[f"{args.modality}_encoder"] = args.encoder
+    if args.prototypes:
+        over[f"{args.modality}_prototypes"] = args.prototypes
+    res = evaluate(args.modality, ClassifierConfig(**over), max_clips=args.max_clips)
     text = json.dumps(res, indent=2)
     if args.out:
         args.out.write_text(text)

@@ -62,3 +62,20 @@ def test_bad_model_files(tmp_path):
     torch.onnx.export(FlatInput(), (torch.rand(2, 5),), str(flat), input_names=["x"], dynamo=False)
     with pytest.raises(InputError, match=r"flat.onnx: encoder input must be N x 3 x S x S"):
         OnnxEncoder(flat)
+
+
+def test_flip_tta_makes_the_embedding_mirror_invariant(tmp_path):
+    torch.manual_seed(1)
+    path = export_onnx(TinyEncoder().eval(), tmp_path / "tiny.onnx", size=24)
+    plain, tta = OnnxEncoder(path), OnnxEncoder(path, flip_tta=True)
+    rng = np.random.default_rng(1)
+    crops = [rng.integers(0, 256, (24, 24, 3), dtype=np.uint8) for _ in range(4)]
+    mirrored = [c[:, ::-1].copy() for c in crops]
+    # The tiny encoder is not mirror-symmetric, so without TTA a mirrored crop embeds differently ...
+    assert np.abs(plain.embed(crops) - plain.embed(mirrored)).max() > 1e-3
+    # ... with TTA crop and mirror give the same unit vector: the mean of both plain embeddings.
+    got = tta.embed(crops)
+    np.testing.assert_allclose(got, tta.embed(mirrored), atol=1e-5)
+    mean = plain.embed(crops) + plain.embed(mirrored)
+    np.testing.assert_allclose(got, mean / np.linalg.norm(mean, axis=1, keepdims=True), atol=1e-5)
+    assert tta.embed([]).shape == (0, 6)

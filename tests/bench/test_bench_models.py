@@ -1,0 +1,37 @@
+"""The models benchmark times every shipped ONNX file, with and without its mirrored TTA."""
+
+from __future__ import annotations
+
+import json
+
+from app.config import load_app_config
+from bench import models
+
+
+def test_models_benchmark_covers_each_model_size_and_tta_setting():
+    cfg = load_app_config()
+    data, md = models.run(cfg, runs=2, warmup=1, sizes=((96, 80),))
+    det = data["detector"]
+    want = {(m, t) for m in ("rgb", "ir") for t in (False, True)}
+    assert {(r["modality"], r["flip_tta"]) for r in det} == want
+    assert all(r["frame"] == "96x80" and 0 < r["min_ms"] <= r["median_ms"] for r in det)
+    enc = data["encoders"]
+    assert {(r["model"], r["crops"], r["flip_tta"]) for r in enc} == {
+        (m, n, t) for m in ("rgb encoder", "ir encoder") for n in models.CROP_BATCHES for t in (False, True)
+    }
+    assert {r["file"] for r in enc} == {cfg.classifier.rgb_encoder, cfg.classifier.ir_encoder}
+    assert all(r["input"] == "96x96" and r["median_ms"] > 0 for r in enc)
+    assert md.count("\n| rgb encoder |") == 2 * len(models.CROP_BATCHES)
+
+
+def test_models_command_writes_its_table(tmp_path, capsys, monkeypatch):
+    from app.cli import main
+
+    monkeypatch.setattr(models, "DETECTOR_SIZES", ((64, 64),))
+    monkeypatch.setattr(models, "CROP_BATCHES", (1,))
+    out = tmp_path / "b"
+    assert main(["bench", "models", "--frames", "2", "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "Detector ONNX latency" in text and "Crop encoder ONNX latency" in text
+    saved = json.loads((out / "models.json").read_text())
+    assert len(saved["detector"]) == 4 and len(saved["encoders"]) == 4
