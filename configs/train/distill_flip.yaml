@@ -2,10 +2,10 @@
 # cross-modal distillation from the RGB teacher (thesis eq. 3.12), loss weights from thesis table 3.2
 # "LoRA + CMKD (IR)": lambda_clip 0.5, lambda_kl 1, lambda_cross (focal) 0.3, focal gamma 0, KD
 # temperature 4, LoRA r 8 / alpha 32; SupCon 0.1 (T 0.2). Crops and their mirror images
-# (flip_augment), 6 epochs: real IR val macro-F1 0.846 (3 epochs: 0.816; distill.yaml, plain crops,
-# 2 epochs: 0.801).
+# (flip_augment), 10 epochs: real IR val macro-F1 0.859 per crop, 0.868 with the runtime's mirrored-crop
+# TTA (6 epochs: 0.846; 3 epochs: 0.816; distill.yaml, plain crops, 2 epochs: 0.801). ~45 min on 2 cores.
 mode: distill
-out_dir: work/classifier/student_flip6
+out_dir: work/classifier/student_flip10
 teacher_config: configs/train/classifier.yaml
 teacher_dir: work/classifier/teacher
 cache: work/classifier/cache_96_s5.npz
@@ -20,7 +20,7 @@ lr: 0.0005
 weight_decay: 0.01
 paired_batch: 64
 ir_batch: 64
-epochs: 6
+epochs: 10
 lambda_clip: 0.5
 lambda_kl: 1.0
 lambda_focal: 0.3
