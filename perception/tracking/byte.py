@@ -1,7 +1,8 @@
 """BYTE multi-object tracker with ego-motion compensation of the Kalman states.
 
 Association follows ByteTrack (Zhang et al., 2022): high-score detections are matched first to
-confirmed and lost tracks, low-score detections then to the confirmed tracks still unmatched,
+confirmed and lost tracks (optionally the confirmed ones first and the lost ones to what is left,
+DeepSORT's matching cascade), low-score detections then to the confirmed tracks still unmatched,
 tentative tracks only to the leftover high detections, and new tracks start only from unmatched
 high detections. Before association every track's Kalman mean and covariance is moved into the
 current image through the frame homography (its Jacobian at the box centre), so a camera pan
@@ -176,9 +177,14 @@ class ByteTracker:
         idx_lost = [i for i, t in enumerate(tracks) if t.state is TrackState.LOST and not t.claimed]
         idx_tent = [i for i, t in enumerate(tracks) if t.state is TrackState.TENTATIVE]
 
-        # 3) First association: confirmed + lost tracks vs high detections.
-        pool = idx_conf + idx_lost
-        m1, um_t, um_d = self._associate(preds, pool, boxes, high, cfg.match_thresh)
+        # 3) First association: confirmed + lost tracks vs high detections (ByteTrack), or the confirmed
+        #    ones first and the lost ones on what is left (the matching cascade of DeepSORT).
+        if cfg.lost_tracks == "after_confirmed":
+            m1, um_t, um_d = self._associate(preds, idx_conf, boxes, high, cfg.match_thresh)
+            m1b, um_lost, um_d = self._associate(preds, idx_lost, boxes, um_d, cfg.match_thresh)
+            m1, um_t = m1 + m1b, um_t + um_lost
+        else:
+            m1, um_t, um_d = self._associate(preds, idx_conf + idx_lost, boxes, high, cfg.match_thresh)
         matched += m1
         remaining_high = um_d
 

@@ -30,6 +30,14 @@ class TrackerConfig(StrictModel):
     # Moving-camera scenarios M1-M7 + T1/T2, imu+flow, RGB HOTA: 58.11 -> 59.34 at 30 fps (10 s each),
     # 45.77 -> 47.12 at 10 fps; IDSW 12 -> 10 at 30 fps.
     motion_hypotheses: Literal["warped", "warped+raw"] = "warped+raw"
+    # Lost tracks compete for high detections with the confirmed ones ("with_confirmed", ByteTrack) or
+    # take only what the confirmed ones left ("after_confirmed", DeepSORT's matching cascade: a track
+    # seen last frame usually predicts better than one coasting). Not the default: it fixes S8 (two
+    # drones collide and, as they separate, one's coasting prediction took the other's detection: HOTA
+    # 46.6 -> 52.7, IDSW 2 -> 1; suite RGB 60.39 -> 60.62, IDSW 6 -> 5), but on the held-out seed 1 of
+    # the suite it loses M6 (64.4 -> 58.8, IDSW 0 -> 2: a big drone missed for a frame takes the small
+    # one's detection from its coasting track) and RGB falls 59.38 -> 59.10; thermal equal on both.
+    lost_tracks: Literal["with_confirmed", "after_confirmed"] = "with_confirmed"
     distance_min_px: float = Field(24.0, gt=0.0, description="floor of the distance normaliser")
     min_hits: int = Field(3, ge=1, description="hits for a tentative track to be confirmed")
     tentative_max_misses: int = Field(0, ge=0, description="missed frames before a tentative dies")

@@ -298,3 +298,27 @@ def test_a_reentry_that_two_exited_tracks_could_claim_gets_a_fresh_id():
     assert before == {1, 2} and after == {3}  # not the other target's ID
     before, after = _two_exit_one_returns(TrackerConfig(reentry_ambiguity_ratio=0.0))
     assert before == {1, 2} and after == {2}  # without the check the nearer exit wins
+
+
+def _crossing_behind(lost_tracks: str) -> tuple[int, int, list]:
+    """B (8 px) flies at 4 px/frame behind A (16 px, still); B vanishes at frame 10, and at frame 11
+    only the right half of A is seen, exactly where B's coasting prediction lies."""
+    tracker = ByteTracker(TrackerConfig(lost_tracks=lost_tracks))
+    ids_a = ids_b = None
+    out = []
+    for k in range(12):
+        dets = [_det(100, 100, 16)] if k < 11 else [_det(104, 100, 8)]
+        if k < 10:
+            dets.append(_det(60 + 4 * k, 100, 8))
+        out = tracker.update(dets, None, k / 30.0)
+        if k == 9:
+            ids_a = next(t.track_id for t in out if t.box[2] - t.box[0] > 12)
+            ids_b = next(t.track_id for t in out if t.box[2] - t.box[0] < 12)
+    return ids_a, ids_b, out
+
+
+def test_lost_tracks_only_take_what_confirmed_tracks_leave_in_the_cascade():
+    a, b, out = _crossing_behind("with_confirmed")
+    assert [t.track_id for t in out] == [b]  # ByteTrack's joint pool: the coasting B steals A's detection
+    a, b, out = _crossing_behind("after_confirmed")
+    assert [t.track_id for t in out] == [a]  # the track seen last frame keeps it
