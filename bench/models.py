@@ -44,7 +44,7 @@ def _encoder_rows(path: Path, name: str, runs: int, warmup: int) -> list[dict[st
 
 def run(cfg: AppConfig, runs: int = 50, warmup: int = 5,
         sizes: tuple[tuple[int, int], ...] | None = None) -> tuple[dict[str, Any], str]:
-    """Latency of the configured detector (2 threads, as the pipeline runs it) and crop encoders (1 thread).
+    """Latency of the configured detector (its ``threads``, as the pipeline runs it) and encoders (1 thread).
 
     Args:
         cfg: the app config; its detector and classifier paths are the models measured.

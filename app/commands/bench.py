@@ -63,7 +63,7 @@ def _run(args: argparse.Namespace) -> int:
 def register(sub: argparse._SubParsersAction) -> None:
     """Add the ``bench`` subcommand."""
     p = sub.add_parser("bench", help="latency, scaling, accuracy, ego-motion ablation, sink and "
-                                                  "per-model ONNX latency benchmarks")
+                                     "per-model ONNX latency benchmarks")
     p.add_argument("what", choices=(*WHAT, "real", "all"),
                    help="which benchmark (all: every one but real; real: the real validation clips)")
     p.add_argument("--config", help="app config YAML merged over configs/default.yaml "

@@ -29,8 +29,9 @@ class ClassifierConfig(StrictModel):
     unknown_threshold: float | None = Field(None, ge=-1.0, le=1.0)
     forget_after_frames: int = Field(90, ge=1)  # drop a track's votes after this many unseen frames
     # Mirrored-crop test-time augmentation: each crop and its mirror in one encoder batch, embeddings
-    # averaged. Real validation crops, macro-F1: IR 0.844 -> 0.860 (undistilled 0.833 -> 0.853),
-    # RGB see models/classifier/MODEL_CARD.md; the encoder time doubles (~0.3 -> 0.6 ms per frame
-    # at 360x360, it runs every 3rd frame on confirmed tracks only).
+    # averaged. Real validation crops, macro-F1: IR 0.859 -> 0.868 (the previous 6-epoch student 0.844 ->
+    # 0.860, the undistilled encoder 0.833 -> 0.853), RGB 0.882 -> 0.886. It doubles the encoder's work
+    # (~2.7 -> 4.9 ms per crop, `eyeinsky bench models`); the classify stage stays under 1 ms mean at
+    # 360x360 because it runs every 3rd frame on confirmed tracks only.
     flip_tta_rgb: bool = True
     flip_tta_ir: bool = True
