@@ -6,7 +6,6 @@ Each with and without its mirrored test-time augmentation (``detector.flip_tta_*
 
 from __future__ import annotations
 
-import time
 from pathlib import Path
 from typing import Any
 
@@ -15,7 +14,7 @@ import numpy as np
 from app.config import AppConfig
 from bench.common import md_table
 from perception.classification.encoder import OnnxEncoder
-from perception.detection.bench import measure_latency
+from perception.detection.bench import measure_latency, time_calls
 
 DETECTOR_SIZES = ((360, 360), (640, 512), (1280, 720))
 CROP_BATCHES = (1, 4, 16)
@@ -24,21 +23,15 @@ CROP_BATCHES = (1, 4, 16)
 def _encoder_rows(path: Path, name: str, runs: int, warmup: int) -> list[dict[str, Any]]:
     rows = []
     rng = np.random.default_rng(0)
+    enc = OnnxEncoder(path, threads=1)
+    side = enc.input_size
     for tta in (False, True):
-        enc = OnnxEncoder(path, threads=1, flip_tta=tta)
+        enc.flip_tta = tta
         for n in CROP_BATCHES:
-            side = enc.input_size
             crops = [rng.integers(0, 255, (side, side, 3), dtype=np.uint8) for _ in range(n)]
-            for _ in range(warmup):
-                enc.embed(crops)
-            times = []
-            for _ in range(runs):
-                t0 = time.perf_counter()
-                enc.embed(crops)
-                times.append((time.perf_counter() - t0) * 1000.0)
+            timing = time_calls(enc.embed, crops, runs, warmup)
             rows.append({"model": name, "file": str(path), "crops": n, "input": f"{side}x{side}",
-                         "flip_tta": tta, "median_ms": float(np.median(times)),
-                         "p90_ms": float(np.percentile(times, 90)), "min_ms": float(np.min(times))})
+                         "flip_tta": tta, **timing})
     return rows
 
 

@@ -95,7 +95,7 @@ class OnnxEncoder:
         n = len(x)
         if self.flip_tta:
             x = np.concatenate([x, x[..., ::-1]])
-        (emb,) = self.session.run(None, {self.input_name: np.ascontiguousarray(x)})[:1]
+        (emb,) = self.session.run(None, {self.input_name: x})[:1]
         emb = l2_normalize(emb)
         if self.flip_tta:
             emb = l2_normalize(emb[:n] + emb[n:])

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -47,18 +49,27 @@ def measure_latency(
             img = rng.integers(0, 255, (h, w, 3), dtype=np.uint8)
             frame = Frame(image=img, timestamp=0.0, seq=0, modality=modality,
                           intrinsics=CameraIntrinsics.from_hfov(w, h, 0.6))
-            for _ in range(warmup):
-                det.detect(frame)
-            times = []
-            for _ in range(runs):
-                t0 = time.perf_counter()
-                det.detect(frame)
-                times.append((time.perf_counter() - t0) * 1000.0)
+            timing = time_calls(det.detect, frame, runs, warmup)
             iw, ih = det.input_size(w, h) if hasattr(det, "input_size") else (w, h)
-            rows.append({"frame": f"{w}x{h}", "modality": modality, "input": f"{iw}x{ih}",
-                         "median_ms": float(np.median(times)), "p90_ms": float(np.percentile(times, 90)),
-                         "min_ms": float(np.min(times)), "runs": runs})
+            rows.append({"frame": f"{w}x{h}", "modality": modality, "input": f"{iw}x{ih}", **timing,
+                         "runs": runs})
     return rows
+
+
+def time_calls(fn: Callable[[Any], object], arg: Any, runs: int, warmup: int) -> dict[str, float]:
+    """Call ``fn(arg)`` ``warmup`` times untimed, then ``runs`` times; median, p90 and min milliseconds.
+
+    The minimum is the least disturbed call: on a shared machine the closest to an idle one's median.
+    """
+    for _ in range(warmup):
+        fn(arg)
+    times = []
+    for _ in range(runs):
+        t0 = time.perf_counter()
+        fn(arg)
+        times.append((time.perf_counter() - t0) * 1000.0)
+    return {"median_ms": float(np.median(times)), "p90_ms": float(np.percentile(times, 90)),
+            "min_ms": float(np.min(times))}
 
 
 def format_table(rows: list[dict]) -> str:
