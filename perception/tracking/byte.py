@@ -12,7 +12,10 @@ Targets that leave the view (a panning camera, a target crossing it) are kept lo
 lost tracks (``reentry_max_s``): a new track born near where one left, in the image (a camera
 that follows its target sees it come back at the same edge) or where the homography has carried the
 exit point (a camera that swept away and back), inherits the old ID when it is confirmed; a false
-birth that dies tentative leaves the old track waiting.
+birth that dies tentative leaves the old track waiting. A track lost inside the view for longer than
+``max_lost_frames`` (a target the detector keeps missing) waits the same way for ``refind_max_s``,
+with a tighter gate round where it was last seen, but no longer takes part in the ordinary
+association: its coasting prediction has gone stale.
 
 That warp assumes the target holds still in the world. A camera that follows its target (a gimbal
 or a pilot keeping it centred) breaks the assumption: the target stays put in the image while the
@@ -23,6 +26,7 @@ the matched track is updated from that prior (two motion models, world-fixed and
 
 from __future__ import annotations
 
+from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -53,6 +57,9 @@ class _TrackRecord:
     claimed: bool = False
     heir_of: _TrackRecord | None = None
     last_det: np.ndarray | None = None  # the detection box matched this frame (None when missed)
+    last_seen: np.ndarray | None = None  # the last detection box matched (kept through misses)
+    recent_sizes: deque[tuple[float, float]] = field(default_factory=lambda: deque(maxlen=15))
+    lost_in_view: bool = False  # lost away from the border (its exit point is where it was last seen)
 
 
 @dataclass
@@ -174,7 +181,13 @@ class ByteTracker:
 
         matched: list[tuple[int, int]] = []  # (track index, detection index)
         idx_conf = [i for i, t in enumerate(tracks) if t.state is TrackState.CONFIRMED]
-        idx_lost = [i for i, t in enumerate(tracks) if t.state is TrackState.LOST and not t.claimed]
+        # Past max_lost_frames a track lost in view waits only for an heir (re-find): seconds of coasting
+        # on a stale velocity would sweep its prediction across other targets.
+        idx_lost = [
+            i for i, t in enumerate(tracks)
+            if t.state is TrackState.LOST and not t.claimed
+            and not (t.lost_in_view and t.time_since_update > cfg.max_lost_frames)
+        ]
         idx_tent = [i for i, t in enumerate(tracks) if t.state is TrackState.TENTATIVE]
 
         # 3) First association: confirmed + lost tracks vs high detections (ByteTrack), or the confirmed
@@ -193,13 +206,7 @@ class ByteTracker:
         m2, um_t2, _ = self._associate(preds, pool2, boxes, low, cfg.low_match_thresh)
         matched += m2
         for i in um_t2:
-            tracks[i].state = TrackState.LOST
-            tracks[i].exit_point = self._exit_point(preds.world[i], image_size)
-            tracks[i].exit_time = self._clock
-            if tracks[i].exit_point is not None:
-                # Out of view nothing corrects the velocity: hold the exit point still in the world
-                # instead of extrapolating it for seconds.
-                self._means[i, 4:] = 0.0
+            self._mark_lost(tracks[i], i, preds.world[i], image_size)
 
         # 5) Tentative tracks vs the high detections nobody took.
         m3, um_tent, remaining_high = self._associate(
@@ -223,6 +230,9 @@ class ByteTracker:
                 t.time_since_update = 0
                 t.exit_point = None
                 t.last_det = boxes[d].copy()
+                t.last_seen = t.last_det
+                t.recent_sizes.append((t.last_det[2] - t.last_det[0], t.last_det[3] - t.last_det[1]))
+                t.lost_in_view = False
                 if t.state is TrackState.LOST or (t.state is TrackState.TENTATIVE and t.hits >= cfg.min_hits):
                     t.state = TrackState.CONFIRMED
         matched_set = {m[0] for m in matched}
@@ -247,7 +257,8 @@ class ByteTracker:
         dead |= {
             i for i, t in enumerate(tracks)
             if t.state is TrackState.LOST and not t.claimed and t.time_since_update > cfg.max_lost_frames
-            and (t.exit_point is None or self._clock - t.exit_time > cfg.reentry_max_s)
+            and (t.exit_point is None
+                 or self._clock - t.exit_time > (cfg.refind_max_s if t.lost_in_view else cfg.reentry_max_s))
         }
         new = [d for d in remaining_high if scores[d] >= cfg.new_track_thresh]
         heirs = self._reentries(preds, boxes, new, image_size, dead)
@@ -262,11 +273,11 @@ class ByteTracker:
                 gone = heirs.get(d)
                 if gone is not None and state is TrackState.CONFIRMED:  # no tentative phase: take over now
                     rec = _TrackRecord(gone.track_id, state, float(scores[d]), last_output=gone.last_output,
-                                       last_det=boxes[d].copy())
+                                       last_det=boxes[d].copy(), last_seen=boxes[d].copy())
                     self._drop(gone)
                 else:
                     rec = _TrackRecord(self._next_id, state, float(scores[d]), heir_of=gone,
-                                       last_det=boxes[d].copy())
+                                       last_det=boxes[d].copy(), last_seen=boxes[d].copy())
                     self._next_id += 1
                 self._tracks.append(rec)
             self._means = np.concatenate([self._means, means])
@@ -274,10 +285,28 @@ class ByteTracker:
 
         return self._outputs()
 
-    def _exit_point(self, box: np.ndarray, image_size: tuple[int, int] | None) -> ExitPoint | None:
-        if image_size is None or self.cfg.reentry_max_s <= 0:
-            return None
-        return exit_point(box, image_size, self.cfg.reentry_border_frac)
+    def _mark_lost(
+        self, t: _TrackRecord, i: int, box: np.ndarray, image_size: tuple[int, int] | None
+    ) -> None:
+        """Turn a confirmed track LOST and note where it can be re-entered or re-found from."""
+        cfg = self.cfg
+        t.state = TrackState.LOST
+        t.exit_time = self._clock
+        t.exit_point = None
+        at_border = exit_point(box, image_size, cfg.reentry_border_frac) if image_size is not None else None
+        t.lost_in_view = image_size is not None and at_border is None
+        if at_border is not None and cfg.reentry_max_s > 0:
+            t.exit_point = at_border
+            # Out of view nothing corrects the velocity: hold the exit point still in the world
+            # instead of extrapolating it for seconds.
+            self._means[i, 4:] = 0.0
+        elif t.lost_in_view and cfg.refind_max_s > 0 and t.last_seen is not None:
+            # Where it was last seen, at its typical recent size: the last box of a fading target is
+            # often a sliver of it, which would fail the size gate against its next full detection.
+            cx, cy, w, h = _xyxy_to_cxcywh(t.last_seen)[0]
+            if t.recent_sizes:
+                w, h = np.median(np.array(t.recent_sizes), axis=0)
+            t.exit_point = (float(cx), float(cy), float(w), float(h))
 
     def _reentries(
         self,
@@ -297,9 +326,12 @@ class ByteTracker:
         if not cand:
             return {}
         exits = np.array([self._tracks[i].exit_point for i in cand], dtype=float)
+        cfg = self.cfg
+        gates = np.array([cfg.refind_max_dist if self._tracks[i].lost_in_view else cfg.reentry_max_dist
+                          for i in cand])
         pairs = match_reentries(
             _xyxy_to_cxcywh(boxes[new]), _xyxy_to_cxcywh(preds.world[cand]), exits, image_size,
-            self.cfg.reentry_max_dist, ambiguity_ratio=self.cfg.reentry_ambiguity_ratio,
+            gates, ambiguity_ratio=self.cfg.reentry_ambiguity_ratio,
         )
         out = {}
         for r, c in pairs:
@@ -349,7 +381,8 @@ class ByteTracker:
         for i, t in enumerate(self._tracks):
             # A confirmed track that missed this frame has already turned LOST.
             if (t.state is TrackState.TENTATIVE and not cfg.output_tentative) or (
-                t.state is TrackState.LOST and not cfg.output_lost
+                t.state is TrackState.LOST
+                and (not cfg.output_lost or (t.lost_in_view and t.time_since_update > cfg.max_lost_frames))
             ):
                 continue
             prev = t.last_output

@@ -57,6 +57,14 @@ class TrackerConfig(StrictModel):
     # unchanged to the digit (RGB 60.39, thermal 49.33). 0 = off.
     reentry_ambiguity_ratio: float = Field(3.0, ge=0.0, description="refuse a re-entry when a second exited "
                                            "track is within this factor of the best one's distance")
+    # Re-find: a track lost inside the view (missed detections, an occlusion) longer than max_lost_frames
+    # is kept up to refind_max_s, and a new track confirmed within refind_max_dist (fraction of the
+    # image diagonal) of where it was last seen (at its median recent size), or of its prediction, takes
+    # its ID: the heir rule of re-entry. Sim suite (8 s, 18 scenarios): RGB X1 (birds round a drone the
+    # detector keeps losing) IDSW 3 -> 1, M7 1 -> 0; thermal 50.26 -> 50.59, IDSW 3 -> 1; pseudo-IR
+    # 49.48 -> 49.40; on the held-out seed 1, RGB S4 52.1 -> 56.7 and nothing else moved. 0 = off.
+    refind_max_s: float = Field(4.0, ge=0.0, description="seconds a track lost in view waits to be re-found")
+    refind_max_dist: float = Field(0.2, gt=0.0, le=2.0, description="re-find gate, fraction of the diagonal")
     reentry_border_frac: float = Field(0.05, ge=0.0, le=0.5,
                                        description="lost within this fraction of the frame size of "
                                                    "the border counts as having left the view")

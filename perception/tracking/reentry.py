@@ -37,7 +37,7 @@ def match_reentries(
     warped_cxcywh: np.ndarray,
     exits: np.ndarray,
     image_size: tuple[int, int],
-    max_dist: float,
+    max_dist: float | np.ndarray,
     max_size_ratio: float = 3.0,
     ambiguity_ratio: float = 0.0,
 ) -> list[tuple[int, int]]:
@@ -52,7 +52,7 @@ def match_reentries(
         warped_cxcywh: (T, 4) the exited tracks' predictions in this frame.
         exits: (T, 4) their :data:`ExitPoint` rows.
         image_size: (width, height).
-        max_dist: gate, fraction of the image diagonal.
+        max_dist: gate, fraction of the image diagonal: one for all tracks or one per track (T,).
         max_size_ratio: gate on sqrt(area) ratio, either way.
         ambiguity_ratio: a detection is not paired at all when another exited track lies within this
             factor of its best track's distance (two look-alike targets that left at the same edge:
@@ -62,13 +62,15 @@ def match_reentries(
     d_world = np.linalg.norm(det_cxcywh[None, :, :2] - warped_cxcywh[:, None, :2], axis=2)
     d_exit = np.linalg.norm(det_cxcywh[None, :, :2] - exits[:, None, :2], axis=2)
     cost = np.minimum(d_world, d_exit) / diag
+    gate = np.broadcast_to(np.asarray(max_dist, dtype=float).reshape(-1, 1), cost.shape)
     det_area = det_cxcywh[:, 2] * det_cxcywh[:, 3]
     exit_area = np.maximum(exits[:, 2] * exits[:, 3], 1e-6)
     ratio = np.sqrt(det_area[None, :] / exit_area[:, None])
     cost[(ratio > max_size_ratio) | (ratio < 1 / max_size_ratio)] = 1e6
-    matches, _, _ = linear_assignment(cost, max_dist)
+    # Gated per track (re-entry and re-find differ): cost over gate is <= 1 for an allowed pair.
+    matches, _, _ = linear_assignment(cost / gate, 1.0)
     if ambiguity_ratio > 0 and cost.shape[0] > 1:
-        gated = np.where(cost <= max_dist, cost, np.inf)
+        gated = np.where(cost <= gate, cost, np.inf)
         two = np.sort(gated, axis=0)[:2]  # best and second-best track per detection
         ambiguous = two[1] <= ambiguity_ratio * two[0]
         matches = [(r, c) for r, c in matches if not ambiguous[c]]

@@ -322,3 +322,37 @@ def test_lost_tracks_only_take_what_confirmed_tracks_leave_in_the_cascade():
     assert [t.track_id for t in out] == [b]  # ByteTrack's joint pool: the coasting B steals A's detection
     a, b, out = _crossing_behind("after_confirmed")
     assert [t.track_id for t in out] == [a]  # the track seen last frame keeps it
+
+
+def _missed_then_back(cfg: TrackerConfig, gap: int, back_dx: float, sliver: bool = False) -> list[int]:
+    """A 12-px target drifting right, missed ``gap`` frames, back ``back_dx`` px from where it was lost."""
+    tracker = ByteTracker(cfg)
+    ids: list[int] = []
+    x = 100.0
+    for k in range(20):
+        # A fading target's last detection is often a sliver of it.
+        size = 3.0 if sliver and k == 19 else 12.0
+        ids += [t.track_id for t in tracker.update([_det(x + k, 150.0, size)], None, k / 30, SIZE)]
+    for k in range(20, 20 + gap):
+        assert tracker.update([], None, k / 30, SIZE) == []
+    for k in range(20 + gap, 30 + gap):
+        ids += [t.track_id for t in tracker.update([_det(x + 19 + back_dx, 150.0)], None, k / 30, SIZE)]
+    return ids
+
+
+def test_a_target_missed_longer_than_the_lost_buffer_is_re_found_near_where_it_was_last_seen():
+    refind = TrackerConfig(max_lost_frames=30, refind_max_s=4.0, refind_max_dist=0.2)
+    # 50 missed frames (past max_lost_frames), back 40 px away: the old ID, even after a sliver.
+    assert set(_missed_then_back(refind, gap=50, back_dx=40.0)) == {1}
+    assert set(_missed_then_back(refind, gap=50, back_dx=40.0, sliver=True)) == {1}
+    # Off, the same target comes back as a new one.
+    assert set(_missed_then_back(TrackerConfig(max_lost_frames=30, refind_max_s=0.0), 50, 40.0)) == {1, 2}
+    # Beyond the gate (0.2 of the 509-px diagonal), or after refind_max_s (4 s): a new ID.
+    assert set(_missed_then_back(refind, gap=50, back_dx=200.0)) == {1, 2}
+    assert set(_missed_then_back(refind, gap=130, back_dx=40.0)) == {1, 2}
+    # While it waits past max_lost_frames it is neither output nor matched by plain association.
+    tracker = ByteTracker(TrackerConfig(min_hits=1, max_lost_frames=5, refind_max_s=4.0, output_lost=True))
+    tracker.update([_det(100.0, 100.0)], None, 0.0, SIZE)
+    states = [tracker.update([], None, k / 30, SIZE) for k in range(1, 8)]
+    assert [len(s) for s in states] == [1, 1, 1, 1, 1, 0, 0]
+    assert tracker.num_tracks == 1
