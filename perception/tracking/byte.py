@@ -57,7 +57,6 @@ class _TrackRecord:
     claimed: bool = False
     heir_of: _TrackRecord | None = None
     last_det: np.ndarray | None = None  # the detection box matched this frame (None when missed)
-    last_seen: np.ndarray | None = None  # the last detection box matched (kept through misses)
     recent_sizes: deque[tuple[float, float]] = field(default_factory=lambda: deque(maxlen=15))
     lost_in_view: bool = False  # lost away from the border (its exit point is where it was last seen)
 
@@ -181,12 +180,9 @@ class ByteTracker:
 
         matched: list[tuple[int, int]] = []  # (track index, detection index)
         idx_conf = [i for i, t in enumerate(tracks) if t.state is TrackState.CONFIRMED]
-        # Past max_lost_frames a track lost in view waits only for an heir (re-find): seconds of coasting
-        # on a stale velocity would sweep its prediction across other targets.
         idx_lost = [
             i for i, t in enumerate(tracks)
-            if t.state is TrackState.LOST and not t.claimed
-            and not (t.lost_in_view and t.time_since_update > cfg.max_lost_frames)
+            if t.state is TrackState.LOST and not t.claimed and not self._awaits_refind(t)
         ]
         idx_tent = [i for i, t in enumerate(tracks) if t.state is TrackState.TENTATIVE]
 
@@ -230,7 +226,6 @@ class ByteTracker:
                 t.time_since_update = 0
                 t.exit_point = None
                 t.last_det = boxes[d].copy()
-                t.last_seen = t.last_det
                 t.recent_sizes.append((t.last_det[2] - t.last_det[0], t.last_det[3] - t.last_det[1]))
                 t.lost_in_view = False
                 if t.state is TrackState.LOST or (t.state is TrackState.TENTATIVE and t.hits >= cfg.min_hits):
@@ -273,17 +268,22 @@ class ByteTracker:
                 gone = heirs.get(d)
                 if gone is not None and state is TrackState.CONFIRMED:  # no tentative phase: take over now
                     rec = _TrackRecord(gone.track_id, state, float(scores[d]), last_output=gone.last_output,
-                                       last_det=boxes[d].copy(), last_seen=boxes[d].copy())
+                                       last_det=boxes[d].copy())
                     self._drop(gone)
                 else:
                     rec = _TrackRecord(self._next_id, state, float(scores[d]), heir_of=gone,
-                                       last_det=boxes[d].copy(), last_seen=boxes[d].copy())
+                                       last_det=boxes[d].copy())
                     self._next_id += 1
                 self._tracks.append(rec)
             self._means = np.concatenate([self._means, means])
             self._covs = np.concatenate([self._covs, covs])
 
         return self._outputs()
+
+    def _awaits_refind(self, t: _TrackRecord) -> bool:
+        """Lost in view past max_lost_frames: it waits only for an heir (re-find), neither matched nor
+        output, since seconds of coasting on a stale velocity would sweep it across other targets."""
+        return t.lost_in_view and t.time_since_update > self.cfg.max_lost_frames
 
     def _mark_lost(
         self, t: _TrackRecord, i: int, box: np.ndarray, image_size: tuple[int, int] | None
@@ -300,10 +300,11 @@ class ByteTracker:
             # Out of view nothing corrects the velocity: hold the exit point still in the world
             # instead of extrapolating it for seconds.
             self._means[i, 4:] = 0.0
-        elif t.lost_in_view and cfg.refind_max_s > 0 and t.last_seen is not None:
-            # Where it was last seen, at its typical recent size: the last box of a fading target is
+        elif t.lost_in_view and cfg.refind_max_s > 0 and t.last_det is not None:
+            # Where it was last seen (a confirmed track was matched last frame, and last_det is only
+            # cleared after this step), at its typical recent size: the last box of a fading target is
             # often a sliver of it, which would fail the size gate against its next full detection.
-            cx, cy, w, h = _xyxy_to_cxcywh(t.last_seen)[0]
+            cx, cy, w, h = _xyxy_to_cxcywh(t.last_det)[0]
             if t.recent_sizes:
                 w, h = np.median(np.array(t.recent_sizes), axis=0)
             t.exit_point = (float(cx), float(cy), float(w), float(h))
@@ -331,7 +332,7 @@ class ByteTracker:
                           for i in cand])
         pairs = match_reentries(
             _xyxy_to_cxcywh(boxes[new]), _xyxy_to_cxcywh(preds.world[cand]), exits, image_size,
-            gates, ambiguity_ratio=self.cfg.reentry_ambiguity_ratio,
+            gates, ambiguity_ratio=cfg.reentry_ambiguity_ratio,
         )
         out = {}
         for r, c in pairs:
@@ -382,7 +383,7 @@ class ByteTracker:
             # A confirmed track that missed this frame has already turned LOST.
             if (t.state is TrackState.TENTATIVE and not cfg.output_tentative) or (
                 t.state is TrackState.LOST
-                and (not cfg.output_lost or (t.lost_in_view and t.time_since_update > cfg.max_lost_frames))
+                and (not cfg.output_lost or self._awaits_refind(t))
             ):
                 continue
             prev = t.last_output

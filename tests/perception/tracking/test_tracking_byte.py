@@ -245,10 +245,12 @@ def test_a_target_the_camera_swept_away_from_comes_back_where_the_homography_say
 
 
 def test_a_track_lost_inside_the_view_still_expires_after_max_lost_frames():
-    tracker = ByteTracker(TrackerConfig(min_hits=1, max_lost_frames=5, output_lost=True))
+    # With re-find off (with it on, the waiting case is tested below).
+    tracker = ByteTracker(TrackerConfig(min_hits=1, max_lost_frames=5, output_lost=True, refind_max_s=0.0))
     tracker.update([_det(100.0, 100.0)], None, 0.0, SIZE)
     states = [tracker.update([], None, k / 30, SIZE) for k in range(1, 8)]
     assert [len(s) for s in states] == [1, 1, 1, 1, 1, 0, 0]
+    assert tracker.num_tracks == 0
 
 
 def test_output_box_is_the_kalman_posterior_or_the_matched_detection():
