@@ -47,18 +47,29 @@ def association_cost(a: np.ndarray, b: np.ndarray, kind: str, min_px: float | np
     return c
 
 
-def linear_assignment(cost: np.ndarray, thresh: float) -> tuple[list[tuple[int, int]], list[int], list[int]]:
+def linear_assignment(
+    cost: np.ndarray, thresh: float, most_matches: bool = False
+) -> tuple[list[tuple[int, int]], list[int], list[int]]:
     """Minimum-cost matching keeping pairs with cost <= ``thresh``.
+
+    By default a pair is worth ``thresh - cost``: leaving a track and a detection unmatched costs
+    ``thresh`` in all, as in ByteTrack's ``lap.lapjv(extend_cost=True, cost_limit=thresh)``. Two
+    mediocre pairs therefore never displace one good pair (a big drone passing in front of a small
+    one: its own near-perfect match plus the small one's lost track left unmatched beats handing
+    each the other's detection). ``most_matches=True`` instead takes the largest number of pairs
+    under the threshold and the lowest cost among those.
 
     Returns (matches, unmatched rows, unmatched cols).
     """
     n, m = cost.shape
     if n == 0 or m == 0:
         return [], list(range(n)), list(range(m))
-    # Costs above the threshold are made prohibitive so they never displace a valid pair.
-    c = np.where(cost <= thresh, cost, thresh + 1e3)
+    valid = cost <= thresh
+    # Pairs over the threshold get a cost no valid pair can lose to: with most_matches any valid pair
+    # beats them, otherwise they are worth exactly as much as leaving both ends unmatched.
+    c = np.where(valid, cost, thresh + 1e3) if most_matches else np.where(valid, cost - thresh, 0.0)
     rows, cols = linear_sum_assignment(c)
-    ok = cost[rows, cols] <= thresh
+    ok = valid[rows, cols]
     rows, cols = rows[ok], cols[ok]
     free_r = np.ones(n, dtype=bool)
     free_r[rows] = False

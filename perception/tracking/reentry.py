@@ -68,7 +68,7 @@ def match_reentries(
     ratio = np.sqrt(det_area[None, :] / exit_area[:, None])
     cost[(ratio > max_size_ratio) | (ratio < 1 / max_size_ratio)] = 1e6
     # Gated per track (re-entry and re-find differ): cost over gate is <= 1 for an allowed pair.
-    matches, _, _ = linear_assignment(cost / gate, 1.0)
+    matches, _, _ = linear_assignment(cost / gate, 1.0, most_matches=True)
     if ambiguity_ratio > 0 and cost.shape[0] > 1:
         gated = np.where(cost <= gate, cost, np.inf)
         two = np.sort(gated, axis=0)[:2]  # best and second-best track per detection
