@@ -13,7 +13,7 @@ lost tracks (``reentry_max_s``): a new track born near where one left, in the im
 that follows its target sees it come back at the same edge) or where the homography has carried the
 exit point (a camera that swept away and back), inherits the old ID when it is confirmed; a false
 birth that dies tentative leaves the old track waiting. A track lost inside the view for longer than
-``max_lost_frames`` (a target the detector keeps missing) waits the same way for ``refind_max_s``,
+``max_lost_s`` (a target the detector keeps missing) waits the same way for ``refind_max_s``,
 with a tighter gate round where it was last seen, but no longer takes part in the ordinary
 association: its coasting prediction has gone stale.
 
@@ -49,6 +49,7 @@ class _TrackRecord:
     hits: int = 1
     age: int = 0
     time_since_update: int = 0
+    last_update_time: float = 0.0  # tracker clock (s) of the last matched (or first) detection
     last_output: Track | None = None
     # Re-entry bookkeeping: where the track left the view (cx, cy clipped to the frame, w, h), whether
     # a tentative heir has claimed it, and for a heir the exited record whose ID it will take.
@@ -224,6 +225,7 @@ class ByteTracker:
                 t.score = float(scores[d])
                 t.hits += 1
                 t.time_since_update = 0
+                t.last_update_time = self._clock
                 t.exit_point = None
                 t.last_det = boxes[d].copy()
                 t.recent_sizes.append((t.last_det[2] - t.last_det[0], t.last_det[3] - t.last_det[1]))
@@ -251,7 +253,7 @@ class ByteTracker:
                     tracks[i].heir_of.claimed = False
         dead |= {
             i for i, t in enumerate(tracks)
-            if t.state is TrackState.LOST and not t.claimed and t.time_since_update > cfg.max_lost_frames
+            if t.state is TrackState.LOST and not t.claimed and self._lost_too_long(t)
             and (t.exit_point is None
                  or self._clock - t.exit_time > (cfg.refind_max_s if t.lost_in_view else cfg.reentry_max_s))
         }
@@ -268,11 +270,11 @@ class ByteTracker:
                 gone = heirs.get(d)
                 if gone is not None and state is TrackState.CONFIRMED:  # no tentative phase: take over now
                     rec = _TrackRecord(gone.track_id, state, float(scores[d]), last_output=gone.last_output,
-                                       last_det=boxes[d].copy())
+                                       last_det=boxes[d].copy(), last_update_time=self._clock)
                     self._drop(gone)
                 else:
                     rec = _TrackRecord(self._next_id, state, float(scores[d]), heir_of=gone,
-                                       last_det=boxes[d].copy())
+                                       last_det=boxes[d].copy(), last_update_time=self._clock)
                     self._next_id += 1
                 self._tracks.append(rec)
             self._means = np.concatenate([self._means, means])
@@ -280,10 +282,14 @@ class ByteTracker:
 
         return self._outputs()
 
+    def _lost_too_long(self, t: _TrackRecord) -> bool:
+        """Unmatched for longer than the lost buffer (the margin absorbs the clock's rounding)."""
+        return self._clock - t.last_update_time > self.cfg.max_lost_s + 1e-6
+
     def _awaits_refind(self, t: _TrackRecord) -> bool:
-        """Lost in view past max_lost_frames: it waits only for an heir (re-find), neither matched nor
+        """Lost in view past max_lost_s: it waits only for an heir (re-find), neither matched nor
         output, since seconds of coasting on a stale velocity would sweep it across other targets."""
-        return t.lost_in_view and t.time_since_update > self.cfg.max_lost_frames
+        return t.lost_in_view and self._lost_too_long(t)
 
     def _mark_lost(
         self, t: _TrackRecord, i: int, box: np.ndarray, image_size: tuple[int, int] | None

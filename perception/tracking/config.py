@@ -41,7 +41,10 @@ class TrackerConfig(StrictModel):
     distance_min_px: float = Field(24.0, gt=0.0, description="floor of the distance normaliser")
     min_hits: int = Field(3, ge=1, description="hits for a tentative track to be confirmed")
     tentative_max_misses: int = Field(0, ge=0, description="missed frames before a tentative dies")
-    max_lost_frames: int = Field(30, ge=0, description="frames a lost track is kept for re-finding")
+    # Seconds, not frames (ByteTrack scales its 30-frame buffer by frame_rate / 30 for the same reason):
+    # a 10-fps camera kept 3 s of stale coasting in the ordinary association with a frame count.
+    max_lost_s: float = Field(1.0, ge=0.0, description="seconds a lost track stays in the ordinary "
+                                                       "association (the lost buffer)")
     # Re-entry: a track lost at (or beyond) the image border is kept this long, and a new track born
     # within reentry_max_dist (fraction of the image diagonal) of where it left, or of where the
     # homography has carried it since, takes its ID once confirmed. Targets that drift out of a panning
@@ -57,7 +60,7 @@ class TrackerConfig(StrictModel):
     # unchanged to the digit (RGB 60.39, thermal 49.33). 0 = off.
     reentry_ambiguity_ratio: float = Field(3.0, ge=0.0, description="refuse a re-entry when a second exited "
                                            "track is within this factor of the best one's distance")
-    # Re-find: a track lost inside the view (missed detections, an occlusion) longer than max_lost_frames
+    # Re-find: a track lost inside the view (missed detections, an occlusion) longer than max_lost_s
     # is kept up to refind_max_s, and a new track confirmed within refind_max_dist (fraction of the
     # image diagonal) of where it was last seen (at its median recent size), or of its prediction, takes
     # its ID: the heir rule of re-entry. Sim suite (8 s, 18 scenarios): RGB X1 (birds round a drone the

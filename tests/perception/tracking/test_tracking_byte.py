@@ -83,13 +83,22 @@ def test_low_score_detections_keep_tracks_but_never_start_them():
         assert out[0].score == pytest.approx(0.3)
 
 
-def test_lost_tracks_are_removed_after_max_lost_frames():
-    tracker = ByteTracker(TrackerConfig(min_hits=1, max_lost_frames=5, output_lost=True))
+def test_lost_tracks_are_removed_after_the_lost_buffer():
+    tracker = ByteTracker(TrackerConfig(min_hits=1, max_lost_s=5 / 30, output_lost=True))
     tracker.update([_det(100.0, 100.0)], None, 0.0)
     states = [tracker.update([], None, k / 30) for k in range(1, 8)]
     assert [len(s) for s in states] == [1, 1, 1, 1, 1, 0, 0]
     assert states[0][0].state == TrackState.LOST and states[0][0].time_since_update == 1
     assert tracker.num_tracks == 0
+
+
+def test_the_lost_buffer_is_the_same_time_at_any_frame_rate():
+    # 1 s is 30 frames at 30 fps and 10 at 10 fps (ByteTrack scales its frame buffer the same way).
+    for fps, kept in ((30.0, 30), (10.0, 10)):
+        tracker = ByteTracker(TrackerConfig(min_hits=1, max_lost_s=1.0, output_lost=True))
+        tracker.update([_det(100.0, 100.0)], None, 0.0)
+        alive = [len(tracker.update([], None, k / fps)) for k in range(1, 41)]
+        assert alive == [1] * kept + [0] * (40 - kept)
 
 
 def test_velocity_is_in_pixels_per_second_and_labels_carry_over():
@@ -236,7 +245,7 @@ def test_a_target_the_camera_swept_away_from_comes_back_where_the_homography_say
     # A world-fixed target; the camera turns so it leaves over the right edge, tilts, and turns back.
     # It re-enters 140 px below where it left (beyond the exit-point gate), where the warp has carried
     # the held exit point: the exited track is re-found by the ordinary association, because it was
-    # kept beyond max_lost_frames.
+    # kept beyond max_lost_s.
     ids, out_frames, y = _swept_away_and_back(ByteTracker())
     assert set(ids) == {1}
     assert y > 240 and out_frames > 30
@@ -244,9 +253,9 @@ def test_a_target_the_camera_swept_away_from_comes_back_where_the_homography_say
     assert set(ids) == {1, 2}
 
 
-def test_a_track_lost_inside_the_view_still_expires_after_max_lost_frames():
+def test_a_track_lost_inside_the_view_still_expires_after_the_lost_buffer():
     # With re-find off (with it on, the waiting case is tested below).
-    tracker = ByteTracker(TrackerConfig(min_hits=1, max_lost_frames=5, output_lost=True, refind_max_s=0.0))
+    tracker = ByteTracker(TrackerConfig(min_hits=1, max_lost_s=5 / 30, output_lost=True, refind_max_s=0.0))
     tracker.update([_det(100.0, 100.0)], None, 0.0, SIZE)
     states = [tracker.update([], None, k / 30, SIZE) for k in range(1, 8)]
     assert [len(s) for s in states] == [1, 1, 1, 1, 1, 0, 0]
@@ -343,17 +352,17 @@ def _missed_then_back(cfg: TrackerConfig, gap: int, back_dx: float, sliver: bool
 
 
 def test_a_target_missed_longer_than_the_lost_buffer_is_re_found_near_where_it_was_last_seen():
-    refind = TrackerConfig(max_lost_frames=30, refind_max_s=4.0, refind_max_dist=0.2)
-    # 50 missed frames (past max_lost_frames), back 40 px away: the old ID, even after a sliver.
+    refind = TrackerConfig(max_lost_s=1.0, refind_max_s=4.0, refind_max_dist=0.2)
+    # 50 missed frames (past max_lost_s), back 40 px away: the old ID, even after a sliver.
     assert set(_missed_then_back(refind, gap=50, back_dx=40.0)) == {1}
     assert set(_missed_then_back(refind, gap=50, back_dx=40.0, sliver=True)) == {1}
     # Off, the same target comes back as a new one.
-    assert set(_missed_then_back(TrackerConfig(max_lost_frames=30, refind_max_s=0.0), 50, 40.0)) == {1, 2}
+    assert set(_missed_then_back(TrackerConfig(max_lost_s=1.0, refind_max_s=0.0), 50, 40.0)) == {1, 2}
     # Beyond the gate (0.2 of the 509-px diagonal), or after refind_max_s (4 s): a new ID.
     assert set(_missed_then_back(refind, gap=50, back_dx=200.0)) == {1, 2}
     assert set(_missed_then_back(refind, gap=130, back_dx=40.0)) == {1, 2}
-    # While it waits past max_lost_frames it is neither output nor matched by plain association.
-    tracker = ByteTracker(TrackerConfig(min_hits=1, max_lost_frames=5, refind_max_s=4.0, output_lost=True))
+    # While it waits past max_lost_s it is neither output nor matched by plain association.
+    tracker = ByteTracker(TrackerConfig(min_hits=1, max_lost_s=5 / 30, refind_max_s=4.0, output_lost=True))
     tracker.update([_det(100.0, 100.0)], None, 0.0, SIZE)
     states = [tracker.update([], None, k / 30, SIZE) for k in range(1, 8)]
     assert [len(s) for s in states] == [1, 1, 1, 1, 1, 0, 0]
