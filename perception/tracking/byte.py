@@ -371,7 +371,7 @@ class ByteTracker:
             cost_camera = association_cost(preds.camera[track_idx], dets, cfg.cost, cfg.distance_min_px)
             camera_better = cost_camera < cost
             cost = np.minimum(cost, cost_camera)
-        m, ur, uc = linear_assignment(cost, thresh)
+        m, ur, uc = linear_assignment(cost, thresh, most_matches=cfg.assignment == "most_matches")
         if camera_better is not None:
             preds.used_camera |= {track_idx[r] for r, c in m if camera_better[r, c]}
         return (

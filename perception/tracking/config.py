@@ -38,6 +38,13 @@ class TrackerConfig(StrictModel):
     # the suite it loses M6 (64.4 -> 58.8, IDSW 0 -> 2: a big drone missed for a frame takes the small
     # one's detection from its coasting track) and RGB falls 59.38 -> 59.10; thermal equal on both.
     lost_tracks: Literal["with_confirmed", "after_confirmed"] = "with_confirmed"
+    # "most_matches": the largest number of pairs under the stage's threshold, cheapest among those;
+    # "cost_limited": an unmatched track/detection pair costs the threshold, as ByteTrack's
+    # lap.lapjv(cost_limit=thresh), so one good pair is never traded for two mediocre ones. The latter
+    # fixed a swap in a 30-s render of M5 at 10 fps (a big drone passing in front of a small one) and
+    # left the 8-s suite and the 10-fps ablation unchanged to the digit, but on the real IR clips it
+    # cost 65.13 -> 64.94 HOTA (bird flocks 59.73 -> 58.87): not the default.
+    assignment: Literal["most_matches", "cost_limited"] = "most_matches"
     distance_min_px: float = Field(24.0, gt=0.0, description="floor of the distance normaliser")
     min_hits: int = Field(3, ge=1, description="hits for a tentative track to be confirmed")
     tentative_max_misses: int = Field(0, ge=0, description="missed frames before a tentative dies")

@@ -52,12 +52,10 @@ def linear_assignment(
 ) -> tuple[list[tuple[int, int]], list[int], list[int]]:
     """Minimum-cost matching keeping pairs with cost <= ``thresh``.
 
-    By default a pair is worth ``thresh - cost``: leaving a track and a detection unmatched costs
-    ``thresh`` in all, as in ByteTrack's ``lap.lapjv(extend_cost=True, cost_limit=thresh)``. Two
-    mediocre pairs therefore never displace one good pair (a big drone passing in front of a small
-    one: its own near-perfect match plus the small one's lost track left unmatched beats handing
-    each the other's detection). ``most_matches=True`` instead takes the largest number of pairs
-    under the threshold and the lowest cost among those.
+    ``most_matches=True`` takes the largest number of pairs under the threshold and the lowest cost
+    among those. Otherwise a pair is worth ``thresh - cost``: leaving a track and a detection
+    unmatched costs ``thresh`` in all, as in ByteTrack's ``lap.lapjv(extend_cost=True,
+    cost_limit=thresh)``, so two mediocre pairs never displace one good pair.
 
     Returns (matches, unmatched rows, unmatched cols).
     """

@@ -367,3 +367,24 @@ def test_a_target_missed_longer_than_the_lost_buffer_is_re_found_near_where_it_w
     states = [tracker.update([], None, k / 30, SIZE) for k in range(1, 8)]
     assert [len(s) for s in states] == [1, 1, 1, 1, 1, 0, 0]
     assert tracker.num_tracks == 1
+
+
+def _ids_after_a_newcomer(assignment: str) -> tuple[int | None, int | None]:
+    """A (24 px, ID 1) and B (10 px, overlapping A's right edge, ID 2) are tracked; then B vanishes and
+    a small detection appears at A's left edge. Returns the IDs output on A's box and on the newcomer."""
+    tracker = ByteTracker(TrackerConfig(assignment=assignment))
+    for k in range(4):
+        tracker.update([_det(100, 100, 24), _det(112, 100, 10)], None, k / 30.0)
+    out = tracker.update([_det(100, 100, 24), _det(88, 100, 10)], None, 4 / 30.0)
+
+    def on(cx: float) -> int | None:
+        return next((t.track_id for t in out if abs((t.box[0] + t.box[2]) / 2 - cx) < 2), None)
+
+    return on(100), on(88)
+
+
+def test_cost_limited_assignment_never_trades_one_good_pair_for_two_mediocre_ones():
+    # A keeps its box (cost ~0); B is lost; the newcomer starts tentative (not output yet).
+    assert _ids_after_a_newcomer("cost_limited") == (1, None)
+    # Two pairs under the threshold beat one: A's track jumps to the newcomer, B's takes A's box.
+    assert _ids_after_a_newcomer("most_matches") == (2, 1)
