@@ -2,11 +2,15 @@
 
 from __future__ import annotations
 
-from typing import Any
+import dataclasses
+from typing import TYPE_CHECKING, Any
 
 from app.config import AppConfig
 from bench.accuracy import evaluate_runs, run_suite
 from bench.common import md_table
+
+if TYPE_CHECKING:
+    from sim_fixtures.sensor import AttitudeErrors
 
 MODES = ("none", "flow", "imu", "imu+flow")
 
@@ -18,14 +22,19 @@ def default_scenarios() -> list[str]:
 
 
 def run(
-    cfg: AppConfig, scenarios: list[str] | None = None, duration_s: float | None = None, modality: str = "rgb"
+    cfg: AppConfig,
+    scenarios: list[str] | None = None,
+    duration_s: float | None = None,
+    modality: str = "rgb",
+    attitude_errors: AttitudeErrors | None = None,
 ) -> tuple[dict[str, Any], str]:
-    """HOTA per scenario and overall for every ego-motion mode."""
+    """HOTA per scenario and overall for every ego-motion mode (``attitude_errors``: the IMU cue as a
+    real autopilot link delivers it; None: the simulator's exact attitude)."""
     scenarios = scenarios or default_scenarios()
     results: dict[str, Any] = {}
     for mode in MODES:
         c = cfg.model_copy(update={"egomotion": cfg.egomotion.model_copy(update={"mode": mode})})
-        report = evaluate_runs(run_suite(c, scenarios, modality, duration_s))
+        report = evaluate_runs(run_suite(c, scenarios, modality, duration_s, attitude_errors=attitude_errors))
         tr = report.tracking
         results[mode] = {
             "overall": {
@@ -49,7 +58,16 @@ def run(
     md = (
         f"## Ego-motion ablation (HOTA, {modality}, "
         f"{'full length' if duration_s is None else f'{duration_s:g} s per scenario'}, "
-        f"{cfg.source.fps or 30:g} fps)\n\n"
+        f"{cfg.source.fps or 30:g} fps{_errors_note(attitude_errors)})\n\n"
         + md_table(["cues", *scenarios, "overall HOTA", "overall AssA", "IDSW"], rows)
     )
-    return {"scenarios": scenarios, "modality": modality, "duration_s": duration_s, "results": results}, md
+    errors = None if attitude_errors is None else dataclasses.asdict(attitude_errors)
+    return {"scenarios": scenarios, "modality": modality, "duration_s": duration_s, "attitude_errors": errors,
+            "results": results}, md
+
+
+def _errors_note(e: AttitudeErrors | None) -> str:
+    if e is None or e.exact:
+        return ", exact attitude"
+    return (f", attitude {e.latency_s * 1000:g} ms late, held at {e.rate_hz:g} Hz, "
+            f"{e.noise_deg:g} deg noise")

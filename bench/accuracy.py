@@ -9,12 +9,15 @@ Frag, IDSW, IDs). A full report per modality (markdown, JSON, plots) goes to
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from app.config import AppConfig
 from app.runtime.build import build_pipeline
 from app.sources.sim_source import SimSource
 from bench.common import SimRun, md_table, run_sequence
+
+if TYPE_CHECKING:
+    from sim_fixtures.sensor import AttitudeErrors
 
 # name -> (pipeline modality, simulator image)
 MODALITIES = {"rgb": ("rgb", "rgb"), "thermal": ("ir", "thermal"), "pseudo_ir": ("ir", "pseudo_ir")}
@@ -28,9 +31,15 @@ def default_scenarios() -> list[str]:
 
 
 def run_suite(
-    cfg: AppConfig, scenarios: list[str], modality: str, duration_s: float | None, seed: int = 0
+    cfg: AppConfig,
+    scenarios: list[str],
+    modality: str,
+    duration_s: float | None,
+    seed: int = 0,
+    attitude_errors: AttitudeErrors | None = None,
 ) -> list[SimRun]:
-    """One :class:`SimRun` per scenario for one of :data:`MODALITIES`."""
+    """One :class:`SimRun` per scenario for one of :data:`MODALITIES` (``attitude_errors``: how the
+    attitude handed to the pipeline departs from the rendered one; None: exact)."""
     pipe_mod, image = MODALITIES[modality]
     runs = []
     for name in scenarios:
@@ -44,6 +53,7 @@ def run_suite(
             duration_s=duration_s,
             ir_image=image,
             fps=cfg.source.fps,
+            attitude_errors=attitude_errors,
         )
         desc = src.info.extra.get("description", "")
         meta = {"description": desc, "modality": modality}

@@ -7,6 +7,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
@@ -19,7 +20,16 @@ from perception.types import Attitude, CameraIntrinsics, GTObject, VehiclePositi
 from sim_fixtures.pose import PlatformMotion
 from sim_fixtures.raster import Camera
 from sim_fixtures.render import Scene
-from sim_fixtures.sensor import Degradations, ThermalSensor, add_noise, exposure, jpeg, motion_blur, pseudo_ir
+from sim_fixtures.sensor import (
+    AttitudeErrors,
+    Degradations,
+    ThermalSensor,
+    add_noise,
+    exposure,
+    jpeg,
+    motion_blur,
+    pseudo_ir,
+)
 
 MODALITIES = ("rgb", "thermal", "pseudo_ir")
 
@@ -64,6 +74,7 @@ class Scenario:
         self.hfov = float(hfov)
         self.intrinsics = CameraIntrinsics.from_hfov(width, height, hfov)
         self.degradations = spec.degradations
+        self.attitude_errors = AttitudeErrors()
         self._att_cache: dict[float, Attitude] = {}
         d = spec.degradations
         self._thermal = ThermalSensor(
@@ -80,6 +91,23 @@ class Scenario:
                 self._att_cache.clear()
             a = self._att_cache[t] = self.spec.platform.attitude_at(t)
         return a
+
+    def reported_attitude(self, t: float) -> Attitude:
+        """The attitude handed to the pipeline with the frame at ``t``: :meth:`attitude_at` with
+        :attr:`attitude_errors` applied (stamped with the frame time, as an aligned stream would be)."""
+        e = self.attitude_errors
+        if e.exact:
+            return self.attitude_at(t)
+        ts = max(float(t) - e.latency_s, 0.0)
+        k = int(round(ts * self.fps))
+        if e.rate_hz > 0:
+            k = int(math.floor(ts * e.rate_hz + 1e-9))
+            ts = k / e.rate_hz
+        a = self.attitude_at(ts)
+        if e.noise_deg > 0:  # deterministic per sample, like the image noise per frame
+            n = np.radians(e.noise_deg) * np.random.default_rng([self.seed, k, 11]).standard_normal(3)
+            a = dataclasses.replace(a, roll=a.roll + n[0], pitch=a.pitch + n[1], yaw=a.yaw + n[2])
+        return dataclasses.replace(a, timestamp=float(t))
 
     def position_at(self, t: float) -> VehiclePosition:
         """Vehicle position (WGS84, AMSL) and NED velocity at ``t``."""
@@ -147,7 +175,7 @@ class Scenario:
         if "thermal" in modalities:
             tch = motion_blur(cv2.extractChannel(buf, 3), *blur_dxy)
             images["thermal"] = self._thermal.render(tch, rng, smooth_agc=False)
-        return SimFrame(index, t, images, gt, self.attitude_at(t), self.position_at(t))
+        return SimFrame(index, t, images, gt, self.reported_attitude(t), self.position_at(t))
 
     def _rolling_shutter(self, buf: np.ndarray, ids: np.ndarray, gt: list[GTObject], t: float):
         """Rows read out over ``rolling_shutter_s``: row y sees the scene with the attitude at its read time.

@@ -10,6 +10,34 @@ import numpy as np
 
 
 @dataclass(frozen=True)
+class AttitudeErrors:
+    """How the attitude the pipeline is handed differs from the one a frame was rendered with.
+
+    The simulator's attitude is otherwise exact, which no autopilot link is: ``latency_s`` is an
+    unmodelled offset between exposure and the attitude sample (capture and transport delays the
+    time sync does not see), ``rate_hz`` holds the latest sample of a stream at that rate instead of
+    interpolating (0: continuous), ``noise_deg`` is white noise (1 sigma) on each of roll, pitch and
+    yaw per sample. All 0: the exact attitude.
+    """
+
+    latency_s: float = 0.0
+    rate_hz: float = 0.0
+    noise_deg: float = 0.0
+
+    def validate(self) -> None:
+        """Raise ``ValueError`` naming the field for a negative or non-finite value."""
+        for name in ("latency_s", "rate_hz", "noise_deg"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v >= 0):
+                raise ValueError(f"attitude error {name} must be a finite number >= 0, got {v}")
+
+    @property
+    def exact(self) -> bool:
+        """True when the reported attitude is the rendered one."""
+        return self.latency_s == 0 and self.rate_hz == 0 and self.noise_deg == 0
+
+
+@dataclass(frozen=True)
 class Degradations:
     """Optional image degradations (all off by default except a little sensor noise).
 

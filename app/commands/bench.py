@@ -14,6 +14,7 @@ REAL_CONFIG = "configs/examples/real_camera.yaml"
 def _run(args: argparse.Namespace) -> int:
     from bench.common import DEFAULT_OUT, load_average, machine, write_result
 
+    attitude_errors = _attitude_errors(args)  # before any work: a bad flag is a one-line error
     overrides: dict = {"runtime": {"progress": False}}
     if args.fps is not None:
         overrides["source"] = {"fps": args.fps}
@@ -45,7 +46,8 @@ def _run(args: argparse.Namespace) -> int:
         elif what == "ablation":
             from bench import ablation
 
-            data, md = ablation.run(cfg, scenarios=scenarios, duration_s=duration)
+            data, md = ablation.run(cfg, scenarios=scenarios, duration_s=duration,
+                                    attitude_errors=attitude_errors)
         elif what == "models":
             from bench import models
 
@@ -58,6 +60,22 @@ def _run(args: argparse.Namespace) -> int:
         print(md if what not in ("accuracy",) else md.split("\n\n## Sim suite, ")[0])
         print(f"-> {paths['markdown']}, {paths['json']}\n")
     return 0
+
+
+def _attitude_errors(args: argparse.Namespace):
+    """The ablation's ``--attitude-*`` flags as :class:`AttitudeErrors` (None when all are 0)."""
+    from app.errors import ConfigError
+    from sim_fixtures.sensor import AttitudeErrors
+
+    e = AttitudeErrors(args.attitude_latency_ms / 1000.0, args.attitude_rate_hz, args.attitude_noise_deg)
+    try:
+        e.validate()
+    except ValueError as exc:
+        flag = {"latency_s": "--attitude-latency-ms", "rate_hz": "--attitude-rate-hz",
+                "noise_deg": "--attitude-noise-deg"}
+        name = next((f for k, f in flag.items() if k in str(exc)), "--attitude-*")
+        raise ConfigError(f"{name}: must be a finite number >= 0") from None
+    return None if e.exact else e
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -82,4 +100,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--fps", type=float,
                    help="render the scenarios at this frame rate (accuracy, ablation; default 30): a slower "
                         "camera, or a pipeline keeping every k-th frame of a live one")
+    g = p.add_argument_group("ablation: the attitude as a real autopilot link delivers it (default: exact)")
+    g.add_argument("--attitude-latency-ms", type=float, default=0.0,
+                   help="unmodelled delay between exposure and the attitude sample")
+    g.add_argument("--attitude-rate-hz", type=float, default=0.0,
+                   help="hold the latest sample of a stream at this rate (ATTITUDE is 50 Hz; 0: continuous)")
+    g.add_argument("--attitude-noise-deg", type=float, default=0.0,
+                   help="white noise (1 sigma) on roll, pitch and yaw per sample")
     p.set_defaults(func=_run)

@@ -3,10 +3,14 @@
 from __future__ import annotations
 
 from collections.abc import Iterator
+from typing import TYPE_CHECKING
 
 from app.errors import InputError
 from app.sources.base import SourceInfo, SourceItem
 from perception.types import Frame, Modality
+
+if TYPE_CHECKING:
+    from sim_fixtures.sensor import AttitudeErrors
 
 
 class SimSource:
@@ -24,6 +28,7 @@ class SimSource:
         duration_s: float | None = None,
         ir_image: str = "thermal",
         fps: float | None = None,
+        attitude_errors: AttitudeErrors | None = None,
     ) -> None:
         from sim_fixtures.scenario import get_scenario
 
@@ -33,6 +38,8 @@ class SimSource:
             )
         except ValueError as exc:
             raise InputError(f"sim:{scenario}: {exc}") from None
+        if attitude_errors is not None:
+            self._sc.attitude_errors = attitude_errors
         self._image_key = "rgb" if modality == "rgb" else ir_image
         self._modality: Modality = modality
         self.warnings: list[str] = []

@@ -71,3 +71,20 @@ def test_ablation_reports_every_cue_set(oracle):
     for r in data["results"].values():
         assert 0.0 <= r["overall"]["HOTA"] <= 100.0 and set(r["per_sequence"]) == {"M1"}
     assert md.count("\n| ") == 5  # header + one row per cue set
+
+
+def test_ablation_can_hand_the_pipeline_a_late_held_attitude(oracle):
+    from sim_fixtures.sensor import AttitudeErrors
+
+    errors = AttitudeErrors(latency_s=0.03, rate_hz=50.0)
+    data, md = ablation.run(oracle, scenarios=["M1"], duration_s=0.4, attitude_errors=errors)
+    assert "30 ms late, held at 50 Hz" in md and data["attitude_errors"]["rate_hz"] == 50.0
+    _, md_exact = ablation.run(oracle, scenarios=["M1"], duration_s=0.4)
+    assert "exact attitude" in md_exact
+
+
+def test_bench_refuses_a_negative_attitude_error_naming_the_flag(capsys):
+    from app.cli import main
+
+    assert main(["bench", "ablation", "--attitude-latency-ms", "-5", "--scenarios", "M1"]) != 0
+    assert "--attitude-latency-ms" in capsys.readouterr().err
