@@ -30,7 +30,10 @@ def run(
 ) -> tuple[dict[str, Any], str]:
     """HOTA per scenario and overall for every ego-motion mode (``attitude_errors``: the IMU cue as a
     real autopilot link delivers it; None: the simulator's exact attitude)."""
+    from app.sources.sim_source import attitude_errors_of
+
     scenarios = scenarios or default_scenarios()
+    attitude_errors = attitude_errors or attitude_errors_of(cfg.source)
     results: dict[str, Any] = {}
     for mode in MODES:
         c = cfg.model_copy(update={"egomotion": cfg.egomotion.model_copy(update={"mode": mode})})

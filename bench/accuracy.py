@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING, Any
 
 from app.config import AppConfig
 from app.runtime.build import build_pipeline
-from app.sources.sim_source import SimSource
+from app.sources.sim_source import SimSource, attitude_errors_of
 from bench.common import SimRun, md_table, run_sequence
 
 if TYPE_CHECKING:
@@ -39,7 +39,7 @@ def run_suite(
     attitude_errors: AttitudeErrors | None = None,
 ) -> list[SimRun]:
     """One :class:`SimRun` per scenario for one of :data:`MODALITIES` (``attitude_errors``: how the
-    attitude handed to the pipeline departs from the rendered one; None: exact)."""
+    attitude handed to the pipeline departs from the rendered one; None: ``source.sim_attitude_*``)."""
     pipe_mod, image = MODALITIES[modality]
     runs = []
     for name in scenarios:
@@ -53,7 +53,7 @@ def run_suite(
             duration_s=duration_s,
             ir_image=image,
             fps=cfg.source.fps,
-            attitude_errors=attitude_errors,
+            attitude_errors=attitude_errors or attitude_errors_of(cfg.source),
         )
         desc = src.info.extra.get("description", "")
         meta = {"description": desc, "modality": modality}

@@ -26,7 +26,7 @@ def open_source(cfg: SourceConfig) -> FrameSource:
     spec = cfg.spec.strip()
     kind = source_kind(spec)
     if kind == "sim":
-        from app.sources.sim_source import SimSource
+        from app.sources.sim_source import SimSource, attitude_errors_of
 
         name = spec[4:]
         if not name:
@@ -41,6 +41,7 @@ def open_source(cfg: SourceConfig) -> FrameSource:
             duration_s=cfg.sim_duration_s,
             ir_image=cfg.sim_ir_image,
             fps=cfg.fps,
+            attitude_errors=attitude_errors_of(cfg),
         )
     if kind == "live":
         from app.sources.live_source import LiveSource

@@ -10,7 +10,16 @@ from app.sources.base import SourceInfo, SourceItem
 from perception.types import Frame, Modality
 
 if TYPE_CHECKING:
+    from app.config import SourceConfig
     from sim_fixtures.sensor import AttitudeErrors
+
+
+def attitude_errors_of(cfg: SourceConfig) -> AttitudeErrors | None:
+    """The ``source.sim_attitude_*`` settings as :class:`AttitudeErrors` (None when all are 0)."""
+    from sim_fixtures.sensor import AttitudeErrors
+
+    e = AttitudeErrors(cfg.sim_attitude_latency_s, cfg.sim_attitude_rate_hz, cfg.sim_attitude_noise_deg)
+    return None if e.exact else e
 
 
 class SimSource:

@@ -117,3 +117,27 @@ def test_print_config_round_trips(tmp_path, capsys):
     p.write_text(yaml.safe_dump(printed))
     assert load_app_config(p) == load_app_config(overrides={"source": {"modality": "ir"},
                                                             "runtime": {"max_frames": 3}})
+
+
+def test_a_simulated_source_can_hand_the_pipeline_a_late_attitude():
+    import math
+
+    from app.sources.factory import open_source
+
+    def yaw_at_4s(**source):
+        cfg = load_app_config(overrides={"source": {"spec": "sim:T1", "sim_width": 64, "sim_height": 64,
+                                                    "sim_duration_s": 4.2, **source}})
+        src = open_source(cfg.source)
+        try:
+            item = next(i for i in src if i.frame.seq == 120)
+        finally:
+            src.close()
+        return math.degrees(item.attitude.yaw)
+
+    # T1 sweeps ~20 deg/s here: 50 ms late is ~1 deg behind
+    assert abs(yaw_at_4s(sim_attitude_latency_s=0.05) - yaw_at_4s()) == pytest.approx(1.0, abs=0.25)
+
+
+def test_attitude_error_settings_are_validated_by_key():
+    with pytest.raises(ConfigError, match="sim_attitude_noise_deg"):
+        load_app_config(overrides={"source": {"sim_attitude_noise_deg": -1}})
