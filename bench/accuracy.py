@@ -41,6 +41,7 @@ def run_suite(
     """One :class:`SimRun` per scenario for one of :data:`MODALITIES` (``attitude_errors``: how the
     attitude handed to the pipeline departs from the rendered one; None: ``source.sim_attitude_*``)."""
     pipe_mod, image = MODALITIES[modality]
+    attitude_errors = attitude_errors or attitude_errors_of(cfg.source)
     runs = []
     for name in scenarios:
         src = SimSource(
@@ -53,7 +54,7 @@ def run_suite(
             duration_s=duration_s,
             ir_image=image,
             fps=cfg.source.fps,
-            attitude_errors=attitude_errors or attitude_errors_of(cfg.source),
+            attitude_errors=attitude_errors,
         )
         desc = src.info.extra.get("description", "")
         meta = {"description": desc, "modality": modality}
