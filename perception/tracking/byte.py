@@ -38,6 +38,9 @@ from perception.tracking.kalman import BoxKalman
 from perception.tracking.reentry import ExitPoint, exit_point, match_reentries
 from perception.types import Detection, Homography, Track, TrackState
 
+_SIZE_HISTORY = 15  # matched detection sizes kept per track (re-find and size memory)
+_MIN_SIZE_SAMPLES = 3  # fewer than this: the Kalman size stands in for the remembered one
+
 
 @dataclass
 class _TrackRecord:
@@ -58,8 +61,9 @@ class _TrackRecord:
     claimed: bool = False
     heir_of: _TrackRecord | None = None
     last_det: np.ndarray | None = None  # the detection box matched this frame (None when missed)
-    recent_sizes: deque[tuple[float, float]] = field(default_factory=lambda: deque(maxlen=15))
+    recent_sizes: deque[tuple[float, float]] = field(default_factory=lambda: deque(maxlen=_SIZE_HISTORY))
     lost_in_view: bool = False  # lost away from the border (its exit point is where it was last seen)
+    last_seen: np.ndarray | None = None  # centre of the last matched detection, in the current image
 
 
 @dataclass
@@ -70,6 +74,9 @@ class _Predictions:
     world: np.ndarray
     camera: np.ndarray | None = None
     used_camera: set[int] = field(default_factory=set)
+    memory_wh: np.ndarray | None = None  # (N, 2) median recent size per track, NaN where too few
+    still: dict[int, np.ndarray] = field(default_factory=dict)  # lost track -> box where last seen
+    used_still: set[int] = field(default_factory=set)
 
 
 def _xyxy_to_cxcywh(b: np.ndarray) -> np.ndarray:
@@ -168,6 +175,8 @@ class ByteTracker:
             for t in tracks:
                 t.age += 1
         preds = _Predictions(_means_to_xyxy(self._means), _means_to_xyxy(raw[0]) if raw is not None else None)
+        if tracks:
+            self._prepare_memory(preds, H)
 
         # 2) Split detections by score.
         if dets:
@@ -215,6 +224,8 @@ class ByteTracker:
         if raw is not None and preds.used_camera:
             ri = sorted(preds.used_camera)
             self._means[ri], self._covs[ri] = raw[0][ri], raw[1][ri]
+        for i in preds.used_still:  # it stood still: restart it there, at rest
+            self._means[i, :4], self._means[i, 4:] = _xyxy_to_cxcywh(preds.still[i])[0], 0.0
         if matched:
             ti = [m[0] for m in matched]
             di = [m[1] for m in matched]
@@ -229,6 +240,7 @@ class ByteTracker:
                 t.exit_point = None
                 t.last_det = boxes[d].copy()
                 t.recent_sizes.append((t.last_det[2] - t.last_det[0], t.last_det[3] - t.last_det[1]))
+                t.last_seen = _xyxy_to_cxcywh(t.last_det)[0, :2]
                 t.lost_in_view = False
                 if t.state is TrackState.LOST or (t.state is TrackState.TENTATIVE and t.hits >= cfg.min_hits):
                     t.state = TrackState.CONFIRMED
@@ -347,6 +359,42 @@ class ByteTracker:
             out[new[c]] = rec
         return out
 
+    def _prepare_memory(self, preds: _Predictions, H: Homography | None) -> None:  # noqa: N803
+        """Fill ``preds`` with every track's remembered size and the lost tracks' still boxes, after
+        carrying the last-seen points into the current image."""
+        cfg = self.cfg
+        tracks = self._tracks
+        if not cfg.size_memory and cfg.lost_hypotheses == "coast":
+            return
+        n = len(tracks)
+        # One padded nanmedian for all tracks: a median per track would cost ~10 us each.
+        sizes = np.full((n, _SIZE_HISTORY, 2), np.nan)
+        for i, t in enumerate(tracks):
+            if len(t.recent_sizes) >= _MIN_SIZE_SAMPLES:
+                sizes[i, : len(t.recent_sizes)] = t.recent_sizes
+        with np.errstate(all="ignore"):
+            known = ~np.isnan(sizes[:, 0, 0])
+            mem = np.full((n, 2), np.nan)
+            if known.any():
+                mem[known] = np.nanmedian(sizes[known], axis=1)
+        preds.memory_wh = mem
+        if cfg.lost_hypotheses != "coast+still":
+            return
+        seen = [i for i, t in enumerate(tracks) if t.last_seen is not None]
+        if not seen:
+            return
+        pts = np.array([tracks[i].last_seen for i in seen])
+        if H is not None and H.matrix is not None and np.all(np.isfinite(H.matrix)):
+            uvw = pts @ np.asarray(H.matrix, dtype=float)[:, :2].T + np.asarray(H.matrix, dtype=float)[:, 2]
+            ok = np.abs(uvw[:, 2]) > 1e-9
+            pts[ok] = uvw[ok, :2] / uvw[ok, 2:3]
+        for k, i in enumerate(seen):
+            t = tracks[i]
+            t.last_seen = pts[k]
+            if t.state is TrackState.LOST:
+                wh = mem[i] if known[i] else self._means[i, 2:4]
+                preds.still[i] = _means_to_xyxy(np.concatenate([pts[k], wh])[None])[0]
+
     def _drop(self, rec: _TrackRecord) -> None:
         keep = [i for i, t in enumerate(self._tracks) if t is not rec]
         self._tracks = [self._tracks[i] for i in keep]
@@ -365,20 +413,50 @@ class ByteTracker:
             return [], list(track_idx), det_idx
         cfg = self.cfg
         dets = det_boxes[det_idx]
-        cost = association_cost(preds.world[track_idx], dets, cfg.cost, cfg.distance_min_px)
+        cost = self._cost(preds.world[track_idx], track_idx, dets, preds.memory_wh)
         camera_better = None
         if preds.camera is not None:  # match on the cheaper of the two predictions
-            cost_camera = association_cost(preds.camera[track_idx], dets, cfg.cost, cfg.distance_min_px)
+            cost_camera = self._cost(preds.camera[track_idx], track_idx, dets, preds.memory_wh)
             camera_better = cost_camera < cost
             cost = np.minimum(cost, cost_camera)
+        still_better = None
+        rows = [r for r, i in enumerate(track_idx) if i in preds.still]
+        if rows:  # lost tracks: also where they were last seen (the still box is the remembered size)
+            cost_still = np.full_like(cost, np.inf)
+            still = np.array([preds.still[track_idx[r]] for r in rows])
+            penalty = cfg.still_penalty
+            cost_still[rows] = penalty + association_cost(still, dets, cfg.cost, cfg.distance_min_px)
+            still_better = cost_still < cost
+            cost = np.minimum(cost, cost_still)
         m, ur, uc = linear_assignment(cost, thresh, most_matches=cfg.assignment == "most_matches")
-        if camera_better is not None:
-            preds.used_camera |= {track_idx[r] for r, c in m if camera_better[r, c]}
+        for r, c in m:
+            if still_better is not None and still_better[r, c]:
+                preds.used_still.add(track_idx[r])
+            elif camera_better is not None and camera_better[r, c]:
+                preds.used_camera.add(track_idx[r])
         return (
             [(track_idx[r], det_idx[c]) for r, c in m],
             [track_idx[r] for r in ur],
             [det_idx[c] for c in uc],
         )
+
+    def _cost(
+        self, pred: np.ndarray, track_idx: list[int], dets: np.ndarray, memory_wh: np.ndarray | None
+    ) -> np.ndarray:
+        """Association cost of predicted boxes vs detections; with size memory, the worse of the cost
+        against the predicted box and against that box at the track's remembered size."""
+        cfg = self.cfg
+        cost = association_cost(pred, dets, cfg.cost, cfg.distance_min_px)
+        if not cfg.size_memory or memory_wh is None:
+            return cost
+        wh = memory_wh[track_idx]
+        known = ~np.isnan(wh[:, 0])
+        if not known.any():
+            return cost
+        centre = (pred[known, :2] + pred[known, 2:]) / 2
+        mem = np.concatenate([centre - wh[known] / 2, centre + wh[known] / 2], axis=1)
+        cost[known] = np.maximum(cost[known], association_cost(mem, dets, cfg.cost, cfg.distance_min_px))
+        return cost
 
     def _outputs(self) -> list[Track]:
         cfg = self.cfg

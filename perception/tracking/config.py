@@ -45,6 +45,22 @@ class TrackerConfig(StrictModel):
     # left the 8-s suite and the 10-fps ablation unchanged to the digit, but on the real IR clips it
     # cost 65.13 -> 64.94 HOTA (bird flocks 59.73 -> 58.87): not the default.
     assignment: Literal["most_matches", "cost_limited"] = "most_matches"
+    # Size memory: a detection is priced against the predicted box and against the same box at the
+    # track's median size over its recent matched detections, and pays the worse of the two. The
+    # Kalman size follows every matched box, so a few frames on a merged detection (two drones seen as
+    # one) or a tumbling target inflate or collapse it and it then fits any box; the median does not.
+    # With lost_hypotheses below it fixes S8 of the suite (two drones collide and tumble as one box;
+    # see the README's tracking section).
+    size_memory: bool = True
+    # Lost tracks are predicted by coasting on their velocity ("coast") and, with "coast+still", also
+    # standing where they were last seen (carried into the current image by the homography, at the
+    # remembered size): a target that stops (a crash, a hover, a drone tumbling after a collision)
+    # is otherwise sought where its stale velocity has carried it. The still hypothesis pays
+    # still_penalty on top of its cost, as the less likely one: a bird flock in the held-out thermal
+    # render (seed 1, X1) swapped two IDs without it (0.05-0.1 give the same suite numbers, 0.2
+    # loses S8 again).
+    lost_hypotheses: Literal["coast", "coast+still"] = "coast+still"
+    still_penalty: float = Field(0.1, ge=0.0, le=1.0, description="cost added to the still hypothesis")
     distance_min_px: float = Field(24.0, gt=0.0, description="floor of the distance normaliser")
     min_hits: int = Field(3, ge=1, description="hits for a tentative track to be confirmed")
     tentative_max_misses: int = Field(0, ge=0, description="missed frames before a tentative dies")
