@@ -388,3 +388,75 @@ def test_cost_limited_assignment_never_trades_one_good_pair_for_two_mediocre_one
     assert _ids_after_a_newcomer("cost_limited") == (1, None)
     # Two pairs under the threshold beat one: A's track jumps to the newcomer, B's takes A's box.
     assert _ids_after_a_newcomer("most_matches") == (2, 1)
+
+
+def _stops_while_missed(cfg: TrackerConfig, pan_px: float = 0.0, give_h: bool = True) -> list[int]:
+    """A 12-px target flies right at 10 px/frame, stops as the detector loses it for 6 frames (its
+    coasting prediction runs on 60 px), and is seen again where it stopped. The camera pans by
+    ``pan_px`` per frame (a pure image translation) from the moment it stops."""
+    tracker = ByteTracker(cfg)
+    ids: list[int] = []
+    x = 60.0
+    for k in range(15):
+        ids += [t.track_id for t in tracker.update([_det(x + 10 * k, 150.0, 12)], None, k / 30, SIZE)]
+    stop = x + 10 * 14
+    shift = np.array([[1.0, 0.0, pan_px], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
+    h = Homography(shift, "imu") if give_h else None
+    for k in range(15, 21):
+        tracker.update([], h, k / 30, SIZE)
+    for k in range(21, 30):
+        cx = stop + pan_px * (k - 14)
+        ids += [t.track_id for t in tracker.update([_det(cx, 150.0, 12)], h, k / 30, SIZE)]
+    return ids
+
+
+def test_a_target_that_stops_while_missed_is_found_where_it_stopped():
+    # Re-find off, so only the association itself can keep the ID.
+    still = TrackerConfig(refind_max_s=0.0)
+    coast = TrackerConfig(refind_max_s=0.0, lost_hypotheses="coast")
+    assert still.lost_hypotheses == "coast+still"  # the default
+    ids = _stops_while_missed(still)
+    assert set(ids) == {1} and len(ids) == 13 + 9  # output again from its first detection
+    assert set(_stops_while_missed(coast)) == {1, 2}
+    # The last-seen point is carried by the homography: the camera pans 4 px/frame meanwhile.
+    assert set(_stops_while_missed(still, pan_px=-4.0)) == {1}
+    assert set(_stops_while_missed(still, pan_px=-4.0, give_h=False)) == {1, 2}
+
+
+def _collision_ids(cfg: TrackerConfig) -> dict[int, list[int | None]]:
+    """Per GT drone, the track ID on it (IoU >= 0.5) in each frame of the recorded S8 collision."""
+    import json
+    from pathlib import Path
+
+    from perception.tracking.costs import iou_matrix as _iou
+
+    doc = json.loads((Path(__file__).parent / "data" / "s8_collision.json").read_text())
+    tracker = ByteTracker(cfg)
+    on: dict[int, list[int | None]] = {1: [], 2: []}
+    for f in doc["frames"]:
+        dets = [Detection(np.array(d[:4]), d[4]) for d in f["dets"]]
+        out = tracker.update(dets, None, f["t"], tuple(doc["image_size"]))
+        gt = {g[0]: np.array(g[1:5]) for g in f["gt"]}
+        for gid in on:
+            tid = None
+            if gid in gt and out:
+                iou = _iou(gt[gid][None], np.array([t.box for t in out]))[0]
+                tid = out[int(iou.argmax())].track_id if iou.max() >= 0.5 else None
+            on[gid].append(tid)
+    return on
+
+
+def test_size_memory_and_the_still_hypothesis_keep_the_ids_of_two_drones_that_collide():
+    """Recorded detector output of S8: a 15-px and a 29-px drone fly into each other at frame ~40 of
+    the record, and tumble down as one box that the detector mostly scores low; the small one is
+    seen alone again from frame ~73. The big one must keep its ID through the crash."""
+    def ids(on, a, b):
+        return {t for t in on[a:b] if t is not None}
+
+    on = _collision_ids(TrackerConfig())
+    before, after = ids(on[2], 10, 36), ids(on[2], 48, 70)
+    assert len(before) == 1 and after == before
+    assert ids(on[1], 10, 36) != before  # and the small one had the other ID
+    # Without both (the previous tracker): the small drone's track ends up on the big one.
+    old = _collision_ids(TrackerConfig(size_memory=False, lost_hypotheses="coast"))
+    assert ids(old[2], 48, 70) == ids(old[1], 10, 36)
