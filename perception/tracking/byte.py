@@ -22,6 +22,13 @@ or a pilot keeping it centred) breaks the assumption: the target stays put in th
 warp moves its prediction by the camera's turn. With ``motion_hypotheses: warped+raw`` each track is
 also predicted without the warp, a detection is matched on the cheaper of the two predictions, and
 the matched track is updated from that prior (two motion models, world-fixed and camera-fixed).
+
+Two guards against merged and tumbling targets. Size memory prices a detection against the predicted
+box and against that box at the track's median recent size, and takes the worse: a few merged
+detections (two drones seen as one box) drag the Kalman size until it fits anything, the median
+stays. A lost track is also sought where it was last seen (``lost_hypotheses: coast+still``; the point
+follows the homography), at a small penalty: a target that stopped while missed (a crash, a hover) is
+not where its stale velocity says.
 """
 
 from __future__ import annotations
