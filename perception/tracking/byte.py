@@ -68,9 +68,13 @@ class _TrackRecord:
     claimed: bool = False
     heir_of: _TrackRecord | None = None
     last_det: np.ndarray | None = None  # the detection box matched this frame (None when missed)
-    recent_sizes: deque[tuple[float, float]] = field(default_factory=lambda: deque(maxlen=_SIZE_HISTORY))
+    # Widths and heights of the last matched detections (re-find's exit size, size memory).
+    recent_w: deque[float] = field(default_factory=lambda: deque(maxlen=_SIZE_HISTORY))
+    recent_h: deque[float] = field(default_factory=lambda: deque(maxlen=_SIZE_HISTORY))
+    # Their median, refreshed on each match; NaN while there are fewer than _MIN_SIZE_SAMPLES.
+    memory_wh: tuple[float, float] = (float("nan"), float("nan"))
     lost_in_view: bool = False  # lost away from the border (its exit point is where it was last seen)
-    last_seen: np.ndarray | None = None  # centre of the last matched detection, in the current image
+    last_seen: tuple[float, float] | None = None  # last matched detection's centre, in the current image
 
 
 @dataclass
@@ -84,6 +88,13 @@ class _Predictions:
     memory_wh: np.ndarray | None = None  # (N, 2) median recent size per track, NaN where too few
     still: dict[int, np.ndarray] = field(default_factory=dict)  # lost track -> box where last seen
     used_still: set[int] = field(default_factory=set)
+
+
+def _median(values: deque[float]) -> float:
+    """Median of a short history (plain Python: np.median costs ~15 us per call, this ~1 us)."""
+    v = sorted(values)
+    n = len(v)
+    return v[n // 2] if n % 2 else (v[n // 2 - 1] + v[n // 2]) / 2
 
 
 def _xyxy_to_cxcywh(b: np.ndarray) -> np.ndarray:
@@ -236,9 +247,10 @@ class ByteTracker:
         if matched:
             ti = [m[0] for m in matched]
             di = [m[1] for m in matched]
-            means, covs = self.kf.update(self._means[ti], self._covs[ti], _xyxy_to_cxcywh(boxes[di]))
+            z = _xyxy_to_cxcywh(boxes[di])
+            means, covs = self.kf.update(self._means[ti], self._covs[ti], z)
             self._means[ti], self._covs[ti] = means, covs
-            for i, d in matched:
+            for (i, d), (cx, cy, w, h) in zip(matched, z.tolist(), strict=True):
                 t = tracks[i]
                 t.score = float(scores[d])
                 t.hits += 1
@@ -246,8 +258,11 @@ class ByteTracker:
                 t.last_update_time = self._clock
                 t.exit_point = None
                 t.last_det = boxes[d].copy()
-                t.recent_sizes.append((t.last_det[2] - t.last_det[0], t.last_det[3] - t.last_det[1]))
-                t.last_seen = _xyxy_to_cxcywh(t.last_det)[0, :2]
+                t.recent_w.append(w)
+                t.recent_h.append(h)
+                if len(t.recent_w) >= _MIN_SIZE_SAMPLES:
+                    t.memory_wh = (_median(t.recent_w), _median(t.recent_h))
+                t.last_seen = (cx, cy)
                 t.lost_in_view = False
                 if t.state is TrackState.LOST or (t.state is TrackState.TENTATIVE and t.hits >= cfg.min_hits):
                     t.state = TrackState.CONFIRMED
@@ -330,8 +345,8 @@ class ByteTracker:
             # cleared after this step), at its typical recent size: the last box of a fading target is
             # often a sliver of it, which would fail the size gate against its next full detection.
             cx, cy, w, h = _xyxy_to_cxcywh(t.last_det)[0]
-            if t.recent_sizes:
-                w, h = np.median(np.array(t.recent_sizes), axis=0)
+            if t.recent_w:
+                w, h = _median(t.recent_w), _median(t.recent_h)
             t.exit_point = (float(cx), float(cy), float(w), float(h))
 
     def _reentries(
@@ -373,31 +388,23 @@ class ByteTracker:
         tracks = self._tracks
         if not cfg.size_memory and cfg.lost_hypotheses == "coast":
             return
-        n = len(tracks)
-        # One padded nanmedian for all tracks: a median per track would cost ~10 us each.
-        sizes = np.full((n, _SIZE_HISTORY, 2), np.nan)
-        for i, t in enumerate(tracks):
-            if len(t.recent_sizes) >= _MIN_SIZE_SAMPLES:
-                sizes[i, : len(t.recent_sizes)] = t.recent_sizes
-        with np.errstate(all="ignore"):
-            known = ~np.isnan(sizes[:, 0, 0])
-            mem = np.full((n, 2), np.nan)
-            if known.any():
-                mem[known] = np.nanmedian(sizes[known], axis=1)
+        mem = np.array([t.memory_wh for t in tracks], dtype=float).reshape(-1, 2)
+        known = ~np.isnan(mem[:, 0])
         preds.memory_wh = mem
         if cfg.lost_hypotheses != "coast+still":
             return
         seen = [i for i, t in enumerate(tracks) if t.last_seen is not None]
         if not seen:
             return
-        pts = np.array([tracks[i].last_seen for i in seen])
-        if H is not None and H.matrix is not None and np.all(np.isfinite(H.matrix)):
-            uvw = pts @ np.asarray(H.matrix, dtype=float)[:, :2].T + np.asarray(H.matrix, dtype=float)[:, 2]
+        pts = np.array([tracks[i].last_seen for i in seen], dtype=float)
+        hm = None if H is None or H.matrix is None else np.asarray(H.matrix, dtype=float)
+        if hm is not None and np.all(np.isfinite(hm)) and np.any(hm != np.eye(3)):
+            uvw = pts @ hm[:, :2].T + hm[:, 2]
             ok = np.abs(uvw[:, 2]) > 1e-9
             pts[ok] = uvw[ok, :2] / uvw[ok, 2:3]
         for k, i in enumerate(seen):
             t = tracks[i]
-            t.last_seen = pts[k]
+            t.last_seen = (float(pts[k, 0]), float(pts[k, 1]))
             if t.state is TrackState.LOST:
                 wh = mem[i] if known[i] else self._means[i, 2:4]
                 preds.still[i] = _means_to_xyxy(np.concatenate([pts[k], wh])[None])[0]
@@ -420,19 +427,41 @@ class ByteTracker:
             return [], list(track_idx), det_idx
         cfg = self.cfg
         dets = det_boxes[det_idx]
-        cost = self._cost(preds.world[track_idx], track_idx, dets, preds.memory_wh)
-        camera_better = None
-        if preds.camera is not None:  # match on the cheaper of the two predictions
-            cost_camera = self._cost(preds.camera[track_idx], track_idx, dets, preds.memory_wh)
-            camera_better = cost_camera < cost
-            cost = np.minimum(cost, cost_camera)
-        still_better = None
+        n = len(track_idx)
+        # Every hypothesis's boxes go through one cost call (its Python overhead, not the arithmetic,
+        # dominates at these sizes): world-fixed, camera-fixed, both again at the remembered sizes,
+        # and the lost tracks' still boxes.
+        hyps = [preds.world[track_idx]] + ([preds.camera[track_idx]] if preds.camera is not None else [])
+        blocks = list(hyps)
+        known = None
+        if cfg.size_memory and preds.memory_wh is not None:
+            wh = preds.memory_wh[track_idx]
+            known = ~np.isnan(wh[:, 0])
+            if known.any():
+                for h in hyps:
+                    centre = (h[known, :2] + h[known, 2:]) / 2
+                    blocks.append(np.concatenate([centre - wh[known] / 2, centre + wh[known] / 2], axis=1))
+            else:
+                known = None
         rows = [r for r, i in enumerate(track_idx) if i in preds.still]
+        if rows:
+            blocks.append(np.array([preds.still[track_idx[r]] for r in rows]))
+        c_all = association_cost(np.concatenate(blocks), dets, cfg.cost, cfg.distance_min_px)
+        costs = [c_all[k * n:(k + 1) * n] for k in range(len(hyps))]
+        off = len(hyps) * n
+        if known is not None:  # size memory: a pair pays the worse of the two sizes
+            nk = int(known.sum())
+            for c in costs:
+                c[known] = np.maximum(c[known], c_all[off:off + nk])
+                off += nk
+        cost, camera_better = costs[0], None
+        if len(costs) > 1:  # match on the cheaper of the two predictions
+            camera_better = costs[1] < cost
+            cost = np.minimum(cost, costs[1])
+        still_better = None
         if rows:  # lost tracks: also where they were last seen (the still box is the remembered size)
             cost_still = np.full_like(cost, np.inf)
-            still = np.array([preds.still[track_idx[r]] for r in rows])
-            penalty = cfg.still_penalty
-            cost_still[rows] = penalty + association_cost(still, dets, cfg.cost, cfg.distance_min_px)
+            cost_still[rows] = cfg.still_penalty + c_all[off:off + len(rows)]
             still_better = cost_still < cost
             cost = np.minimum(cost, cost_still)
         m, ur, uc = linear_assignment(cost, thresh, most_matches=cfg.assignment == "most_matches")
@@ -446,24 +475,6 @@ class ByteTracker:
             [track_idx[r] for r in ur],
             [det_idx[c] for c in uc],
         )
-
-    def _cost(
-        self, pred: np.ndarray, track_idx: list[int], dets: np.ndarray, memory_wh: np.ndarray | None
-    ) -> np.ndarray:
-        """Association cost of predicted boxes vs detections; with size memory, the worse of the cost
-        against the predicted box and against that box at the track's remembered size."""
-        cfg = self.cfg
-        cost = association_cost(pred, dets, cfg.cost, cfg.distance_min_px)
-        if not cfg.size_memory or memory_wh is None:
-            return cost
-        wh = memory_wh[track_idx]
-        known = ~np.isnan(wh[:, 0])
-        if not known.any():
-            return cost
-        centre = (pred[known, :2] + pred[known, 2:]) / 2
-        mem = np.concatenate([centre - wh[known] / 2, centre + wh[known] / 2], axis=1)
-        cost[known] = np.maximum(cost[known], association_cost(mem, dets, cfg.cost, cfg.distance_min_px))
-        return cost
 
     def _outputs(self) -> list[Track]:
         cfg = self.cfg
