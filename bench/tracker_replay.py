@@ -1,0 +1,200 @@
+"""Record the tracker's inputs on the sim suite once, then replay only the tracker under other settings.
+
+Rendering and detection take ~25 s per 8-s scenario here; the tracker alone takes well under a
+second. Recording what the pipeline hands the tracker each frame (detections, frame homography,
+timestamp, image size) and replaying that under a changed ``tracker`` section turns a 10-minute
+suite run into seconds, which is how tracker rules are compared (size memory and the still
+hypothesis were chosen this way, then confirmed by full runs). Replaying the recording's own
+tracker settings reproduces the full run's HOTA to the digit. The one approximation: the ego-motion
+stage keeps last frame's tracks out of its flow fit, so a changed tracker would have produced
+slightly different homographies; confirm a finalist with ``eyeinsky bench accuracy``.
+
+    python -m bench.tracker_replay record --modality rgb --seed 0 --duration 8 --out runs/replay/rgb0.pkl
+    python -m bench.tracker_replay replay runs/replay/rgb0.pkl --set size_memory=false --set still_penalty=0.2
+
+Recordings are pickles of this project's own dataclasses: load only files you made.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import pickle
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from app.config import AppConfig, load_app_config
+from app.errors import ConfigError
+from perception.tracking import ByteTracker, TrackerConfig
+from perception.types import Detection, Homography, Track
+
+FORMAT = 1
+
+
+@dataclass
+class Recording:
+    """One scenario's tracker inputs, frame by frame, with its ground truth and raw detections."""
+
+    name: str
+    inputs: list[tuple[list[Detection], Homography | None, float, tuple[int, int] | None]]
+    gt: Any  # perception.evaluation.Sequence
+    detections: Any
+    pred: Any  # what the full pipeline reported (replaying its own settings must give the same)
+    num_frames: int
+    meta: dict[str, Any] = field(default_factory=dict)
+
+
+class _RecordingTracker:
+    """Wraps the pipeline's tracker and keeps a copy of every call's arguments."""
+
+    def __init__(self, inner: ByteTracker) -> None:
+        self.inner = inner
+        self.calls: list = []
+
+    def update(self, dets, H, timestamp, image_size=None) -> list[Track]:  # noqa: N803
+        kept = [dataclasses.replace(d, box=np.array(d.box, copy=True)) for d in dets]
+        self.calls.append((kept, H, timestamp, image_size))
+        return self.inner.update(dets, H, timestamp, image_size)
+
+    def __getattr__(self, name: str):  # active_boxes() and friends
+        return getattr(self.inner, name)
+
+
+def record(
+    cfg: AppConfig, scenarios: list[str], modality: str, duration_s: float | None, seed: int = 0
+) -> dict[str, Recording]:
+    """Run the full pipeline on each scenario and keep the tracker's inputs."""
+    from app.runtime.build import build_pipeline
+    from app.sources.sim_source import SimSource, attitude_errors_of
+    from bench.accuracy import MODALITIES
+    from bench.common import run_sequence
+
+    pipe_mod, image = MODALITIES[modality]
+    out: dict[str, Recording] = {}
+    for name in scenarios:
+        src = SimSource(
+            name, pipe_mod, seed=seed, width=cfg.source.sim_width, height=cfg.source.sim_height,
+            hfov=cfg.source.hfov_rad, duration_s=duration_s, ir_image=image, fps=cfg.source.fps,
+            attitude_errors=attitude_errors_of(cfg.source),
+        )
+        pipeline = build_pipeline(cfg, pipe_mod)
+        rec = _RecordingTracker(pipeline.tracker)
+        pipeline.tracker = rec
+        run = run_sequence(cfg, src, pipeline, name, {})
+        out[name] = Recording(name, rec.calls, run.gt, run.detections, run.pred, run.pred.num_frames,
+                              {"modality": modality, "seed": seed, "duration_s": duration_s,
+                               "fps": cfg.source.fps, "tracker": cfg.tracker.model_dump()})
+    return out
+
+
+def replay(recordings: dict[str, Recording], tracker_cfg: TrackerConfig):
+    """The tracker alone over each recording: a list of ``bench.common.SimRun``."""
+    from app.sinks.files_sink import reportable
+    from bench.common import SimRun
+    from perception.evaluation import EvalBox, Sequence
+
+    runs = []
+    for name, r in recordings.items():
+        tracker = ByteTracker(tracker_cfg)
+        boxes = []
+        for f, (dets, H, ts, size) in enumerate(r.inputs):  # noqa: N806
+            for t in tracker.update(dets, H, ts, size):
+                if reportable(t):
+                    boxes.append(EvalBox(frame=f, track_id=t.track_id, box=tuple(float(v) for v in t.box),
+                                         score=float(t.score), label=t.label))
+        runs.append(SimRun(name=name, gt=r.gt, pred=Sequence(name, boxes, num_frames=r.num_frames),
+                           detections=r.detections))
+    return runs
+
+
+def save(recordings: dict[str, Recording], path: Path) -> None:
+    """Write atomically, so an interrupted recording never leaves a truncated file."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    with open(tmp, "wb") as f:
+        pickle.dump({"format": FORMAT, "recordings": recordings}, f, protocol=pickle.HIGHEST_PROTOCOL)
+    tmp.replace(path)
+
+
+def load(path: Path) -> dict[str, Recording]:
+    """Read a file written by :func:`save`."""
+    with open(path, "rb") as f:
+        doc = pickle.load(f)  # noqa: S301 - the project's own recordings only (module docstring)
+    if not isinstance(doc, dict) or doc.get("format") != FORMAT:
+        raise ValueError(f"{path}: not a tracker recording of format {FORMAT}")
+    return doc["recordings"]
+
+
+def tracker_config(base: dict[str, Any], settings: list[str]) -> TrackerConfig:
+    """``base`` tracker settings with ``key=value`` overrides (values parsed as YAML), validated."""
+    from app.config_loading import validate
+
+    merged = dict(base)
+    for kv in settings:
+        key, sep, value = kv.partition("=")
+        if not sep:
+            raise ValueError(f"--set {kv!r}: expected key=value")
+        merged[key.strip()] = yaml.safe_load(value)
+    return validate(merged, TrackerConfig, "tracker")
+
+
+def table(runs) -> tuple[str, dict[str, Any]]:
+    """Markdown row set (HOTA and IDSW per scenario, then overall) and the same numbers as a dict."""
+    from bench.accuracy import evaluate_runs, headline
+
+    per = {r.name: headline(evaluate_runs([r])) for r in runs}
+    overall = headline(evaluate_runs(runs))
+    head = "| scenario | HOTA | AssA | IDSW |\n|---|---|---|---|\n"
+    rows = [f"| {n} | {h['HOTA']:.2f} | {h['AssA']:.2f} | {h['IDSW']} |" for n, h in per.items()]
+    rows.append(f"| overall | {overall['HOTA']:.2f} | {overall['AssA']:.2f} | {overall['IDSW']} |")
+    data = {"overall": overall, "per_scenario": per}
+    return head + "\n".join(rows), data
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``record`` / ``replay`` command line (see the module docstring)."""
+    p = argparse.ArgumentParser(prog="python -m bench.tracker_replay", description=__doc__.split("\n\n")[0])
+    sub = p.add_subparsers(dest="cmd", required=True)
+    r = sub.add_parser("record", help="run the pipeline on the suite and keep the tracker's inputs")
+    r.add_argument("--config", help="app config YAML merged over configs/default.yaml")
+    r.add_argument("--modality", choices=("rgb", "thermal", "pseudo_ir"), default="rgb")
+    r.add_argument("--seed", type=int, default=0)
+    r.add_argument("--duration", type=float, default=8.0, help="seconds per scenario (0: full length)")
+    r.add_argument("--scenarios", help="comma-separated names (default: the 18-scenario suite)")
+    r.add_argument("--out", required=True, help="recording file to write")
+    q = sub.add_parser("replay", help="the tracker alone over a recording, with --set overrides")
+    q.add_argument("recording")
+    q.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="tracker setting over the recording's own (repeatable)")
+    args = p.parse_args(argv)
+    try:
+        return _command(args)
+    except (ConfigError, OSError, ValueError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+
+
+def _command(args: argparse.Namespace) -> int:
+    from sim_fixtures.scenario import SUITE_DEFAULT
+
+    if args.cmd == "record":
+        cfg = load_app_config(args.config, {"runtime": {"progress": False}})
+        names = [s.strip() for s in args.scenarios.split(",")] if args.scenarios else list(SUITE_DEFAULT)
+        recs = record(cfg, names, args.modality, args.duration if args.duration > 0 else None, args.seed)
+        save(recs, Path(args.out))
+        print(f"{len(recs)} scenarios -> {args.out}")
+        return 0
+    recs = load(Path(args.recording))
+    base = next(iter(recs.values())).meta["tracker"]
+    md, _ = table(replay(recs, tracker_config(base, args.set)))
+    print(md)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

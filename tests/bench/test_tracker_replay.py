@@ -1,0 +1,52 @@
+"""Tracker replay: replaying a recording under its own settings must reproduce the full pipeline run
+exactly, and changed settings must change only the tracker."""
+
+from __future__ import annotations
+
+import pickle
+
+import pytest
+
+from app.config import load_app_config
+from app.errors import ConfigError
+from bench import tracker_replay as tr
+from bench.accuracy import evaluate_runs, headline
+from bench.common import SimRun
+
+
+@pytest.fixture(scope="module")
+def recording():
+    cfg = load_app_config(None, {"runtime": {"progress": False}})
+    return cfg, tr.record(cfg, ["M2"], "rgb", 1.5)
+
+
+def test_replaying_the_recorded_settings_reproduces_the_pipeline_run(recording):
+    cfg, recs = recording
+    r = recs["M2"]
+    assert len(r.inputs) == 45 and any(h is not None and h.source != "identity" for _, h, _, _ in r.inputs)
+    (run,) = tr.replay(recs, cfg.tracker)
+    key = [(b.frame, b.track_id, b.box) for b in run.pred.boxes]
+    assert key and key == [(b.frame, b.track_id, b.box) for b in r.pred.boxes]
+    full = headline(evaluate_runs([SimRun("M2", r.gt, r.pred, r.detections)]))
+    assert headline(evaluate_runs([run]))["HOTA"] == pytest.approx(full["HOTA"], abs=1e-9)
+
+
+def test_overrides_change_the_tracker_and_bad_values_name_the_key(recording, tmp_path):
+    cfg, recs = recording
+    base = recs["M2"].meta["tracker"]
+    strict = tr.tracker_config(base, ["min_hits=40"])  # never confirms within 45 frames
+    assert strict.min_hits == 40 and strict.size_memory == cfg.tracker.size_memory
+    (run,) = tr.replay(recs, strict)
+    assert run.pred.boxes == []
+    with pytest.raises(ConfigError, match="still_penalty"):
+        tr.tracker_config(base, ["still_penalty=7"])
+    with pytest.raises(ValueError, match="key=value"):
+        tr.tracker_config(base, ["min_hits"])
+    path = tmp_path / "rec.pkl"
+    tr.save(recs, path)
+    assert [b.track_id for b in tr.load(path)["M2"].pred.boxes] == [b.track_id for b in recs["M2"].pred.boxes]
+    bad = tmp_path / "other.pkl"
+    bad.write_bytes(pickle.dumps({"something": 1}))
+    with pytest.raises(ValueError, match="not a tracker recording"):
+        tr.load(bad)
+    assert tr.main(["replay", str(bad)]) == 2
