@@ -27,6 +27,7 @@ def run(
     duration_s: float | None = None,
     modality: str = "rgb",
     attitude_errors: AttitudeErrors | None = None,
+    seed: int = 0,
 ) -> tuple[dict[str, Any], str]:
     """HOTA per scenario and overall for every ego-motion mode (``attitude_errors``: the IMU cue as a
     real autopilot link delivers it; None: the simulator's exact attitude)."""
@@ -37,7 +38,9 @@ def run(
     results: dict[str, Any] = {}
     for mode in MODES:
         c = cfg.model_copy(update={"egomotion": cfg.egomotion.model_copy(update={"mode": mode})})
-        report = evaluate_runs(run_suite(c, scenarios, modality, duration_s, attitude_errors=attitude_errors))
+        report = evaluate_runs(
+            run_suite(c, scenarios, modality, duration_s, seed=seed, attitude_errors=attitude_errors)
+        )
         tr = report.tracking
         results[mode] = {
             "overall": {
@@ -61,12 +64,13 @@ def run(
     md = (
         f"## Ego-motion ablation (HOTA, {modality}, "
         f"{'full length' if duration_s is None else f'{duration_s:g} s per scenario'}, "
-        f"{cfg.source.fps or 30:g} fps{_errors_note(attitude_errors)})\n\n"
+        f"{cfg.source.fps or 30:g} fps{_errors_note(attitude_errors)}"
+        f"{'' if seed == 0 else f', seed {seed}'})\n\n"
         + md_table(["cues", *scenarios, "overall HOTA", "overall AssA", "IDSW"], rows)
     )
     errors = None if attitude_errors is None else dataclasses.asdict(attitude_errors)
     return {"scenarios": scenarios, "modality": modality, "duration_s": duration_s, "attitude_errors": errors,
-            "results": results}, md
+            "seed": seed, "results": results}, md
 
 
 def _errors_note(e: AttitudeErrors | None) -> str:

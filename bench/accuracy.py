@@ -101,15 +101,17 @@ def run(
     duration_s: float | None = None,
     modalities: tuple[str, ...] = tuple(MODALITIES),
     plots: bool = True,
+    seed: int = 0,
 ) -> tuple[dict[str, Any], str]:
-    """Every modality over ``scenarios``; full reports under ``out_dir/accuracy``."""
+    """Every modality over ``scenarios``; full reports under ``out_dir/accuracy``. ``seed`` renders
+    another instance of every scenario (0: the suite the README reports; others: held-out checks)."""
     from perception.evaluation import render_markdown, write_report
 
     scenarios = scenarios or default_scenarios()
     results: dict[str, Any] = {}
     md = []
     for m in modalities:
-        report = evaluate_runs(run_suite(cfg, scenarios, m, duration_s))
+        report = evaluate_runs(run_suite(cfg, scenarios, m, duration_s, seed=seed))
         title = f"Sim suite, {m}"
         write_report(report, out_dir / "accuracy" / m, title=title, plots=plots)
         results[m] = {
@@ -140,10 +142,12 @@ def run(
     head = ["modality", "Recall", "Precision", "F1", "AP50", "HOTA", "DetA", "AssA", "IDSW", "IDs", "bar"]
     summary = (
         f"## Sim suite accuracy ({len(scenarios)} scenarios, "
-        f"{'full length' if duration_s is None else f'{duration_s:g} s each'})\n\n" + md_table(head, rows)
+        f"{'full length' if duration_s is None else f'{duration_s:g} s each'}"
+        f"{'' if seed == 0 else f', seed {seed}'})\n\n" + md_table(head, rows)
     )
     return {
         "scenarios": scenarios,
         "duration_s": duration_s,
+        "seed": seed,
         "results": results,
     }, summary + "\n\n" + "\n".join(md)

@@ -38,7 +38,7 @@ def _run(args: argparse.Namespace) -> int:
         elif what == "accuracy":
             from bench import accuracy
 
-            data, md = accuracy.run(cfg, out, scenarios=scenarios, duration_s=duration)
+            data, md = accuracy.run(cfg, out, scenarios=scenarios, duration_s=duration, seed=args.seed)
         elif what == "real":
             from bench import real_clips
 
@@ -47,7 +47,7 @@ def _run(args: argparse.Namespace) -> int:
             from bench import ablation
 
             data, md = ablation.run(cfg, scenarios=scenarios, duration_s=duration,
-                                    attitude_errors=attitude_errors)
+                                    attitude_errors=attitude_errors, seed=args.seed)
         elif what == "models":
             from bench import models
 
@@ -78,6 +78,16 @@ def _attitude_errors(args: argparse.Namespace):
     return None if e.exact else e
 
 
+def _seed(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--seed: expected an integer >= 0, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"--seed: expected an integer >= 0, got {value}")
+    return value
+
+
 def register(sub: argparse._SubParsersAction) -> None:
     """Add the ``bench`` subcommand."""
     p = sub.add_parser("bench", help="latency, scaling, accuracy, ego-motion ablation, sink and "
@@ -97,6 +107,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--modality", choices=("rgb", "ir"), default="rgb",
                    help="stages: the camera (ir: the simulator's thermal image)")
     p.add_argument("--scenarios", help="comma-separated scenario names (accuracy, ablation)")
+    p.add_argument("--seed", type=_seed, default=0,
+                   help="accuracy, ablation: render another instance of every scenario (0: the suite the "
+                        "README reports; other seeds are held-out checks)")
     p.add_argument("--fps", type=float,
                    help="render the scenarios at this frame rate (accuracy, ablation; default 30): a slower "
                         "camera, or a pipeline keeping every k-th frame of a live one")

@@ -88,3 +88,23 @@ def test_bench_refuses_a_negative_attitude_error_naming_the_flag(capsys):
 
     assert main(["bench", "ablation", "--attitude-latency-ms", "-5", "--scenarios", "M1"]) != 0
     assert "--attitude-latency-ms" in capsys.readouterr().err
+
+
+def test_accuracy_and_ablation_render_another_instance_of_the_suite_with_a_seed(oracle, tmp_path):
+    boxes = {}
+    for seed in (0, 1):
+        data, md = accuracy.run(oracle, tmp_path, scenarios=["S1"], duration_s=0.3, modalities=("rgb",),
+                                plots=False, seed=seed)
+        boxes[seed] = [tuple(g.box) for g in Oracle.gt[0]]
+        assert data["seed"] == seed and (f"seed {seed}" in md) == (seed != 0)
+    assert boxes[0] and boxes[1] and boxes[0] != boxes[1]  # another drone path, not a relabelled one
+    data, md = ablation.run(oracle, scenarios=["M1"], duration_s=0.3, seed=2)
+    assert data["seed"] == 2 and "seed 2" in md.split("\n")[0]
+
+
+def test_bench_refuses_a_negative_seed(capsys):
+    from app.cli import main
+
+    with pytest.raises(SystemExit):
+        main(["bench", "accuracy", "--seed", "-1"])
+    assert "--seed" in capsys.readouterr().err
