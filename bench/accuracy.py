@@ -17,6 +17,9 @@ from app.sources.sim_source import SimSource, attitude_errors_of
 from bench.common import SimRun, md_table, run_sequence
 
 if TYPE_CHECKING:
+    from collections.abc import Callable
+
+    from app.runtime.pipeline import Pipeline
     from sim_fixtures.sensor import AttitudeErrors
 
 # name -> (pipeline modality, simulator image)
@@ -37,9 +40,11 @@ def run_suite(
     duration_s: float | None,
     seed: int = 0,
     attitude_errors: AttitudeErrors | None = None,
+    on_pipeline: Callable[[str, Pipeline], None] | None = None,
 ) -> list[SimRun]:
     """One :class:`SimRun` per scenario for one of :data:`MODALITIES` (``attitude_errors``: how the
-    attitude handed to the pipeline departs from the rendered one; None: ``source.sim_attitude_*``)."""
+    attitude handed to the pipeline departs from the rendered one; None: ``source.sim_attitude_*``;
+    ``on_pipeline(name, pipeline)``: called before each scenario runs, e.g. to wrap a stage)."""
     pipe_mod, image = MODALITIES[modality]
     attitude_errors = attitude_errors or attitude_errors_of(cfg.source)
     runs = []
@@ -61,7 +66,10 @@ def run_suite(
         first = desc.split(",", 1)[0].strip()
         if first in ("Stationary", "Moving"):  # the thesis's Camera column
             meta["camera"] = first
-        runs.append(run_sequence(cfg, src, build_pipeline(cfg, pipe_mod), name, meta))
+        pipeline = build_pipeline(cfg, pipe_mod)
+        if on_pipeline is not None:
+            on_pipeline(name, pipeline)
+        runs.append(run_sequence(cfg, src, pipeline, name, meta))
     return runs
 
 

@@ -14,7 +14,7 @@ from app.runtime.loop import run_loop
 from app.runtime.pipeline import Pipeline
 from app.sinks.files_sink import reportable
 from app.sources.base import FrameSource, SourceItem
-from perception.types import CLASS_NAMES, FrameResult, GTObject
+from perception.types import CLASS_NAMES, FrameResult, GTObject, Track
 
 DEFAULT_OUT = Path("runs") / "bench"
 
@@ -64,6 +64,18 @@ def write_result(out_dir: Path, name: str, data: dict[str, Any], markdown: str) 
     return {"json": js, "markdown": md}
 
 
+def track_boxes(frame: int, tracks: list[Track]) -> list:
+    """The reportable tracks of one frame as evaluation boxes (what the track files would hold)."""
+    from perception.evaluation import EvalBox
+
+    return [
+        EvalBox(frame=frame, track_id=t.track_id, box=tuple(float(v) for v in t.box), score=float(t.score),
+                label=t.label)
+        for t in tracks
+        if reportable(t)
+    ]
+
+
 class CollectSink:
     """Keeps every frame's reportable tracks and raw detections in memory as evaluation boxes."""
 
@@ -83,17 +95,7 @@ class CollectSink:
     def write(self, r: FrameResult) -> None:
         f = r.frame.seq
         self.frames = max(self.frames, f + 1)
-        for t in r.tracks:
-            if reportable(t):
-                self.tracks.append(
-                    self._box(
-                        frame=f,
-                        track_id=t.track_id,
-                        box=tuple(float(v) for v in t.box),
-                        score=float(t.score),
-                        label=t.label,
-                    )
-                )
+        self.tracks.extend(track_boxes(f, r.tracks))
         for k, d in enumerate(r.detections):
             label = (
                 CLASS_NAMES[d.class_id]

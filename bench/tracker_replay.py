@@ -45,7 +45,6 @@ class Recording:
     gt: Any  # perception.evaluation.Sequence
     detections: Any
     pred: Any  # what the full pipeline reported (replaying its own settings must give the same)
-    num_frames: int
     meta: dict[str, Any] = field(default_factory=dict)
 
 
@@ -61,53 +60,38 @@ class _RecordingTracker:
         self.calls.append((kept, H, timestamp, image_size))
         return self.inner.update(dets, H, timestamp, image_size)
 
-    def __getattr__(self, name: str):  # active_boxes() and friends
-        return getattr(self.inner, name)
-
 
 def record(
     cfg: AppConfig, scenarios: list[str], modality: str, duration_s: float | None, seed: int = 0
 ) -> dict[str, Recording]:
     """Run the full pipeline on each scenario and keep the tracker's inputs."""
-    from app.runtime.build import build_pipeline
-    from app.sources.sim_source import SimSource, attitude_errors_of
-    from bench.accuracy import MODALITIES
-    from bench.common import run_sequence
+    from bench.accuracy import run_suite
 
-    pipe_mod, image = MODALITIES[modality]
-    out: dict[str, Recording] = {}
-    for name in scenarios:
-        src = SimSource(
-            name, pipe_mod, seed=seed, width=cfg.source.sim_width, height=cfg.source.sim_height,
-            hfov=cfg.source.hfov_rad, duration_s=duration_s, ir_image=image, fps=cfg.source.fps,
-            attitude_errors=attitude_errors_of(cfg.source),
-        )
-        pipeline = build_pipeline(cfg, pipe_mod)
-        rec = _RecordingTracker(pipeline.tracker)
-        pipeline.tracker = rec
-        run = run_sequence(cfg, src, pipeline, name, {})
-        out[name] = Recording(name, rec.calls, run.gt, run.detections, run.pred, run.pred.num_frames,
-                              {"modality": modality, "seed": seed, "duration_s": duration_s,
-                               "fps": cfg.source.fps, "tracker": cfg.tracker.model_dump()})
-    return out
+    wrapped: dict[str, _RecordingTracker] = {}
+
+    def wrap(name: str, pipeline) -> None:
+        wrapped[name] = pipeline.tracker = _RecordingTracker(pipeline.tracker)
+
+    meta = {"modality": modality, "seed": seed, "duration_s": duration_s, "fps": cfg.source.fps,
+            "tracker": cfg.tracker.model_dump()}
+    runs = run_suite(cfg, scenarios, modality, duration_s, seed=seed, on_pipeline=wrap)
+    return {
+        r.name: Recording(r.name, wrapped[r.name].calls, r.gt, r.detections, r.pred, dict(meta)) for r in runs
+    }
 
 
 def replay(recordings: dict[str, Recording], tracker_cfg: TrackerConfig):
     """The tracker alone over each recording: a list of ``bench.common.SimRun``."""
-    from app.sinks.files_sink import reportable
-    from bench.common import SimRun
-    from perception.evaluation import EvalBox, Sequence
+    from bench.common import SimRun, track_boxes
+    from perception.evaluation import Sequence
 
     runs = []
     for name, r in recordings.items():
         tracker = ByteTracker(tracker_cfg)
         boxes = []
         for f, (dets, H, ts, size) in enumerate(r.inputs):  # noqa: N806
-            for t in tracker.update(dets, H, ts, size):
-                if reportable(t):
-                    boxes.append(EvalBox(frame=f, track_id=t.track_id, box=tuple(float(v) for v in t.box),
-                                         score=float(t.score), label=t.label))
-        runs.append(SimRun(name=name, gt=r.gt, pred=Sequence(name, boxes, num_frames=r.num_frames),
+            boxes += track_boxes(f, tracker.update(dets, H, ts, size))
+        runs.append(SimRun(name=name, gt=r.gt, pred=Sequence(name, boxes, num_frames=r.pred.num_frames),
                            detections=r.detections))
     return runs
 
@@ -143,8 +127,8 @@ def tracker_config(base: dict[str, Any], settings: list[str]) -> TrackerConfig:
     return validate(merged, TrackerConfig, "tracker")
 
 
-def table(runs) -> tuple[str, dict[str, Any]]:
-    """Markdown row set (HOTA and IDSW per scenario, then overall) and the same numbers as a dict."""
+def table(runs) -> str:
+    """Markdown table: HOTA, AssA and IDSW per scenario, then overall."""
     from bench.accuracy import evaluate_runs, headline
 
     per = {r.name: headline(evaluate_runs([r])) for r in runs}
@@ -152,8 +136,7 @@ def table(runs) -> tuple[str, dict[str, Any]]:
     head = "| scenario | HOTA | AssA | IDSW |\n|---|---|---|---|\n"
     rows = [f"| {n} | {h['HOTA']:.2f} | {h['AssA']:.2f} | {h['IDSW']} |" for n, h in per.items()]
     rows.append(f"| overall | {overall['HOTA']:.2f} | {overall['AssA']:.2f} | {overall['IDSW']} |")
-    data = {"overall": overall, "per_scenario": per}
-    return head + "\n".join(rows), data
+    return head + "\n".join(rows)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -191,8 +174,7 @@ def _command(args: argparse.Namespace) -> int:
         return 0
     recs = load(Path(args.recording))
     base = next(iter(recs.values())).meta["tracker"]
-    md, _ = table(replay(recs, tracker_config(base, args.set)))
-    print(md)
+    print(table(replay(recs, tracker_config(base, args.set))))
     return 0
 
 
