@@ -12,10 +12,13 @@ Targets that leave the view (a panning camera, a target crossing it) are kept lo
 lost tracks (``reentry_max_s``): a new track born near where one left, in the image (a camera
 that follows its target sees it come back at the same edge) or where the homography has carried the
 exit point (a camera that swept away and back), inherits the old ID when it is confirmed; a false
-birth that dies tentative leaves the old track waiting. A track lost inside the view for longer than
-``max_lost_s`` (a target the detector keeps missing) waits the same way for ``refind_max_s``,
-with a tighter gate round where it was last seen, but no longer takes part in the ordinary
-association: its coasting prediction has gone stale.
+birth that dies tentative leaves the old track waiting. Past ``reentry_max_s`` only such an heir can
+take the ID, up to ``reentry_wait_s``; the exit point is carried as a homogeneous point, so it stays
+right through a full turn and is known to be behind the camera when it is.
+
+A track lost inside the view for longer than ``max_lost_s`` (a target the detector keeps missing)
+waits the same way for ``refind_max_s``, with a tighter gate round where it was last seen, but no
+longer takes part in the ordinary association: its coasting prediction has gone stale.
 
 That warp assumes the target holds still in the world. A camera that follows its target (a gimbal
 or a pilot keeping it centred) breaks the assumption: the target stays put in the image while the
@@ -74,6 +77,10 @@ class _TrackRecord:
     # Their median, refreshed on each match; NaN while there are fewer than _MIN_SIZE_SAMPLES.
     memory_wh: tuple[float, float] = (float("nan"), float("nan"))
     lost_in_view: bool = False  # lost away from the border (its exit point is where it was last seen)
+    # Where an exited track left, as a homogeneous image point carried by every frame's homography and
+    # never divided through: it stays exact however far the camera turns (a point behind the camera
+    # has w < 0 and cannot be re-entered until the camera turns back).
+    exit_ray: np.ndarray | None = None
     last_seen: tuple[float, float] | None = None  # last matched detection's centre, in the current image
 
 
@@ -195,6 +202,7 @@ class ByteTracker:
         preds = _Predictions(_means_to_xyxy(self._means), _means_to_xyxy(raw[0]) if raw is not None else None)
         if tracks:
             self._prepare_memory(preds, H)
+            self._carry_exit_rays(H)
 
         # 2) Split detections by score.
         if dets:
@@ -210,7 +218,8 @@ class ByteTracker:
         idx_conf = [i for i, t in enumerate(tracks) if t.state is TrackState.CONFIRMED]
         idx_lost = [
             i for i, t in enumerate(tracks)
-            if t.state is TrackState.LOST and not t.claimed and not self._awaits_refind(t)
+            if t.state is TrackState.LOST and not t.claimed
+            and not (self._awaits_refind(t) or self._parked(t) or self._behind(t))
         ]
         idx_tent = [i for i, t in enumerate(tracks) if t.state is TrackState.TENTATIVE]
 
@@ -288,8 +297,7 @@ class ByteTracker:
         dead |= {
             i for i, t in enumerate(tracks)
             if t.state is TrackState.LOST and not t.claimed and self._lost_too_long(t)
-            and (t.exit_point is None
-                 or self._clock - t.exit_time > (cfg.refind_max_s if t.lost_in_view else cfg.reentry_max_s))
+            and (t.exit_point is None or self._clock - t.exit_time > self._exit_window(t))
         }
         new = [d for d in remaining_high if scores[d] >= cfg.new_track_thresh]
         heirs = self._reentries(preds, boxes, new, image_size, dead)
@@ -320,6 +328,32 @@ class ByteTracker:
         """Unmatched for longer than the lost buffer (the margin absorbs the clock's rounding)."""
         return self._clock - t.last_update_time > self.cfg.max_lost_s + 1e-6
 
+    def _exit_window(self, t: _TrackRecord) -> float:
+        """Seconds a lost track with an exit point is kept: re-find, or re-entry (the longer of the two
+        re-entry windows)."""
+        cfg = self.cfg
+        return cfg.refind_max_s if t.lost_in_view else max(cfg.reentry_max_s, cfg.reentry_wait_s)
+
+    def _parked(self, t: _TrackRecord) -> bool:
+        """Out of view past reentry_max_s: it waits only for an heir (up to reentry_wait_s)."""
+        return (t.exit_point is not None and not t.lost_in_view
+                and self._clock - t.exit_time > self.cfg.reentry_max_s + 1e-6)
+
+    @staticmethod
+    def _behind(t: _TrackRecord) -> bool:
+        """Its exit point has turned behind the camera: the warped Kalman state means nothing now."""
+        return t.exit_ray is not None and t.exit_ray[2] <= 1e-9
+
+    def _carry_exit_rays(self, H: Homography | None) -> None:  # noqa: N803
+        hm = None if H is None or H.matrix is None else np.asarray(H.matrix, dtype=float)
+        if hm is None or not np.all(np.isfinite(hm)) or not np.any(hm != np.eye(3)):
+            return
+        for t in self._tracks:
+            if t.exit_ray is not None:
+                r = hm @ t.exit_ray
+                n = float(np.linalg.norm(r))
+                t.exit_ray = r / n if n > 0 and np.isfinite(n) else None
+
     def _awaits_refind(self, t: _TrackRecord) -> bool:
         """Lost in view past max_lost_s: it waits only for an heir (re-find), neither matched nor
         output, since seconds of coasting on a stale velocity would sweep it across other targets."""
@@ -333,10 +367,13 @@ class ByteTracker:
         t.state = TrackState.LOST
         t.exit_time = self._clock
         t.exit_point = None
+        t.exit_ray = None
         at_border = exit_point(box, image_size, cfg.reentry_border_frac) if image_size is not None else None
         t.lost_in_view = image_size is not None and at_border is None
         if at_border is not None and cfg.reentry_max_s > 0:
             t.exit_point = at_border
+            cx, cy = (box[0] + box[2]) / 2, (box[1] + box[3]) / 2
+            t.exit_ray = np.array([cx, cy, 1.0]) / float(np.hypot(np.hypot(cx, cy), 1.0))
             # Out of view nothing corrects the velocity: hold the exit point still in the world
             # instead of extrapolating it for seconds.
             self._means[i, 4:] = 0.0
@@ -370,8 +407,13 @@ class ByteTracker:
         cfg = self.cfg
         gates = np.array([cfg.refind_max_dist if self._tracks[i].lost_in_view else cfg.reentry_max_dist
                           for i in cand])
+        world = _xyxy_to_cxcywh(preds.world[cand])
+        for r, i in enumerate(cand):
+            ray = self._tracks[i].exit_ray
+            if ray is not None:  # behind the camera (w <= 0): no world position in this image
+                world[r, :2] = ray[:2] / ray[2] if ray[2] > 1e-9 else np.nan
         pairs = match_reentries(
-            _xyxy_to_cxcywh(boxes[new]), _xyxy_to_cxcywh(preds.world[cand]), exits, image_size,
+            _xyxy_to_cxcywh(boxes[new]), world, exits, image_size,
             gates, ambiguity_ratio=cfg.reentry_ambiguity_ratio,
         )
         out = {}
@@ -485,7 +527,7 @@ class ByteTracker:
             # A confirmed track that missed this frame has already turned LOST.
             if (t.state is TrackState.TENTATIVE and not cfg.output_tentative) or (
                 t.state is TrackState.LOST
-                and (not cfg.output_lost or self._awaits_refind(t))
+                and (not cfg.output_lost or self._awaits_refind(t) or self._parked(t))
             ):
                 continue
             prev = t.last_output

@@ -77,6 +77,16 @@ class TrackerConfig(StrictModel):
     # change it. 0 = off.
     reentry_max_s: float = Field(4.0, ge=0.0, description="seconds an exited track waits for re-entry")
     reentry_max_dist: float = Field(0.3, gt=0.0, le=2.0, description="gate, fraction of the diagonal")
+    # Past reentry_max_s an exited track leaves the ordinary association (its warped Kalman state has
+    # gone stale) but a new track born near its exit point, or near where the homographies have
+    # carried that point (multiplied through, never divided: a point behind the camera matches
+    # nothing), still takes its ID up to reentry_wait_s. Targets come back after a yaw sweep's far
+    # end (T1: 10 s), a full turn (T2: 20 s) or an operator who catches up late (M1: 4.2-4.6 s).
+    # Ego-motion ablation, full length, HOTA none / imu+flow: 30 fps 53.21 / 54.19 -> 56.32 / 56.41
+    # (IDSW 21 / 19 -> 17 / 13); 10 fps 45.50 / 55.27 -> 46.36 / 57.49; held-out seed 1 at 10 fps
+    # 50.88 / 56.83 -> 52.30 / 58.24; the 8-s suite is unchanged to the digit. 0 = reentry_max_s.
+    reentry_wait_s: float = Field(30.0, ge=0.0, description="seconds an exited track waits for an heir; "
+                                  "past reentry_max_s only an heir can take its ID")
     # Two look-alike targets that left at the same edge: when the second-nearest exited track is within
     # this factor of the nearest one's distance, the newcomer gets a fresh ID instead of a guessed one.
     # The 12-s demo (sim:M2) handed the wrong ID (26 px vs 10 px): HOTA 55.1 -> 62.0; the 8-s suite is

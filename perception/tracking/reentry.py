@@ -3,7 +3,8 @@
 A target that drifts out of a panning camera's view, or crosses it and is caught up with, comes back
 either at the edge where it left (a camera that follows it) or where the frame homography has carried
 its exit point (a camera that swept away and back). :class:`perception.tracking.byte.ByteTracker`
-keeps such tracks for ``reentry_max_s`` and lets a new track inherit the ID of the one matched here.
+keeps such tracks for ``reentry_max_s`` (``reentry_wait_s`` for an heir) and lets a new track inherit
+the ID of the one matched here.
 """
 
 from __future__ import annotations
@@ -49,7 +50,8 @@ def match_reentries(
 
     Args:
         det_cxcywh: (D, 4) candidate detections.
-        warped_cxcywh: (T, 4) the exited tracks' predictions in this frame.
+        warped_cxcywh: (T, 4) the exited tracks' predictions in this frame (a NaN centre: behind the
+            camera, comes back only at its exit point).
         exits: (T, 4) their :data:`ExitPoint` rows.
         image_size: (width, height).
         max_dist: gate, fraction of the image diagonal: one for all tracks or one per track (T,).
@@ -61,7 +63,8 @@ def match_reentries(
     diag = float(np.hypot(*image_size))
     d_world = np.linalg.norm(det_cxcywh[None, :, :2] - warped_cxcywh[:, None, :2], axis=2)
     d_exit = np.linalg.norm(det_cxcywh[None, :, :2] - exits[:, None, :2], axis=2)
-    cost = np.minimum(d_world, d_exit) / diag
+    cost = np.fmin(d_world, d_exit) / diag
+    cost[np.isnan(cost)] = np.inf
     gate = np.broadcast_to(np.asarray(max_dist, dtype=float).reshape(-1, 1), cost.shape)
     det_area = det_cxcywh[:, 2] * det_cxcywh[:, 3]
     exit_area = np.maximum(exits[:, 2] * exits[:, 3], 1e-6)

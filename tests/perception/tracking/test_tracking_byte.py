@@ -219,8 +219,13 @@ def test_a_target_that_leaves_the_view_and_comes_back_keeps_its_id_and_class():
 
 
 def test_reentry_is_gated_by_time_distance_and_confirmation():
-    # Past reentry_max_s (4 s at 30 fps), or far from where it left: a new target, a new ID.
+    # Past reentry_max_s (4 s at 30 fps) the exited track is out of the ordinary association but
+    # waits for an heir up to reentry_wait_s (30 s); past that, or far from where it left, a new ID.
     _, after, _ = _exit_and_return(ByteTracker(), SIZE, gap=130)
+    assert set(after) == {1}
+    _, after, _ = _exit_and_return(ByteTracker(TrackerConfig(reentry_wait_s=0)), SIZE, gap=130)
+    assert set(after) == {2}
+    _, after, _ = _exit_and_return(ByteTracker(), SIZE, gap=31 * 30)
     assert set(after) == {2}
     _, after, _ = _exit_and_return(ByteTracker(), SIZE, gap=90, back_y=320.0)
     assert 1 not in set(after)
@@ -251,6 +256,51 @@ def test_a_target_the_camera_swept_away_from_comes_back_where_the_homography_say
     assert y > 240 and out_frames > 30
     ids, _, _ = _swept_away_and_back(ByteTracker(TrackerConfig(reentry_max_s=0)))
     assert set(ids) == {1, 2}
+
+
+def _yaw_turn(tracker, turn_deg, frames, newcomer_at=None):
+    """A world-fixed target ahead; the camera (360 px, f 583 px) yaws right by ``turn_deg`` over
+    ``frames`` frames at 30 fps, the homography being the exact K R K^-1 of each step. The target is
+    detected wherever it projects into the view; ``newcomer_at`` (frame, x) adds a second target that
+    appears in the image centre from that frame on. Returns {frame: IDs output}."""
+    f, c = 583.0, 180.0
+    K = np.array([[f, 0, c], [0, f, c], [0, 0, 1.0]])  # noqa: N806
+    step = np.radians(turn_deg / frames)
+    R = np.array([[np.cos(step), 0, -np.sin(step)], [0, 1, 0], [np.sin(step), 0, np.cos(step)]])  # noqa: N806
+    H = Homography(K @ R @ np.linalg.inv(K), "imu")  # noqa: N806
+    ids = {}
+    for k in range(frames + 1 + 40):
+        yaw = np.radians(turn_deg) * min(k, frames) / frames
+        theta = (-yaw + np.pi) % (2 * np.pi) - np.pi  # the target's bearing from the optical axis
+        dets = []
+        if abs(theta) < np.radians(80):
+            x = c + f * np.tan(theta)
+            if 4 < x < 356:
+                dets.append(_det(x, 150.0))
+        if newcomer_at is not None and k >= newcomer_at:
+            dets.append(_det(c, 250.0))
+        ids[k] = {o.track_id for o in tracker.update(dets, H if 0 < k <= frames else None, k / 30, SIZE)}
+    return ids
+
+
+def test_a_target_comes_back_with_its_id_after_the_camera_turns_full_circle():
+    # Out at the left edge after ~17 deg, back from the right edge after ~343 deg (11 s later): where
+    # the homographies, multiplied through, carry the point it left at; nowhere near the exit point.
+    ids = _yaw_turn(ByteTracker(), 360.0, 360)
+    seen = [k for k, v in ids.items() if v]
+    assert ids[seen[0]] == {1} and ids[seen[-1]] == {1}
+    assert set().union(*ids.values()) == {1}
+    assert any(not ids[k] for k in range(seen[0], seen[-1]))  # it really was out of view
+    ids = _yaw_turn(ByteTracker(TrackerConfig(reentry_wait_s=0)), 360.0, 360)
+    assert set().union(*ids.values()) == {1, 2}
+
+
+def test_a_target_appearing_where_an_exited_track_lies_behind_the_camera_gets_a_new_id():
+    # After a 180 deg turn the point the first target left at is behind the camera; divided through,
+    # its image coordinates would land in the image centre, where a second target appears.
+    ids = _yaw_turn(ByteTracker(), 180.0, 180, newcomer_at=180)
+    assert ids[200] == {2}
+    assert set().union(*ids.values()) == {1, 2}
 
 
 def test_a_track_lost_inside_the_view_still_expires_after_the_lost_buffer():
