@@ -17,8 +17,9 @@ take the ID, up to ``reentry_wait_s``; the exit point is carried as a homogeneou
 right through a full turn and is known to be behind the camera when it is.
 
 A track lost inside the view for longer than ``max_lost_s`` (a target the detector keeps missing)
-waits the same way for ``refind_max_s``, with a tighter gate round where it was last seen, but no
-longer takes part in the ordinary association: its coasting prediction has gone stale.
+waits the same way for ``refind_max_s``, with a tighter gate round where it was last seen (or where
+its image velocity carries it: a target the camera follows), but no longer takes part in the ordinary
+association: its coasting prediction has gone stale.
 
 That warp assumes the target holds still in the world. A camera that follows its target (a gimbal
 or a pilot keeping it centred) breaks the assumption: the target stays put in the image while the
@@ -81,6 +82,11 @@ class _TrackRecord:
     # never divided through: it stays exact however far the camera turns (a point behind the camera
     # has w < 0 and cannot be re-entered until the camera turns back).
     exit_ray: np.ndarray | None = None
+    # Image positions (tracker clock, cx, cy) of the last matched detections, never warped, and from
+    # them, when the track is lost, its camera-fixed coast (clock, cx, cy, vx, vy): where a target the
+    # camera follows goes on moving in the image.
+    img_track: deque[tuple[float, float, float]] = field(default_factory=lambda: deque(maxlen=6))
+    cam_coast: tuple[float, float, float, float, float] | None = None
     last_seen: tuple[float, float] | None = None  # last matched detection's centre, in the current image
 
 
@@ -272,6 +278,8 @@ class ByteTracker:
                 if len(t.recent_w) >= _MIN_SIZE_SAMPLES:
                     t.memory_wh = (_median(t.recent_w), _median(t.recent_h))
                 t.last_seen = (cx, cy)
+                t.img_track.append((self._clock, cx, cy))
+                t.cam_coast = None
                 t.lost_in_view = False
                 if t.state is TrackState.LOST or (t.state is TrackState.TENTATIVE and t.hits >= cfg.min_hits):
                     t.state = TrackState.CONFIRMED
@@ -368,6 +376,13 @@ class ByteTracker:
         t.exit_time = self._clock
         t.exit_point = None
         t.exit_ray = None
+        t.cam_coast = None
+        if t.img_track:
+            t0, x0, y0 = t.img_track[0]
+            t1, x1, y1 = t.img_track[-1]
+            dt = t1 - t0
+            vx, vy = ((x1 - x0) / dt, (y1 - y0) / dt) if dt > 0 else (0.0, 0.0)
+            t.cam_coast = (t1, x1, y1, vx, vy)
         at_border = exit_point(box, image_size, cfg.reentry_border_frac) if image_size is not None else None
         t.lost_in_view = image_size is not None and at_border is None
         if at_border is not None and cfg.reentry_max_s > 0:
@@ -412,9 +427,18 @@ class ByteTracker:
             ray = self._tracks[i].exit_ray
             if ray is not None:  # behind the camera (w <= 0): no world position in this image
                 world[r, :2] = ray[:2] / ray[2] if ray[2] > 1e-9 else np.nan
+        # A track lost in view is also sought where its image motion carries it: a target the camera
+        # follows keeps moving in the image, not in the world the homography describes. (For one that
+        # left the view its exit point plays that part.)
+        camera = np.full((len(cand), 2), np.nan)
+        for r, i in enumerate(cand):
+            cc = self._tracks[i].cam_coast
+            if cc is not None and self._tracks[i].lost_in_view:
+                dt = self._clock - cc[0]
+                camera[r] = (cc[1] + cc[3] * dt, cc[2] + cc[4] * dt)
         pairs = match_reentries(
             _xyxy_to_cxcywh(boxes[new]), world, exits, image_size,
-            gates, ambiguity_ratio=cfg.reentry_ambiguity_ratio,
+            gates, ambiguity_ratio=cfg.reentry_ambiguity_ratio, camera_xy=camera,
         )
         out = {}
         for r, c in pairs:

@@ -98,7 +98,11 @@ class TrackerConfig(StrictModel):
     # image diagonal) of where it was last seen (at its median recent size), or of its prediction, takes
     # its ID: the heir rule of re-entry. Sim suite (8 s, 18 scenarios): RGB X1 (birds round a drone the
     # detector keeps losing) IDSW 3 -> 1, M7 1 -> 0; thermal 50.26 -> 50.59, IDSW 3 -> 1; pseudo-IR
-    # 49.48 -> 49.40; on the held-out seed 1, RGB S4 52.1 -> 56.7 and nothing else moved. 0 = off.
+    # 49.48 -> 49.40; on the held-out seed 1, RGB S4 52.1 -> 56.7 and nothing else moved. It is also
+    # sought where its image velocity at loss carries it (a target the camera follows moves on in the
+    # image, not in the world): ego-motion ablation, full length, imu+flow 56.41 -> 57.52 at 30 fps
+    # (M5, two drones the camera follows, one hidden behind the other for a second: 58.13 -> 65.66),
+    # 57.49 -> 58.57 at 10 fps; "none", the 8-s suite and the held-out seed 1 unchanged. 0 = off.
     refind_max_s: float = Field(4.0, ge=0.0, description="seconds a track lost in view waits to be re-found")
     refind_max_dist: float = Field(0.2, gt=0.0, le=2.0, description="re-find gate, fraction of the diagonal")
     reentry_border_frac: float = Field(0.05, ge=0.0, le=0.5,

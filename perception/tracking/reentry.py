@@ -41,11 +41,12 @@ def match_reentries(
     max_dist: float | np.ndarray,
     max_size_ratio: float = 3.0,
     ambiguity_ratio: float = 0.0,
+    camera_xy: np.ndarray | None = None,
 ) -> list[tuple[int, int]]:
     """Pairs (exited track row, detection row) by the Hungarian method.
 
-    The distance is the smaller of detection centre to exit point (camera-fixed) and to the warped
-    prediction (world-fixed), over the image diagonal, at most ``max_dist``; sizes must agree with
+    The distance is the smallest of detection centre to exit point (camera-fixed), to the warped
+    prediction (world-fixed) and to the camera-fixed coast when given, over the image diagonal, at most ``max_dist``; sizes must agree with
     the size at exit within ``max_size_ratio`` (the warped box is no guide: a sharp turn stretches it).
 
     Args:
@@ -59,11 +60,15 @@ def match_reentries(
         ambiguity_ratio: a detection is not paired at all when another exited track lies within this
             factor of its best track's distance (two look-alike targets that left at the same edge:
             a fresh ID is better than the other target's ID). 0 = no check.
+        camera_xy: (T, 2) where each track's image velocity at loss has carried it (NaN: none).
     """
     diag = float(np.hypot(*image_size))
     d_world = np.linalg.norm(det_cxcywh[None, :, :2] - warped_cxcywh[:, None, :2], axis=2)
     d_exit = np.linalg.norm(det_cxcywh[None, :, :2] - exits[:, None, :2], axis=2)
     cost = np.fmin(d_world, d_exit) / diag
+    if camera_xy is not None:
+        d_cam = np.linalg.norm(det_cxcywh[None, :, :2] - camera_xy[:, None, :2], axis=2)
+        cost = np.fmin(cost, d_cam / diag)
     cost[np.isnan(cost)] = np.inf
     gate = np.broadcast_to(np.asarray(max_dist, dtype=float).reshape(-1, 1), cost.shape)
     det_area = det_cxcywh[:, 2] * det_cxcywh[:, 3]

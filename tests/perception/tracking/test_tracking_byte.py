@@ -258,6 +258,30 @@ def test_a_target_the_camera_swept_away_from_comes_back_where_the_homography_say
     assert set(ids) == {1, 2}
 
 
+def test_a_followed_target_missed_for_two_seconds_is_refound_where_its_image_motion_carries_it():
+    # The camera pans after a target that drifts right through the image at 2 px/frame. While the
+    # detector misses it (60 frames, past max_lost_s) both turn the other way together: the pan
+    # reverses (the world now moves right by 5 px/frame in the image) and the target with it, so it
+    # keeps its image motion. Where the world-fixed cues put it, it is not.
+    tracker, ids, x = ByteTracker(), [], 60.0
+    for k in range(40):
+        x += 2.0
+        H = Homography(np.array([[1.0, 0, -5.0], [0, 1.0, 0], [0, 0, 1.0]]), "imu")  # noqa: N806
+        ids.append({o.track_id for o in tracker.update([_det(x, 180.0, size=10.0)], H, k / 30, SIZE)})
+    last_seen, world_velocity = x, 2.0 + 5.0
+    for k in range(40, 100):
+        x += 2.0
+        H = Homography(np.array([[1.0, 0, 5.0], [0, 1.0, 0], [0, 0, 1.0]]), "imu")  # noqa: N806
+        ids.append({o.track_id for o in tracker.update([], H, k / 30, SIZE)})
+    held, coasted = last_seen + 5.0 * 60, last_seen + (world_velocity + 5.0) * 60
+    assert min(abs(held - x), abs(coasted - x)) > 0.3 * np.hypot(*SIZE)  # beyond every other gate
+    for k in range(100, 130):
+        x += 2.0
+        ids.append({o.track_id for o in tracker.update([_det(x, 180.0, size=10.0)], H, k / 30, SIZE)})
+    assert set().union(*ids) == {1}
+    assert ids[-1] == {1} and not ids[60]
+
+
 def _yaw_turn(tracker, turn_deg, frames, newcomer_at=None):
     """A world-fixed target ahead; the camera (360 px, f 583 px) yaws right by ``turn_deg`` over
     ``frames`` frames at 30 fps, the homography being the exact K R K^-1 of each step. The target is
