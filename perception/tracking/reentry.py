@@ -46,8 +46,9 @@ def match_reentries(
     """Pairs (exited track row, detection row) by the Hungarian method.
 
     The distance is the smallest of detection centre to exit point (camera-fixed), to the warped
-    prediction (world-fixed) and to the camera-fixed coast when given, over the image diagonal, at most ``max_dist``; sizes must agree with
-    the size at exit within ``max_size_ratio`` (the warped box is no guide: a sharp turn stretches it).
+    prediction (world-fixed) and to the camera-fixed coast when given, over the image diagonal, at
+    most ``max_dist``; sizes must agree with the size at exit within ``max_size_ratio`` (the warped box
+    is no guide: a sharp turn stretches it).
 
     Args:
         det_cxcywh: (D, 4) candidate detections.
