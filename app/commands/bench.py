@@ -63,18 +63,27 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def _attitude_errors(args: argparse.Namespace):
-    """The ablation's ``--attitude-*`` flags as :class:`AttitudeErrors` (None when all are 0)."""
+    """The ablation's ``--attitude-*`` flags as :class:`AttitudeErrors` (None when all are 0).
+
+    Checked against the same bounds as the config keys ``source.sim_attitude_*``, so a value one of
+    them refuses is refused by the other with the same reason.
+    """
+    from pydantic import ValidationError
+
+    from app.config import SourceConfig
     from app.errors import ConfigError
     from sim_fixtures.sensor import AttitudeErrors
 
-    e = AttitudeErrors(args.attitude_latency_ms / 1000.0, args.attitude_rate_hz, args.attitude_noise_deg)
-    try:
-        e.validate()
-    except ValueError as exc:
-        flag = {"latency_s": "--attitude-latency-ms", "rate_hz": "--attitude-rate-hz",
-                "noise_deg": "--attitude-noise-deg"}
-        name = next((f for k, f in flag.items() if k in str(exc)), "--attitude-*")
-        raise ConfigError(f"{name}: must be a finite number >= 0") from None
+    flags = {"sim_attitude_latency_s": ("--attitude-latency-ms", args.attitude_latency_ms / 1000.0),
+             "sim_attitude_rate_hz": ("--attitude-rate-hz", args.attitude_rate_hz),
+             "sim_attitude_noise_deg": ("--attitude-noise-deg", args.attitude_noise_deg)}
+    for key, (flag, value) in flags.items():
+        try:
+            SourceConfig(**{key: value})
+        except ValidationError as exc:
+            given, why = getattr(args, flag[2:].replace("-", "_")), exc.errors()[0]["msg"]
+            raise ConfigError(f"{flag} {given}: as source.{key} = {value}: {why}") from None
+    e = AttitudeErrors(*(v for _, v in flags.values()))
     return None if e.exact else e
 
 

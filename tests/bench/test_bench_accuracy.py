@@ -88,6 +88,24 @@ def test_bench_refuses_a_negative_attitude_error_naming_the_flag(capsys):
 
     assert main(["bench", "ablation", "--attitude-latency-ms", "-5", "--scenarios", "M1"]) != 0
     assert "--attitude-latency-ms" in capsys.readouterr().err
+    # The same bounds as the config keys they stand for: over 1 s of latency, or a non-finite rate.
+    assert main(["bench", "ablation", "--attitude-latency-ms", "2000", "--scenarios", "M1"]) != 0
+    err = capsys.readouterr().err
+    assert "--attitude-latency-ms 2000" in err and "sim_attitude_latency_s" in err and "less than" in err
+    assert main(["bench", "ablation", "--attitude-rate-hz", "inf", "--scenarios", "M1"]) != 0
+    assert "finite" in capsys.readouterr().err
+
+
+def test_a_config_refuses_a_non_finite_attitude_error_naming_the_key(tmp_path):
+    import pytest
+
+    from app.config import load_app_config
+    from app.errors import ConfigError
+
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("source:\n  sim_attitude_rate_hz: .inf\n")
+    with pytest.raises(ConfigError, match="source.sim_attitude_rate_hz"):
+        load_app_config(bad)
 
 
 def test_accuracy_and_ablation_render_another_instance_of_the_suite_with_a_seed(oracle, tmp_path):
