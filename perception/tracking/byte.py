@@ -50,6 +50,7 @@ from perception.tracking.reentry import ExitPoint, exit_point, match_reentries
 from perception.types import Detection, Homography, Track, TrackState
 
 _SIZE_HISTORY = 15  # matched detection sizes kept per track (re-find and size memory)
+_COV_CAP = 1e8  # px^2: largest Kalman covariance entry kept (a 10^4 px sigma)
 _MIN_SIZE_SAMPLES = 3  # fewer than this: the Kalman size stands in for the remembered one
 
 
@@ -202,6 +203,13 @@ class ByteTracker:
                 if cfg.motion_hypotheses == "warped+raw":
                     raw = (means, covs)
                 means, covs = self.kf.warp(means, covs, np.asarray(H.matrix, dtype=float))
+                # An exit point turning towards 90 deg off the axis has a near-singular warp; through a
+                # few seconds of turning its covariance would reach 1e75 and overflow. Scaled down (still
+                # positive definite) to a sigma of 10^4 px, far beyond any gate.
+                peak = np.abs(covs).max(axis=(1, 2))
+                big = peak > _COV_CAP
+                if big.any():
+                    covs[big] *= (_COV_CAP / peak[big])[:, None, None]
             self._means, self._covs = means, covs
             for t in tracks:
                 t.age += 1

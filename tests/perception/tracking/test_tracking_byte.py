@@ -327,6 +327,27 @@ def test_a_target_appearing_where_an_exited_track_lies_behind_the_camera_gets_a_
     assert set().union(*ids.values()) == {1, 2}
 
 
+def test_an_exited_track_stays_finite_while_its_exit_point_turns_behind_the_camera():
+    # 20 s of turning at 90 deg/s: the warp near 90 deg off the axis is near-singular; unchecked, the
+    # exited track's covariance reached 1e75 in this run.
+    import warnings
+
+    f, c = 583.0, 180.0
+    K = np.array([[f, 0, c], [0, f, c], [0, 0, 1.0]])  # noqa: N806
+    step = np.radians(3.0)
+    R = np.array([[np.cos(step), 0, -np.sin(step)], [0, 1, 0], [np.sin(step), 0, np.cos(step)]])  # noqa: N806
+    H = Homography(K @ R @ np.linalg.inv(K), "imu")  # noqa: N806
+    tracker = ByteTracker()
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        for k in range(600):
+            theta = -k * step
+            x = c + f * np.tan(theta) if abs(theta) < 1.2 else -1.0
+            tracker.update([_det(x, 150.0)] if 8 < x < 352 else [], H if k else None, k / 30, SIZE)
+    assert tracker.num_tracks == 1  # still waiting for an heir
+    assert np.all(np.isfinite(tracker._covs)) and np.abs(tracker._covs).max() <= 1e8
+
+
 def test_a_track_lost_inside_the_view_still_expires_after_the_lost_buffer():
     # With re-find off (with it on, the waiting case is tested below).
     tracker = ByteTracker(TrackerConfig(min_hits=1, max_lost_s=5 / 30, output_lost=True, refind_max_s=0.0))
