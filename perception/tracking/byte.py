@@ -81,7 +81,7 @@ class _TrackRecord:
     lost_in_view: bool = False  # lost away from the border (its exit point is where it was last seen)
     # Where an exited track left, as a homogeneous image point carried by every frame's homography and
     # never divided through: it stays exact however far the camera turns (a point behind the camera
-    # has w < 0 and cannot be re-entered until the camera turns back).
+    # has w < 0: no world position in the image until the camera turns back).
     exit_ray: np.ndarray | None = None
     # Image positions (tracker clock, cx, cy) of the last matched detections, never warped, and from
     # them, when the track is lost, its camera-fixed coast (clock, cx, cy, vx, vy): where a target the
@@ -361,6 +361,7 @@ class ByteTracker:
         return t.exit_ray is not None and t.exit_ray[2] <= 1e-9
 
     def _carry_exit_rays(self, H: Homography | None) -> None:  # noqa: N803
+        """Move every exit point into the current image, kept homogeneous at unit length."""
         hm = None if H is None or H.matrix is None else np.asarray(H.matrix, dtype=float)
         if hm is None or not np.all(np.isfinite(hm)) or not np.any(hm != np.eye(3)):
             return
@@ -559,7 +560,7 @@ class ByteTracker:
             # A confirmed track that missed this frame has already turned LOST.
             if (t.state is TrackState.TENTATIVE and not cfg.output_tentative) or (
                 t.state is TrackState.LOST
-                and (not cfg.output_lost or self._awaits_refind(t) or self._parked(t))
+                and (not cfg.output_lost or self._awaits_refind(t) or self._parked(t) or self._behind(t))
             ):
                 continue
             prev = t.last_output
