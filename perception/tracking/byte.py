@@ -83,11 +83,10 @@ class _TrackRecord:
     # never divided through: it stays exact however far the camera turns (a point behind the camera
     # has w < 0: no world position in the image until the camera turns back).
     exit_ray: np.ndarray | None = None
-    # Image positions (tracker clock, cx, cy) of the last matched detections, never warped, and from
-    # them, when the track is lost, its camera-fixed coast (clock, cx, cy, vx, vy): where a target the
-    # camera follows goes on moving in the image.
+    # Image positions (tracker clock, cx, cy) of the last matched detections, never warped: once the
+    # track is lost, its camera-fixed coast (where a target the camera follows goes on moving in the
+    # image) extrapolates them (``_camera_coast``).
     img_track: deque[tuple[float, float, float]] = field(default_factory=lambda: deque(maxlen=6))
-    cam_coast: tuple[float, float, float, float, float] | None = None
     last_seen: tuple[float, float] | None = None  # last matched detection's centre, in the current image
 
 
@@ -197,12 +196,15 @@ class ByteTracker:
 
         # 1) Predict and move every state into the current image.
         raw: tuple[np.ndarray, np.ndarray] | None = None  # camera-fixed prediction, when kept
+        hm = None if H is None or H.matrix is None else np.asarray(H.matrix, dtype=float)
+        if hm is not None and not np.all(np.isfinite(hm)):
+            hm = None
         if tracks:
             means, covs = self.kf.predict(self._means, self._covs, dt)
-            if H is not None and H.matrix is not None and np.all(np.isfinite(H.matrix)):
+            if hm is not None:
                 if cfg.motion_hypotheses == "warped+raw":
                     raw = (means, covs)
-                means, covs = self.kf.warp(means, covs, np.asarray(H.matrix, dtype=float))
+                means, covs = self.kf.warp(means, covs, hm)
                 # An exit point turning towards 90 deg off the axis has a near-singular warp; through a
                 # few seconds of turning its covariance would reach 1e75 and overflow. Scaled down (still
                 # positive definite) to a sigma of 10^4 px, far beyond any gate.
@@ -215,8 +217,9 @@ class ByteTracker:
                 t.age += 1
         preds = _Predictions(_means_to_xyxy(self._means), _means_to_xyxy(raw[0]) if raw is not None else None)
         if tracks:
-            self._prepare_memory(preds, H)
-            self._carry_exit_rays(H)
+            moved = hm if hm is not None and np.any(hm != np.eye(3)) else None  # None: points stay put
+            self._prepare_memory(preds, moved)
+            self._carry_exit_rays(moved)
 
         # 2) Split detections by score.
         if dets:
@@ -287,7 +290,6 @@ class ByteTracker:
                     t.memory_wh = (_median(t.recent_w), _median(t.recent_h))
                 t.last_seen = (cx, cy)
                 t.img_track.append((self._clock, cx, cy))
-                t.cam_coast = None
                 t.lost_in_view = False
                 if t.state is TrackState.LOST or (t.state is TrackState.TENTATIVE and t.hits >= cfg.min_hits):
                     t.state = TrackState.CONFIRMED
@@ -360,10 +362,10 @@ class ByteTracker:
         """Its exit point has turned behind the camera: the warped Kalman state means nothing now."""
         return t.exit_ray is not None and t.exit_ray[2] <= 1e-9
 
-    def _carry_exit_rays(self, H: Homography | None) -> None:  # noqa: N803
-        """Move every exit point into the current image, kept homogeneous at unit length."""
-        hm = None if H is None or H.matrix is None else np.asarray(H.matrix, dtype=float)
-        if hm is None or not np.all(np.isfinite(hm)) or not np.any(hm != np.eye(3)):
+    def _carry_exit_rays(self, hm: np.ndarray | None) -> None:
+        """Move every exit point into the current image through ``hm`` (None: the camera held still),
+        kept homogeneous at unit length."""
+        if hm is None:
             return
         for t in self._tracks:
             if t.exit_ray is not None:
@@ -385,13 +387,6 @@ class ByteTracker:
         t.exit_time = self._clock
         t.exit_point = None
         t.exit_ray = None
-        t.cam_coast = None
-        if t.img_track:
-            t0, x0, y0 = t.img_track[0]
-            t1, x1, y1 = t.img_track[-1]
-            dt = t1 - t0
-            vx, vy = ((x1 - x0) / dt, (y1 - y0) / dt) if dt > 0 else (0.0, 0.0)
-            t.cam_coast = (t1, x1, y1, vx, vy)
         at_border = exit_point(box, image_size, cfg.reentry_border_frac) if image_size is not None else None
         t.lost_in_view = image_size is not None and at_border is None
         if at_border is not None and cfg.reentry_max_s > 0:
@@ -432,19 +427,16 @@ class ByteTracker:
         gates = np.array([cfg.refind_max_dist if self._tracks[i].lost_in_view else cfg.reentry_max_dist
                           for i in cand])
         world = _xyxy_to_cxcywh(preds.world[cand])
-        for r, i in enumerate(cand):
-            ray = self._tracks[i].exit_ray
-            if ray is not None:  # behind the camera (w <= 0): no world position in this image
-                world[r, :2] = ray[:2] / ray[2] if ray[2] > 1e-9 else np.nan
         # A track lost in view is also sought where its image motion carries it: a target the camera
         # follows keeps moving in the image, not in the world the homography describes. (For one that
         # left the view its exit point plays that part.)
         camera = np.full((len(cand), 2), np.nan)
         for r, i in enumerate(cand):
-            cc = self._tracks[i].cam_coast
-            if cc is not None and self._tracks[i].lost_in_view:
-                dt = self._clock - cc[0]
-                camera[r] = (cc[1] + cc[3] * dt, cc[2] + cc[4] * dt)
+            t = self._tracks[i]
+            if t.exit_ray is not None:  # behind the camera (w <= 0): no world position in this image
+                world[r, :2] = t.exit_ray[:2] / t.exit_ray[2] if t.exit_ray[2] > 1e-9 else np.nan
+            if t.lost_in_view and t.img_track:
+                camera[r] = self._camera_coast(t)
         pairs = match_reentries(
             _xyxy_to_cxcywh(boxes[new]), world, exits, image_size,
             gates, ambiguity_ratio=cfg.reentry_ambiguity_ratio, camera_xy=camera,
@@ -456,9 +448,18 @@ class ByteTracker:
             out[new[c]] = rec
         return out
 
-    def _prepare_memory(self, preds: _Predictions, H: Homography | None) -> None:  # noqa: N803
+    def _camera_coast(self, t: _TrackRecord) -> tuple[float, float]:
+        """Where the image velocity of a lost track's last matched detections has carried it by now."""
+        t0, x0, y0 = t.img_track[0]
+        t1, x1, y1 = t.img_track[-1]
+        span, dt = t1 - t0, self._clock - t1
+        if span <= 0:
+            return x1, y1
+        return x1 + (x1 - x0) / span * dt, y1 + (y1 - y0) / span * dt
+
+    def _prepare_memory(self, preds: _Predictions, hm: np.ndarray | None) -> None:
         """Fill ``preds`` with every track's remembered size and the lost tracks' still boxes, after
-        carrying the last-seen points into the current image."""
+        carrying the last-seen points into the current image through ``hm`` (None: they stay put)."""
         cfg = self.cfg
         tracks = self._tracks
         if not cfg.size_memory and cfg.lost_hypotheses == "coast":
@@ -472,8 +473,7 @@ class ByteTracker:
         if not seen:
             return
         pts = np.array([tracks[i].last_seen for i in seen], dtype=float)
-        hm = None if H is None or H.matrix is None else np.asarray(H.matrix, dtype=float)
-        if hm is not None and np.all(np.isfinite(hm)) and np.any(hm != np.eye(3)):
+        if hm is not None:
             uvw = pts @ hm[:, :2].T + hm[:, 2]
             ok = np.abs(uvw[:, 2]) > 1e-9
             pts[ok] = uvw[ok, :2] / uvw[ok, 2:3]
