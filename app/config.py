@@ -44,12 +44,15 @@ class SourceConfig(StrictModel):
     sim_ir_image: Literal["thermal", "pseudo_ir"] = "thermal"
     # The attitude handed to the pipeline with each simulated frame, as a real link delivers it
     # (sim_fixtures.sensor.AttitudeErrors); all 0: the exact attitude the frame was rendered with.
-    sim_attitude_latency_s: float = Field(0.0, ge=0.0, le=1.0, allow_inf_nan=False,
-                                          description="attitude sample this late")
-    sim_attitude_rate_hz: float = Field(0.0, ge=0.0, allow_inf_nan=False,
-                                        description="latest sample of a stream at this rate (0: continuous)")
-    sim_attitude_noise_deg: float = Field(0.0, ge=0.0, le=10.0, allow_inf_nan=False,
-                                          description="noise per sample, 1 sigma")
+    sim_attitude_latency_s: float = Field(
+        0.0, ge=0.0, le=1.0, allow_inf_nan=False, description="attitude sample this late"
+    )
+    sim_attitude_rate_hz: float = Field(
+        0.0, ge=0.0, allow_inf_nan=False, description="latest sample of a stream at this rate (0: continuous)"
+    )
+    sim_attitude_noise_deg: float = Field(
+        0.0, ge=0.0, le=10.0, allow_inf_nan=False, description="noise per sample, 1 sigma"
+    )
     # live sources
     live_queue_size: int = Field(1, ge=1, description="frames buffered by the capture thread (latest wins)")
     live_read_timeout_s: float = Field(2.0, gt=0.0, description="no frame for this long: the camera is gone")

@@ -69,12 +69,17 @@ def run(
         + md_table(["cues", *scenarios, "overall HOTA", "overall AssA", "IDSW"], rows)
     )
     errors = None if attitude_errors is None else dataclasses.asdict(attitude_errors)
-    return {"scenarios": scenarios, "modality": modality, "duration_s": duration_s, "attitude_errors": errors,
-            "seed": seed, "results": results}, md
+    return {
+        "scenarios": scenarios,
+        "modality": modality,
+        "duration_s": duration_s,
+        "attitude_errors": errors,
+        "seed": seed,
+        "results": results,
+    }, md
 
 
 def _errors_note(e: AttitudeErrors | None) -> str:
     if e is None or e.exact:
         return ", exact attitude"
-    return (f", attitude {e.latency_s * 1000:g} ms late, held at {e.rate_hz:g} Hz, "
-            f"{e.noise_deg:g} deg noise")
+    return f", attitude {e.latency_s * 1000:g} ms late, held at {e.rate_hz:g} Hz, {e.noise_deg:g} deg noise"

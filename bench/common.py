@@ -69,8 +69,13 @@ def track_boxes(frame: int, tracks: list[Track]) -> list:
     from perception.evaluation import EvalBox
 
     return [
-        EvalBox(frame=frame, track_id=t.track_id, box=tuple(float(v) for v in t.box), score=float(t.score),
-                label=t.label)
+        EvalBox(
+            frame=frame,
+            track_id=t.track_id,
+            box=tuple(float(v) for v in t.box),
+            score=float(t.score),
+            label=t.label,
+        )
         for t in tracks
         if reportable(t)
     ]

@@ -30,13 +30,22 @@ def _encoder_rows(path: Path, name: str, runs: int, warmup: int) -> list[dict[st
         for n in CROP_BATCHES:
             crops = [rng.integers(0, 255, (side, side, 3), dtype=np.uint8) for _ in range(n)]
             timing = time_calls(enc.embed, crops, runs, warmup)
-            rows.append({"model": name, "file": str(path), "crops": n, "input": f"{side}x{side}",
-                         "flip_tta": tta, **timing})
+            rows.append(
+                {
+                    "model": name,
+                    "file": str(path),
+                    "crops": n,
+                    "input": f"{side}x{side}",
+                    "flip_tta": tta,
+                    **timing,
+                }
+            )
     return rows
 
 
-def run(cfg: AppConfig, runs: int = 50, warmup: int = 5,
-        sizes: tuple[tuple[int, int], ...] | None = None) -> tuple[dict[str, Any], str]:
+def run(
+    cfg: AppConfig, runs: int = 50, warmup: int = 5, sizes: tuple[tuple[int, int], ...] | None = None
+) -> tuple[dict[str, Any], str]:
     """Latency of the configured detector (its ``threads``, as the pipeline runs it) and encoders (1 thread).
 
     Args:
@@ -51,8 +60,15 @@ def run(cfg: AppConfig, runs: int = 50, warmup: int = 5,
         path = d.model_ir if modality == "ir" and d.model_ir else d.model
         for tta in (False, True):
             tcfg = d.model_copy(update={"flip_tta_rgb": tta, "flip_tta_ir": tta})
-            for r in measure_latency(path, sizes=list(sizes), modalities=(modality,), runs=runs,
-                                     warmup=warmup, threads=d.threads, cfg=tcfg):
+            for r in measure_latency(
+                path,
+                sizes=list(sizes),
+                modalities=(modality,),
+                runs=runs,
+                warmup=warmup,
+                threads=d.threads,
+                cfg=tcfg,
+            ):
                 det_rows.append({**r, "file": str(path), "flip_tta": tta})
     c = cfg.classifier
     enc_rows = _encoder_rows(Path(c.rgb_encoder), "rgb encoder", runs, warmup)
@@ -60,12 +76,36 @@ def run(cfg: AppConfig, runs: int = 50, warmup: int = 5,
     md = (
         f"## Detector ONNX latency ({Path(d.model).name}; resize + onnxruntime + decode, "
         f"{d.threads} threads)\n\n"
-        + md_table(["frame", "camera", "model input", "flip TTA", "median ms", "p90 ms", "min ms"],
-                   [[r["frame"], r["modality"], r["input"], "on" if r["flip_tta"] else "off", r["median_ms"],
-                     r["p90_ms"], r["min_ms"]] for r in det_rows])
+        + md_table(
+            ["frame", "camera", "model input", "flip TTA", "median ms", "p90 ms", "min ms"],
+            [
+                [
+                    r["frame"],
+                    r["modality"],
+                    r["input"],
+                    "on" if r["flip_tta"] else "off",
+                    r["median_ms"],
+                    r["p90_ms"],
+                    r["min_ms"],
+                ]
+                for r in det_rows
+            ],
+        )
         + "\n\n## Crop encoder ONNX latency (crops to embeddings, 1 thread)\n\n"
-        + md_table(["model", "input", "crops", "flip TTA", "median ms", "p90 ms", "min ms"],
-                   [[r["model"], r["input"], r["crops"], "on" if r["flip_tta"] else "off", r["median_ms"],
-                     r["p90_ms"], r["min_ms"]] for r in enc_rows])
+        + md_table(
+            ["model", "input", "crops", "flip TTA", "median ms", "p90 ms", "min ms"],
+            [
+                [
+                    r["model"],
+                    r["input"],
+                    r["crops"],
+                    "on" if r["flip_tta"] else "off",
+                    r["median_ms"],
+                    r["p90_ms"],
+                    r["min_ms"],
+                ]
+                for r in enc_rows
+            ],
+        )
     )
     return {"runs": runs, "detector": det_rows, "encoders": enc_rows}, md

@@ -16,8 +16,25 @@ from app.config import AppConfig
 from app.runtime.build import build_pipeline
 from bench.common import SimRun, md_table, run_sequence
 
-HEAD = ["sensor", "class", "clips", "frames", "Recall", "Precision", "F1", "AP50", "HOTA", "DetA", "AssA",
-        "IDF1", "IDSW", "IDs", "GT IDs", "cls macro-F1/track", "cls acc/track"]
+HEAD = [
+    "sensor",
+    "class",
+    "clips",
+    "frames",
+    "Recall",
+    "Precision",
+    "F1",
+    "AP50",
+    "HOTA",
+    "DetA",
+    "AssA",
+    "IDF1",
+    "IDSW",
+    "IDs",
+    "GT IDs",
+    "cls macro-F1/track",
+    "cls acc/track",
+]
 
 
 def run_clips(cfg: AppConfig, clips: list, duration_s: float | None) -> list[SimRun]:
@@ -52,9 +69,25 @@ def _row(sensor: str, cls: str, runs: list[SimRun], min_score: float) -> list[An
     )
     d, t, c = rep.detection.overall, rep.tracking.overall, rep.classification.per_track
     frames = sum(r.pred.num_frames for r in runs)
-    return [sensor, cls, len(runs), frames, d.centre.recall, d.centre.precision, d.iou.f1, d.ap50,
-            100 * t.hota, 100 * t.deta, 100 * t.assa, 100 * t.idf1, t.idsw, t.ids, t.gt_ids,
-            c.macro_f1 if cls == "all" else None, c.accuracy]  # one true class per row: macro-F1 moot
+    return [
+        sensor,
+        cls,
+        len(runs),
+        frames,
+        d.centre.recall,
+        d.centre.precision,
+        d.iou.f1,
+        d.ap50,
+        100 * t.hota,
+        100 * t.deta,
+        100 * t.assa,
+        100 * t.idf1,
+        t.idsw,
+        t.ids,
+        t.gt_ids,
+        c.macro_f1 if cls == "all" else None,
+        c.accuracy,
+    ]  # one true class per row: macro-F1 moot
 
 
 def run(

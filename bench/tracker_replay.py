@@ -72,8 +72,13 @@ def record(
     def wrap(name: str, pipeline) -> None:
         wrapped[name] = pipeline.tracker = _RecordingTracker(pipeline.tracker)
 
-    meta = {"modality": modality, "seed": seed, "duration_s": duration_s, "fps": cfg.source.fps,
-            "tracker": cfg.tracker.model_dump()}
+    meta = {
+        "modality": modality,
+        "seed": seed,
+        "duration_s": duration_s,
+        "fps": cfg.source.fps,
+        "tracker": cfg.tracker.model_dump(),
+    }
     runs = run_suite(cfg, scenarios, modality, duration_s, seed=seed, on_pipeline=wrap)
     return {
         r.name: Recording(r.name, wrapped[r.name].calls, r.gt, r.detections, r.pred, dict(meta)) for r in runs
@@ -91,8 +96,14 @@ def replay(recordings: dict[str, Recording], tracker_cfg: TrackerConfig):
         boxes = []
         for f, (dets, H, ts, size) in enumerate(r.inputs):  # noqa: N806
             boxes += track_boxes(f, tracker.update(dets, H, ts, size))
-        runs.append(SimRun(name=name, gt=r.gt, pred=Sequence(name, boxes, num_frames=r.pred.num_frames),
-                           detections=r.detections))
+        runs.append(
+            SimRun(
+                name=name,
+                gt=r.gt,
+                pred=Sequence(name, boxes, num_frames=r.pred.num_frames),
+                detections=r.detections,
+            )
+        )
     return runs
 
 
@@ -152,8 +163,13 @@ def main(argv: list[str] | None = None) -> int:
     r.add_argument("--out", required=True, help="recording file to write")
     q = sub.add_parser("replay", help="the tracker alone over a recording, with --set overrides")
     q.add_argument("recording")
-    q.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                   help="tracker setting over the recording's own (repeatable)")
+    q.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="tracker setting over the recording's own (repeatable)",
+    )
     args = p.parse_args(argv)
     try:
         return _command(args)

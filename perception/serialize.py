@@ -44,19 +44,29 @@ def track_to_dict(t: Track) -> dict[str, Any]:
         "bearing": None if t.bearing is None else {k: _num(v, 6) for k, v in asdict(t.bearing).items()},
         "range": None
         if t.range is None
-        else {"range_m": _num(t.range.range_m, 2), "sigma_m": _num(t.range.sigma_m, 2),
-              "prior_class": t.range.prior_class},
+        else {
+            "range_m": _num(t.range.range_m, 2),
+            "sigma_m": _num(t.range.sigma_m, 2),
+            "prior_class": t.range.prior_class,
+        },
         "geo": None
         if t.geo is None
-        else {"lat_deg": _num(t.geo.lat_deg, 8), "lon_deg": _num(t.geo.lon_deg, 8),
-              "alt_m": _num(t.geo.alt_m, 2), "sigma_m": _num(t.geo.sigma_m, 2)},
+        else {
+            "lat_deg": _num(t.geo.lat_deg, 8),
+            "lon_deg": _num(t.geo.lon_deg, 8),
+            "alt_m": _num(t.geo.alt_m, 2),
+            "sigma_m": _num(t.geo.sigma_m, 2),
+        },
     }
 
 
 def detection_to_dict(d: Detection) -> dict[str, Any]:
     """One detection (box, score, class id when the detector gives one)."""
-    return {"box": box_list(d.box), "score": _num(d.score),
-            "class_id": None if d.class_id is None else int(d.class_id)}
+    return {
+        "box": box_list(d.box),
+        "score": _num(d.score),
+        "class_id": None if d.class_id is None else int(d.class_id),
+    }
 
 
 def frame_result_to_dict(r: FrameResult, include_detections: bool = True) -> dict[str, Any]:

@@ -49,10 +49,24 @@ TABLE: dict[str, tuple[str, int, float, float, float, float, float]] = {
     "X2": ("Mixed: drones, a bird, a light aircraft and a far airliner", 2, 120, 70, 10, 10, 25),
     "X3": ("Mixed: drones, birds and a helicopter, panning camera", 2, 80, 60, 10, 8, 25),
     # Attitude replayed from the real ArduPilot SITL logs in sim_fixtures/sitl_logs (the ego-motion case).
-    "T1": ("Replay: SITL yaw sweep 20 deg/s back and forth, 3 drones in the swept sector",
-           3, 60, 60, 20, 6, 24),
-    "T2": ("Replay: SITL square with sharp turns (yaw rate to 71 deg/s, tilt to 30 deg), 4 drones",
-           4, 60, 60, 20, 6, 24),
+    "T1": (
+        "Replay: SITL yaw sweep 20 deg/s back and forth, 3 drones in the swept sector",
+        3,
+        60,
+        60,
+        20,
+        6,
+        24,
+    ),
+    "T2": (
+        "Replay: SITL square with sharp turns (yaw rate to 71 deg/s, tilt to 30 deg), 4 drones",
+        4,
+        60,
+        60,
+        20,
+        6,
+        24,
+    ),
 }
 DESCRIPTIONS = {k: v[0] for k, v in TABLE.items()}
 
@@ -465,8 +479,22 @@ def build(
             bearings = np.arange(n_drones) * (math.pi / 2) + (replay(1.0)[2] - y_mid)
         for k, b in enumerate(bearings):
             targets.append(
-                drone(k + 1, polar_path(rng, centre, dur, yaw0, 0.12, dmin, dmax, dh_max, vhalf,
-                                        leg_s=5.0, bearing_bias=float(b)))
+                drone(
+                    k + 1,
+                    polar_path(
+                        rng,
+                        centre,
+                        dur,
+                        yaw0,
+                        0.12,
+                        dmin,
+                        dmax,
+                        dh_max,
+                        vhalf,
+                        leg_s=5.0,
+                        bearing_bias=float(b),
+                    ),
+                )
             )
         degr = Degradations(noise_sigma=1.5, motion_blur_s=0.004)
     else:  # follow scenarios M4..M7

@@ -46,8 +46,9 @@ def _run(args: argparse.Namespace) -> int:
         elif what == "ablation":
             from bench import ablation
 
-            data, md = ablation.run(cfg, scenarios=scenarios, duration_s=duration,
-                                    attitude_errors=attitude_errors, seed=args.seed)
+            data, md = ablation.run(
+                cfg, scenarios=scenarios, duration_s=duration, attitude_errors=attitude_errors, seed=args.seed
+            )
         elif what == "models":
             from bench import models
 
@@ -74,9 +75,11 @@ def _attitude_errors(args: argparse.Namespace):
     from app.errors import ConfigError
     from sim_fixtures.sensor import AttitudeErrors
 
-    flags = {"sim_attitude_latency_s": ("--attitude-latency-ms", args.attitude_latency_ms / 1000.0),
-             "sim_attitude_rate_hz": ("--attitude-rate-hz", args.attitude_rate_hz),
-             "sim_attitude_noise_deg": ("--attitude-noise-deg", args.attitude_noise_deg)}
+    flags = {
+        "sim_attitude_latency_s": ("--attitude-latency-ms", args.attitude_latency_ms / 1000.0),
+        "sim_attitude_rate_hz": ("--attitude-rate-hz", args.attitude_rate_hz),
+        "sim_attitude_noise_deg": ("--attitude-noise-deg", args.attitude_noise_deg),
+    }
     for key, (flag, value) in flags.items():
         try:
             SourceConfig(**{key: value})
@@ -99,34 +102,71 @@ def _seed(text: str) -> int:
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add the ``bench`` subcommand."""
-    p = sub.add_parser("bench", help="latency, scaling, accuracy, ego-motion ablation, sink and "
-                                     "per-model ONNX latency benchmarks")
-    p.add_argument("what", choices=(*WHAT, "real", "all"),
-                   help="which benchmark (all: every one but real; real: the real validation clips)")
-    p.add_argument("--config", help="app config YAML merged over configs/default.yaml "
-                                    f"(real: default {REAL_CONFIG})")
+    p = sub.add_parser(
+        "bench",
+        help="latency, scaling, accuracy, ego-motion ablation, sink and per-model ONNX latency benchmarks",
+    )
+    p.add_argument(
+        "what",
+        choices=(*WHAT, "real", "all"),
+        help="which benchmark (all: every one but real; real: the real validation clips)",
+    )
+    p.add_argument(
+        "--config", help=f"app config YAML merged over configs/default.yaml (real: default {REAL_CONFIG})"
+    )
     p.add_argument("--out", help="directory for the markdown/JSON results (default runs/bench)")
-    p.add_argument("--frames", type=int, default=150,
-                   help="timed frames per case (stages, targets, sinks; models: timed calls per row)")
-    p.add_argument("--duration", type=float, default=10.0,
-                   help="seconds per scenario or real clip (accuracy, ablation, real; default 10; 0: the "
-                        "full scenarios / clips)")
+    p.add_argument(
+        "--frames",
+        type=int,
+        default=150,
+        help="timed frames per case (stages, targets, sinks; models: timed calls per row)",
+    )
+    p.add_argument(
+        "--duration",
+        type=float,
+        default=10.0,
+        help="seconds per scenario or real clip (accuracy, ablation, real; default 10; 0: the "
+        "full scenarios / clips)",
+    )
     p.add_argument("--limit", type=int, default=0, help="real: at most this many clips per sensor (0: all)")
     p.add_argument("--sizes", help="WxH,WxH... frame sizes (stages; default 360x360,640x512,1280x720)")
-    p.add_argument("--modality", choices=("rgb", "ir"), default="rgb",
-                   help="stages: the camera (ir: the simulator's thermal image)")
+    p.add_argument(
+        "--modality",
+        choices=("rgb", "ir"),
+        default="rgb",
+        help="stages: the camera (ir: the simulator's thermal image)",
+    )
     p.add_argument("--scenarios", help="comma-separated scenario names (accuracy, ablation)")
-    p.add_argument("--seed", type=_seed, default=0,
-                   help="accuracy, ablation: render another instance of every scenario (0: the suite the "
-                        "README reports; other seeds are held-out checks)")
-    p.add_argument("--fps", type=float,
-                   help="render the scenarios at this frame rate (accuracy, ablation; default 30): a slower "
-                        "camera, or a pipeline keeping every k-th frame of a live one")
+    p.add_argument(
+        "--seed",
+        type=_seed,
+        default=0,
+        help="accuracy, ablation: render another instance of every scenario (0: the suite the "
+        "README reports; other seeds are held-out checks)",
+    )
+    p.add_argument(
+        "--fps",
+        type=float,
+        help="render the scenarios at this frame rate (accuracy, ablation; default 30): a slower "
+        "camera, or a pipeline keeping every k-th frame of a live one",
+    )
     g = p.add_argument_group("ablation: the attitude as a real autopilot link delivers it (default: exact)")
-    g.add_argument("--attitude-latency-ms", type=float, default=0.0,
-                   help="unmodelled delay between exposure and the attitude sample")
-    g.add_argument("--attitude-rate-hz", type=float, default=0.0,
-                   help="hold the latest sample of a stream at this rate (ATTITUDE is 50 Hz; 0: continuous)")
-    g.add_argument("--attitude-noise-deg", type=float, default=0.0,
-                   help="white noise (1 sigma) on roll, pitch and yaw per sample")
+    g.add_argument(
+        "--attitude-latency-ms",
+        type=float,
+        default=0.0,
+        help="unmodelled delay between exposure and the attitude sample",
+    )
+    g.add_argument(
+        "--attitude-rate-hz",
+        type=float,
+        default=0.0,
+        help="hold the latest sample of a stream at this rate (ATTITUDE is 50 Hz; 0: continuous)",
+    )
+    g.add_argument(
+        "--attitude-noise-deg",
+        type=float,
+        default=0.0,
+        help="white noise (1 sigma) on roll, pitch and yaw per sample",
+    )
     p.set_defaults(func=_run)

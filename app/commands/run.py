@@ -84,6 +84,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--duration", type=float, help="length of a simulated scenario in seconds")
     p.add_argument("--no-video", action="store_true", help="skip the annotated video")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
-    p.add_argument("--print-config", action="store_true",
-                   help="print the resolved configuration (every stage's values) as YAML and exit")
+    p.add_argument(
+        "--print-config",
+        action="store_true",
+        help="print the resolved configuration (every stage's values) as YAML and exit",
+    )
     p.set_defaults(func=_run)

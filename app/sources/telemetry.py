@@ -87,8 +87,15 @@ class TelemetryReplay:
     frame), so bounded buffers work just as they do with a live MAVLink feed.
     """
 
-    def __init__(self, attitudes: list[Attitude], positions: list[VehiclePosition], buffer,
-                 positions_buffer=None, lookahead_s: float = 0.5, max_age_s: float = 0.2) -> None:
+    def __init__(
+        self,
+        attitudes: list[Attitude],
+        positions: list[VehiclePosition],
+        buffer,
+        positions_buffer=None,
+        lookahead_s: float = 0.5,
+        max_age_s: float = 0.2,
+    ) -> None:
         from app.runtime.position import PositionBuffer
 
         self._atts = attitudes

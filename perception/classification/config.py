@@ -27,7 +27,10 @@ class ClassifierConfig(StrictModel):
     lock_after_votes: int = Field(5, ge=1)
     min_confidence: float = Field(0.6, ge=0.0, le=1.0)  # a vote counts toward locking above this
     unknown_threshold: float | None = Field(None, ge=-1.0, le=1.0)
-    forget_after_frames: int = Field(90, ge=1)  # drop a track's votes after this many unseen frames
+    # Votes of a track unseen this long are dropped. In seconds, not frames, so the memory is the same
+    # at 10 fps as at 30 (90 frames had kept it 9 s at 10 fps). A track the tracker removes is dropped
+    # at once; an heir that takes an ID back later than this votes afresh.
+    forget_after_s: float = Field(3.0, gt=0.0, allow_inf_nan=False)
     # Mirrored-crop test-time augmentation: each crop and its mirror in one encoder batch, embeddings
     # averaged. Real validation crops, macro-F1: IR 0.859 -> 0.868 (the previous 6-epoch student 0.844 ->
     # 0.860, the undistilled encoder 0.833 -> 0.853), RGB 0.882 -> 0.886. It doubles the encoder's work

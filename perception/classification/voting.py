@@ -27,7 +27,7 @@ from perception.types import UNKNOWN_LABEL, Frame, Modality, Track, TrackState
 @dataclass
 class _TrackVotes:
     frames_seen: int = 0
-    last_seen: int = 0
+    last_seen: float = 0.0  # frame timestamp, seconds
     prob_sum: dict[str, float] = field(default_factory=dict)
     votes: int = 0
     unknown_votes: int = 0
@@ -81,11 +81,10 @@ class TrackClassifier:
             raise ValueError(f"encoder embeds to {encoder.dim}, prototypes are {classifier.dim}-d")
         self.encoder, self.classifier, self.cfg = encoder, classifier, cfg
         self._state: dict[int, _TrackVotes] = {}
-        self._frame_count = 0
 
     def update(self, frame: Frame, tracks: Sequence[Track]) -> list[Track]:
         """Classify the tracks due this frame and set label fields on every known track (in place)."""
-        self._frame_count += 1
+        now = frame.timestamp
         due: list[tuple[Track, _TrackVotes]] = []
         for t in tracks:
             if t.state == TrackState.REMOVED:
@@ -99,7 +98,7 @@ class TrackClassifier:
                     due.append((t, st))
                 st.frames_seen += 1
             if st is not None:
-                st.last_seen = self._frame_count
+                st.last_seen = now
         if due:
             crops = [
                 square_crop(
@@ -114,11 +113,7 @@ class TrackClassifier:
             st = self._state.get(t.track_id)
             if st is not None:
                 st.apply(t)
-        stale = [
-            k
-            for k, s in self._state.items()
-            if self._frame_count - s.last_seen > self.cfg.forget_after_frames
-        ]
+        stale = [k for k, s in self._state.items() if now - s.last_seen > self.cfg.forget_after_s]
         for k in stale:
             del self._state[k]
         return list(tracks)

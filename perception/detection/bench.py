@@ -39,20 +39,30 @@ def measure_latency(
     """
     sizes = sizes or [(360, 360), (640, 512)]
     base = (cfg or DetectorConfig()).model_dump()
-    base.update(model=str(Path(model_path).resolve()), model_ir=None, threads=threads,
-                providers=["CPUExecutionProvider"])
+    base.update(
+        model=str(Path(model_path).resolve()),
+        model_ir=None,
+        threads=threads,
+        providers=["CPUExecutionProvider"],
+    )
     rows = []
     rng = np.random.default_rng(0)
     for modality in modalities:
         det = build_detector(DetectorConfig(**base), modality)
         for w, h in sizes:
             img = rng.integers(0, 255, (h, w, 3), dtype=np.uint8)
-            frame = Frame(image=img, timestamp=0.0, seq=0, modality=modality,
-                          intrinsics=CameraIntrinsics.from_hfov(w, h, 0.6))
+            frame = Frame(
+                image=img,
+                timestamp=0.0,
+                seq=0,
+                modality=modality,
+                intrinsics=CameraIntrinsics.from_hfov(w, h, 0.6),
+            )
             timing = time_calls(det.detect, frame, runs, warmup)
             iw, ih = det.input_size(w, h) if hasattr(det, "input_size") else (w, h)
-            rows.append({"frame": f"{w}x{h}", "modality": modality, "input": f"{iw}x{ih}", **timing,
-                         "runs": runs})
+            rows.append(
+                {"frame": f"{w}x{h}", "modality": modality, "input": f"{iw}x{ih}", **timing, "runs": runs}
+            )
     return rows
 
 
@@ -68,8 +78,11 @@ def time_calls(fn: Callable[[Any], object], arg: Any, runs: int, warmup: int) ->
         t0 = time.perf_counter()
         fn(arg)
         times.append((time.perf_counter() - t0) * 1000.0)
-    return {"median_ms": float(np.median(times)), "p90_ms": float(np.percentile(times, 90)),
-            "min_ms": float(np.min(times))}
+    return {
+        "median_ms": float(np.median(times)),
+        "p90_ms": float(np.percentile(times, 90)),
+        "min_ms": float(np.min(times)),
+    }
 
 
 def format_table(rows: list[dict]) -> str:

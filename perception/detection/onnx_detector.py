@@ -62,8 +62,15 @@ class CenterNetOnnxDetector:
     The frame is resized by ``scale`` (to multiples of 16) and boxes are mapped back to frame pixels.
     """
 
-    def __init__(self, path: str | Path, cfg: DetectorConfig, scale: float, box_scale: float = 1.0,
-                 box_pad: float = 0.0, flip_tta: bool = False) -> None:
+    def __init__(
+        self,
+        path: str | Path,
+        cfg: DetectorConfig,
+        scale: float,
+        box_scale: float = 1.0,
+        box_pad: float = 0.0,
+        flip_tta: bool = False,
+    ) -> None:
         self.path = Path(path)
         self.cfg = cfg
         self.scale = scale
@@ -74,12 +81,15 @@ class CenterNetOnnxDetector:
         inputs, outputs = self.session.get_inputs(), self.session.get_outputs()
         shape = inputs[0].shape if len(inputs) == 1 else None
         if shape is None or len(shape) != 4 or shape[1] != 3:
-            raise InputError(f"{self.path}: expected one input N x 3 x H x W, got "
-                             f"{[(i.name, i.shape) for i in inputs]}")
+            raise InputError(
+                f"{self.path}: expected one input N x 3 x H x W, got {[(i.name, i.shape) for i in inputs]}"
+            )
         names = [o.name for o in outputs]
         if names[:2] != ["heat", "ltrb"]:
-            raise InputError(f"{self.path}: expected outputs heat, ltrb[, cls], got {names} "
-                             "(an RF-DETR export needs backend: rfdetr_onnx)")
+            raise InputError(
+                f"{self.path}: expected outputs heat, ltrb[, cls], got {names} "
+                "(an RF-DETR export needs backend: rfdetr_onnx)"
+            )
         self.input_name = inputs[0].name
         self.has_cls = "cls" in names
         fixed = [d if isinstance(d, int) else None for d in shape[2:]]
@@ -110,13 +120,20 @@ class CenterNetOnnxDetector:
             ltrb = 0.5 * (ltrb + outs[1][1][[2, 1, 0, 3], :, ::-1])
             if cls is not None:
                 cls = 0.5 * (cls + outs[2][1][..., ::-1])
-        boxes, scores, probs = decode(heat, ltrb, cls, self.cfg.score_threshold, self.cfg.max_detections,
-                                      self.cfg.nms_iou)
+        boxes, scores, probs = decode(
+            heat, ltrb, cls, self.cfg.score_threshold, self.cfg.max_detections, self.cfg.nms_iou
+        )
         sx, sy = w0 / w, h0 / h
         boxes = boxes * np.array([sx, sy, sx, sy], np.float32)
         if self.cfg.refine_small_boxes:
-            boxes = refine_boxes(frame.image, boxes, scores, self.cfg.refine_max_size_px,
-                                 self.cfg.refine_threshold_frac, self.cfg.refine_min_score)
+            boxes = refine_boxes(
+                frame.image,
+                boxes,
+                scores,
+                self.cfg.refine_max_size_px,
+                self.cfg.refine_threshold_frac,
+                self.cfg.refine_min_score,
+            )
         if (self.box_scale != 1.0 or self.box_pad != 0.0) and len(boxes):
             boxes = scale_boxes(boxes, self.box_scale, self.box_pad)
         boxes[:, [0, 2]] = boxes[:, [0, 2]].clip(0, w0)
@@ -126,8 +143,14 @@ class CenterNetOnnxDetector:
             if boxes[k, 2] - boxes[k, 0] <= 0 or boxes[k, 3] - boxes[k, 1] <= 0:
                 continue
             p = None if probs is None else probs[k]
-            out.append(Detection(box=boxes[k].astype(np.float64), score=float(scores[k]),
-                                 class_id=None if p is None else int(np.argmax(p)), class_scores=p))
+            out.append(
+                Detection(
+                    box=boxes[k].astype(np.float64),
+                    score=float(scores[k]),
+                    class_id=None if p is None else int(np.argmax(p)),
+                    class_scores=p,
+                )
+            )
         return out
 
 
@@ -150,15 +173,20 @@ class RFDETROnnxDetector:
         inputs, outputs = self.session.get_inputs(), self.session.get_outputs()
         names = {o.name: o for o in outputs}
         if len(inputs) != 1 or len(inputs[0].shape) != 4 or "dets" not in names or "labels" not in names:
-            raise InputError(f"{self.path}: expected an RF-DETR export (NCHW input; outputs dets, labels), "
-                             f"got inputs {[i.shape for i in inputs]} outputs {list(names)}")
+            raise InputError(
+                f"{self.path}: expected an RF-DETR export (NCHW input; outputs dets, labels), "
+                f"got inputs {[i.shape for i in inputs]} outputs {list(names)}"
+            )
         dshape = names["dets"].shape
         if len(dshape) != 3 or (isinstance(dshape[2], int) and dshape[2] != 4):
             raise InputError(f"{self.path}: RF-DETR output dets must be 1 x Q x 4, got {dshape}")
         self.input_name = inputs[0].name
         hw = inputs[0].shape[2:]
-        self.size = (int(hw[1]), int(hw[0])) if all(isinstance(d, int) for d in hw) else (
-            cfg.rfdetr_input_size, cfg.rfdetr_input_size)
+        self.size = (
+            (int(hw[1]), int(hw[0]))
+            if all(isinstance(d, int) for d in hw)
+            else (cfg.rfdetr_input_size, cfg.rfdetr_input_size)
+        )
 
     def preprocess(self, image: np.ndarray) -> np.ndarray:
         img = cv2.resize(_as_bgr3(image, self.path), self.size, interpolation=cv2.INTER_LINEAR)
@@ -173,8 +201,10 @@ class RFDETROnnxDetector:
         scores = probs.max(axis=1)
         keep = np.nonzero(scores >= self.cfg.score_threshold)[0]
         cx, cy, bw, bh = (dets[keep, i] for i in range(4))
-        boxes = np.stack([(cx - bw / 2) * width, (cy - bh / 2) * height, (cx + bw / 2) * width,
-                          (cy + bh / 2) * height], axis=1)
+        boxes = np.stack(
+            [(cx - bw / 2) * width, (cy - bh / 2) * height, (cx + bw / 2) * width, (cy + bh / 2) * height],
+            axis=1,
+        )
         boxes[:, [0, 2]] = boxes[:, [0, 2]].clip(0, width)
         boxes[:, [1, 3]] = boxes[:, [1, 3]].clip(0, height)
         s = scores[keep]
@@ -184,8 +214,14 @@ class RFDETROnnxDetector:
             if boxes[k, 2] <= boxes[k, 0] or boxes[k, 3] <= boxes[k, 1]:
                 continue
             p = probs[keep[k]]
-            out.append(Detection(box=boxes[k].astype(np.float64), score=float(s[k]),
-                                 class_id=int(np.argmax(p)), class_scores=p))
+            out.append(
+                Detection(
+                    box=boxes[k].astype(np.float64),
+                    score=float(s[k]),
+                    class_id=int(np.argmax(p)),
+                    class_scores=p,
+                )
+            )
         return out
 
     def detect(self, frame: Frame) -> list[Detection]:

@@ -90,8 +90,9 @@ class AttitudeBuffer:
     def _warn(self, what: str, count: int, att: Attitude) -> None:
         # Powers of two keep a dead or garbage telemetry stream from flooding the log.
         if count & (count - 1) == 0:
-            log.warning("AttitudeBuffer: dropped %d %s attitude sample(s) (latest t=%r)", count, what,
-                        att.timestamp)
+            log.warning(
+                "AttitudeBuffer: dropped %d %s attitude sample(s) (latest t=%r)", count, what, att.timestamp
+            )
 
     def push(self, att: Attitude) -> bool:
         """Add a sample; returns False (and counts it) when it was rejected."""
@@ -159,5 +160,14 @@ def _gimbal_ok(att: Attitude) -> bool:
 
 
 def _retimed(att: Attitude, t: float) -> Attitude:
-    return Attitude(t, att.roll, att.pitch, att.yaw, att.rollspeed, att.pitchspeed, att.yawspeed,
-                    att.gimbal_q, att.gimbal_frame)
+    return Attitude(
+        t,
+        att.roll,
+        att.pitch,
+        att.yaw,
+        att.rollspeed,
+        att.pitchspeed,
+        att.yawspeed,
+        att.gimbal_q,
+        att.gimbal_frame,
+    )

@@ -119,7 +119,11 @@ class EgoMotionEstimator:
         return R, ""
 
     def _imu_homography(
-        self, K: np.ndarray, R: np.ndarray | None, att: Attitude | None, frame_t: float  # noqa: N803
+        self,
+        K: np.ndarray,
+        R: np.ndarray | None,
+        att: Attitude | None,
+        frame_t: float,  # noqa: N803
     ) -> tuple[np.ndarray | None, str]:
         if R is None or att is None:
             return None, "no attitude"
@@ -162,8 +166,9 @@ class EgoMotionEstimator:
         if seed is not None:
             # Pre-warp the previous frame by the IMU rotation so flow only finds the residual.
             Hs = T @ seed @ np.linalg.inv(T)  # noqa: N806
-            prev = cv2.warpPerspective(prev, Hs, (w_s, h_s), flags=cv2.INTER_LINEAR,
-                                       borderMode=cv2.BORDER_REPLICATE)
+            prev = cv2.warpPerspective(
+                prev, Hs, (w_s, h_s), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE
+            )
             # Samples whose source lies outside the previous image carry no information.
             pts = np.stack([gx.ravel(), gy.ravel(), np.ones(gx.size)]).astype(float)
             src = np.linalg.inv(Hs) @ pts
@@ -238,8 +243,13 @@ class EgoMotionEstimator:
             )
         fit = cv2.estimateAffinePartial2D if model == "similarity" else cv2.estimateAffine2D
         A, mask = fit(  # noqa: N806
-            src, dst, method=cv2.RANSAC, ransacReprojThreshold=cfg.ransac_reproj_px,
-            maxIters=cfg.ransac_max_iters, confidence=0.995, refineIters=10,
+            src,
+            dst,
+            method=cv2.RANSAC,
+            ransacReprojThreshold=cfg.ransac_reproj_px,
+            maxIters=cfg.ransac_max_iters,
+            confidence=0.995,
+            refineIters=10,
         )
         return (None if A is None else np.vstack([A, [0.0, 0.0, 1.0]])), mask
 
@@ -272,8 +282,11 @@ class EgoMotionEstimator:
         height, width = img.shape[:2]
         size_changed = self._prev_shape is not None and self._prev_shape != (height, width)
         if size_changed:
-            log.info("EgoMotionEstimator: frame size changed %s -> %s, resetting", self._prev_shape,
-                     (height, width))
+            log.info(
+                "EgoMotionEstimator: frame size changed %s -> %s, resetting",
+                self._prev_shape,
+                (height, width),
+            )
             self.reset()
         # Lets the caller reset what lives in pixel coordinates of the old size (the tracker).
         self.size_changed = size_changed

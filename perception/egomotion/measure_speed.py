@@ -57,8 +57,12 @@ def measure(mode: str, size: int, num_frames: int, seed: int = 0) -> dict[str, f
             sources.append(h.source)
         R_prev = R  # noqa: N806
     w, c = np.array(walls[5:]) * 1e3, np.array(cpus[5:]) * 1e3
-    out = {"wall_ms_median": float(np.median(w)), "wall_ms_p95": float(np.percentile(w, 95)),
-           "cpu_ms_median": float(np.median(c)), "corner_err_px_median": float(np.median(errs))}
+    out = {
+        "wall_ms_median": float(np.median(w)),
+        "wall_ms_p95": float(np.percentile(w, 95)),
+        "cpu_ms_median": float(np.median(c)),
+        "corner_err_px_median": float(np.median(errs)),
+    }
     for s in ("imu", "flow", "imu+flow", "identity"):
         out[f"share_{s}"] = sources.count(s) / max(len(sources), 1)
     return out
@@ -73,9 +77,11 @@ def main(argv: list[str] | None = None) -> None:
     for mode in ("imu", "flow", "imu+flow"):
         r = measure(mode, args.size, args.frames)
         shares = ", ".join(f"{k[6:]} {v:.0%}" for k, v in r.items() if k.startswith("share_") and v > 0)
-        print(f"{mode:<9} wall median {r['wall_ms_median']:.2f} ms (p95 {r['wall_ms_p95']:.2f}), "
-              f"CPU {r['cpu_ms_median']:.2f} ms, corner error median {r['corner_err_px_median']:.2f} px; "
-              f"cues: {shares}")
+        print(
+            f"{mode:<9} wall median {r['wall_ms_median']:.2f} ms (p95 {r['wall_ms_p95']:.2f}), "
+            f"CPU {r['cpu_ms_median']:.2f} ms, corner error median {r['corner_err_px_median']:.2f} px; "
+            f"cues: {shares}"
+        )
 
 
 if __name__ == "__main__":

@@ -23,8 +23,9 @@ def textured_background(rng: np.random.Generator, width: int, height: int, blur:
 def view(canvas: np.ndarray, H_canvas_to_view: np.ndarray, width: int, height: int) -> np.ndarray:  # noqa: N803
     """Render ``canvas`` as seen through a homography from canvas to view (project coordinates)."""
     M = _C @ H_canvas_to_view @ np.linalg.inv(_C)  # noqa: N806
-    return cv2.warpPerspective(canvas, M, (width, height), flags=cv2.INTER_LINEAR,
-                               borderMode=cv2.BORDER_REFLECT)
+    return cv2.warpPerspective(
+        canvas, M, (width, height), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REFLECT
+    )
 
 
 def translation(dx: float, dy: float) -> np.ndarray:

@@ -135,7 +135,9 @@ class ByteTracker:
     def __init__(self, cfg: TrackerConfig | None = None) -> None:
         self.cfg = cfg or TrackerConfig()
         self.kf = BoxKalman(
-            self.cfg.std_weight_position, self.cfg.std_weight_velocity, self.cfg.nominal_fps,
+            self.cfg.std_weight_position,
+            self.cfg.std_weight_velocity,
+            self.cfg.nominal_fps,
             self.cfg.min_noise_size_px,
         )
         self.reset()
@@ -234,8 +236,10 @@ class ByteTracker:
         matched: list[tuple[int, int]] = []  # (track index, detection index)
         idx_conf = [i for i, t in enumerate(tracks) if t.state is TrackState.CONFIRMED]
         idx_lost = [
-            i for i, t in enumerate(tracks)
-            if t.state is TrackState.LOST and not t.claimed
+            i
+            for i, t in enumerate(tracks)
+            if t.state is TrackState.LOST
+            and not t.claimed
             and not (self._awaits_refind(t) or self._parked(t) or self._behind(t))
         ]
         idx_tent = [i for i, t in enumerate(tracks) if t.state is TrackState.TENTATIVE]
@@ -313,8 +317,11 @@ class ByteTracker:
                 if tracks[i].heir_of is not None:  # a false re-entry: the exited track waits on
                     tracks[i].heir_of.claimed = False
         dead |= {
-            i for i, t in enumerate(tracks)
-            if t.state is TrackState.LOST and not t.claimed and self._lost_too_long(t)
+            i
+            for i, t in enumerate(tracks)
+            if t.state is TrackState.LOST
+            and not t.claimed
+            and self._lost_too_long(t)
             and (t.exit_point is None or self._clock - t.exit_time > self._exit_window(t))
         }
         new = [d for d in remaining_high if scores[d] >= cfg.new_track_thresh]
@@ -329,12 +336,24 @@ class ByteTracker:
             for d in new:
                 gone = heirs.get(d)
                 if gone is not None and state is TrackState.CONFIRMED:  # no tentative phase: take over now
-                    rec = _TrackRecord(gone.track_id, state, float(scores[d]), last_output=gone.last_output,
-                                       last_det=boxes[d].copy(), last_update_time=self._clock)
+                    rec = _TrackRecord(
+                        gone.track_id,
+                        state,
+                        float(scores[d]),
+                        last_output=gone.last_output,
+                        last_det=boxes[d].copy(),
+                        last_update_time=self._clock,
+                    )
                     self._drop(gone)
                 else:
-                    rec = _TrackRecord(self._next_id, state, float(scores[d]), heir_of=gone,
-                                       last_det=boxes[d].copy(), last_update_time=self._clock)
+                    rec = _TrackRecord(
+                        self._next_id,
+                        state,
+                        float(scores[d]),
+                        heir_of=gone,
+                        last_det=boxes[d].copy(),
+                        last_update_time=self._clock,
+                    )
                     self._next_id += 1
                 self._tracks.append(rec)
             self._means = np.concatenate([self._means, means])
@@ -354,8 +373,11 @@ class ByteTracker:
 
     def _parked(self, t: _TrackRecord) -> bool:
         """Out of view past reentry_max_s: it waits only for an heir (up to reentry_wait_s)."""
-        return (t.exit_point is not None and not t.lost_in_view
-                and self._clock - t.exit_time > self.cfg.reentry_max_s + 1e-6)
+        return (
+            t.exit_point is not None
+            and not t.lost_in_view
+            and self._clock - t.exit_time > self.cfg.reentry_max_s + 1e-6
+        )
 
     @staticmethod
     def _behind(t: _TrackRecord) -> bool:
@@ -417,15 +439,17 @@ class ByteTracker:
         if not new or image_size is None:
             return {}
         cand = [
-            i for i, t in enumerate(self._tracks)
+            i
+            for i, t in enumerate(self._tracks)
             if t.state is TrackState.LOST and t.exit_point is not None and not t.claimed and i not in dead
         ]
         if not cand:
             return {}
         exits = np.array([self._tracks[i].exit_point for i in cand], dtype=float)
         cfg = self.cfg
-        gates = np.array([cfg.refind_max_dist if self._tracks[i].lost_in_view else cfg.reentry_max_dist
-                          for i in cand])
+        gates = np.array(
+            [cfg.refind_max_dist if self._tracks[i].lost_in_view else cfg.reentry_max_dist for i in cand]
+        )
         world = _xyxy_to_cxcywh(preds.world[cand])
         # A track lost in view is also sought where its image motion carries it: a target the camera
         # follows keeps moving in the image, not in the world the homography describes. (For one that
@@ -438,8 +462,13 @@ class ByteTracker:
             if t.lost_in_view and t.img_track:
                 camera[r] = self._camera_coast(t)
         pairs = match_reentries(
-            _xyxy_to_cxcywh(boxes[new]), world, exits, image_size,
-            gates, ambiguity_ratio=cfg.reentry_ambiguity_ratio, camera_xy=camera,
+            _xyxy_to_cxcywh(boxes[new]),
+            world,
+            exits,
+            image_size,
+            gates,
+            ambiguity_ratio=cfg.reentry_ambiguity_ratio,
+            camera_xy=camera,
         )
         out = {}
         for r, c in pairs:
@@ -522,12 +551,12 @@ class ByteTracker:
         if rows:
             blocks.append(np.array([preds.still[track_idx[r]] for r in rows]))
         c_all = association_cost(np.concatenate(blocks), dets, cfg.cost, cfg.distance_min_px)
-        costs = [c_all[k * n:(k + 1) * n] for k in range(len(hyps))]
+        costs = [c_all[k * n : (k + 1) * n] for k in range(len(hyps))]
         off = len(hyps) * n
         if known is not None:  # size memory: a pair pays the worse of the two sizes
             nk = int(known.sum())
             for c in costs:
-                c[known] = np.maximum(c[known], c_all[off:off + nk])
+                c[known] = np.maximum(c[known], c_all[off : off + nk])
                 off += nk
         cost, camera_better = costs[0], None
         if len(costs) > 1:  # match on the cheaper of the two predictions
@@ -536,7 +565,7 @@ class ByteTracker:
         still_better = None
         if rows:  # lost tracks: also where they were last seen (the still box is the remembered size)
             cost_still = np.full_like(cost, np.inf)
-            cost_still[rows] = cfg.still_penalty + c_all[off:off + len(rows)]
+            cost_still[rows] = cfg.still_penalty + c_all[off : off + len(rows)]
             still_better = cost_still < cost
             cost = np.minimum(cost, cost_still)
         m, ur, uc = linear_assignment(cost, thresh, most_matches=cfg.assignment == "most_matches")

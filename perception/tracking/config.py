@@ -66,8 +66,9 @@ class TrackerConfig(StrictModel):
     tentative_max_misses: int = Field(0, ge=0, description="missed frames before a tentative dies")
     # Seconds, not frames (ByteTrack scales its 30-frame buffer by frame_rate / 30 for the same reason):
     # a 10-fps camera kept 3 s of stale coasting in the ordinary association with a frame count.
-    max_lost_s: float = Field(1.0, ge=0.0, description="seconds a lost track stays in the ordinary "
-                                                       "association (the lost buffer)")
+    max_lost_s: float = Field(
+        1.0, ge=0.0, description="seconds a lost track stays in the ordinary association (the lost buffer)"
+    )
     # Re-entry: a track lost at (or beyond) the image border is kept this long, and a new track born
     # within reentry_max_dist (fraction of the image diagonal) of where it left, or of where the
     # homography has carried it since, takes its ID once confirmed. Targets that drift out of a panning
@@ -85,14 +86,22 @@ class TrackerConfig(StrictModel):
     # Ego-motion ablation, full length, HOTA none / imu+flow: 30 fps 53.21 / 54.19 -> 56.32 / 56.41
     # (IDSW 21 / 19 -> 17 / 13); 10 fps 45.50 / 55.27 -> 46.36 / 57.49; held-out seed 1 at 10 fps
     # 50.88 / 56.83 -> 52.30 / 58.24; the 8-s suite is unchanged to the digit. 0 = reentry_max_s.
-    reentry_wait_s: float = Field(30.0, ge=0.0, description="seconds an exited track waits for an heir; "
-                                  "past reentry_max_s only an heir can take its ID")
+    reentry_wait_s: float = Field(
+        30.0,
+        ge=0.0,
+        description="seconds an exited track waits for an heir; "
+        "past reentry_max_s only an heir can take its ID",
+    )
     # Two look-alike targets that left at the same edge: when the second-nearest exited track is within
     # this factor of the nearest one's distance, the newcomer gets a fresh ID instead of a guessed one.
     # The 12-s demo (sim:M2) handed the wrong ID (26 px vs 10 px): HOTA 55.1 -> 62.0; the 8-s suite is
     # unchanged to the digit (RGB 60.39, thermal 49.33). 0 = off.
-    reentry_ambiguity_ratio: float = Field(3.0, ge=0.0, description="refuse a re-entry when a second exited "
-                                           "track is within this factor of the best one's distance")
+    reentry_ambiguity_ratio: float = Field(
+        3.0,
+        ge=0.0,
+        description="refuse a re-entry when a second exited "
+        "track is within this factor of the best one's distance",
+    )
     # Re-find: a track lost inside the view (missed detections, an occlusion) longer than max_lost_s
     # is kept up to refind_max_s, and a new track confirmed within refind_max_dist (fraction of the
     # image diagonal) of where it was last seen (at its median recent size), or of its prediction, takes
@@ -105,9 +114,13 @@ class TrackerConfig(StrictModel):
     # 57.49 -> 58.57 at 10 fps; "none", the 8-s suite and the held-out seed 1 unchanged. 0 = off.
     refind_max_s: float = Field(4.0, ge=0.0, description="seconds a track lost in view waits to be re-found")
     refind_max_dist: float = Field(0.2, gt=0.0, le=2.0, description="re-find gate, fraction of the diagonal")
-    reentry_border_frac: float = Field(0.05, ge=0.0, le=0.5,
-                                       description="lost within this fraction of the frame size of "
-                                                   "the border counts as having left the view")
+    reentry_border_frac: float = Field(
+        0.05,
+        ge=0.0,
+        le=0.5,
+        description="lost within this fraction of the frame size of "
+        "the border counts as having left the view",
+    )
     # Reported box of a track matched this frame: the matched detection or the Kalman posterior. On
     # 2-40 px targets the posterior lags size changes and blurs the refined extent: sim suite (8 s,
     # 18 scenarios) HOTA RGB 59.77 -> 60.39, thermal 48.72 -> 49.33 with "detection"; on the held-out

@@ -20,9 +20,7 @@ def iou_matrix(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return inter / np.maximum(union, 1e-9)
 
 
-def normalised_centre_distance(
-    a: np.ndarray, b: np.ndarray, min_px: float | np.ndarray
-) -> np.ndarray:
+def normalised_centre_distance(a: np.ndarray, b: np.ndarray, min_px: float | np.ndarray) -> np.ndarray:
     """(N, M) centre distance divided by max(mean box diagonal of the pair, ``min_px``).
 
     ``min_px`` may be a per-row (N,) array, e.g. grown with each track's position uncertainty.
@@ -73,5 +71,8 @@ def linear_assignment(
     free_r[rows] = False
     free_c = np.ones(m, dtype=bool)
     free_c[cols] = False
-    return (list(zip(rows.tolist(), cols.tolist(), strict=True)), np.flatnonzero(free_r).tolist(),
-            np.flatnonzero(free_c).tolist())
+    return (
+        list(zip(rows.tolist(), cols.tolist(), strict=True)),
+        np.flatnonzero(free_r).tolist(),
+        np.flatnonzero(free_c).tolist(),
+    )

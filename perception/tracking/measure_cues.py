@@ -26,8 +26,12 @@ def id_stats(cost: str, seeds: int, n_targets: int, speed: float) -> IdStats:
         tracker = ByteTracker(TrackerConfig(cost=cost))
         outs = [tracker.update(f.detections, None, f.timestamp) for f in frames]
         s = count_id_switches(frames, outs)
-        total = IdStats(total.id_switches + s.id_switches, total.distinct_ids + s.distinct_ids,
-                        total.matched + s.matched, total.gt_total + s.gt_total)
+        total = IdStats(
+            total.id_switches + s.id_switches,
+            total.distinct_ids + s.distinct_ids,
+            total.matched + s.matched,
+            total.gt_total + s.gt_total,
+        )
     return total
 
 
@@ -60,12 +64,16 @@ def main(argv: list[str] | None = None) -> None:
     print(f"{'cost':<14}{'ID switches':>12}{'track IDs':>11}{'GT IDs':>8}{'tracked %':>11}{'IDSW/1k':>9}")
     for cost in ("iou", "iou+distance"):
         s = id_stats(cost, args.seeds, args.targets, args.speed)
-        print(f"{cost:<14}{s.id_switches:>12}{s.distinct_ids:>11}{args.targets * args.seeds:>8}"
-              f"{100.0 * s.matched / max(s.gt_total, 1):>10.1f}%"
-              f"{1000.0 * s.id_switches / max(s.matched, 1):>9.1f}")
+        print(
+            f"{cost:<14}{s.id_switches:>12}{s.distinct_ids:>11}{args.targets * args.seeds:>8}"
+            f"{100.0 * s.matched / max(s.gt_total, 1):>10.1f}%"
+            f"{1000.0 * s.id_switches / max(s.matched, 1):>9.1f}"
+        )
     med, p95, cpu = update_time_ms()
-    print(f"tracker update, 50 targets (with a homography warp): wall median {med:.3f} ms, "
-          f"p95 {p95:.3f} ms; CPU median {cpu:.3f} ms")
+    print(
+        f"tracker update, 50 targets (with a homography warp): wall median {med:.3f} ms, "
+        f"p95 {p95:.3f} ms; CPU median {cpu:.3f} ms"
+    )
 
 
 if __name__ == "__main__":

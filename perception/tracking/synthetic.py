@@ -29,7 +29,9 @@ class SynthFrame:
 
 
 def project_direction(
-    K: np.ndarray, R_ned_from_cam: np.ndarray, d_ned: np.ndarray  # noqa: N803
+    K: np.ndarray,
+    R_ned_from_cam: np.ndarray,
+    d_ned: np.ndarray,  # noqa: N803
 ) -> tuple[float, float] | None:
     """Pixel (project convention) where a NED direction appears; None behind the camera."""
     v = R_ned_from_cam.T @ d_ned

@@ -41,6 +41,7 @@ class EncoderTrainConfig(StrictModel):
     export_encoder: str | None = "models/classifier/rgb_encoder.onnx"
     export_prototypes: str | None = "models/classifier/prototypes_rgb.npz"
 
+
 log = logging.getLogger(__name__)
 NUM_CLASSES = len(CLASS_NAMES)
 

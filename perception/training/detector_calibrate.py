@@ -36,16 +36,27 @@ def calibrate(model_path: str | Path, clip_stride: int = 1, frame_step: int = 20
     train, _ = split_clips(read_manifest())
     out: dict = {}
     for modality, sensor in (("ir", "IR"), ("rgb", "RGB")):
-        cfg = DetectorConfig(model=str(Path(model_path).resolve()), box_scale_rgb=1.0, box_scale_ir=1.0,
-                             box_pad_rgb=0.0, box_pad_ir=0.0, score_threshold=0.05,
-                             providers=["CPUExecutionProvider"])
+        cfg = DetectorConfig(
+            model=str(Path(model_path).resolve()),
+            box_scale_rgb=1.0,
+            box_scale_ir=1.0,
+            box_pad_rgb=0.0,
+            box_pad_ir=0.0,
+            score_threshold=0.05,
+            providers=["CPUExecutionProvider"],
+        )
         det = build_detector(cfg, modality)
         stats = {(k, p): DetectionStats() for k in SCALES for p in PADS}
         for clip in [c for c in train if c.sensor == sensor][::clip_stride]:
             labels = read_labels(clip)
             for fi, img in iter_frames(clip, frame_step):
-                frame = Frame(image=img, timestamp=0.0, seq=fi, modality=modality,
-                              intrinsics=CameraIntrinsics.from_hfov(img.shape[1], img.shape[0], 0.6))
+                frame = Frame(
+                    image=img,
+                    timestamp=0.0,
+                    seq=fi,
+                    modality=modality,
+                    intrinsics=CameraIntrinsics.from_hfov(img.shape[1], img.shape[0], 0.6),
+                )
                 dets = det.detect(frame)
                 boxes = np.asarray([d.box for d in dets], np.float32).reshape(-1, 4)
                 scores = np.asarray([d.score for d in dets], np.float32)
@@ -54,8 +65,10 @@ def calibrate(model_path: str | Path, clip_stride: int = 1, frame_step: int = 20
                     st.add(scale_boxes(boxes, k, p), scores, gt)
         f1 = {kp: st.best_f1()["F1"] for kp, st in stats.items()}
         k, p = max(f1, key=f1.get)
-        out[modality] = {"f1": {f"{a},{b}": v for (a, b), v in f1.items()},
-                         "best": {"scale": k, "pad": p, "F1": f1[(k, p)]}}
+        out[modality] = {
+            "f1": {f"{a},{b}": v for (a, b), v in f1.items()},
+            "best": {"scale": k, "pad": p, "F1": f1[(k, p)]},
+        }
     return out
 
 

@@ -19,7 +19,7 @@ def render(evals: dict, bench: list[dict], train: dict, extra: str = "") -> str:
     lines = [
         "# Eye in the Sky detector (`eyeinsky_det.onnx`)",
         "",
-        "Class-agnostic \"airborne object\" detector for small targets in RGB and thermal-IR frames, one",
+        'Class-agnostic "airborne object" detector for small targets in RGB and thermal-IR frames, one',
         "model for both (IR frames are grey in three channels). Extra output: 4-way class probabilities",
         "(drone, bird, airplane, helicopter) as a cue for the classifier; the track classifier decides.",
         "",
@@ -81,8 +81,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", default="models/detector/MODEL_CARD.md")
     args = ap.parse_args(argv)
     extra = Path(args.extra).read_text() if args.extra else ""
-    text = render(json.loads(Path(args.eval).read_text()), json.loads(Path(args.bench).read_text()),
-                  json.loads(Path(args.train).read_text()), extra)
+    text = render(
+        json.loads(Path(args.eval).read_text()),
+        json.loads(Path(args.bench).read_text()),
+        json.loads(Path(args.train).read_text()),
+        extra,
+    )
     Path(args.out).write_text(text)
     print(args.out)
     return 0

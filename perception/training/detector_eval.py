@@ -53,8 +53,12 @@ class DetectionStats:
         self.n_frames += 1
 
     def merged(self, other: DetectionStats) -> DetectionStats:
-        return DetectionStats(self.scores + other.scores, self.ious + other.ious,
-                              self.n_gt + other.n_gt, self.n_frames + other.n_frames)
+        return DetectionStats(
+            self.scores + other.scores,
+            self.ious + other.ious,
+            self.n_gt + other.n_gt,
+            self.n_frames + other.n_frames,
+        )
 
     def _sorted(self) -> tuple[np.ndarray, np.ndarray]:
         s = np.concatenate(self.scores) if self.scores else np.zeros(0, np.float32)
@@ -72,8 +76,16 @@ class DetectionStats:
         r = tp / max(self.n_gt, 1)
         f1 = 2 * p * r / max(p + r, 1e-9)
         miou = float(m[keep][m[keep] > 0].mean()) if tp else 0.0
-        return {"threshold": threshold, "P": p, "R": r, "F1": f1, "TP": tp, "FP": fp, "n_gt": self.n_gt,
-                "mIoU": miou}
+        return {
+            "threshold": threshold,
+            "P": p,
+            "R": r,
+            "F1": f1,
+            "TP": tp,
+            "FP": fp,
+            "n_gt": self.n_gt,
+            "mIoU": miou,
+        }
 
     def best_f1(self) -> dict[str, float]:
         """The operating point (score threshold) with the highest F1."""

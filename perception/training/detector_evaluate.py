@@ -22,12 +22,23 @@ from perception.training.detector_eval import DetectionStats
 from perception.types import CameraIntrinsics, Frame
 
 
-def evaluate_model(model_path: str | Path, step: int = 10, threads: int = 2, max_clips: int | None = None,
-                   cfg: DetectorConfig | None = None, modalities: tuple[str, ...] = ("ir", "rgb")) -> dict:
+def evaluate_model(
+    model_path: str | Path,
+    step: int = 10,
+    threads: int = 2,
+    max_clips: int | None = None,
+    cfg: DetectorConfig | None = None,
+    modalities: tuple[str, ...] = ("ir", "rgb"),
+) -> dict:
     """Per-modality results ``{"ir": {"all": {...}, "CLOSE": {...}, ...}, "rgb": {...}}``."""
     base = (cfg or DetectorConfig()).model_dump()
-    base.update(model=str(Path(model_path).resolve()), model_ir=None, threads=threads,
-                providers=["CPUExecutionProvider"], score_threshold=0.05)
+    base.update(
+        model=str(Path(model_path).resolve()),
+        model_ir=None,
+        threads=threads,
+        providers=["CPUExecutionProvider"],
+        score_threshold=0.05,
+    )
     _, val = split_clips(read_manifest())
     results: dict = {}
     for modality, sensor in (("ir", "IR"), ("rgb", "RGB")):
@@ -40,8 +51,13 @@ def evaluate_model(model_path: str | Path, step: int = 10, threads: int = 2, max
         for clip in clips:
             labels = read_labels(clip)
             for fi, img in iter_frames(clip, step):
-                frame = Frame(image=img, timestamp=fi / clip.fps, seq=fi, modality=modality,
-                              intrinsics=CameraIntrinsics.from_hfov(img.shape[1], img.shape[0], 0.6))
+                frame = Frame(
+                    image=img,
+                    timestamp=fi / clip.fps,
+                    seq=fi,
+                    modality=modality,
+                    intrinsics=CameraIntrinsics.from_hfov(img.shape[1], img.shape[0], 0.6),
+                )
                 t0 = time.perf_counter()
                 dets = det.detect(frame)
                 t_inf += time.perf_counter() - t0
@@ -54,9 +70,16 @@ def evaluate_model(model_path: str | Path, step: int = 10, threads: int = 2, max
         for st in per_bin.values():
             allst = allst.merged(st)
         best = allst.best_f1()
-        res = {"all": {**best, "AP50": allst.ap50(), "frames": allst.n_frames, "clips": len(clips),
-                       "at_0.3": allst.at(0.3)},
-               "mean_detect_ms": 1000.0 * t_inf / max(n_inf, 1)}
+        res = {
+            "all": {
+                **best,
+                "AP50": allst.ap50(),
+                "frames": allst.n_frames,
+                "clips": len(clips),
+                "at_0.3": allst.at(0.3),
+            },
+            "mean_detect_ms": 1000.0 * t_inf / max(n_inf, 1),
+        }
         for b, st in sorted(per_bin.items()):
             res[b] = {**st.at(best["threshold"]), "AP50": st.ap50(), "frames": st.n_frames}
         results[modality] = res
@@ -65,15 +88,19 @@ def evaluate_model(model_path: str | Path, step: int = 10, threads: int = 2, max
 
 def markdown(results: dict) -> str:
     """Per-modality, per-distance-bin table."""
-    lines = ["| modality | subset | frames | GT boxes | P | R | F1 | AP50 | mean IoU of TPs |",
-             "|---|---|---|---|---|---|---|---|---|"]
+    lines = [
+        "| modality | subset | frames | GT boxes | P | R | F1 | AP50 | mean IoU of TPs |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
     for m, res in results.items():
         for k in ("all", "CLOSE", "MEDIUM", "DISTANT"):
             if k not in res:
                 continue
             r = res[k]
-            lines.append(f"| {m} | {k} | {r['frames']} | {r['n_gt']} | {r['P']:.3f} | {r['R']:.3f} | "
-                         f"{r['F1']:.3f} | {r['AP50']:.3f} | {r['mIoU']:.3f} |")
+            lines.append(
+                f"| {m} | {k} | {r['frames']} | {r['n_gt']} | {r['P']:.3f} | {r['R']:.3f} | "
+                f"{r['F1']:.3f} | {r['AP50']:.3f} | {r['mIoU']:.3f} |"
+            )
     thr = ", ".join(f"{m} {res['all']['threshold']:.2f}" for m, res in results.items())
     lines.append(f"\nScore threshold (best F1 per modality, used for the bins too): {thr}.")
     return "\n".join(lines)
@@ -101,8 +128,13 @@ def main(argv: list[str] | None = None) -> int:
     for name in ("box_scale_rgb", "box_scale_ir", "box_pad_rgb", "box_pad_ir"):
         if getattr(args, name) is not None:
             over[name] = getattr(args, name)
-    res = evaluate_model(args.model, args.step, max_clips=args.max_clips, cfg=DetectorConfig(**over),
-                         modalities=(args.only,) if args.only else ("ir", "rgb"))
+    res = evaluate_model(
+        args.model,
+        args.step,
+        max_clips=args.max_clips,
+        cfg=DetectorConfig(**over),
+        modalities=(args.only,) if args.only else ("ir", "rgb"),
+    )
     if args.json:
         Path(args.json).write_text(json.dumps(res, indent=1))
     print(markdown(res))

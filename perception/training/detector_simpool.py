@@ -34,8 +34,12 @@ def render_chunk(rng: np.random.Generator, n: int, width: int = 320, height: int
             boxes.extend(b)
             cls.extend(c)
             starts.append(len(boxes))
-    return {"images": np.stack(images), "box_start": np.asarray(starts, np.int64),
-            "boxes": np.asarray(boxes, np.float32).reshape(-1, 4), "cls": np.asarray(cls, np.int64)}
+    return {
+        "images": np.stack(images),
+        "box_start": np.asarray(starts, np.int64),
+        "boxes": np.asarray(boxes, np.float32).reshape(-1, 4),
+        "cls": np.asarray(cls, np.int64),
+    }
 
 
 def main(argv: list[str] | None = None) -> int:

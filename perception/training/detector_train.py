@@ -315,8 +315,11 @@ def run(config_path: str | None, resume: bool = True, out_dir: str | None = None
         p.requires_grad_(False)
     opt = torch.optim.AdamW(
         [
-            {"params": [p for p in model.backbone_parameters() if p.requires_grad], "lr": cfg.lr_backbone,
-             "base": cfg.lr_backbone},
+            {
+                "params": [p for p in model.backbone_parameters() if p.requires_grad],
+                "lr": cfg.lr_backbone,
+                "base": cfg.lr_backbone,
+            },
             {"params": model.head_parameters(), "lr": cfg.lr_head, "base": cfg.lr_head},
         ],
         weight_decay=cfg.weight_decay,
@@ -339,8 +342,17 @@ def run(config_path: str | None, resume: bool = True, out_dir: str | None = None
     log(f"simulator samples in pool: {sim_fn.refresh()}")
 
     def save(path: Path) -> None:
-        torch.save({"model": model.state_dict(), "opt": opt.state_dict(), "step": step, "elapsed": elapsed,
-                    "best": best, "config": cfg.model_dump()}, path.with_suffix(".tmp"))
+        torch.save(
+            {
+                "model": model.state_dict(),
+                "opt": opt.state_dict(),
+                "step": step,
+                "elapsed": elapsed,
+                "best": best,
+                "config": cfg.model_dump(),
+            },
+            path.with_suffix(".tmp"),
+        )
         path.with_suffix(".tmp").replace(path)
 
     train_mode(model)
@@ -371,8 +383,10 @@ def run(config_path: str | None, resume: bool = True, out_dir: str | None = None
             agg[k] = agg.get(k, 0.0) + v
         if step % 10 == 0:
             msg = " ".join(f"{k} {v / 10:.3f}" for k, v in agg.items())
-            log(f"step {step} prog {progress:.3f} lr {f:.3f} {msg} | {step / max(elapsed, 1):.2f} it/s "
-                f"data {t_data / max(elapsed, 1) * 100:.0f}%")
+            log(
+                f"step {step} prog {progress:.3f} lr {f:.3f} {msg} | {step / max(elapsed, 1):.2f} it/s "
+                f"data {t_data / max(elapsed, 1) * 100:.0f}%"
+            )
             agg = {}
         if time.time() - last_sim_check > 240:
             n_before = len(sim_fn.images)
@@ -401,8 +415,10 @@ def _eval_and_keep(model, val, cfg, out: Path, step: int, best: float, log, save
     for s in ("IR", "RGB"):
         a = res[s]["all"]
         bins = " ".join(f"{b}:{res[s][b]['F1']:.2f}" for b in res[s] if b != "all")
-        log(f"val {s} step {step}: F1 {a['F1']:.3f} P {a['P']:.3f} R {a['R']:.3f} AP50 {a['AP50']:.3f} "
-            f"mIoU {a['mIoU']:.3f} thr {a['threshold']:.2f} F1@0.3 {a['at_fixed']['F1']:.3f} | {bins}")
+        log(
+            f"val {s} step {step}: F1 {a['F1']:.3f} P {a['P']:.3f} R {a['R']:.3f} AP50 {a['AP50']:.3f} "
+            f"mIoU {a['mIoU']:.3f} thr {a['threshold']:.2f} F1@0.3 {a['at_fixed']['F1']:.3f} | {bins}"
+        )
     with (out / "val_history.jsonl").open("a") as fh:
         fh.write(json.dumps({"step": step, "res": res}) + "\n")
     if f1 > best:

@@ -44,12 +44,22 @@ def export_onnx(
     axes = {INPUT_NAME: {0: "n", 2: "h", 3: "w"}}
     axes.update({k: {0: "n", 2: "h4", 3: "w4"} for k in OUTPUT_NAMES})
     torch.onnx.export(
-        model, (dummy,), str(out_path), input_names=[INPUT_NAME], output_names=list(OUTPUT_NAMES),
-        dynamic_axes=axes, opset_version=opset, dynamo=False,
+        model,
+        (dummy,),
+        str(out_path),
+        input_names=[INPUT_NAME],
+        output_names=list(OUTPUT_NAMES),
+        dynamic_axes=axes,
+        opset_version=opset,
+        dynamo=False,
     )
     m = onnx.load(str(out_path))
-    info = {"format": "eyeinsky-centernet-v1", "input": "BGR float32 0..255, NCHW, H and W multiples of 16",
-            "out_stride": str(OUT_STRIDE), "classes": "drone,bird,airplane,helicopter"}
+    info = {
+        "format": "eyeinsky-centernet-v1",
+        "input": "BGR float32 0..255, NCHW, H and W multiples of 16",
+        "out_stride": str(OUT_STRIDE),
+        "classes": "drone,bird,airplane,helicopter",
+    }
     info.update({k: str(v) for k, v in (meta or {}).items()})
     for k, v in info.items():
         p = m.metadata_props.add()
@@ -112,8 +122,15 @@ def quantize_static_qdq(fp32_path: str | Path, out_path: str | Path, frames: lis
         pre = Path(tmp) / "pre.onnx"
         # Symbolic shape inference cannot follow the dynamic-size Resize ops; ONNX shape inference is enough.
         quant_pre_process(str(fp32_path), str(pre), skip_symbolic_shape=True)
-        quantize_static(str(pre), str(out_path), Reader(), quant_format=QuantFormat.QDQ,
-                        activation_type=QuantType.QUInt8, weight_type=QuantType.QInt8, per_channel=True)
+        quantize_static(
+            str(pre),
+            str(out_path),
+            Reader(),
+            quant_format=QuantFormat.QDQ,
+            activation_type=QuantType.QUInt8,
+            weight_type=QuantType.QInt8,
+            per_channel=True,
+        )
     return out_path
 
 
@@ -125,8 +142,11 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     ck = torch.load(args.checkpoint, map_location="cpu", weights_only=False)
     model = load_checkpoint(args.checkpoint)
-    path = export_onnx(model, args.out, meta={"train_step": ck.get("step"), "train_minutes":
-                                               round(ck.get("elapsed", 0) / 60, 1)})
+    path = export_onnx(
+        model,
+        args.out,
+        meta={"train_step": ck.get("step"), "train_minutes": round(ck.get("elapsed", 0) / 60, 1)},
+    )
     diff = check_against_torch(model, path)
     print(json.dumps({"onnx": str(path), "max_diff_vs_torch": diff, "step": ck.get("step")}))
     if args.int8:

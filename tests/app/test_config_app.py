@@ -115,8 +115,9 @@ def test_print_config_round_trips(tmp_path, capsys):
     assert "min_hits" in printed["tracker"]  # every stage value is shown, not just what YAML set
     p = tmp_path / "resolved.yaml"
     p.write_text(yaml.safe_dump(printed))
-    assert load_app_config(p) == load_app_config(overrides={"source": {"modality": "ir"},
-                                                            "runtime": {"max_frames": 3}})
+    assert load_app_config(p) == load_app_config(
+        overrides={"source": {"modality": "ir"}, "runtime": {"max_frames": 3}}
+    )
 
 
 def test_a_simulated_source_can_hand_the_pipeline_a_late_attitude():
@@ -125,8 +126,17 @@ def test_a_simulated_source_can_hand_the_pipeline_a_late_attitude():
     from app.sources.factory import open_source
 
     def yaw_at_4s(**source):
-        cfg = load_app_config(overrides={"source": {"spec": "sim:T1", "sim_width": 64, "sim_height": 64,
-                                                    "sim_duration_s": 4.2, **source}})
+        cfg = load_app_config(
+            overrides={
+                "source": {
+                    "spec": "sim:T1",
+                    "sim_width": 64,
+                    "sim_height": 64,
+                    "sim_duration_s": 4.2,
+                    **source,
+                }
+            }
+        )
         src = open_source(cfg.source)
         try:
             item = next(i for i in src if i.frame.seq == 120)

@@ -42,8 +42,9 @@ def assert_complete(out: Path) -> dict:
 
 
 def test_sim_run_produces_every_output_and_scores_itself(tmp_path):
-    cfg = load_app_config(overrides={"source": {"spec": "sim:S1", "sim_duration_s": 1.0},
-                                     "runtime": {"progress": False}})
+    cfg = load_app_config(
+        overrides={"source": {"spec": "sim:S1", "sim_duration_s": 1.0}, "runtime": {"progress": False}}
+    )
     out = tmp_path / "run"
     summary = run_session(cfg, out)
     assert summary["frames"] == 30
@@ -60,8 +61,14 @@ def test_sim_run_produces_every_output_and_scores_itself(tmp_path):
 
 def _cli(*args: str, cwd: Path = REPO_ROOT) -> subprocess.Popen:
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
-    return subprocess.Popen([sys.executable, "-m", "app.cli", "run", *args], cwd=cwd, env=env,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    return subprocess.Popen(
+        [sys.executable, "-m", "app.cli", "run", *args],
+        cwd=cwd,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
 
 
 def test_sigterm_mid_run_leaves_playable_outputs(tmp_path):

@@ -96,8 +96,9 @@ def test_stream_that_drops_is_reopened_and_frames_keep_coming():
         calls.append(spec)
         return caps[min(len(calls) - 1, len(caps) - 1)]
 
-    src = LiveSource("rtsp://127.0.0.1/x", capture_factory=factory, queue_size=64, read_timeout_s=0.05,
-                     reconnect_s=1.0)
+    src = LiveSource(
+        "rtsp://127.0.0.1/x", capture_factory=factory, queue_size=64, read_timeout_s=0.05, reconnect_s=1.0
+    )
     items = list(src)
     src.close()
     assert len(items) == 12  # 5 before the drop, 7 after the second reopen (the first one failed)

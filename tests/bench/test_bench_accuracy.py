@@ -111,8 +111,9 @@ def test_a_config_refuses_a_non_finite_attitude_error_naming_the_key(tmp_path):
 def test_accuracy_and_ablation_render_another_instance_of_the_suite_with_a_seed(oracle, tmp_path):
     boxes = {}
     for seed in (0, 1):
-        data, md = accuracy.run(oracle, tmp_path, scenarios=["S1"], duration_s=0.3, modalities=("rgb",),
-                                plots=False, seed=seed)
+        data, md = accuracy.run(
+            oracle, tmp_path, scenarios=["S1"], duration_s=0.3, modalities=("rgb",), plots=False, seed=seed
+        )
         boxes[seed] = [tuple(g.box) for g in Oracle.gt[0]]
         assert data["seed"] == seed and (f"seed {seed}" in md) == (seed != 0)
     assert boxes[0] and boxes[1] and boxes[0] != boxes[1]  # another drone path, not a relabelled one

@@ -35,8 +35,9 @@ def fake_root(tmp_path, manifest_header):
             rows.append(f"{name},IR,{cls},{W},{H},30.0,{N},{N},1,0,0,0,0,DISTANT,\n")
             (root / "labels" / "IR").mkdir(parents=True, exist_ok=True)
             (root / "videos" / "IR").mkdir(parents=True, exist_ok=True)
-            vw = cv2.VideoWriter(str(root / "videos" / "IR" / f"{name}.mp4"), cv2.VideoWriter_fourcc(*"mp4v"),
-                                 30.0, (W, H))
+            vw = cv2.VideoWriter(
+                str(root / "videos" / "IR" / f"{name}.mp4"), cv2.VideoWriter_fourcc(*"mp4v"), 30.0, (W, H)
+            )
             lines = ["frame,class,x,y,w,h,uid"]
             rng = np.random.default_rng(k)
             for f in range(N):
@@ -57,17 +58,19 @@ class BlobDetector:
     def detect(self, frame):
         grey = frame.image if frame.image.ndim == 2 else frame.image[..., 0]
         n, _, stats, _ = cv2.connectedComponentsWithStats((grey > 150).astype(np.uint8))
-        return [
-            Detection(np.array([x, y, x + w, y + h], float), 0.9)
-            for x, y, w, h, _ in stats[1:n]
-        ]
+        return [Detection(np.array([x, y, x + w, y + h], float), 0.9) for x, y, w, h, _ in stats[1:n]]
 
 
 @pytest.fixture
 def blob_pipeline(monkeypatch):
     def pipeline(cfg, modality, warnings=None):
-        return Pipeline(EgoMotionEstimator(cfg.egomotion), BlobDetector(), ByteTracker(cfg.tracker),
-                        NoClassifier(), TargetGeometry(cfg.geometry))
+        return Pipeline(
+            EgoMotionEstimator(cfg.egomotion),
+            BlobDetector(),
+            ByteTracker(cfg.tracker),
+            NoClassifier(),
+            TargetGeometry(cfg.geometry),
+        )
 
     monkeypatch.setattr(real_clips, "build_pipeline", pipeline)
 

@@ -33,12 +33,19 @@ def test_rfdetr_nano_export_runs_through_adapter(tmp_path: Path) -> None:
     sess = ort.InferenceSession(str(path), providers=["CPUExecutionProvider"])
     outs = {o.name: o.shape for o in sess.get_outputs()}
     assert "dets" in outs and "labels" in outs
-    cfg = DetectorConfig(backend="rfdetr_onnx", model=str(path), score_threshold=0.0, max_detections=300,
-                         nms_iou=1.0, providers=["CPUExecutionProvider"])
+    cfg = DetectorConfig(
+        backend="rfdetr_onnx",
+        model=str(path),
+        score_threshold=0.0,
+        max_detections=300,
+        nms_iou=1.0,
+        providers=["CPUExecutionProvider"],
+    )
     det = build_detector(cfg, "rgb")
     img = np.random.default_rng(0).integers(0, 255, (512, 640, 3), dtype=np.uint8)
-    frame = Frame(image=img, timestamp=0.0, seq=0, modality="rgb",
-                  intrinsics=CameraIntrinsics.from_hfov(640, 512, 0.6))
+    frame = Frame(
+        image=img, timestamp=0.0, seq=0, modality="rgb", intrinsics=CameraIntrinsics.from_hfov(640, 512, 0.6)
+    )
     dets = det.detect(frame)
     # Reference: the raw outputs decoded by hand (normalised cxcywh -> frame pixels).
     raw_dets, raw_labels = sess.run(["dets", "labels"], {sess.get_inputs()[0].name: det.preprocess(img)})

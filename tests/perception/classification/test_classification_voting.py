@@ -39,6 +39,11 @@ def _frame(seq, cls_value):
     return Frame(img, seq / 30.0, seq, "rgb", CameraIntrinsics.from_hfov(160, 120, 1.0))
 
 
+def _frame10(seq):
+    img = np.full((120, 160, 3), 25, np.uint8)
+    return Frame(img, seq / 10.0, seq, "rgb", CameraIntrinsics.from_hfov(160, 120, 1.0))
+
+
 def _track(tid=1, state=TrackState.CONFIRMED):
     return Track(tid, np.array([60.0, 40.0, 80.0, 60.0]), 0.9, state)
 
@@ -115,12 +120,20 @@ def test_only_confirmed_observed_tracks_and_forget():
     assert tc.known_tracks == set()
 
 
-def test_stale_tracks_are_forgotten():
-    tc, _ = _clf(forget_after_frames=5)
+def test_stale_tracks_are_forgotten_after_a_time_not_a_frame_count():
+    tc, _ = _clf(forget_after_s=3.0)
     tc.update(_frame(0, 25), [_track(7)])
-    for seq in range(1, 8):
+    for seq in range(1, 90):  # 2.97 s at 30 fps: still remembered
         tc.update(_frame(seq, 25), [])
+    assert tc.known_tracks == {7}
+    tc.update(_frame(91, 25), [])  # 3.03 s
     assert tc.known_tracks == set()
+    slow, _ = _clf(forget_after_s=3.0)  # 10 fps: 30 frames are the same 3 s
+    slow.update(_frame10(0), [_track(8)])
+    slow.update(_frame10(29), [])
+    assert slow.known_tracks == {8}
+    slow.update(_frame10(31), [])
+    assert slow.known_tracks == set()
 
 
 def test_dim_mismatch_is_an_error():

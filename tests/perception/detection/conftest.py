@@ -22,14 +22,19 @@ def make_centernet_graph(path: Path, ltrb_px: float = 4.0) -> Path:
         helper.make_node("Add", ["z", "quarter"], ["one_cls"]),
         helper.make_node("Concat", ["one_cls"] * 4, ["cls"], axis=1),
     ]
-    inits = [numpy_helper.from_array(np.array(v, np.float32), n)
-             for n, v in (("c255", 255.0), ("zero", 0.0), ("cpx", ltrb_px), ("quarter", 0.25))]
+    inits = [
+        numpy_helper.from_array(np.array(v, np.float32), n)
+        for n, v in (("c255", 255.0), ("zero", 0.0), ("cpx", ltrb_px), ("quarter", 0.25))
+    ]
     graph = helper.make_graph(
-        nodes, "tiny_centernet",
+        nodes,
+        "tiny_centernet",
         [helper.make_tensor_value_info("image", TensorProto.FLOAT, [1, 3, "h", "w"])],
-        [helper.make_tensor_value_info("heat", TensorProto.FLOAT, [1, 1, "h4", "w4"]),
-         helper.make_tensor_value_info("ltrb", TensorProto.FLOAT, [1, 4, "h4", "w4"]),
-         helper.make_tensor_value_info("cls", TensorProto.FLOAT, [1, 4, "h4", "w4"])],
+        [
+            helper.make_tensor_value_info("heat", TensorProto.FLOAT, [1, 1, "h4", "w4"]),
+            helper.make_tensor_value_info("ltrb", TensorProto.FLOAT, [1, 4, "h4", "w4"]),
+            helper.make_tensor_value_info("cls", TensorProto.FLOAT, [1, 4, "h4", "w4"]),
+        ],
         inits,
     )
     model = helper.make_model(graph, opset_imports=[helper.make_opsetid("", 13)])
@@ -49,14 +54,19 @@ def make_rfdetr_graph(path: Path, dets: np.ndarray, labels: np.ndarray, size: in
         helper.make_node("Add", ["dets_c", "z"], ["dets"]),
         helper.make_node("Add", ["labels_c", "z"], ["labels"]),
     ]
-    inits = [numpy_helper.from_array(np.array(0.0, np.float32), "zero"),
-             numpy_helper.from_array(dets.astype(np.float32), "dets_c"),
-             numpy_helper.from_array(labels.astype(np.float32), "labels_c")]
+    inits = [
+        numpy_helper.from_array(np.array(0.0, np.float32), "zero"),
+        numpy_helper.from_array(dets.astype(np.float32), "dets_c"),
+        numpy_helper.from_array(labels.astype(np.float32), "labels_c"),
+    ]
     graph = helper.make_graph(
-        nodes, "tiny_rfdetr",
+        nodes,
+        "tiny_rfdetr",
         [helper.make_tensor_value_info("input", TensorProto.FLOAT, [1, 3, size, size])],
-        [helper.make_tensor_value_info("dets", TensorProto.FLOAT, list(dets.shape)),
-         helper.make_tensor_value_info("labels", TensorProto.FLOAT, list(labels.shape))],
+        [
+            helper.make_tensor_value_info("dets", TensorProto.FLOAT, list(dets.shape)),
+            helper.make_tensor_value_info("labels", TensorProto.FLOAT, list(labels.shape)),
+        ],
         inits,
     )
     model = helper.make_model(graph, opset_imports=[helper.make_opsetid("", 13)])

@@ -67,16 +67,21 @@ def test_refine_boxes_skips_low_scores_and_does_not_modify_its_input() -> None:
 def test_refinement_raises_iou_on_simulated_frames() -> None:
     """On fresh random simulator frames (not the suite), more GT boxes are found at IoU >= 0.5."""
     rng = np.random.default_rng(2024)
-    raw = DetectorConfig(model="models/detector/eyeinsky_det_sim_int8.onnx", input_scale_rgb=1.0,
-                         box_scale_rgb=1.0, box_pad_rgb=0.0, threads=1, providers=["CPUExecutionProvider"])
+    raw = DetectorConfig(
+        model="models/detector/eyeinsky_det_sim_int8.onnx",
+        input_scale_rgb=1.0,
+        box_scale_rgb=1.0,
+        box_pad_rgb=0.0,
+        threads=1,
+        providers=["CPUExecutionProvider"],
+    )
     det_raw = build_detector(raw, "rgb", REPO)
     det_ref = build_detector(raw.model_copy(update={"refine_small_boxes": True}), "rgb", REPO)
     hits = {"raw": 0, "refined": 0}
     n_gt = 0
     for i in range(24):
         s = random_training_sample(rng, 320, 256, modalities=("rgb",))
-        frame = Frame(image=s.images["rgb"], timestamp=0.0, seq=i, modality="rgb",
-                      intrinsics=s.intrinsics)
+        frame = Frame(image=s.images["rgb"], timestamp=0.0, seq=i, modality="rgb", intrinsics=s.intrinsics)
         for name, det in (("raw", det_raw), ("refined", det_ref)):
             boxes = [d.box for d in det.detect(frame) if d.score >= 0.3]
             for g in s.gt:

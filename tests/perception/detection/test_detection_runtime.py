@@ -16,8 +16,9 @@ from perception.types import CameraIntrinsics, Frame
 
 def _frame(img: np.ndarray, modality: str = "rgb") -> Frame:
     h, w = img.shape[:2]
-    return Frame(image=img, timestamp=0.0, seq=0, modality=modality,
-                 intrinsics=CameraIntrinsics.from_hfov(w, h, 0.6))
+    return Frame(
+        image=img, timestamp=0.0, seq=0, modality=modality, intrinsics=CameraIntrinsics.from_hfov(w, h, 0.6)
+    )
 
 
 def _cfg(path: Path, **kw) -> DetectorConfig:

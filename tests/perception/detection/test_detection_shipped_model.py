@@ -16,8 +16,9 @@ MODEL = REPO / "models" / "detector" / "eyeinsky_det.onnx"
 
 def _frame(img: np.ndarray, modality: str) -> Frame:
     h, w = img.shape[:2]
-    return Frame(image=img, timestamp=0.0, seq=0, modality=modality,
-                 intrinsics=CameraIntrinsics.from_hfov(w, h, 0.6))
+    return Frame(
+        image=img, timestamp=0.0, seq=0, modality=modality, intrinsics=CameraIntrinsics.from_hfov(w, h, 0.6)
+    )
 
 
 def test_shipped_model_is_small_and_has_the_interface() -> None:
@@ -78,8 +79,10 @@ def test_shipped_model_on_real_validation_clips() -> None:
             labels = read_labels(clip)
             for fi, img in iter_frames(clip, 50):
                 dets = det.detect(_frame(img, modality))
-                st.add(np.asarray([d.box for d in dets], np.float32).reshape(-1, 4),
-                       np.asarray([d.score for d in dets], np.float32),
-                       np.asarray([b for _, b in labels.get(fi, [])], np.float32).reshape(-1, 4))
+                st.add(
+                    np.asarray([d.box for d in dets], np.float32).reshape(-1, 4),
+                    np.asarray([d.score for d in dets], np.float32),
+                    np.asarray([b for _, b in labels.get(fi, [])], np.float32).reshape(-1, 4),
+                )
         assert st.n_gt > 20
         assert st.best_f1()["F1"] >= 0.6, (modality, st.best_f1())

@@ -87,8 +87,13 @@ def test_extrapolates_past_the_newest_sample_vehicle_and_gimbal():
         gq = gimbal_euler_to_quat(0.0, math.radians(-10.0) + rate * t, 0.0)
         buf.push(Attitude(t, roll=0.0, pitch=math.radians(5.0), yaw=1.0 + rate * t, gimbal_q=gq))
     a = buf.at(0.14)  # 40 ms after the newest sample
-    expected = Attitude(0.14, roll=0.0, pitch=math.radians(5.0), yaw=1.0 + rate * 0.14,
-                        gimbal_q=gimbal_euler_to_quat(0.0, math.radians(-10.0) + rate * 0.14, 0.0))
+    expected = Attitude(
+        0.14,
+        roll=0.0,
+        pitch=math.radians(5.0),
+        yaw=1.0 + rate * 0.14,
+        gimbal_q=gimbal_euler_to_quat(0.0, math.radians(-10.0) + rate * 0.14, 0.0),
+    )
     np.testing.assert_allclose(camera_rotation(a), camera_rotation(expected), atol=1e-9)
     assert a.timestamp == 0.14
     # The horizon is capped: 0.25 s after the newest sample the rotation stops at +0.1 s.

@@ -18,8 +18,9 @@ FRAME = Frame(np.zeros((H, W, 3), np.uint8), 0.0, 0, "rgb", INTR)
 
 def _track(cx, cy, w=8.0, h=None, label="unknown"):
     h = w if h is None else h
-    return Track(1, np.array([cx - w / 2, cy - h / 2, cx + w / 2, cy + h / 2]), 0.9, TrackState.CONFIRMED,
-                 label=label)
+    return Track(
+        1, np.array([cx - w / 2, cy - h / 2, cx + w / 2, cy + h / 2]), 0.9, TrackState.CONFIRMED, label=label
+    )
 
 
 def test_principal_point_is_straight_ahead():
@@ -46,8 +47,14 @@ def test_ned_bearing_matches_a_known_direction_with_gimbal(frame_kind):
     # Body-relative: gimbal yawed -10 deg from the 120 deg heading; earth: absolute 110 deg.
     g_yaw = -10.0 if frame_kind == "body" else 110.0
     gq = gimbal_euler_to_quat(0.0, math.radians(15.0), math.radians(g_yaw))
-    att = Attitude(0.0, roll=math.radians(5.0), pitch=math.radians(-3.0), yaw=math.radians(120.0),
-                   gimbal_q=gq, gimbal_frame=frame_kind)
+    att = Attitude(
+        0.0,
+        roll=math.radians(5.0),
+        pitch=math.radians(-3.0),
+        yaw=math.radians(120.0),
+        gimbal_q=gq,
+        gimbal_frame=frame_kind,
+    )
     az, el = math.radians(113.0), math.radians(14.0)
     px = project_direction(INTR.K, camera_rotation(att), ned_direction(az, el))
     assert px is not None and 0 < px[0] < W and 0 < px[1] < H
@@ -68,9 +75,15 @@ def test_body_bearing_of_a_pitched_up_gimbal():
     assert t.bearing.az_ned == pytest.approx(math.atan2(r_ned[1], r_ned[0]), abs=1e-9)
 
 
-@pytest.mark.parametrize(("label", "size_m", "true_range"), [
-    ("drone", 0.35, 80.0), ("bird", 0.5, 40.0), ("helicopter", 12.0, 900.0), ("airplane", 35.0, 2500.0),
-])
+@pytest.mark.parametrize(
+    ("label", "size_m", "true_range"),
+    [
+        ("drone", 0.35, 80.0),
+        ("bird", 0.5, 40.0),
+        ("helicopter", 12.0, 900.0),
+        ("airplane", 35.0, 2500.0),
+    ],
+)
 def test_range_from_size_prior_within_sigma(label, size_m, true_range):
     # A target of the prior size (rng varies the true size by 20 %) at a known range.
     rng = np.random.default_rng(0)

@@ -545,6 +545,7 @@ def test_size_memory_and_the_still_hypothesis_keep_the_ids_of_two_drones_that_co
     """Recorded detector output of S8: a 15-px and a 29-px drone fly into each other at frame ~40 of
     the record, and tumble down as one box that the detector mostly scores low; the small one is
     seen alone again from frame ~73. The big one must keep its ID through the crash."""
+
     def ids(on, a, b):
         return {t for t in on[a:b] if t is not None}
 

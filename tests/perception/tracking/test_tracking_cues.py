@@ -22,4 +22,3 @@ def test_centre_distance_cue_helps_small_targets():
     assert d_matched > 0.8 * 3 * 1600
     assert d_sw < iou_sw and d_ids < iou_ids
     assert d_sw / d_matched < 0.2 * iou_sw / iou_matched
-

@@ -16,11 +16,13 @@ def test_exit_point_only_at_the_border_and_clipped_to_the_frame():
 def test_match_uses_the_nearer_of_exit_point_and_warped_prediction_with_gates():
     exits = np.array([[360.0, 130.0, 8.0, 8.0], [0.0, 200.0, 8.0, 8.0]])
     warped = np.array([[900.0, 130.0, 8.0, 8.0], [180.0, 200.0, 8.0, 8.0]])  # 2nd: the camera swept back
-    dets = np.array([
-        [350.0, 150.0, 8.0, 8.0],  # 22 px from exit 0
-        [185.0, 205.0, 9.0, 7.0],  # 7 px from track 1's warped position, 185 px from its exit
-        [20.0, 20.0, 8.0, 8.0],    # near nothing
-    ])
+    dets = np.array(
+        [
+            [350.0, 150.0, 8.0, 8.0],  # 22 px from exit 0
+            [185.0, 205.0, 9.0, 7.0],  # 7 px from track 1's warped position, 185 px from its exit
+            [20.0, 20.0, 8.0, 8.0],  # near nothing
+        ]
+    )
     assert sorted(match_reentries(dets, warped, exits, SIZE, 0.3)) == [(0, 0), (1, 1)]
     # a tight gate keeps only the close pair; a size 4x off is never matched
     assert match_reentries(dets, warped, exits, SIZE, 0.02) == [(1, 1)]
