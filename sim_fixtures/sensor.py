@@ -24,7 +24,7 @@ class AttitudeErrors:
     rate_hz: float = 0.0
     noise_deg: float = 0.0
 
-    def validate(self) -> None:
+    def __post_init__(self) -> None:
         """Raise ``ValueError`` naming the field for a negative or non-finite value."""
         for name in ("latency_s", "rate_hz", "noise_deg"):
             v = getattr(self, name)

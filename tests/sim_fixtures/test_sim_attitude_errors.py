@@ -39,11 +39,11 @@ def test_exact_by_default_and_late_held_noisy_on_request():
     assert _yaw_deg(sc, 1.0) == _yaw_deg(sc, 1.0)  # deterministic per sample
 
 
-def test_bad_values_are_refused_with_the_field_name():
+def test_bad_values_are_refused_at_construction_with_the_field_name():
     with pytest.raises(ValueError, match="latency_s"):
-        AttitudeErrors(latency_s=-0.01).validate()
+        AttitudeErrors(latency_s=-0.01)
     with pytest.raises(ValueError, match="noise_deg"):
-        AttitudeErrors(noise_deg=float("nan")).validate()
+        AttitudeErrors(noise_deg=float("nan"))
 
 
 def test_flow_corrects_a_held_late_attitude_that_the_imu_cue_alone_follows():
