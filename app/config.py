@@ -33,7 +33,12 @@ class SourceConfig(StrictModel):
         "sim:M2", description="video file | camera index | rtsp/http/gstreamer url | sim:<name>"
     )
     modality: Literal["rgb", "ir"] = "rgb"
-    telemetry: str | None = Field(None, description="telemetry.csv beside a recorded video")
+    telemetry: str | None = Field(
+        None, description="telemetry.csv or the flight's MAVLink .tlog beside a recorded video"
+    )
+    telemetry_offset_s: float = Field(
+        0.0, allow_inf_nan=False, description="telemetry time at the video's first frame (seconds)"
+    )
     hfov_rad: float = Field(0.6, gt=0.0, lt=3.14, description="camera horizontal FOV when no camera.json")
     fps: float | None = Field(None, gt=0.0, description="override a video's frame rate; sim: render rate")
     # simulated sources
@@ -120,6 +125,10 @@ def load_app_config(path: str | Path | None = None, overrides: dict[str, Any] | 
     if path is not None:
         data = deep_merge(data, read_yaml(path))
         origin = str(path)
-    if overrides:
-        data = deep_merge(data, overrides)
-    return validate(data, AppConfig, origin)
+    cfg = validate(data, AppConfig, origin)
+    if not overrides:
+        return cfg
+    # The file is validated on its own first: an error is then blamed on the file or on the flags,
+    # whichever holds the bad value, and a flag cannot paper over a bad section (``runtime: 5``
+    # with --no-progress would otherwise replace it by the flag's mapping).
+    return validate(deep_merge(data, overrides), AppConfig, "command line")

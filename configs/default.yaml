@@ -5,7 +5,8 @@
 source:
   spec: "sim:M2"          # video file | camera index | rtsp://... | gstreamer pipeline | sim:<scenario>
   modality: rgb           # rgb | ir
-  telemetry: null         # telemetry.csv beside a recorded video (layout: docs/INTERFACES.md)
+  telemetry: null         # telemetry.csv (layout: docs/INTERFACES.md) or the flight's .tlog beside a recorded video
+  telemetry_offset_s: 0.0 # telemetry time at the video's first frame (a .tlog counts from its first ATTITUDE)
   hfov_rad: 0.6           # used when the video has no camera.json beside it
   fps: null               # override what the video file reports; sim: render at this rate
   sim_duration_s: 12.0

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -44,6 +45,7 @@ def default_out_dir(parent: str) -> Path:
 
 
 def _run(args: argparse.Namespace) -> int:
+    from app.runtime.loop import PIPELINE_FAILED
     from app.runtime.session import run_session
     from app.runtime.stats import format_summary_table
 
@@ -58,6 +60,9 @@ def _run(args: argparse.Namespace) -> int:
     summary = run_session(cfg, out_dir)
     print(format_summary_table(summary))
     print(f"outputs in {out_dir}")
+    if summary.get("stopped_by") == PIPELINE_FAILED:
+        print(f"eyeinsky run: error: {summary['error']}", file=sys.stderr)
+        return 1
     return 0
 
 
@@ -75,7 +80,11 @@ def register(sub: argparse._SubParsersAction) -> None:
         "sim:<scenario> (default from the config: sim:M2)",
     )
     p.add_argument("--modality", choices=("rgb", "ir"), help="camera modality (selects models)")
-    p.add_argument("--telemetry", help="telemetry.csv beside a recorded video (docs/INTERFACES.md)")
+    p.add_argument(
+        "--telemetry",
+        help="telemetry.csv (docs/INTERFACES.md) or the flight's MAVLink .tlog beside a recorded video "
+        "(source.telemetry_offset_s: the telemetry time at the video's first frame)",
+    )
     p.add_argument("--config", help=f"YAML deep-merged over {resolve_repo_path('configs/default.yaml')}")
     p.add_argument("--mavlink", metavar="URL", help="autopilot link, e.g. udpin:127.0.0.1:14551")
     p.add_argument("--zenoh", action="store_true", help="publish results on Zenoh (loopback by default)")

@@ -17,6 +17,7 @@ from perception.types import Attitude, VehiclePosition
 log = logging.getLogger(__name__)
 
 MAX_FAILURES_IN_ROW = 10
+PIPELINE_FAILED = "pipeline_failed"  # stop reason when a stage keeps failing
 TelemetryFn = Callable[[float], tuple[Attitude | None, VehiclePosition | None]]
 
 
@@ -79,7 +80,15 @@ def run_loop(
                         f"frame {frame.seq}: pipeline failed ({type(exc).__name__}: {exc}); frame skipped"
                     )
                 if failed_in_row >= MAX_FAILURES_IN_ROW:
-                    raise
+                    # Stop, not raise: the caller still closes the sinks and writes the summary,
+                    # which says why the run ended.
+                    stats.error = (
+                        f"stopped after {MAX_FAILURES_IN_ROW} failed frames in a row, last at frame "
+                        f"{frame.seq} ({type(exc).__name__}: {exc})"
+                    )
+                    stats.warnings.append(stats.error)
+                    stop.set(PIPELINE_FAILED)
+                    break
                 continue
             failed_in_row = 0
             stats.source_dropped += item.dropped_before

@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from app.config import AppConfig
+from app.errors import InputError
 from app.runtime.build import build_pipeline, build_sinks, sink_drops
 from app.runtime.loop import TelemetryFn, run_loop
 from app.runtime.pipeline import Pipeline
@@ -37,9 +38,9 @@ def _telemetry_for(cfg: AppConfig, source: FrameSource) -> tuple[TelemetryFn | N
     telemetry: TelemetryFn | None = None
     att_buf, pos_buf = AttitudeBuffer(), PositionBuffer()
     if cfg.source.telemetry:
-        from app.sources.telemetry import TelemetryReplay, read_telemetry_csv
+        from app.sources.telemetry import TelemetryReplay, read_telemetry
 
-        atts, poss, warns = read_telemetry_csv(cfg.source.telemetry)
+        atts, poss, warns = read_telemetry(cfg.source.telemetry, cfg.source.telemetry_offset_s)
         source.warnings.extend(warns)
         telemetry = TelemetryReplay(atts, poss, att_buf, pos_buf, max_age_s=max_age).at
     mav_sink = None
@@ -120,8 +121,13 @@ def run_session(
         pipeline = pipeline or build_pipeline(cfg, info.modality, source.warnings)
         telemetry, mav_sink = _telemetry_for(cfg, source)
         if out_dir is not None:
-            out_dir.mkdir(parents=True, exist_ok=True)
-            (out_dir / "config.json").write_text(json.dumps(cfg.model_dump(mode="json"), indent=2))
+            try:
+                out_dir.mkdir(parents=True, exist_ok=True)
+                (out_dir / "config.json").write_text(json.dumps(cfg.model_dump(mode="json"), indent=2))
+            except OSError as exc:
+                raise InputError(
+                    f"{out_dir}: cannot write the output directory ({exc.strerror or exc})"
+                ) from None
         sinks = build_sinks(cfg, out_dir, info.live) + list(extra_sinks or [])
         if mav_sink is not None:
             for s in sinks:

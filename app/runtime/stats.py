@@ -35,7 +35,9 @@ class RunStats:
     attitude_rejected: int = 0
     frames_without_attitude: int = 0
     frames_failed: int = 0
-    stopped_by: str | None = None  # "SIGINT", "SIGTERM", "max_frames" or None (source ended)
+    # "SIGINT", "SIGTERM", "max_frames", "pipeline_failed" or None (source ended)
+    stopped_by: str | None = None
+    error: str | None = None  # why a run that could not go on stopped
     warnings: list[str] = field(default_factory=list)
 
     def add(self, timings_ms: dict[str, float], cue: str) -> None:
@@ -63,6 +65,7 @@ class RunStats:
             "frames_without_attitude": self.frames_without_attitude,
             "frames_failed": self.frames_failed,
             "stopped_by": self.stopped_by,
+            "error": self.error,
             "warnings": list(self.warnings),
         }
 

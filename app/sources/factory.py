@@ -16,7 +16,10 @@ def source_kind(spec: str) -> str:
     s = spec.strip()
     if s.startswith("sim:"):
         return "sim"
-    if s.isdigit() or s.lower().startswith(LIVE_PREFIXES) or "!" in s:
+    if s.isdigit() or s.lower().startswith(LIVE_PREFIXES):
+        return "live"
+    # A GStreamer pipeline is joined by "!", which a file name may contain too: an existing file wins.
+    if "!" in s and not Path(s).expanduser().is_file():
         return "live"
     return "file"
 

@@ -205,7 +205,12 @@ class EgoMotionEstimator:
         n = int(valid.sum())
         if n < max(cfg.min_inliers, 4):
             return FlowResult(None, 0.0, n, 0)
-        flow = self._dis.calc(prev, cur_small, None)
+        try:
+            flow = self._dis.calc(prev, cur_small, None)
+        except cv2.error:
+            # DIS sizes its pyramid from the width, and a very thin frame (e.g. 640x8) leaves
+            # a coarsest level of zero rows: no flow cue here, the IMU cue or identity decides.
+            return FlowResult(None, 0.0, n, 0)
         qx, qy = gx[valid].astype(float), gy[valid].astype(float)
         f = flow[gy[valid], gx[valid]]
         # Corner-origin full-res coordinates: x_full = (x_idx + 0.5) / s.

@@ -85,6 +85,29 @@ def test_cli_flags_override_the_file(tmp_path):
     assert [s.name for s in build_sinks(cfg, tmp_path, live=False)] == ["files", "zenoh"]
 
 
+def test_a_bad_flag_is_blamed_on_the_command_line_and_a_bad_file_on_the_file(tmp_path):
+    from app.cli import build_parser
+
+    p = tmp_path / "c.yaml"
+    p.write_text("outputs:\n  video: false\n")
+    args = build_parser().parse_args(["run", "--max-frames", "0"])
+    with pytest.raises(ConfigError) as ei:
+        load_app_config(p, cli_overrides(args))
+    assert str(ei.value).startswith("command line: runtime.max_frames:") and str(p) not in str(ei.value)
+    # A bad section in the file stays an error even when a flag sets a key inside it.
+    p.write_text("runtime: 5\n")
+    args = build_parser().parse_args(["run", "--no-progress"])
+    with pytest.raises(ConfigError, match=f"{p}: runtime:"):
+        load_app_config(p, cli_overrides(args))
+
+
+def test_a_config_that_is_not_text_is_one_clear_error(tmp_path):
+    p = tmp_path / "binary.yaml"
+    p.write_bytes(b"\xff\xfe\x00\x01binary")
+    with pytest.raises(ConfigError, match="binary.yaml: not a YAML config"):
+        load_app_config(p)
+
+
 def test_repo_relative_paths_resolve_from_any_cwd(tmp_path):
     here = os.getcwd()
     try:

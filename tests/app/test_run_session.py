@@ -191,6 +191,19 @@ def test_undecodable_file_is_one_clear_error(tmp_path):
     assert not (tmp_path / "run").exists()
 
 
+def test_an_output_directory_that_cannot_be_made_is_one_clear_error(tmp_path):
+    from app.errors import InputError
+
+    video = write_video(tmp_path / "in.avi", 5)
+    blocker = tmp_path / "afile"
+    blocker.write_text("not a directory")
+    with pytest.raises(InputError, match="afile: cannot write the output directory"):
+        run_session(config_for(str(video)), blocker, pipeline=fake_pipeline())
+    with pytest.raises(InputError, match="cannot write the output directory"):
+        run_session(config_for(str(video)), blocker / "under", pipeline=fake_pipeline())
+    assert blocker.read_text() == "not a directory"
+
+
 def list_source(images, timestamps, attitudes=None) -> MemorySource:
     """Frames given as a list, with optional attitude per frame."""
     K = CameraIntrinsics.from_hfov(images[0].shape[1], images[0].shape[0], 0.6)  # noqa: N806
@@ -271,11 +284,15 @@ def test_a_failing_frame_is_skipped_and_a_failing_stage_ends_the_run(tmp_path):
     p = fake_pipeline()
     p.detector = Flaky(lambda n: n > 5)
     out2 = tmp_path / "run2"
-    with pytest.raises(RuntimeError, match="boom"):
-        run_session(config_for(str(video)), out2, pipeline=p)
-    # outputs were finalised before the error propagated
+    summary = run_session(config_for(str(video)), out2, pipeline=p)
+    assert summary["stopped_by"] == "pipeline_failed" and summary["frames_failed"] == 10
+    assert summary["error"].startswith("stopped after 10 failed frames in a row, last at frame 14")
+    assert "RuntimeError: boom" in summary["error"]
+    # outputs are finalised and the summary written, saying why the run ended
     assert len((out2 / "tracks.jsonl").read_text().splitlines()) == 5
-    assert (out2 / "annotated.mp4").is_file()
+    assert json.loads((out2 / "summary.json").read_text())["error"] == summary["error"]
+    cap = cv2.VideoCapture(str(out2 / "annotated.mp4"))
+    assert int(cap.get(cv2.CAP_PROP_FRAME_COUNT)) == 5
 
 
 def test_video_with_ground_truth_beside_it_is_scored(tmp_path):

@@ -76,7 +76,54 @@ def test_missing_file_and_columns_name_the_file(tmp_path):
         ("v4l2src ! videoconvert ! appsink", "live"),
         ("clip.mp4", "file"),
         ("/data/a b.avi", "file"),
+        ("/data/missing!.mp4", "live"),
     ],
 )
 def test_source_kind(spec, kind):
     assert source_kind(spec) == kind
+
+
+def test_an_existing_file_whose_name_has_a_bang_is_a_file_not_a_pipeline(tmp_path):
+    p = tmp_path / "wow!.mp4"
+    p.write_bytes(b"")
+    assert source_kind(str(p)) == "file"
+
+
+def test_a_binary_file_given_as_csv_is_one_clear_error(tmp_path):
+    p = tmp_path / "garbage.csv"
+    p.write_bytes(bytes(range(128, 256)) * 8)
+    with pytest.raises(InputError, match="garbage.csv: not a telemetry CSV .*tlog"):
+        read_telemetry_csv(p)
+    big = tmp_path / "bigfield.csv"
+    big.write_text(HEADER + "0," + "9" * 200_000 + "\n")
+    with pytest.raises(InputError, match="bigfield.csv: not a telemetry CSV"):
+        read_telemetry_csv(big)
+
+
+def test_the_flights_tlog_is_read_with_its_gimbal_and_position_and_an_offset_applies():
+    from app.sources.telemetry import read_telemetry
+    from sim_fixtures.replay import SITL_LOG_DIR
+
+    tlog = SITL_LOG_DIR / "b_yaw_sweep.tlog"
+    atts, poss, warns = read_telemetry(tlog)
+    assert warns == [] and atts[0].timestamp == 0.0 and len(atts) > 100 and len(poss) > 10
+    ts = [a.timestamp for a in atts]
+    assert all(b >= a for a, b in zip(ts, ts[1:], strict=False))
+    assert any(a.gimbal_q is not None for a in atts)
+    # the sweep: yaw moves by tens of degrees over the log
+    yaw = [a.yaw for a in atts]
+    assert max(yaw) - min(yaw) > math.radians(30)
+    shifted, shifted_pos, _ = read_telemetry(tlog, offset_s=2.5)
+    assert shifted[0].timestamp == -2.5 and shifted[10].yaw == atts[10].yaw
+    assert shifted_pos[0].timestamp == pytest.approx(poss[0].timestamp - 2.5)
+
+
+def test_a_tlog_that_is_not_a_mavlink_log_is_one_clear_error(tmp_path):
+    from app.sources.telemetry import read_telemetry
+
+    p = tmp_path / "x.tlog"
+    p.write_bytes(bytes(range(256)) * 4)
+    with pytest.raises(InputError, match="x.tlog"):
+        read_telemetry(p)
+    with pytest.raises(InputError, match="nope.tlog"):
+        read_telemetry(tmp_path / "nope.tlog")

@@ -175,6 +175,20 @@ def test_frame_size_change_resets_instead_of_crashing(canvas):
     assert corner_disagreement(h2.matrix, translation(-4.0 * 240 / W, 0.0), 240, 180) < 1.0
 
 
+def test_a_frame_too_thin_for_the_flow_pyramid_falls_back_to_the_imu(canvas):
+    # 640x8: OpenCV's DIS sizes its pyramid from the width and asserts on such a strip.
+    strip = cv2.resize(view(canvas, CENTRE, W, H), (640, 8))
+    intr = CameraIntrinsics.from_hfov(640, 8, 0.6)
+    est = EgoMotionEstimator()
+    for i in range(3):
+        h = est.update(_frame(strip, i / 30, i, intr), _att(i / 30, yaw=0.01 * i))
+    assert h.source == "imu" and np.all(np.isfinite(h.matrix))
+    no_imu = EgoMotionEstimator()
+    for i in range(3):
+        h = no_imu.update(_frame(strip, i / 30, i, intr), None)
+    assert h.source == "identity"
+
+
 def test_modes_select_the_cue(canvas):
     atts = [_att(0.0), _att(1 / 30, yaw=math.radians(0.5))]
     imgs = _rotating_views(canvas, atts)
