@@ -47,6 +47,8 @@ class VideoFileSource:
         self, path: str | Path, modality: Modality = "rgb", *, hfov_rad: float = 0.6, fps: float | None = None
     ) -> None:
         self.path = Path(path)
+        if self.path.is_dir():
+            raise InputError(f"{self.path}: is a directory, not a video file")
         if not self.path.is_file():
             raise InputError(f"{self.path}: video file not found")
         self._cap = cv2.VideoCapture(str(self.path))

@@ -98,4 +98,6 @@ def test_missing_video_is_one_line_error(tmp_path, capsys):
     err = capsys.readouterr().err.strip()
     assert err.startswith("eyeinsky run: error: ") and err.count("\n") == 0
     assert "nope.mp4: no such file" in err
+    assert main(["run", "--source", str(tmp_path), "--out", str(tmp_path / "o")]) == 1
+    assert "is a directory, not a video file" in capsys.readouterr().err
     assert not (tmp_path / "o").exists()
