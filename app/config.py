@@ -11,9 +11,10 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any, Literal
 
-from pydantic import Field
+from pydantic import Field, field_validator
 
 from app.config_loading import StrictModel, deep_merge, read_yaml, validate
+from app.sinks.video_sink import fourcc_problem, video_name_problem
 from app.sinks.zenoh_config import ZenohConfig
 from mavlink_bridge.config import MavlinkConfig
 from perception.classification.config import ClassifierConfig
@@ -79,6 +80,22 @@ class OutputsConfig(StrictModel):
     jsonl: bool = True
     mot: bool = True
     async_queue: int = Field(64, ge=1, description="per-sink queue before drop-oldest starts")
+
+    @field_validator("video_name")
+    @classmethod
+    def _video_name_is_a_video_file(cls, v: str) -> str:
+        problem = video_name_problem(v)
+        if problem is not None:
+            raise ValueError(problem)
+        return v
+
+    @field_validator("video_fourcc")
+    @classmethod
+    def _fourcc_is_a_codec_code(cls, v: str) -> str:
+        problem = fourcc_problem(v)
+        if problem is not None:
+            raise ValueError(problem)
+        return v
 
 
 class RuntimeConfig(StrictModel):

@@ -97,3 +97,18 @@ def sink_drops(sinks: list[Sink]) -> dict[str, int]:
             n = s.bridge.counters.get("frames_dropped", 0)
         out[s.name] = int(n or 0)
     return out
+
+
+def sink_errors(sinks: list[Sink]) -> dict[str, str]:
+    """What failed in each sink that had failures, one line per sink, for the summary's warnings.
+
+    Only sinks that count their failures (:class:`AsyncSink`) report here; one that failed on every
+    frame (a video it could not write) would otherwise end the run with no trace in the summary.
+    """
+    out = {}
+    for s in sinks:
+        n = int(getattr(s, "errors", 0) or 0)
+        if n:
+            first = getattr(s, "first_error", None) or "failed"
+            out[s.name] = first if n == 1 else f"{first}; {n - 1} more failures"
+    return out

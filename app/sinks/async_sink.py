@@ -20,7 +20,8 @@ class AsyncSink:
     live sources) a full queue discards its oldest result and counts it in ``dropped``; with
     ``policy="block"`` (file outputs of an offline run, which must be complete) ``write`` waits for
     room instead. An exception in ``inner.write`` is logged once and counted in ``errors``; it
-    never reaches the pipeline. ``close`` drains what is queued (up to ``close_timeout_s``), then
+    never reaches the pipeline. ``first_error`` describes the first failure (a write or the
+    close), for the run summary. ``close`` drains what is queued (up to ``close_timeout_s``), then
     closes ``inner``.
     """
 
@@ -38,6 +39,7 @@ class AsyncSink:
         self.policy = policy
         self.dropped = 0
         self.errors = 0
+        self.first_error: str | None = None
         self._maxsize = maxsize
         self._q: deque[FrameResult] = deque()
         self._cond = threading.Condition()
@@ -74,14 +76,16 @@ class AsyncSink:
             try:
                 self.inner.write(item)
             except Exception as exc:  # a broken sink must not take the pipeline down
-                self.errors += 1
-                if self.errors == 1:
-                    log.warning(
-                        "sink %s: write failed (%s: %s); further failures are only counted",
-                        self.name,
-                        type(exc).__name__,
-                        exc,
-                    )
+                if self._record("write", exc):
+                    log.warning("sink %s: %s; further failures are only counted", self.name, self.first_error)
+
+    def _record(self, what: str, exc: Exception) -> bool:
+        """Count a failure; True for the first one, which ``first_error`` describes."""
+        self.errors += 1
+        if self.first_error is None:
+            self.first_error = f"{what} failed ({type(exc).__name__}: {exc})"
+            return True
+        return False
 
     def close(self) -> None:
         """Drain the queue, stop the worker, close ``inner``; what is queued at the timeout is dropped."""
@@ -96,4 +100,8 @@ class AsyncSink:
                     self._q.clear()
                 log.warning("sink %s: did not drain within %.0f s", self.name, self._close_timeout)
                 self._thread.join(timeout=5.0)
-        self.inner.close()
+        try:
+            self.inner.close()
+        except Exception as exc:
+            self._record("close", exc)  # in the summary too, not only in the caller's log
+            raise

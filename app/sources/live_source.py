@@ -7,7 +7,8 @@ import threading
 import time
 from collections import deque
 from collections.abc import Callable, Iterator
-from typing import Any
+from functools import partial
+from typing import Any, Protocol
 
 import cv2
 
@@ -18,13 +19,79 @@ from perception.types import CameraIntrinsics, Frame, Modality
 log = logging.getLogger(__name__)
 
 
-def open_capture(spec: str) -> Any:
-    """``cv2.VideoCapture`` for a camera index, a URL or a GStreamer pipeline (contains ``!``)."""
+class StopRequest(Protocol):
+    """What :meth:`LiveSource.stop_on` watches (``app.runtime.signals.StopFlag`` is one)."""
+
+    def is_set(self) -> bool: ...
+
+
+def open_capture(
+    spec: str, *, open_timeout_s: float | None = None, read_timeout_s: float | None = None
+) -> Any:
+    """``cv2.VideoCapture`` for a camera index, a URL or a GStreamer pipeline (contains ``!``).
+
+    Args:
+        spec: camera index, ``scheme://`` URL or GStreamer pipeline.
+        open_timeout_s: for a URL, how long FFmpeg may take to connect and probe the stream.
+        read_timeout_s: for a URL, how long one ``read()`` may wait for a frame.
+
+    Returns:
+        The capture; check ``isOpened()``.
+    """
     if spec.isdigit():
         return cv2.VideoCapture(int(spec))
     if "!" in spec:
         return cv2.VideoCapture(spec, cv2.CAP_GSTREAMER)
+    if "://" in spec:
+        # FFmpeg's own limit is 30 s for both; a stalled stream would hold read() (and so the
+        # source's timeout, its reconnects and a stop request) that long.
+        params: list[int] = []
+        if open_timeout_s is not None:
+            params += [cv2.CAP_PROP_OPEN_TIMEOUT_MSEC, max(1, round(open_timeout_s * 1000))]
+        if read_timeout_s is not None:
+            params += [cv2.CAP_PROP_READ_TIMEOUT_MSEC, max(1, round(read_timeout_s * 1000))]
+        if params:
+            return cv2.VideoCapture(spec, cv2.CAP_FFMPEG, params)
     return cv2.VideoCapture(spec)
+
+
+def _call_interruptibly(fn: Callable[[], Any], discard: Callable[[Any], None]) -> Any:
+    """``fn()`` on a helper thread, waited for in short steps so a signal is handled at once.
+
+    A signal handler runs only between Python bytecodes, so SIGINT during a blocking C call (an
+    FFmpeg open) would wait for the call to return. If the wait is interrupted, ``discard`` gets
+    the result once ``fn`` does finish, so nothing it opened is leaked.
+    """
+    done = threading.Event()
+    lock = threading.Lock()
+    box: dict[str, Any] = {}
+
+    def run() -> None:
+        try:
+            box["value"] = fn()
+        except BaseException as exc:  # re-raised in the waiting thread
+            box["error"] = exc
+        with lock:
+            box["finished"] = True
+            orphaned = box.get("abandoned", False)
+        if orphaned and "value" in box:
+            discard(box["value"])
+        done.set()
+
+    threading.Thread(target=run, name="capture-open", daemon=True).start()
+    try:
+        while not done.wait(0.1):
+            pass
+    except BaseException:
+        with lock:
+            box["abandoned"] = True
+            finished = box.get("finished", False)
+        if finished and "value" in box:
+            discard(box["value"])
+        raise
+    if "error" in box:
+        raise box["error"]
+    return box["value"]
 
 
 class LiveSource:
@@ -36,6 +103,11 @@ class LiveSource:
     MAVLink bridge maps attitude onto). When no frame arrives for ``read_timeout_s`` (camera
     unplugged, RTSP stream dropped by a radio link) the capture is reopened with growing pauses for
     up to ``reconnect_s`` seconds; only then does the stream end, with a warning, instead of hanging.
+
+    For a URL the default capture gets FFmpeg timeouts from these values (one read waits at most
+    ``read_timeout_s``, one open ``2 * read_timeout_s``), so a silent server cannot hold the
+    capture for FFmpeg's default 30 s. Iteration ends within 0.1 s of :meth:`stop`, :meth:`close`
+    or a flag given to :meth:`stop_on` being set, even while no frame arrives.
     """
 
     def __init__(
@@ -47,20 +119,20 @@ class LiveSource:
         queue_size: int = 1,
         read_timeout_s: float = 2.0,
         reconnect_s: float = 0.0,
-        capture_factory: Callable[[str], Any] = open_capture,
+        capture_factory: Callable[[str], Any] | None = None,
         clock: Callable[[], float] = time.monotonic,
     ) -> None:
+        if capture_factory is None:
+            # Opening involves several round trips (connect, handshake, probing the first
+            # packets), so it gets twice the time a single read does.
+            capture_factory = partial(
+                open_capture, open_timeout_s=2 * read_timeout_s, read_timeout_s=read_timeout_s
+            )
         self._spec = spec
         self._factory = capture_factory
         self._reconnect_s = reconnect_s
         self.reconnects = 0
-        self._cap = capture_factory(spec)
-        if self._cap is None or not self._cap.isOpened():
-            raise InputError(f"{spec}: cannot open camera/stream")
-        ok, first = self._cap.read()
-        if not ok or first is None:
-            self._cap.release()
-            raise InputError(f"{spec}: camera/stream opened but delivers no frames")
+        self._cap, first = _call_interruptibly(self._open_first, lambda opened: opened[0].release())
         self._clock = clock
         h, w = first.shape[:2]
         rate = float(self._cap.get(cv2.CAP_PROP_FPS) or 0.0)
@@ -81,10 +153,23 @@ class LiveSource:
         self._dropped = 0
         self._ended = False
         self._stop = threading.Event()
+        self._stop_request: StopRequest | None = None
         self._seq = 0
         self._push(first, self._clock())
         self._thread = threading.Thread(target=self._reader, name=f"capture:{spec}", daemon=True)
         self._thread.start()
+
+    def _open_first(self) -> tuple[Any, Any]:
+        cap = self._factory(self._spec)
+        if cap is None or not cap.isOpened():
+            if cap is not None:
+                cap.release()
+            raise InputError(f"{self._spec}: cannot open camera/stream")
+        ok, first = cap.read()
+        if not ok or first is None:
+            cap.release()
+            raise InputError(f"{self._spec}: camera/stream opened but delivers no frames")
+        return cap, first
 
     @property
     def dropped(self) -> int:
@@ -122,6 +207,8 @@ class LiveSource:
         try:
             while not self._stop.is_set():
                 ok, img = self._cap.read() if self._cap.isOpened() else (False, None)
+                if self._stop.is_set():  # a stop during a stalled read is not a lost camera
+                    break
                 now = self._clock()
                 if ok and img is not None:
                     if outage:
@@ -149,17 +236,35 @@ class LiveSource:
         except Exception as exc:  # a backend crash must end the stream, not the process
             self._warn(f"{self.info.name}: capture failed ({type(exc).__name__}: {exc}); stopping")
         finally:
+            # Released here, never from another thread while a read() may still be running in it.
+            self._cap.release()
             with self._cond:
                 self._ended = True
                 self._cond.notify()
+
+    def _stopping(self) -> bool:
+        if self._stop_request is not None and self._stop_request.is_set():
+            self._stop.set()  # the reader stops reconnecting too
+        return self._stop.is_set()
+
+    def stop(self) -> None:
+        """Ask for the stream to end: iteration returns within 0.1 s."""
+        self._stop.set()
+
+    def stop_on(self, request: StopRequest) -> None:
+        """End iteration within 0.1 s once ``request.is_set()``, even while no frame arrives.
+
+        The run loop checks its stop flag only between frames, and a stalled stream delivers none.
+        """
+        self._stop_request = request
 
     def __iter__(self) -> Iterator[SourceItem]:
         reported = 0
         while True:
             with self._cond:
-                while not self._buf and not self._ended:
+                while not self._buf and not self._ended and not self._stopping():
                     self._cond.wait(timeout=0.1)
-                if not self._buf:
+                if not self._buf or self._stopping():
                     return
                 img, t, seq = self._buf.popleft()
                 dropped_now = self._dropped
@@ -175,7 +280,12 @@ class LiveSource:
             reported = dropped_now
 
     def close(self) -> None:
-        """Stop the capture thread and release the device."""
+        """Stop the capture thread, which releases the device as it ends.
+
+        Waits at most 1 s: a stalled stream can hold a read (or a reopen) for its whole timeout,
+        and a stopping run must not wait for that; the thread releases the device when it returns.
+        """
         self._stop.set()
-        self._thread.join(timeout=self._timeout + 1.0)
-        self._cap.release()
+        self._thread.join(timeout=1.0)
+        if self._thread.is_alive():
+            log.debug("%s: capture thread still busy at close; it releases the device itself", self._spec)
