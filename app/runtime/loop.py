@@ -39,6 +39,9 @@ def run_loop(
     ``on_item`` sees every item before processing (the run uses it to collect simulator GT).
     """
     stop = stop or StopFlag()
+    stop_on = getattr(source, "stop_on", None)
+    if stop_on is not None:  # a live source waiting for a frame that never comes must still see a stop
+        stop_on(stop)
     stats = RunStats(warnings=source.warnings)
     guard = StreamGuard(source.info.fps, stats.warnings)
     gate = AttitudeGate(stats.warnings)

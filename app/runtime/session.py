@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING, Any
 
 from app.config import AppConfig
 from app.errors import InputError
-from app.runtime.build import build_pipeline, build_sinks, sink_drops
+from app.runtime.build import build_pipeline, build_sinks, sink_drops, sink_errors
 from app.runtime.loop import TelemetryFn, run_loop
 from app.runtime.pipeline import Pipeline
 from app.runtime.position import PositionBuffer
@@ -185,6 +185,7 @@ def run_session(
         if mav_sink is not None and mav_sink not in opened:
             mav_sink.close()
     summary = stats.summary(sink_drops(opened))
+    summary["warnings"].extend(f"sink {n}: {msg}" for n, msg in sink_errors(opened).items())
     summary["source"] = {
         "name": info.name,
         "modality": info.modality,

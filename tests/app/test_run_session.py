@@ -140,6 +140,31 @@ def test_video_run_writes_every_output(tmp_path):
     assert ids == {1}
 
 
+def test_a_sink_that_keeps_failing_is_named_in_the_summary(tmp_path):
+    from app.sinks.async_sink import AsyncSink
+
+    class Broken:
+        name = "uplink"
+
+        def open(self, ctx):
+            pass
+
+        def write(self, result):
+            raise OSError("link down")
+
+        def close(self):
+            pass
+
+    video = write_video(tmp_path / "in.avi", 12)
+    sink = AsyncSink(Broken(), maxsize=4, policy="block")
+    summary = run_session(
+        config_for(str(video)), tmp_path / "run", pipeline=fake_pipeline(), extra_sinks=[sink]
+    )
+    assert summary["frames"] == 12
+    assert "sink uplink: write failed (OSError: link down); 11 more failures" in summary["warnings"]
+    check_outputs(tmp_path / "run", 12)  # the other sinks' files are whole
+
+
 def test_sigint_mid_run_leaves_complete_files(tmp_path):
     video = write_video(tmp_path / "in.avi", 200)
 
