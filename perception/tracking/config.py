@@ -62,7 +62,11 @@ class TrackerConfig(StrictModel):
     lost_hypotheses: Literal["coast", "coast+still"] = "coast+still"
     still_penalty: float = Field(0.1, ge=0.0, le=1.0, description="cost added to the still hypothesis")
     distance_min_px: float = Field(24.0, gt=0.0, description="floor of the distance normaliser")
-    min_hits: int = Field(3, ge=1, description="hits for a tentative track to be confirmed")
+    # 2, as ByteTrack itself (a track is activated by its second match). Against 3 (tracker replays of
+    # recorded detections): 8-s suite RGB 60.87 -> 61.21, thermal 50.64 -> 51.27, held-out seed 1
+    # 60.12 -> 60.68 / 46.22 -> 46.94 with no scenario over 1 switch; real clips (3 s) IR 65.13 ->
+    # 66.17, RGB 62.43 -> 63.09; every ego-motion ablation row up (README).
+    min_hits: int = Field(2, ge=1, description="hits for a tentative track to be confirmed")
     tentative_max_misses: int = Field(0, ge=0, description="missed frames before a tentative dies")
     # Seconds, not frames (ByteTrack scales its 30-frame buffer by frame_rate / 30 for the same reason):
     # a 10-fps camera kept 3 s of stale coasting in the ordinary association with a frame count.

@@ -34,8 +34,8 @@ def test_id_survives_a_20_deg_per_s_pan_only_with_the_homography():
     ids = {t.track_id for o in outs for t in o}
     assert ids == {1}
     assert stats.id_switches == 0
-    # Tracked in every frame after confirmation (min_hits = 3).
-    assert stats.matched >= len(frames) - 2
+    # Tracked in every frame after confirmation.
+    assert stats.matched >= len(frames) - (TrackerConfig().min_hits - 1)
 
     frames, outs = _run_pan(use_h=False)
     stats_no_h = count_id_switches(frames, outs)
@@ -57,7 +57,8 @@ def test_ten_frame_occlusion_keeps_the_id():
             assert tracker.num_tracks == 1
         seen += [o.track_id for o in out]
     assert set(seen) == {1}
-    assert len(seen) == 40 - 10 - 2  # two tentative frames, ten occluded
+    tentative = TrackerConfig().min_hits - 1  # frames before confirmation are not output
+    assert len(seen) == 40 - 10 - tentative  # ten occluded
 
 
 def test_tentative_tracks_need_min_hits_and_are_output_on_request():
@@ -174,10 +175,11 @@ def test_camera_fixed_hypothesis_keeps_a_followed_target_and_world_fixed_still_w
     # A target the gimbal keeps centred: the warped prediction jumps 40 px per frame away from it.
     ids, tracked = _follow_run("warped", world_fixed=False)
     assert tracked < 10  # never (or hardly ever) confirmed
-    assert _follow_run("warped+raw", world_fixed=False) == ({1}, 38)  # confirmed at the 3rd frame
+    every_frame = 40 - (TrackerConfig().min_hits - 1)  # output from its confirmation on
+    assert _follow_run("warped+raw", world_fixed=False) == ({1}, every_frame)
     # A target fixed in the world: the warp is right, and the extra hypothesis does not break it.
-    assert _follow_run("warped", world_fixed=True) == ({1}, 38)
-    assert _follow_run("warped+raw", world_fixed=True) == ({1}, 38)
+    assert _follow_run("warped", world_fixed=True) == ({1}, every_frame)
+    assert _follow_run("warped+raw", world_fixed=True) == ({1}, every_frame)
 
 
 SIZE = (360, 360)
@@ -209,7 +211,8 @@ def _exit_and_return(tracker, image_size, gap, back_y=200.0, spurious=None):
 def test_a_target_that_leaves_the_view_and_comes_back_keeps_its_id_and_class():
     before, after, labels = _exit_and_return(ByteTracker(), SIZE, gap=90)
     assert set(before) == {1}
-    assert set(after) == {1} and len(after) == 30 - 2  # confirmed again after min_hits, same ID
+    # confirmed again after min_hits, same ID
+    assert set(after) == {1} and len(after) == 30 - (TrackerConfig().min_hits - 1)
     assert set(labels) == {("drone", True)}  # the locked class survives the absence
     # Without the frame size (or with re-entry off) the lost track has long expired: a new ID.
     _, after_off, _ = _exit_and_return(ByteTracker(), None, gap=90)
@@ -511,7 +514,8 @@ def test_a_target_that_stops_while_missed_is_found_where_it_stopped():
     coast = TrackerConfig(refind_max_s=0.0, lost_hypotheses="coast")
     assert still.lost_hypotheses == "coast+still"  # the default
     ids = _stops_while_missed(still)
-    assert set(ids) == {1} and len(ids) == 13 + 9  # output again from its first detection
+    # output from its confirmation, and again from its first detection after the miss
+    assert set(ids) == {1} and len(ids) == 15 - (still.min_hits - 1) + 9
     assert set(_stops_while_missed(coast)) == {1, 2}
     # The last-seen point is carried by the homography: the camera pans 4 px/frame meanwhile.
     assert set(_stops_while_missed(still, pan_px=-4.0)) == {1}
