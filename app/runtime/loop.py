@@ -121,4 +121,6 @@ def run_loop(
         stats.source_dropped = max(stats.source_dropped, int(getattr(source, "dropped", 0)))
         if bar is not None:
             bar.close()
+    if stats.frames == 0 and stop.reason is None:
+        stats.warnings.append("the source delivered no frame")
     return stats

@@ -239,6 +239,14 @@ def list_source(images, timestamps, attitudes=None) -> MemorySource:
     return MemorySource(items, SourceInfo("list", "rgb", 30.0, K, live=False, num_frames=len(images)))
 
 
+def test_a_source_with_no_frame_says_so_in_the_summary(tmp_path):
+    K = CameraIntrinsics.from_hfov(64, 48, 0.6)  # noqa: N806
+    empty = MemorySource([], SourceInfo("empty", "rgb", 30.0, K, live=False, num_frames=0))
+    summary = run_session(config_for("unused.avi"), tmp_path / "run", pipeline=fake_pipeline(), source=empty)
+    assert summary["frames"] == 0 and "the source delivered no frame" in summary["warnings"]
+    assert json.loads((tmp_path / "run" / "summary.json").read_text())["frames"] == 0
+
+
 def square(w, h, x):
     img = np.zeros((h, w, 3), np.uint8)
     cv2.rectangle(img, (x, h // 3), (x + 8, h // 3 + 8), (255, 255, 255), -1)
