@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 from pathlib import Path
 
 from app.errors import ConfigError, InputError
@@ -23,9 +24,10 @@ def _summary(report) -> list[str]:
         def f(v):
             return "-" if v is None else f"{v:.3f}"
 
+        iou = report.detection.settings["iou_threshold"]  # the --iou used, not always 0.5
         lines.append(
             f"detection: recall {f(m.centre.recall)} precision {f(m.centre.precision)} "
-            f"F1 {f(m.centre.f1)} (centre rule) | F1@IoU0.5 {f(m.iou.f1)} | AP50 {f(m.ap50)}"
+            f"F1 {f(m.centre.f1)} (centre rule) | F1@IoU{iou:g} {f(m.iou.f1)} | AP50 {f(m.ap50)}"
         )
     if report.tracking is not None:
         t = report.tracking.overall
@@ -46,13 +48,33 @@ def _summary(report) -> list[str]:
     return lines
 
 
+def _check_flags(args: argparse.Namespace) -> None:
+    """Refuse out-of-range numeric flags before any file is read.
+
+    ``float()`` accepts ``nan`` and ``inf``, and NaN fails every comparison, so each check is
+    written to pass only for good values (``not 0 < x``) rather than to catch bad ones.
+    """
+    if not (math.isfinite(args.iou) and 0 < args.iou <= 1):
+        raise ConfigError(f"--iou: need a number in (0, 1], got {args.iou:g}")
+    if not (math.isfinite(args.centre_px) and args.centre_px > 0):
+        raise ConfigError(f"--centre-px: need a finite number of pixels > 0, got {args.centre_px:g}")
+    if not (math.isfinite(args.min_score) and 0 <= args.min_score <= 1):
+        raise ConfigError(f"--min-score: need a number in [0, 1], got {args.min_score:g}")
+    edges = args.distance_edges
+    if (
+        not edges
+        or not all(math.isfinite(e) for e in edges)
+        or not all(b > a for a, b in zip(edges, edges[1:], strict=False))
+        or not edges[0] > 0
+    ):
+        raise ConfigError(f"--distance-edges: need increasing positive metres, got {edges}")
+
+
 def _run(args: argparse.Namespace) -> int:
     from perception.evaluation import evaluate_sequences, load_pairs, write_report
 
     tasks = WHAT[args.what]
-    edges = args.distance_edges
-    if not edges or any(b <= a for a, b in zip(edges, edges[1:], strict=False)) or edges[0] <= 0:
-        raise ConfigError(f"--distance-edges: need increasing positive metres, got {edges}")
+    _check_flags(args)
     if args.what == "all" and args.detections:
         gt, pred = load_pairs(args.gt, args.pred, allow_missing=args.allow_missing)
         _, dets = load_pairs(args.gt, args.detections, detections=True, allow_missing=args.allow_missing)

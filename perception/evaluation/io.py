@@ -23,6 +23,14 @@ log = logging.getLogger(__name__)
 # Track states of tracks.jsonl that count as reported output (tentative tracks are not reported).
 DEFAULT_JSONL_STATES = frozenset({"confirmed"})
 
+# Longest sequence we accept (~4 days at 30 fps). The metrics build per-frame structures up to the
+# last frame (or seqLength), so one typo'd frame number like 99999999999 would otherwise allocate
+# until the machine runs out of memory instead of failing fast.
+MAX_FRAMES = 10_000_000
+
+# Track ids must fit a signed 64-bit int: the metrics hold them in numpy integer arrays.
+MAX_ABS_ID = 2**63 - 1
+
 
 def _reported(track: dict, states: frozenset[str] | None) -> bool:
     """Same rule as ``app/sinks/files_sink.py: reportable`` (what mot.txt holds), on the JSON view.
@@ -60,8 +68,16 @@ def _floats(parts: list[str], path: Path, lineno: int, line: str) -> list[float]
 def _check_box(path: Path, lineno: int, line: str, frame: float, w: float, h: float) -> None:
     if frame < 1 or frame != int(frame):
         raise InputError(f"{path}:{lineno}: frame must be an integer >= 1 (MOT frames are 1-based): {line!r}")
+    if frame > MAX_FRAMES:
+        raise InputError(f"{path}:{lineno}: frame {frame:g} is above the limit of {MAX_FRAMES}: {line!r}")
     if w < 0 or h < 0:
         raise InputError(f"{path}:{lineno}: negative box width/height: {line!r}")
+
+
+def _check_id(tid: float, path: Path, lineno: int, line: str) -> None:
+    """Refuse ids numpy cannot hold (e.g. ``1e300``), which would crash the metrics with OverflowError."""
+    if abs(tid) > MAX_ABS_ID:
+        raise InputError(f"{path}:{lineno}: id {tid:g} is outside the signed 64-bit range: {line!r}")
 
 
 def _lines(path: Path):
@@ -104,6 +120,7 @@ def read_mot_gt(path: str | Path, name: str | None = None) -> Sequence:
         v = _floats(parts[:9], path, lineno, line)
         frame, tid, x, y, w, h = v[:6]
         _check_box(path, lineno, line, frame, w, h)
+        _check_id(tid, path, lineno, line)
         conf = v[6] if len(v) > 6 else 1.0
         class_id = int(v[7]) if len(v) > 7 else -1
         vis = v[8] if len(v) > 8 else 1.0
@@ -154,6 +171,7 @@ def read_mot_pred(path: str | Path, name: str | None = None, unique_ids: bool = 
         v = _floats(parts[: min(len(parts), 10)], path, lineno, line)
         frame, tid, x, y, w, h = v[:6]
         _check_box(path, lineno, line, frame, w, h)
+        _check_id(tid, path, lineno, line)
         score = v[6] if len(v) > 6 else 1.0
         label = parts[10].lower() if len(parts) > 10 and parts[10] else None
         key = (int(frame) - 1, int(tid))
@@ -163,6 +181,29 @@ def read_mot_pred(path: str | Path, name: str | None = None, unique_ids: bool = 
             EvalBox(frame=key[0], track_id=key[1], box=(x, y, x + w, y + h), score=score, label=label)
         )
     return Sequence(name=name or path.stem, boxes=boxes, source=str(path))
+
+
+def _is_int(v: Any) -> bool:
+    # JSON true/false load as bool, a subclass of int: not a frame number or an id.
+    return isinstance(v, int) and not isinstance(v, bool)
+
+
+def _jsonl_score(item: dict, path: Path, lineno: int, what: str) -> float:
+    """``score`` of a jsonl track/detection: 1.0 when absent, else a finite number (no NaN, as in MOT)."""
+    score = item.get("score")
+    if score is None:
+        return 1.0
+    if not isinstance(score, int | float) or isinstance(score, bool) or not math.isfinite(score):
+        raise InputError(f"{path}:{lineno}: {what} 'score' must be a finite number, got {score!r}")
+    return float(score)
+
+
+def _jsonl_str(item: dict, key: str, path: Path, lineno: int, what: str) -> str | None:
+    """Optional string field (``state``, ``label``); anything else would be unhashable or a junk label."""
+    v = item.get(key)
+    if v is not None and not isinstance(v, str):
+        raise InputError(f"{path}:{lineno}: {what} {key!r} must be a string, got {v!r}")
+    return v
 
 
 def _jsonl_box(item: Any, path: Path, lineno: int, what: str) -> tuple[float, float, float, float]:
@@ -204,8 +245,10 @@ def read_tracks_jsonl(
             row = json.loads(line)
         except json.JSONDecodeError as exc:
             raise InputError(f"{path}:{lineno}: invalid JSON ({exc.msg})") from None
-        if not isinstance(row, dict) or not isinstance(row.get("frame"), int) or row["frame"] < 0:
+        if not isinstance(row, dict) or not _is_int(row.get("frame")) or row["frame"] < 0:
             raise InputError(f"{path}:{lineno}: line needs an integer 'frame' >= 0")
+        if row["frame"] >= MAX_FRAMES:  # 0-based here, so the same limit as MOT's 1-based frames
+            raise InputError(f"{path}:{lineno}: frame {row['frame']} is above the limit of {MAX_FRAMES}")
         if not isinstance(row.get("tracks", []), list) or not isinstance(row.get("detections", []), list):
             raise InputError(f"{path}:{lineno}: 'tracks'/'detections' must be lists")
         any_dets = any_dets or "detections" in row
@@ -220,34 +263,30 @@ def read_tracks_jsonl(
                 box = _jsonl_box(d, path, lineno, "detection")
                 cid = d.get("class_id")
                 label = CLASS_NAMES[cid] if isinstance(cid, int) and 0 <= cid < len(CLASS_NAMES) else None
-                score = d.get("score")
-                boxes.append(
-                    EvalBox(
-                        frame=frame,
-                        track_id=k,
-                        box=box,
-                        score=1.0 if score is None else float(score),
-                        label=label,
-                    )
-                )
+                score = _jsonl_score(d, path, lineno, "detection")
+                boxes.append(EvalBox(frame=frame, track_id=k, box=box, score=score, label=label))
             continue
         for t in row.get("tracks", []):
             box = _jsonl_box(t, path, lineno, "track")
+            # Type-check before _reported, which hashes 'state' (a list there is a TypeError).
+            _jsonl_str(t, "state", path, lineno, "track")
             if not _reported(t, states):
                 continue
             tid = t.get("id")
-            if not isinstance(tid, int):
+            if not _is_int(tid):
                 raise InputError(f"{path}:{lineno}: track without an integer 'id'")
+            if abs(tid) > MAX_ABS_ID:
+                raise InputError(f"{path}:{lineno}: track 'id' {tid} is outside the signed 64-bit range")
             _check_unique(seen, (frame, tid), path, lineno)
-            score = t.get("score")
-            label = t.get("label")
+            score = _jsonl_score(t, path, lineno, "track")
+            label = _jsonl_str(t, "label", path, lineno, "track")
             boxes.append(
                 EvalBox(
                     frame=frame,
                     track_id=tid,
                     box=box,
-                    score=1.0 if score is None else float(score),
-                    label=str(label).lower() if label is not None else None,
+                    score=score,
+                    label=label.lower() if label is not None else None,
                 )
             )
     return Sequence(name=name or path.parent.name, boxes=boxes, source=str(path))
@@ -279,6 +318,9 @@ def read_seqinfo(path: Path) -> dict[str, Any]:
             sec["seqLength"] = int(sec["seqLength"])
         except ValueError:
             raise InputError(f"{path}: seqLength is not an integer ({sec['seqLength']!r})") from None
+        # num_frames comes from here and sizes every per-frame structure of the metrics.
+        if not 0 <= sec["seqLength"] <= MAX_FRAMES:
+            raise InputError(f"{path}: seqLength must be 0..{MAX_FRAMES}, got {sec['seqLength']}")
     return sec
 
 

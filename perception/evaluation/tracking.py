@@ -78,10 +78,14 @@ class TrackingReport:
         }
 
 
-def _relabel(ids_per_t: list[np.ndarray]) -> tuple[list[np.ndarray], int]:
-    """Map ids to 0..n-1 in sorted order, as trackeval's datasets do."""
-    uniq = np.unique(np.concatenate(ids_per_t)) if ids_per_t else np.zeros(0, dtype=int)
-    lut = {int(v): i for i, v in enumerate(uniq)}
+def _relabel(ids_per_t: list[list[int]]) -> tuple[list[np.ndarray], int]:
+    """Map ids to 0..n-1 in sorted order, as trackeval's datasets do.
+
+    Works on Python ints so an id that does not fit numpy's int64 (e.g. ``10**20`` from a
+    hand-edited file) is remapped instead of raising OverflowError.
+    """
+    uniq = sorted({int(v) for ids in ids_per_t for v in ids})
+    lut = {v: i for i, v in enumerate(uniq)}
     return [np.asarray([lut[int(v)] for v in ids], dtype=int) for ids in ids_per_t], len(uniq)
 
 
@@ -98,8 +102,8 @@ def build_trackeval_data(gt: Sequence, pred: Sequence) -> dict[str, Any]:
     gt_ids, tr_ids, sims, gt_dets, tr_dets, tr_conf = [], [], [], [], [], []
     for t in range(n):
         g, p = g_frames[t], p_frames[t]
-        gt_ids.append(np.asarray([b.track_id for b in g], dtype=int))
-        tr_ids.append(np.asarray([b.track_id for b in p], dtype=int))
+        gt_ids.append([b.track_id for b in g])  # raw ids; _relabel makes them dense numpy ints
+        tr_ids.append([b.track_id for b in p])
         ga, pa = boxes_array(g), boxes_array(p)
         gt_dets.append(ga)
         tr_dets.append(pa)
