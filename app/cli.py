@@ -56,6 +56,12 @@ def main(argv: list[str] | None = None) -> int:
     except EyeInSkyError as exc:
         print(f"eyeinsky {args.command}: error: {exc}", file=sys.stderr)
         return 1
+    except OSError as exc:
+        # What reaches here is the file system refusing (an --out that is a file, a read-only or
+        # full disk): one line naming the path, not a stack trace from deep inside a writer.
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"eyeinsky {args.command}: error: {where}{exc.strerror or exc}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
         print(f"eyeinsky {args.command}: interrupted", file=sys.stderr)
         return 130

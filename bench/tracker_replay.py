@@ -28,8 +28,9 @@ from typing import Any
 import numpy as np
 import yaml
 
+from app.commands.argtypes import number
 from app.config import AppConfig, load_app_config
-from app.errors import ConfigError
+from app.errors import EyeInSkyError
 from perception.tracking import ByteTracker, TrackerConfig
 from perception.types import Detection, Homography, Track
 
@@ -119,7 +120,10 @@ def save(recordings: dict[str, Recording], path: Path) -> None:
 def load(path: Path) -> dict[str, Recording]:
     """Read a file written by :func:`save`."""
     with open(path, "rb") as f:
-        doc = pickle.load(f)  # noqa: S301 - the project's own recordings only (module docstring)
+        try:
+            doc = pickle.load(f)  # noqa: S301 - the project's own recordings only (module docstring)
+        except (pickle.UnpicklingError, EOFError, AttributeError, ImportError, IndexError) as exc:
+            raise ValueError(f"{path}: not a tracker recording ({type(exc).__name__})") from None
     if not isinstance(doc, dict) or doc.get("format") != FORMAT:
         raise ValueError(f"{path}: not a tracker recording of format {FORMAT}")
     return doc["recordings"]
@@ -157,8 +161,10 @@ def main(argv: list[str] | None = None) -> int:
     r = sub.add_parser("record", help="run the pipeline on the suite and keep the tracker's inputs")
     r.add_argument("--config", help="app config YAML merged over configs/default.yaml")
     r.add_argument("--modality", choices=("rgb", "thermal", "pseudo_ir"), default="rgb")
-    r.add_argument("--seed", type=int, default=0)
-    r.add_argument("--duration", type=float, default=8.0, help="seconds per scenario (0: full length)")
+    r.add_argument("--seed", type=number(0, integer=True), default=0)
+    r.add_argument(
+        "--duration", type=number(0, 3600), default=8.0, help="seconds per scenario (0: full length)"
+    )
     r.add_argument("--scenarios", help="comma-separated names (default: the 18-scenario suite)")
     r.add_argument("--out", required=True, help="recording file to write")
     q = sub.add_parser("replay", help="the tracker alone over a recording, with --set overrides")
@@ -173,9 +179,12 @@ def main(argv: list[str] | None = None) -> int:
     args = p.parse_args(argv)
     try:
         return _command(args)
-    except (ConfigError, OSError, ValueError) as exc:
+    except (EyeInSkyError, OSError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)
-        return 2
+        return 1
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
 
 
 def _command(args: argparse.Namespace) -> int:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from app.commands.argtypes import number
 from app.config import load_app_config
 
 WHAT = ("stages", "targets", "accuracy", "ablation", "sinks", "models")  # "all"; "real" needs the dataset
@@ -117,18 +118,23 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", help="directory for the markdown/JSON results (default runs/bench)")
     p.add_argument(
         "--frames",
-        type=int,
+        type=number(1, 1_000_000, integer=True),
         default=150,
         help="timed frames per case (stages, targets, sinks; models: timed calls per row)",
     )
     p.add_argument(
         "--duration",
-        type=float,
+        type=number(0, 3600),
         default=10.0,
         help="seconds per scenario or real clip (accuracy, ablation, real; default 10; 0: the "
         "full scenarios / clips)",
     )
-    p.add_argument("--limit", type=int, default=0, help="real: at most this many clips per sensor (0: all)")
+    p.add_argument(
+        "--limit",
+        type=number(0, integer=True),
+        default=0,
+        help="real: at most this many clips per sensor (0: all)",
+    )
     p.add_argument("--sizes", help="WxH,WxH... frame sizes (stages; default 360x360,640x512,1280x720)")
     p.add_argument(
         "--modality",
@@ -146,7 +152,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument(
         "--fps",
-        type=float,
+        type=number(0, 1000, lo_open=True),
         help="render the scenarios at this frame rate (accuracy, ablation; default 30): a slower "
         "camera, or a pipeline keeping every k-th frame of a live one",
     )

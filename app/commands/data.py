@@ -6,6 +6,7 @@ import argparse
 import json
 from pathlib import Path
 
+from app.commands.argtypes import number
 from app.errors import InputError
 
 
@@ -84,7 +85,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     def common(q: argparse.ArgumentParser) -> None:
         q.add_argument("--root", help="dataset root (default: $EYEINSKY_REAL_DATA or ../shared/datasets/...)")
         q.add_argument("--sensor", choices=("IR", "RGB", "all"), default="all", help="which sensor's clips")
-        q.add_argument("--val-fraction", type=float, default=0.2, help="validation share per sensor/class")
+        q.add_argument(
+            "--val-fraction",
+            type=number(0, 1, lo_open=True),
+            default=0.2,
+            help="validation share per sensor/class",
+        )
 
     s = dsub.add_parser("split", help="print (and optionally write) the reproducible train/val clip split")
     common(s)
@@ -100,9 +106,19 @@ def register(sub: argparse._SubParsersAction) -> None:
     m.add_argument(
         "--split", choices=("train", "val", "all"), default="val", help="which clips (default val)"
     )
-    m.add_argument("--limit", type=int, default=0, help="at most this many clips (0: all)")
-    m.add_argument("--max-gap", type=int, default=5, help="track linking: frames a track may be unseen")
     m.add_argument(
-        "--max-jump", type=float, default=2.0, help="track linking: max centre jump in box diagonals"
+        "--limit", type=number(0, integer=True), default=0, help="at most this many clips (0: all)"
+    )
+    m.add_argument(
+        "--max-gap",
+        type=number(1, 10_000, integer=True),
+        default=5,
+        help="track linking: frames a track may be unseen",
+    )
+    m.add_argument(
+        "--max-jump",
+        type=number(0, 1000, lo_open=True),
+        default=2.0,
+        help="track linking: max centre jump in box diagonals",
     )
     m.set_defaults(func=_to_mot)

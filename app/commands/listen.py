@@ -18,6 +18,7 @@ import time
 from pathlib import Path
 from typing import Any, TextIO
 
+from app.commands.argtypes import number
 from app.errors import ConfigError, InputError
 from app.sinks.schemas import kind_of_key, validation_errors
 from app.sinks.zenoh_config import check_endpoints, session_config
@@ -278,7 +279,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--record", metavar="FILE.jsonl", help="also write every record to this JSONL file")
     p.add_argument("--count", type=int, help="stop after N data samples")
-    p.add_argument("--timeout", type=float, help="stop after this many seconds")
+    p.add_argument("--timeout", type=number(0, 1e7, lo_open=True), help="stop after this many seconds")
     p.add_argument("--validate", action="store_true", help="check JSON payloads against schemas/*.v1.json")
     p.add_argument(
         "--query",
@@ -286,7 +287,12 @@ def register(sub: argparse._SubParsersAction) -> None:
         metavar="SELECTOR",
         help="query instead of subscribing (repeatable), e.g. eyeinsky/uav1/tracks/latest",
     )
-    p.add_argument("--query-timeout", type=float, default=3.0, help="seconds to wait for replies (default 3)")
+    p.add_argument(
+        "--query-timeout",
+        type=number(0, 3600, lo_open=True),
+        default=3.0,
+        help="seconds to wait for replies (default 3)",
+    )
     p.add_argument(
         "--no-liveliness", action="store_true", help="do not report alive tokens appearing/disappearing"
     )

@@ -6,12 +6,14 @@ none) by linking boxes by proximity, and splits clips reproducibly into train/va
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import hashlib
 import math
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TextIO
 
 import cv2
 import numpy as np
@@ -52,6 +54,18 @@ def default_root() -> Path:
     return Path(env) if env else DEFAULT_ROOT
 
 
+@contextlib.contextmanager
+def _text_csv(path: Path) -> Iterator[TextIO]:
+    """The open CSV; a file that is not UTF-8 text or not CSV becomes one :class:`InputError`."""
+    try:
+        with path.open(newline="", encoding="utf-8") as f:
+            yield f
+    except UnicodeDecodeError:
+        raise InputError(f"{path}: not a CSV file (not UTF-8 text)") from None
+    except csv.Error as exc:
+        raise InputError(f"{path}: not a CSV file ({exc})") from None
+
+
 def read_manifest(root: Path | None = None) -> list[ClipInfo]:
     """Read the clip manifest; raise :class:`InputError` naming the file if it is missing."""
     root = Path(root) if root else default_root()
@@ -59,7 +73,7 @@ def read_manifest(root: Path | None = None) -> list[ClipInfo]:
     if not path.is_file():
         raise InputError(f"{path}: dataset manifest not found (set EYEINSKY_REAL_DATA)")
     clips = []
-    with path.open(newline="") as f:
+    with _text_csv(path) as f:
         for lineno, row in enumerate(csv.DictReader(f), start=2):
             try:
                 sensor = row["sensor"]
@@ -89,7 +103,7 @@ def read_labels(clip: ClipInfo) -> dict[int, list[tuple[str, tuple[float, float,
     out: dict[int, list[tuple[str, tuple[float, float, float, float]]]] = {}
     if not clip.label_path.is_file():
         raise InputError(f"{clip.label_path}: label file not found")
-    with clip.label_path.open(newline="") as f:
+    with _text_csv(clip.label_path) as f:
         reader = csv.reader(f)
         next(reader, None)
         for lineno, row in enumerate(reader, start=2):

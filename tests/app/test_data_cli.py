@@ -7,6 +7,7 @@ import json
 import pytest
 
 from app.cli import main
+from app.errors import InputError
 from perception.datasets import real_footage as rf
 from perception.evaluation.io import read_mot_gt
 
@@ -84,6 +85,18 @@ def test_data_missing_manifest_is_one_line_error(tmp_path, capsys):
     assert main(["data", "split", "--root", str(tmp_path / "none")]) == 1
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "manifest.csv: dataset manifest not found" in err
+
+
+def test_a_binary_manifest_or_label_file_is_one_line_error(fake_root, tmp_path, capsys):
+    root = fake_root
+    clip = rf.read_manifest(root)[0]
+    clip.label_path.write_bytes(bytes(range(128, 256)) * 4)
+    with pytest.raises(InputError, match="not a CSV file"):
+        rf.read_labels(clip)
+    (root / "manifest.csv").write_bytes(b"\xff\xfe" + bytes(range(128, 256)))
+    assert main(["data", "split", "--root", str(root)]) == 1
+    err = capsys.readouterr().err.strip()
+    assert "manifest.csv: not a CSV file" in err and err.count("\n") == 0
 
 
 def test_real_clip_sequences_library_matches_the_command(fake_root, tmp_path, capsys):

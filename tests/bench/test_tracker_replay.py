@@ -49,4 +49,8 @@ def test_overrides_change_the_tracker_and_bad_values_name_the_key(recording, tmp
     bad.write_bytes(pickle.dumps({"something": 1}))
     with pytest.raises(ValueError, match="not a tracker recording"):
         tr.load(bad)
-    assert tr.main(["replay", str(bad)]) == 2
+    assert tr.main(["replay", str(bad)]) == 1
+    for junk in (b"", b"\x00\x01 not a pickle", b"plain text\n"):
+        bad.write_bytes(junk)
+        assert tr.main(["replay", str(bad)]) == 1  # one line, no traceback
+    assert tr.main(["record", "--scenarios", "Z9", "--out", str(tmp_path / "x.pkl")]) == 1
