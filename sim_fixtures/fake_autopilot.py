@@ -314,6 +314,11 @@ class FakeAutopilot:
                             break
                         self._handle(msg)
                 self._emit(time.monotonic(), next_t)
+        except Exception as exc:
+            # Recorded, not raised: an exception escaping a thread only prints a traceback while the
+            # caller carries on; run_from_args polls ``error`` and reports it as a one-line failure.
+            log.debug("fake autopilot on %s stopped", self.url, exc_info=True)
+            self.error = exc
         finally:
             with contextlib.suppress(Exception):
                 conn.close()
@@ -498,10 +503,57 @@ def load_samples(args: argparse.Namespace) -> list[Sample]:
     return synthetic_telemetry(rate_hz=max(50.0, args.rate_hz))
 
 
+MAX_RATE_HZ = 1000.0  # above any real stream; bounds the sample table built from the rate
+GIMBAL_FLAGS_MAX = 2**16 - 1  # GIMBAL_DEVICE_ATTITUDE_STATUS.flags is a uint16_t
+# pymavlink URL forms that carry a host:port (the port must fit in 16 bits, 0 is not servable).
+_NET_URL_PREFIXES = ("udp:", "udpin:", "udpout:", "udpbcast:", "tcp:", "tcpin:")
+
+
+def _check_url(url: str) -> None:
+    """Reject ``--url`` values that would only fail later, inside the streaming thread."""
+    from app.errors import ConfigError
+
+    prefix = next((p for p in _NET_URL_PREFIXES if url.startswith(p)), None)
+    if prefix is None:
+        # Anything else pymavlink opens as a serial device or a log *file* (not a link to serve).
+        if url.startswith("/dev/") or url.upper().startswith("COM"):
+            return
+        raise ConfigError(
+            f"--url must be udpout:, udpin:, udp:, udpbcast:, tcp: or tcpin:HOST:PORT or a serial device, "
+            f"got {url!r}"
+        )
+    host, sep, port = url[len(prefix) :].rpartition(":")
+    if not sep or not host or not port.isdigit() or not 1 <= int(port) <= 65535:
+        raise ConfigError(f"--url needs HOST:PORT with a port in 1..65535, got {url!r}")
+
+
+def validate_args(args: argparse.Namespace) -> None:
+    """Check the options up front so a bad value is one clear error, never a thread traceback."""
+    from app.errors import ConfigError
+
+    rate = args.rate_hz
+    if not (math.isfinite(rate) and 0 < rate <= MAX_RATE_HZ):
+        raise ConfigError(f"--rate-hz must be in (0, {MAX_RATE_HZ:g}] Hz, got {rate}")
+    if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
+        raise ConfigError(f"--duration must be a finite number of seconds > 0, got {args.duration}")
+    for flag, attr in (("--sysid", "sysid"), ("--compid", "compid")):
+        v = getattr(args, attr, None)  # --compid is not an option today; checked if one is added
+        if v is not None and not 1 <= v <= 255:
+            raise ConfigError(f"{flag} must be in 1..255 (a MAVLink id byte, 0 is broadcast), got {v}")
+    if not 0 <= args.gimbal_flags <= GIMBAL_FLAGS_MAX:
+        raise ConfigError(
+            f"--gimbal-flags must be in 0..{GIMBAL_FLAGS_MAX} (uint16), got {args.gimbal_flags}"
+        )
+    if args.seed < 0:
+        raise ConfigError(f"--seed must be >= 0, got {args.seed}")
+    _check_url(args.url)
+
+
 def run_from_args(args: argparse.Namespace) -> int:
     """Run the fake autopilot until ``--duration`` elapses or Ctrl-C; 0 on success."""
     from app.errors import InputError
 
+    validate_args(args)
     try:
         samples = load_samples(args)
     except (TelemetryError, ValueError) as exc:  # ValueError: unknown scenario name
@@ -528,12 +580,15 @@ def run_from_args(args: argparse.Namespace) -> int:
     )
     try:
         end = None if args.duration is None else time.monotonic() + args.duration
-        while end is None or time.monotonic() < end:
-            time.sleep(0.2 if end is None else max(0.0, min(0.2, end - time.monotonic())))
+        # Also leave when the streaming thread died: it used to fail silently and still exit 0.
+        while fake.error is None and (end is None or time.monotonic() < end):
+            time.sleep(0.05 if end is None else max(0.0, min(0.05, end - time.monotonic())))
     except KeyboardInterrupt:
         pass
     finally:
         fake.stop()
+    if fake.error is not None:
+        raise InputError(f"--url {args.url}: streaming failed: {fake.error}")
     print(
         f"fake autopilot: sent {len(fake.sent_attitudes)} ATTITUDE, received "
         f"{sum(fake.received.values())} messages",

@@ -5,12 +5,14 @@ from __future__ import annotations
 import argparse
 import importlib
 import json
+import math
 import re
 import sys
 
 from app.errors import ConfigError, InputError
 
 MODALITY_CHOICES = ("rgb", "thermal", "pseudo_ir")
+MAX_TELEMETRY_HZ = 1000.0  # well above any autopilot stream; bounds telemetry.csv size and time
 
 
 def _parse_size(text: str) -> tuple[int, int]:
@@ -60,6 +62,12 @@ def _render(args: argparse.Namespace) -> int:
         raise ConfigError(f"--duration must be in (0, 3600] seconds, got {args.duration}")
     if not (0.02 < args.hfov < 3.0):
         raise ConfigError(f"--hfov must be in (0.02, 3.0) rad, got {args.hfov}")
+    # Checked before any rendering: a bad rate or seed used to fail only after minutes of video
+    # work (or never finish, for a huge rate), leaving a half-written scenario folder behind.
+    if not (math.isfinite(args.telemetry_hz) and 0 < args.telemetry_hz <= MAX_TELEMETRY_HZ):
+        raise ConfigError(f"--telemetry-hz must be in (0, {MAX_TELEMETRY_HZ:g}] Hz, got {args.telemetry_hz}")
+    if args.seed < 0:  # numpy's SeedSequence rejects negative seeds
+        raise ConfigError(f"--seed must be >= 0, got {args.seed}")
     from pathlib import Path
 
     out = Path(args.out)
@@ -98,25 +106,46 @@ def _render(args: argparse.Namespace) -> int:
     else:
         import multiprocessing as mp
 
-        pool = mp.get_context("spawn").Pool(min(jobs, len(tasks)))
+        # Workers ignore SIGINT: Ctrl-C reaches the whole process group, and only the parent
+        # should react (one "interrupted" line) instead of every worker printing a traceback.
+        pool = mp.get_context("spawn").Pool(min(jobs, len(tasks)), initializer=_ignore_sigint)
         results = pool.imap(_render_one, tasks)
-    for s in results:
-        summaries.append(s)
-        print(
-            f"{s['name']}: {s['frames']} frames, {s['objects']} boxes, {s['fps_rendered']} frames/s"
-            f" -> {out / s['name']}",
-            file=sys.stderr,
-        )
+    try:
+        for s in results:
+            summaries.append(s)
+            print(
+                f"{s['name']}: {s['frames']} frames, {s['objects']} boxes, {s['fps_rendered']} frames/s"
+                f" -> {out / s['name']}",
+                file=sys.stderr,
+            )
+    except BaseException:
+        if jobs > 1:
+            pool.terminate()  # stop the other renders now rather than finishing them
+            # Killed workers skip their own clean-up: drop their temporary (never final) files.
+            for task in tasks:
+                for tmp in Path(task[7]).glob("**/.*.partial.*"):
+                    tmp.unlink(missing_ok=True)
+        raise
     if jobs > 1:
         pool.close()
         pool.join()
-    with open(out / "suite.json", "w") as fh:
+    # Temporary name + rename: an interrupted write never leaves a truncated suite.json.
+    tmp = out / ".suite.json.tmp"
+    with open(tmp, "w") as fh:
         json.dump(
             {"seed": args.seed, "size": [width, height], "hfov": args.hfov, "scenarios": summaries},
             fh,
             indent=1,
         )
+    tmp.replace(out / "suite.json")
     return 0
+
+
+def _ignore_sigint() -> None:
+    """Pool initializer: leave Ctrl-C handling to the parent process."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def _render_one(task: tuple) -> dict:
