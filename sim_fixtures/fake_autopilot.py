@@ -571,6 +571,9 @@ def run_from_args(args: argparse.Namespace) -> int:
     try:
         fake.start()
     except RuntimeError as exc:
+        # The thread may fail before start() returns (a send refused at once): same message as later.
+        if fake.error is not None:
+            raise InputError(f"--url {args.url}: streaming failed: {fake.error}") from None
         raise InputError(str(exc)) from None
     span = samples[-1][0].timestamp - samples[0][0].timestamp
     print(
