@@ -11,7 +11,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any, Literal
 
-from pydantic import Field, field_validator
+from pydantic import Field, ValidationInfo, field_validator
 
 from app.config_loading import StrictModel, deep_merge, read_yaml, validate
 from app.sinks.video_sink import fourcc_problem, video_name_problem
@@ -81,18 +81,10 @@ class OutputsConfig(StrictModel):
     mot: bool = True
     async_queue: int = Field(64, ge=1, description="per-sink queue before drop-oldest starts")
 
-    @field_validator("video_name")
+    @field_validator("video_name", "video_fourcc")
     @classmethod
-    def _video_name_is_a_video_file(cls, v: str) -> str:
-        problem = video_name_problem(v)
-        if problem is not None:
-            raise ValueError(problem)
-        return v
-
-    @field_validator("video_fourcc")
-    @classmethod
-    def _fourcc_is_a_codec_code(cls, v: str) -> str:
-        problem = fourcc_problem(v)
+    def _video_writable(cls, v: str, info: ValidationInfo) -> str:
+        problem = (video_name_problem if info.field_name == "video_name" else fourcc_problem)(v)
         if problem is not None:
             raise ValueError(problem)
         return v

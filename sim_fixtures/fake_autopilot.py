@@ -568,13 +568,15 @@ def run_from_args(args: argparse.Namespace) -> int:
         gimbal_flags=args.gimbal_flags,
         loop=not args.no_loop,
     )
+
+    def streaming_failed() -> InputError:
+        return InputError(f"--url {args.url}: streaming failed: {fake.error}")
+
     try:
         fake.start()
     except RuntimeError as exc:
         # The thread may fail before start() returns (a send refused at once): same message as later.
-        if fake.error is not None:
-            raise InputError(f"--url {args.url}: streaming failed: {fake.error}") from None
-        raise InputError(str(exc)) from None
+        raise (streaming_failed() if fake.error is not None else InputError(str(exc))) from None
     span = samples[-1][0].timestamp - samples[0][0].timestamp
     print(
         f"fake autopilot: system {args.sysid} on {args.url}, {len(samples)} samples ({span:.1f} s), "
@@ -591,7 +593,7 @@ def run_from_args(args: argparse.Namespace) -> int:
     finally:
         fake.stop()
     if fake.error is not None:
-        raise InputError(f"--url {args.url}: streaming failed: {fake.error}")
+        raise streaming_failed()
     print(
         f"fake autopilot: sent {len(fake.sent_attitudes)} ATTITUDE, received "
         f"{sum(fake.received.values())} messages",

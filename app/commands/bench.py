@@ -91,16 +91,6 @@ def _attitude_errors(args: argparse.Namespace):
     return None if e.exact else e
 
 
-def _seed(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {value}")
-    return value
-
-
 def register(sub: argparse._SubParsersAction) -> None:
     """Add the ``bench`` subcommand."""
     p = sub.add_parser(
@@ -145,7 +135,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--scenarios", help="comma-separated scenario names (accuracy, ablation)")
     p.add_argument(
         "--seed",
-        type=_seed,
+        type=number(0, integer=True),
         default=0,
         help="accuracy, ablation: render another instance of every scenario (0: the suite the "
         "README reports; other seeds are held-out checks)",
