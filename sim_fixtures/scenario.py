@@ -271,7 +271,7 @@ SUITE_DEFAULT: list[str] = [
 ]
 # Camera attitude replayed from the real SITL logs: the ego-motion ablation's scenarios (not in the
 # accuracy suite, which follows the thesis's table 3.3).
-REPLAY_SCENARIOS: list[str] = ["T1", "T2"]
+REPLAY_SCENARIOS: list[str] = ["T1", "T2", "T3"]
 ALL_SCENARIOS: list[str] = SUITE_DEFAULT + REPLAY_SCENARIOS  # every name get_scenario accepts
 
 

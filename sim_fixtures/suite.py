@@ -67,7 +67,20 @@ TABLE: dict[str, tuple[str, int, float, float, float, float, float]] = {
         6,
         24,
     ),
+    "T3": (
+        "Replay: SITL gimbal moves (yaw steps of 45 and 114 deg, yaw-locked mount through a 180 deg "
+        "turn, a look at the ground) during the yaw sweeps, 6 drones",
+        6,
+        60,
+        60,
+        20,
+        6,
+        40,
+    ),
 }
+# T3: the drones' bearings from the camera's starting heading (deg), where the logged gimbal's steps
+# and slews point the camera (it visits -107..+135 deg of it, sweep, step and lock included).
+_T3_BEARINGS_DEG = (0.0, 12.0, 50.0, 95.0, -50.0, -95.0)
 DESCRIPTIONS = {k: v[0] for k, v in TABLE.items()}
 
 
@@ -493,6 +506,40 @@ def build(
                         vhalf,
                         leg_s=5.0,
                         bearing_bias=float(b),
+                    ),
+                )
+            )
+        degr = Degradations(noise_sigma=1.5, motion_blur_s=0.004)
+    elif name == "T3":
+        from sim_fixtures.replay import SITL_LOG_DIR, AttitudeReplay, GimbalReplay
+
+        log = SITL_LOG_DIR / "b_yaw_sweep.tlog"
+        replay = AttitudeReplay(log, 1.0)
+        # The log's gimbal as the mount reported it (body-relative, steps included), raised 45 deg so
+        # its default -45 deg look is level: the pipeline gets this gimbal in its telemetry.
+        mount = GimbalReplay(log, 1.0, pitch_offset=math.radians(45.0))
+
+        def euler(t: float, replay=replay, off=yaw0 - float(replay(0.0)[2])) -> np.ndarray:
+            return replay(t) + np.array([0.0, 0.0, off])
+
+        centre = Static(home)
+        platform = PlatformMotion(position=lambda t: home, euler=euler, gimbal=mount, vibration=vib)
+        for k, b in enumerate(_T3_BEARINGS_DEG[:n_drones]):
+            targets.append(
+                drone(
+                    k + 1,
+                    polar_path(
+                        rng,
+                        centre,
+                        dur,
+                        yaw0,
+                        0.12,
+                        dmin,
+                        dmax,
+                        dh_max,
+                        vhalf,
+                        leg_s=5.0,
+                        bearing_bias=math.radians(b),
                     ),
                 )
             )

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import Literal
 
 from pydantic import Field
@@ -35,9 +36,19 @@ class EgoMotionConfig(StrictModel):
         10.0, gt=0.0, description="max image-corner disagreement (full-res px) between flow and IMU"
     )
     max_rotation_rate_rad_s: float = Field(
-        8.0, gt=0.0, description="attitude deltas implying a faster rotation are treated as absurd"
+        8.0, gt=0.0, description="vehicle attitude deltas implying a faster rotation are treated as absurd"
     )
-    max_rotation_per_frame_rad: float = Field(0.5, gt=0.0)
+    max_rotation_per_frame_rad: float = Field(
+        0.5, gt=0.0, description="the vehicle's largest rotation between two frames (beyond: absurd)"
+    )
+    max_gimbal_step_rad: float = Field(
+        math.pi,
+        gt=0.0,
+        le=math.pi,
+        description="the camera's largest rotation between two frames a gimbal report may claim: a "
+        "servo mount reports its commanded angle, so a gimbal command is a step (refuted by flow "
+        "when the frames show none)",
+    )
     max_frame_dt_s: float = Field(1.0, gt=0.0, description="larger frame gaps invalidate the IMU delta")
     exclude_margin_px: float = Field(8.0, ge=0.0, description="dilation of excluded boxes, full-res px")
     seed_with_imu: bool = True

@@ -2,7 +2,10 @@
 
 Per frame: the IMU cue is the rotation between the two frames' camera attitudes (vehicle +
 gimbal); it is rejected when missing, non-finite, going backwards in time or implying an absurd
-rotation. The flow cue is DIS optical flow on a downscaled grey image, sampled on a grid of
+rotation of the vehicle. The gimbal may step: a servo mount reports its commanded angle, so every
+gimbal command arrives as a jump of the view between two frames, which flow cannot follow (the
+views rarely overlap) but can refute: a step that unseeded flow contradicts, with a healthy fit of
+its own, did not happen. The flow cue is DIS optical flow on a downscaled grey image, sampled on a grid of
 textured cells away from excluded boxes, with a RANSAC fit. When the IMU cue is there the previous
 image is pre-warped by it, flow only finds the residual (fitted as a similarity), and the result is
 accepted ("imu+flow") only if it moves the image corners less than ``gate_px`` away from the IMU
@@ -24,7 +27,7 @@ import cv2
 import numpy as np
 
 from perception.egomotion.config import EgoMotionConfig
-from perception.geometry.rotations import camera_rotation, rotation_homography
+from perception.geometry.rotations import camera_rotation, euler_to_matrix, rotation_homography
 from perception.types import Attitude, CameraIntrinsics, Frame, Homography
 
 log = logging.getLogger(__name__)
@@ -69,6 +72,20 @@ def _sane(H: np.ndarray | None) -> bool:  # noqa: N803
     return 0.25 < det < 4.0 and float(np.abs(Hn[2, :2]).max()) < 0.01
 
 
+def _angle(Ra: np.ndarray, Rb: np.ndarray) -> float:  # noqa: N803
+    """Angle (rad) of the rotation between two rotation matrices."""
+    return math.acos(max(-1.0, min(1.0, (float(np.trace(Ra.T @ Rb)) - 1.0) / 2.0)))
+
+
+def _body_R(att: Attitude) -> np.ndarray | None:  # noqa: N802
+    """The vehicle's R_ned_from_body, or None where the camera does not turn with it (an
+    earth-frame gimbal) or the sample is broken."""
+    if att.gimbal_q is not None and att.gimbal_frame == "earth":
+        return None
+    R = euler_to_matrix(att.roll, att.pitch, att.yaw)  # noqa: N806
+    return R if np.all(np.isfinite(R)) else None
+
+
 @dataclass
 class FlowResult:
     """The flow cue of one frame: homography (full-res, prev -> cur) and its RANSAC support."""
@@ -97,6 +114,9 @@ class EgoMotionEstimator:
         self._prev_small: np.ndarray | None = None
         self._prev_shape: tuple[int, int] | None = None
         self._prev_R: np.ndarray | None = None
+        self._prev_Rb: np.ndarray | None = None
+        self._imu_step = False
+        self.last_step_deg: float = math.nan
         self._prev_att_t: float | None = None
         self._prev_frame_t: float | None = None
         self.last_disagreement_px: float = math.nan
@@ -136,14 +156,25 @@ class EgoMotionEstimator:
             return None, "frame time went backwards"
         if dt > self.cfg.max_frame_dt_s:
             return None, f"frame gap {dt:.2f}s too long"
-        cos_angle = (float(np.trace(self._prev_R.T @ R)) - 1.0) / 2.0
-        angle = math.acos(max(-1.0, min(1.0, cos_angle)))
-        if angle > self.cfg.max_rotation_per_frame_rad or (
-            dt > 0 and angle / dt > self.cfg.max_rotation_rate_rad_s
-        ):
-            return None, f"absurd rotation {math.degrees(angle):.1f} deg in {dt:.3f}s"
+        cfg = self.cfg
+        angle = _angle(self._prev_R, R)
+        # The vehicle's own rotation is bounded by physics; the camera's may step with the gimbal.
+        body = angle
+        if att.gimbal_q is not None:
+            Rb = _body_R(att)  # noqa: N806
+            body = _angle(self._prev_Rb, Rb) if Rb is not None and self._prev_Rb is not None else 0.0
+        if body > cfg.max_rotation_per_frame_rad or (dt > 0 and body / dt > cfg.max_rotation_rate_rad_s):
+            return None, f"absurd rotation {math.degrees(body):.1f} deg in {dt:.3f}s"
+        if angle > cfg.max_gimbal_step_rad:
+            return None, f"absurd gimbal step {math.degrees(angle):.1f} deg"
+        step = angle > cfg.max_rotation_per_frame_rad or (dt > 0 and angle / dt > cfg.max_rotation_rate_rad_s)
         H = rotation_homography(K, self._prev_R, R)  # noqa: N806
-        return (H, "") if _sane(H) else (None, "degenerate IMU homography")
+        # A step's homography maps far off the image (or behind the camera): finite is all it can be.
+        if not (_sane(H) or (step and np.all(np.isfinite(H)))):
+            return None, "degenerate IMU homography"
+        self._imu_step = step
+        self.last_step_deg = math.degrees(angle) if step else math.nan
+        return H, ""
 
     # -- Flow cue ------------------------------------------------------------------------------
     def _flow_homography(
@@ -303,6 +334,8 @@ class EgoMotionEstimator:
 
         use_imu = cfg.mode in ("imu", "imu+flow")
         use_flow = cfg.mode in ("flow", "imu+flow")
+        self._imu_step = False
+        self.last_step_deg = math.nan
         R, reason = self._camera_R(attitude) if use_imu else (None, "imu disabled")  # noqa: N806
         H_imu, imu_reason = (  # noqa: N806
             self._imu_homography(K, R, attitude, frame.timestamp) if use_imu else (None, "imu disabled")
@@ -321,6 +354,7 @@ class EgoMotionEstimator:
         self._prev_shape = (height, width)
         self._prev_small = cur_small
         self._prev_R = R
+        self._prev_Rb = _body_R(attitude) if R is not None and attitude is not None else None
         if attitude is not None and R is not None:
             self._prev_att_t = attitude.timestamp
         self._prev_frame_t = frame.timestamp
@@ -374,9 +408,24 @@ class EgoMotionEstimator:
             self.last_disagreement_px = d
             if d <= cfg.gate_px:
                 return Homography(flow.matrix, "imu+flow", flow.inlier_ratio)
-            # Flow locked onto something that is not the background (a big moving target).
-            return Homography(H_imu, "imu", flow.inlier_ratio)
+        if H_imu is not None and self._imu_step and cur_small is not None and self._prev_small is not None:
+            # The seeded flow did not confirm the gimbal step (after a real one the views seldom
+            # overlap). Flow of its own that finds the frames continuous says it did not happen.
+            check = self._flow_homography(cur_small, None, exclude_boxes, width, height)
+            if (
+                check.matrix is not None
+                and _sane(check.matrix)
+                and check.num_inliers >= cfg.min_inliers
+                and check.inlier_ratio >= cfg.min_inlier_ratio
+                and corner_disagreement(check.matrix, H_imu, width, height) > cfg.gate_px
+            ):
+                self.last_flow = check
+                self.last_imu_reason = f"gimbal step {self.last_step_deg:.1f} deg refuted by flow"
+                return Homography(check.matrix, "flow", check.inlier_ratio)
+            return Homography(H_imu, "imu", flow.inlier_ratio if flow is not None else 0.0)
         if H_imu is not None:
+            # No flow, or flow that locked onto something other than the background (a big moving
+            # target) and disagrees.
             return Homography(H_imu, "imu", flow.inlier_ratio if flow is not None else 0.0)
         if flow_ok:
             assert flow is not None and flow.matrix is not None

@@ -105,7 +105,12 @@ def camera_rotation(att: Attitude) -> np.ndarray:
 def rotation_homography(K: np.ndarray, R_prev: np.ndarray, R_cur: np.ndarray) -> np.ndarray:  # noqa: N803
     """Pure-rotation homography H = K · R_cur^T · R_prev · K^-1 mapping previous to current pixels.
 
-    ``R_prev`` and ``R_cur`` are ``R_ned_from_cam`` of the two frames.
+    ``R_prev`` and ``R_cur`` are ``R_ned_from_cam`` of the two frames. Normalised to H[2, 2] = 1
+    where that is positive; a turn that puts the image's corner behind the camera keeps a positive
+    scale instead, so that (H p)_z <= 0 still marks a point behind the camera.
     """
     H = K @ R_cur.T @ R_prev @ np.linalg.inv(K)  # noqa: N806
-    return H / H[2, 2]
+    # Scaled by a positive number only: the sign of w = (H p)_z tells which previous pixels lie in
+    # front of the current camera, and H[2, 2] turns negative (or zero) in a turn of ~90 deg.
+    s = H[2, 2]
+    return H / s if s > 1e-6 else H / np.linalg.norm(H)

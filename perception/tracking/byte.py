@@ -37,6 +37,7 @@ not where its stale velocity says.
 
 from __future__ import annotations
 
+import math
 from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -201,11 +202,14 @@ class ByteTracker:
         hm = None if H is None or H.matrix is None else np.asarray(H.matrix, dtype=float)
         if hm is not None and not np.all(np.isfinite(hm)):
             hm = None
+        jump = self._is_view_jump(hm, image_size)
         if tracks:
             means, covs = self.kf.predict(self._means, self._covs, dt)
             if hm is not None:
-                if cfg.motion_hypotheses == "warped+raw":
+                if cfg.motion_hypotheses == "warped+raw" and not jump:
                     raw = (means, covs)
+                if jump:
+                    self._leave_view_in_jump(means, hm, image_size)
                 means, covs = self.kf.warp(means, covs, hm)
                 # An exit point turning towards 90 deg off the axis has a near-singular warp; through a
                 # few seconds of turning its covariance would reach 1e75 and overflow. Scaled down (still
@@ -394,6 +398,49 @@ class ByteTracker:
                 r = hm @ t.exit_ray
                 n = float(np.linalg.norm(r))
                 t.exit_ray = r / n if n > 0 and np.isfinite(n) else None
+
+    def _is_view_jump(self, hm: np.ndarray | None, image_size: tuple[int, int] | None) -> bool:
+        """Whether ``hm`` moves the image centre farther than ``view_jump_frac`` of the diagonal, or
+        behind the camera (a gimbal step)."""
+        frac = self.cfg.view_jump_frac
+        if hm is None or image_size is None or frac <= 0:
+            return False
+        w, h = image_size
+        c = hm @ np.array([w / 2, h / 2, 1.0])
+        if c[2] <= 1e-9:
+            return True
+        return float(np.hypot(c[0] / c[2] - w / 2, c[1] / c[2] - h / 2)) > frac * float(np.hypot(w, h))
+
+    def _leave_view_in_jump(self, means: np.ndarray, hm: np.ndarray, image_size: tuple[int, int]) -> None:
+        """Before ``hm``, a jump of the view, is applied: forget camera-fixed memory, and turn every
+        confirmed or lost track it carries out of the image into an exited one whose exit point is
+        only its ray (``means`` are the predictions in the previous image; their velocities of the
+        ones that leave are zeroed, as at any exit)."""
+        w, h = image_size
+        uvw = np.concatenate([means[:, :2], np.ones((len(means), 1))], axis=1) @ hm.T
+        nan = float("nan")
+        for i, t in enumerate(self._tracks):
+            t.img_track.clear()  # the image motion before the jump says nothing after it
+            if t.state is TrackState.TENTATIVE:
+                continue
+            x, y, z = uvw[i]
+            if z > 1e-9 and 0.0 <= x / z <= w and 0.0 <= y / z <= h and t.exit_ray is None:
+                continue  # still in view: the warped prediction carries it
+            if t.exit_point is not None:
+                # An exited (or lost) track's place in the old image is someone else's place now.
+                t.exit_point = (nan, nan, t.exit_point[2], t.exit_point[3])
+            if t.exit_ray is not None:
+                continue  # already out of view: its ray goes on through the homographies
+            bw, bh = t.memory_wh if not math.isnan(t.memory_wh[0]) else (means[i, 2], means[i, 3])
+            if t.state is TrackState.CONFIRMED:
+                t.state = TrackState.LOST
+                t.exit_time = self._clock
+            t.lost_in_view = False
+            t.last_seen = None
+            t.exit_point = (nan, nan, float(bw), float(bh))
+            r = np.array([means[i, 0], means[i, 1], 1.0])
+            t.exit_ray = r / float(np.linalg.norm(r))  # carried through hm right after the warp
+            means[i, 4:] = 0.0
 
     def _awaits_refind(self, t: _TrackRecord) -> bool:
         """Lost in view past max_lost_s: it waits only for an heir (re-find), neither matched nor

@@ -118,6 +118,18 @@ class TrackerConfig(StrictModel):
     # 57.49 -> 58.57 at 10 fps; "none", the 8-s suite and the held-out seed 1 unchanged. 0 = off.
     refind_max_s: float = Field(4.0, ge=0.0, description="seconds a track lost in view waits to be re-found")
     refind_max_dist: float = Field(0.2, gt=0.0, le=2.0, description="re-find gate, fraction of the diagonal")
+    # A homography that moves the image centre farther than this fraction of the diagonal (or turns
+    # it behind the camera) is a jump of the view: a gimbal step, which a servo mount reports as one
+    # (its commanded angle). Whatever the camera-fixed memory holds (exit and last-seen points,
+    # image-motion coasts, the unwarped prediction) means nothing across it, and a track it carries
+    # out of view waits for re-entry only where the homographies put it, not where it was in the old
+    # image, which a new target now fills. 0 = off.
+    view_jump_frac: float = Field(
+        0.5,
+        ge=0.0,
+        description="a homography moving the image centre farther than this fraction "
+        "of the diagonal is a jump of the view (0 = off)",
+    )
     reentry_border_frac: float = Field(
         0.05,
         ge=0.0,

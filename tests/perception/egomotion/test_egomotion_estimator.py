@@ -260,3 +260,67 @@ def test_other_image_layouts_work(canvas, layout):
     h = est.update(Frame(conv(imgs[1]), 1 / 30, 1, "ir", INTR), None)
     assert h.source == "flow"
     assert corner_disagreement(h.matrix, h_true, W, H) < 1.0
+
+
+def _gimbal_att(t, gimbal_yaw_deg, vehicle_yaw=0.0):
+    from perception.geometry.rotations import gimbal_euler_to_quat
+
+    q = gimbal_euler_to_quat(0.0, 0.0, math.radians(gimbal_yaw_deg))
+    return Attitude(timestamp=t, roll=0.0, pitch=0.0, yaw=vehicle_yaw, gimbal_q=q, gimbal_frame="body")
+
+
+def test_a_gimbal_step_the_flow_cannot_follow_is_taken_from_the_imu(canvas):
+    # A servo mount reports its commanded angle: a 45 deg gimbal command arrives as a step between two
+    # frames, and the new view shares nothing with the old one. The vehicle itself did not turn, so
+    # this is no absurd attitude: the IMU homography is the only cue there is.
+    atts = [_gimbal_att(0.0, 0.0), _gimbal_att(1 / 30, 45.0)]
+    h_true = rotation_homography(INTR.K, camera_rotation(atts[0]), camera_rotation(atts[1]))
+    other = textured_background(np.random.default_rng(7), W, H)
+    est = EgoMotionEstimator()
+    est.update(_frame(view(canvas, CENTRE, W, H), 0.0), atts[0])
+    h = est.update(_frame(other, 1 / 30, 1), atts[1])
+    assert h.source == "imu" and est.last_imu_reason == ""
+    assert est.last_step_deg == pytest.approx(45.0, abs=1e-6)
+    np.testing.assert_allclose(h.matrix, h_true)
+    # Flow alone cannot see it; the IMU alone takes it too.
+    flow_only = EgoMotionEstimator(EgoMotionConfig(mode="flow"))
+    flow_only.update(_frame(view(canvas, CENTRE, W, H), 0.0), atts[0])
+    h_flow = flow_only.update(_frame(other, 1 / 30, 1), atts[1])
+    assert corner_disagreement(h_flow.matrix, h_true, W, H) > 100.0
+    imu_only = EgoMotionEstimator(EgoMotionConfig(mode="imu"))
+    imu_only.update(_frame(view(canvas, CENTRE, W, H), 0.0), atts[0])
+    assert imu_only.update(_frame(other, 1 / 30, 1), atts[1]).source == "imu"
+
+
+def test_a_gimbal_step_beyond_90_deg_keeps_points_behind_the_camera_behind():
+    # 114 deg (T3's second step): the previous image centre is now behind the camera, w < 0.
+    atts = [_gimbal_att(0.0, -15.0), _gimbal_att(1 / 30, 99.0)]
+    sky = np.full((H, W), 170, np.uint8)
+    est = EgoMotionEstimator()
+    est.update(_frame(sky, 0.0), atts[0])
+    h = est.update(_frame(sky, 1 / 30, 1), atts[1])
+    assert h.source == "imu"
+    centre = h.matrix @ np.array([W / 2, H / 2, 1.0])
+    assert centre[2] < 0
+
+
+def test_a_gimbal_step_the_frames_do_not_show_is_refuted_by_flow(canvas):
+    # A broken gimbal report (a step that did not happen): the frames are continuous, 3 px apart.
+    h_true = translation(3.0, -1.0)
+    est = EgoMotionEstimator()
+    est.update(_frame(view(canvas, CENTRE, W, H), 0.0), _gimbal_att(0.0, 0.0))
+    h = est.update(_frame(view(canvas, h_true @ CENTRE, W, H), 1 / 30, 1), _gimbal_att(1 / 30, 45.0))
+    assert h.source == "flow" and "refuted by flow" in est.last_imu_reason
+    assert corner_disagreement(h.matrix, h_true, W, H) < 1.0
+
+
+def test_the_vehicle_itself_cannot_jump_even_with_a_gimbal(canvas):
+    # The vehicle's attitude jumps 60 deg in a frame while the gimbal holds still relative to it: absurd.
+    h_true = translation(2.0, 0.0)
+    est = EgoMotionEstimator()
+    est.update(_frame(view(canvas, CENTRE, W, H), 0.0), _gimbal_att(0.0, 0.0))
+    h = est.update(
+        _frame(view(canvas, h_true @ CENTRE, W, H), 1 / 30, 1),
+        _gimbal_att(1 / 30, 0.0, vehicle_yaw=math.radians(60.0)),
+    )
+    assert h.source == "flow" and "absurd rotation" in est.last_imu_reason

@@ -560,3 +560,59 @@ def test_size_memory_and_the_still_hypothesis_keep_the_ids_of_two_drones_that_co
     # Without both (the previous tracker): the small drone's track ends up on the big one.
     old = _collision_ids(TrackerConfig(size_memory=False, lost_hypotheses="coast"))
     assert ids(old[2], 48, 70) == ids(old[1], 10, 36)
+
+
+def _gimbal_steps(tracker, step_deg, compensate=True):
+    """A servo gimbal steps the camera (360 px, f 583 px) right by ``step_deg`` at frame 30 and back at
+    frame 60 (30 fps). Target A lies ahead, target B ``step_deg`` to the right at the same height, so
+    after the step B is detected exactly where A was. The homography is the exact K R K^-1 of each
+    step (``compensate``) or none. Returns {frame: IDs output}."""
+    f, c = 583.0, 180.0
+    K = np.array([[f, 0, c], [0, f, c], [0, 0, 1.0]])  # noqa: N806
+    a = np.radians(step_deg)
+    R = np.array([[np.cos(a), 0, -np.sin(a)], [0, 1, 0], [np.sin(a), 0, np.cos(a)]])  # noqa: N806
+    away, back = K @ R @ np.linalg.inv(K), K @ R.T @ np.linalg.inv(K)
+    ids = {}
+    for k in range(90):
+        h = None
+        if compensate and k in (30, 60):
+            h = Homography(away if k == 30 else back, "imu")
+        out = tracker.update([_det(c, 150.0, size=10.0)], h, k / 30, SIZE)
+        ids[k] = {o.track_id for o in out}
+    return ids
+
+
+@pytest.mark.parametrize("step_deg", [45.0, 114.0])
+def test_a_gimbal_step_does_not_hand_a_track_to_the_target_that_takes_its_place(step_deg):
+    # T3's servo gimbal steps 45 and 114 deg between two frames (sim_fixtures.suite). After the step
+    # another target fills the first one's place in the image; the homography says the first one is
+    # out of view (114 deg: behind the camera), so the newcomer gets a new ID, and when the gimbal
+    # steps back the first target is found where the homography brings its track back.
+    ids = _gimbal_steps(ByteTracker(), step_deg)
+    assert set().union(*(ids[k] for k in range(30))) == {1}
+    assert set().union(*(ids[k] for k in range(31, 60))) == {2}
+    assert set().union(*(ids[k] for k in range(60, 90))) == {1}
+    # Uncompensated, the newcomer simply continues the first target's track.
+    ids = _gimbal_steps(ByteTracker(), step_deg, compensate=False)
+    assert set().union(*ids.values()) == {1}
+
+
+def test_a_jump_of_the_view_drops_camera_fixed_memory_of_a_track_lost_in_view():
+    # A track lost in the middle of the view waits to be re-found where it was last seen. A gimbal
+    # step then moves the view 45 deg: a target detected at that image point now is another one.
+    f, c = 583.0, 180.0
+    K = np.array([[f, 0, c], [0, f, c], [0, 0, 1.0]])  # noqa: N806
+    a = np.radians(45.0)
+    R = np.array([[np.cos(a), 0, -np.sin(a)], [0, 1, 0], [np.sin(a), 0, np.cos(a)]])  # noqa: N806
+    step = Homography(K @ R @ np.linalg.inv(K), "imu")
+    for jump_frac, expected in ((0.5, {2}), (0.0, {1})):
+        tracker = ByteTracker(TrackerConfig(view_jump_frac=jump_frac))
+        for k in range(20):
+            tracker.update([_det(c, 150.0, size=10.0)], None, k / 30, SIZE)
+        for k in range(20, 60):  # missed for 1.3 s: past max_lost_s, it awaits re-find
+            tracker.update([], None, k / 30, SIZE)
+        tracker.update([], step, 60 / 30, SIZE)
+        ids = set()
+        for k in range(61, 70):
+            ids |= {o.track_id for o in tracker.update([_det(c, 150.0, size=10.0)], None, k / 30, SIZE)}
+        assert ids == expected, jump_frac
