@@ -32,11 +32,11 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from mavlink_bridge.mav import connect, mavlink2, mavutil
+from mavlink_bridge.tlog import Sample, TlogError, read_tlog
 from perception.types import Attitude, VehiclePosition
 
 log = logging.getLogger(__name__)
 M = mavlink2
-Sample = tuple[Attitude, VehiclePosition | None]
 ARDUPILOT_GIMBAL_FLAGS = (
     M.GIMBAL_DEVICE_FLAGS_ROLL_LOCK
     | M.GIMBAL_DEVICE_FLAGS_PITCH_LOCK
@@ -71,64 +71,12 @@ def telemetry_from_csv(path: str | Path) -> list[Sample]:
 
 
 def telemetry_from_tlog(path: str | Path, system_id: int = 1, component_id: int = 1) -> list[Sample]:
-    """ATTITUDE (with the latest gimbal quaternion and position) from a MAVLink .tlog, t from 0."""
-    p = Path(path)
-    if not p.is_file():
-        raise TelemetryError(f"{p}: tlog not found")
-    log_conn = mavutil.mavlink_connection(str(p))
-    out: list[Sample] = []
-    gq: tuple[float, float, float, float] | None = None
-    pos_raw = None
-    t0: float | None = None
+    """ATTITUDE (with the latest gimbal quaternion and position) from a MAVLink .tlog, t from 0
+    (``mavlink_bridge.tlog.read_tlog``, its errors as :class:`TelemetryError`)."""
     try:
-        while True:
-            msg = log_conn.recv_match(
-                type=["ATTITUDE", "GIMBAL_DEVICE_ATTITUDE_STATUS", "GLOBAL_POSITION_INT"]
-            )
-            if msg is None:
-                break
-            if msg.get_srcSystem() != system_id or msg.get_srcComponent() != component_id:
-                continue
-            mt = msg.get_type()
-            if mt == "GIMBAL_DEVICE_ATTITUDE_STATUS":
-                q = tuple(float(v) for v in msg.q)
-                if all(math.isfinite(v) for v in q):
-                    gq = q  # type: ignore[assignment]
-            elif mt == "GLOBAL_POSITION_INT":
-                pos_raw = msg
-            else:
-                tb = msg.time_boot_ms / 1000.0
-                t0 = tb if t0 is None else t0
-                t = tb - t0
-                att = Attitude(
-                    t,
-                    msg.roll,
-                    msg.pitch,
-                    msg.yaw,
-                    msg.rollspeed,
-                    msg.pitchspeed,
-                    msg.yawspeed,
-                    gimbal_q=gq,
-                    gimbal_frame="body",
-                )
-                pos = None
-                if pos_raw is not None and (pos_raw.lat or pos_raw.lon):
-                    pos = VehiclePosition(
-                        t,
-                        pos_raw.lat * 1e-7,
-                        pos_raw.lon * 1e-7,
-                        pos_raw.alt / 1000.0,
-                        pos_raw.relative_alt / 1000.0,
-                        pos_raw.vx / 100.0,
-                        pos_raw.vy / 100.0,
-                        pos_raw.vz / 100.0,
-                    )
-                out.append((att, pos))
-    finally:
-        log_conn.close()
-    if not out:
-        raise TelemetryError(f"{p}: no ATTITUDE from system {system_id} component {component_id}")
-    return out
+        return read_tlog(path, system_id, component_id)
+    except TlogError as exc:
+        raise TelemetryError(str(exc)) from None
 
 
 def telemetry_from_scenario(name: str, seed: int = 0, rate_hz: float = 50.0) -> list[Sample]:

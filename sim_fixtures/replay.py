@@ -19,9 +19,9 @@ SITL_LOG_DIR = Path(__file__).resolve().parent / "sitl_logs"
 def _logged_attitude(tlog: Path) -> tuple[np.ndarray, np.ndarray]:
     """(t from 0, roll/pitch/unwrapped yaw) of a log; parsed once per process (~0.4 s a log), as
     benchmarks build the same scenario once per modality and cue set."""
-    from sim_fixtures.fake_autopilot import telemetry_from_tlog
+    from mavlink_bridge.tlog import read_tlog
 
-    samples = telemetry_from_tlog(tlog)
+    samples = read_tlog(tlog)
     t = np.array([a.timestamp for a, _ in samples], float)
     rpy = np.stack(
         [
@@ -42,10 +42,10 @@ def _logged_gimbal(tlog: Path) -> tuple[np.ndarray, np.ndarray]:
     Each ATTITUDE carries the newest GIMBAL_DEVICE_ATTITUDE_STATUS before it (20 Hz held at 50 Hz),
     so a servo mount's commanded step stays a step between two samples 20 ms apart.
     """
+    from mavlink_bridge.tlog import read_tlog
     from perception.geometry.rotations import matrix_to_euler, quat_to_matrix
-    from sim_fixtures.fake_autopilot import telemetry_from_tlog
 
-    samples = telemetry_from_tlog(tlog)
+    samples = read_tlog(tlog)
     t = np.array([a.timestamp for a, _ in samples], float)
     rpy = np.array(
         [

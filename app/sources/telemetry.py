@@ -104,11 +104,11 @@ def read_telemetry_tlog(path: str | Path) -> tuple[list[Attitude], list[VehicleP
     Raises:
         InputError: the file is missing or holds no ATTITUDE of the vehicle (system 1, component 1).
     """
-    from sim_fixtures.fake_autopilot import TelemetryError, telemetry_from_tlog
+    from mavlink_bridge.tlog import TlogError, read_tlog
 
     try:
-        samples = telemetry_from_tlog(path)
-    except TelemetryError as exc:
+        samples = read_tlog(path)
+    except TlogError as exc:
         raise InputError(str(exc)) from None
     except (OSError, ValueError) as exc:  # pymavlink's own parse errors
         raise InputError(f"{path}: not a readable MAVLink log ({type(exc).__name__}: {exc})") from None
