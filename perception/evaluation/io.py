@@ -75,9 +75,12 @@ def _check_box(path: Path, lineno: int, line: str, frame: float, w: float, h: fl
 
 
 def _check_id(tid: float, path: Path, lineno: int, line: str) -> None:
-    """Refuse ids numpy cannot hold (e.g. ``1e300``), which would crash the metrics with OverflowError."""
+    """Refuse ids numpy cannot hold (e.g. ``1e300``), which would crash the metrics with OverflowError,
+    and fractional ones, which would silently merge two tracks (1.5 and 1.2 both into track 1)."""
     if abs(tid) > MAX_ABS_ID:
         raise InputError(f"{path}:{lineno}: id {tid:g} is outside the signed 64-bit range: {line!r}")
+    if tid != int(tid):
+        raise InputError(f"{path}:{lineno}: id {tid:g} is not an integer: {line!r}")
 
 
 def _lines(path: Path):

@@ -88,6 +88,18 @@ def test_mot_readers_refuse_an_id_outside_int64(tmp_path, tid):
         read_mot_gt(path)
 
 
+def test_mot_readers_refuse_a_fractional_id_instead_of_merging_tracks(tmp_path):
+    # int() would turn 1.5 and 1.2 into one track 1.
+    path = _write(tmp_path, "p.txt", "1,1.5,10,10,5,5,0.9\n2,1.2,12,10,5,5,0.9\n")
+    with pytest.raises(InputError, match=r"p\.txt:1: id 1\.5 is not an integer"):
+        read_mot_pred(path)
+    path = _write(tmp_path, "g.txt", "1,2.5,10,10,5,5,1,1,1\n")
+    with pytest.raises(InputError, match=r"g\.txt:1: id 2\.5 is not an integer"):
+        read_mot_gt(path)
+    ok = read_mot_pred(_write(tmp_path, "ok.txt", "1,3.0,10,10,5,5,0.9\n"))
+    assert [b.track_id for b in ok.boxes] == [3]
+
+
 def test_jsonl_refuses_an_id_outside_int64(tmp_path):
     with pytest.raises(InputError, match=r"tracks\.jsonl:1: track 'id' .* 64-bit"):
         read_tracks_jsonl(_jsonl(tmp_path, {"id": 99999999999999999999}))
