@@ -5,8 +5,10 @@ gimbal); it is rejected when missing, non-finite, going backwards in time or imp
 rotation of the vehicle. The gimbal may step: a servo mount reports its commanded angle, so every
 gimbal command arrives as a jump of the view between two frames, which flow cannot follow (the
 views rarely overlap) but can refute: a step that unseeded flow contradicts, with a healthy fit of
-its own, did not happen. The flow cue is DIS optical flow on a downscaled grey image, sampled on a grid of
-textured cells away from excluded boxes, with a RANSAC fit. When the IMU cue is there the previous
+its own, did not happen.
+
+The flow cue is DIS optical flow on a downscaled grey image, sampled on a grid of textured cells
+away from excluded boxes, with a RANSAC fit. When the IMU cue is there the previous
 image is pre-warped by it, flow only finds the residual (fitted as a similarity), and the result is
 accepted ("imu+flow") only if it moves the image corners less than ``gate_px`` away from the IMU
 prediction; otherwise flow locked onto a moving target and the IMU homography is used ("imu").

@@ -425,7 +425,13 @@ class ByteTracker:
                 continue
             x, y, z = uvw[i]
             if z > 1e-9 and 0.0 <= x / z <= w and 0.0 <= y / z <= h and t.exit_ray is None:
-                continue  # still in view: the warped prediction carries it
+                # Still in view: the warped prediction carries it, and a lost one's re-find point
+                # (where it was last seen) goes with the world as well.
+                if t.exit_point is not None:
+                    ex, ey, ez = hm @ np.array([t.exit_point[0], t.exit_point[1], 1.0])
+                    ok = ez > 1e-9
+                    t.exit_point = (ex / ez if ok else nan, ey / ez if ok else nan, *t.exit_point[2:])
+                continue
             if t.exit_point is not None:
                 # An exited (or lost) track's place in the old image is someone else's place now.
                 t.exit_point = (nan, nan, t.exit_point[2], t.exit_point[3])

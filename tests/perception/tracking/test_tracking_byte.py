@@ -616,3 +616,20 @@ def test_a_jump_of_the_view_drops_camera_fixed_memory_of_a_track_lost_in_view():
         for k in range(61, 70):
             ids |= {o.track_id for o in tracker.update([_det(c, 150.0, size=10.0)], None, k / 30, SIZE)}
         assert ids == expected, jump_frac
+
+
+@pytest.mark.parametrize(("x_after", "expected"), [(60.0, {1}), (320.0, {2})])
+def test_a_jump_carries_the_refind_point_of_a_track_lost_in_view_that_stays_in_view(x_after, expected):
+    # Lost at x = 320 and awaiting re-find; the view then jumps 260 px (over half the diagonal), which
+    # leaves that point in view at x = 60. A target there is the lost one; one at the old x = 320 is not.
+    tracker = ByteTracker()
+    for k in range(20):
+        tracker.update([_det(320.0, 150.0, size=10.0)], None, k / 30, SIZE)
+    for k in range(20, 60):
+        tracker.update([], None, k / 30, SIZE)
+    jump = np.array([[1.0, 0.0, -260.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
+    tracker.update([], Homography(jump, "imu"), 60 / 30, SIZE)
+    ids = set()
+    for k in range(61, 70):
+        ids |= {o.track_id for o in tracker.update([_det(x_after, 150.0, size=10.0)], None, k / 30, SIZE)}
+    assert ids == expected
