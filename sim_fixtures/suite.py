@@ -466,30 +466,43 @@ def build(
         degr = Degradations(noise_sigma=1.5, motion_blur_s=0.004)
         if name == "M3":
             occluders += scatter_buildings(rng, home * np.array([1, 1, 0]), 25, 150, 900)
-    elif name in ("T1", "T2"):
-        from sim_fixtures.replay import SITL_LOG_DIR, AttitudeReplay
-
-        log, t0 = ("b_yaw_sweep", 3.0) if name == "T1" else ("c_square_land", 8.0)
-        replay = AttitudeReplay(SITL_LOG_DIR / f"{log}.tlog", t0)
-        # The logged vehicle flies its own heading; turn it so the sweep's middle faces yaw0.
-        y_mid = 0.5 * (replay.rpy[:, 2].min() + replay.rpy[:, 2].max())
-
-        def euler(t: float, replay=replay, off=yaw0 - y_mid) -> np.ndarray:
-            return replay(t) + np.array([0.0, 0.0, off])
+    elif name in ("T1", "T2", "T3"):
+        from sim_fixtures.replay import SITL_LOG_DIR, AttitudeReplay, GimbalReplay
 
         centre = Static(home)
-        platform = PlatformMotion(
-            position=lambda t: home,
-            euler=euler,
-            # Pitch held level by the mount (the log's own gimbal looks at the ground).
-            gimbal=_stabilised_gimbal(euler, None, lambda t: home, 0.03),
-            vibration=vib,
-        )
-        y_lo, y_hi = replay.rpy[:, 2].min() - y_mid, replay.rpy[:, 2].max() - y_mid
-        if name == "T1":  # spread over the swept sector, inside it by half a field of view
-            bearings = np.linspace(y_lo + hfov / 2, y_hi - hfov / 2, n_drones)
-        else:  # one drone ahead of each leg of the square
-            bearings = np.arange(n_drones) * (math.pi / 2) + (replay(1.0)[2] - y_mid)
+        if name == "T3":
+            log = SITL_LOG_DIR / "b_yaw_sweep.tlog"
+            replay = AttitudeReplay(log, 1.0)
+            # The log's gimbal as the mount reported it (body-relative, steps included), raised 45 deg
+            # so its default -45 deg look is level: the pipeline gets this gimbal in its telemetry.
+            mount = GimbalReplay(log, 1.0, pitch_offset=math.radians(45.0))
+
+            def euler(t: float, replay=replay, off=yaw0 - float(replay(0.0)[2])) -> np.ndarray:
+                return replay(t) + np.array([0.0, 0.0, off])
+
+            platform = PlatformMotion(position=lambda t: home, euler=euler, gimbal=mount, vibration=vib)
+            bearings = np.radians(_T3_BEARINGS_DEG[:n_drones])
+        else:
+            log, t0 = ("b_yaw_sweep", 3.0) if name == "T1" else ("c_square_land", 8.0)
+            replay = AttitudeReplay(SITL_LOG_DIR / f"{log}.tlog", t0)
+            # The logged vehicle flies its own heading; turn it so the sweep's middle faces yaw0.
+            y_mid = 0.5 * (replay.rpy[:, 2].min() + replay.rpy[:, 2].max())
+
+            def euler(t: float, replay=replay, off=yaw0 - y_mid) -> np.ndarray:
+                return replay(t) + np.array([0.0, 0.0, off])
+
+            platform = PlatformMotion(
+                position=lambda t: home,
+                euler=euler,
+                # Pitch held level by the mount (the log's own gimbal looks at the ground).
+                gimbal=_stabilised_gimbal(euler, None, lambda t: home, 0.03),
+                vibration=vib,
+            )
+            y_lo, y_hi = replay.rpy[:, 2].min() - y_mid, replay.rpy[:, 2].max() - y_mid
+            if name == "T1":  # spread over the swept sector, inside it by half a field of view
+                bearings = np.linspace(y_lo + hfov / 2, y_hi - hfov / 2, n_drones)
+            else:  # one drone ahead of each leg of the square
+                bearings = np.arange(n_drones) * (math.pi / 2) + (replay(1.0)[2] - y_mid)
         for k, b in enumerate(bearings):
             targets.append(
                 drone(
@@ -506,40 +519,6 @@ def build(
                         vhalf,
                         leg_s=5.0,
                         bearing_bias=float(b),
-                    ),
-                )
-            )
-        degr = Degradations(noise_sigma=1.5, motion_blur_s=0.004)
-    elif name == "T3":
-        from sim_fixtures.replay import SITL_LOG_DIR, AttitudeReplay, GimbalReplay
-
-        log = SITL_LOG_DIR / "b_yaw_sweep.tlog"
-        replay = AttitudeReplay(log, 1.0)
-        # The log's gimbal as the mount reported it (body-relative, steps included), raised 45 deg so
-        # its default -45 deg look is level: the pipeline gets this gimbal in its telemetry.
-        mount = GimbalReplay(log, 1.0, pitch_offset=math.radians(45.0))
-
-        def euler(t: float, replay=replay, off=yaw0 - float(replay(0.0)[2])) -> np.ndarray:
-            return replay(t) + np.array([0.0, 0.0, off])
-
-        centre = Static(home)
-        platform = PlatformMotion(position=lambda t: home, euler=euler, gimbal=mount, vibration=vib)
-        for k, b in enumerate(_T3_BEARINGS_DEG[:n_drones]):
-            targets.append(
-                drone(
-                    k + 1,
-                    polar_path(
-                        rng,
-                        centre,
-                        dur,
-                        yaw0,
-                        0.12,
-                        dmin,
-                        dmax,
-                        dh_max,
-                        vhalf,
-                        leg_s=5.0,
-                        bearing_bias=math.radians(b),
                     ),
                 )
             )

@@ -117,7 +117,6 @@ class EgoMotionEstimator:
         self._prev_shape: tuple[int, int] | None = None
         self._prev_R: np.ndarray | None = None
         self._prev_Rb: np.ndarray | None = None
-        self._imu_step = False
         self.last_step_deg: float = math.nan
         self._prev_att_t: float | None = None
         self._prev_frame_t: float | None = None
@@ -144,9 +143,12 @@ class EgoMotionEstimator:
         self,
         K: np.ndarray,
         R: np.ndarray | None,
+        Rb: np.ndarray | None,
         att: Attitude | None,
         frame_t: float,  # noqa: N803
     ) -> tuple[np.ndarray | None, str]:
+        """The rotation homography from the previous frame (or None and why not); ``Rb`` is the
+        vehicle's own rotation (``_body_R``), bounded separately from the camera's."""
         if R is None or att is None:
             return None, "no attitude"
         if self._prev_R is None:
@@ -163,7 +165,6 @@ class EgoMotionEstimator:
         # The vehicle's own rotation is bounded by physics; the camera's may step with the gimbal.
         body = angle
         if att.gimbal_q is not None:
-            Rb = _body_R(att)  # noqa: N806
             body = _angle(self._prev_Rb, Rb) if Rb is not None and self._prev_Rb is not None else 0.0
         if body > cfg.max_rotation_per_frame_rad or (dt > 0 and body / dt > cfg.max_rotation_rate_rad_s):
             return None, f"absurd rotation {math.degrees(body):.1f} deg in {dt:.3f}s"
@@ -174,7 +175,6 @@ class EgoMotionEstimator:
         # A step's homography maps far off the image (or behind the camera): finite is all it can be.
         if not (_sane(H) or (step and np.all(np.isfinite(H)))):
             return None, "degenerate IMU homography"
-        self._imu_step = step
         self.last_step_deg = math.degrees(angle) if step else math.nan
         return H, ""
 
@@ -336,11 +336,11 @@ class EgoMotionEstimator:
 
         use_imu = cfg.mode in ("imu", "imu+flow")
         use_flow = cfg.mode in ("flow", "imu+flow")
-        self._imu_step = False
         self.last_step_deg = math.nan
         R, reason = self._camera_R(attitude) if use_imu else (None, "imu disabled")  # noqa: N806
+        Rb = _body_R(attitude) if R is not None and attitude is not None else None  # noqa: N806
         H_imu, imu_reason = (  # noqa: N806
-            self._imu_homography(K, R, attitude, frame.timestamp) if use_imu else (None, "imu disabled")
+            self._imu_homography(K, R, Rb, attitude, frame.timestamp) if use_imu else (None, "imu disabled")
         )
         self.last_imu_reason = reason or imu_reason
 
@@ -356,7 +356,7 @@ class EgoMotionEstimator:
         self._prev_shape = (height, width)
         self._prev_small = cur_small
         self._prev_R = R
-        self._prev_Rb = _body_R(attitude) if R is not None and attitude is not None else None
+        self._prev_Rb = Rb
         if attitude is not None and R is not None:
             self._prev_att_t = attitude.timestamp
         self._prev_frame_t = frame.timestamp
@@ -381,6 +381,16 @@ class EgoMotionEstimator:
         hs = max(8, round(height * scale))
         return cv2.resize(grey, (ws, hs), interpolation=cv2.INTER_AREA)
 
+    def _healthy(self, flow: FlowResult) -> bool:
+        """A flow fit to trust: sane, with enough inliers in number and share."""
+        cfg = self.cfg
+        return (
+            flow.matrix is not None
+            and _sane(flow.matrix)
+            and flow.num_inliers >= cfg.min_inliers
+            and flow.inlier_ratio >= cfg.min_inlier_ratio
+        )
+
     def _decide(
         self,
         cur_small: np.ndarray | None,
@@ -397,30 +407,19 @@ class EgoMotionEstimator:
             seed = H_imu if (cfg.seed_with_imu and H_imu is not None) else None
             flow = self._flow_homography(cur_small, seed, exclude_boxes, width, height)
             self.last_flow = flow
-        flow_ok = (
-            flow is not None
-            and flow.matrix is not None
-            and _sane(flow.matrix)
-            and flow.num_inliers >= cfg.min_inliers
-            and flow.inlier_ratio >= cfg.min_inlier_ratio
-        )
+        flow_ok = flow is not None and self._healthy(flow)
         if H_imu is not None and flow_ok:
             assert flow is not None and flow.matrix is not None
             d = corner_disagreement(flow.matrix, H_imu, width, height)
             self.last_disagreement_px = d
             if d <= cfg.gate_px:
                 return Homography(flow.matrix, "imu+flow", flow.inlier_ratio)
-        if H_imu is not None and self._imu_step and cur_small is not None and self._prev_small is not None:
+        if H_imu is not None and math.isfinite(self.last_step_deg) and flow is not None:
             # The seeded flow did not confirm the gimbal step (after a real one the views seldom
             # overlap). Flow of its own that finds the frames continuous says it did not happen.
+            assert cur_small is not None
             check = self._flow_homography(cur_small, None, exclude_boxes, width, height)
-            if (
-                check.matrix is not None
-                and _sane(check.matrix)
-                and check.num_inliers >= cfg.min_inliers
-                and check.inlier_ratio >= cfg.min_inlier_ratio
-                and corner_disagreement(check.matrix, H_imu, width, height) > cfg.gate_px
-            ):
+            if self._healthy(check) and corner_disagreement(check.matrix, H_imu, width, height) > cfg.gate_px:
                 self.last_flow = check
                 self.last_imu_reason = f"gimbal step {self.last_step_deg:.1f} deg refuted by flow"
                 return Homography(check.matrix, "flow", check.inlier_ratio)

@@ -111,6 +111,11 @@ def _median(values: deque[float]) -> float:
     return v[n // 2] if n % 2 else (v[n // 2 - 1] + v[n // 2]) / 2
 
 
+def _unit_ray(cx: float, cy: float) -> np.ndarray:
+    """Image point (cx, cy) as a unit-length homogeneous vector (an exit ray)."""
+    return np.array([cx, cy, 1.0]) / float(np.hypot(np.hypot(cx, cy), 1.0))
+
+
 def _xyxy_to_cxcywh(b: np.ndarray) -> np.ndarray:
     b = np.asarray(b, dtype=float).reshape(-1, 4)
     cx, cy = (b[:, 0] + b[:, 2]) / 2, (b[:, 1] + b[:, 3]) / 2
@@ -444,8 +449,7 @@ class ByteTracker:
             t.lost_in_view = False
             t.last_seen = None
             t.exit_point = (nan, nan, float(bw), float(bh))
-            r = np.array([means[i, 0], means[i, 1], 1.0])
-            t.exit_ray = r / float(np.linalg.norm(r))  # carried through hm right after the warp
+            t.exit_ray = _unit_ray(means[i, 0], means[i, 1])  # carried through hm right after the warp
             means[i, 4:] = 0.0
 
     def _awaits_refind(self, t: _TrackRecord) -> bool:
@@ -467,7 +471,7 @@ class ByteTracker:
         if at_border is not None and cfg.reentry_max_s > 0:
             t.exit_point = at_border
             cx, cy = (box[0] + box[2]) / 2, (box[1] + box[3]) / 2
-            t.exit_ray = np.array([cx, cy, 1.0]) / float(np.hypot(np.hypot(cx, cy), 1.0))
+            t.exit_ray = _unit_ray(cx, cy)
             # Out of view nothing corrects the velocity: hold the exit point still in the world
             # instead of extrapolating it for seconds.
             self._means[i, 4:] = 0.0
