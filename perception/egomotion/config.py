@@ -49,6 +49,18 @@ class EgoMotionConfig(StrictModel):
         "servo mount reports its commanded angle, so a gimbal command is a step (refuted by flow "
         "when the frames show none)",
     )
+    # A servo mount reports the angle it commands at once and then slews there. Flow that finds the two
+    # frames of a reported step continuous is then a camera still on its way, not a step that never
+    # happened: the rest of the step is held as a lag between the reported and the actual camera, and
+    # flow (seeded with the catch-up at the rate it last measured) follows it down. Where flow stops
+    # seeing the motion (sky, a slew too fast for it), the rest is taken at once, as a step. A lag
+    # that has not shrunk for gimbal_settle_s is what the frames say the report is off by, and stays
+    # as that offset (a report of a step that never came). 0 = a step flow refutes is dropped.
+    gimbal_settle_s: float = Field(
+        0.3,
+        ge=0.0,
+        description="a servo lag that has not shrunk for this long is taken as the report's offset",
+    )
     max_frame_dt_s: float = Field(1.0, gt=0.0, description="larger frame gaps invalidate the IMU delta")
     exclude_margin_px: float = Field(8.0, ge=0.0, description="dilation of excluded boxes, full-res px")
     seed_with_imu: bool = True

@@ -79,6 +79,16 @@ def _angle(Ra: np.ndarray, Rb: np.ndarray) -> float:  # noqa: N803
     return math.acos(max(-1.0, min(1.0, (float(np.trace(Ra.T @ Rb)) - 1.0) / 2.0)))
 
 
+def _toward_identity(L: np.ndarray, angle: float) -> np.ndarray:  # noqa: N803
+    """``L`` turned ``angle`` (rad) back towards the identity about its own axis (identity if past it)."""
+    rvec, _ = cv2.Rodrigues(L)
+    theta = float(np.linalg.norm(rvec))
+    if theta <= angle or theta < 1e-12:
+        return np.eye(3)
+    R, _ = cv2.Rodrigues(rvec * ((theta - angle) / theta))  # noqa: N806
+    return R
+
+
 def _body_R(att: Attitude) -> np.ndarray | None:  # noqa: N802
     """The vehicle's R_ned_from_body, or None where the camera does not turn with it (an
     earth-frame gimbal) or the sample is broken."""
@@ -115,7 +125,13 @@ class EgoMotionEstimator:
         """Forget the previous frame (next update returns identity)."""
         self._prev_small: np.ndarray | None = None
         self._prev_shape: tuple[int, int] | None = None
+        # The previous frame's camera rotation: the reported one, times the servo lag while one is held.
         self._prev_R: np.ndarray | None = None
+        self._lag: np.ndarray | None = None  # R_reported^T R_actual of the previous frame, or None
+        self._lag_rate = 0.0  # rad per frame the camera last caught up by
+        self._lag_since: float = math.nan  # frame time the camera last caught up by something
+        self._lag_px = 0.0  # how far (corner px) the rest of the lag moves this frame's image
+        self._release: np.ndarray | None = None  # this frame's homography with the whole lag taken
         self._prev_Rb: np.ndarray | None = None
         self.last_step_deg: float = math.nan
         self._prev_att_t: float | None = None
@@ -337,8 +353,20 @@ class EgoMotionEstimator:
         use_imu = cfg.mode in ("imu", "imu+flow")
         use_flow = cfg.mode in ("flow", "imu+flow")
         self.last_step_deg = math.nan
-        R, reason = self._camera_R(attitude) if use_imu else (None, "imu disabled")  # noqa: N806
-        Rb = _body_R(attitude) if R is not None and attitude is not None else None  # noqa: N806
+        R_rep, reason = self._camera_R(attitude) if use_imu else (None, "imu disabled")  # noqa: N806
+        Rb = _body_R(attitude) if R_rep is not None and attitude is not None else None  # noqa: N806
+        R = R_rep  # noqa: N806
+        self._release, self._lag_px = None, 0.0
+        if R_rep is not None and self._lag is not None and self._prev_R is not None:
+            if frame.timestamp - self._lag_since <= cfg.gimbal_settle_s:
+                # Still slewing: expect it to catch up at the rate flow last measured.
+                R = R_rep @ _toward_identity(self._lag, self._lag_rate)  # noqa: N806
+                self._release = rotation_homography(K, self._prev_R, R_rep)
+                self._lag_px = corner_disagreement(
+                    rotation_homography(K, self._prev_R, R), self._release, width, height
+                )
+            else:  # settled short of the report: the lag is the report's offset
+                R = R_rep @ self._lag  # noqa: N806
         H_imu, imu_reason = (  # noqa: N806
             self._imu_homography(K, R, Rb, attitude, frame.timestamp) if use_imu else (None, "imu disabled")
         )
@@ -351,6 +379,7 @@ class EgoMotionEstimator:
         result = Homography.identity()
         if self._prev_shape is not None and cfg.mode != "none":
             result = self._decide(cur_small, H_imu, exclude_boxes, width, height, intr)
+        R = self._follow_lag(result, K, R_rep, R, frame.timestamp)  # noqa: N806
 
         # Keep this frame as the reference for the next one.
         self._prev_shape = (height, width)
@@ -361,6 +390,44 @@ class EgoMotionEstimator:
             self._prev_att_t = attitude.timestamp
         self._prev_frame_t = frame.timestamp
         return result
+
+    def _follow_lag(
+        self,
+        result: Homography,
+        K: np.ndarray,  # noqa: N803
+        R_rep: np.ndarray | None,  # noqa: N803
+        R_pred: np.ndarray | None,  # noqa: N803
+        t: float,
+    ) -> np.ndarray | None:
+        """This frame's camera rotation (the next frame's IMU cue starts from it), after the decision.
+
+        Where flow refuted a reported step, or measured the camera catching up with one, it is the
+        rotation flow measured, and the reported rotation times the lag that remains; once the lag
+        has settled it is held as the report's offset."""
+        cfg = self.cfg
+        if R_rep is None or self._prev_R is None or cfg.gimbal_settle_s <= 0:
+            self._lag = None
+            return R_rep
+        refuted = "refuted by flow" in self.last_imu_reason
+        pending = self._lag is not None and t - self._lag_since <= cfg.gimbal_settle_s
+        if refuted or (pending and result.source == "imu+flow"):
+            M = np.linalg.inv(K) @ result.matrix @ K  # noqa: N806 - proportional to R_cur^T R_prev
+            u, _, vt = np.linalg.svd(M)
+            rel = u @ np.diag([1.0, 1.0, float(np.sign(np.linalg.det(u @ vt)))]) @ vt
+            R_act = self._prev_R @ rel.T  # noqa: N806
+            lag = R_rep.T @ R_act
+            before = _angle(np.eye(3), self._lag) if self._lag is not None else _angle(self._prev_R, R_rep)
+            after = _angle(np.eye(3), lag)
+            self._lag_rate = max(0.0, before - after)
+            if refuted or self._lag_rate > math.radians(0.05):
+                self._lag_since = t  # still on its way
+            self._lag = lag if after > math.radians(0.2) else None
+            return R_act
+        if self._lag is not None and (pending or result.source == "identity" or result.source == "flow"):
+            # Taken at once (no flow saw the rest of the slew), or no IMU cue this frame.
+            self._lag = None
+            return R_rep
+        return R_pred if self._lag is not None else R_rep
 
     def _small_grey(self, img: np.ndarray, width: int, height: int) -> np.ndarray:
         if img.ndim == 2:
@@ -412,8 +479,12 @@ class EgoMotionEstimator:
             assert flow is not None and flow.matrix is not None
             d = corner_disagreement(flow.matrix, H_imu, width, height)
             self.last_disagreement_px = d
-            if d <= cfg.gate_px:
+            # A servo still slewing may catch up by anything up to the rest of its lag this frame.
+            if d <= cfg.gate_px + self._lag_px:
                 return Homography(flow.matrix, "imu+flow", flow.inlier_ratio)
+        if H_imu is not None and self._release is not None:
+            # A servo lag and no flow that sees the camera's motion: the rest of the step at once.
+            return Homography(self._release, "imu", flow.inlier_ratio if flow is not None else 0.0)
         if H_imu is not None and math.isfinite(self.last_step_deg) and flow is not None:
             # The seeded flow did not confirm the gimbal step (after a real one the views seldom
             # overlap). Flow of its own that finds the frames continuous says it did not happen.

@@ -156,6 +156,7 @@ class ByteTracker:
         self._covs = np.zeros((0, 8, 8))
         self._last_t: float | None = None
         self._clock = 0.0
+        self._jump_clock = -math.inf  # tracker clock of the last jump of the view
         if not hasattr(self, "_next_id"):
             self._next_id = 1
         self.frame_count = 0
@@ -208,6 +209,10 @@ class ByteTracker:
         if hm is not None and not np.all(np.isfinite(hm)):
             hm = None
         jump = self._is_view_jump(hm, image_size)
+        if jump:
+            self._jump_clock = self._clock
+        # After a jump a servo's camera is still sliding to where it reported (jump_settle_s).
+        settling = self._clock - self._jump_clock < cfg.jump_settle_s
         if tracks:
             means, covs = self.kf.predict(self._means, self._covs, dt)
             if hm is not None:
@@ -276,6 +281,8 @@ class ByteTracker:
             preds, idx_tent, boxes, remaining_high, cfg.tentative_match_thresh
         )
         matched += m3
+        if cfg.reentry_match == "each_hit":
+            self._retry_reentries(preds, boxes, m3, image_size)
 
         # 6) Kalman update of every matched track in one batch, from the prior it was matched on.
         if raw is not None and preds.used_camera:
@@ -304,7 +311,9 @@ class ByteTracker:
                 t.last_seen = (cx, cy)
                 t.img_track.append((self._clock, cx, cy))
                 t.lost_in_view = False
-                if t.state is TrackState.LOST or (t.state is TrackState.TENTATIVE and t.hits >= cfg.min_hits):
+                if t.state is TrackState.LOST or (
+                    t.state is TrackState.TENTATIVE and t.hits >= cfg.min_hits and not settling
+                ):
                     t.state = TrackState.CONFIRMED
         matched_set = {m[0] for m in matched}
         dead: set[int] = set()
@@ -533,6 +542,23 @@ class ByteTracker:
             rec.claimed = True
             out[new[c]] = rec
         return out
+
+    def _retry_reentries(
+        self,
+        preds: _Predictions,
+        boxes: np.ndarray,
+        matched: list[tuple[int, int]],
+        image_size: tuple[int, int] | None,
+    ) -> None:
+        """Match this frame's detections of tentative tracks without an heir claim against the exited
+        tracks, before they are confirmed (``reentry_match: each_hit``)."""
+        tracks = self._tracks
+        open_ = [(i, d) for i, d in matched if tracks[i].heir_of is None]
+        if not open_:
+            return
+        by_det = {d: i for i, d in open_}
+        for d, rec in self._reentries(preds, boxes, list(by_det), image_size, set()).items():
+            tracks[by_det[d]].heir_of = rec
 
     def _camera_coast(self, t: _TrackRecord) -> tuple[float, float]:
         """Where the image velocity of a lost track's last matched detections has carried it by now."""

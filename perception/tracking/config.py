@@ -130,6 +130,19 @@ class TrackerConfig(StrictModel):
         description="a homography moving the image centre farther than this fraction "
         "of the diagonal is a jump of the view (0 = off)",
     )
+    # A newcomer's first box is often a poor guide to which exited track it is: a sliver at the border,
+    # or smeared by a gimbal still slewing to the angle the telemetry already reports. With "each_hit"
+    # a tentative track that has no heir claim yet is matched against the exited tracks again at each
+    # hit until it is confirmed; "birth" matches only its first detection.
+    reentry_match: Literal["birth", "each_hit"] = Field(
+        "each_hit", description="when a tentative track is matched against exited tracks"
+    )
+    # Only servo mounts make jumps (they report the angle they were sent to, at once), and their camera
+    # is still on its way for the next 0.1-0.3 s: newcomers seen in that slide wait to be confirmed
+    # until the view has settled, so that they can take the ID of a track the step carried away.
+    jump_settle_s: float = Field(
+        0.2, ge=0.0, description="after a jump of the view, new tracks wait this long to be confirmed"
+    )
     reentry_border_frac: float = Field(
         0.05,
         ge=0.0,

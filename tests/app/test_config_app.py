@@ -50,6 +50,10 @@ def test_user_file_is_deep_merged(tmp_path):
         ("outputs:\n  async_queue: 0\n", "outputs.async_queue"),
         ("tracker:\n  no_such_key: 1\n", "tracker.no_such_key"),
         ("runtimee: {}\n", "runtimee"),
+        # YAML booleans are ints to pydantic: `max_frames: true` would silently mean one frame.
+        ("runtime:\n  max_frames: true\n", "runtime.max_frames"),
+        ("tracker:\n  min_hits: false\n", "tracker.min_hits"),
+        ("source:\n  fps: yes\n", "source.fps"),
     ],
 )
 def test_config_error_names_file_and_key(tmp_path, text, key):
@@ -59,6 +63,13 @@ def test_config_error_names_file_and_key(tmp_path, text, key):
         load_app_config(p)
     msg = str(ei.value)
     assert str(p) in msg and f"{key}:" in msg
+
+
+def test_a_boolean_setting_still_takes_a_boolean(tmp_path):
+    p = tmp_path / "ok.yaml"
+    p.write_text("outputs:\n  video: false\nruntime:\n  max_frames: 3\n")
+    cfg = load_app_config(p)
+    assert cfg.outputs.video is False and cfg.runtime.max_frames == 3
 
 
 def test_cli_error_is_one_line(tmp_path, capsys):

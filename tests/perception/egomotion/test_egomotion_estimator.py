@@ -324,3 +324,67 @@ def test_the_vehicle_itself_cannot_jump_even_with_a_gimbal(canvas):
         _gimbal_att(1 / 30, 0.0, vehicle_yaw=math.radians(60.0)),
     )
     assert h.source == "flow" and "absurd rotation" in est.last_imu_reason
+
+
+def _servo_slew(cfg: EgoMotionConfig) -> tuple[list, list]:
+    """A servo mount reports a 36 deg gimbal step at once (a step: more than the vehicle can turn in a
+    frame) and slews there at 1.5 deg a frame (45 deg/s at 30 fps; unseeded DIS follows ~2 deg a frame
+    here) over wide textured ground. Returns the estimator's and the true homographies per frame."""
+    K = INTR.K  # noqa: N806
+    ground = textured_background(np.random.default_rng(3), 4 * W, 2 * H)
+    centre = translation(-1.5 * W, -H / 2)  # the view starts in the middle of the strip
+    n = 28
+    reported = [_gimbal_att(k / 30, 0.0 if k == 0 else 36.0) for k in range(n)]
+    actual = [camera_rotation(_gimbal_att(k / 30, min(1.5 * k, 36.0))) for k in range(n)]
+    est = EgoMotionEstimator(cfg)
+    got, true = [], []
+    for k in range(n):
+        img = view(ground, rotation_homography(K, actual[0], actual[k]) @ centre, W, H)
+        h = est.update(_frame(img, k / 30, k), reported[k])
+        if k:
+            got.append(h.matrix)
+            true.append(rotation_homography(K, actual[k - 1], actual[k]))
+    return got, true
+
+
+def test_a_servo_still_slewing_to_a_reported_step_is_followed_by_flow():
+    # The frames of the step are continuous, so flow refutes it as a step; the camera then catches up
+    # with the report over 24 frames, which flow follows, and the whole step is there at the end.
+    got, true = _servo_slew(EgoMotionConfig())
+    worst = max(corner_disagreement(g, t, W, H) for g, t in zip(got, true, strict=True))
+    assert worst < 3.0
+    total = np.linalg.multi_dot(got[::-1])
+    assert corner_disagreement(total, np.linalg.multi_dot(true[::-1]), W, H) < 5.0
+    # Refuted and dropped, as without the lag: the camera's slew after the report is lost.
+    got0, true0 = _servo_slew(EgoMotionConfig(gimbal_settle_s=0.0))
+    total0 = np.linalg.multi_dot(got0[::-1])
+    assert corner_disagreement(total0, np.linalg.multi_dot(true0[::-1]), W, H) > 100.0
+
+
+def test_a_reported_step_that_never_came_is_held_as_the_reports_offset():
+    # The gimbal report jumps 45 deg and stays there while the camera never moves; after a third of a
+    # second without catching up, the 45 deg are the report's offset, and the camera's own later turn
+    # (0.5 deg a frame, reported with the offset) is followed by IMU and flow together.
+    K = INTR.K  # noqa: N806
+    ground = textured_background(np.random.default_rng(4), 4 * W, 2 * H)
+    centre = translation(-1.5 * W, -H / 2)
+    yaw = [0.0] * 21 + [0.5 * k for k in range(1, 11)]
+    est = EgoMotionEstimator()
+    errors, sources = [], []
+    for k, y in enumerate(yaw):
+        img = view(
+            ground,
+            rotation_homography(K, camera_rotation(_gimbal_att(0, 0.0)), camera_rotation(_gimbal_att(0, y)))
+            @ centre,
+            W,
+            H,
+        )
+        h = est.update(_frame(img, k / 30, k), _gimbal_att(k / 30, y + (45.0 if k else 0.0)))
+        if k:
+            true = rotation_homography(
+                K, camera_rotation(_gimbal_att(0, yaw[k - 1])), camera_rotation(_gimbal_att(0, y))
+            )
+            errors.append(corner_disagreement(h.matrix, true, W, H))
+            sources.append(h.source)
+    assert max(errors) < 2.0
+    assert set(sources[-10:]) == {"imu+flow"}

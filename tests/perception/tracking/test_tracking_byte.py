@@ -237,6 +237,32 @@ def test_reentry_is_gated_by_time_distance_and_confirmation():
     assert set(after) == {1}
 
 
+def _returns_smeared(cfg: TrackerConfig) -> set[int]:
+    """As ``_exit_and_return`` (90 frames away), but the first box of the return is smeared 80 px wide,
+    as a gimbal still slewing to the angle the telemetry reports blurs it (10x the target, past the
+    re-entry size gate). Returns the IDs output after the return."""
+    tracker, k, after = ByteTracker(cfg), 0, set()
+    for k in range(40):
+        tracker.update([_det(40.0 + 8 * k, 150.0 - 0.5 * k)], None, k / 30, SIZE)
+    for _ in range(90):
+        k += 1
+        tracker.update([], None, k / 30, SIZE)
+    for j in range(30):
+        k += 1
+        d = _det(354.0 - 4 * j, 200.0 + j)
+        if j == 0:
+            d.box = d.box + np.array([-36.0, 0.0, 36.0, 0.0])
+        after |= {o.track_id for o in tracker.update([d], None, k / 30, SIZE)}
+    return after
+
+
+def test_a_newcomer_whose_first_box_is_smeared_still_takes_the_id_of_the_track_that_left():
+    # Matched at its first box only, the newcomer fails the size gate and takes a fresh ID; matched
+    # again at its second (an ordinary box), it takes the old one before it is ever output.
+    assert _returns_smeared(TrackerConfig(reentry_match="birth")) == {2}
+    assert _returns_smeared(TrackerConfig(reentry_match="each_hit")) == {1}
+
+
 def _swept_away_and_back(tracker):
     x, y, ids, out_frames = 300.0, 100.0, [], 0
     moves = [(4.0, 0.0)] * 30 + [(4.0, 6.0)] * 25 + [(-4.0, 0.0)] * 60
