@@ -4,8 +4,11 @@ Per frame: the IMU cue is the rotation between the two frames' camera attitudes 
 gimbal); it is rejected when missing, non-finite, going backwards in time or implying an absurd
 rotation of the vehicle. The gimbal may step: a servo mount reports its commanded angle, so every
 gimbal command arrives as a jump of the view between two frames, which flow cannot follow (the
-views rarely overlap) but can refute: a step that unseeded flow contradicts, with a healthy fit of
-its own, did not happen.
+views rarely overlap) but can refute: unseeded flow that finds the two frames continuous, with a
+healthy fit of its own, says the camera has not got there (yet). The rest of the step is then held
+as a lag between the reported and the actual camera, which flow follows down while the servo slews
+(``gimbal_settle_s``); where flow loses the motion the rest is taken at once, and a lag that stops
+shrinking is the report's offset.
 
 The flow cue is DIS optical flow on a downscaled grey image, sampled on a grid of textured cells
 away from excluded boxes, with a RANSAC fit. When the IMU cue is there the previous

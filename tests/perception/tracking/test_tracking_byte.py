@@ -623,6 +623,38 @@ def test_a_gimbal_step_does_not_hand_a_track_to_the_target_that_takes_its_place(
     assert set().union(*ids.values()) == {1}
 
 
+def _servo_returns(cfg: TrackerConfig) -> set[int]:
+    """A servo gimbal steps 45 deg away from a target at frame 30 and back at frame 180 (6 s later),
+    each step reported at once, but on the way back the camera slides in over the next frames: the
+    target is seen 96 px right of where the homography puts its track, then 8 px a frame closer.
+    Returns the IDs output after the step back."""
+    f, c = 583.0, 180.0
+    K = np.array([[f, 0, c], [0, f, c], [0, 0, 1.0]])  # noqa: N806
+    a = np.radians(45.0)
+    R = np.array([[np.cos(a), 0, -np.sin(a)], [0, 1, 0], [np.sin(a), 0, np.cos(a)]])  # noqa: N806
+    away, back = K @ R @ np.linalg.inv(K), K @ R.T @ np.linalg.inv(K)
+    tracker, after = ByteTracker(cfg), set()
+    for k in range(260):
+        h = Homography(away, "imu") if k == 30 else Homography(back, "imu") if k == 180 else None
+        dets = (
+            []
+            if 30 <= k <= 180
+            else [_det(max(c, c + 96.0 - 8.0 * (k - 181)) if k > 180 else c, 150.0, 10.0)]
+        )
+        out = tracker.update(dets, h, k / 30, SIZE)
+        if k > 180:
+            after |= {o.track_id for o in out}
+    return after
+
+
+def test_a_target_seen_while_the_servo_still_slides_in_waits_for_the_view_to_settle():
+    # Confirmed on its second hit, still 88 px off, the returning target gets a fresh ID; waiting
+    # jump_settle_s (0.2 s) after the step, it is matched where the view has settled, and keeps its ID.
+    cfg = TrackerConfig(reentry_max_dist=0.15)
+    assert _servo_returns(cfg.model_copy(update={"jump_settle_s": 0.0})) == {2}
+    assert _servo_returns(cfg) == {1}
+
+
 def test_a_jump_of_the_view_drops_camera_fixed_memory_of_a_track_lost_in_view():
     # A track lost in the middle of the view waits to be re-found where it was last seen. A gimbal
     # step then moves the view 45 deg: a target detected at that image point now is another one.
