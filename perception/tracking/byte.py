@@ -281,7 +281,7 @@ class ByteTracker:
             preds, idx_tent, boxes, remaining_high, cfg.tentative_match_thresh
         )
         matched += m3
-        if cfg.reentry_match == "each_hit":
+        if cfg.reentry_match == "each_hit" or (cfg.reentry_match == "settling" and settling):
             self._retry_reentries(preds, boxes, m3, image_size)
 
         # 6) Kalman update of every matched track in one batch, from the prior it was matched on.

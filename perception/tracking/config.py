@@ -130,12 +130,15 @@ class TrackerConfig(StrictModel):
         description="a homography moving the image centre farther than this fraction "
         "of the diagonal is a jump of the view (0 = off)",
     )
-    # A newcomer's first box is often a poor guide to which exited track it is: a sliver at the border,
-    # or smeared by a gimbal still slewing to the angle the telemetry already reports. With "each_hit"
-    # a tentative track that has no heir claim yet is matched against the exited tracks again at each
-    # hit until it is confirmed; "birth" matches only its first detection.
-    reentry_match: Literal["birth", "each_hit"] = Field(
-        "each_hit", description="when a tentative track is matched against exited tracks"
+    # A newcomer's first box is a poor guide to which exited track it is while a servo's camera still
+    # slides to the angle the telemetry reports (smeared, or not yet where it will be). "settling":
+    # a tentative track without an heir claim is matched against the exited tracks again at each hit
+    # while the view settles after a jump (jump_settle_s); "each_hit": at each hit until confirmed,
+    # always; "birth": at its first detection only. Always (each_hit) cost the flow-only ablation row
+    # at 10 fps (T2 on seed 1 67.6 -> 56.9: flow-carried exit points drift, and more tries find more
+    # wrong heirs) and gained only where the view had jumped.
+    reentry_match: Literal["birth", "settling", "each_hit"] = Field(
+        "settling", description="when a tentative track is matched against exited tracks"
     )
     # Only servo mounts make jumps (they report the angle they were sent to, at once), and their camera
     # is still on its way for the next 0.1-0.3 s: newcomers seen in that slide wait to be confirmed
