@@ -551,7 +551,7 @@ class ByteTracker:
         image_size: tuple[int, int] | None,
     ) -> None:
         """Match this frame's detections of tentative tracks without an heir claim against the exited
-        tracks, before they are confirmed (``reentry_match: each_hit``)."""
+        tracks, before they are confirmed (``reentry_match``: while the view settles, or always)."""
         tracks = self._tracks
         open_ = [(i, d) for i, d in matched if tracks[i].heir_of is None]
         if not open_:
