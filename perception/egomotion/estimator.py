@@ -32,7 +32,12 @@ import cv2
 import numpy as np
 
 from perception.egomotion.config import EgoMotionConfig
-from perception.geometry.rotations import camera_rotation, euler_to_matrix, rotation_homography
+from perception.geometry.rotations import (
+    camera_rotation,
+    euler_to_matrix,
+    rotation_from_homography,
+    rotation_homography,
+)
 from perception.types import Attitude, CameraIntrinsics, Frame, Homography
 
 log = logging.getLogger(__name__)
@@ -133,8 +138,6 @@ class EgoMotionEstimator:
         self._lag: np.ndarray | None = None  # R_reported^T R_actual of the previous frame, or None
         self._lag_rate = 0.0  # rad per frame the camera last caught up by
         self._lag_since: float = math.nan  # frame time the camera last caught up by something
-        self._lag_px = 0.0  # how far (corner px) the rest of the lag moves this frame's image
-        self._release: np.ndarray | None = None  # this frame's homography with the whole lag taken
         self._prev_Rb: np.ndarray | None = None
         self.last_step_deg: float = math.nan
         self._prev_att_t: float | None = None
@@ -359,15 +362,12 @@ class EgoMotionEstimator:
         R_rep, reason = self._camera_R(attitude) if use_imu else (None, "imu disabled")  # noqa: N806
         Rb = _body_R(attitude) if R_rep is not None and attitude is not None else None  # noqa: N806
         R = R_rep  # noqa: N806
-        self._release, self._lag_px = None, 0.0
+        release = None  # while a servo lag is pending: this frame's homography with all of it taken
         if R_rep is not None and self._lag is not None and self._prev_R is not None:
             if frame.timestamp - self._lag_since <= cfg.gimbal_settle_s:
                 # Still slewing: expect it to catch up at the rate flow last measured.
                 R = R_rep @ _toward_identity(self._lag, self._lag_rate)  # noqa: N806
-                self._release = rotation_homography(K, self._prev_R, R_rep)
-                self._lag_px = corner_disagreement(
-                    rotation_homography(K, self._prev_R, R), self._release, width, height
-                )
+                release = rotation_homography(K, self._prev_R, R_rep)
             else:  # settled short of the report: the lag is the report's offset
                 R = R_rep @ self._lag  # noqa: N806
         H_imu, imu_reason = (  # noqa: N806
@@ -381,8 +381,8 @@ class EgoMotionEstimator:
 
         result = Homography.identity()
         if self._prev_shape is not None and cfg.mode != "none":
-            result = self._decide(cur_small, H_imu, exclude_boxes, width, height, intr)
-        R = self._follow_lag(result, K, R_rep, R, frame.timestamp)  # noqa: N806
+            result = self._decide(cur_small, H_imu, release, exclude_boxes, width, height, intr)
+        R = self._follow_lag(result, K, R_rep, R, release is not None, frame.timestamp)  # noqa: N806
 
         # Keep this frame as the reference for the next one.
         self._prev_shape = (height, width)
@@ -400,24 +400,22 @@ class EgoMotionEstimator:
         K: np.ndarray,  # noqa: N803
         R_rep: np.ndarray | None,  # noqa: N803
         R_pred: np.ndarray | None,  # noqa: N803
+        pending: bool,
         t: float,
     ) -> np.ndarray | None:
         """This frame's camera rotation (the next frame's IMU cue starts from it), after the decision.
 
-        Where flow refuted a reported step, or measured the camera catching up with one, it is the
-        rotation flow measured, and the reported rotation times the lag that remains; once the lag
-        has settled it is held as the report's offset."""
+        Where flow refuted a reported step, or measured the camera catching up with one (``pending``:
+        a lag still shrinking), it is the rotation flow measured, and the reported rotation times the
+        lag that remains; once the lag has settled it is held as the report's offset."""
         cfg = self.cfg
         if R_rep is None or self._prev_R is None or cfg.gimbal_settle_s <= 0:
             self._lag = None
             return R_rep
-        refuted = "refuted by flow" in self.last_imu_reason
-        pending = self._lag is not None and t - self._lag_since <= cfg.gimbal_settle_s
+        # With an IMU cue, flow alone decides a frame only where it refuted the gimbal step.
+        refuted = result.source == "flow" and math.isfinite(self.last_step_deg)
         if refuted or (pending and result.source == "imu+flow"):
-            M = np.linalg.inv(K) @ result.matrix @ K  # noqa: N806 - proportional to R_cur^T R_prev
-            u, _, vt = np.linalg.svd(M)
-            rel = u @ np.diag([1.0, 1.0, float(np.sign(np.linalg.det(u @ vt)))]) @ vt
-            R_act = self._prev_R @ rel.T  # noqa: N806
+            R_act = self._prev_R @ rotation_from_homography(K, result.matrix).T  # noqa: N806
             lag = R_rep.T @ R_act
             before = _angle(np.eye(3), self._lag) if self._lag is not None else _angle(self._prev_R, R_rep)
             after = _angle(np.eye(3), lag)
@@ -430,7 +428,7 @@ class EgoMotionEstimator:
             # Taken at once (no flow saw the rest of the slew), or no IMU cue this frame.
             self._lag = None
             return R_rep
-        return R_pred if self._lag is not None else R_rep
+        return R_pred  # the reported rotation, times the settled offset where one is held
 
     def _small_grey(self, img: np.ndarray, width: int, height: int) -> np.ndarray:
         if img.ndim == 2:
@@ -465,6 +463,7 @@ class EgoMotionEstimator:
         self,
         cur_small: np.ndarray | None,
         H_imu: np.ndarray | None,  # noqa: N803
+        release: np.ndarray | None,
         exclude_boxes: Sequence[np.ndarray] | None,
         width: int,
         height: int,
@@ -483,11 +482,12 @@ class EgoMotionEstimator:
             d = corner_disagreement(flow.matrix, H_imu, width, height)
             self.last_disagreement_px = d
             # A servo still slewing may catch up by anything up to the rest of its lag this frame.
-            if d <= cfg.gate_px + self._lag_px:
+            slack = corner_disagreement(H_imu, release, width, height) if release is not None else 0.0
+            if d <= cfg.gate_px + slack:
                 return Homography(flow.matrix, "imu+flow", flow.inlier_ratio)
-        if H_imu is not None and self._release is not None:
+        if H_imu is not None and release is not None:
             # A servo lag and no flow that sees the camera's motion: the rest of the step at once.
-            return Homography(self._release, "imu", flow.inlier_ratio if flow is not None else 0.0)
+            return Homography(release, "imu", flow.inlier_ratio if flow is not None else 0.0)
         if H_imu is not None and math.isfinite(self.last_step_deg) and flow is not None:
             # The seeded flow did not confirm the gimbal step (after a real one the views seldom
             # overlap). Flow of its own that finds the frames continuous says it did not happen.

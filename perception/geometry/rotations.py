@@ -114,3 +114,10 @@ def rotation_homography(K: np.ndarray, R_prev: np.ndarray, R_cur: np.ndarray) ->
     # front of the current camera, and H[2, 2] turns negative (or zero) in a turn of ~90 deg.
     s = H[2, 2]
     return H / s if s > 1e-6 else H / np.linalg.norm(H)
+
+
+def rotation_from_homography(K: np.ndarray, H: np.ndarray) -> np.ndarray:  # noqa: N803
+    """The rotation R_cur^T · R_prev nearest to a homography between two frames: the inverse of
+    :func:`rotation_homography` (scale, and whatever a fitted H holds beyond a rotation, dropped)."""
+    u, _, vt = np.linalg.svd(np.linalg.inv(K) @ H @ K)
+    return u @ np.diag([1.0, 1.0, float(np.sign(np.linalg.det(u @ vt)))]) @ vt
