@@ -53,6 +53,8 @@ from perception.types import Detection, Homography, Track, TrackState
 _SIZE_HISTORY = 15  # matched detection sizes kept per track (re-find and size memory)
 _COV_CAP = 1e8  # px^2: largest Kalman covariance entry kept (a 10^4 px sigma)
 _MIN_SIZE_SAMPLES = 3  # fewer than this: the Kalman size stands in for the remembered one
+_EXIT_MOTION_S = 1.0  # s of consecutive hits that say how a track leaving the view moved
+_MIN_EXIT_STEP_PX = 0.5  # px a frame: slower image motion at exit says nothing about who moved it
 
 
 @dataclass
@@ -89,6 +91,9 @@ class _TrackRecord:
     # image) extrapolates them (``_camera_coast``).
     img_track: deque[tuple[float, float, float]] = field(default_factory=lambda: deque(maxlen=6))
     last_seen: tuple[float, float] | None = None  # last matched detection's centre, in the current image
+    # Frame-to-frame steps (image dx, dy, world dx, dy) of its last consecutive hits: the image step
+    # less the homography's motion at the point is its motion against the world (exit_world_frac).
+    steps: deque[tuple[float, float, float, float, float]] = field(default_factory=lambda: deque(maxlen=60))
 
 
 @dataclass
@@ -298,6 +303,10 @@ class ByteTracker:
             self._means[ti], self._covs[ti] = means, covs
             for (i, d), (cx, cy, w, h) in zip(matched, z.tolist(), strict=True):
                 t = tracks[i]
+                if t.last_det is not None and not jump:  # matched last frame too: one step
+                    self._note_step(t, cx, cy, hm)
+                elif t.last_det is None:
+                    t.steps.clear()
                 t.score = float(scores[d])
                 t.hits += 1
                 t.time_since_update = 0
@@ -435,6 +444,7 @@ class ByteTracker:
         nan = float("nan")
         for i, t in enumerate(self._tracks):
             t.img_track.clear()  # the image motion before the jump says nothing after it
+            t.steps.clear()
             if t.state is TrackState.TENTATIVE:
                 continue
             x, y, z = uvw[i]
@@ -461,6 +471,38 @@ class ByteTracker:
             t.exit_ray = _unit_ray(means[i, 0], means[i, 1])  # carried through hm right after the warp
             means[i, 4:] = 0.0
 
+    def _note_step(self, t: _TrackRecord, cx: float, cy: float, hm: np.ndarray | None) -> None:
+        """Record a consecutive hit's step in the image and against the world (the homography's
+        image of last frame's centre is where a world-fixed target would be now)."""
+        px, py = (t.last_det[0] + t.last_det[2]) / 2, (t.last_det[1] + t.last_det[3]) / 2
+        wx, wy = px, py
+        if hm is not None:
+            u, v, w = hm @ np.array([px, py, 1.0])
+            if w <= 1e-9:
+                t.steps.clear()
+                return
+            wx, wy = u / w, v / w
+        t.steps.append((self._clock, cx - px, cy - py, cx - wx, cy - wy))
+
+    def _left_with_world(self, t: _TrackRecord, image_size: tuple[int, int]) -> bool:
+        """Whether a track leaving the view held still in the world while it was seen: over its last
+        second of consecutive hits its image motion was mostly the camera's (``exit_world_frac``), and
+        what was left is slow enough that holding still keeps it within the re-entry gate for the
+        re-entry window (a target that flies on comes back anywhere, so it keeps both exit cues)."""
+        frac = self.cfg.exit_world_frac
+        if frac <= 0 or len(t.steps) < 2:
+            return False
+        end = t.steps[-1][0]
+        recent = np.array([st for st in t.steps if st[0] >= end - _EXIT_MOTION_S])
+        if len(recent) < 2:
+            return False
+        span = end - recent[0, 0] + (recent[1, 0] - recent[0, 0])  # the first step's own time too
+        s = recent[:, 1:].sum(axis=0)
+        image, world = float(np.hypot(s[0], s[1])), float(np.hypot(s[2], s[3]))
+        drift = world / span * self.cfg.reentry_max_s  # px it would drift through the re-entry window
+        gate = self.cfg.reentry_max_dist * float(np.hypot(*image_size))
+        return image >= _MIN_EXIT_STEP_PX * len(recent) and world < frac * image and drift <= gate
+
     def _awaits_refind(self, t: _TrackRecord) -> bool:
         """Lost in view past max_lost_s: it waits only for an heir (re-find), neither matched nor
         output, since seconds of coasting on a stale velocity would sweep it across other targets."""
@@ -478,6 +520,8 @@ class ByteTracker:
         at_border = exit_point(box, image_size, cfg.reentry_border_frac) if image_size is not None else None
         t.lost_in_view = image_size is not None and at_border is None
         if at_border is not None and cfg.reentry_max_s > 0:
+            if self._left_with_world(t, image_size):  # it comes back only where the homographies carry it
+                at_border = (float("nan"), float("nan"), at_border[2], at_border[3])
             t.exit_point = at_border
             cx, cy = (box[0] + box[2]) / 2, (box[1] + box[3]) / 2
             t.exit_ray = _unit_ray(cx, cy)

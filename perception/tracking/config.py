@@ -146,6 +146,20 @@ class TrackerConfig(StrictModel):
     jump_settle_s: float = Field(
         0.2, ge=0.0, description="after a jump of the view, new tracks wait this long to be confirmed"
     )
+    # Which exit cue a track that left the view waits at. A target that holds still in the world while
+    # the camera turns away comes back where the homographies carry its exit point, never at the edge
+    # where it left, which is where the next target the sweep brings in enters. When the ego-motion
+    # explains its image motion (its motion against the world, over its last hits, is below this
+    # fraction of its motion in the image), its camera-fixed exit point is dropped and only the carried
+    # one is kept. A camera that follows its target (small image motion, large world motion) or no
+    # compensation (both motions the same) keeps both. 0 = off (both always).
+    exit_world_frac: float = Field(
+        0.5,
+        ge=0.0,
+        le=1.0,
+        description="a track leaving the view whose world motion is below this fraction of its image "
+        "motion waits only where the homographies carry it (0 = off)",
+    )
     reentry_border_frac: float = Field(
         0.05,
         ge=0.0,

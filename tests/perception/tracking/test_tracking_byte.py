@@ -348,6 +348,67 @@ def test_a_target_comes_back_with_its_id_after_the_camera_turns_full_circle():
     assert set().union(*ids.values()) == {1, 2}
 
 
+def _sweep_there_and_back(tracker):
+    """The camera (360 px, f 583 px) yaws right at 20 deg/s to 60 deg and back, the homography being
+    the exact K R K^-1 of each step. Target A (bearing 0) leaves over the left edge at 17 deg; target B
+    (bearing 35 deg) crosses the view from the right, unseen by the detector until it is 40 px from the
+    left edge, 1.6 s after A left (a far drone found late, as in T1); on the way back both are seen
+    wherever they are in view. Returns, per target, the set of IDs it was output with."""
+    f, c = 583.0, 180.0
+    K = np.array([[f, 0, c], [0, f, c], [0, 0, 1.0]])  # noqa: N806
+    step = np.radians(60.0 / 90)
+    yaws = [step * k for k in range(91)] + [step * (90 - k) for k in range(1, 91)] + [0.0] * 30
+    ids: dict[str, set[int]] = {"A": set(), "B": set()}
+    for k, yaw in enumerate(yaws):
+        d = yaw - yaws[k - 1] if k else 0.0
+        R = np.array([[np.cos(d), 0, -np.sin(d)], [0, 1, 0], [np.sin(d), 0, np.cos(d)]])  # noqa: N806
+        dets = {}
+        for name, bearing, y in (("A", 0.0, 150.0), ("B", np.radians(35.0), 175.0)):
+            x = c + f * np.tan(bearing - yaw)
+            if 4 < x < 356 and (name == "A" or k > 90 or x < 40):
+                dets[name] = _det(x, y)
+        out = tracker.update(list(dets.values()), Homography(K @ R @ np.linalg.inv(K), "imu"), k / 30, SIZE)
+        for o in out:
+            name = min(dets, key=lambda n: np.abs(dets[n].box - o.box).sum())
+            ids[name].add(o.track_id)
+    return ids
+
+
+def test_a_world_fixed_target_that_left_waits_only_where_the_homography_carries_it():
+    # A's image motion was all the camera's, so it comes back only where the homographies put it: B,
+    # first seen near the edge where A left, is not A. Keeping the camera-fixed exit point too
+    # (exit_world_frac 0, what an uncompensated tracker must do) hands B A's ID, and A comes back as
+    # a third.
+    ids = _sweep_there_and_back(ByteTracker())
+    assert ids == {"A": {1}, "B": {2}}
+    ids = _sweep_there_and_back(ByteTracker(TrackerConfig(exit_world_frac=0)))
+    assert 1 in ids["B"] and ids["A"] != {1}
+
+
+def _leaves_while_the_camera_pans(world_dx: float) -> set[int]:
+    """The camera pans right (the world moves 6 px/frame left in the image) past a target that moves
+    ``world_dx`` px/frame against the world; it leaves over the left edge, and 1.5 s later a target is
+    seen again at the edge where it left. Returns the IDs output from then on."""
+    tracker, x, after = ByteTracker(), 200.0, set()
+    H = Homography(np.array([[1.0, 0, -6.0], [0, 1.0, 0], [0, 0, 1.0]]), "imu")  # noqa: N806
+    for k in range(150):
+        x -= 6.0 - world_dx
+        dets = [_det(x, 150.0)] if x > 4 else []
+        if k >= 75:
+            dets = [_det(10.0 + 2 * (k - 75), 165.0)]
+        out = tracker.update(dets, H, k / 30, SIZE)
+        if k >= 75:
+            after |= {o.track_id for o in out}
+    return after
+
+
+def test_only_a_target_that_held_still_in_the_world_leaves_its_exit_edge_to_others():
+    # Hovering, it went where the pan carried it; flying at 2 px/frame (60 px/s, 240 px over the
+    # 4-s re-entry window: beyond its gate) it could be anywhere, the edge where it left included.
+    assert _leaves_while_the_camera_pans(0.0) == {2}
+    assert _leaves_while_the_camera_pans(-2.0) == {1}
+
+
 def test_a_target_appearing_where_an_exited_track_lies_behind_the_camera_gets_a_new_id():
     # After a 180 deg turn the point the first target left at is behind the camera; divided through,
     # its image coordinates would land in the image centre, where a second target appears.
