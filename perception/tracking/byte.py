@@ -557,6 +557,11 @@ class ByteTracker:
             return {}
         exits = np.array([self._tracks[i].exit_point for i in cand], dtype=float)
         cfg = self.cfg
+        if cfg.exit_camera_max_s > 0:  # long gone: only where the homographies carry it
+            for r, i in enumerate(cand):
+                t = self._tracks[i]
+                if not t.lost_in_view and self._clock - t.exit_time > cfg.exit_camera_max_s + 1e-6:
+                    exits[r, :2] = np.nan
         gates = np.array(
             [cfg.refind_max_dist if self._tracks[i].lost_in_view else cfg.reentry_max_dist for i in cand]
         )

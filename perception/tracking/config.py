@@ -160,6 +160,17 @@ class TrackerConfig(StrictModel):
         description="a track leaving the view whose world motion is below this fraction of its image "
         "motion waits only where the homographies carry it (0 = off)",
     )
+    # A camera that follows its target catches up with it within seconds (M1's operator: 4.2-4.6 s);
+    # a track gone longer comes back, if at all, where the homographies carry its exit point (a sweep's
+    # far end, a full turn), and its camera-fixed exit point only makes newcomers at that edge look
+    # ambiguous or hands them its ID. Without compensation the carried point is the exit point, so
+    # nothing changes there. 0 = kept as long as the track waits.
+    exit_camera_max_s: float = Field(
+        8.0,
+        ge=0.0,
+        description="seconds the camera-fixed exit point of a track that left the view stays a "
+        "re-entry cue (0 = as long as it waits)",
+    )
     reentry_border_frac: float = Field(
         0.05,
         ge=0.0,

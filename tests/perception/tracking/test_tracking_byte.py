@@ -385,19 +385,21 @@ def test_a_world_fixed_target_that_left_waits_only_where_the_homography_carries_
     assert 1 in ids["B"] and ids["A"] != {1}
 
 
-def _leaves_while_the_camera_pans(world_dx: float) -> set[int]:
+def _leaves_while_the_camera_pans(
+    world_dx: float, back_at: int = 75, cfg: TrackerConfig | None = None
+) -> set[int]:
     """The camera pans right (the world moves 6 px/frame left in the image) past a target that moves
-    ``world_dx`` px/frame against the world; it leaves over the left edge, and 1.5 s later a target is
-    seen again at the edge where it left. Returns the IDs output from then on."""
-    tracker, x, after = ByteTracker(), 200.0, set()
+    ``world_dx`` px/frame against the world; it leaves over the left edge (frame ~30), and from frame
+    ``back_at`` a target is seen again at the edge where it left. Returns the IDs output from then on."""
+    tracker, x, after = ByteTracker(cfg), 200.0, set()
     H = Homography(np.array([[1.0, 0, -6.0], [0, 1.0, 0], [0, 0, 1.0]]), "imu")  # noqa: N806
-    for k in range(150):
+    for k in range(back_at + 75):
         x -= 6.0 - world_dx
         dets = [_det(x, 150.0)] if x > 4 else []
-        if k >= 75:
-            dets = [_det(10.0 + 2 * (k - 75), 165.0)]
+        if k >= back_at:
+            dets = [_det(10.0 + 2 * (k - back_at), 165.0)]
         out = tracker.update(dets, H, k / 30, SIZE)
-        if k >= 75:
+        if k >= back_at:
             after |= {o.track_id for o in out}
     return after
 
@@ -407,6 +409,14 @@ def test_only_a_target_that_held_still_in_the_world_leaves_its_exit_edge_to_othe
     # 4-s re-entry window: beyond its gate) it could be anywhere, the edge where it left included.
     assert _leaves_while_the_camera_pans(0.0) == {2}
     assert _leaves_while_the_camera_pans(-2.0) == {1}
+
+
+def test_the_edge_where_a_track_left_stops_being_a_cue_after_exit_camera_max_s():
+    # A camera that follows its target catches up within seconds; 10 s on, a target at that edge is a
+    # newcomer (the carried exit point is 1800 px away). Kept for as long as the track waits
+    # (exit_camera_max_s 0), the edge hands it the old ID.
+    assert _leaves_while_the_camera_pans(-2.0, back_at=330) == {2}
+    assert _leaves_while_the_camera_pans(-2.0, back_at=330, cfg=TrackerConfig(exit_camera_max_s=0)) == {1}
 
 
 def test_a_target_appearing_where_an_exited_track_lies_behind_the_camera_gets_a_new_id():
