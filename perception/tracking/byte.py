@@ -94,6 +94,10 @@ class _TrackRecord:
     # Frame-to-frame steps (image dx, dy, world dx, dy) of its last consecutive hits: the image step
     # less the homography's motion at the point is its motion against the world (exit_world_frac).
     steps: deque[tuple[float, float, float, float, float]] = field(default_factory=lambda: deque(maxlen=60))
+    # Tracker clock since when a parked track's carried exit point has been inside the view (None:
+    # outside), and whether it has been there exit_refute_s without the track being seen (dropped).
+    ray_in_view_since: float | None = None
+    refuted: bool = False
 
 
 @dataclass
@@ -241,6 +245,7 @@ class ByteTracker:
             moved = hm if hm is not None and np.any(hm != np.eye(3)) else None  # None: points stay put
             self._prepare_memory(preds, moved)
             self._carry_exit_rays(moved)
+            self._refute_parked(image_size)
 
         # 2) Split detections by score.
         if dets:
@@ -351,6 +356,7 @@ class ByteTracker:
             and self._lost_too_long(t)
             and (t.exit_point is None or self._clock - t.exit_time > self._exit_window(t))
         }
+        dead |= {i for i, t in enumerate(tracks) if t.refuted}
         new = [d for d in remaining_high if scores[d] >= cfg.new_track_thresh]
         heirs = self._reentries(preds, boxes, new, image_size, dead)
         if dead:
@@ -421,6 +427,27 @@ class ByteTracker:
                 r = hm @ t.exit_ray
                 n = float(np.linalg.norm(r))
                 t.exit_ray = r / n if n > 0 and np.isfinite(n) else None
+
+    def _refute_parked(self, image_size: tuple[int, int] | None) -> None:
+        """Mark refuted every parked track whose carried exit point has been inside the view for
+        ``exit_refute_s`` without it being seen there: it did not hold still, and its point would only
+        hand its ID to whatever passes there later. (Without compensation the point stays at the
+        border, outside the margin, and nothing is refuted.)"""
+        limit = self.cfg.exit_refute_s
+        if limit <= 0 or image_size is None:
+            return
+        w, h = image_size
+        margin = self.cfg.reentry_border_frac * min(w, h)
+        for t in self._tracks:
+            if t.claimed or t.exit_ray is None or not self._parked(t):
+                continue
+            x, y, z = t.exit_ray
+            if not (z > 1e-9 and margin < x / z < w - margin and margin < y / z < h - margin):
+                t.ray_in_view_since = None
+            elif t.ray_in_view_since is None:
+                t.ray_in_view_since = self._clock
+            elif self._clock - t.ray_in_view_since > limit + 1e-6:
+                t.refuted = True
 
     def _is_view_jump(self, hm: np.ndarray | None, image_size: tuple[int, int] | None) -> bool:
         """Whether ``hm`` moves the image centre farther than ``view_jump_frac`` of the diagonal, or

@@ -171,6 +171,16 @@ class TrackerConfig(StrictModel):
         description="seconds the camera-fixed exit point of a track that left the view stays a "
         "re-entry cue (0 = as long as it waits)",
     )
+    # A track out of view past reentry_max_s waits for an heir where the homographies carry its exit
+    # point. When that point has been inside the view this long and the track was not seen there, it
+    # did not hold still: it is dropped, rather than handing its ID to whatever passes there later
+    # (the other drone of seed 1's M2 at 10 fps). 0 = off.
+    exit_refute_s: float = Field(
+        2.0,
+        ge=0.0,
+        description="a track waiting past reentry_max_s whose carried exit point has been in view "
+        "this long without it is dropped (0 = off)",
+    )
     reentry_border_frac: float = Field(
         0.05,
         ge=0.0,

@@ -419,6 +419,30 @@ def test_the_edge_where_a_track_left_stops_being_a_cue_after_exit_camera_max_s()
     assert _leaves_while_the_camera_pans(-2.0, back_at=330, cfg=TrackerConfig(exit_camera_max_s=0)) == {1}
 
 
+def _back_where_it_is_not(cfg: TrackerConfig | None = None) -> set[int]:
+    """A target held still in the world leaves over the left edge as the camera pans right; the camera
+    holds 4 s, then pans back so that the point it left at is 300 px inside the view, but it has gone.
+    3 s later another target appears at that point. Returns the IDs output for the newcomer."""
+    tracker, x, after = ByteTracker(cfg), 100.0, set()
+    for k in range(300):
+        dx = -6.0 if k < 30 else 6.0 if 150 <= k < 200 else 0.0
+        H = Homography(np.array([[1.0, 0, dx], [0, 1.0, 0], [0, 0, 1.0]]), "imu")  # noqa: N806
+        x += dx
+        dets = [_det(x, 150.0)] if k < 30 and x > 4 else []
+        if k >= 290:
+            dets = [_det(298.0, 152.0)]
+        out = tracker.update(dets, H, k / 30, SIZE)
+        if k >= 290:
+            after |= {o.track_id for o in out}
+    return after
+
+
+def test_a_waiting_track_not_found_where_the_homography_carried_it_is_dropped():
+    # Its carried exit point had been in view for 3 s with nobody there: the newcomer there is not it.
+    assert _back_where_it_is_not() == {2}
+    assert _back_where_it_is_not(TrackerConfig(exit_refute_s=0)) == {1}
+
+
 def test_a_target_appearing_where_an_exited_track_lies_behind_the_camera_gets_a_new_id():
     # After a 180 deg turn the point the first target left at is behind the camera; divided through,
     # its image coordinates would land in the image centre, where a second target appears.
