@@ -151,8 +151,13 @@ class TrackerConfig(StrictModel):
     # where it left, which is where the next target the sweep brings in enters. When the ego-motion
     # explains its image motion (its motion against the world, over its last hits, is below this
     # fraction of its motion in the image), its camera-fixed exit point is dropped and only the carried
-    # one is kept. A camera that follows its target (small image motion, large world motion) or no
-    # compensation (both motions the same) keeps both. 0 = off (both always).
+    # one is kept, unless what was left would carry it out of the re-entry gate within reentry_max_s
+    # (a target that flies on may come back anywhere, its exit edge included). A camera that follows
+    # its target (small image motion, large world motion) or no compensation (both motions the same)
+    # keeps both. Ego-motion ablation, imu+flow: T1 at 30 fps 38.37 -> 51.13 (its third drone, first
+    # seen at the edge where the first left, took the first's ID); 10 fps with attitude errors
+    # 56.63 -> 59.23; seed 1 at 10 fps 58.01 -> 58.35; the none rows unchanged; the 8-s suite RGB
+    # 61.21 -> 61.03 (M2). 0 = off (both always).
     exit_world_frac: float = Field(
         0.5,
         ge=0.0,
@@ -164,7 +169,9 @@ class TrackerConfig(StrictModel):
     # a track gone longer comes back, if at all, where the homographies carry its exit point (a sweep's
     # far end, a full turn), and its camera-fixed exit point only makes newcomers at that edge look
     # ambiguous or hands them its ID. Without compensation the carried point is the exit point, so
-    # nothing changes there. 0 = kept as long as the track waits.
+    # nothing changes there. Seed 1 at 10 fps, imu+flow 58.35 -> 58.71, 30 fps full length 61.07 ->
+    # 61.26; 4 s cost M1 (71.1 -> 50.7), 8-10 s agree, 15 s loses the gain. 0 = kept as long as the
+    # track waits.
     exit_camera_max_s: float = Field(
         8.0,
         ge=0.0,
@@ -174,7 +181,8 @@ class TrackerConfig(StrictModel):
     # A track out of view past reentry_max_s waits for an heir where the homographies carry its exit
     # point. When that point has been inside the view this long and the track was not seen there, it
     # did not hold still: it is dropped, rather than handing its ID to whatever passes there later
-    # (the other drone of seed 1's M2 at 10 fps). 0 = off.
+    # (the other drone of seed 1's M2 at 10 fps: imu+flow 58.71 -> 59.28; nothing else moved; 1.5-2 s
+    # agree, 3-4 s gain less). 0 = off.
     exit_refute_s: float = Field(
         2.0,
         ge=0.0,
