@@ -16,6 +16,14 @@ birth that dies tentative leaves the old track waiting. Past ``reentry_max_s`` o
 take the ID, up to ``reentry_wait_s``; the exit point is carried as a homogeneous point, so it stays
 right through a full turn and is known to be behind the camera when it is.
 
+Which of those cues a track waits at depends on how it left. One that held still in the world while
+the camera turned away (its image motion was the homography's) comes back only where its exit point
+is carried (``exit_world_frac``): the edge where it left is where the sweep brings the next target
+in. The camera-fixed exit point stops being a cue after ``exit_camera_max_s`` (a camera that follows
+its target catches up within seconds), and a waiting track whose carried point has been in view for
+``exit_refute_s`` without it being seen there is dropped. Without compensation the carried point is
+the exit point, and none of this changes anything.
+
 A track lost inside the view for longer than ``max_lost_s`` (a target the detector keeps missing)
 waits the same way for ``refind_max_s``, with a tighter gate round where it was last seen (or where
 its image velocity carries it: a target the camera follows), but no longer takes part in the ordinary
@@ -91,8 +99,9 @@ class _TrackRecord:
     # image) extrapolates them (``_camera_coast``).
     img_track: deque[tuple[float, float, float]] = field(default_factory=lambda: deque(maxlen=6))
     last_seen: tuple[float, float] | None = None  # last matched detection's centre, in the current image
-    # Frame-to-frame steps (image dx, dy, world dx, dy) of its last consecutive hits: the image step
-    # less the homography's motion at the point is its motion against the world (exit_world_frac).
+    # Frame-to-frame steps (tracker clock, image dx, dy, world dx, dy) of its last consecutive hits: the
+    # image step less the homography's motion at the point is its motion against the world
+    # (exit_world_frac).
     steps: deque[tuple[float, float, float, float, float]] = field(default_factory=lambda: deque(maxlen=60))
     # Tracker clock since when a parked track's carried exit point has been inside the view (None:
     # outside), and whether it has been there exit_refute_s without the track being seen (dropped).
@@ -544,6 +553,7 @@ class ByteTracker:
         t.exit_time = self._clock
         t.exit_point = None
         t.exit_ray = None
+        t.ray_in_view_since = None
         at_border = exit_point(box, image_size, cfg.reentry_border_frac) if image_size is not None else None
         t.lost_in_view = image_size is not None and at_border is None
         if at_border is not None and cfg.reentry_max_s > 0:
