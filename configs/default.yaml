@@ -38,7 +38,7 @@ detector:
   refine_small_boxes: true   # simulator ground truth is the tight visible extent (see box_refine.py)
   # Mirrored-frame test-time augmentation on the thermal camera: sim suite (8 s, 18 scenarios) thermal
   # HOTA 49.33 -> 50.26, and 45.39 -> 46.17 on a second rendering (seed 1) not used to choose it; the
-  # detect stage costs ~1.8x (README, Latency). RGB passes its bar without it and stays faster.
+  # detect stage costs ~1.8x (docs/RESULTS.md, Latency). RGB passes its bar without it and stays faster.
   flip_tta_ir: true
 tracker: {}
 classifier: {}

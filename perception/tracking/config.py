@@ -50,7 +50,7 @@ class TrackerConfig(StrictModel):
     # Kalman size follows every matched box, so a few frames on a merged detection (two drones seen as
     # one) or a tumbling target inflate or collapse it and it then fits any box; the median does not.
     # With lost_hypotheses below it fixes S8 of the suite (two drones collide and tumble as one box;
-    # see the README's tracking section).
+    # see docs/RESULTS.md, simulated suite).
     size_memory: bool = True
     # Lost tracks are predicted by coasting on their velocity ("coast") and, with "coast+still", also
     # standing where they were last seen (carried into the current image by the homography, at the
@@ -65,7 +65,7 @@ class TrackerConfig(StrictModel):
     # 2, as ByteTrack itself (a track is activated by its second match). Against 3 (tracker replays of
     # recorded detections): 8-s suite RGB 60.87 -> 61.21, thermal 50.64 -> 51.27, held-out seed 1
     # 60.12 -> 60.68 / 46.22 -> 46.94 with no scenario over 1 switch; real clips (3 s) IR 65.13 ->
-    # 66.17, RGB 62.43 -> 63.09; every ego-motion ablation row up (README).
+    # 66.17, RGB 62.43 -> 63.09; every ego-motion ablation row up (docs/RESULTS.md).
     min_hits: int = Field(2, ge=1, description="hits for a tentative track to be confirmed")
     tentative_max_misses: int = Field(0, ge=0, description="missed frames before a tentative dies")
     # Seconds, not frames (ByteTrack scales its 30-frame buffer by frame_rate / 30 for the same reason):
