@@ -44,6 +44,7 @@ def build_pipeline(cfg: AppConfig, modality: Modality, warnings: list[str] | Non
     from perception.egomotion import EgoMotionEstimator
     from perception.geometry import TargetGeometry
     from perception.tracking import ByteTracker
+    from perception.tracking.appearance import box_contrast
 
     return Pipeline(
         egomotion=EgoMotionEstimator(cfg.egomotion),
@@ -51,6 +52,7 @@ def build_pipeline(cfg: AppConfig, modality: Modality, warnings: list[str] | Non
         tracker=ByteTracker(cfg.tracker),
         classifier=build_classifier(cfg, modality, warnings),
         geometry=TargetGeometry(cfg.geometry),
+        appearance=box_contrast if cfg.tracker.reentry_appearance_weight > 0 else None,
     )
 
 

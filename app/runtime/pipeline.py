@@ -7,6 +7,8 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Protocol
 
+import numpy as np
+
 from perception.types import Attitude, Detection, Frame, FrameResult, Homography, Track, VehiclePosition
 
 STAGES = ("egomotion", "detect", "track", "classify", "geometry")
@@ -50,6 +52,8 @@ class Pipeline:
     classifier: Classifier
     geometry: Geometry
     clock: Callable[[], float] = time.perf_counter
+    # Fills Detection.embedding of detections that have none (e.g. box contrast), or None.
+    appearance: Callable[[np.ndarray, np.ndarray], np.ndarray | None] | None = None
     _last_boxes: list = field(default_factory=list, init=False, repr=False)
 
     def process(
@@ -62,6 +66,10 @@ class Pipeline:
         H = self.egomotion.update(frame, attitude, exclude_boxes=self._last_boxes)  # noqa: N806
         t1 = clock()
         dets = self.detector.detect(frame)
+        if self.appearance is not None:  # the tracker tells look-alike re-entries apart by it
+            for d in dets:
+                if d.embedding is None:
+                    d.embedding = self.appearance(frame.image, d.box)
         t2 = clock()
         h, w = frame.image.shape[:2]
         tracks = self.tracker.update(dets, H, frame.timestamp, (w, h))

@@ -107,6 +107,8 @@ class _TrackRecord:
     # outside), and whether it has been there exit_refute_s without the track being seen (dropped).
     ray_in_view_since: float | None = None
     refuted: bool = False
+    # Running mean of its matched detections' appearance (``Detection.embedding``), None until one.
+    appearance: np.ndarray | None = None
 
 
 @dataclass
@@ -175,6 +177,7 @@ class ByteTracker:
         self._last_t: float | None = None
         self._clock = 0.0
         self._jump_clock = -math.inf  # tracker clock of the last jump of the view
+        self._det_embs: list[np.ndarray | None] = []  # this frame's detection appearances
         if not hasattr(self, "_next_id"):
             self._next_id = 1
         self.frame_count = 0
@@ -256,6 +259,7 @@ class ByteTracker:
             self._carry_exit_rays(moved)
             self._refute_parked(image_size)
 
+        self._det_embs = [d.embedding for d in dets]
         # 2) Split detections by score.
         if dets:
             boxes = np.array([d.box for d in dets], dtype=float).reshape(-1, 4)
@@ -327,6 +331,9 @@ class ByteTracker:
                 t.last_update_time = self._clock
                 t.exit_point = None
                 t.last_det = boxes[d].copy()
+                emb = dets[d].embedding
+                if emb is not None:
+                    t.appearance = emb.copy() if t.appearance is None else 0.8 * t.appearance + 0.2 * emb
                 t.recent_w.append(w)
                 t.recent_h.append(h)
                 if len(t.recent_w) >= _MIN_SIZE_SAMPLES:
@@ -397,6 +404,8 @@ class ByteTracker:
                         last_update_time=self._clock,
                     )
                     self._next_id += 1
+                if dets[d].embedding is not None:
+                    rec.appearance = np.array(dets[d].embedding, dtype=float)
                 self._tracks.append(rec)
             self._means = np.concatenate([self._means, means])
             self._covs = np.concatenate([self._covs, covs])
@@ -613,6 +622,15 @@ class ByteTracker:
                 world[r, :2] = t.exit_ray[:2] / t.exit_ray[2] if t.exit_ray[2] > 1e-9 else np.nan
             if t.lost_in_view and t.img_track:
                 camera[r] = self._camera_coast(t)
+        appearance = None
+        if cfg.reentry_appearance_weight > 0:
+            det_app = [self._det_embs[d] for d in new]
+            trk_app = [self._tracks[i].appearance for i in cand]
+            n_ch = next((len(a) for a in det_app + trk_app if a is not None), 0)
+            if n_ch:
+                da = np.array([a if a is not None else np.full(n_ch, np.nan) for a in det_app], dtype=float)
+                ta = np.array([a if a is not None else np.full(n_ch, np.nan) for a in trk_app], dtype=float)
+                appearance = (ta, da, cfg.reentry_appearance_weight)
         pairs = match_reentries(
             _xyxy_to_cxcywh(boxes[new]),
             world,
@@ -621,6 +639,7 @@ class ByteTracker:
             gates,
             ambiguity_ratio=cfg.reentry_ambiguity_ratio,
             camera_xy=camera,
+            appearance=appearance,
         )
         out = {}
         for r, c in pairs:

@@ -189,6 +189,21 @@ class TrackerConfig(StrictModel):
         description="a track waiting past reentry_max_s whose carried exit point has been in view "
         "this long without it is dropped (0 = off)",
     )
+    # Position alone cannot tell two drones apart that left by the same edge (M2: the dark one comes
+    # back 18 px from the edge where the white one left, 70 px from the white one's carried point).
+    # Each detection's contrast against its surroundings (``perception.tracking.appearance``) is kept
+    # per track as a running mean, and a re-entry pays this weight times how much worse the candidate's
+    # appearance matches than the best-matching candidate in the gate: a tie-breaker between
+    # candidates, never a veto of a sole one (a fixed veto gate lost T1 and T3, whose drones change
+    # contrast between sky and ground). Tracker replays: 30 fps full length, imu+flow, M2 43.44 ->
+    # 49.74 and nothing else moved (the same for 0.1-0.5); 8-s suite RGB 61.03 -> 61.21 (M2 55.64 ->
+    # 59.90) from 0.3 on, thermal unchanged. 0 = position only.
+    reentry_appearance_weight: float = Field(
+        0.4,
+        ge=0.0,
+        description="weight of a re-entry candidate's appearance mismatch relative to the best-matching "
+        "one (0 = position only)",
+    )
     reentry_border_frac: float = Field(
         0.05,
         ge=0.0,

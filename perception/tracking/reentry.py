@@ -42,6 +42,7 @@ def match_reentries(
     max_size_ratio: float = 3.0,
     ambiguity_ratio: float = 0.0,
     camera_xy: np.ndarray | None = None,
+    appearance: tuple[np.ndarray, np.ndarray, float] | None = None,
 ) -> list[tuple[int, int]]:
     """Pairs (exited track row, detection row) by the Hungarian method.
 
@@ -62,6 +63,9 @@ def match_reentries(
             factor of its best track's distance (two look-alike targets that left at the same edge:
             a fresh ID is better than the other target's ID). 0 = no check.
         camera_xy: (T, 2) where each track's image velocity at loss has carried it (NaN: none).
+        appearance: (track appearances (T, C), detection appearances (D, C), weight): a pair's cost
+            grows by ``weight`` times how much farther its appearance is than the detection's
+            best-matching candidate within the gates (NaN rows: unknown, no cost).
     """
     diag = float(np.hypot(*image_size))
     d_world = np.linalg.norm(det_cxcywh[None, :, :2] - warped_cxcywh[:, None, :2], axis=2)
@@ -76,6 +80,16 @@ def match_reentries(
     exit_area = np.maximum(exits[:, 2] * exits[:, 3], 1e-6)
     ratio = np.sqrt(det_area[None, :] / exit_area[:, None])
     cost[(ratio > max_size_ratio) | (ratio < 1 / max_size_ratio)] = 1e6
+    if appearance is not None:
+        # A candidate pays for how much worse it matches in appearance than the best-matching candidate
+        # still in the gates: it only breaks ties between candidates, and an unknown appearance (NaN)
+        # costs nothing.
+        trk, det, weight = appearance
+        d_app = np.linalg.norm(trk[:, None, :] - det[None, :, :], axis=2)
+        gated_app = np.where(cost <= gate, d_app, np.nan)
+        with np.errstate(all="ignore"):
+            best = np.nanmin(np.where(np.isnan(gated_app).all(axis=0, keepdims=True), 0.0, gated_app), axis=0)
+        cost = cost + weight * np.nan_to_num(d_app - best[None, :], nan=0.0).clip(min=0.0)
     # Gated per track (re-entry and re-find differ): cost over gate is <= 1 for an allowed pair.
     matches, _, _ = linear_assignment(cost / gate, 1.0, most_matches=True)
     if ambiguity_ratio > 0 and cost.shape[0] > 1:

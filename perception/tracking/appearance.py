@@ -1,0 +1,43 @@
+"""A detection's appearance against its surroundings, for telling apart targets that position cannot.
+
+Tiny targets (a few pixels) carry no texture a learned embedding could use, but a white drone and a
+dark one differ in how they stand out from the sky round them. The signature is the mean colour inside
+the box less the mean of a ring round it, in [0, 1] units per channel: robust to the sky's own
+brightness, which changes as the camera turns.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def box_contrast(image: np.ndarray, box: np.ndarray, ring: float = 0.5) -> np.ndarray | None:
+    """Mean colour inside ``box`` less the mean of a ring ``ring`` box-sizes wide round it, per channel.
+
+    Args:
+        image: (H, W) or (H, W, C) uint8 frame.
+        box: xyxy pixel box.
+        ring: ring width as a fraction of the box's larger side (at least 2 px).
+
+    Returns:
+        (C,) float vector, or None when the box has no pixel inside the image.
+    """
+    h, w = image.shape[:2]
+    x0, y0, x1, y1 = (float(v) for v in box)
+    ix0, iy0 = max(int(np.floor(x0)), 0), max(int(np.floor(y0)), 0)
+    ix1, iy1 = min(int(np.ceil(x1)), w), min(int(np.ceil(y1)), h)
+    if ix1 <= ix0 or iy1 <= iy0:
+        return None
+    pad = max(2, int(round(ring * max(x1 - x0, y1 - y0))))
+    ox0, oy0 = max(ix0 - pad, 0), max(iy0 - pad, 0)
+    ox1, oy1 = min(ix1 + pad, w), min(iy1 + pad, h)
+    img = image if image.ndim == 3 else image[:, :, None]
+    outer = img[oy0:oy1, ox0:ox1].astype(np.float32)
+    inner = img[iy0:iy1, ix0:ix1].astype(np.float32)
+    n_out, n_in = outer.shape[0] * outer.shape[1], inner.shape[0] * inner.shape[1]
+    s_in = inner.reshape(-1, img.shape[2]).sum(axis=0)
+    mean_in = s_in / n_in
+    if n_out == n_in:
+        return mean_in / 255.0 * 0.0  # no ring inside the image: no contrast to measure
+    mean_ring = (outer.reshape(-1, img.shape[2]).sum(axis=0) - s_in) / (n_out - n_in)
+    return (mean_in - mean_ring) / 255.0
