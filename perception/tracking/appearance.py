@@ -20,7 +20,7 @@ def box_contrast(image: np.ndarray, box: np.ndarray, ring: float = 0.5) -> np.nd
         ring: ring width as a fraction of the box's larger side (at least 2 px).
 
     Returns:
-        (C,) float vector, or None when the box has no pixel inside the image.
+        (C,) float vector, or None when the box has no pixel inside the image or no ring round it.
     """
     h, w = image.shape[:2]
     x0, y0, x1, y1 = (float(v) for v in box)
@@ -37,7 +37,7 @@ def box_contrast(image: np.ndarray, box: np.ndarray, ring: float = 0.5) -> np.nd
     n_out, n_in = outer.shape[0] * outer.shape[1], inner.shape[0] * inner.shape[1]
     s_in = inner.reshape(-1, img.shape[2]).sum(axis=0)
     mean_in = s_in / n_in
-    if n_out == n_in:
-        return mean_in / 255.0 * 0.0  # no ring inside the image: no contrast to measure
+    if n_out == n_in:  # the box fills the frame: no ring to measure against
+        return None
     mean_ring = (outer.reshape(-1, img.shape[2]).sum(axis=0) - s_in) / (n_out - n_in)
     return (mean_in - mean_ring) / 255.0

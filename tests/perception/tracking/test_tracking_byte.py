@@ -443,6 +443,38 @@ def test_a_waiting_track_not_found_where_the_homography_carried_it_is_dropped():
     assert _back_where_it_is_not(TrackerConfig(exit_refute_s=0)) == {1}
 
 
+def _two_leave_one_returns(cfg: TrackerConfig) -> set[int]:
+    """A white drone (contrast +0.25) and then a dark one (-0.45) leave over the right edge of a still
+    camera, at y 130 and 200; the dark one comes back at y 150, nearer the white one's exit. Returns the
+    IDs output for it after it returns."""
+    tracker, after = ByteTracker(cfg), set()
+
+    def det(x, y, look):
+        d = _det(x, y)
+        d.embedding = np.full(3, look)
+        return d
+
+    for k in range(120):
+        dets = []
+        if k < 40:
+            dets.append(det(200.0 + 4 * k, 130.0, 0.25))
+        if k < 60:
+            dets.append(det(120.0 + 4 * k, 200.0, -0.45))
+        if k >= 90:
+            dets = [det(354.0 - 2 * (k - 90), 150.0, -0.42)]
+        out = tracker.update(dets, None, k / 30, SIZE)
+        if k >= 90:
+            after |= {o.track_id for o in out}
+    return after
+
+
+def test_appearance_tells_apart_two_drones_that_left_by_the_same_edge():
+    # By position the returning drone is 2.5x nearer the white one's exit than its own: ambiguous, a
+    # fresh ID. Its contrast matches the dark one's, which settles it.
+    assert _two_leave_one_returns(TrackerConfig()) == {2}
+    assert _two_leave_one_returns(TrackerConfig(reentry_appearance_weight=0)) == {3}
+
+
 def test_a_target_appearing_where_an_exited_track_lies_behind_the_camera_gets_a_new_id():
     # After a 180 deg turn the point the first target left at is behind the camera; divided through,
     # its image coordinates would land in the image centre, where a second target appears.

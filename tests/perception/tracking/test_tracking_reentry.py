@@ -46,3 +46,20 @@ def test_ambiguous_reentry_between_two_exited_tracks_is_refused():
     assert match_reentries(det, warped[:1], exits[:1], SIZE, 0.3, ambiguity_ratio=3.0) == [(0, 0)]
     # A second track outside the gate does not make it ambiguous.
     assert match_reentries(det, warped, exits, SIZE, 0.03, ambiguity_ratio=3.0) == [(0, 0)]
+
+
+def test_appearance_breaks_the_tie_between_two_candidates_but_vetoes_no_sole_one():
+    # M2 at 30 fps: the dark drone comes back 18 px from the edge where the white one left and 70 px
+    # from its own carried point. Position picks the white one; the contrast picks the dark one.
+    exits = np.array([[0.0, 145.0, 7.0, 6.0], [1.0, 238.0, 5.0, 7.0]])  # white, dark
+    warped = np.array([[130.0, 128.0, 7.0, 6.0], [-56.0, 199.0, 5.0, 7.0]])
+    det = np.array([[3.0, 163.0, 6.0, 4.0]])
+    looks = np.array([[0.25, 0.25, 0.25], [-0.45, -0.42, -0.37]]), np.array([[-0.40, -0.38, -0.33]])
+    assert match_reentries(det, warped, exits, SIZE, 0.3) == [(0, 0)]
+    assert match_reentries(det, warped, exits, SIZE, 0.3, appearance=(*looks, 0.4)) == [(1, 0)]
+    # Alone in the gate, the white one still takes it: appearance only ranks candidates.
+    alone = (looks[0][:1], looks[1], 0.4)
+    assert match_reentries(det, warped[:1], exits[:1], SIZE, 0.3, appearance=alone) == [(0, 0)]
+    # An unknown appearance (NaN) costs nothing.
+    unknown = (np.full((2, 3), np.nan), looks[1], 0.4)
+    assert match_reentries(det, warped, exits, SIZE, 0.3, appearance=unknown) == [(0, 0)]
