@@ -31,13 +31,11 @@ def box_contrast(image: np.ndarray, box: np.ndarray, ring: float = 0.5) -> np.nd
     pad = max(2, int(round(ring * max(x1 - x0, y1 - y0))))
     ox0, oy0 = max(ix0 - pad, 0), max(iy0 - pad, 0)
     ox1, oy1 = min(ix1 + pad, w), min(iy1 + pad, h)
-    img = image if image.ndim == 3 else image[:, :, None]
-    outer = img[oy0:oy1, ox0:ox1].astype(np.float32)
-    inner = img[iy0:iy1, ix0:ix1].astype(np.float32)
-    n_out, n_in = outer.shape[0] * outer.shape[1], inner.shape[0] * inner.shape[1]
-    s_in = inner.reshape(-1, img.shape[2]).sum(axis=0)
-    mean_in = s_in / n_in
+    n_out, n_in = (oy1 - oy0) * (ox1 - ox0), (iy1 - iy0) * (ix1 - ix0)
     if n_out == n_in:  # the box fills the frame: no ring to measure against
         return None
-    mean_ring = (outer.reshape(-1, img.shape[2]).sum(axis=0) - s_in) / (n_out - n_in)
-    return (mean_in - mean_ring) / 255.0
+    img = image if image.ndim == 3 else image[:, :, None]
+    outer = img[oy0:oy1, ox0:ox1].astype(np.float32)
+    s_in = outer[iy0 - oy0 : iy1 - oy0, ix0 - ox0 : ix1 - ox0].sum(axis=(0, 1))
+    s_ring = outer.sum(axis=(0, 1)) - s_in
+    return (s_in / n_in - s_ring / (n_out - n_in)) / 255.0

@@ -104,9 +104,8 @@ class _TrackRecord:
     # (exit_world_frac).
     steps: deque[tuple[float, float, float, float, float]] = field(default_factory=lambda: deque(maxlen=60))
     # Tracker clock since when a parked track's carried exit point has been inside the view (None:
-    # outside), and whether it has been there exit_refute_s without the track being seen (dropped).
+    # outside); past exit_refute_s the track is dropped.
     ray_in_view_since: float | None = None
-    refuted: bool = False
     # Running mean of its matched detections' appearance (``Detection.embedding``), None until one.
     appearance: np.ndarray | None = None
 
@@ -177,7 +176,6 @@ class ByteTracker:
         self._last_t: float | None = None
         self._clock = 0.0
         self._jump_clock = -math.inf  # tracker clock of the last jump of the view
-        self._det_embs: list[np.ndarray | None] = []  # this frame's detection appearances
         if not hasattr(self, "_next_id"):
             self._next_id = 1
         self.frame_count = 0
@@ -253,13 +251,14 @@ class ByteTracker:
             for t in tracks:
                 t.age += 1
         preds = _Predictions(_means_to_xyxy(self._means), _means_to_xyxy(raw[0]) if raw is not None else None)
+        refuted: set[int] = set()
         if tracks:
             moved = hm if hm is not None and np.any(hm != np.eye(3)) else None  # None: points stay put
             self._prepare_memory(preds, moved)
             self._carry_exit_rays(moved)
-            self._refute_parked(image_size)
+            refuted = self._refute_parked(image_size)
 
-        self._det_embs = [d.embedding for d in dets]
+        embs = [d.embedding for d in dets]
         # 2) Split detections by score.
         if dets:
             boxes = np.array([d.box for d in dets], dtype=float).reshape(-1, 4)
@@ -305,7 +304,7 @@ class ByteTracker:
         )
         matched += m3
         if cfg.reentry_match == "each_hit" or (cfg.reentry_match == "settling" and settling):
-            self._retry_reentries(preds, boxes, m3, image_size)
+            self._retry_reentries(preds, boxes, embs, m3, image_size)
 
         # 6) Kalman update of every matched track in one batch, from the prior it was matched on.
         if raw is not None and preds.used_camera:
@@ -372,9 +371,9 @@ class ByteTracker:
             and self._lost_too_long(t)
             and (t.exit_point is None or self._clock - t.exit_time > self._exit_window(t))
         }
-        dead |= {i for i, t in enumerate(tracks) if t.refuted}
+        dead |= refuted
         new = [d for d in remaining_high if scores[d] >= cfg.new_track_thresh]
-        heirs = self._reentries(preds, boxes, new, image_size, dead)
+        heirs = self._reentries(preds, boxes, embs, new, image_size, dead)
         if dead:
             alive = [i for i in range(len(tracks)) if i not in dead]
             self._tracks = [tracks[i] for i in alive]
@@ -446,17 +445,18 @@ class ByteTracker:
                 n = float(np.linalg.norm(r))
                 t.exit_ray = r / n if n > 0 and np.isfinite(n) else None
 
-    def _refute_parked(self, image_size: tuple[int, int] | None) -> None:
-        """Mark refuted every parked track whose carried exit point has been inside the view for
+    def _refute_parked(self, image_size: tuple[int, int] | None) -> set[int]:
+        """Indices of the parked tracks whose carried exit point has been inside the view for
         ``exit_refute_s`` without it being seen there: it did not hold still, and its point would only
         hand its ID to whatever passes there later. (Without compensation the point stays at the
         border, outside the margin, and nothing is refuted.)"""
         limit = self.cfg.exit_refute_s
+        refuted: set[int] = set()
         if limit <= 0 or image_size is None:
-            return
+            return refuted
         w, h = image_size
         margin = self.cfg.reentry_border_frac * min(w, h)
-        for t in self._tracks:
+        for i, t in enumerate(self._tracks):
             if t.claimed or t.exit_ray is None or not self._parked(t):
                 continue
             x, y, z = t.exit_ray
@@ -465,7 +465,8 @@ class ByteTracker:
             elif t.ray_in_view_since is None:
                 t.ray_in_view_since = self._clock
             elif self._clock - t.ray_in_view_since > limit + 1e-6:
-                t.refuted = True
+                refuted.add(i)
+        return refuted
 
     def _is_view_jump(self, hm: np.ndarray | None, image_size: tuple[int, int] | None) -> bool:
         """Whether ``hm`` moves the image centre farther than ``view_jump_frac`` of the diagonal, or
@@ -587,11 +588,13 @@ class ByteTracker:
         self,
         preds: _Predictions,
         boxes: np.ndarray,
+        embs: list[np.ndarray | None],
         new: list[int],
         image_size: tuple[int, int] | None,
         dead: set[int],
     ) -> dict[int, _TrackRecord]:
-        """This frame's new-track detections that come back as a track that left: {det index: record}."""
+        """This frame's new-track detections that come back as a track that left: {det index: record}
+        (``embs``: the appearance of every detection of the frame, None where unknown)."""
         if not new or image_size is None:
             return {}
         cand = [
@@ -624,7 +627,7 @@ class ByteTracker:
                 camera[r] = self._camera_coast(t)
         appearance = None
         if cfg.reentry_appearance_weight > 0:
-            det_app = [self._det_embs[d] for d in new]
+            det_app = [embs[d] for d in new]
             trk_app = [self._tracks[i].appearance for i in cand]
             n_ch = next((len(a) for a in det_app + trk_app if a is not None), 0)
             if n_ch:
@@ -652,6 +655,7 @@ class ByteTracker:
         self,
         preds: _Predictions,
         boxes: np.ndarray,
+        embs: list[np.ndarray | None],
         matched: list[tuple[int, int]],
         image_size: tuple[int, int] | None,
     ) -> None:
@@ -662,7 +666,7 @@ class ByteTracker:
         if not open_:
             return
         by_det = {d: i for i, d in open_}
-        for d, rec in self._reentries(preds, boxes, list(by_det), image_size, set()).items():
+        for d, rec in self._reentries(preds, boxes, embs, list(by_det), image_size, set()).items():
             tracks[by_det[d]].heir_of = rec
 
     def _camera_coast(self, t: _TrackRecord) -> tuple[float, float]:
