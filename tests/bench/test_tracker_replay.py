@@ -17,13 +17,14 @@ from bench.common import SimRun
 @pytest.fixture(scope="module")
 def recording():
     cfg = load_app_config(None, {"runtime": {"progress": False}})
-    return cfg, tr.record(cfg, ["M2"], "rgb", 1.5)
+    # 3 s: the drones are confirmed within the first second whatever the CPU makes of the detector
+    return cfg, tr.record(cfg, ["M2"], "rgb", 3.0)
 
 
 def test_replaying_the_recorded_settings_reproduces_the_pipeline_run(recording):
     cfg, recs = recording
     r = recs["M2"]
-    assert len(r.inputs) == 45 and any(h is not None and h.source != "identity" for _, h, _, _ in r.inputs)
+    assert len(r.inputs) == 90 and any(h is not None and h.source != "identity" for _, h, _, _ in r.inputs)
     (run,) = tr.replay(recs, cfg.tracker)
     key = [(b.frame, b.track_id, b.box) for b in run.pred.boxes]
     assert key and key == [(b.frame, b.track_id, b.box) for b in r.pred.boxes]
@@ -34,8 +35,8 @@ def test_replaying_the_recorded_settings_reproduces_the_pipeline_run(recording):
 def test_overrides_change_the_tracker_and_bad_values_name_the_key(recording, tmp_path):
     cfg, recs = recording
     base = recs["M2"].meta["tracker"]
-    strict = tr.tracker_config(base, ["min_hits=40"])  # never confirms within 45 frames
-    assert strict.min_hits == 40 and strict.size_memory == cfg.tracker.size_memory
+    strict = tr.tracker_config(base, ["min_hits=100"])  # never confirms within 90 frames
+    assert strict.min_hits == 100 and strict.size_memory == cfg.tracker.size_memory
     (run,) = tr.replay(recs, strict)
     assert run.pred.boxes == []
     with pytest.raises(ConfigError, match="still_penalty"):
