@@ -31,7 +31,8 @@ def machine() -> str:
         simd = "AVX-512" if "avx512f" in flags else ("AVX2" if "avx2" in flags else "")
         # The int8 detector's speed hangs on 8-bit dot-product instructions: the simulator model took
         # 10.8 ms a frame with AMX and 59 ms on a Xeon without VNNI (docs/RESULTS.md, Latency).
-        dot = [n for f, n in (("avx512_vnni", "VNNI"), ("avx_vnni", "AVX-VNNI"), ("amx_int8", "AMX")) if f in flags]
+        named = (("avx512_vnni", "VNNI"), ("avx_vnni", "AVX-VNNI"), ("amx_int8", "AMX"))
+        dot = [n for f, n in named if f in flags]
         simd = " ".join([simd, *dot]) if simd else " ".join(dot)
         simd += "" if dot or not simd else " (no VNNI)"
     except OSError:
