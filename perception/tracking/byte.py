@@ -569,6 +569,12 @@ class ByteTracker:
         if at_border is not None and cfg.reentry_max_s > 0:
             if self._left_with_world(t, image_size):  # it comes back only where the homographies carry it
                 at_border = (float("nan"), float("nan"), at_border[2], at_border[3])
+            if t.recent_w:
+                # The Kalman size follows the boxes the frame clips as the target leaves, down to a
+                # sliver (M7: 2x8 px for a 7x8 drone), which the re-entry size gate would then hold
+                # against its full-size return; the size of its recent detections does not shrink so.
+                w, h = max(at_border[2], _median(t.recent_w)), max(at_border[3], _median(t.recent_h))
+                at_border = (at_border[0], at_border[1], w, h)
             t.exit_point = at_border
             cx, cy = (box[0] + box[2]) / 2, (box[1] + box[3]) / 2
             t.exit_ray = _unit_ray(cx, cy)

@@ -818,3 +818,32 @@ def test_a_jump_carries_the_refind_point_of_a_track_lost_in_view_that_stays_in_v
     for k in range(61, 70):
         ids |= {o.track_id for o in tracker.update([_det(x_after, 150.0, size=10.0)], None, k / 30, SIZE)}
     assert ids == expected
+
+
+def _leaves_clipped_and_returns(tracker) -> tuple[set[int], set[int]]:
+    """A 16x12 target flies to the left edge, its boxes clipped by the frame on the way out (16 -> 2 px
+    wide, as the detector sees a drone half out of view: M7's second drone), is out of view for 2 s and
+    comes back at full size at the same edge. Returns the IDs output before / after."""
+    before, after, k = set(), set(), 0
+    for k in range(30):
+        cx = 120.0 - 6 * k  # its box starts to be clipped at k = 19
+        x0, x1 = max(cx - 8.0, 0.0), cx + 8.0
+        if x1 - x0 < 2.0:
+            break
+        d = Detection(np.array([x0, 140.0, x1, 152.0]), 0.8)
+        before |= {o.track_id for o in tracker.update([d], None, k / 30, SIZE)}
+    for _ in range(60):
+        k += 1
+        tracker.update([], None, k / 30, SIZE)
+    for j in range(20):
+        k += 1
+        d = Detection(np.array([2.0 + 4 * j, 150.0, 22.0 + 4 * j, 162.0]), 0.8)
+        after |= {o.track_id for o in tracker.update([d], None, k / 30, SIZE)}
+    return before, after
+
+
+def test_a_target_whose_boxes_shrink_as_it_leaves_by_the_edge_is_known_again_at_full_size():
+    # The Kalman size at exit follows the clipped boxes down to a sliver, which the re-entry size gate
+    # (3x either way) would hold against the full-size returnee; the track's remembered size does not.
+    before, after = _leaves_clipped_and_returns(ByteTracker())
+    assert before == {1} and after == {1}
