@@ -14,6 +14,7 @@ from app.runtime.loop import run_loop
 from app.runtime.pipeline import Pipeline
 from app.sinks.files_sink import reportable
 from app.sources.base import FrameSource, SourceItem
+from perception.detection.cpu_features import cpu_flags
 from perception.types import CLASS_NAMES, FrameResult, GTObject, Track
 
 DEFAULT_OUT = Path("runs") / "bench"
@@ -27,10 +28,10 @@ def machine() -> str:
             if line.startswith("model name"):
                 name = line.split(":", 1)[1].strip()
                 break
-        flags = set(Path("/proc/cpuinfo").read_text().split())
+        flags = cpu_flags(Path("/proc/cpuinfo").read_text())
         simd = "AVX-512" if "avx512f" in flags else ("AVX2" if "avx2" in flags else "")
-        # The int8 detector's speed hangs on 8-bit dot-product instructions: the simulator model took
-        # 10.8 ms a frame with AMX and 59 ms on a Xeon without VNNI (docs/RESULTS.md, Latency).
+        # Which detector runs, and how fast, hangs on 8-bit dot-product instructions (the int8 model
+        # took ~9 ms a frame with AMX, 48 ms without VNNI; perception/detection/cpu_features.py).
         named = (("avx512_vnni", "VNNI"), ("avx_vnni", "AVX-VNNI"), ("amx_int8", "AMX"))
         dot = [n for f, n in named if f in flags]
         simd = " ".join([simd, *dot]) if simd else " ".join(dot)

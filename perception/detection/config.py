@@ -22,6 +22,16 @@ class DetectorConfig(StrictModel):
     backend: Literal["onnx", "rfdetr_onnx"] = "onnx"
     model: str = Field(DEFAULT_MODEL, description="ONNX file; relative paths are relative to the repo root")
     model_ir: str | None = Field(None, description="separate model for IR frames (default: same as model)")
+    # On a CPU without 8-bit dot-product instructions (no VNNI/AMX, no Arm dotprod) onnxruntime's int8
+    # convolutions saturate (perception/detection/cpu_features.py). For these modalities an int8 model
+    # `NAME_int8.onnx` is then replaced by its fp32 twin `NAME.onnx` beside it, when there is one. On
+    # such a Xeon the 8-s thermal suite scored DetA 41.5 / HOTA 47.75 in int8 against 46.3 / 50.91 in
+    # fp32, while RGB lost nothing (DetA 58.1 vs 57.7) and keeps the faster int8 model.
+    int8_fp32_twin: list[Literal["rgb", "ir"]] = Field(
+        default_factory=lambda: ["ir"],
+        description="modalities whose int8 model gives way to its fp32 twin "
+        "on a CPU without int8 dot-product instructions",
+    )
     # The model sees the frame resized by this factor (then rounded to a multiple of 16); boxes are mapped
     # back to frame pixels. 0.5 for RGB matches training (RGB 640x512 clips were halved to 320x256).
     input_scale_rgb: float = Field(0.5, gt=0.0, le=4.0)

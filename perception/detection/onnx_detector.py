@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 import math
 from pathlib import Path
 from typing import Protocol
@@ -12,8 +13,11 @@ import numpy as np
 from app.errors import InputError
 from perception.detection.box_refine import refine_boxes
 from perception.detection.config import DetectorConfig
+from perception.detection.cpu_features import has_int8_dot_product
 from perception.detection.decode import decode, nms, scale_boxes
 from perception.types import Detection, Frame, Modality
+
+log = logging.getLogger(__name__)
 
 
 class Detector(Protocol):
@@ -230,6 +234,24 @@ class RFDETROnnxDetector:
         return self.postprocess(outs[0][0], outs[1][0], w0, h0)
 
 
+def model_choice(path: Path, cfg: DetectorConfig, modality: Modality, int8_dot: bool | None) -> Path:
+    """The model to load for ``path`` on a CPU with (True), without (False) or with unknown (None) int8
+    dot-product instructions: the fp32 twin ``NAME.onnx`` of an int8 ``NAME_int8.onnx`` stands in only
+    where they are known to lack, for the modalities ``cfg.int8_fp32_twin`` names, and if it exists."""
+    if int8_dot is not False or modality not in cfg.int8_fp32_twin or not path.name.endswith("_int8.onnx"):
+        return path
+    twin = path.with_name(path.name[: -len("_int8.onnx")] + ".onnx")
+    if not twin.is_file():
+        log.info(
+            "detector: no fp32 twin %s beside %s; int8 on a CPU without VNNI/AMX saturates", twin.name, path
+        )
+        return path
+    log.info(
+        "detector: %s instead of %s for %s (this CPU has no VNNI/AMX: int8 saturates)", twin, path, modality
+    )
+    return twin
+
+
 def build_detector(cfg: DetectorConfig, modality: Modality, root: Path | None = None) -> Detector:
     """The detector for ``modality`` from ``cfg``; relative model paths are resolved against ``root``.
 
@@ -241,6 +263,8 @@ def build_detector(cfg: DetectorConfig, modality: Modality, root: Path | None = 
     name = cfg.model_ir if (modality == "ir" and cfg.model_ir) else cfg.model
     path = Path(name).expanduser()
     path = path if path.is_absolute() else root / path
+    if cfg.backend == "onnx":
+        path = model_choice(path, cfg, modality, has_int8_dot_product())
     if cfg.backend == "rfdetr_onnx":
         return RFDETROnnxDetector(path, cfg)
     scale = cfg.input_scale_ir if modality == "ir" else cfg.input_scale_rgb
