@@ -7,13 +7,14 @@ STAMP := $(VENV)/.installed
 
 .PHONY: demo test test-all test-plugins lint bench venv clean
 
-$(STAMP): pyproject.toml
+$(STAMP): pyproject.toml constraints.txt
 	@command -v $(PY) >/dev/null 2>&1 || { echo "need $(PY) on PATH"; exit 1; }
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
 	$(BIN)/pip install -q --upgrade pip
 	# torch first and pinned: the CPU build on this disk; any other spec pulls a CUDA build.
 	$(BIN)/pip install -q torch==2.13.0
-	$(BIN)/pip install -q -e '.[dev]'
+	# constraints.txt: the versions the README's numbers come from.
+	$(BIN)/pip install -q -c constraints.txt -e '.[dev]'
 	# trackeval's declared deps pull GUI OpenCV; it only needs numpy/scipy which we have.
 	$(BIN)/pip install -q --no-deps trackeval==1.3.0
 	touch $(STAMP)
