@@ -14,7 +14,7 @@ from app.runtime.loop import run_loop
 from app.runtime.pipeline import Pipeline
 from app.sinks.files_sink import reportable
 from app.sources.base import FrameSource, SourceItem
-from perception.detection.cpu_features import cpu_flags
+from perception.detection.cpu_features import INT8_DOT_FLAGS, cpu_flags
 from perception.types import CLASS_NAMES, FrameResult, GTObject, Track
 
 DEFAULT_OUT = Path("runs") / "bench"
@@ -24,16 +24,16 @@ def machine() -> str:
     """One line naming the CPU the numbers were measured on."""
     name = platform.processor() or platform.machine()
     try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
+        text = Path("/proc/cpuinfo").read_text()
+        for line in text.splitlines():
             if line.startswith("model name"):
                 name = line.split(":", 1)[1].strip()
                 break
-        flags = cpu_flags(Path("/proc/cpuinfo").read_text())
+        flags = cpu_flags(text)
         simd = "AVX-512" if "avx512f" in flags else ("AVX2" if "avx2" in flags else "")
         # Which detector runs, and how fast, hangs on 8-bit dot-product instructions (the int8 model
         # took ~9 ms a frame with AMX, 48 ms without VNNI; perception/detection/cpu_features.py).
-        named = (("avx512_vnni", "VNNI"), ("avx_vnni", "AVX-VNNI"), ("amx_int8", "AMX"))
-        dot = [n for f, n in named if f in flags]
+        dot = [label for f, label in INT8_DOT_FLAGS.items() if f in flags]
         simd = " ".join([simd, *dot]) if simd else " ".join(dot)
         simd += "" if dot or not simd else " (no VNNI)"
     except OSError:

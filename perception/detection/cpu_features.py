@@ -11,8 +11,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-# /proc/cpuinfo flag names: x86 VNNI (AVX-512 or AVX), AMX int8; Arm's dot-product extension.
-INT8_DOT_FLAGS = frozenset({"avx512_vnni", "avx_vnni", "amx_int8", "asimddp"})
+# /proc/cpuinfo flag names and what to call them: x86 VNNI (AVX-512 or AVX), AMX int8; Arm's
+# dot-product extension.
+INT8_DOT_FLAGS = {"avx512_vnni": "VNNI", "avx_vnni": "AVX-VNNI", "amx_int8": "AMX", "asimddp": "dotprod"}
 
 
 def cpu_flags(cpuinfo: str) -> set[str]:
@@ -31,4 +32,4 @@ def has_int8_dot_product(cpuinfo_path: str | Path = "/proc/cpuinfo") -> bool | N
         flags = cpu_flags(Path(cpuinfo_path).read_text(errors="replace"))
     except OSError:
         return None
-    return bool(flags & INT8_DOT_FLAGS) if flags else None
+    return bool(flags & INT8_DOT_FLAGS.keys()) if flags else None

@@ -263,10 +263,9 @@ def build_detector(cfg: DetectorConfig, modality: Modality, root: Path | None = 
     name = cfg.model_ir if (modality == "ir" and cfg.model_ir) else cfg.model
     path = Path(name).expanduser()
     path = path if path.is_absolute() else root / path
-    if cfg.backend == "onnx":
-        path = model_choice(path, cfg, modality, has_int8_dot_product())
     if cfg.backend == "rfdetr_onnx":
         return RFDETROnnxDetector(path, cfg)
+    path = model_choice(path, cfg, modality, has_int8_dot_product())
     scale = cfg.input_scale_ir if modality == "ir" else cfg.input_scale_rgb
     if not math.isfinite(scale):
         scale = 1.0
