@@ -61,6 +61,8 @@ from perception.types import Detection, Homography, Track, TrackState
 _SIZE_HISTORY = 15  # matched detection sizes kept per track (re-find and size memory)
 _COV_CAP = 1e8  # px^2: largest Kalman covariance entry kept (a 10^4 px sigma)
 _MIN_SIZE_SAMPLES = 3  # fewer than this: the Kalman size stands in for the remembered one
+_APPEARANCE_RATE = 0.2  # weight of the newest detection in a track's running appearance
+_MIN_APPEARANCE_SAMPLES = 5  # fewer than this: a track's appearance spread is not known
 _EXIT_MOTION_S = 1.0  # s of consecutive hits that say how a track leaving the view moved
 _MIN_EXIT_STEP_PX = 0.5  # px a frame: slower image motion at exit says nothing about who moved it
 
@@ -106,8 +108,28 @@ class _TrackRecord:
     # Tracker clock since when a parked track's carried exit point has been inside the view (None:
     # outside); past exit_refute_s the track is dropped.
     ray_in_view_since: float | None = None
-    # Running mean of its matched detections' appearance (``Detection.embedding``), None until one.
+    # Running mean of its matched detections' appearance (``Detection.embedding``), None until one,
+    # the running variance about it per channel and how many detections went into them.
     appearance: np.ndarray | None = None
+    appearance_var: np.ndarray | None = None
+    appearance_n: int = 0
+
+    def add_appearance(self, emb: np.ndarray) -> None:
+        """Fold one matched detection's appearance into the running mean and variance."""
+        emb = np.asarray(emb, dtype=float)
+        if self.appearance is None:
+            self.appearance, self.appearance_var = emb.copy(), np.zeros_like(emb)
+        else:
+            diff = emb - self.appearance
+            self.appearance = self.appearance + _APPEARANCE_RATE * diff
+            self.appearance_var = (1 - _APPEARANCE_RATE) * (self.appearance_var + _APPEARANCE_RATE * diff**2)
+        self.appearance_n += 1
+
+    def appearance_spread(self) -> float:
+        """Norm of the per-channel standard deviation of its appearance, NaN until enough samples."""
+        if self.appearance_var is None or self.appearance_n < _MIN_APPEARANCE_SAMPLES:
+            return float("nan")
+        return float(np.sqrt(self.appearance_var.sum()))
 
 
 @dataclass
@@ -330,9 +352,8 @@ class ByteTracker:
                 t.last_update_time = self._clock
                 t.exit_point = None
                 t.last_det = boxes[d].copy()
-                emb = dets[d].embedding
-                if emb is not None:
-                    t.appearance = emb.copy() if t.appearance is None else 0.8 * t.appearance + 0.2 * emb
+                if dets[d].embedding is not None:
+                    t.add_appearance(dets[d].embedding)
                 t.recent_w.append(w)
                 t.recent_h.append(h)
                 if len(t.recent_w) >= _MIN_SIZE_SAMPLES:
@@ -404,7 +425,7 @@ class ByteTracker:
                     )
                     self._next_id += 1
                 if dets[d].embedding is not None:
-                    rec.appearance = np.array(dets[d].embedding, dtype=float)
+                    rec.add_appearance(dets[d].embedding)
                 self._tracks.append(rec)
             self._means = np.concatenate([self._means, means])
             self._covs = np.concatenate([self._covs, covs])
@@ -631,7 +652,7 @@ class ByteTracker:
                 world[r, :2] = t.exit_ray[:2] / t.exit_ray[2] if t.exit_ray[2] > 1e-9 else np.nan
             if t.lost_in_view and t.img_track:
                 camera[r] = self._camera_coast(t)
-        appearance = None
+        appearance, spread = None, None
         if cfg.reentry_appearance_weight > 0:
             det_app = [embs[d] for d in new]
             trk_app = [self._tracks[i].appearance for i in cand]
@@ -640,6 +661,7 @@ class ByteTracker:
                 da = np.array([a if a is not None else np.full(n_ch, np.nan) for a in det_app], dtype=float)
                 ta = np.array([a if a is not None else np.full(n_ch, np.nan) for a in trk_app], dtype=float)
                 appearance = (ta, da, cfg.reentry_appearance_weight)
+                spread = np.array([self._tracks[i].appearance_spread() for i in cand])
         pairs = match_reentries(
             _xyxy_to_cxcywh(boxes[new]),
             world,
@@ -649,6 +671,8 @@ class ByteTracker:
             ambiguity_ratio=cfg.reentry_ambiguity_ratio,
             camera_xy=camera,
             appearance=appearance,
+            appearance_spread=spread if cfg.reentry_appearance_separation > 0 else None,
+            appearance_separation=cfg.reentry_appearance_separation,
         )
         out = {}
         for r, c in pairs:

@@ -204,6 +204,22 @@ class TrackerConfig(StrictModel):
         description="weight of a re-entry candidate's appearance mismatch relative to the best-matching "
         "one (0 = position only)",
     )
+    # The contrast is a weak cue: a drone's wanders 0.1-0.3 (the norm of its per-channel standard
+    # deviation) between sky, cloud and ground, about what separates the two drones of one scenario.
+    # Ranked regardless, it handed 10-fps M2 (seed 1) drones the wrong candidate, and made their own
+    # look ambiguous. So a candidate pays for its look only when the two running means lie farther
+    # apart than this times the sum of the two tracks' spreads (means and variances over the same
+    # running window). Tracker replays of the no-VNNI machine's recordings (2026-12-18), 0.4 weight:
+    # 30 fps full length imu+flow 56.43 -> 58.10 (M7 43.2 -> 55.3, M2 42.4 -> 38.0), none 52.96 ->
+    # 53.03; 10 fps with attitude errors 55.97 -> 56.18 / 45.58 -> 45.77; seed 1 at 10 fps 61.64 ->
+    # 62.05 (M2 38.4 -> 43.6) / 51.50; 8-s suite RGB 61.46 and thermal 50.91 unchanged. 2.0 comes
+    # near switching the cue off (the suite's M2 gain goes); 0.5 keeps the 10-fps losses.
+    reentry_appearance_separation: float = Field(
+        1.0,
+        ge=0.0,
+        description="appearance ranks two re-entry candidates only when their running means lie farther "
+        "apart than this times the sum of their spreads (0 = always)",
+    )
     reentry_border_frac: float = Field(
         0.05,
         ge=0.0,

@@ -43,6 +43,8 @@ def match_reentries(
     ambiguity_ratio: float = 0.0,
     camera_xy: np.ndarray | None = None,
     appearance: tuple[np.ndarray, np.ndarray, float] | None = None,
+    appearance_spread: np.ndarray | None = None,
+    appearance_separation: float = 0.0,
 ) -> list[tuple[int, int]]:
     """Pairs (exited track row, detection row) by the Hungarian method.
 
@@ -66,6 +68,12 @@ def match_reentries(
         appearance: (track appearances (T, C), detection appearances (D, C), weight): a pair's cost
             grows by ``weight`` times how much farther its appearance is than the detection's
             best-matching candidate within the gates (NaN rows: unknown, no cost).
+        appearance_spread: (T,) how much each track's appearance varies from detection to detection
+            (the norm of its per-channel standard deviation; NaN: not known yet). A candidate pays
+            for its appearance only when its mean lies farther than ``appearance_separation`` times
+            the two spreads from the best-matching candidate's: two targets whose looks overlap are
+            told apart by position alone. None: every pair of candidates counts as distinguishable.
+        appearance_separation: see ``appearance_spread``.
     """
     diag = float(np.hypot(*image_size))
     d_world = np.linalg.norm(det_cxcywh[None, :, :2] - warped_cxcywh[:, None, :2], axis=2)
@@ -87,9 +95,22 @@ def match_reentries(
         trk, det, weight = appearance
         d_app = np.linalg.norm(trk[:, None, :] - det[None, :, :], axis=2)
         gated_app = np.where(cost <= gate, d_app, np.nan)
-        with np.errstate(all="ignore"):
-            best = np.nanmin(np.where(np.isnan(gated_app).all(axis=0, keepdims=True), 0.0, gated_app), axis=0)
-        cost = cost + weight * np.nan_to_num(d_app - best[None, :], nan=0.0).clip(min=0.0)
+        penalty = np.zeros_like(cost)
+        for c in range(cost.shape[1]):
+            col = gated_app[:, c]
+            if np.isnan(col).all():
+                continue
+            b = int(np.nanargmin(col))
+            extra = np.nan_to_num(d_app[:, c] - col[b], nan=0.0).clip(min=0.0)
+            if appearance_spread is not None:
+                # The looks of two targets whose running means lie within their own scatter of each
+                # other say nothing about which is which (a drone's contrast wanders 0.1-0.3 between
+                # sky and ground, about what separates two drones of one scenario).
+                apart = np.linalg.norm(trk - trk[b], axis=1)
+                told_apart = apart > appearance_separation * (appearance_spread + appearance_spread[b])
+                extra = np.where(told_apart, extra, 0.0)
+            penalty[:, c] = extra
+        cost = cost + weight * penalty
     # Gated per track (re-entry and re-find differ): cost over gate is <= 1 for an allowed pair.
     matches, _, _ = linear_assignment(cost / gate, 1.0, most_matches=True)
     if ambiguity_ratio > 0 and cost.shape[0] > 1:

@@ -63,3 +63,28 @@ def test_appearance_breaks_the_tie_between_two_candidates_but_vetoes_no_sole_one
     # An unknown appearance (NaN) costs nothing.
     unknown = (np.full((2, 3), np.nan), looks[1], 0.4)
     assert match_reentries(det, warped, exits, SIZE, 0.3, appearance=unknown) == [(0, 0)]
+
+
+def test_appearance_ranks_only_candidates_whose_looks_do_not_overlap():
+    # 10 fps, seed 1, M2: the drone coming back 19 px from its own exit point reads closer in contrast
+    # to the other drone, which left 123 px away. The two drones' running means are 0.27 apart while
+    # each wanders ~0.2 from detection to detection: the contrast cannot tell them apart.
+    exits = np.array([[360.0, 76.0, 11.0, 9.9], [360.0, 189.7, 9.6, 6.3]])  # the other drone, its own
+    warped = np.full((2, 4), np.nan)
+    det = np.array([[343.0, 197.0, 8.0, 8.0]])
+    looks = (
+        np.array([[-0.365, -0.313, -0.314], [-0.145, -0.209, -0.203]]),
+        np.array([[-0.339, -0.314, -0.317]]),
+        0.4,
+    )
+    # Ranked by look regardless, the other drone's better look makes the pair ambiguous: a fresh ID.
+    assert match_reentries(det, warped, exits, SIZE, 0.3, ambiguity_ratio=3.0, appearance=looks) == []
+    wandering = np.array([0.2, 0.2])
+    kw = {"ambiguity_ratio": 3.0, "appearance": looks, "appearance_separation": 1.0}
+    assert match_reentries(det, warped, exits, SIZE, 0.3, appearance_spread=wandering, **kw) == [(1, 0)]
+    # Two steady looks as far apart decide it.
+    steady = np.array([0.05, 0.05])
+    assert match_reentries(det, warped, exits, SIZE, 0.3, appearance_spread=steady, **kw) == []
+    # A spread not known yet (too few detections) leaves the pair to position.
+    unknown = np.array([np.nan, np.nan])
+    assert match_reentries(det, warped, exits, SIZE, 0.3, appearance_spread=unknown, **kw) == [(1, 0)]
