@@ -63,6 +63,10 @@ def _run(args: argparse.Namespace) -> int:
     if summary.get("stopped_by") == PIPELINE_FAILED:
         print(f"eyeinsky run: error: {summary['error']}", file=sys.stderr)
         return 1
+    if summary.get("stopped_by") == "SIGINT":
+        # Ctrl-C: the shell's convention (128 + SIGINT), so a script looping over runs stops too. SIGTERM
+        # is a service manager's ordinary stop and stays a success.
+        return 130
     return 0
 
 

@@ -12,6 +12,7 @@ from pathlib import Path
 
 import cv2
 import numpy as np
+import pytest
 
 from app.config import REPO_ROOT, load_app_config
 from app.runtime.session import run_session
@@ -71,7 +72,8 @@ def _cli(*args: str, cwd: Path = REPO_ROOT) -> subprocess.Popen:
     )
 
 
-def test_sigterm_mid_run_leaves_playable_outputs(tmp_path):
+@pytest.mark.parametrize(("sig", "status"), [(signal.SIGTERM, 0), (signal.SIGINT, 130)])
+def test_a_signal_mid_run_leaves_playable_outputs(tmp_path, sig, status):
     out = tmp_path / "run"
     # started outside the repository: the shipped models must still be found
     proc = _cli("--source", "sim:S2", "--duration", "30", "--no-progress", "--out", str(out), cwd=tmp_path)
@@ -82,13 +84,14 @@ def test_sigterm_mid_run_leaves_playable_outputs(tmp_path):
             break
         time.sleep(0.1)
     assert proc.poll() is None, proc.communicate()
-    proc.send_signal(signal.SIGTERM)
+    proc.send_signal(sig)
     stdout, stderr = proc.communicate(timeout=60)
-    assert proc.returncode == 0, stderr
+    # SIGTERM is a clean stop (a service manager's); Ctrl-C reports itself as the shell expects.
+    assert proc.returncode == status, stderr
     summary = assert_complete(out)
-    assert summary["stopped_by"] == "SIGTERM"
+    assert summary["stopped_by"] == sig.name
     assert 10 <= summary["frames"] < 900
-    assert "stopped by: SIGTERM" in stdout
+    assert f"stopped by: {sig.name}" in stdout
 
 
 def test_missing_video_is_one_line_error(tmp_path, capsys):
