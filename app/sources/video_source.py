@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import logging
+import sys
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -11,6 +12,7 @@ import cv2
 
 from app.errors import InputError
 from app.sources.base import SourceInfo, SourceItem
+from app.sources.stderr_capture import captured_stderr, native_reason
 from perception.types import CameraIntrinsics, Frame, Modality
 
 log = logging.getLogger(__name__)
@@ -51,11 +53,18 @@ class VideoFileSource:
             raise InputError(f"{self.path}: is a directory, not a video file")
         if not self.path.is_file():
             raise InputError(f"{self.path}: video file not found")
-        self._cap = cv2.VideoCapture(str(self.path))
-        ok, first = self._cap.read() if self._cap.isOpened() else (False, None)
+        with captured_stderr() as native:
+            self._cap = cv2.VideoCapture(str(self.path))
+            ok, first = self._cap.read() if self._cap.isOpened() else (False, None)
         if not ok or first is None:
             self._cap.release()
-            raise InputError(f"{self.path}: cannot decode any frame (not a video, or corrupt)")
+            why = native_reason(native)
+            raise InputError(
+                f"{self.path}: cannot decode any frame (not a video, or corrupt"
+                + (f"; FFmpeg: {why})" if why else ")")
+            )
+        if native:  # opened after all: what FFmpeg said is a warning, and belongs on stderr as before
+            print("\n".join(native), file=sys.stderr)
         self._first = first
         h, w = first.shape[:2]
         rate = fps or float(self._cap.get(cv2.CAP_PROP_FPS) or 0.0)

@@ -216,6 +216,22 @@ def test_undecodable_file_is_one_clear_error(tmp_path):
     assert not (tmp_path / "run").exists()
 
 
+def test_a_video_cut_before_its_index_says_what_ffmpeg_found(tmp_path, capfd):
+    from app.errors import InputError
+
+    full = write_video(tmp_path / "full.mp4", 30)
+    cut = tmp_path / "cut.mp4"  # an MP4 writes its index (the moov atom) last
+    cut.write_bytes(full.read_bytes()[: full.stat().st_size // 2])
+    capfd.readouterr()
+    with pytest.raises(InputError) as err:
+        run_session(config_for(str(cut)), tmp_path / "run", pipeline=fake_pipeline())
+    msg = str(err.value)
+    assert msg.count("\n") == 0
+    assert "cut.mp4: cannot decode any frame" in msg and "FFmpeg: moov atom not found" in msg
+    # FFmpeg's raw line no longer reaches the terminal above the error.
+    assert "moov atom" not in capfd.readouterr().err
+
+
 def test_an_output_directory_that_cannot_be_made_is_one_clear_error(tmp_path):
     from app.errors import InputError
 
