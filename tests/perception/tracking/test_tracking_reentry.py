@@ -1,4 +1,5 @@
 import numpy as np
+import pytest
 
 from perception.tracking.reentry import exit_point, match_reentries
 
@@ -88,3 +89,20 @@ def test_appearance_ranks_only_candidates_whose_looks_do_not_overlap():
     # A spread not known yet (too few detections) leaves the pair to position.
     unknown = np.array([np.nan, np.nan])
     assert match_reentries(det, warped, exits, SIZE, 0.3, appearance_spread=unknown, **kw) == [(1, 0)]
+
+
+def test_a_tracks_appearance_spread_is_how_much_its_look_wanders():
+    from perception.tracking.byte import _TrackRecord
+    from perception.types import TrackState
+
+    steady, wandering = (_TrackRecord(i, TrackState.CONFIRMED, 0.9) for i in (1, 2))
+    rng = np.random.default_rng(0)
+    for k in range(200):
+        steady.add_appearance(np.array([-0.3, -0.3, -0.3]))
+        # +-0.1 per channel, each detection: a spread of sqrt(3) * 0.1
+        wandering.add_appearance(np.array([-0.3, -0.3, -0.3]) + rng.choice([-0.1, 0.1], size=3))
+        if k == 2:  # too few detections to know yet
+            assert np.isnan(steady.appearance_spread()) and np.isnan(wandering.appearance_spread())
+    assert steady.appearance_spread() == pytest.approx(0.0, abs=1e-9)
+    assert wandering.appearance_spread() == pytest.approx(np.sqrt(3) * 0.1, rel=0.3)
+    assert wandering.appearance == pytest.approx([-0.3, -0.3, -0.3], abs=0.06)
