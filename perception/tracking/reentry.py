@@ -95,21 +95,20 @@ def match_reentries(
         trk, det, weight = appearance
         d_app = np.linalg.norm(trk[:, None, :] - det[None, :, :], axis=2)
         gated_app = np.where(cost <= gate, d_app, np.nan)
-        penalty = np.zeros_like(cost)
-        for c in range(cost.shape[1]):
-            col = gated_app[:, c]
-            if np.isnan(col).all():
-                continue
-            b = int(np.nanargmin(col))
-            extra = np.nan_to_num(d_app[:, c] - col[b], nan=0.0).clip(min=0.0)
-            if appearance_spread is not None:
-                # The looks of two targets whose running means lie within their own scatter of each
-                # other say nothing about which is which (a drone's contrast wanders 0.1-0.3 between
-                # sky and ground, about what separates two drones of one scenario).
-                apart = np.linalg.norm(trk - trk[b], axis=1)
-                told_apart = apart > appearance_separation * (appearance_spread + appearance_spread[b])
-                extra = np.where(told_apart, extra, 0.0)
-            penalty[:, c] = extra
+        in_gate = ~np.isnan(gated_app)
+        # Per detection, the gated candidate whose look matches best.
+        best = np.where(in_gate, gated_app, np.inf).argmin(axis=0)
+        cols = np.arange(cost.shape[1])
+        penalty = np.nan_to_num(d_app - d_app[best, cols][None, :], nan=0.0).clip(min=0.0)
+        penalty[:, ~in_gate.any(axis=0)] = 0.0
+        if appearance_spread is not None:
+            # The looks of two targets whose running means lie within their own scatter of each other
+            # say nothing about which is which (a drone's contrast wanders 0.1-0.3 between sky and
+            # ground, about what separates two drones of one scenario).
+            apart = np.linalg.norm(trk[:, None, :] - trk[None, :, :], axis=2)
+            spreads = appearance_spread[:, None] + appearance_spread[None, :]
+            told_apart = apart > appearance_separation * spreads
+            penalty = np.where(told_apart[:, best], penalty, 0.0)
         cost = cost + weight * penalty
     # Gated per track (re-entry and re-find differ): cost over gate is <= 1 for an allowed pair.
     matches, _, _ = linear_assignment(cost / gate, 1.0, most_matches=True)
