@@ -21,8 +21,10 @@ from app.runtime.stats import latency_stats
 from app.sinks.base import RunContext
 from app.sources.memory import prerender_sim
 from bench.common import md_table
+from bench.cpu_steal import cpu_times, steal_note, steal_share
 
 SIZES = ((360, 360), (640, 512), (1280, 720))
+STEAL_WARN = 0.05  # more stolen than this and a latency verdict is about the host, not us
 STAGE_KEYS = ("egomotion", "detect", "track", "classify", "geometry", "total", "sinks", "frame")
 
 
@@ -56,13 +58,14 @@ def bench_size(
         for s in sinks:
             s.open(ctx)
         try:
-            t0, c0 = time.perf_counter(), time.process_time()
+            t0, c0, host0 = time.perf_counter(), time.process_time(), cpu_times()
             stats = run_loop(src, pipeline, sinks)
         finally:
             for s in sinks:
                 s.close()
             wall_incl_close = time.perf_counter() - t0
             cpu_s = time.process_time() - c0
+            steal = steal_share(host0, cpu_times())
     timed = {k: v[warmup:] for k, v in stats.timings.items()}
     per_stage = {k: latency_stats(timed[k]) for k in STAGE_KEYS if k in timed}
     n = len(timed.get("frame", []))
@@ -77,6 +80,8 @@ def bench_size(
         "latency_p99_ms": per_stage["frame"]["p99"],
         # CPU seconds of every thread per frame (x1000): what the work costs, whatever else shares the machine
         "cpu_ms_per_frame": 1e3 * cpu_s / stats.frames,
+        # share of the machine's CPU time the hypervisor gave to other guests meanwhile (None: unknown)
+        "cpu_steal": steal,
         "cues": dict(stats.cues),
     }
 
@@ -105,6 +110,7 @@ def run(
                 "latency p50 ms",
                 "latency p99 ms",
                 "CPU ms/frame",
+                "CPU steal %",
                 "bar (360x360)",
             ],
             [
@@ -115,6 +121,7 @@ def run(
                     r["latency_p50_ms"],
                     r["latency_p99_ms"],
                     r["cpu_ms_per_frame"],
+                    None if r["cpu_steal"] is None else 100.0 * r["cpu_steal"],
                     _bar(r) if r["size"] == "360x360" else "",
                 ]
                 for r in results
@@ -126,4 +133,8 @@ def run(
 
 def _bar(r: dict[str, Any]) -> str:
     ok = r["fps_median"] >= 30.0 and r["latency_p99_ms"] <= 50.0
-    return ("PASS" if ok else "FAIL") + " (>= 30 fps median, p99 <= 50 ms)"
+    verdict = ("PASS" if ok else "FAIL") + " (>= 30 fps median, p99 <= 50 ms)"
+    steal = r.get("cpu_steal")
+    if steal is not None and steal > STEAL_WARN:
+        verdict += f"; {steal_note(steal)}: the host was busy, re-run when it is quiet"
+    return verdict

@@ -23,6 +23,7 @@ def test_stage_benchmark_measures_every_stage():
     assert st["frame"]["mean"] == pytest.approx(st["total"]["mean"] + st["sinks"]["mean"], rel=0.01)
     assert r["fps_median"] == pytest.approx(1000 / st["frame"]["p50"])
     assert r["cpu_ms_per_frame"] > 0
+    assert r["cpu_steal"] is None or 0.0 <= r["cpu_steal"] <= 1.0
 
 
 def test_sizes_option_parses_and_names_bad_entries():
