@@ -16,15 +16,14 @@ from typing import Any
 from app.config import AppConfig
 from app.errors import ConfigError
 from app.runtime.build import build_pipeline, build_sinks
+from app.runtime.cpu_steal import STEAL_WARN, cpu_times, steal_note, steal_share
 from app.runtime.loop import run_loop
 from app.runtime.stats import latency_stats
 from app.sinks.base import RunContext
 from app.sources.memory import prerender_sim
 from bench.common import md_table
-from bench.cpu_steal import cpu_times, steal_note, steal_share
 
 SIZES = ((360, 360), (640, 512), (1280, 720))
-STEAL_WARN = 0.05  # more stolen than this and a latency verdict is about the host, not us
 STAGE_KEYS = ("egomotion", "detect", "track", "classify", "geometry", "total", "sinks", "frame")
 
 

@@ -10,6 +10,7 @@ from typing import TYPE_CHECKING, Any
 from app.config import AppConfig
 from app.errors import InputError
 from app.runtime.build import build_pipeline, build_sinks, sink_drops, sink_errors
+from app.runtime.cpu_steal import STEAL_WARN, cpu_times, steal_share
 from app.runtime.loop import TelemetryFn, run_loop
 from app.runtime.pipeline import Pipeline
 from app.runtime.position import PositionBuffer
@@ -164,6 +165,7 @@ def run_session(
         for s in sinks:
             s.open(ctx)
             opened.append(s)
+        host_before = cpu_times()
         with stop_on_signals(stop):
             stats = run_loop(
                 source,
@@ -186,6 +188,13 @@ def run_session(
             mav_sink.close()
     summary = stats.summary(sink_drops(opened))
     summary["warnings"].extend(f"sink {n}: {msg}" for n, msg in sink_errors(opened).items())
+    steal = steal_share(host_before, cpu_times())
+    summary["cpu_steal"] = None if steal is None else round(steal, 4)
+    if steal is not None and steal > STEAL_WARN:
+        summary["warnings"].append(
+            f"the hypervisor took {100 * steal:.0f} % of this machine's CPU time during the run (CPU "
+            "steal): its latency and dropped frames say as much about the host as about the pipeline"
+        )
     summary["source"] = {
         "name": info.name,
         "modality": info.modality,

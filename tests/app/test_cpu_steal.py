@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
+from app.runtime.cpu_steal import CpuTimes, cpu_times, steal_note, steal_share
 from bench import stages
-from bench.cpu_steal import CpuTimes, cpu_times, steal_note, steal_share
 
 
 def _stat(tmp_path, name, user, idle, steal, guest=0):

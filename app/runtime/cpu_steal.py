@@ -4,7 +4,8 @@ On a shared cloud VM the host runs other guests on "our" cores: Linux counts the
 ready but not running as *steal* (the 8th field of the ``cpu`` line of ``/proc/stat``). The load
 average does not show it, and latency measured while a third of the CPU is stolen says more about
 the neighbours than about the pipeline (2026-12-18, a 2-vCPU VM: the same build measured 17 fps at
-10 % steal and 11.5 fps at 28 %). Each timed row of the stage benchmark says how much was stolen.
+10 % steal and 11.5 fps at 28 %). A run's summary and each timed row of the stage benchmark say how
+much was stolen.
 """
 
 from __future__ import annotations
@@ -14,6 +15,9 @@ from pathlib import Path
 
 _STAT = Path("/proc/stat")
 _STEAL_FIELD = 7  # user nice system idle iowait irq softirq steal guest guest_nice
+# More stolen than this and a latency figure is about the host, not the pipeline: the run's summary
+# and the stage benchmark's verdict say so.
+STEAL_WARN = 0.05
 
 
 @dataclass(frozen=True)
