@@ -36,6 +36,12 @@ class DetectorConfig(StrictModel):
     # back to frame pixels. 0.5 for RGB matches training (RGB 640x512 clips were halved to 320x256).
     input_scale_rgb: float = Field(0.5, gt=0.0, le=4.0)
     input_scale_ir: float = Field(1.0, gt=0.0, le=4.0)
+    # How a frame is shrunk to the model input. "area" averages, the only alias-free choice for a 2x
+    # shrink (the dataset's cameras); at a ratio that is not a whole number it costs 2.5-3.6 ms a 360x360
+    # frame on a 2-vCPU Xeon, against 0.5-0.6 ms for "linear" (bilinear), which for mild shrinks
+    # (360 -> 352 px) scored about the same: 8-s suite RGB 61.46 -> 61.23, thermal 50.91 -> 51.02
+    # (docs/RESULTS.md, Latency). Enlarging is always bilinear.
+    resize: Literal["area", "linear"] = "area"
     # Box width/height multiplier about the centre, then a margin in frame pixels on every side, both
     # calibrated on the TRAIN clips of the real dataset (its labels carry a roughly constant margin around
     # the visible object, which a multiplier alone over-grows on large and under-grows on small boxes);

@@ -48,6 +48,11 @@ def open_session(path: str | Path, providers: list[str], threads: int):
         raise InputError(f"{p}: not a loadable ONNX model ({first})") from None
 
 
+def _interpolation(mode: str, ratio: float) -> int:
+    """OpenCV interpolation for resizing a frame by ``ratio`` (< 1: shrink) under ``detector.resize``."""
+    return cv2.INTER_AREA if ratio < 1.0 and mode == "area" else cv2.INTER_LINEAR
+
+
 def _round16(v: float) -> int:
     return max(16, int(round(v / 16.0)) * 16)
 
@@ -110,7 +115,7 @@ class CenterNetOnnxDetector:
         h0, w0 = img.shape[:2]
         w, h = self.input_size(w0, h0)
         if (w, h) != (w0, h0):
-            interp = cv2.INTER_AREA if w < w0 else cv2.INTER_LINEAR
+            interp = _interpolation(self.cfg.resize, w / w0)
             img = cv2.resize(img, (w, h), interpolation=interp)
         x = np.ascontiguousarray(img.transpose(2, 0, 1)[None], dtype=np.float32)
         if self.flip_tta:

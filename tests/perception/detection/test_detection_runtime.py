@@ -59,6 +59,24 @@ def test_box_pad_adds_a_constant_margin_after_the_scale(centernet_onnx: Path) ->
     np.testing.assert_allclose(det.detect(_frame(img))[0].box, [33, 9, 55, 31], atol=1e-4)
 
 
+def test_area_resize_keeps_one_pixel_targets_that_bilinear_skips(centernet_onnx: Path) -> None:
+    # One lit pixel at the corner of every 4x4 block, shrunk 4x: area averaging keeps 1/16 of each in
+    # every input pixel (the toy model's heat), bilinear samples between pixels 1 and 2 of each block
+    # and sees none of them. That is why "area" is the default and "linear" only for mild shrinks.
+    img = np.zeros((64, 128, 3), np.uint8)
+    img[::4, ::4] = 255
+    area = build_detector(_cfg(centernet_onnx, input_scale_rgb=0.25, score_threshold=0.01), "rgb")
+    linear = build_detector(
+        _cfg(centernet_onnx, input_scale_rgb=0.25, score_threshold=0.01, resize="linear"), "rgb"
+    )
+    assert area.input_size(128, 64) == (32, 16)
+    seen = area.detect(_frame(img))
+    assert seen and all(d.score == pytest.approx(1 / 16, abs=1e-3) for d in seen)
+    assert linear.detect(_frame(img)) == []
+    with pytest.raises(ConfigError, match="resize"):
+        validate({"resize": "cubic"}, DetectorConfig)
+
+
 def test_ir_scale_one_and_grey_frames(centernet_onnx: Path) -> None:
     img = np.zeros((64, 64), np.uint8)  # a single-channel grey frame is accepted
     img[8:12, 16:20] = 200

@@ -1,0 +1,13 @@
+# The simulated 360x360 camera on a CPU without 8-bit dot-product instructions (no VNNI/AMX: an older
+# Xeon, many cloud VMs), where the int8 detector takes ~37 ms a frame instead of ~9:
+#   eyeinsky run --config configs/examples/cpu_without_vnni.yaml
+#   eyeinsky bench stages --sizes 360x360 --config configs/examples/cpu_without_vnni.yaml
+# The detector sees the frame at 0.75 scale (272x272 instead of 352x352), shrunk bilinearly (area
+# averaging costs ~3 ms at a ratio that is not a whole number). Measured on a 2-vCPU Xeon @ 2.0 GHz
+# without VNNI (2026-12-18, docs/RESULTS.md "The same code on a second machine"):
+#   8-s sim suite RGB HOTA 61.46 -> 60.29 (IDSW at most 1 per scenario), detect stage 42 -> 26 ms,
+#   26-27 fps median instead of 18-19, p99 57-64 ms: faster, still short of 30 fps / p99 50 ms there.
+# Targets of 2-4 px suffer first; the default keeps full resolution where the CPU allows it.
+detector:
+  input_scale_rgb: 0.75
+  resize: linear
