@@ -24,6 +24,10 @@ class ClassifierConfig(StrictModel):
     padding: float = Field(1.5, ge=1.0, le=8.0)  # crop side / longer box side
     min_crop_px: float = Field(32.0, ge=1.0)  # smallest crop side in frame pixels
     every_n_frames: int = Field(3, ge=1)
+    # At most this many tracks go through the encoder in one frame (0: no limit); the longest-waiting
+    # first, the rest on the following frames. Tracks confirmed together (a flock) otherwise all fall
+    # due on the same frames and that frame's classify stage grows with their number.
+    max_tracks_per_frame: int = Field(8, ge=0)
     lock_after_votes: int = Field(5, ge=1)
     min_confidence: float = Field(0.6, ge=0.0, le=1.0)  # a vote counts toward locking above this
     unknown_threshold: float | None = Field(None, ge=-1.0, le=1.0)

@@ -2,7 +2,9 @@
 lock a track's class after k consistent confident votes.
 
 A track is classified on the first frame it is seen confirmed and observed, then every
-``every_n_frames`` frames after. Its label is the soft vote (mean class probabilities over its
+``every_n_frames`` frames after. At most ``max_tracks_per_frame`` tracks are classified in one frame
+(the longest-waiting first; the others wait for the next frames), so a flock that is confirmed at
+once does not put all its crops through the encoder in the same frame every third frame. Its label is the soft vote (mean class probabilities over its
 votes), or "unknown" when most votes were below the open-set threshold. After
 ``lock_after_votes`` consecutive votes for the same class, each with confidence >=
 ``min_confidence``, the label locks: the confidence is set to 1.0 and the track is not classified
@@ -26,7 +28,8 @@ from perception.types import UNKNOWN_LABEL, Frame, Modality, Track, TrackState
 
 @dataclass
 class _TrackVotes:
-    frames_seen: int = 0
+    # Frames seen since its last vote; starts "due" (the first frame seen confirmed votes).
+    since_vote: int = 1 << 30
     last_seen: float = 0.0  # frame timestamp, seconds
     prob_sum: dict[str, float] = field(default_factory=dict)
     votes: int = 0
@@ -86,6 +89,7 @@ class TrackClassifier:
         """Classify the tracks due this frame and set label fields on every known track (in place)."""
         now = frame.timestamp
         due: list[tuple[Track, _TrackVotes]] = []
+        seen: list[_TrackVotes] = []
         for t in tracks:
             if t.state == TrackState.REMOVED:
                 self._state.pop(t.track_id, None)
@@ -94,11 +98,18 @@ class TrackClassifier:
             if t.state == TrackState.CONFIRMED and t.time_since_update == 0:
                 if st is None:
                     st = self._state[t.track_id] = _TrackVotes()
-                if st.locked_label is None and st.frames_seen % self.cfg.every_n_frames == 0:
+                if st.locked_label is None and st.since_vote >= self.cfg.every_n_frames:
                     due.append((t, st))
-                st.frames_seen += 1
+                seen.append(st)
             if st is not None:
                 st.last_seen = now
+        cap = self.cfg.max_tracks_per_frame
+        if cap and len(due) > cap:
+            due = sorted(due, key=lambda d: (-d[1].since_vote, d[0].track_id))[:cap]
+        for _, st in due:
+            st.since_vote = 0
+        for st in seen:
+            st.since_vote += 1
         if due:
             crops = [
                 square_crop(

@@ -140,3 +140,41 @@ def test_dim_mismatch_is_an_error():
     pc = PrototypeClassifier(np.eye(4, 16, dtype=np.float32), CLASS_NAMES)
     with pytest.raises(ValueError, match="encoder embeds to 8"):
         TrackClassifier(ScriptedEncoder(), pc, ClassifierConfig())
+
+
+def test_a_flock_confirmed_at_once_is_classified_a_few_tracks_per_frame():
+    # 12 tracks confirmed together would all fall due on frames 0, 3, 6, ...; at most 4 a frame, the
+    # longest-waiting first, spreads them over every frame and each still votes every 3rd frame.
+    tc, enc = _clf(max_tracks_per_frame=4)
+    flock = [_track(tid) for tid in range(1, 13)]
+    per_frame, votes = [], {t.track_id: [] for t in flock}
+    orig = tc.classifier.classify
+
+    def spy(emb):
+        per_frame.append(len(emb))
+        return orig(emb)
+
+    tc.classifier.classify = spy
+    for seq in range(30):
+        before = dict(tc._state) if seq else {}
+        n0 = {k: s.votes for k, s in before.items()}
+        tc.update(_frame(seq, 15), flock)
+        for k, s in tc._state.items():
+            if s.votes > n0.get(k, 0):
+                votes[k].append(seq)
+        if all(t.class_locked for t in flock):
+            break
+    assert max(per_frame) == 4 and len(per_frame) >= 12
+    # the first round takes three frames; after it every track votes every 3rd frame, as alone
+    for k, frames in votes.items():
+        assert frames[0] <= 2, k
+        assert all(b - a == 3 for a, b in zip(frames, frames[1:], strict=False)), (k, frames)
+    assert all(t.class_locked and t.label == "bird" for t in flock)
+
+
+def test_without_a_cap_the_whole_flock_votes_on_the_same_frames():
+    tc, enc = _clf(max_tracks_per_frame=0)
+    flock = [_track(tid) for tid in range(1, 13)]
+    for seq in range(4):
+        tc.update(_frame(seq, 15), flock)
+    assert enc.calls == 2 and enc.crops == 24  # frames 0 and 3, all twelve each time
