@@ -4,8 +4,9 @@ lock a track's class after k consistent confident votes.
 A track is classified on the first frame it is seen confirmed and observed, then every
 ``every_n_frames`` frames after. At most ``max_tracks_per_frame`` tracks are classified in one frame
 (the longest-waiting first; the others wait for the next frames), so a flock that is confirmed at
-once does not put all its crops through the encoder in the same frame every third frame. Its label is the soft vote (mean class probabilities over its
-votes), or "unknown" when most votes were below the open-set threshold. After
+once does not put all its crops through the encoder in the same frame every third frame. Its label
+is the soft vote (mean class probabilities over its votes), or "unknown" when most votes were below
+the open-set threshold. After
 ``lock_after_votes`` consecutive votes for the same class, each with confidence >=
 ``min_confidence``, the label locks: the confidence is set to 1.0 and the track is not classified
 again.
