@@ -1,4 +1,4 @@
-"""How much CPU time the hypervisor took from this virtual machine while a benchmark ran.
+"""How much CPU time the hypervisor took from this virtual machine during a run or a benchmark.
 
 On a shared cloud VM the host runs other guests on "our" cores: Linux counts the time a vCPU was
 ready but not running as *steal* (the 8th field of the ``cpu`` line of ``/proc/stat``). The load

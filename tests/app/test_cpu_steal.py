@@ -1,9 +1,8 @@
-"""The hypervisor's share of CPU time is read from /proc/stat and named beside latency verdicts."""
+"""The hypervisor's share of CPU time is read from /proc/stat (the run summary and bench report it)."""
 
 from __future__ import annotations
 
 from app.runtime.cpu_steal import CpuTimes, cpu_times, steal_note, steal_share
-from bench import stages
 
 
 def _stat(tmp_path, name, user, idle, steal, guest=0):
@@ -31,11 +30,3 @@ def test_unknown_steal_stays_unknown(tmp_path):
     a = CpuTimes(100, 5)
     assert steal_share(None, a) is None and steal_share(a, a) is None  # no time passed
     assert steal_note(None) == "steal unknown"
-
-
-def test_a_latency_verdict_under_heavy_steal_says_the_host_was_busy():
-    quiet = {"fps_median": 40.0, "latency_p99_ms": 30.0, "cpu_steal": 0.01}
-    busy = {"fps_median": 12.0, "latency_p99_ms": 150.0, "cpu_steal": 0.28}
-    assert stages._bar(quiet) == "PASS (>= 30 fps median, p99 <= 50 ms)"
-    verdict = stages._bar(busy)
-    assert verdict.startswith("FAIL") and "steal 28 %" in verdict and "host was busy" in verdict

@@ -41,3 +41,11 @@ def test_stages_command_times_the_thermal_camera(tmp_path, capsys):
     text = capsys.readouterr().out
     assert "sim:M2, ir, 4 timed frames" in text and "| 96x96 |" in text
     assert (out / "stages.json").is_file()
+
+
+def test_a_latency_verdict_under_heavy_steal_says_the_host_was_busy():
+    quiet = {"fps_median": 40.0, "latency_p99_ms": 30.0, "cpu_steal": 0.01}
+    busy = {"fps_median": 12.0, "latency_p99_ms": 150.0, "cpu_steal": 0.28}
+    assert stages._bar(quiet) == "PASS (>= 30 fps median, p99 <= 50 ms)"
+    verdict = stages._bar(busy)
+    assert verdict.startswith("FAIL") and "steal 28 %" in verdict and "host was busy" in verdict
