@@ -22,6 +22,7 @@ from app.runtime.stats import latency_stats
 from app.sinks.base import RunContext
 from app.sources.memory import prerender_sim
 from bench.common import md_table
+from perception.detection.cpu_features import has_int8_dot_product
 
 SIZES = ((360, 360), (640, 512), (1280, 720))
 STAGE_KEYS = ("egomotion", "detect", "track", "classify", "geometry", "total", "sinks", "frame")
@@ -127,7 +128,23 @@ def run(
             ],
         ),
     ]
+    hint = _slow_cpu_hint(results, has_int8_dot_product())
+    if hint:
+        md += ["", hint]
     return {"scenario": scenario, "modality": modality, "results": results}, "\n".join(md)
+
+
+def _slow_cpu_hint(results: list[dict[str, Any]], int8_dot: bool | None) -> str:
+    """What to try when the 360x360 bar fails on a CPU without 8-bit dot products ("" otherwise)."""
+    failed = [r for r in results if r["size"] == "360x360" and not _bar(r).startswith("PASS")]
+    if not failed or int8_dot is not False:
+        return ""
+    return (
+        "This CPU has no 8-bit dot-product instructions (VNNI/AMX), so the int8 detector runs ~4x slower "
+        "than where it was tuned. configs/examples/cpu_without_vnni.yaml (detector at 0.75 scale) took "
+        "the detect stage from ~42 to ~26 ms on such a Xeon for 1.2 HOTA points of the RGB suite "
+        "(docs/RESULTS.md)."
+    )
 
 
 def _bar(r: dict[str, Any]) -> str:

@@ -49,3 +49,13 @@ def test_a_latency_verdict_under_heavy_steal_says_the_host_was_busy():
     assert stages._bar(quiet) == "PASS (>= 30 fps median, p99 <= 50 ms)"
     verdict = stages._bar(busy)
     assert verdict.startswith("FAIL") and "steal 28 %" in verdict and "host was busy" in verdict
+
+
+def test_a_failed_bar_on_a_cpu_without_int8_dot_products_points_to_the_lighter_config():
+    slow = [{"size": "360x360", "fps_median": 18.0, "latency_p99_ms": 80.0, "cpu_steal": 0.01}]
+    fast = [{"size": "360x360", "fps_median": 45.0, "latency_p99_ms": 30.0, "cpu_steal": 0.01}]
+    hint = stages._slow_cpu_hint(slow, int8_dot=False)
+    assert "configs/examples/cpu_without_vnni.yaml" in hint
+    assert stages._slow_cpu_hint(slow, int8_dot=True) == ""  # slow for another reason: no advice
+    assert stages._slow_cpu_hint(slow, int8_dot=None) == ""  # unknown CPU
+    assert stages._slow_cpu_hint(fast, int8_dot=False) == ""
