@@ -7,7 +7,8 @@
 # without VNNI (2026-12-18, docs/RESULTS.md "The same code on a second machine"):
 #   8-s sim suite RGB HOTA 61.46 -> 60.29 (IDSW at most 1 per scenario), detect stage 42 -> 26 ms,
 #   26-27 fps median instead of 18-19, p99 57-64 ms: faster, still short of 30 fps / p99 50 ms there.
-# Targets of 2-4 px suffer first; the default keeps full resolution where the CPU allows it.
+# The losses sit in a few scenarios (M2 59.3 -> 51.4, X1 38.3 -> 34.2, S4 68.2 -> 64.7); the default
+# keeps full resolution where the CPU allows it.
 # The thermal camera loads the fp32 twin on such a CPU and keeps its mirrored-frame TTA: 8.2 fps there
 # (detect ~109 ms). flip_tta_ir: false runs at 14.6 fps (detect ~57 ms) but scored 49.96 instead of
 # 50.91 on the 8-s thermal suite, just under its bar of 50; set it where speed matters more.
