@@ -136,7 +136,7 @@ def run(
 
 def _slow_cpu_hint(results: list[dict[str, Any]], int8_dot: bool | None) -> str:
     """What to try when the 360x360 bar fails on a CPU without 8-bit dot products ("" otherwise)."""
-    failed = [r for r in results if r["size"] == "360x360" and not _bar(r).startswith("PASS")]
+    failed = [r for r in results if r["size"] == "360x360" and not _meets_bar(r)]
     if not failed or int8_dot is not False:
         return ""
     return (
@@ -147,9 +147,12 @@ def _slow_cpu_hint(results: list[dict[str, Any]], int8_dot: bool | None) -> str:
     )
 
 
+def _meets_bar(r: dict[str, Any]) -> bool:
+    return r["fps_median"] >= 30.0 and r["latency_p99_ms"] <= 50.0
+
+
 def _bar(r: dict[str, Any]) -> str:
-    ok = r["fps_median"] >= 30.0 and r["latency_p99_ms"] <= 50.0
-    verdict = ("PASS" if ok else "FAIL") + " (>= 30 fps median, p99 <= 50 ms)"
+    verdict = ("PASS" if _meets_bar(r) else "FAIL") + " (>= 30 fps median, p99 <= 50 ms)"
     steal = r.get("cpu_steal")
     if steal is not None and steal > STEAL_WARN:
         verdict += f"; {steal_note(steal)}: the host was busy, re-run when it is quiet"

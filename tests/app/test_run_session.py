@@ -165,29 +165,25 @@ def test_a_sink_that_keeps_failing_is_named_in_the_summary(tmp_path):
     check_outputs(tmp_path / "run", 12)  # the other sinks' files are whole
 
 
-def test_a_run_on_a_host_that_stole_much_cpu_time_says_so(tmp_path, monkeypatch):
+@pytest.mark.parametrize(
+    ("steal_after", "share", "warning"),
+    [(400, 0.3, "took 30 % of this machine's CPU time"), (110, 0.01, None)],
+    ids=["busy host", "quiet host"],
+)
+def test_a_run_reports_the_cpu_time_its_host_stole(tmp_path, monkeypatch, steal_after, share, warning):
     import app.runtime.session as session
     from app.runtime.cpu_steal import CpuTimes
 
-    readings = iter([CpuTimes(total=10_000, steal=100), CpuTimes(total=11_000, steal=400)])
+    readings = iter([CpuTimes(total=10_000, steal=100), CpuTimes(total=11_000, steal=steal_after)])
     monkeypatch.setattr(session, "cpu_times", lambda: next(readings))
     video = write_video(tmp_path / "in.avi", 12)
     summary = run_session(config_for(str(video)), tmp_path / "run", pipeline=fake_pipeline())
-    assert summary["cpu_steal"] == 0.3
-    assert any("took 30 % of this machine's CPU time" in w for w in summary["warnings"])
-    assert json.loads((tmp_path / "run" / "summary.json").read_text())["cpu_steal"] == 0.3
-
-
-def test_a_run_on_a_quiet_host_reports_its_steal_without_a_warning(tmp_path, monkeypatch):
-    import app.runtime.session as session
-    from app.runtime.cpu_steal import CpuTimes
-
-    readings = iter([CpuTimes(total=10_000, steal=100), CpuTimes(total=11_000, steal=110)])
-    monkeypatch.setattr(session, "cpu_times", lambda: next(readings))
-    video = write_video(tmp_path / "in.avi", 12)
-    summary = run_session(config_for(str(video)), tmp_path / "run", pipeline=fake_pipeline())
-    assert summary["cpu_steal"] == 0.01
-    assert not any("CPU steal" in w for w in summary["warnings"])
+    assert summary["cpu_steal"] == share
+    assert json.loads((tmp_path / "run" / "summary.json").read_text())["cpu_steal"] == share
+    if warning is None:  # under 5 %: no warning
+        assert not any("CPU steal" in w for w in summary["warnings"])
+    else:
+        assert any(warning in w for w in summary["warnings"])
 
 
 def test_sigint_mid_run_leaves_complete_files(tmp_path):
