@@ -582,6 +582,10 @@ class ByteTracker:
         cfg = self.cfg
         t.state = TrackState.LOST
         t.exit_time = self._clock
+        # Nothing measures a lost track's size: coasting on its size velocity shrinks (or swells) the
+        # prediction frame by frame, and a target hidden behind another comes back at the size it had.
+        # ByteTrack zeroes the height velocity of tracks that are not tracked for the same reason.
+        self._means[i, 6:8] = 0.0
         t.exit_point = None
         t.exit_ray = None
         t.ray_in_view_since = None

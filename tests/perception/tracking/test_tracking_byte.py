@@ -675,19 +675,21 @@ def test_a_target_that_stops_while_missed_is_found_where_it_stopped():
     assert set(_stops_while_missed(still, pan_px=-4.0, give_h=False)) == {1, 2}
 
 
-def _collision_ids(cfg: TrackerConfig) -> dict[int, list[int | None]]:
-    """Per GT drone, the track ID on it (IoU >= 0.5) in each frame of the recorded S8 collision."""
+def _recorded_ids(cfg: TrackerConfig, name: str = "s8_collision.json") -> dict[int, list[int | None]]:
+    """Per GT drone, the track ID on it (IoU >= 0.5) in each frame of a recorded sim clip
+    (``data/NAME``: detections, ground truth and, where recorded, each frame's homography)."""
     import json
     from pathlib import Path
 
     from perception.tracking.costs import iou_matrix as _iou
 
-    doc = json.loads((Path(__file__).parent / "data" / "s8_collision.json").read_text())
+    doc = json.loads((Path(__file__).parent / "data" / name).read_text())
     tracker = ByteTracker(cfg)
     on: dict[int, list[int | None]] = {1: [], 2: []}
     for f in doc["frames"]:
         dets = [Detection(np.array(d[:4]), d[4]) for d in f["dets"]]
-        out = tracker.update(dets, None, f["t"], tuple(doc["image_size"]))
+        h = Homography(np.array(f["H"])) if f.get("H") is not None else None
+        out = tracker.update(dets, h, f["t"], tuple(doc["image_size"]))
         gt = {g[0]: np.array(g[1:5]) for g in f["gt"]}
         for gid in on:
             tid = None
@@ -706,13 +708,43 @@ def test_size_memory_and_the_still_hypothesis_keep_the_ids_of_two_drones_that_co
     def ids(on, a, b):
         return {t for t in on[a:b] if t is not None}
 
-    on = _collision_ids(TrackerConfig())
+    on = _recorded_ids(TrackerConfig())
     before, after = ids(on[2], 10, 36), ids(on[2], 48, 70)
     assert len(before) == 1 and after == before
     assert ids(on[1], 10, 36) != before  # and the small one had the other ID
     # Without both (the previous tracker): the small drone's track ends up on the big one.
-    old = _collision_ids(TrackerConfig(size_memory=False, lost_hypotheses="coast"))
+    old = _recorded_ids(TrackerConfig(size_memory=False, lost_hypotheses="coast"))
     assert ids(old[2], 48, 70) == ids(old[1], 10, 36)
+
+
+def test_a_drone_hidden_behind_another_keeps_its_id_and_the_front_one_keeps_its_own():
+    """Recorded detector output of M5 at 30 fps (imu+flow homographies): the camera follows two
+    drones; the small one (GT 2) slides behind the big one (GT 1) at frame ~75 of the record, where
+    the detector sees one merged box for a few frames, and comes out at ~125. While the big one's
+    track was lost for those frames its prediction used to shrink on its Kalman size velocity, so the
+    small one's track took the big one's detections and the IDs swapped."""
+    on = _recorded_ids(TrackerConfig(), "m5_occlusion.json")
+    front = {t for t in on[1] if t is not None}
+    hidden_before = {t for t in on[2][:70] if t is not None}
+    hidden_after = {t for t in on[2][125:] if t is not None}
+    assert len(front) == 1 and len(hidden_before) == 1 and front != hidden_before
+    assert hidden_after == hidden_before
+    assert sum(t is not None for t in on[1][80:]) > 60  # the front drone stays tracked
+
+
+def test_a_lost_track_coasts_at_the_size_it_had():
+    """A target shrinking as it flies off, then missed: its coasting box keeps its last size."""
+    tracker = ByteTracker()
+    for k in range(10):
+        tracker.update([_det(100.0 + 2 * k, 100.0, size=30.0 - 1.5 * k)], None, k / 30)
+    tracker.update([], None, 10 / 30)  # the frame it is missed in was still predicted as tracked
+    first = tracker.active_boxes(include_lost=True)[0]
+    assert first[2] - first[0] == pytest.approx(30.0 - 1.5 * 10, abs=1.0)
+    for k in range(11, 20):
+        tracker.update([], None, k / 30)
+        box = tracker.active_boxes(include_lost=True)[0]
+        assert box[2] - box[0] == pytest.approx(first[2] - first[0], abs=0.01)
+    assert (box[0] + box[2]) / 2 > (first[0] + first[2]) / 2 + 2 * 8  # it coasts on its position velocity
 
 
 def _gimbal_steps(tracker, step_deg, compensate=True):
