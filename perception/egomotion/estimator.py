@@ -116,38 +116,6 @@ class FlowResult:
     num_inliers: int
 
 
-@dataclass(frozen=True)
-class _SampleGrid:
-    """Flow sample positions of one scaled image size, with what depends on them alone: their
-    homogeneous coordinates and the integral-image corners of the cell round each sample."""
-
-    gx: np.ndarray
-    gy: np.ndarray
-    points: np.ndarray  # (3, N) float: x, y, 1
-    y0: np.ndarray
-    y1: np.ndarray
-    x0: np.ndarray
-    x1: np.ndarray
-    area: np.ndarray
-
-    @staticmethod
-    def build(h_s: int, w_s: int, step: int) -> _SampleGrid:
-        gy, gx = np.mgrid[step // 2 : h_s : step, step // 2 : w_s : step]
-        r = step // 2
-        y0, y1 = np.clip(gy - r, 0, h_s), np.clip(gy + r, 0, h_s)
-        x0, x1 = np.clip(gx - r, 0, w_s), np.clip(gx + r, 0, w_s)
-        return _SampleGrid(
-            gx,
-            gy,
-            np.stack([gx.ravel(), gy.ravel(), np.ones(gx.size)]).astype(float),
-            y0,
-            y1,
-            x0,
-            x1,
-            np.maximum((y1 - y0) * (x1 - x0), 1),
-        )
-
-
 class EgoMotionEstimator:
     """Estimates the homography mapping previous-frame pixels to current-frame pixels.
 
@@ -159,7 +127,6 @@ class EgoMotionEstimator:
     def __init__(self, cfg: EgoMotionConfig | None = None) -> None:
         self.cfg = cfg or EgoMotionConfig()
         self._dis = cv2.DISOpticalFlow_create(_PRESETS[self.cfg.dis_preset])
-        self._grid_cache: tuple[tuple[int, int, int], _SampleGrid] | None = None
         self.reset()
 
     def reset(self) -> None:
@@ -249,8 +216,7 @@ class EgoMotionEstimator:
         assert prev is not None
         h_s, w_s = cur_small.shape
         step = cfg.grid_step_px
-        grid = self._grid(h_s, w_s, step)
-        gy, gx = grid.gy, grid.gx
+        gy, gx = np.mgrid[step // 2 : h_s : step, step // 2 : w_s : step]
         valid = np.ones(gx.shape, dtype=bool)
         if seed is not None:
             # Pre-warp the previous frame by the IMU rotation so flow only finds the residual.
@@ -259,7 +225,8 @@ class EgoMotionEstimator:
                 prev, Hs, (w_s, h_s), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE
             )
             # Samples whose source lies outside the previous image carry no information.
-            src = np.linalg.inv(Hs) @ grid.points
+            pts = np.stack([gx.ravel(), gy.ravel(), np.ones(gx.size)]).astype(float)
+            src = np.linalg.inv(Hs) @ pts
             sx, sy = src[0] / src[2], src[1] / src[2]
             m = step / 2.0
             inside = (sx >= m) & (sx <= w_s - 1 - m) & (sy >= m) & (sy <= h_s - 1 - m)
@@ -268,9 +235,12 @@ class EgoMotionEstimator:
         gxx = cv2.Sobel(cur_small, cv2.CV_16S, 1, 0, ksize=3)
         gyy = cv2.Sobel(cur_small, cv2.CV_16S, 0, 1, ksize=3)
         grad = cv2.add(cv2.convertScaleAbs(gxx, alpha=0.125), cv2.convertScaleAbs(gyy, alpha=0.125))
+        r = step // 2
         integ = cv2.integral(grad)
-        y0, y1, x0, x1 = grid.y0, grid.y1, grid.x0, grid.x1
-        mean_grad = (integ[y1, x1] - integ[y0, x1] - integ[y1, x0] + integ[y0, x0]) / grid.area
+        y0, y1 = np.clip(gy - r, 0, h_s), np.clip(gy + r, 0, h_s)
+        x0, x1 = np.clip(gx - r, 0, w_s), np.clip(gx + r, 0, w_s)
+        area = np.maximum((y1 - y0) * (x1 - x0), 1)
+        mean_grad = (integ[y1, x1] - integ[y0, x1] - integ[y1, x0] + integ[y0, x0]) / area
         valid &= mean_grad >= cfg.min_gradient
         if exclude_boxes is not None and len(exclude_boxes):
             boxes = np.asarray(exclude_boxes, dtype=float).reshape(-1, 4)
@@ -322,13 +292,6 @@ class EgoMotionEstimator:
         if seed is not None:
             H = H @ seed  # noqa: N806
         return FlowResult(H / H[2, 2], ninl / len(src), len(src), ninl)
-
-    def _grid(self, h_s: int, w_s: int, step: int) -> _SampleGrid:
-        """The flow sample grid of a scaled image size (built once: the size rarely changes)."""
-        key = (h_s, w_s, step)
-        if self._grid_cache is None or self._grid_cache[0] != key:
-            self._grid_cache = (key, _SampleGrid.build(h_s, w_s, step))
-        return self._grid_cache[1]
 
     def _fit(
         self, src: np.ndarray, dst: np.ndarray, model: str
