@@ -12,7 +12,11 @@
 # The thermal camera loads the fp32 twin on such a CPU and keeps its mirrored-frame TTA: 8.2 fps there
 # (detect ~109 ms). flip_tta_ir: false runs at 14.6 fps (detect ~57 ms) but scored 49.96 instead of
 # 50.91 on the 8-s thermal suite, just under its bar of 50; set it where speed matters more.
+# spin_wait: false lets onnxruntime's worker threads sleep between parallel sections instead of
+# busy-waiting on the two cores the other stages need (default pipeline there: 18.8 -> 20.0 fps, CPU
+# 98-108 -> 86-88 ms a frame; thermal p99 131-137 -> 147-150 ms, so weigh it for an IR camera).
 detector:
+  spin_wait: false
   input_scale_rgb: 0.75
   resize: linear
   flip_tta_ir: true

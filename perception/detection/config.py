@@ -67,6 +67,15 @@ class DetectorConfig(StrictModel):
     nms_iou: float = Field(0.5, gt=0.0, le=1.0)
     max_detections: int = Field(100, ge=1)
     threads: int = Field(2, ge=1, description="onnxruntime intra-op threads")
+    # onnxruntime's worker threads busy-wait between parallel sections (its default), which keeps a
+    # short run fast but takes the cores from the stages after the detector on a 2-core computer.
+    # 360x360 default pipeline on a 2-vCPU Xeon without VNNI, four interleaved pairs, spinning -> not:
+    # RGB (int8) 18.8 -> 20.0 fps median, CPU 98-108 -> 86-88 ms a frame; thermal (fp32 twin, TTA)
+    # 9.6 -> 9.8 fps but p99 131-137 -> 147-150 ms. Not measured where the default was tuned (AMX,
+    # 9 ms detector), so the default stays onnxruntime's; configs/examples/cpu_without_vnni.yaml sets it.
+    spin_wait: bool = Field(
+        True, description="let onnxruntime's intra-op threads busy-wait between parallel sections"
+    )
     providers: list[str] = Field(
         default_factory=lambda: ["CUDAExecutionProvider", "CPUExecutionProvider"],
         description="onnxruntime execution providers in order of preference; unavailable ones are skipped",

@@ -26,7 +26,7 @@ class Detector(Protocol):
     def detect(self, frame: Frame) -> list[Detection]: ...
 
 
-def open_session(path: str | Path, providers: list[str], threads: int):
+def open_session(path: str | Path, providers: list[str], threads: int, spin_wait: bool = True):
     """An onnxruntime session for ``path``; a missing or unreadable file is an InputError naming it."""
     import onnxruntime as ort
 
@@ -40,6 +40,7 @@ def open_session(path: str | Path, providers: list[str], threads: int):
     opts = ort.SessionOptions()
     opts.intra_op_num_threads = threads
     opts.inter_op_num_threads = 1
+    opts.add_session_config_entry("session.intra_op.allow_spinning", "1" if spin_wait else "0")
     opts.graph_optimization_level = ort.GraphOptimizationLevel.ORT_ENABLE_ALL
     try:
         return ort.InferenceSession(str(p), sess_options=opts, providers=chosen)
@@ -86,7 +87,7 @@ class CenterNetOnnxDetector:
         self.flip_tta = flip_tta
         self.box_scale = box_scale
         self.box_pad = box_pad
-        self.session = open_session(self.path, cfg.providers, cfg.threads)
+        self.session = open_session(self.path, cfg.providers, cfg.threads, cfg.spin_wait)
         inputs, outputs = self.session.get_inputs(), self.session.get_outputs()
         shape = inputs[0].shape if len(inputs) == 1 else None
         if shape is None or len(shape) != 4 or shape[1] != 3:
@@ -178,7 +179,7 @@ class RFDETROnnxDetector:
     def __init__(self, path: str | Path, cfg: DetectorConfig) -> None:
         self.path = Path(path)
         self.cfg = cfg
-        self.session = open_session(self.path, cfg.providers, cfg.threads)
+        self.session = open_session(self.path, cfg.providers, cfg.threads, cfg.spin_wait)
         inputs, outputs = self.session.get_inputs(), self.session.get_outputs()
         names = {o.name: o for o in outputs}
         if len(inputs) != 1 or len(inputs[0].shape) != 4 or "dets" not in names or "labels" not in names:

@@ -150,3 +150,17 @@ def test_measure_latency_rows(centernet_onnx: Path) -> None:
     assert by[("640x512", "ir")]["input"] == "640x512"
     assert by[("360x360", "ir")]["input"] == "352x352"
     assert all(r["median_ms"] > 0 and r["p90_ms"] >= r["median_ms"] for r in rows)
+
+
+@pytest.mark.parametrize("spin_wait", [False, True])
+def test_the_detector_session_busy_waits_only_when_asked(centernet_onnx: Path, spin_wait: bool) -> None:
+    """``detector.spin_wait`` reaches onnxruntime: its worker threads busy-wait between parallel
+    sections (its own default) or sleep (on two cores the spin starves the stages after the detector)."""
+    cfg = _cfg(centernet_onnx, spin_wait=spin_wait).model_copy(update={"threads": 2})
+    det = build_detector(cfg, "rgb")
+    opts = det.session.get_session_options()
+    assert opts.get_session_config_entry("session.intra_op.allow_spinning") == ("1" if spin_wait else "0")
+    assert opts.intra_op_num_threads == 2
+    img = np.zeros((64, 128, 3), np.uint8)
+    img[16:24, 40:48] = 255
+    assert len(det.detect(_frame(img))) == 1  # and it still detects
