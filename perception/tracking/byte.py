@@ -673,6 +673,12 @@ class ByteTracker:
             image_size,
             gates,
             ambiguity_ratio=cfg.reentry_ambiguity_ratio,
+            ambiguity_ages=(
+                np.array([self._clock - self._tracks[i].exit_time for i in cand])
+                if cfg.reentry_ambiguity_age_ratio > 0
+                else None
+            ),
+            ambiguity_age_ratio=cfg.reentry_ambiguity_age_ratio,
             camera_xy=camera,
             appearance=appearance,
             appearance_spread=spread if cfg.reentry_appearance_separation > 0 else None,

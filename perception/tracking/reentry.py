@@ -14,6 +14,7 @@ import numpy as np
 from perception.tracking.costs import linear_assignment
 
 ExitPoint = tuple[float, float, float, float]  # cx, cy (clipped to the frame), w, h at exit
+_AGE_FLOOR_S = 1.0  # ambiguity_age_ratio compares against at least this long an absence
 
 
 def exit_point(box: np.ndarray, image_size: tuple[int, int], border_frac: float) -> ExitPoint | None:
@@ -41,6 +42,8 @@ def match_reentries(
     max_dist: float | np.ndarray,
     max_size_ratio: float = 3.0,
     ambiguity_ratio: float = 0.0,
+    ambiguity_ages: np.ndarray | None = None,
+    ambiguity_age_ratio: float = 0.0,
     camera_xy: np.ndarray | None = None,
     appearance: tuple[np.ndarray, np.ndarray, float] | None = None,
     appearance_spread: np.ndarray | None = None,
@@ -64,6 +67,9 @@ def match_reentries(
         ambiguity_ratio: a detection is not paired at all when another exited track lies within this
             factor of its best track's distance (two look-alike targets that left at the same edge:
             a fresh ID is better than the other target's ID). 0 = no check.
+        ambiguity_ages: (T,) seconds since each track left; with ``ambiguity_age_ratio`` a track gone
+            more than that many times as long as the best candidate (at least 1 s) is no rival.
+        ambiguity_age_ratio: see ``ambiguity_ages`` (0: every track within the distance ratio is).
         camera_xy: (T, 2) where each track's image velocity at loss has carried it (NaN: none).
         appearance: (track appearances (T, C), detection appearances (D, C), weight): a pair's cost
             grows by ``weight`` times how much farther its appearance is than the detection's
@@ -114,7 +120,15 @@ def match_reentries(
     matches, _, _ = linear_assignment(cost / gate, 1.0, most_matches=True)
     if ambiguity_ratio > 0 and cost.shape[0] > 1:
         gated = np.where(cost <= gate, cost, np.inf)
-        two = np.sort(gated, axis=0)[:2]  # best and second-best track per detection
-        ambiguous = two[1] <= ambiguity_ratio * two[0]
+        best = gated.argmin(axis=0)
+        cols = np.arange(cost.shape[1])
+        rival = gated <= ambiguity_ratio * gated[best, cols][None, :]
+        rival[best, cols] = False
+        if ambiguity_ages is not None and ambiguity_age_ratio > 0:
+            # A track gone many times longer than the best candidate could be almost anywhere by now:
+            # it does not make a close, recent candidate doubtful.
+            recent = np.maximum(ambiguity_ages[best], _AGE_FLOOR_S) * ambiguity_age_ratio
+            rival &= ambiguity_ages[:, None] <= recent[None, :]
+        ambiguous = rival.any(axis=0)
         matches = [(r, c) for r, c in matches if not ambiguous[c]]
     return matches

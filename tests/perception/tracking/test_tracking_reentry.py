@@ -49,6 +49,34 @@ def test_ambiguous_reentry_between_two_exited_tracks_is_refused():
     assert match_reentries(det, warped, exits, SIZE, 0.03, ambiguity_ratio=3.0) == [(0, 0)]
 
 
+def test_a_rival_gone_many_times_as_long_does_not_make_a_recent_reentry_ambiguous():
+    # M2 at 30 fps: a drone comes back 0.7 s after it left, 40 px from where the homographies carried
+    # its exit point; the other drone, gone 10.8 s, is carried to 111 px away (within 3x the distance).
+    nan = float("nan")
+    exits = np.array([[nan, nan, 15.0, 7.7], [nan, nan, 14.7, 7.9]])
+    warped = np.array([[316.4, 171.4, 5.0, 7.5], [451.0, 234.2, 5.5, 7.4]])
+    det = np.array([[345.1, 199.0, 21.6, 6.9]])
+    kw = {"ambiguity_ratio": 3.0}
+    assert match_reentries(det, warped, exits, SIZE, 0.3, **kw) == []
+    ages = np.array([0.67, 10.8])
+    assert match_reentries(
+        det, warped, exits, SIZE, 0.3, ambiguity_ages=ages, ambiguity_age_ratio=10.0, **kw
+    ) == [(0, 0)]
+    # A rival gone about as long still counts, and so does one under the 1-s floor's reach.
+    for rival_age in (3.0, 9.0):
+        ages = np.array([0.67, rival_age])
+        out = match_reentries(
+            det, warped, exits, SIZE, 0.3, ambiguity_ages=ages, ambiguity_age_ratio=10.0, **kw
+        )
+        assert out == []
+    # The other way round (the far track is the recent one) it is no help either.
+    ages = np.array([10.8, 0.67])
+    assert (
+        match_reentries(det, warped, exits, SIZE, 0.3, ambiguity_ages=ages, ambiguity_age_ratio=10.0, **kw)
+        == []
+    )
+
+
 def test_appearance_breaks_the_tie_between_two_candidates_but_vetoes_no_sole_one():
     # M2 at 30 fps: the dark drone comes back 18 px from the edge where the white one left and 70 px
     # from its own carried point. Position picks the white one; the contrast picks the dark one.
