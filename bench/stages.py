@@ -136,7 +136,7 @@ def run(
 
 def _slow_cpu_hint(results: list[dict[str, Any]], int8_dot: bool | None) -> str:
     """What to try when the 360x360 bar fails on a CPU without 8-bit dot products ("" otherwise)."""
-    failed = [r for r in results if r["size"] == "360x360" and not _meets_bar(r)]
+    failed = any(r["size"] == "360x360" and not _meets_bar(r) for r in results)
     if not failed or int8_dot is not False:
         return ""
     return (

@@ -100,21 +100,23 @@ class TrackerConfig(StrictModel):
     # this factor of the nearest one's distance, the newcomer gets a fresh ID instead of a guessed one.
     # The 12-s demo (sim:M2) handed the wrong ID (26 px vs 10 px): HOTA 55.1 -> 62.0; the 8-s suite is
     # unchanged to the digit (RGB 60.39, thermal 49.33). 0 = off.
-    # A rival that left many times longer ago than the best candidate (at least 1 s) does not make that
-    # candidate ambiguous: after 10 s its carried exit point says little about where it is. M2 at 30 fps
-    # (two look-alike drones that leave and come back 5-10 s apart): a drone back 0.7 s after it left,
-    # 40 px from its carried exit point, was refused because the other one, gone 10.8 s, lay 111 px off.
-    reentry_ambiguity_age_ratio: float = Field(
-        10.0,
-        ge=0.0,
-        description="a rival gone more than this many times as long as the best re-entry candidate "
-        "is no rival (0 = every rival counts)",
-    )
     reentry_ambiguity_ratio: float = Field(
         3.0,
         ge=0.0,
         description="refuse a re-entry when a second exited "
         "track is within this factor of the best one's distance",
+    )
+    # A rival that left many times longer ago than the best candidate (at least 1 s) does not make that
+    # candidate ambiguous: after 10 s its carried exit point says little about where it is. M2 at 30 fps
+    # (two look-alike drones that leave and come back 5-10 s apart): a drone back 0.7 s after it left,
+    # 40 px from its carried exit point, was refused because the other one, gone 10.8 s, lay 111 px off.
+    # Ego-motion ablation by tracker replay, imu+flow: 30 fps 60.95 -> 61.32 (M2 38.0 -> 42.4), 10 fps
+    # with attitude errors 56.18 -> 56.83; every "none" row, seed 1 and the 8-s suites unchanged.
+    reentry_ambiguity_age_ratio: float = Field(
+        10.0,
+        ge=0.0,
+        description="a rival gone more than this many times as long as the best re-entry candidate "
+        "is no rival (0 = every rival counts)",
     )
     # Re-find: a track lost inside the view (missed detections, an occlusion) longer than max_lost_s
     # is kept up to refind_max_s, and a new track confirmed within refind_max_dist (fraction of the
