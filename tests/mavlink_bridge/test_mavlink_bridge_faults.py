@@ -18,7 +18,9 @@ from sim_fixtures.fake_autopilot import FakeAutopilot
 def _bridge(port: int, **kw):
     cfg = MavlinkConfig(
         url=f"udpin:127.0.0.1:{port}",
-        link_timeout_s=0.6,
+        # Well above the 20 ms between the fake autopilot's messages, and above the stalls of a test
+        # process starved by a busy CI host, which at 0.6 s now and then counted as a link loss.
+        link_timeout_s=1.5,
         reconnect_interval_s=0.1,
         command_ack_timeout_s=0.15,
         **kw,
@@ -36,17 +38,17 @@ def test_autopilot_killed_and_restarted_bridge_relinks_and_data_flows():
     fake = FakeAutopilot(f"udpout:127.0.0.1:{port}").start()
     try:
         assert bridge.wait_link(3.0)
-        assert wait_for(lambda: len(att.snapshot()) > 10, 3.0)
+        assert wait_for(lambda: len(att.snapshot()) > 10, 10.0)
         fake.stop()  # killed: the link goes silent
-        assert wait_for(lambda: not bridge.status()["link_up"], 3.0)
+        assert wait_for(lambda: not bridge.status()["link_up"], 10.0)
         assert bridge.running and bridge.status()["links"] == {"autopilot": False}
         time.sleep(0.2)
         n_down = len(att.snapshot())
         fake = FakeAutopilot(f"udpout:127.0.0.1:{port}").start()  # new process: boot clock restarts at 0
         assert bridge.wait_link(3.0)
-        assert wait_for(lambda: bridge.counters["timesync_samples"] >= 8, 3.0)
+        assert wait_for(lambda: bridge.counters["timesync_samples"] >= 8, 10.0)
         n1 = len(att.snapshot())
-        assert wait_for(lambda: len(att.snapshot()) > n1 + 10, 3.0)
+        assert wait_for(lambda: len(att.snapshot()) > n1 + 10, 10.0)
         assert n1 >= n_down
         errs = attitude_mapping_errors(att.snapshot()[n1:], list(fake.sent_attitudes))
         assert max(abs(e) for e in errs) < 5e-3  # mapped with the new autopilot's clock
@@ -84,7 +86,7 @@ def test_garbage_and_foreign_messages_are_ignored():
             # a different vehicle's attitude must not reach our buffer
             other.mav.attitude_send(int(time.monotonic() * 1000) % 100000, 1.0, 1.0, 1.0, 0, 0, 0)
         n0 = len(att.snapshot())
-        assert wait_for(lambda: len(att.snapshot()) > n0 + 10, 3.0)
+        assert wait_for(lambda: len(att.snapshot()) > n0 + 10, 10.0)
         assert bridge.running and bridge.link_up
         assert all(abs(a.roll - 1.0) > 1e-3 and abs(a.roll - 9.0) > 1e-3 for a in att.snapshot())
         c = bridge.status()["counters"]
@@ -112,7 +114,7 @@ def test_signed_link_accepts_signed_and_rejects_unsigned():
 
         fake._conn.setup_signing(signing_secret("correct horse battery staple"), sign_outgoing=True)
         assert bridge.wait_link(3.0)
-        assert wait_for(lambda: len(att.snapshot()) > 5, 3.0)
+        assert wait_for(lambda: len(att.snapshot()) > 5, 10.0)
         # what we send is signed (MAVLink 2 incompat flag 0x01)
         msg = fake.last_received.get("HEARTBEAT")
         assert msg is not None and msg._signed
@@ -129,20 +131,20 @@ def test_tcp_link_autopilot_restart_reconnects():
     port = s.getsockname()[1]
     s.close()
     att = ListBuffer()
-    cfg = MavlinkConfig(url=f"tcp:127.0.0.1:{port}", link_timeout_s=0.6, reconnect_interval_s=0.1)
+    cfg = MavlinkConfig(url=f"tcp:127.0.0.1:{port}", link_timeout_s=1.5, reconnect_interval_s=0.1)
     bridge = MavlinkBridge(cfg, att).start()
     time.sleep(0.3)  # nothing listening yet: connection refused, retried
     assert bridge.running and not bridge.link_up and bridge.counters["connect_failures"] >= 1
     fake = FakeAutopilot(f"tcpin:127.0.0.1:{port}").start()
     try:
         assert bridge.wait_link(3.0)
-        assert wait_for(lambda: len(att.snapshot()) > 10, 3.0)
+        assert wait_for(lambda: len(att.snapshot()) > 10, 10.0)
         fake.stop()
-        assert wait_for(lambda: not bridge.link_up, 3.0)
+        assert wait_for(lambda: not bridge.link_up, 10.0)
         fake = FakeAutopilot(f"tcpin:127.0.0.1:{port}").start()
         assert bridge.wait_link(5.0)
         n = len(att.snapshot())
-        assert wait_for(lambda: len(att.snapshot()) > n + 10, 3.0)
+        assert wait_for(lambda: len(att.snapshot()) > n + 10, 10.0)
         assert bridge.counters["connects"] >= 2
     finally:
         fake.stop()
