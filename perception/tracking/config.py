@@ -207,11 +207,18 @@ class TrackerConfig(StrictModel):
     # per track as a running mean, and a re-entry pays this weight times how much worse the candidate's
     # appearance matches than the best-matching candidate in the gate: a tie-breaker between
     # candidates, never a veto of a sole one (a fixed veto gate lost T1 and T3, whose drones change
-    # contrast between sky and ground). Tracker replays: 30 fps full length, imu+flow, M2 43.44 ->
-    # 49.74 and nothing else moved (the same for 0.1-0.5); 8-s suite RGB 61.03 -> 61.21 (M2 55.64 ->
-    # 59.90) from 0.3 on, thermal unchanged. 0 = position only.
+    # contrast between sky and ground). It can push a candidate that looks far worse out of the gate,
+    # and then it no longer makes the pair ambiguous. Tracker replays: 30 fps full length, imu+flow,
+    # M2 43.44 -> 49.74 with 0.4 (the same for 0.1-0.5); 8-s suite RGB 61.03 -> 61.21 (M2 55.64 ->
+    # 59.90) from 0.3 on, thermal unchanged. 0.4 -> 0.8 (no-VNNI machine's recordings, 2026-12-18):
+    # M2's white drone, back 4.8 s after it left, no longer refused for the dark one that left 17 px
+    # from where it came back (30 fps full length imu+flow 61.32 -> 62.66 and none 51.93 -> 53.51, M2
+    # 42.4 -> 55.8 / 40.6 -> 54.5; seed 1 at 10 fps imu+flow 62.05 -> 63.53, M2 43.6 -> 58.8; 10 fps
+    # with attitude errors, the "none" 10-fps rows and the 8-s suites both seeds unchanged to the
+    # digit). 0.6 keeps the dark one in the gate; 0.7-1.2 give the same 30-fps rows, 1.0 and 1.2 cost
+    # 10-fps M7 0.6. 0 = position only.
     reentry_appearance_weight: float = Field(
-        0.4,
+        0.8,
         ge=0.0,
         description="weight of a re-entry candidate's appearance mismatch relative to the best-matching "
         "one (0 = position only)",
