@@ -201,22 +201,22 @@ class TrackerConfig(StrictModel):
         description="a track waiting past reentry_max_s whose carried exit point has been in view "
         "this long without it is dropped (0 = off)",
     )
-    # Position alone cannot tell two drones apart that left by the same edge (M2: the dark one comes
-    # back 18 px from the edge where the white one left, 70 px from the white one's carried point).
-    # Each detection's contrast against its surroundings (``perception.tracking.appearance``) is kept
-    # per track as a running mean, and a re-entry pays this weight times how much worse the candidate's
-    # appearance matches than the best-matching candidate in the gate: a tie-breaker between
-    # candidates, never a veto of a sole one (a fixed veto gate lost T1 and T3, whose drones change
-    # contrast between sky and ground). It can push a candidate that looks far worse out of the gate,
-    # and then it no longer makes the pair ambiguous. Tracker replays: 30 fps full length, imu+flow,
-    # M2 43.44 -> 49.74 with 0.4 (the same for 0.1-0.5); 8-s suite RGB 61.03 -> 61.21 (M2 55.64 ->
-    # 59.90) from 0.3 on, thermal unchanged. 0.4 -> 0.8 (no-VNNI machine's recordings, 2026-12-18):
-    # M2's white drone, back 4.8 s after it left, no longer refused for the dark one that left 17 px
-    # from where it came back (30 fps full length imu+flow 61.32 -> 62.66 and none 51.93 -> 53.51, M2
-    # 42.4 -> 55.8 / 40.6 -> 54.5; seed 1 at 10 fps imu+flow 62.05 -> 63.53, M2 43.6 -> 58.8; 10 fps
-    # with attitude errors, the "none" 10-fps rows and the 8-s suites both seeds unchanged to the
-    # digit). 0.6 keeps the dark one in the gate; 0.7-1.2 give the same 30-fps rows, 1.0 and 1.2 cost
-    # 10-fps M7 0.6. 0 = position only.
+    # Position alone cannot tell two drones apart that left by the same edge (M2: one comes back 18 px
+    # from the edge where the other left, 70 px from its own carried point). Each detection's contrast
+    # against its surroundings (``perception.tracking.appearance``) is kept per track as a running
+    # mean, and a re-entry pays this weight times how much worse the candidate's appearance matches
+    # than the best-matching candidate in the gate: a tie-breaker between candidates, never a veto of a
+    # sole one (a fixed veto gate lost T1 and T3, whose drones change contrast between sky and ground).
+    # A candidate that looks far worse can be pushed out of the gate, and then it no longer makes the
+    # pair ambiguous. Tracker replays: 30 fps full length, imu+flow, M2 43.44 -> 49.74 with 0.4 (the
+    # same for 0.1-0.5); 8-s suite RGB 61.03 -> 61.21 (M2 55.64 -> 59.90) from 0.3 on, thermal
+    # unchanged. 0.4 -> 0.8 (no-VNNI machine's recordings, 2026-12-18): M2's paler drone, back 4.8 s
+    # after it left, is no longer refused for the darker one that left 17 px from where it came back.
+    # 30 fps full length imu+flow 61.32 -> 62.66 and none 51.93 -> 53.51 (M2 42.4 -> 55.8 / 40.6 ->
+    # 54.5); seed 1 at 10 fps imu+flow 62.05 -> 63.53 (M2 43.6 -> 58.8); 10 fps with attitude errors,
+    # the "none" 10-fps rows and the 8-s suites of both seeds unchanged to the digit. 0.6 keeps the
+    # darker one in the gate; 0.7-1.2 give the same 30-fps rows; 1.0 and 1.2 cost 10-fps M7 0.6.
+    # 0 = position only.
     reentry_appearance_weight: float = Field(
         0.8,
         ge=0.0,

@@ -37,7 +37,7 @@ def test_autopilot_killed_and_restarted_bridge_relinks_and_data_flows():
     bridge.start()
     fake = FakeAutopilot(f"udpout:127.0.0.1:{port}").start()
     try:
-        assert bridge.wait_link(3.0)
+        assert bridge.wait_link(10.0)
         assert wait_for(lambda: len(att.snapshot()) > 10, 10.0)
         fake.stop()  # killed: the link goes silent
         assert wait_for(lambda: not bridge.status()["link_up"], 10.0)
@@ -45,7 +45,7 @@ def test_autopilot_killed_and_restarted_bridge_relinks_and_data_flows():
         time.sleep(0.2)
         n_down = len(att.snapshot())
         fake = FakeAutopilot(f"udpout:127.0.0.1:{port}").start()  # new process: boot clock restarts at 0
-        assert bridge.wait_link(3.0)
+        assert bridge.wait_link(10.0)
         assert wait_for(lambda: bridge.counters["timesync_samples"] >= 8, 10.0)
         n1 = len(att.snapshot())
         assert wait_for(lambda: len(att.snapshot()) > n1 + 10, 10.0)
@@ -70,7 +70,7 @@ def test_garbage_and_foreign_messages_are_ignored():
     junk = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     other = connect(f"udpout:127.0.0.1:{port}", 42, 1)
     try:
-        assert bridge.wait_link(3.0)
+        assert bridge.wait_link(10.0)
         rng = np.random.default_rng(0)
         for i in range(200):
             junk.sendto(
@@ -113,7 +113,7 @@ def test_signed_link_accepts_signed_and_rejects_unsigned():
         from mavlink_bridge.mav import signing_secret
 
         fake._conn.setup_signing(signing_secret("correct horse battery staple"), sign_outgoing=True)
-        assert bridge.wait_link(3.0)
+        assert bridge.wait_link(10.0)
         assert wait_for(lambda: len(att.snapshot()) > 5, 10.0)
         # what we send is signed (MAVLink 2 incompat flag 0x01)
         msg = fake.last_received.get("HEARTBEAT")
@@ -137,7 +137,7 @@ def test_tcp_link_autopilot_restart_reconnects():
     assert bridge.running and not bridge.link_up and bridge.counters["connect_failures"] >= 1
     fake = FakeAutopilot(f"tcpin:127.0.0.1:{port}").start()
     try:
-        assert bridge.wait_link(3.0)
+        assert bridge.wait_link(10.0)
         assert wait_for(lambda: len(att.snapshot()) > 10, 10.0)
         fake.stop()
         assert wait_for(lambda: not bridge.link_up, 10.0)

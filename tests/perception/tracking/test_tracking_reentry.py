@@ -137,17 +137,17 @@ def test_a_tracks_appearance_spread_is_how_much_its_look_wanders():
 
 
 def test_a_candidate_that_looks_far_worse_falls_out_of_the_gate_and_leaves_no_doubt():
-    # M2 at 30 fps, 14.7 s: the white drone comes back 72 px from where the homographies carry its exit
-    # point (gone 4.8 s); the dark one left 17 px from there 2.1 s ago. The newcomer reads as white
-    # (0.04 off the white drone's steady look, 0.45 off the dark one's, which wanders 0.31).
-    exits = np.array([[0.0, 237.2, 14.7, 7.9], [0.0, 144.7, 7.0, 6.4]])  # white, dark
+    # M2 at 30 fps, 14.7 s: the paler drone comes back 72 px from where the homographies carry its exit
+    # point (gone 4.8 s); the darker one left 17 px from there 2.1 s ago. The newcomer reads as the paler
+    # one (0.04 off the paler drone's steady look, 0.45 off the darker one's, which wanders 0.31).
+    exits = np.array([[0.0, 237.2, 14.7, 7.9], [0.0, 144.7, 7.0, 6.4]])  # paler, darker
     warped = np.array([[-58.8, 198.6, 5.7, 7.8], [130.3, 128.4, 6.1, 6.1]])
     det = np.array([[3.3, 161.8, 6.5, 8.0]])
     trk = np.array([[-0.161, -0.193, -0.174], [-0.446, -0.424, -0.373]])
     look = np.array([[-0.152, -0.166, -0.144]])
     kw = {"ambiguity_ratio": 3.0, "appearance_spread": np.array([0.083, 0.312]), "appearance_separation": 1.0}
-    # Weighted 0.4, the dark one's look costs it 0.16 and keeps it in the gate, 2.4x the white one's
+    # Weighted 0.4, the darker one's look costs it 0.16 and keeps it in the gate at 1.4x the paler one's
     # cost: ambiguous, a fresh ID.
     assert match_reentries(det, warped, exits, SIZE, 0.3, appearance=(trk, look, 0.4), **kw) == []
-    # Weighted 0.8 (the default), it costs 0.36, past the 0.3 gate: the white drone keeps its ID.
+    # Weighted 0.8 (the default), it costs 0.36, past the 0.3 gate: the paler drone keeps its ID.
     assert match_reentries(det, warped, exits, SIZE, 0.3, appearance=(trk, look, 0.8), **kw) == [(0, 0)]
