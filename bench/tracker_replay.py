@@ -204,4 +204,8 @@ def _command(args: argparse.Namespace) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    # Run the imported module's main, not this __main__ copy's: a recording pickled here must name
+    # bench.tracker_replay.Recording, or only this command line could load it again.
+    from bench.tracker_replay import main as _main
+
+    raise SystemExit(_main())

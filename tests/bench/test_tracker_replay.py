@@ -55,3 +55,16 @@ def test_overrides_change_the_tracker_and_bad_values_name_the_key(recording, tmp
         bad.write_bytes(junk)
         assert tr.main(["replay", str(bad)]) == 1  # one line, no traceback
     assert tr.main(["record", "--scenarios", "Z9", "--out", str(tmp_path / "x.pkl")]) == 1
+
+
+def test_a_recording_made_by_the_command_line_loads_in_any_process(tmp_path):
+    # `python -m` runs the module as __main__: a Recording pickled from there used to name
+    # __main__.Recording, which no other process (a notebook, a sweep script) could load.
+    import subprocess
+    import sys
+
+    out = tmp_path / "m2.pkl"
+    cmd = [sys.executable, "-m", "bench.tracker_replay", "record", "--scenarios", "M2", "--duration", "0.5"]
+    subprocess.run([*cmd, "--out", str(out)], check=True, capture_output=True, timeout=300)
+    recs = tr.load(out)
+    assert type(recs["M2"]) is tr.Recording and len(recs["M2"].inputs) == 15
