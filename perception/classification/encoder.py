@@ -14,6 +14,7 @@ import cv2
 import numpy as np
 
 from app.errors import InputError
+from perception.onnx_session import open_session
 
 
 class Encoder(Protocol):
@@ -58,22 +59,9 @@ class OnnxEncoder:
             flip_tta: embed each crop and its mirror image in one batch and average the two
                 embeddings (mirror-invariant; the encoders are trained on mirrored crops too).
         """
-        import onnxruntime as ort
-
         self.path = Path(path)
         self.flip_tta = flip_tta
-        if not self.path.is_file():
-            raise InputError(f"{self.path}: classifier encoder model not found")
-        opts = ort.SessionOptions()
-        opts.intra_op_num_threads = threads
-        opts.inter_op_num_threads = 1
-        try:
-            self.session = ort.InferenceSession(
-                str(self.path), opts, providers=providers or ["CPUExecutionProvider"]
-            )
-        except Exception as exc:  # onnxruntime raises several types for corrupt files
-            msg = str(exc).splitlines()[0][:200]
-            raise InputError(f"{self.path}: not a loadable ONNX model ({msg})") from None
+        self.session = open_session(self.path, "classifier encoder model", providers, threads)
         inputs, outputs = self.session.get_inputs(), self.session.get_outputs()
         if len(inputs) != 1 or len(outputs) < 1:
             raise InputError(f"{self.path}: encoder must have one input and one output")

@@ -15,6 +15,7 @@ from perception.detection.box_refine import refine_boxes
 from perception.detection.config import DetectorConfig
 from perception.detection.cpu_features import has_int8_dot_product
 from perception.detection.decode import decode, nms, scale_boxes
+from perception.onnx_session import open_session
 from perception.types import Detection, Frame, Modality
 
 log = logging.getLogger(__name__)
@@ -24,29 +25,6 @@ class Detector(Protocol):
     """Anything that turns a frame into detections in that frame's pixels."""
 
     def detect(self, frame: Frame) -> list[Detection]: ...
-
-
-def open_session(path: str | Path, providers: list[str], threads: int, spin_wait: bool = True):
-    """An onnxruntime session for ``path``; a missing or unreadable file is an InputError naming it."""
-    import onnxruntime as ort
-
-    p = Path(path)
-    if not p.is_file():
-        raise InputError(f"{p}: detector model not found")
-    if p.stat().st_size < 64:
-        raise InputError(f"{p}: detector model is truncated ({p.stat().st_size} bytes)")
-    avail = set(ort.get_available_providers())
-    chosen = [x for x in providers if x in avail] or ["CPUExecutionProvider"]
-    opts = ort.SessionOptions()
-    opts.intra_op_num_threads = threads
-    opts.inter_op_num_threads = 1
-    opts.add_session_config_entry("session.intra_op.allow_spinning", "1" if spin_wait else "0")
-    opts.graph_optimization_level = ort.GraphOptimizationLevel.ORT_ENABLE_ALL
-    try:
-        return ort.InferenceSession(str(p), sess_options=opts, providers=chosen)
-    except Exception as exc:  # noqa: BLE001 - onnxruntime raises several unrelated types for bad files
-        first = str(exc).strip().splitlines()[0][:200] if str(exc).strip() else type(exc).__name__
-        raise InputError(f"{p}: not a loadable ONNX model ({first})") from None
 
 
 def _interpolation(mode: str, ratio: float) -> int:
@@ -87,7 +65,7 @@ class CenterNetOnnxDetector:
         self.flip_tta = flip_tta
         self.box_scale = box_scale
         self.box_pad = box_pad
-        self.session = open_session(self.path, cfg.providers, cfg.threads, cfg.spin_wait)
+        self.session = open_session(self.path, "detector model", cfg.providers, cfg.threads, cfg.spin_wait)
         inputs, outputs = self.session.get_inputs(), self.session.get_outputs()
         shape = inputs[0].shape if len(inputs) == 1 else None
         if shape is None or len(shape) != 4 or shape[1] != 3:
@@ -179,7 +157,7 @@ class RFDETROnnxDetector:
     def __init__(self, path: str | Path, cfg: DetectorConfig) -> None:
         self.path = Path(path)
         self.cfg = cfg
-        self.session = open_session(self.path, cfg.providers, cfg.threads, cfg.spin_wait)
+        self.session = open_session(self.path, "detector model", cfg.providers, cfg.threads, cfg.spin_wait)
         inputs, outputs = self.session.get_inputs(), self.session.get_outputs()
         names = {o.name: o for o in outputs}
         if len(inputs) != 1 or len(inputs[0].shape) != 4 or "dets" not in names or "labels" not in names:
