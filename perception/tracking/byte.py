@@ -683,6 +683,7 @@ class ByteTracker:
             appearance=appearance,
             appearance_spread=spread if cfg.reentry_appearance_separation > 0 else None,
             appearance_separation=cfg.reentry_appearance_separation,
+            size_weight=cfg.reentry_size_weight,
         )
         out = {}
         for r, c in pairs:

@@ -239,6 +239,20 @@ class TrackerConfig(StrictModel):
         description="appearance ranks two re-entry candidates only when their running means lie farther "
         "apart than this times the sum of their spreads (0 = always)",
     )
+    # Size, too, breaks ties between re-entry candidates (never a veto: sizes change with range and
+    # attitude). M7 at 30 fps: the big drone, lost at the left edge 0.3 s before, comes back 24 px from
+    # where it was seen, at 1.14x its size; the small one, 2.7x off in size, left that edge 49 px away:
+    # position alone called it ambiguous and the big drone got a fresh ID. Tracker replays of the VNNI
+    # machine's recordings (2026-12-20): 30 fps full length imu+flow 59.19 -> 61.26 (M7 43.1 -> 56.1),
+    # none 55.38 -> 55.75; seed 1 at 10 fps 58.90 -> 59.78 (T3 49.4 -> 55.9), none unchanged; 10 fps
+    # with attitude errors and the 8-s suites unchanged to the digit. 0.05 gains only seed 1; 0.15
+    # gives the same compensated rows; 0.2 and more swap 10-fps M7's drones (55.6 -> 42.6). 0 = off.
+    reentry_size_weight: float = Field(
+        0.1,
+        ge=0.0,
+        description="weight of a re-entry candidate's size mismatch (|log| of the sqrt-area ratio) "
+        "relative to the best-fitting one (0 = position and appearance only)",
+    )
     reentry_border_frac: float = Field(
         0.05,
         ge=0.0,

@@ -48,6 +48,7 @@ def match_reentries(
     appearance: tuple[np.ndarray, np.ndarray, float] | None = None,
     appearance_spread: np.ndarray | None = None,
     appearance_separation: float = 0.0,
+    size_weight: float = 0.0,
 ) -> list[tuple[int, int]]:
     """Pairs (exited track row, detection row) by the Hungarian method.
 
@@ -80,6 +81,9 @@ def match_reentries(
             the two spreads from the best-matching candidate's: two targets whose looks overlap are
             told apart by position alone. None: every pair of candidates counts as distinguishable.
         appearance_separation: see ``appearance_spread``.
+        size_weight: a pair's cost grows by this times how much worse the detection's size fits the
+            track's size at exit (|log| of the square root of the area ratio) than it fits the
+            best-fitting candidate's within the gates: a tie-breaker, like the appearance (0: off).
     """
     diag = float(np.hypot(*image_size))
     d_world = np.linalg.norm(det_cxcywh[None, :, :2] - warped_cxcywh[:, None, :2], axis=2)
@@ -94,6 +98,14 @@ def match_reentries(
     exit_area = np.maximum(exits[:, 2] * exits[:, 3], 1e-6)
     ratio = np.sqrt(det_area[None, :] / exit_area[:, None])
     cost[(ratio > max_size_ratio) | (ratio < 1 / max_size_ratio)] = 1e6
+    if size_weight > 0:
+        # Two targets that left by one edge may differ in size where their looks do not (M7's big and
+        # small drone). As with the appearance below, a candidate pays only for fitting worse than the
+        # best-fitting one in the gates, so a sole candidate is never vetoed by its size.
+        d_size = np.abs(np.log(ratio))
+        best_size = np.where(cost <= gate, d_size, np.inf).min(axis=0)
+        worse = np.where(np.isfinite(best_size)[None, :], d_size - best_size[None, :], 0.0)
+        cost = cost + size_weight * worse.clip(min=0.0)
     if appearance is not None:
         # A candidate pays for how much worse it matches in appearance than the best-matching candidate
         # still in the gates: it only breaks ties between candidates, and an unknown appearance (NaN)

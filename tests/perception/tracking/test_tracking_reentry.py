@@ -151,3 +151,21 @@ def test_a_candidate_that_looks_far_worse_falls_out_of_the_gate_and_leaves_no_do
     assert match_reentries(det, warped, exits, SIZE, 0.3, appearance=(trk, look, 0.4), **kw) == []
     # Weighted 0.8 (the default), it costs 0.36, past the 0.3 gate: the paler drone keeps its ID.
     assert match_reentries(det, warped, exits, SIZE, 0.3, appearance=(trk, look, 0.8), **kw) == [(0, 0)]
+
+
+def test_a_candidate_whose_size_fits_far_worse_leaves_no_doubt_and_a_sole_one_keeps_its_heir():
+    # M7 at 30 fps, 23.9 s (VNNI machine's recording): the big drone, lost 0.3 s before at the left
+    # edge (37.9 x 22.1 px), comes back 24 px from where it was last seen at 54.5 x 19.9; the small one
+    # (17.4 x 8.7) left that edge 49 px away 2.5 s earlier. Position alone: 2x, ambiguous, a fresh ID.
+    exits = np.array([[7.3, 175.3, 37.9, 22.1], [0.0, 140.6, 17.4, 8.7]])  # big (re-find), small
+    warped = np.array([[313.4, 171.6, 7.5, 6.1], [np.nan, np.nan, 17.4, 8.7]])
+    det = np.array([[30.9, 181.9, 54.5, 19.9]])
+    gates = np.array([0.2, 0.3])
+    kw = {"ambiguity_ratio": 3.0, "ambiguity_ages": np.array([0.3, 2.5]), "ambiguity_age_ratio": 10.0}
+    assert match_reentries(det, warped, exits, SIZE, gates, **kw) == []
+    # The small drone's size at exit is 2.7x off (sqrt of the area ratio), the big one's 1.14x: weighted
+    # 0.1, the difference of the two logs moves the small one to 3.9x the big one's cost.
+    assert match_reentries(det, warped, exits, SIZE, gates, size_weight=0.1, **kw) == [(0, 0)]
+    # Size only ranks candidates: the small drone alone in the gate still takes the newcomer.
+    alone = match_reentries(det, warped[1:], exits[1:], SIZE, gates[1:], ambiguity_ratio=3.0, size_weight=0.1)
+    assert alone == [(0, 0)]
