@@ -152,6 +152,15 @@ def _median(values: deque[float]) -> float:
     return v[n // 2] if n % 2 else (v[n // 2 - 1] + v[n // 2]) / 2
 
 
+def _cut_by_border(box: np.ndarray, image_size: tuple[int, int] | None, margin: float) -> bool:
+    """Whether an xyxy box lies within ``margin`` px of the frame's border (False when ``margin`` is
+    0 or the frame size is unknown)."""
+    if margin <= 0 or image_size is None:
+        return False
+    w, h = image_size
+    return bool(box[0] <= margin or box[1] <= margin or box[2] >= w - margin or box[3] >= h - margin)
+
+
 def _unit_ray(cx: float, cy: float) -> np.ndarray:
     """Image point (cx, cy) as a unit-length homogeneous vector (an exit ray)."""
     return np.array([cx, cy, 1.0]) / float(np.hypot(np.hypot(cx, cy), 1.0))
@@ -352,7 +361,9 @@ class ByteTracker:
                 t.last_update_time = self._clock
                 t.exit_point = None
                 t.last_det = boxes[d].copy()
-                if dets[d].embedding is not None:
+                if dets[d].embedding is not None and not _cut_by_border(
+                    boxes[d], image_size, cfg.appearance_border_px
+                ):
                     t.add_appearance(dets[d].embedding)
                 t.recent_w.append(w)
                 t.recent_h.append(h)
@@ -424,7 +435,9 @@ class ByteTracker:
                         last_update_time=self._clock,
                     )
                     self._next_id += 1
-                if dets[d].embedding is not None:
+                if dets[d].embedding is not None and not _cut_by_border(
+                    boxes[d], image_size, cfg.appearance_border_px
+                ):
                     rec.add_appearance(dets[d].embedding)
                 self._tracks.append(rec)
             self._means = np.concatenate([self._means, means])

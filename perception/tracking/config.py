@@ -247,6 +247,23 @@ class TrackerConfig(StrictModel):
     # none 55.38 -> 55.75; seed 1 at 10 fps 58.90 -> 59.78 (T3 49.4 -> 55.9), none unchanged; 10 fps
     # with attitude errors and the 8-s suites unchanged to the digit. 0.05 gains only seed 1; 0.15
     # gives the same compensated rows; 0.2 and more swap 10-fps M7's drones (55.6 -> 42.6). 0 = off.
+    # A box the frame's border cuts shows part of its target, and the ring its contrast is measured
+    # against is cut off too, so its contrast is not the target's look. Folded into the running mean
+    # and spread regardless, such boxes (every exit and return at an edge) blurred M2's two drones into
+    # one look: the darker one's spread read 0.31, and at its 14.7-s re-entry (30 fps) the two means,
+    # 0.39 apart, counted as overlapping, and position handed the paler drone the darker one's ID. Without
+    # them the spreads are 0.06 and 0.09 and the means 0.44 apart. Tracker replays of the VNNI machine's
+    # recordings (2026-12-20): 30 fps full length imu+flow 61.26 -> 63.58 and none 55.75 -> 57.92
+    # (M2 43.4 -> 64.9 / 64.7); 10 fps with attitude errors 59.89 -> 60.80 (M2 46.7 -> 55.4), none
+    # unchanged; the held-out seed 1 at 10 fps loses, 59.78 -> 58.67 (T3 55.9 -> 48.7: after a gimbal step
+    # two returning drones are refused as ambiguous), none unchanged; 8-s suites unchanged. 0 = every
+    # matched detection counts.
+    appearance_border_px: float = Field(
+        1.0,
+        ge=0.0,
+        description="a matched detection within this many px of the frame's border does not update its "
+        "track's appearance (0 = every one does)",
+    )
     reentry_size_weight: float = Field(
         0.1,
         ge=0.0,

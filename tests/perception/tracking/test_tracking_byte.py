@@ -879,3 +879,23 @@ def test_a_target_whose_boxes_shrink_as_it_leaves_by_the_edge_is_known_again_at_
     # (3x either way) would hold against the full-size returnee; the track's remembered size does not.
     before, after = _leaves_clipped_and_returns(ByteTracker())
     assert before == {1} and after == {1}
+
+
+def test_boxes_the_border_cuts_leave_a_tracks_look_alone():
+    # A drone crosses to the left edge with a steady contrast of -0.5; the last boxes, cut by the frame
+    # (and their ring with them), read -0.1. Folded in, they would drag the running look and inflate
+    # its spread until two drones' looks overlap (M2's darker drone: spread 0.31 instead of 0.09).
+    def cross(cfg: TrackerConfig):
+        tracker = ByteTracker(cfg)
+        for k in range(20):
+            x0 = 40.0 - 4 * k  # from k = 10 on the frame cuts the box at x = 0
+            d = Detection(np.array([max(x0, 0.0), 146.0, max(x0 + 8.0, 3.0), 154.0]), 0.9)
+            d.embedding = np.full(3, -0.5 if x0 > 0 else -0.1)
+            tracker.update([d], None, k / 30, SIZE)
+        (rec,) = tracker._tracks
+        return rec.appearance, rec.appearance_spread()
+
+    look, spread = cross(TrackerConfig())
+    assert look == pytest.approx([-0.5] * 3) and spread == pytest.approx(0.0, abs=1e-9)
+    look, spread = cross(TrackerConfig(appearance_border_px=0))
+    assert look[0] > -0.35 and spread > 0.2
