@@ -152,13 +152,18 @@ def _median(values: deque[float]) -> float:
     return v[n // 2] if n % 2 else (v[n // 2 - 1] + v[n // 2]) / 2
 
 
-def _cut_by_border(box: np.ndarray, image_size: tuple[int, int] | None, margin: float) -> bool:
-    """Whether an xyxy box lies within ``margin`` px of the frame's border (False when ``margin`` is
-    0 or the frame size is unknown)."""
+def _cut_by_border(boxes: np.ndarray, image_size: tuple[int, int] | None, margin: float) -> np.ndarray:
+    """(N,) whether each xyxy box lies within ``margin`` px of the frame's border (all False when
+    ``margin`` is 0 or the frame size is unknown)."""
     if margin <= 0 or image_size is None:
-        return False
+        return np.zeros(len(boxes), dtype=bool)
     w, h = image_size
-    return bool(box[0] <= margin or box[1] <= margin or box[2] >= w - margin or box[3] >= h - margin)
+    return (
+        (boxes[:, 0] <= margin)
+        | (boxes[:, 1] <= margin)
+        | (boxes[:, 2] >= w - margin)
+        | (boxes[:, 3] >= h - margin)
+    )
 
 
 def _unit_ray(cx: float, cy: float) -> np.ndarray:
@@ -297,6 +302,9 @@ class ByteTracker:
         else:
             boxes, scores = np.zeros((0, 4)), np.zeros(0)
         ok = np.all(np.isfinite(boxes), axis=1) & (boxes[:, 2] > boxes[:, 0]) & (boxes[:, 3] > boxes[:, 1])
+        # The look a matched or new track takes in from each detection: none from a box the frame cuts.
+        cut = _cut_by_border(boxes, image_size, cfg.appearance_border_px).tolist()
+        looks = [None if c else e for e, c in zip(embs, cut, strict=True)]
         high = np.flatnonzero(ok & (scores >= cfg.high_thresh))
         low = np.flatnonzero(ok & (scores >= cfg.low_thresh) & (scores < cfg.high_thresh))
 
@@ -361,10 +369,8 @@ class ByteTracker:
                 t.last_update_time = self._clock
                 t.exit_point = None
                 t.last_det = boxes[d].copy()
-                if dets[d].embedding is not None and not _cut_by_border(
-                    boxes[d], image_size, cfg.appearance_border_px
-                ):
-                    t.add_appearance(dets[d].embedding)
+                if looks[d] is not None:
+                    t.add_appearance(looks[d])
                 t.recent_w.append(w)
                 t.recent_h.append(h)
                 if len(t.recent_w) >= _MIN_SIZE_SAMPLES:
@@ -435,10 +441,8 @@ class ByteTracker:
                         last_update_time=self._clock,
                     )
                     self._next_id += 1
-                if dets[d].embedding is not None and not _cut_by_border(
-                    boxes[d], image_size, cfg.appearance_border_px
-                ):
-                    rec.add_appearance(dets[d].embedding)
+                if looks[d] is not None:
+                    rec.add_appearance(looks[d])
                 self._tracks.append(rec)
             self._means = np.concatenate([self._means, means])
             self._covs = np.concatenate([self._covs, covs])

@@ -239,14 +239,6 @@ class TrackerConfig(StrictModel):
         description="appearance ranks two re-entry candidates only when their running means lie farther "
         "apart than this times the sum of their spreads (0 = always)",
     )
-    # Size, too, breaks ties between re-entry candidates (never a veto: sizes change with range and
-    # attitude). M7 at 30 fps: the big drone, lost at the left edge 0.3 s before, comes back 24 px from
-    # where it was seen, at 1.14x its size; the small one, 2.7x off in size, left that edge 49 px away:
-    # position alone called it ambiguous and the big drone got a fresh ID. Tracker replays of the VNNI
-    # machine's recordings (2026-12-20): 30 fps full length imu+flow 59.19 -> 61.26 (M7 43.1 -> 56.1),
-    # none 55.38 -> 55.75; seed 1 at 10 fps 58.90 -> 59.78 (T3 49.4 -> 55.9), none unchanged; 10 fps
-    # with attitude errors and the 8-s suites unchanged to the digit. 0.05 gains only seed 1; 0.15
-    # gives the same compensated rows; 0.2 and more swap 10-fps M7's drones (55.6 -> 42.6). 0 = off.
     # A box the frame's border cuts shows part of its target, and the ring its contrast is measured
     # against is cut off too, so its contrast is not the target's look. Folded into the running mean
     # and spread regardless, such boxes (every exit and return at an edge) blurred M2's two drones into
@@ -256,14 +248,22 @@ class TrackerConfig(StrictModel):
     # recordings (2026-12-20): 30 fps full length imu+flow 61.26 -> 63.58 and none 55.75 -> 57.92
     # (M2 43.4 -> 64.9 / 64.7); 10 fps with attitude errors 59.89 -> 60.80 (M2 46.7 -> 55.4), none
     # unchanged; the held-out seed 1 at 10 fps loses, 59.78 -> 58.67 (T3 55.9 -> 48.7: after a gimbal step
-    # two returning drones are refused as ambiguous), none unchanged; 8-s suites unchanged. 0 = every
-    # matched detection counts.
+    # two returning drones are refused as ambiguous), none unchanged; 8-s suites unchanged. It applies to
+    # a match and to a new track's first detection. 0 = every detection counts.
     appearance_border_px: float = Field(
         1.0,
         ge=0.0,
-        description="a matched detection within this many px of the frame's border does not update its "
-        "track's appearance (0 = every one does)",
+        description="a detection within this many px of the frame's border adds nothing to its track's "
+        "appearance (0 = every one does)",
     )
+    # Size, too, breaks ties between re-entry candidates (never a veto: sizes change with range and
+    # attitude). M7 at 30 fps: the big drone, lost at the left edge 0.3 s before, comes back 24 px from
+    # where it was seen, at 1.14x its size; the small one, 2.7x off in size, left that edge 49 px away:
+    # position alone called it ambiguous and the big drone got a fresh ID. Tracker replays of the VNNI
+    # machine's recordings (2026-12-20): 30 fps full length imu+flow 59.19 -> 61.26 (M7 43.1 -> 56.1),
+    # none 55.38 -> 55.75; seed 1 at 10 fps 58.90 -> 59.78 (T3 49.4 -> 55.9), none unchanged; 10 fps
+    # with attitude errors and the 8-s suites unchanged to the digit. 0.05 gains only seed 1; 0.15
+    # gives the same compensated rows; 0.2 and more swap 10-fps M7's drones (55.6 -> 42.6). 0 = off.
     reentry_size_weight: float = Field(
         0.1,
         ge=0.0,
