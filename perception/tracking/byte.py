@@ -108,6 +108,11 @@ class _TrackRecord:
     # Tracker clock since when a parked track's carried exit point has been inside the view (None:
     # outside); past exit_refute_s the track is dropped.
     ray_in_view_since: float | None = None
+    # A track that left holding still in the world waits only where the homographies carry it; the
+    # edge where it left is held back here (camera-fixed), to be its cue again should the carried point
+    # come into view without it (it flew on: ``exit_refute_s``), and the carried point then no more.
+    held_edge: tuple[float, float] | None = None
+    ray_refuted: bool = False
     # Running mean of its matched detections' appearance (``Detection.embedding``), None until one,
     # the running variance about it per channel and how many detections went into them.
     appearance: np.ndarray | None = None
@@ -495,7 +500,10 @@ class ByteTracker:
         w, h = image_size
         margin = self.cfg.reentry_border_frac * min(w, h)
         for i, t in enumerate(self._tracks):
-            if t.claimed or t.exit_ray is None or not self._parked(t):
+            if t.claimed or t.exit_ray is None or t.state is not TrackState.LOST:
+                continue
+            parked = self._parked(t)
+            if not parked and (t.held_edge is None or t.ray_refuted):
                 continue
             x, y, z = t.exit_ray
             if not (z > 1e-9 and margin < x / z < w - margin and margin < y / z < h - margin):
@@ -503,7 +511,12 @@ class ByteTracker:
             elif t.ray_in_view_since is None:
                 t.ray_in_view_since = self._clock
             elif self._clock - t.ray_in_view_since > limit + 1e-6:
-                refuted.add(i)
+                if parked:
+                    refuted.add(i)
+                elif t.exit_point is not None and t.held_edge is not None:
+                    # Still in its re-entry window: it flew on, and may come back by the edge it left.
+                    t.exit_point = (t.held_edge[0], t.held_edge[1], t.exit_point[2], t.exit_point[3])
+                    t.held_edge, t.ray_refuted, t.ray_in_view_since = None, True, None
         return refuted
 
     def _is_view_jump(self, hm: np.ndarray | None, image_size: tuple[int, int] | None) -> bool:
@@ -606,10 +619,13 @@ class ByteTracker:
         t.exit_point = None
         t.exit_ray = None
         t.ray_in_view_since = None
+        t.held_edge, t.ray_refuted = None, False
         at_border = exit_point(box, image_size, cfg.reentry_border_frac) if image_size is not None else None
         t.lost_in_view = image_size is not None and at_border is None
         if at_border is not None and cfg.reentry_max_s > 0:
             if self._left_with_world(t, image_size):  # it comes back only where the homographies carry it
+                if self.cfg.exit_edge_on_refute:
+                    t.held_edge = (at_border[0], at_border[1])
                 at_border = (float("nan"), float("nan"), at_border[2], at_border[3])
             if t.recent_w:
                 # The Kalman size follows the boxes the frame clips as the target leaves, down to a
@@ -669,7 +685,9 @@ class ByteTracker:
         camera = np.full((len(cand), 2), np.nan)
         for r, i in enumerate(cand):
             t = self._tracks[i]
-            if t.exit_ray is not None:  # behind the camera (w <= 0): no world position in this image
+            if t.ray_refuted:
+                world[r, :2] = np.nan
+            elif t.exit_ray is not None:  # behind the camera (w <= 0): no world position in this image
                 world[r, :2] = t.exit_ray[:2] / t.exit_ray[2] if t.exit_ray[2] > 1e-9 else np.nan
             if t.lost_in_view and t.img_track:
                 camera[r] = self._camera_coast(t)

@@ -78,9 +78,15 @@ class TrackerConfig(StrictModel):
     # homography has carried it since, takes its ID once confirmed. Targets that drift out of a panning
     # camera's view and come back keep their ID (M1/M2/M7 otherwise count 1-2 switches each; their
     # absences last 2.3-3.1 s). Longer windows hand IDs to other targets: T2 at 10 fps (4 drones,
-    # 71 deg/s turns) lost AssA 61 -> 36 with a 15 s window. Seconds, so the frame rate does not
+    # 71 deg/s turns) lost AssA 61 -> 36 with a 15 s window. 4 -> 6 s (tracker replays of the VNNI
+    # machine's recordings, 2026-12-21): after seed 1's gimbal step T3's two drones come back 5.3 s after
+    # they left, where the homographies carried them; past 4 s only an heir born there took an ID and
+    # both got fresh ones. imu+flow seed 1 at 10 fps 58.67 -> 59.45 (T3 48.7 -> 54.5), at 30 fps 61.98
+    # -> 63.28 (M3 61.4 -> 67.5, T3 49.0 -> 54.8); 30 fps full length 63.58 -> 63.89 (M7 56.1 -> 57.8);
+    # none seed 1 50.01 -> 50.89 at 10 fps, the other rows, 10 fps with attitude errors and the 8-s
+    # suites unchanged. 7-8 s give the same, 10 s loses part of it. Seconds, so the frame rate does not
     # change it. 0 = off.
-    reentry_max_s: float = Field(4.0, ge=0.0, description="seconds an exited track waits for re-entry")
+    reentry_max_s: float = Field(6.0, ge=0.0, description="seconds an exited track waits for re-entry")
     reentry_max_dist: float = Field(0.3, gt=0.0, le=2.0, description="gate, fraction of the diagonal")
     # Past reentry_max_s an exited track leaves the ordinary association (its warped Kalman state has
     # gone stale) but a new track born near its exit point, or near where the homographies have
@@ -200,6 +206,18 @@ class TrackerConfig(StrictModel):
         ge=0.0,
         description="a track waiting past reentry_max_s whose carried exit point has been in view "
         "this long without it is dropped (0 = off)",
+    )
+    # Within reentry_max_s the same finding (its carried exit point in view exit_refute_s, and nobody
+    # there) says a target that seemed to hold still flew on: the edge it left by, held back by
+    # exit_world_frac, is its cue again, and the carried point no longer. Seed 1's M2 at 10 fps: a drone
+    # back 4.8 s later by the edge it left (its carried point 250 px inside the view) kept its ID.
+    # Tracker replays (VNNI machine, 2026-12-21): imu+flow seed 1 at 10 fps 59.45 -> 59.47, at 30 fps
+    # 63.28 -> 63.33 (M2 IDSW 3 -> 2); 30 fps full length, 10 fps with attitude errors, the "none" rows
+    # and the 8-s suites unchanged to the digit.
+    exit_edge_on_refute: bool = Field(
+        True,
+        description="a track whose carried exit point is refuted within its re-entry window waits at "
+        "the edge it left by again (false: it waits only where nobody found it)",
     )
     # Position alone cannot tell two drones apart that left by the same edge (M2: one comes back 18 px
     # from the edge where the other left, 70 px from its own carried point). Each detection's contrast

@@ -222,11 +222,11 @@ def test_a_target_that_leaves_the_view_and_comes_back_keeps_its_id_and_class():
 
 
 def test_reentry_is_gated_by_time_distance_and_confirmation():
-    # Past reentry_max_s (4 s at 30 fps) the exited track is out of the ordinary association but
+    # Past reentry_max_s (6 s at 30 fps) the exited track is out of the ordinary association but
     # waits for an heir up to reentry_wait_s (30 s); past that, or far from where it left, a new ID.
-    _, after, _ = _exit_and_return(ByteTracker(), SIZE, gap=130)
+    _, after, _ = _exit_and_return(ByteTracker(), SIZE, gap=200)
     assert set(after) == {1}
-    _, after, _ = _exit_and_return(ByteTracker(TrackerConfig(reentry_wait_s=0)), SIZE, gap=130)
+    _, after, _ = _exit_and_return(ByteTracker(TrackerConfig(reentry_wait_s=0)), SIZE, gap=200)
     assert set(after) == {2}
     _, after, _ = _exit_and_return(ByteTracker(), SIZE, gap=31 * 30)
     assert set(after) == {2}
@@ -405,8 +405,8 @@ def _leaves_while_the_camera_pans(
 
 
 def test_only_a_target_that_held_still_in_the_world_leaves_its_exit_edge_to_others():
-    # Hovering, it went where the pan carried it; flying at 2 px/frame (60 px/s, 240 px over the
-    # 4-s re-entry window: beyond its gate) it could be anywhere, the edge where it left included.
+    # Hovering, it went where the pan carried it; flying at 2 px/frame (60 px/s, 360 px over the
+    # 6-s re-entry window: beyond its gate) it could be anywhere, the edge where it left included.
     assert _leaves_while_the_camera_pans(0.0) == {2}
     assert _leaves_while_the_camera_pans(-2.0) == {1}
 
@@ -441,6 +441,32 @@ def test_a_waiting_track_not_found_where_the_homography_carried_it_is_dropped():
     # Its carried exit point had been in view for 3 s with nobody there: the newcomer there is not it.
     assert _back_where_it_is_not() == {2}
     assert _back_where_it_is_not(TrackerConfig(exit_refute_s=0)) == {1}
+
+
+def _flew_off_and_came_back(cfg: TrackerConfig | None = None) -> set[int]:
+    """A target held still in the world leaves over the left edge as the camera pans right (frame 16);
+    the camera pans back so that the point it left at lies 250 px inside the view, but it is not
+    there: it flew on. 4.1 s after it left it comes back over the edge where it left. Returns the IDs
+    output from then on."""
+    tracker, x, after = ByteTracker(cfg), 100.0, set()
+    for k in range(170):
+        dx = -6.0 if k < 30 else 6.0 if 40 <= k < 95 else 0.0
+        H = Homography(np.array([[1.0, 0, dx], [0, 1.0, 0], [0, 0, 1.0]]), "imu")  # noqa: N806
+        x += dx
+        dets = [_det(x, 150.0)] if k < 30 and x > 4 else []
+        if k >= 140:
+            dets = [_det(6.0 + 2 * (k - 140), 155.0)]
+        out = tracker.update(dets, H, k / 30, SIZE)
+        if k >= 140:
+            after |= {o.track_id for o in out}
+    return after
+
+
+def test_a_still_target_not_found_where_the_homography_carried_it_may_return_by_its_exit_edge():
+    # Its carried point was in view for 2 s with nobody there, so it did not hold still: within its
+    # re-entry window the edge it left by is its cue again. Without that it comes back as a newcomer.
+    assert _flew_off_and_came_back() == {1}
+    assert _flew_off_and_came_back(TrackerConfig(exit_edge_on_refute=False)) == {2}
 
 
 def _two_leave_one_returns(cfg: TrackerConfig) -> set[int]:
@@ -809,7 +835,8 @@ def _servo_returns(cfg: TrackerConfig) -> set[int]:
 def test_a_target_seen_while_the_servo_still_slides_in_waits_for_the_view_to_settle():
     # Confirmed on its second hit, still 88 px off, the returning target gets a fresh ID; waiting
     # jump_settle_s (0.2 s) after the step, it is matched where the view has settled, and keeps its ID.
-    cfg = TrackerConfig(reentry_max_dist=0.15)
+    # (A 4-s re-entry window: the 5-s absence makes it an heir's case, not the ordinary association's.)
+    cfg = TrackerConfig(reentry_max_dist=0.15, reentry_max_s=4.0)
     assert _servo_returns(cfg.model_copy(update={"jump_settle_s": 0.0})) == {2}
     assert _servo_returns(cfg) == {1}
 
