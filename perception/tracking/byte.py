@@ -12,7 +12,8 @@ Targets that leave the view (a panning camera, a target crossing it) are kept lo
 lost tracks (``reentry_max_s``): a new track born near where one left, in the image (a camera
 that follows its target sees it come back at the same edge) or where the homography has carried the
 exit point (a camera that swept away and back), inherits the old ID when it is confirmed; a false
-birth that dies tentative leaves the old track waiting. Past ``reentry_max_s`` only such an heir can
+birth that dies tentative leaves the old track waiting. Such a claim born in a box the border cuts
+takes low-score detections too (``heir_low_match``): a target coming back in part scores low. Past ``reentry_max_s`` only such an heir can
 take the ID, up to ``reentry_wait_s``; the exit point is carried as a homogeneous point, so it stays
 right through a full turn and is known to be behind the camera when it is.
 
@@ -21,8 +22,9 @@ the camera turned away (its image motion was the homography's) comes back only w
 is carried (``exit_world_frac``): the edge where it left is where the sweep brings the next target
 in. The camera-fixed exit point stops being a cue after ``exit_camera_max_s`` (a camera that follows
 its target catches up within seconds), and a waiting track whose carried point has been in view for
-``exit_refute_s`` without it being seen there is dropped. Without compensation the carried point is
-the exit point, and none of this changes anything.
+``exit_refute_s`` without it being seen there is dropped, or, still within ``reentry_max_s``, waits
+at the edge it left by again: it flew on (``exit_edge_on_refute``). Without compensation the carried
+point is the exit point, and none of this changes anything.
 
 A track lost inside the view for longer than ``max_lost_s`` (a target the detector keeps missing)
 waits the same way for ``refind_max_s``, with a tighter gate round where it was last seen (or where
@@ -297,7 +299,7 @@ class ByteTracker:
             moved = hm if hm is not None and np.any(hm != np.eye(3)) else None  # None: points stay put
             self._prepare_memory(preds, moved)
             self._carry_exit_rays(moved)
-            refuted = self._refute_parked(image_size)
+            refuted = self._refute_exits(image_size)
 
         embs = [d.embedding for d in dets]
         # 2) Split detections by score.
@@ -337,7 +339,7 @@ class ByteTracker:
 
         # 4) Second association: still-unmatched confirmed tracks vs low detections.
         pool2 = [i for i in um_t if tracks[i].state is TrackState.CONFIRMED]
-        m2, um_t2, _ = self._associate(preds, pool2, boxes, low, cfg.low_match_thresh)
+        m2, um_t2, low_left = self._associate(preds, pool2, boxes, low, cfg.low_match_thresh)
         matched += m2
         for i in um_t2:
             self._mark_lost(tracks[i], i, preds.world[i], image_size)
@@ -347,6 +349,23 @@ class ByteTracker:
             preds, idx_tent, boxes, remaining_high, cfg.tentative_match_thresh
         )
         matched += m3
+        if cfg.heir_low_match:
+            # A target coming back over the edge is often seen at low scores while the border still
+            # cuts it; its claim on the track that left there is the prior that makes such a
+            # detection its own. (Claims born inside the view get no such help: clutter the camera
+            # sweeps across the gate claims too.)
+            claims = [
+                i
+                for i in um_tent
+                if tracks[i].heir_of is not None
+                and tracks[i].last_det is not None
+                and _cut_by_border(tracks[i].last_det[None], image_size, cfg.appearance_border_px)[0]
+            ]
+            m3b, _, _ = self._associate(preds, claims, boxes, low_left, cfg.tentative_match_thresh)
+            matched += m3b
+            m3 = m3 + m3b
+            taken = {i for i, _ in m3b}
+            um_tent = [i for i in um_tent if i not in taken]
         if cfg.reentry_match == "each_hit" or (cfg.reentry_match == "settling" and settling):
             self._retry_reentries(preds, boxes, embs, m3, image_size)
 
@@ -488,11 +507,13 @@ class ByteTracker:
                 n = float(np.linalg.norm(r))
                 t.exit_ray = r / n if n > 0 and np.isfinite(n) else None
 
-    def _refute_parked(self, image_size: tuple[int, int] | None) -> set[int]:
+    def _refute_exits(self, image_size: tuple[int, int] | None) -> set[int]:
         """Indices of the parked tracks whose carried exit point has been inside the view for
         ``exit_refute_s`` without it being seen there: it did not hold still, and its point would only
-        hand its ID to whatever passes there later. (Without compensation the point stays at the
-        border, outside the margin, and nothing is refuted.)"""
+        hand its ID to whatever passes there later. A track still in its re-entry window that left
+        holding still gets back the edge it left by as its cue instead (``exit_edge_on_refute``).
+        (Without compensation the point stays at the border, outside the margin, and nothing is
+        refuted.)"""
         limit = self.cfg.exit_refute_s
         refuted: set[int] = set()
         if limit <= 0 or image_size is None:

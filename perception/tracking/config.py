@@ -79,7 +79,7 @@ class TrackerConfig(StrictModel):
     # camera's view and come back keep their ID (M1/M2/M7 otherwise count 1-2 switches each; their
     # absences last 2.3-3.1 s). Longer windows hand IDs to other targets: T2 at 10 fps (4 drones,
     # 71 deg/s turns) lost AssA 61 -> 36 with a 15 s window. 4 -> 6 s (tracker replays of the VNNI
-    # machine's recordings, 2026-12-21): after seed 1's gimbal step T3's two drones come back 5.3 s after
+    # machine's recordings, 2026-12-20): after seed 1's gimbal step T3's two drones come back 5.3 s after
     # they left, where the homographies carried them; past 4 s only an heir born there took an ID and
     # both got fresh ones. imu+flow seed 1 at 10 fps 58.67 -> 59.45 (T3 48.7 -> 54.5), at 30 fps 61.98
     # -> 63.28 (M3 61.4 -> 67.5, T3 49.0 -> 54.8); 30 fps full length 63.58 -> 63.89 (M7 56.1 -> 57.8);
@@ -101,6 +101,23 @@ class TrackerConfig(StrictModel):
         ge=0.0,
         description="seconds an exited track waits for an heir; "
         "past reentry_max_s only an heir can take its ID",
+    )
+    # A target coming back over the edge is first seen in part, often at scores below high_thresh,
+    # which BYTE gives only to confirmed tracks: its new track, born on one high box, died at the next
+    # low one, and no box scored new_track_thresh again for 0.8 s (M7 at 30 fps, 6.9 s: 0.63 cut by the
+    # border, then 0.45, 0.55, 0.60, 0.48), by when it had crossed the re-entry gate and took a fresh
+    # ID. A tentative track born in a box the border cuts, with a claim on a track that left, is
+    # matched against the low detections too. Tracker replays (VNNI machine, 2026-12-20): 30 fps full
+    # length imu+flow 63.89 -> 64.41 (M7 57.8 -> 60.8), none 57.92 -> 57.98; seed 1 at 30 fps 63.33 ->
+    # 63.36; 8-s suite RGB 61.21 -> 61.22, thermal 51.27 -> 51.31, seed 1 60.68 -> 60.70; both 10-fps
+    # rows unchanged. For claims born inside the view too: 10 fps with attitude errors 60.80 -> 61.37
+    # (T3), but ground clutter the pan swept into the gate, 146 px from where a drone had left,
+    # confirmed on low boxes and took its ID (8-s suite M7 73.9 -> 67.6). A missed frame's grace for
+    # claims instead cost 10-fps M2 55.4 -> 52.1.
+    heir_low_match: bool = Field(
+        True,
+        description="a new track born in a box the border cuts, claiming a track that left, takes low "
+        "detections too",
     )
     # Two look-alike targets that left at the same edge: when the second-nearest exited track is within
     # this factor of the nearest one's distance, the newcomer gets a fresh ID instead of a guessed one.
@@ -211,7 +228,7 @@ class TrackerConfig(StrictModel):
     # there) says a target that seemed to hold still flew on: the edge it left by, held back by
     # exit_world_frac, is its cue again, and the carried point no longer. Seed 1's M2 at 10 fps: a drone
     # back 4.8 s later by the edge it left (its carried point 250 px inside the view) kept its ID.
-    # Tracker replays (VNNI machine, 2026-12-21): imu+flow seed 1 at 10 fps 59.45 -> 59.47, at 30 fps
+    # Tracker replays (VNNI machine, 2026-12-20): imu+flow seed 1 at 10 fps 59.45 -> 59.47, at 30 fps
     # 63.28 -> 63.33 (M2 IDSW 3 -> 2); 30 fps full length, 10 fps with attitude errors, the "none" rows
     # and the 8-s suites unchanged to the digit.
     exit_edge_on_refute: bool = Field(

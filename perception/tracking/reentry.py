@@ -34,6 +34,14 @@ def exit_point(box: np.ndarray, image_size: tuple[int, int], border_frac: float)
     return float(np.clip(cx, 0, w)), float(np.clip(cy, 0, h)), x1 - x0, y1 - y0
 
 
+def _best_gated(values: np.ndarray, in_gate: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per detection (column): the row with the smallest value among those in the gates, and that
+    value (inf where no row is)."""
+    masked = np.where(in_gate, values, np.inf)
+    rows = masked.argmin(axis=0)
+    return rows, masked[rows, np.arange(values.shape[1])]
+
+
 def match_reentries(
     det_cxcywh: np.ndarray,
     warped_cxcywh: np.ndarray,
@@ -103,7 +111,7 @@ def match_reentries(
         # small drone). As with the appearance below, a candidate pays only for fitting worse than the
         # best-fitting one in the gates, so a sole candidate is never vetoed by its size.
         d_size = np.abs(np.log(ratio))
-        best_size = np.where(cost <= gate, d_size, np.inf).min(axis=0)
+        _, best_size = _best_gated(d_size, cost <= gate)
         worse = np.where(np.isfinite(best_size)[None, :], d_size - best_size[None, :], 0.0)
         cost = cost + size_weight * worse.clip(min=0.0)
     if appearance is not None:
@@ -112,10 +120,8 @@ def match_reentries(
         # costs nothing.
         trk, det, weight = appearance
         d_app = np.linalg.norm(trk[:, None, :] - det[None, :, :], axis=2)
-        gated_app = np.where(cost <= gate, d_app, np.nan)
-        in_gate = ~np.isnan(gated_app)
-        # Per detection, the gated candidate whose look matches best.
-        best = np.where(in_gate, gated_app, np.inf).argmin(axis=0)
+        in_gate = (cost <= gate) & ~np.isnan(d_app)
+        best, _ = _best_gated(d_app, in_gate)  # per detection, the gated candidate that looks likest
         cols = np.arange(cost.shape[1])
         penalty = np.nan_to_num(d_app - d_app[best, cols][None, :], nan=0.0).clip(min=0.0)
         penalty[:, ~in_gate.any(axis=0)] = 0.0
@@ -132,10 +138,9 @@ def match_reentries(
     matches, _, _ = linear_assignment(cost / gate, 1.0, most_matches=True)
     if ambiguity_ratio > 0 and cost.shape[0] > 1:
         gated = np.where(cost <= gate, cost, np.inf)
-        best = gated.argmin(axis=0)
-        cols = np.arange(cost.shape[1])
-        rival = gated <= ambiguity_ratio * gated[best, cols][None, :]
-        rival[best, cols] = False
+        best, best_cost = _best_gated(cost, cost <= gate)
+        rival = gated <= ambiguity_ratio * best_cost[None, :]
+        rival[best, np.arange(cost.shape[1])] = False
         if ambiguity_ages is not None and ambiguity_age_ratio > 0:
             # A track gone many times longer than the best candidate could be almost anywhere by now:
             # it does not make a close, recent candidate doubtful.

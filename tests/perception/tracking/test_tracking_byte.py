@@ -469,6 +469,31 @@ def test_a_still_target_not_found_where_the_homography_carried_it_may_return_by_
     assert _flew_off_and_came_back(TrackerConfig(exit_edge_on_refute=False)) == {2}
 
 
+def _back_over_the_edge_at_low_scores(cfg: TrackerConfig | None = None) -> set[int]:
+    """A target leaves over the left edge of a still camera (frame 24) and comes back over it 7.2 s
+    later (past reentry_max_s: only an heir takes its ID), first seen at 0.62 while the border cuts its
+    box, then at scores alternating 0.45 / 0.55 (below new_track_thresh, and every other one below
+    high_thresh). Returns the IDs output after it returns."""
+    tracker, after = ByteTracker(cfg), set()
+    for k in range(300):
+        dets = [_det(100.0 - 4 * k, 150.0)] if 100.0 - 4 * k > 4 else []
+        if k >= 240:
+            j = k - 240
+            dets = [_det(3.0 + 4 * j, 152.0, score=0.62 if j == 0 else 0.45 if j % 2 else 0.55)]
+        out = tracker.update(dets, None, k / 30, SIZE)
+        if k >= 240:
+            after |= {o.track_id for o in out}
+    return after
+
+
+def test_a_target_back_over_the_edge_at_low_scores_is_taken_up_by_its_claim():
+    # Its first box, cut by the border, claims the track that left there; the next one, at 0.45, is
+    # a low detection that only confirmed tracks take in BYTE, so without heir_low_match the claim
+    # dies and no later box scores high enough to start another: the target is never reported.
+    assert _back_over_the_edge_at_low_scores() == {1}
+    assert _back_over_the_edge_at_low_scores(TrackerConfig(heir_low_match=False)) == set()
+
+
 def _two_leave_one_returns(cfg: TrackerConfig) -> set[int]:
     """A white drone (contrast +0.25) and then a dark one (-0.45) leave over the right edge of a still
     camera, at y 130 and 200; the dark one comes back at y 150, nearer the white one's exit. Returns the
