@@ -13,9 +13,10 @@ lost tracks (``reentry_max_s``): a new track born near where one left, in the im
 that follows its target sees it come back at the same edge) or where the homography has carried the
 exit point (a camera that swept away and back), inherits the old ID when it is confirmed; a false
 birth that dies tentative leaves the old track waiting. Such a claim born in a box the border cuts
-takes low-score detections too (``heir_low_match``): a target coming back in part scores low. Past ``reentry_max_s`` only such an heir can
-take the ID, up to ``reentry_wait_s``; the exit point is carried as a homogeneous point, so it stays
-right through a full turn and is known to be behind the camera when it is.
+takes low-score detections too (``heir_low_match``): a target coming back in part scores low.
+Past ``reentry_max_s`` only such an heir can take the ID, up to ``reentry_wait_s``; the exit point is
+carried as a homogeneous point, so it stays right through a full turn and is known to be behind the
+camera when it is.
 
 Which of those cues a track waits at depends on how it left. One that held still in the world while
 the camera turned away (its image motion was the homography's) comes back only where its exit point
