@@ -108,8 +108,9 @@ class _TrackRecord:
     # image step less the homography's motion at the point is its motion against the world
     # (exit_world_frac).
     steps: deque[tuple[float, float, float, float, float]] = field(default_factory=lambda: deque(maxlen=60))
-    # Tracker clock since when a parked track's carried exit point has been inside the view (None:
-    # outside); past exit_refute_s the track is dropped.
+    # Tracker clock since when a parked track's carried exit point (or, within its re-entry window,
+    # a still-seeming one's) has been inside the view (None: outside); past exit_refute_s the track is
+    # dropped (or waits at its held-back edge).
     ray_in_view_since: float | None = None
     # A track that left holding still in the world waits only where the homographies carry it; the
     # edge where it left is held back here (camera-fixed), to be its cue again should the carried point
