@@ -106,14 +106,14 @@ class TrackerConfig(StrictModel):
     # which BYTE gives only to confirmed tracks: its new track, born on one high box, died at the next
     # low one, and no box scored new_track_thresh again for 0.8 s (M7 at 30 fps, 6.9 s: 0.63 cut by the
     # border, then 0.45, 0.55, 0.60, 0.48), by when it had crossed the re-entry gate and took a fresh
-    # ID. A tentative track born in a box the border cuts, with a claim on a track that left, is
-    # matched against the low detections too. Tracker replays (VNNI machine, 2026-12-20): 30 fps full
-    # length imu+flow 63.89 -> 64.41 (M7 57.8 -> 60.8), none 57.92 -> 57.98; seed 1 at 30 fps 63.33 ->
-    # 63.36; 8-s suite RGB 61.21 -> 61.22, thermal 51.27 -> 51.31, seed 1 60.68 -> 60.70; both 10-fps
-    # rows unchanged. For claims born inside the view too: 10 fps with attitude errors 60.80 -> 61.37
-    # (T3), but ground clutter the pan swept into the gate, 146 px from where a drone had left,
-    # confirmed on low boxes and took its ID (8-s suite M7 73.9 -> 67.6). A missed frame's grace for
-    # claims instead cost 10-fps M2 55.4 -> 52.1.
+    # ID. A tentative track born in a box the border cuts (within appearance_border_px of it), with a
+    # claim on a track that left, is matched against the low detections too. Tracker replays (VNNI
+    # machine, 2026-12-20): 30 fps full length imu+flow 63.89 -> 64.41 (M7 57.8 -> 60.8), none 57.92 ->
+    # 57.98; seed 1 at 30 fps 63.33 -> 63.36; 8-s suite RGB 61.21 -> 61.22, thermal 51.27 -> 51.31,
+    # seed 1 60.68 -> 60.70; both 10-fps rows unchanged. For claims born inside the view too: 10 fps
+    # with attitude errors 60.80 -> 61.37 (T3), but ground clutter the pan swept into the gate, 146 px
+    # from where a drone had left, confirmed on low boxes and took its ID (8-s suite M7 73.9 -> 67.6).
+    # A missed frame's grace for claims instead cost 10-fps M2 55.4 -> 52.1.
     heir_low_match: bool = Field(
         True,
         description="a new track born in a box the border cuts, claiming a track that left, takes low "
