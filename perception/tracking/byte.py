@@ -579,6 +579,7 @@ class ByteTracker:
             if t.exit_point is not None:
                 # An exited (or lost) track's place in the old image is someone else's place now.
                 t.exit_point = (nan, nan, t.exit_point[2], t.exit_point[3])
+            t.held_edge = None  # so is the edge a still-seeming one left by
             if t.exit_ray is not None:
                 continue  # already out of view: its ray goes on through the homographies
             bw, bh = t.memory_wh if not math.isnan(t.memory_wh[0]) else (means[i, 2], means[i, 3])

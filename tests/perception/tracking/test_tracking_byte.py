@@ -443,14 +443,16 @@ def test_a_waiting_track_not_found_where_the_homography_carried_it_is_dropped():
     assert _back_where_it_is_not(TrackerConfig(exit_refute_s=0)) == {1}
 
 
-def _flew_off_and_came_back(cfg: TrackerConfig | None = None) -> set[int]:
+def _flew_off_and_came_back(cfg: TrackerConfig | None = None, jump: bool = False) -> set[int]:
     """A target held still in the world leaves over the left edge as the camera pans right (frame 16);
     the camera pans back so that the point it left at lies 250 px inside the view, but it is not
-    there: it flew on. 4.1 s after it left it comes back over the edge where it left. Returns the IDs
-    output from then on."""
+    there: it flew on. 4.1 s after it left it comes back over the edge where it left. With ``jump``
+    a servo steps the view 400 px away and back at frames 35-36. Returns the IDs output from then on."""
     tracker, x, after = ByteTracker(cfg), 100.0, set()
     for k in range(170):
         dx = -6.0 if k < 30 else 6.0 if 40 <= k < 95 else 0.0
+        if jump and k in (35, 36):
+            dx = 400.0 if k == 35 else -400.0
         H = Homography(np.array([[1.0, 0, dx], [0, 1.0, 0], [0, 0, 1.0]]), "imu")  # noqa: N806
         x += dx
         dets = [_det(x, 150.0)] if k < 30 and x > 4 else []
@@ -467,6 +469,8 @@ def test_a_still_target_not_found_where_the_homography_carried_it_may_return_by_
     # re-entry window the edge it left by is its cue again. Without that it comes back as a newcomer.
     assert _flew_off_and_came_back() == {1}
     assert _flew_off_and_came_back(TrackerConfig(exit_edge_on_refute=False)) == {2}
+    # A jump of the view in between makes that edge a place in another image: a newcomer there is new.
+    assert _flew_off_and_came_back(jump=True) == {2}
 
 
 def _back_over_the_edge_at_low_scores(cfg: TrackerConfig | None = None) -> set[int]:
