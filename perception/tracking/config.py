@@ -230,7 +230,8 @@ class TrackerConfig(StrictModel):
     # back 4.8 s later by the edge it left (its carried point 250 px inside the view) kept its ID.
     # Tracker replays (VNNI machine, 2026-12-20): imu+flow seed 1 at 10 fps 59.45 -> 59.47, at 30 fps
     # 63.28 -> 63.33 (M2 IDSW 3 -> 2); 30 fps full length, 10 fps with attitude errors, the "none" rows
-    # and the 8-s suites unchanged to the digit.
+    # and the 8-s suites unchanged to the digit. A jump of the view forgets the held-back edge with the
+    # rest of the camera-fixed memory.
     exit_edge_on_refute: bool = Field(
         True,
         description="a track whose carried exit point is refuted within its re-entry window waits at "
