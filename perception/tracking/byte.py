@@ -536,8 +536,9 @@ class ByteTracker:
             elif self._clock - t.ray_in_view_since > limit + 1e-6:
                 if parked:
                     refuted.add(i)
-                elif t.exit_point is not None and t.held_edge is not None:
-                    # Still in its re-entry window: it flew on, and may come back by the edge it left.
+                else:
+                    # Still in its re-entry window (the filter above leaves only tracks with a held
+                    # edge): it flew on, and may come back by the edge it left.
                     t.exit_point = (t.held_edge[0], t.held_edge[1], t.exit_point[2], t.exit_point[3])
                     t.held_edge, t.ray_refuted, t.ray_in_view_since = None, True, None
         return refuted
@@ -648,7 +649,7 @@ class ByteTracker:
         t.lost_in_view = image_size is not None and at_border is None
         if at_border is not None and cfg.reentry_max_s > 0:
             if self._left_with_world(t, image_size):  # it comes back only where the homographies carry it
-                if self.cfg.exit_edge_on_refute:
+                if cfg.exit_edge_on_refute:
                     t.held_edge = (at_border[0], at_border[1])
                 at_border = (float("nan"), float("nan"), at_border[2], at_border[3])
             if t.recent_w:

@@ -137,9 +137,9 @@ def match_reentries(
     # Gated per track (re-entry and re-find differ): cost over gate is <= 1 for an allowed pair.
     matches, _, _ = linear_assignment(cost / gate, 1.0, most_matches=True)
     if ambiguity_ratio > 0 and cost.shape[0] > 1:
-        gated = np.where(cost <= gate, cost, np.inf)
-        best, best_cost = _best_gated(cost, cost <= gate)
-        rival = gated <= ambiguity_ratio * best_cost[None, :]
+        in_gate = cost <= gate
+        best, best_cost = _best_gated(cost, in_gate)
+        rival = in_gate & (cost <= ambiguity_ratio * best_cost[None, :])
         rival[best, np.arange(cost.shape[1])] = False
         if ambiguity_ages is not None and ambiguity_age_ratio > 0:
             # A track gone many times longer than the best candidate could be almost anywhere by now:

@@ -419,22 +419,40 @@ def test_the_edge_where_a_track_left_stops_being_a_cue_after_exit_camera_max_s()
     assert _leaves_while_the_camera_pans(-2.0, back_at=330, cfg=TrackerConfig(exit_camera_max_s=0)) == {1}
 
 
-def _back_where_it_is_not(cfg: TrackerConfig | None = None) -> set[int]:
-    """A target held still in the world leaves over the left edge as the camera pans right; the camera
-    holds 4 s, then pans back so that the point it left at is 300 px inside the view, but it has gone.
-    3 s later another target appears at that point. Returns the IDs output for the newcomer."""
+def _still_target_pans_away_and_back(
+    back: range,
+    newcomer_from: int,
+    newcomer,
+    frames: int,
+    cfg: TrackerConfig | None = None,
+    jump: bool = False,
+) -> set[int]:
+    """A target held still in the world leaves over the left edge as the camera pans right 6 px a
+    frame (frames 0-29, gone from frame 16); the camera pans back 6 px a frame over ``back``. From
+    frame ``newcomer_from`` a target is seen at ``newcomer(k)`` (its centre). With ``jump`` a servo
+    steps the view 400 px away and back at frames 35-36. Returns the IDs output from
+    ``newcomer_from`` on."""
     tracker, x, after = ByteTracker(cfg), 100.0, set()
-    for k in range(300):
-        dx = -6.0 if k < 30 else 6.0 if 150 <= k < 200 else 0.0
+    for k in range(frames):
+        dx = -6.0 if k < 30 else 6.0 if k in back else 0.0
+        if jump and k in (35, 36):
+            dx = 400.0 if k == 35 else -400.0
         H = Homography(np.array([[1.0, 0, dx], [0, 1.0, 0], [0, 0, 1.0]]), "imu")  # noqa: N806
         x += dx
         dets = [_det(x, 150.0)] if k < 30 and x > 4 else []
-        if k >= 290:
-            dets = [_det(298.0, 152.0)]
+        if k >= newcomer_from:
+            dets = [_det(*newcomer(k))]
         out = tracker.update(dets, H, k / 30, SIZE)
-        if k >= 290:
+        if k >= newcomer_from:
             after |= {o.track_id for o in out}
     return after
+
+
+def _back_where_it_is_not(cfg: TrackerConfig | None = None) -> set[int]:
+    """The still target leaves; the camera holds 4 s, then pans back so that the point it left at is
+    300 px inside the view, but it has gone. 3 s later another target appears at that point. Returns
+    the IDs output for the newcomer."""
+    return _still_target_pans_away_and_back(range(150, 200), 290, lambda k: (298.0, 152.0), 300, cfg)
 
 
 def test_a_waiting_track_not_found_where_the_homography_carried_it_is_dropped():
@@ -444,24 +462,12 @@ def test_a_waiting_track_not_found_where_the_homography_carried_it_is_dropped():
 
 
 def _flew_off_and_came_back(cfg: TrackerConfig | None = None, jump: bool = False) -> set[int]:
-    """A target held still in the world leaves over the left edge as the camera pans right (frame 16);
-    the camera pans back so that the point it left at lies 250 px inside the view, but it is not
-    there: it flew on. 4.1 s after it left it comes back over the edge where it left. With ``jump``
-    a servo steps the view 400 px away and back at frames 35-36. Returns the IDs output from then on."""
-    tracker, x, after = ByteTracker(cfg), 100.0, set()
-    for k in range(170):
-        dx = -6.0 if k < 30 else 6.0 if 40 <= k < 95 else 0.0
-        if jump and k in (35, 36):
-            dx = 400.0 if k == 35 else -400.0
-        H = Homography(np.array([[1.0, 0, dx], [0, 1.0, 0], [0, 0, 1.0]]), "imu")  # noqa: N806
-        x += dx
-        dets = [_det(x, 150.0)] if k < 30 and x > 4 else []
-        if k >= 140:
-            dets = [_det(6.0 + 2 * (k - 140), 155.0)]
-        out = tracker.update(dets, H, k / 30, SIZE)
-        if k >= 140:
-            after |= {o.track_id for o in out}
-    return after
+    """The still target leaves; the camera pans back so that the point it left at lies 250 px inside
+    the view, but it is not there: it flew on. 4.1 s after it left it comes back over the edge where it
+    left. Returns the IDs output from then on."""
+    return _still_target_pans_away_and_back(
+        range(40, 95), 140, lambda k: (6.0 + 2 * (k - 140), 155.0), 170, cfg, jump
+    )
 
 
 def test_a_still_target_not_found_where_the_homography_carried_it_may_return_by_its_exit_edge():
