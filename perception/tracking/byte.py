@@ -513,7 +513,8 @@ class ByteTracker:
         """Indices of the parked tracks whose carried exit point has been inside the view for
         ``exit_refute_s`` without it being seen there: it did not hold still, and its point would only
         hand its ID to whatever passes there later. A track still in its re-entry window that left
-        holding still gets back the edge it left by as its cue instead (``exit_edge_on_refute``).
+        holding still gets back the edge it left by as its cue instead (``exit_edge_on_refute``),
+        after ``exit_edge_refute_s``.
         (Without compensation the point stays at the border, outside the margin, and nothing is
         refuted.)"""
         limit = self.cfg.exit_refute_s
@@ -528,12 +529,13 @@ class ByteTracker:
             parked = self._parked(t)
             if not parked and (t.held_edge is None or t.ray_refuted):
                 continue
+            need = limit if parked else self.cfg.exit_edge_refute_s
             x, y, z = t.exit_ray
             if not (z > 1e-9 and margin < x / z < w - margin and margin < y / z < h - margin):
                 t.ray_in_view_since = None
             elif t.ray_in_view_since is None:
                 t.ray_in_view_since = self._clock
-            elif self._clock - t.ray_in_view_since > limit + 1e-6:
+            elif self._clock - t.ray_in_view_since > need + 1e-6:
                 if parked:
                     refuted.add(i)
                 else:
@@ -843,7 +845,13 @@ class ByteTracker:
         rows = [r for r, i in enumerate(track_idx) if i in preds.still]
         if rows:
             blocks.append(np.array([preds.still[track_idx[r]] for r in rows]))
-        c_all = association_cost(np.concatenate(blocks), dets, cfg.cost, cfg.distance_min_px)
+        # A track matched once has no velocity yet, so its next box may be anywhere its first motion
+        # takes it (new_track_distance_scale); the floor goes with each block's rows.
+        young = np.array([self._tracks[i].hits <= 1 for i in track_idx])
+        floor = np.where(young, cfg.distance_min_px * cfg.new_track_distance_scale, cfg.distance_min_px)
+        floors = [floor] * len(hyps) + ([floor[known]] * len(hyps) if known is not None else [])
+        floors += [floor[rows]] if rows else []
+        c_all = association_cost(np.concatenate(blocks), dets, cfg.cost, np.concatenate(floors))
         costs = [c_all[k * n : (k + 1) * n] for k in range(len(hyps))]
         off = len(hyps) * n
         if known is not None:  # size memory: a pair pays the worse of the two sizes
@@ -861,6 +869,13 @@ class ByteTracker:
             cost_still[rows] = cfg.still_penalty + c_all[off : off + len(rows)]
             still_better = cost_still < cost
             cost = np.minimum(cost, cost_still)
+        if known is not None and cfg.size_cost_weight > 0:
+            # A tie-breaker between near-equal pairs: IoU barely prices a small box inside a big
+            # track's box, or a big one around a small track's.
+            det_area = np.maximum((dets[:, 2] - dets[:, 0]) * (dets[:, 3] - dets[:, 1]), 1e-6)
+            wh = preds.memory_wh[track_idx][known]
+            ratio = det_area[None, :] / np.maximum(wh[:, 0] * wh[:, 1], 1e-6)[:, None]
+            cost[known] += cfg.size_cost_weight * np.abs(0.5 * np.log(ratio))
         m, ur, uc = linear_assignment(cost, thresh, most_matches=cfg.assignment == "most_matches")
         for r, c in m:
             if still_better is not None and still_better[r, c]:

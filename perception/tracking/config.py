@@ -40,11 +40,13 @@ class TrackerConfig(StrictModel):
     lost_tracks: Literal["with_confirmed", "after_confirmed"] = "with_confirmed"
     # "most_matches": the largest number of pairs under the stage's threshold, cheapest among those;
     # "cost_limited": an unmatched track/detection pair costs the threshold, as ByteTrack's
-    # lap.lapjv(cost_limit=thresh), so one good pair is never traded for two mediocre ones. The latter
-    # fixed a swap in a 30-s render of M5 at 10 fps (a big drone passing in front of a small one) and
-    # left the 8-s suite and the 10-fps ablation unchanged to the digit, but on the real IR clips it
-    # cost 65.13 -> 64.94 HOTA (bird flocks 59.73 -> 58.87): not the default.
-    assignment: Literal["most_matches", "cost_limited"] = "most_matches"
+    # lap.lapjv(cost_limit=thresh), so one good pair is never traded for two mediocre ones. Seed 2's M6
+    # at 10 fps: the big drone's track (cost 0.29 to its box) took the small drone's box at 0.68 so
+    # that the small one's lost track could take the big box from its still hypothesis at 0.65, and
+    # the IDs traded (imu+flow 42.4 -> 56.6); seed 3's M7 the same (45.0 -> 62.8). Nothing else moved
+    # in the ablation replays of seeds 0-4 or the 8-s suite. Real IR clips 66.17 -> 65.98 (bird flocks,
+    # same ID switches), RGB unchanged; most_matches was the default until 2026-12-20.
+    assignment: Literal["most_matches", "cost_limited"] = "cost_limited"
     # Size memory: a detection is priced against the predicted box and against the same box at the
     # track's median size over its recent matched detections, and pays the worse of the two. The
     # Kalman size follows every matched box, so a few frames on a merged detection (two drones seen as
@@ -62,6 +64,23 @@ class TrackerConfig(StrictModel):
     lost_hypotheses: Literal["coast", "coast+still"] = "coast+still"
     still_penalty: float = Field(0.1, ge=0.0, le=1.0, description="cost added to the still hypothesis")
     distance_min_px: float = Field(24.0, gt=0.0, description="floor of the distance normaliser")
+    # A track matched once has no velocity: at 10 fps a small drone the camera pans past moves ~18 px a
+    # frame in the image whatever its size, and with the 24-px floor its second box was out of reach,
+    # so it was born again every frame and reported late or never (seed 2's M1: four births in a row).
+    # Tracker replays of the ego-motion ablation, 2026-12-20, seeds 0-4 at 10 fps (attitude errors on
+    # seeds 0, 3, 4): imu+flow mean 56.78 -> 58.43, none 51.51 -> 55.27; 30 fps and the 8-s suite
+    # within 0.07. 1.5 gains half as much; 3 loses seed 0's M1 (a newborn takes a neighbour's box).
+    new_track_distance_scale: float = Field(
+        2.0, ge=1.0, description="distance_min_px is this many times larger for a track matched once"
+    )
+    # A soft size term: a pair pays this x |log| of the square root of the area ratio between the
+    # detection and the track's remembered size (size_memory). Seed 2's M7 at 10 fps: a big drone's
+    # track cost 0.531 to a small drone's box against 0.538 to its own, and the two IDs traded for 21 s
+    # (imu+flow 45.3 -> 71.2 with the rest of this change). 0.02 cost the held-out thermal seed 1 a
+    # second ID switch on M2 (drone slivers at the edge); 0.01 keeps it. 0 = off.
+    size_cost_weight: float = Field(
+        0.01, ge=0.0, le=1.0, description="cost per |log| of the linear size ratio to the remembered size"
+    )
     # 2, as ByteTrack itself (a track is activated by its second match). Against 3 (tracker replays of
     # recorded detections): 8-s suite RGB 60.87 -> 61.21, thermal 50.64 -> 51.27, held-out seed 1
     # 60.12 -> 60.68 / 46.22 -> 46.94 with no scenario over 1 switch; real clips (3 s) IR 65.13 ->
@@ -236,6 +255,20 @@ class TrackerConfig(StrictModel):
         True,
         description="a track whose carried exit point is refuted within its re-entry window waits at "
         "the edge it left by again (false: it waits only where nobody found it)",
+    )
+    # Within the window a swept view refutes sooner: a camera panning back fast carries the point
+    # across the whole view in about a second (seed 2's M1 at 30 fps: 1.0 s in view, then out by the
+    # far side), and 2 s of exit_refute_s let that pass, so the drone, back 2.9 s after it left by the
+    # edge it left, got a fresh ID each of the two times (M1 52.1 -> 71.8, as without compensation).
+    # Refuting there only restores the exit edge as a cue and drops the carried point; a waiting
+    # track past its window keeps exit_refute_s, since dropping it is final (seed 0's M3: a drone
+    # behind the buildings for 11 s is found where it was carried; at 0.5 s it lost its ID there,
+    # 64.3 -> 56.5). 0.3-0.5 s agree; 1 s is too slow for that sweep. Tracker replays, 2026-12-20.
+    exit_edge_refute_s: float = Field(
+        0.5,
+        gt=0.0,
+        description="seconds a carried exit point within the re-entry window must be in view without "
+        "its track before the edge it left by is its cue again (exit_edge_on_refute)",
     )
     # Position alone cannot tell two drones apart that left by the same edge (M2: one comes back 18 px
     # from the edge where the other left, 70 px from its own carried point). Each detection's contrast

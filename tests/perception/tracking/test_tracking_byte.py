@@ -426,15 +426,16 @@ def _still_target_pans_away_and_back(
     frames: int,
     cfg: TrackerConfig | None = None,
     jump: bool = False,
+    back_px: float = 6.0,
 ) -> set[int]:
     """A target held still in the world leaves over the left edge as the camera pans right 6 px a
-    frame (frames 0-29, gone from frame 16); the camera pans back 6 px a frame over ``back``. From
+    frame (frames 0-29, gone from frame 16); the camera pans back ``back_px`` a frame over ``back``. From
     frame ``newcomer_from`` a target is seen at ``newcomer(k)`` (its centre). With ``jump`` a servo
     steps the view 400 px away and back at frames 35-36. Returns the IDs output from
     ``newcomer_from`` on."""
     tracker, x, after = ByteTracker(cfg), 100.0, set()
     for k in range(frames):
-        dx = -6.0 if k < 30 else 6.0 if k in back else 0.0
+        dx = -6.0 if k < 30 else back_px if k in back else 0.0
         if jump and k in (35, 36):
             dx = 400.0 if k == 35 else -400.0
         H = Homography(np.array([[1.0, 0, dx], [0, 1.0, 0], [0, 0, 1.0]]), "imu")  # noqa: N806
@@ -477,6 +478,22 @@ def test_a_still_target_not_found_where_the_homography_carried_it_may_return_by_
     assert _flew_off_and_came_back(TrackerConfig(exit_edge_on_refute=False)) == {2}
     # A jump of the view in between makes that edge a place in another image: a newcomer there is new.
     assert _flew_off_and_came_back(jump=True) == {2}
+
+
+def _swept_past_and_came_back(cfg: TrackerConfig | None = None) -> set[int]:
+    """The still target leaves; the camera pans back 15 px a frame, so that the point it left at
+    crosses the whole view in 0.7 s and leaves it on the far side, with nobody there: it flew on.
+    2.8 s after it left it comes back over the edge where it left. Returns the IDs output from then."""
+    return _still_target_pans_away_and_back(
+        range(40, 70), 100, lambda k: (6.0 + 2 * (k - 100), 155.0), 130, cfg, back_px=15.0
+    )
+
+
+def test_a_camera_sweeping_past_where_a_still_target_was_carried_refutes_it_within_a_second():
+    # 0.7 s in view is 21 frames without it; the 2 s a waiting track's point needs (exit_refute_s)
+    # would let the sweep pass, and the target, back by its exit edge, would come back as a newcomer.
+    assert _swept_past_and_came_back() == {1}
+    assert _swept_past_and_came_back(TrackerConfig(exit_edge_refute_s=2.0)) == {2}
 
 
 def _back_over_the_edge_at_low_scores(cfg: TrackerConfig | None = None) -> set[int]:
@@ -700,6 +717,44 @@ def test_cost_limited_assignment_never_trades_one_good_pair_for_two_mediocre_one
     assert _ids_after_a_newcomer("cost_limited") == (1, None)
     # Two pairs under the threshold beat one: A's track jumps to the newcomer, B's takes A's box.
     assert _ids_after_a_newcomer("most_matches") == (2, 1)
+
+
+def _fast_newcomer_ids(cfg: TrackerConfig) -> list[set[int]]:
+    """An 8-px target first seen at 10 fps crosses the image at 15 px a frame (a drone the camera pans
+    past). Returns the IDs output on each of its frames."""
+    tracker = ByteTracker(cfg)
+    return [
+        {t.track_id for t in tracker.update([_det(60.0 + 15 * k, 150.0)], None, k / 10, SIZE)}
+        for k in range(6)
+    ]
+
+
+def test_a_newborn_track_reaches_its_second_box_before_it_has_a_velocity():
+    # Matched once, the track has no velocity: its second box, 15 px on, is within the doubled floor.
+    assert _fast_newcomer_ids(TrackerConfig()) == [set(), {1}, {1}, {1}, {1}, {1}]
+    # With the plain 24-px floor every box starts another tentative track and nothing is reported.
+    assert _fast_newcomer_ids(TrackerConfig(new_track_distance_scale=1.0)) == [set()] * 6
+
+
+def _id_on_the_same_size_box(cfg: TrackerConfig) -> tuple[int | None, int | None]:
+    """A 16-px target is tracked; then a 16-px box 8 px to its right and an 8-px one 5 px to its left
+    appear. By overlap and distance the small one is a hair cheaper (0.498 against 0.500). Returns
+    the IDs output on the right box and on the left one."""
+    tracker = ByteTracker(cfg)
+    for k in range(5):
+        tracker.update([_det(100.0, 100.0, 16.0)], None, k / 30, SIZE)
+    out = tracker.update([_det(95.0, 100.0, 8.0), _det(108.0, 100.0, 16.0)], None, 5 / 30, SIZE)
+
+    def on(cx: float) -> int | None:
+        return next((t.track_id for t in out if abs((t.box[0] + t.box[2]) / 2 - cx) < 1), None)
+
+    return on(108.0), on(95.0)
+
+
+def test_between_two_near_equal_boxes_a_track_takes_the_one_of_its_own_size():
+    assert _id_on_the_same_size_box(TrackerConfig()) == (1, None)
+    # Without the size term the cheaper one wins, though it is a quarter of the target's area.
+    assert _id_on_the_same_size_box(TrackerConfig(size_cost_weight=0.0)) == (None, 1)
 
 
 def _stops_while_missed(cfg: TrackerConfig, pan_px: float = 0.0, give_h: bool = True) -> list[int]:
