@@ -321,9 +321,8 @@ class FakeAutopilot:
         mav = self._conn.mav
         att, pos = self.sample_at(boot_ms / 1000.0)
         if mid == M.MAVLINK_MSG_ID_ATTITUDE:
-            mav.attitude_send(
-                boot_ms, att.roll, att.pitch, att.yaw, att.rollspeed, att.pitchspeed, att.yawspeed
-            )
+            # Recorded before it goes out: a peer on loopback can receive it (and a test compare it
+            # with this record) before this thread gets the GIL back.
             self.sent_attitudes.append(
                 SentAttitude(
                     boot_ms,
@@ -334,6 +333,9 @@ class FakeAutopilot:
                     att.yaw,
                     att.gimbal_q,
                 )
+            )
+            mav.attitude_send(
+                boot_ms, att.roll, att.pitch, att.yaw, att.rollspeed, att.pitchspeed, att.yawspeed
             )
         elif mid == M.MAVLINK_MSG_ID_GIMBAL_DEVICE_ATTITUDE_STATUS:
             if att.gimbal_q is None:

@@ -76,8 +76,8 @@ class TrackerConfig(StrictModel):
     # A soft size term: a pair pays this x |log| of the square root of the area ratio between the
     # detection and the track's remembered size (size_memory). Seed 2's M7 at 10 fps: a big drone's
     # track cost 0.531 to a small drone's box against 0.538 to its own, and the two IDs traded for 21 s
-    # (imu+flow 45.3 -> 71.2 with the rest of this change). 0.02 cost the held-out thermal seed 1 a
-    # second ID switch on M2 (drone slivers at the edge); 0.01 keeps it. 0 = off.
+    # (M7 with compensation 45.3 -> 71.2, with the rest of this change). 0.02 cost the held-out thermal
+    # seed 1 a second ID switch on M2 (drone slivers at the edge); 0.01 keeps it. 0 = off.
     size_cost_weight: float = Field(
         0.01, ge=0.0, le=1.0, description="cost per |log| of the linear size ratio to the remembered size"
     )

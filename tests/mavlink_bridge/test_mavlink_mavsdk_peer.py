@@ -183,8 +183,9 @@ def test_mavsdk_sees_the_fake_autopilot_as_an_ardupilot_quad_and_reads_its_attit
         tel = Telemetry(ap)
         tel.subscribe_attitude_euler(lambda e, _ud=None: got.append((e.roll_deg, e.pitch_deg, e.yaw_deg)))
         assert wait_for(lambda: len(got) > 10, 3.0)
+        recent = got[-5:]  # before the snapshot of what was sent: each of these was sent before it
         sent = list(fake.sent_attitudes)
-        for r, p, y in got[-5:]:
+        for r, p, y in recent:
             assert any(
                 abs(math.radians(r) - s.roll) < 1e-5
                 and abs(math.radians(p) - s.pitch) < 1e-5
