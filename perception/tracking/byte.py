@@ -873,8 +873,8 @@ class ByteTracker:
             # A tie-breaker between near-equal pairs: IoU barely prices a small box inside a big
             # track's box, or a big one around a small track's.
             det_area = np.maximum((dets[:, 2] - dets[:, 0]) * (dets[:, 3] - dets[:, 1]), 1e-6)
-            wh = preds.memory_wh[track_idx][known]
-            ratio = det_area[None, :] / np.maximum(wh[:, 0] * wh[:, 1], 1e-6)[:, None]
+            mem = wh[known]  # the remembered sizes fetched for the size-memory blocks above
+            ratio = det_area[None, :] / np.maximum(mem[:, 0] * mem[:, 1], 1e-6)[:, None]
             cost[known] += cfg.size_cost_weight * np.abs(0.5 * np.log(ratio))
         m, ur, uc = linear_assignment(cost, thresh, most_matches=cfg.assignment == "most_matches")
         for r, c in m:

@@ -698,6 +698,11 @@ def test_a_target_missed_longer_than_the_lost_buffer_is_re_found_near_where_it_w
     assert tracker.num_tracks == 1
 
 
+def _id_at(out, cx: float, tol: float) -> int | None:
+    """ID of the output track whose box centre is within ``tol`` px of ``cx`` (None: no such track)."""
+    return next((t.track_id for t in out if abs((t.box[0] + t.box[2]) / 2 - cx) < tol), None)
+
+
 def _ids_after_a_newcomer(assignment: str) -> tuple[int | None, int | None]:
     """A (24 px, ID 1) and B (10 px, overlapping A's right edge, ID 2) are tracked; then B vanishes and
     a small detection appears at A's left edge. Returns the IDs output on A's box and on the newcomer."""
@@ -705,11 +710,7 @@ def _ids_after_a_newcomer(assignment: str) -> tuple[int | None, int | None]:
     for k in range(4):
         tracker.update([_det(100, 100, 24), _det(112, 100, 10)], None, k / 30.0)
     out = tracker.update([_det(100, 100, 24), _det(88, 100, 10)], None, 4 / 30.0)
-
-    def on(cx: float) -> int | None:
-        return next((t.track_id for t in out if abs((t.box[0] + t.box[2]) / 2 - cx) < 2), None)
-
-    return on(100), on(88)
+    return _id_at(out, 100, 2.0), _id_at(out, 88, 2.0)
 
 
 def test_cost_limited_assignment_never_trades_one_good_pair_for_two_mediocre_ones():
@@ -744,11 +745,7 @@ def _id_on_the_same_size_box(cfg: TrackerConfig) -> tuple[int | None, int | None
     for k in range(5):
         tracker.update([_det(100.0, 100.0, 16.0)], None, k / 30, SIZE)
     out = tracker.update([_det(95.0, 100.0, 8.0), _det(108.0, 100.0, 16.0)], None, 5 / 30, SIZE)
-
-    def on(cx: float) -> int | None:
-        return next((t.track_id for t in out if abs((t.box[0] + t.box[2]) / 2 - cx) < 1), None)
-
-    return on(108.0), on(95.0)
+    return _id_at(out, 108.0, 1.0), _id_at(out, 95.0, 1.0)
 
 
 def test_between_two_near_equal_boxes_a_track_takes_the_one_of_its_own_size():
