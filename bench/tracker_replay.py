@@ -11,6 +11,7 @@ slightly different homographies; confirm a finalist with ``eyeinsky bench accura
 
     python -m bench.tracker_replay record --modality rgb --seed 0 --duration 8 --out runs/replay/rgb0.pkl
     python -m bench.tracker_replay replay runs/replay/rgb0.pkl --set size_memory=false --set still_penalty=0.2
+    python -m bench.tracker_replay oracle runs/replay/imu_flow.pkl --baseline runs/replay/none.pkl
 
 Recordings are pickles of this project's own dataclasses: load only files you made.
 """
@@ -155,7 +156,7 @@ def table(runs) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``record`` / ``replay`` command line (see the module docstring)."""
+    """``record`` / ``replay`` / ``oracle`` command line (see the module docstring)."""
     p = argparse.ArgumentParser(prog="python -m bench.tracker_replay", description=__doc__.split("\n\n")[0])
     sub = p.add_subparsers(dest="cmd", required=True)
     r = sub.add_parser("record", help="run the pipeline on the suite and keep the tracker's inputs")
@@ -176,6 +177,19 @@ def main(argv: list[str] | None = None) -> int:
         metavar="KEY=VALUE",
         help="tracker setting over the recording's own (repeatable)",
     )
+    o = sub.add_parser(
+        "oracle",
+        help="HOTA with perfect IDs on the tracker's boxes and on the detections (bench.association_oracle)",
+    )
+    o.add_argument("recording")
+    o.add_argument("--baseline", help="a recording of the same scenarios to compare with (ego-motion none)")
+    o.add_argument(
+        "--min-det-iou",
+        type=number(0.05, 1.0),
+        default=0.5,
+        help="IoU a detection needs (perfect detections)",
+    )
+    o.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="as for replay")
     args = p.parse_args(argv)
     try:
         return _command(args)
@@ -199,7 +213,21 @@ def _command(args: argparse.Namespace) -> int:
         return 0
     recs = load(Path(args.recording))
     base = next(iter(recs.values())).meta["tracker"]
-    print(table(replay(recs, tracker_config(base, args.set))))
+    runs = replay(recs, tracker_config(base, args.set))
+    if args.cmd == "replay":
+        print(table(runs))
+        return 0
+    from bench.association_oracle import hota_table, oracle_runs
+
+    baseline = None
+    if args.baseline:
+        brecs = load(Path(args.baseline))
+        missing = sorted(set(recs) - set(brecs))
+        if missing:
+            raise ValueError(f"{args.baseline}: no recording of {', '.join(missing)}")
+        brecs = {n: brecs[n] for n in recs}
+        baseline = replay(brecs, tracker_config(next(iter(brecs.values())).meta["tracker"], args.set))
+    print(hota_table(oracle_runs(recs, runs, args.min_det_iou), baseline))
     return 0
 
 

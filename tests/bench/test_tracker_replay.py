@@ -68,3 +68,21 @@ def test_a_recording_made_by_the_command_line_loads_in_any_process(tmp_path):
     subprocess.run([*cmd, "--out", str(out)], check=True, capture_output=True, timeout=300)
     recs = tr.load(out)
     assert type(recs["M2"]) is tr.Recording and len(recs["M2"].inputs) == 15
+
+
+def test_the_oracle_command_prints_perfect_id_bounds_against_a_baseline(recording, tmp_path, capsys):
+    _, recs = recording
+    path = tmp_path / "rec.pkl"
+    tr.save(recs, path)
+    assert tr.main(["oracle", str(path), "--baseline", str(path)]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0] == "| scenario | tracker | perfect IDs | perfect detections | baseline |"
+    overall = [c.strip() for c in lines[-1].strip("|").split("|")]
+    assert overall[0] == "overall" and overall[1].endswith("(1.000×)")  # the baseline is itself
+    tracker, ids = float(overall[1].split()[0]), float(overall[2].split()[0])
+    assert ids >= tracker - 1e-9 and float(overall[4]) == tracker
+    other = dict(recs)
+    other["M9"] = other["M2"]
+    tr.save(other, tmp_path / "more.pkl")
+    assert tr.main(["oracle", str(tmp_path / "more.pkl"), "--baseline", str(path)]) == 1  # names M9
+    assert "no recording of M9" in capsys.readouterr().err
