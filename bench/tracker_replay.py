@@ -31,7 +31,7 @@ import yaml
 
 from app.commands.argtypes import number
 from app.config import AppConfig, load_app_config
-from app.errors import EyeInSkyError
+from app.errors import ConfigError, EyeInSkyError
 from perception.tracking import ByteTracker, TrackerConfig
 from perception.types import Detection, Homography, Track
 
@@ -177,6 +177,12 @@ def main(argv: list[str] | None = None) -> int:
         metavar="KEY=VALUE",
         help="tracker setting over the recording's own (repeatable)",
     )
+    q.add_argument(
+        "--defaults",
+        action="store_true",
+        help="start from configs/default.yaml's tracker settings instead of the recording's own "
+        "(recordings made by older code may name settings that no longer exist)",
+    )
     o = sub.add_parser(
         "oracle",
         help="HOTA with perfect IDs on the tracker's boxes and on the detections (bench.association_oracle)",
@@ -190,6 +196,7 @@ def main(argv: list[str] | None = None) -> int:
         help="IoU a detection needs (perfect detections)",
     )
     o.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="as for replay")
+    o.add_argument("--defaults", action="store_true", help="as for replay")
     args = p.parse_args(argv)
     try:
         return _command(args)
@@ -199,6 +206,20 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
+
+
+def _base_settings(recs: dict[str, Recording], defaults: bool) -> dict[str, Any]:
+    """The tracker settings a replay starts from: the recording's own, or the current defaults."""
+    if defaults:
+        return load_app_config(None, {}).tracker.model_dump()
+    own = next(iter(recs.values())).meta["tracker"]
+    try:
+        tracker_config(own, [])
+    except ConfigError as exc:
+        raise ValueError(
+            f"{exc} (a recording made by older code: --defaults replays today's settings)"
+        ) from None
+    return own
 
 
 def _command(args: argparse.Namespace) -> int:
@@ -212,8 +233,7 @@ def _command(args: argparse.Namespace) -> int:
         print(f"{len(recs)} scenarios -> {args.out}")
         return 0
     recs = load(Path(args.recording))
-    base = next(iter(recs.values())).meta["tracker"]
-    runs = replay(recs, tracker_config(base, args.set))
+    runs = replay(recs, tracker_config(_base_settings(recs, args.defaults), args.set))
     if args.cmd == "replay":
         print(table(runs))
         return 0
@@ -226,7 +246,7 @@ def _command(args: argparse.Namespace) -> int:
         if missing:
             raise ValueError(f"{args.baseline}: no recording of {', '.join(missing)}")
         brecs = {n: brecs[n] for n in recs}
-        baseline = replay(brecs, tracker_config(next(iter(brecs.values())).meta["tracker"], args.set))
+        baseline = replay(brecs, tracker_config(_base_settings(brecs, args.defaults), args.set))
     print(hota_table(oracle_runs(recs, runs, args.min_det_iou), baseline))
     return 0
 

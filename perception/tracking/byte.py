@@ -58,7 +58,7 @@ import numpy as np
 from perception.tracking.config import TrackerConfig
 from perception.tracking.costs import association_cost, linear_assignment
 from perception.tracking.kalman import BoxKalman
-from perception.tracking.reentry import ExitPoint, exit_point, match_reentries
+from perception.tracking.reentry import ExitPoint, clipped_by_border, exit_point, match_reentries
 from perception.types import Detection, Homography, Track, TrackState
 
 _SIZE_HISTORY = 15  # matched detection sizes kept per track (re-find and size memory)
@@ -746,6 +746,7 @@ class ByteTracker:
             appearance_spread=spread if cfg.reentry_appearance_separation > 0 else None,
             appearance_separation=cfg.reentry_appearance_separation,
             size_weight=cfg.reentry_size_weight,
+            det_clipped=clipped_by_border(boxes[new], image_size) if cfg.reentry_clipped_size else None,
         )
         out = {}
         for r, c in pairs:

@@ -339,6 +339,17 @@ class TrackerConfig(StrictModel):
         description="weight of a re-entry candidate's size mismatch (|log| of the sqrt-area ratio) "
         "relative to the best-fitting one (0 = position and appearance only)",
     )
+    # A target coming back over the edge is first seen in part: a box the border cuts is compared with
+    # the size at exit along the dimension left whole (not at all when both are cut). Otherwise a drone
+    # that left at 23x9 px and comes back as a 3x3 sliver fails the 3x size gate, is born anew and is
+    # confirmed before its box has grown enough to claim the ID: seed 3's M1 at 30 fps fed the ground
+    # truth as detections (a detector that sees every visible part) handed out four fresh IDs to its one
+    # drone, HOTA 49.7 -> 96.8 (none 58.6 -> 96.9). Tracker replays with the shipped detector (VNNI
+    # machine, 2026-12-20), imu+flow / none: seed 1 at 10 fps 60.00 / 53.75 -> 60.37 / 53.85 (M3 59.4
+    # -> 65.1), at 30 fps 63.36 / 61.50 -> 63.89 / 61.60 (M2 51.1 -> 56.4); seed 3 at 30 fps 56.88 /
+    # 56.64 -> 56.67 / 56.42 (M2: a rival 0.2 % inside the re-entry ambiguity ratio); the other seven
+    # ablation recordings and the four 8-s suite recordings unchanged to the digit.
+    reentry_clipped_size: bool = True
     reentry_border_frac: float = Field(
         0.05,
         ge=0.0,

@@ -42,6 +42,31 @@ def _best_gated(values: np.ndarray, in_gate: np.ndarray) -> tuple[np.ndarray, np
     return rows, masked[rows, np.arange(values.shape[1])]
 
 
+def _size_ratio(det_cxcywh: np.ndarray, exits: np.ndarray, det_clipped: np.ndarray | None) -> np.ndarray:
+    """(T, D) linear size of each detection over each track's size at exit: the square root of the
+    area ratio, or the ratio of the dimension the border leaves whole (1 where it cuts both)."""
+    det_area = det_cxcywh[:, 2] * det_cxcywh[:, 3]
+    exit_area = np.maximum(exits[:, 2] * exits[:, 3], 1e-6)
+    ratio = np.sqrt(det_area[None, :] / exit_area[:, None])
+    if det_clipped is None:
+        return ratio
+    cut_x, cut_y = det_clipped[:, 0], det_clipped[:, 1]
+    by_h = det_cxcywh[None, :, 3] / np.maximum(exits[:, None, 3], 1e-6)
+    by_w = det_cxcywh[None, :, 2] / np.maximum(exits[:, None, 2], 1e-6)
+    ratio = np.where((cut_x & ~cut_y)[None, :], by_h, ratio)
+    ratio = np.where((cut_y & ~cut_x)[None, :], by_w, ratio)
+    return np.where((cut_x & cut_y)[None, :], 1.0, ratio)
+
+
+def clipped_by_border(det_xyxy: np.ndarray, image_size: tuple[int, int], tol_px: float = 1.0) -> np.ndarray:
+    """(D, 2) whether each box reaches the left/right and the top/bottom border (within ``tol_px``)."""
+    w, h = image_size
+    b = np.asarray(det_xyxy, dtype=float).reshape(-1, 4)
+    cut_x = (b[:, 0] <= tol_px) | (b[:, 2] >= w - tol_px)
+    cut_y = (b[:, 1] <= tol_px) | (b[:, 3] >= h - tol_px)
+    return np.stack([cut_x, cut_y], axis=1)
+
+
 def match_reentries(
     det_cxcywh: np.ndarray,
     warped_cxcywh: np.ndarray,
@@ -57,6 +82,7 @@ def match_reentries(
     appearance_spread: np.ndarray | None = None,
     appearance_separation: float = 0.0,
     size_weight: float = 0.0,
+    det_clipped: np.ndarray | None = None,
 ) -> list[tuple[int, int]]:
     """Pairs (exited track row, detection row) by the Hungarian method.
 
@@ -92,6 +118,9 @@ def match_reentries(
         size_weight: a pair's cost grows by this times how much worse the detection's size fits the
             track's size at exit (|log| of the square root of the area ratio) than it fits the
             best-fitting candidate's within the gates: a tie-breaker, like the appearance (0: off).
+        det_clipped: (D, 2) whether each detection is cut by the left/right and by the top/bottom
+            image border. A target coming back over the edge is seen in part: its size is compared
+            along the dimension the border does not cut (not at all when it cuts both).
     """
     diag = float(np.hypot(*image_size))
     d_world = np.linalg.norm(det_cxcywh[None, :, :2] - warped_cxcywh[:, None, :2], axis=2)
@@ -102,9 +131,7 @@ def match_reentries(
         cost = np.fmin(cost, d_cam / diag)
     cost[np.isnan(cost)] = np.inf
     gate = np.broadcast_to(np.asarray(max_dist, dtype=float).reshape(-1, 1), cost.shape)
-    det_area = det_cxcywh[:, 2] * det_cxcywh[:, 3]
-    exit_area = np.maximum(exits[:, 2] * exits[:, 3], 1e-6)
-    ratio = np.sqrt(det_area[None, :] / exit_area[:, None])
+    ratio = _size_ratio(det_cxcywh, exits, det_clipped)
     cost[(ratio > max_size_ratio) | (ratio < 1 / max_size_ratio)] = 1e6
     if size_weight > 0:
         # Two targets that left by one edge may differ in size where their looks do not (M7's big and

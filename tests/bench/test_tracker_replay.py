@@ -86,3 +86,18 @@ def test_the_oracle_command_prints_perfect_id_bounds_against_a_baseline(recordin
     tr.save(other, tmp_path / "more.pkl")
     assert tr.main(["oracle", str(tmp_path / "more.pkl"), "--baseline", str(path)]) == 1  # names M9
     assert "no recording of M9" in capsys.readouterr().err
+
+
+def test_a_recording_made_by_older_code_replays_with_todays_defaults(recording, tmp_path, capsys):
+    import copy
+
+    _, recs = recording
+    old = copy.deepcopy(recs)
+    old["M2"].meta["tracker"]["max_size_ratio"] = 0.0  # a setting a later release removed
+    path = tmp_path / "old.pkl"
+    tr.save(old, path)
+    assert tr.main(["replay", str(path)]) == 1
+    err = capsys.readouterr().err
+    assert "max_size_ratio" in err and "--defaults" in err and "Traceback" not in err
+    assert tr.main(["replay", str(path), "--defaults"]) == 0
+    assert capsys.readouterr().out.splitlines()[-1].startswith("| overall |")

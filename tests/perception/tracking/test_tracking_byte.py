@@ -221,6 +221,37 @@ def test_a_target_that_leaves_the_view_and_comes_back_keeps_its_id_and_class():
     assert set(after_off) == {2}
 
 
+def _comes_back_in_part(cfg: TrackerConfig) -> tuple[set[int], set[int]]:
+    """A 30x12 target leaves over the right edge, is away for 1 s and comes back over it 60 px lower
+    (too far for the ordinary association) at 1 px a frame, so the border cuts its first boxes to
+    slivers 1, 2, 3 px wide, as the simulator's visible-extent truth and a detector that sees the part
+    in view both do. Returns the IDs output before and after."""
+    tracker, before, after = ByteTracker(cfg), set(), set()
+
+    def clipped(cx: float, cy: float) -> Detection:
+        box = np.array([cx - 15.0, cy - 6.0, min(cx + 15.0, 360.0), cy + 6.0])
+        return Detection(box, 0.9)
+
+    k = 0
+    for k in range(40):  # centre 200 -> 356 at 4 px a frame: the last boxes are cut by the edge
+        before |= {o.track_id for o in tracker.update([clipped(200.0 + 4 * k, 150.0)], None, k / 30, SIZE)}
+    for _ in range(30):
+        k += 1
+        tracker.update([], None, k / 30, SIZE)
+    for j in range(30):
+        k += 1
+        after |= {o.track_id for o in tracker.update([clipped(374.0 - j, 210.0)], None, k / 30, SIZE)}
+    return before, after
+
+
+def test_a_target_coming_back_over_the_edge_in_part_keeps_its_id():
+    # Its first boxes are 1-3 px slivers of a 30x12 target: by area 5-10x smaller than at exit, past
+    # the 3x size gate, so it was born anew and confirmed before its box grew. The border cuts only
+    # the width: the height (12 px, as at exit) is what says whether the size fits.
+    assert _comes_back_in_part(TrackerConfig()) == ({1}, {1})
+    assert _comes_back_in_part(TrackerConfig(reentry_clipped_size=False)) == ({1}, {2})
+
+
 def test_reentry_is_gated_by_time_distance_and_confirmation():
     # Past reentry_max_s (6 s at 30 fps) the exited track is out of the ordinary association but
     # waits for an heir up to reentry_wait_s (30 s); past that, or far from where it left, a new ID.
@@ -238,9 +269,10 @@ def test_reentry_is_gated_by_time_distance_and_confirmation():
 
 
 def _returns_smeared(cfg: TrackerConfig) -> set[int]:
-    """As ``_exit_and_return`` (90 frames away), but the first box of the return is smeared 80 px wide,
-    as a gimbal still slewing to the angle the telemetry reports blurs it (10x the target, past the
-    re-entry size gate). Returns the IDs output after the return."""
+    """As ``_exit_and_return`` (90 frames away), but the first box of the return is smeared to 80x32
+    px, as a gimbal still slewing (diagonally) to the angle the telemetry reports blurs it: 10x the
+    target, past the re-entry size gate, and 4x along the height the right edge does not cut.
+    Returns the IDs output after the return."""
     tracker, k, after = ByteTracker(cfg), 0, set()
     for k in range(40):
         tracker.update([_det(40.0 + 8 * k, 150.0 - 0.5 * k)], None, k / 30, SIZE)
@@ -251,7 +283,7 @@ def _returns_smeared(cfg: TrackerConfig) -> set[int]:
         k += 1
         d = _det(354.0 - 4 * j, 200.0 + j)
         if j == 0:
-            d.box = d.box + np.array([-36.0, 0.0, 36.0, 0.0])
+            d.box = d.box + np.array([-36.0, -12.0, 36.0, 12.0])
         after |= {o.track_id for o in tracker.update([d], None, k / 30, SIZE)}
     return after
 

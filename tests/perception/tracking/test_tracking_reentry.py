@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from perception.tracking.reentry import exit_point, match_reentries
+from perception.tracking.reentry import clipped_by_border, exit_point, match_reentries
 
 SIZE = (360, 360)
 
@@ -169,3 +169,24 @@ def test_a_candidate_whose_size_fits_far_worse_leaves_no_doubt_and_a_sole_one_ke
     # Size only ranks candidates: the small drone alone in the gate still takes the newcomer.
     alone = match_reentries(det, warped[1:], exits[1:], SIZE, gates[1:], ambiguity_ratio=3.0, size_weight=0.1)
     assert alone == [(0, 0)]
+
+
+def test_a_box_the_border_cuts_is_sized_by_the_dimension_left_whole():
+    exits = np.array([[360.0, 150.0, 30.0, 12.0]])
+    warped = np.full((1, 4), np.nan)
+    sliver = np.array([[359.0, 155.0, 2.0, 12.0]])  # 2 px of a 30x12 target at the right edge
+    cut = clipped_by_border(np.array([[358.0, 149.0, 360.0, 161.0]]), SIZE)
+    assert cut.tolist() == [[True, False]]
+    assert match_reentries(sliver, warped, exits, SIZE, 0.3) == []  # by area: 0.26x, past the gate
+    assert match_reentries(sliver, warped, exits, SIZE, 0.3, det_clipped=cut) == [(0, 0)]
+    # the whole dimension still gates: a sliver 4x taller is another target
+    tall = sliver.copy()
+    tall[0, 3] = 48.0
+    assert match_reentries(tall, warped, exits, SIZE, 0.3, det_clipped=cut) == []
+    # cut on both axes (a corner) it says nothing about size
+    corner = np.array([[359.0, 1.0, 2.0, 2.0]])
+    both = clipped_by_border(np.array([[358.0, 0.0, 360.0, 2.0]]), SIZE)
+    assert both.tolist() == [[True, True]]
+    assert match_reentries(
+        corner, warped, np.array([[360.0, 10.0, 30.0, 12.0]]), SIZE, 0.3, det_clipped=both
+    ) == [(0, 0)]
