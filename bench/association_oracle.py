@@ -14,6 +14,9 @@ Comparing the compensated tracker's oracles with the uncompensated tracker's rea
 ego-motion ablation's ratio: with these detections, association alone cannot lift imu+flow above
 ``perfect IDs / none``.
 
+A third view feeds the tracker the ground truth as its detections (:func:`truth_as_detections`):
+what compensation would be worth behind a detector that misses nothing.
+
     python -m bench.tracker_replay oracle runs/replay/imu_flow.pkl --baseline runs/replay/none.pkl
 """
 
@@ -21,6 +24,8 @@ from __future__ import annotations
 
 import dataclasses
 from typing import Any
+
+import numpy as np
 
 from perception.evaluation import EvalBox, Sequence
 from perception.evaluation.matching import boxes_array, match_iou
@@ -105,25 +110,40 @@ def oracle_runs(
     return {"tracker": runs, "perfect IDs": ids, "perfect detections": dets}
 
 
-def hota_table(kinds: dict[str, list[Any]], baseline: list[Any] | None = None) -> str:
-    """Markdown table: HOTA per scenario and overall for each kind of run; with ``baseline`` runs
-    (the uncompensated tracker on the same scenarios), its HOTA and each kind's ratio to it."""
+def truth_as_detections(recordings: dict[str, Any]) -> dict[str, Any]:
+    """The recordings with each frame's detections replaced by its ground-truth boxes (score 1): the
+    tracker as it would do behind a detector that finds every visible part of every target, with the
+    same homographies and timestamps."""
+    from perception.types import Detection
+
+    out = {}
+    for name, rec in recordings.items():
+        frames = _by_frame(rec.gt.boxes)
+        inputs = [
+            ([Detection(np.array(g.box, dtype=float), 1.0) for g in frames.get(f, [])], hm, ts, size)
+            for f, (_, hm, ts, size) in enumerate(rec.inputs)
+        ]
+        out[name] = dataclasses.replace(rec, inputs=inputs)
+    return out
+
+
+def hota_table(columns: dict[str, list[Any]], ratios: dict[str, str] | None = None) -> str:
+    """Markdown table of HOTA per scenario and overall, one column per list of runs
+    (``bench.common.SimRun``, the same scenarios in each); ``ratios`` maps a column to the column it
+    is divided by, shown beside its value."""
     from bench.accuracy import evaluate_runs, headline
 
-    names = [r.name for r in next(iter(kinds.values()))]
-    cols = {k: {r.name: headline(evaluate_runs([r]))["HOTA"] for r in v} for k, v in kinds.items()}
-    overall = {k: headline(evaluate_runs(v))["HOTA"] for k, v in kinds.items()}
-    base_cols: dict[str, float] = {}
-    if baseline is not None:
-        base_cols = {r.name: headline(evaluate_runs([r]))["HOTA"] for r in baseline}
-        base_overall = headline(evaluate_runs(baseline))["HOTA"]
-    heads = list(kinds) + (["baseline"] if baseline is not None else [])
-    lines = ["| scenario | " + " | ".join(heads) + " |", "|---" * (len(heads) + 1) + "|"]
+    ratios = ratios or {}
+    names = [r.name for r in next(iter(columns.values()))]
+    per = {k: {r.name: headline(evaluate_runs([r]))["HOTA"] for r in v} for k, v in columns.items()}
+    for k, v in columns.items():
+        per[k]["overall"] = headline(evaluate_runs(v))["HOTA"]
+    lines = ["| scenario | " + " | ".join(columns) + " |", "|---" * (len(columns) + 1) + "|"]
     for n in names + ["overall"]:
-        vals = [overall[k] if n == "overall" else cols[k][n] for k in kinds]
-        cells = [f"{v:.2f}" for v in vals]
-        if baseline is not None:
-            b = base_overall if n == "overall" else base_cols.get(n, float("nan"))
-            cells = [f"{v:.2f} ({v / b:.3f}×)" if b > 0 else f"{v:.2f}" for v in vals] + [f"{b:.2f}"]
+        cells = []
+        for k in columns:
+            v, ref = per[k].get(n, float("nan")), ratios.get(k)
+            b = per[ref].get(n, float("nan")) if ref is not None else float("nan")
+            cells.append(f"{v:.2f} ({v / b:.3f}×)" if b > 0 else f"{v:.2f}")
         lines.append(f"| {n} | " + " | ".join(cells) + " |")
     return "\n".join(lines)

@@ -185,7 +185,8 @@ def main(argv: list[str] | None = None) -> int:
     )
     o = sub.add_parser(
         "oracle",
-        help="HOTA with perfect IDs on the tracker's boxes and on the detections (bench.association_oracle)",
+        help="HOTA with perfect IDs on the tracker's boxes and on the detections, and with the ground "
+        "truth as detections (bench.association_oracle)",
     )
     o.add_argument("recording")
     o.add_argument("--baseline", help="a recording of the same scenarios to compare with (ego-motion none)")
@@ -233,21 +234,28 @@ def _command(args: argparse.Namespace) -> int:
         print(f"{len(recs)} scenarios -> {args.out}")
         return 0
     recs = load(Path(args.recording))
-    runs = replay(recs, tracker_config(_base_settings(recs, args.defaults), args.set))
+    cfg = tracker_config(_base_settings(recs, args.defaults), args.set)
+    runs = replay(recs, cfg)
     if args.cmd == "replay":
         print(table(runs))
         return 0
-    from bench.association_oracle import hota_table, oracle_runs
+    from bench.association_oracle import hota_table, oracle_runs, truth_as_detections
 
-    baseline = None
+    columns = oracle_runs(recs, runs, args.min_det_iou)
+    columns["on truth"] = replay(truth_as_detections(recs), cfg)
+    ratios: dict[str, str] = {}
     if args.baseline:
         brecs = load(Path(args.baseline))
         missing = sorted(set(recs) - set(brecs))
         if missing:
             raise ValueError(f"{args.baseline}: no recording of {', '.join(missing)}")
         brecs = {n: brecs[n] for n in recs}
-        baseline = replay(brecs, tracker_config(_base_settings(brecs, args.defaults), args.set))
-    print(hota_table(oracle_runs(recs, runs, args.min_det_iou), baseline))
+        bcfg = tracker_config(_base_settings(brecs, args.defaults), args.set)
+        columns["baseline"] = replay(brecs, bcfg)
+        columns["baseline on truth"] = replay(truth_as_detections(brecs), bcfg)
+        ratios = {k: "baseline" for k in ("tracker", "perfect IDs", "perfect detections")}
+        ratios["on truth"] = "baseline on truth"
+    print(hota_table(columns, ratios))
     return 0
 
 

@@ -8,7 +8,13 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 
-from bench.association_oracle import hota_table, oracle_runs, perfect_detections, perfect_ids
+from bench.association_oracle import (
+    hota_table,
+    oracle_runs,
+    perfect_detections,
+    perfect_ids,
+    truth_as_detections,
+)
 from bench.common import SimRun
 from perception.evaluation import EvalBox, Sequence, evaluate_tracking
 
@@ -94,8 +100,8 @@ def test_the_table_bounds_the_ratio_to_a_baseline():
     runs = [SimRun("X", gt, pred, Sequence("X", [], num_frames=N))]
     kinds = oracle_runs({"X": _Rec(frames)}, runs)
     assert list(kinds) == ["tracker", "perfect IDs", "perfect detections"]
-    baseline = [SimRun("X", gt, pred, Sequence("X", [], num_frames=N))]
-    text = hota_table(kinds, baseline)
+    kinds["baseline"] = [SimRun("X", gt, pred, Sequence("X", [], num_frames=N))]
+    text = hota_table(kinds, {k: "baseline" for k in ("tracker", "perfect IDs", "perfect detections")})
     overall = next(line for line in text.splitlines() if line.startswith("| overall"))
     cells = [c.strip() for c in overall.strip("|").split("|")]
     tracker, ids, dets, base = cells[1:]
@@ -104,3 +110,23 @@ def test_the_table_bounds_the_ratio_to_a_baseline():
     assert float(dets.split()[0]) == pytest.approx(100.0, abs=1e-4)
     ratio = float(ids.split("(")[1].rstrip("×)"))
     assert ratio == pytest.approx(100.0 / float(base), rel=1e-3)
+
+
+def test_truth_as_detections_feeds_the_tracker_every_ground_truth_box_and_keeps_the_rest():
+    from perception.types import Homography
+
+    gt = _crossing()
+
+    @dataclass
+    class _Rec:
+        inputs: list
+        gt: Sequence
+
+    hm = Homography.identity()
+    rec = _Rec([([_Det(np.zeros(4), 0.3)], hm, f / 30, (400, 400)) for f in range(N)], gt)
+    (out,) = truth_as_detections({"X": rec}).values()
+    assert len(out.inputs) == N and rec.inputs[0][0][0].score == 0.3  # the original is untouched
+    dets, h, ts, size = out.inputs[7]
+    assert h is hm and ts == 7 / 30 and size == (400, 400)
+    assert sorted(tuple(d.box) for d in dets) == sorted(b.box for b in gt.boxes if b.frame == 7)
+    assert {d.score for d in dets} == {1.0}

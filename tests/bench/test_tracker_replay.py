@@ -76,11 +76,16 @@ def test_the_oracle_command_prints_perfect_id_bounds_against_a_baseline(recordin
     tr.save(recs, path)
     assert tr.main(["oracle", str(path), "--baseline", str(path)]) == 0
     lines = capsys.readouterr().out.splitlines()
-    assert lines[0] == "| scenario | tracker | perfect IDs | perfect detections | baseline |"
+    head = (
+        "| scenario | tracker | perfect IDs | perfect detections | on truth | baseline | baseline on truth |"
+    )
+    assert lines[0] == head
     overall = [c.strip() for c in lines[-1].strip("|").split("|")]
     assert overall[0] == "overall" and overall[1].endswith("(1.000×)")  # the baseline is itself
+    assert overall[4].endswith("(1.000×)")
     tracker, ids = float(overall[1].split()[0]), float(overall[2].split()[0])
-    assert ids >= tracker - 1e-9 and float(overall[4]) == tracker
+    truth = float(overall[4].split()[0])
+    assert ids >= tracker - 1e-9 and float(overall[5]) == tracker and truth > tracker
     other = dict(recs)
     other["M9"] = other["M2"]
     tr.save(other, tmp_path / "more.pkl")
