@@ -166,13 +166,7 @@ def _cut_by_border(boxes: np.ndarray, image_size: tuple[int, int] | None, margin
     ``margin`` is 0 or the frame size is unknown)."""
     if margin <= 0 or image_size is None:
         return np.zeros(len(boxes), dtype=bool)
-    w, h = image_size
-    return (
-        (boxes[:, 0] <= margin)
-        | (boxes[:, 1] <= margin)
-        | (boxes[:, 2] >= w - margin)
-        | (boxes[:, 3] >= h - margin)
-    )
+    return clipped_by_border(boxes, image_size, margin).any(axis=1)
 
 
 def _unit_ray(cx: float, cy: float) -> np.ndarray:
@@ -370,6 +364,16 @@ class ByteTracker:
             um_tent = [i for i in um_tent if i not in taken]
         if cfg.reentry_match == "each_hit" or (cfg.reentry_match == "settling" and settling):
             self._retry_reentries(preds, boxes, embs, m3, image_size)
+        elif cfg.reentry_match == "settling" and cfg.reentry_retry_cut and m3:
+            # A first box the border cut is as poor a guide to which track came back as a smeared one:
+            # such a newcomer is matched against the exited tracks again at its next hit.
+            seen = [(i, d) for i, d in m3 if tracks[i].last_det is not None]  # last_det: the previous box
+            if seen:
+                prev = np.array([tracks[i].last_det for i, _ in seen])
+                cut = _cut_by_border(prev, image_size, cfg.appearance_border_px).tolist()
+                retry = [m for m, c in zip(seen, cut, strict=True) if c]
+                if retry:
+                    self._retry_reentries(preds, boxes, embs, retry, image_size)
 
         # 6) Kalman update of every matched track in one batch, from the prior it was matched on.
         if raw is not None and preds.used_camera:
@@ -746,7 +750,11 @@ class ByteTracker:
             appearance_spread=spread if cfg.reentry_appearance_separation > 0 else None,
             appearance_separation=cfg.reentry_appearance_separation,
             size_weight=cfg.reentry_size_weight,
-            det_clipped=clipped_by_border(boxes[new], image_size) if cfg.reentry_clipped_size else None,
+            det_clipped=(
+                clipped_by_border(boxes[new], image_size, cfg.appearance_border_px)
+                if cfg.reentry_clipped_size
+                else None
+            ),
         )
         out = {}
         for r, c in pairs:

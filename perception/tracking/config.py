@@ -350,6 +350,15 @@ class TrackerConfig(StrictModel):
     # 56.64 -> 56.67 / 56.42 (M2: a rival 0.2 % inside the re-entry ambiguity ratio); the other seven
     # ablation recordings and the four 8-s suite recordings unchanged to the digit.
     reentry_clipped_size: bool = True
+    # With reentry_match "settling", a newcomer born in a box the border cuts is also matched against
+    # the exited tracks again at its next hit, before it is confirmed, as after a jump of the view: a
+    # first box of 1x1 px, a drone's first visible corner, fits no size (seed 0's M6 at 30 fps fed the
+    # ground truth as detections: a fresh ID for a drone back over the edge it left). Tracker replays
+    # with the shipped detector (VNNI machine, 2026-12-20), imu+flow / none: seed 3 at 10 fps with
+    # attitude errors 55.74 / 52.44 -> 56.15 / 52.73 (M3 47.0 -> 53.5, none 40.3 -> 45.3); seed 2 at
+    # 30 fps none 58.51 -> 60.83 (M7 63.3 -> 69.8); the other ablation recordings and the four 8-s suite
+    # recordings unchanged to the digit.
+    reentry_retry_cut: bool = True
     reentry_border_frac: float = Field(
         0.05,
         ge=0.0,

@@ -221,11 +221,12 @@ def test_a_target_that_leaves_the_view_and_comes_back_keeps_its_id_and_class():
     assert set(after_off) == {2}
 
 
-def _comes_back_in_part(cfg: TrackerConfig) -> tuple[set[int], set[int]]:
+def _comes_back_in_part(cfg: TrackerConfig, corner_first: bool = False) -> tuple[set[int], set[int]]:
     """A 30x12 target leaves over the right edge, is away for 1 s and comes back over it 60 px lower
     (too far for the ordinary association) at 1 px a frame, so the border cuts its first boxes to
     slivers 1, 2, 3 px wide, as the simulator's visible-extent truth and a detector that sees the part
-    in view both do. Returns the IDs output before and after."""
+    in view both do. ``corner_first``: the first box of the return is a 1x1 px corner of the target.
+    Returns the IDs output before and after."""
     tracker, before, after = ByteTracker(cfg), set(), set()
 
     def clipped(cx: float, cy: float) -> Detection:
@@ -240,7 +241,10 @@ def _comes_back_in_part(cfg: TrackerConfig) -> tuple[set[int], set[int]]:
         tracker.update([], None, k / 30, SIZE)
     for j in range(30):
         k += 1
-        after |= {o.track_id for o in tracker.update([clipped(374.0 - j, 210.0)], None, k / 30, SIZE)}
+        det = clipped(374.0 - j, 210.0)
+        if corner_first and j == 0:
+            det = Detection(np.array([359.0, 209.5, 360.0, 210.5]), 0.9)
+        after |= {o.track_id for o in tracker.update([det], None, k / 30, SIZE)}
     return before, after
 
 
@@ -250,6 +254,13 @@ def test_a_target_coming_back_over_the_edge_in_part_keeps_its_id():
     # the width: the height (12 px, as at exit) is what says whether the size fits.
     assert _comes_back_in_part(TrackerConfig()) == ({1}, {1})
     assert _comes_back_in_part(TrackerConfig(reentry_clipped_size=False)) == ({1}, {2})
+
+
+def test_a_newcomer_born_in_a_corner_the_border_cuts_is_matched_again_at_its_next_hit():
+    # A 1x1 px first box fits no size (12 px tall at exit), so the claim waits for the next box.
+    assert _comes_back_in_part(TrackerConfig(), corner_first=True) == ({1}, {1})
+    assert _comes_back_in_part(TrackerConfig(reentry_retry_cut=False), corner_first=True) == ({1}, {2})
+    assert _comes_back_in_part(TrackerConfig(reentry_match="birth"), corner_first=True) == ({1}, {2})
 
 
 def test_reentry_is_gated_by_time_distance_and_confirmation():
