@@ -364,13 +364,13 @@ class ByteTracker:
             um_tent = [i for i in um_tent if i not in taken]
         if cfg.reentry_match == "each_hit" or (cfg.reentry_match == "settling" and settling):
             self._retry_reentries(preds, boxes, embs, m3, image_size)
-        elif cfg.reentry_match == "settling" and cfg.reentry_retry_cut and m3:
+        elif cfg.reentry_match == "settling" and cfg.reentry_retry_cut and m3 and image_size is not None:
             # A first box the border cut is as poor a guide to which track came back as a smeared one:
             # such a newcomer is matched against the exited tracks again at its next hit.
             seen = [(i, d) for i, d in m3 if tracks[i].last_det is not None]  # last_det: the previous box
             if seen:
                 prev = np.array([tracks[i].last_det for i, _ in seen])
-                cut = _cut_by_border(prev, image_size, cfg.appearance_border_px).tolist()
+                cut = clipped_by_border(prev, image_size, cfg.appearance_border_px).any(axis=1).tolist()
                 retry = [m for m, c in zip(seen, cut, strict=True) if c]
                 if retry:
                     self._retry_reentries(preds, boxes, embs, retry, image_size)
