@@ -85,6 +85,14 @@ def evaluate_runs(runs: list[SimRun]):
     )
 
 
+def tracking_report(runs: list[SimRun]):
+    """``TrackingReport`` of a list of runs, tracking only: per scenario and combined from one
+    trackeval pass (scoring each run alone and then all of them would run it twice)."""
+    from perception.evaluation import evaluate_tracking
+
+    return evaluate_tracking({r.name: r.gt for r in runs}, {r.name: r.pred for r in runs})
+
+
 def headline(report) -> dict[str, Any]:
     """Overall numbers of a report (scores in percent for tracking, fractions for detection)."""
     d, t = report.detection.overall, report.tracking.overall

@@ -131,13 +131,15 @@ def hota_table(columns: dict[str, list[Any]], ratios: dict[str, str] | None = No
     """Markdown table of HOTA per scenario and overall, one column per list of runs
     (``bench.common.SimRun``, the same scenarios in each); ``ratios`` maps a column to the column it
     is divided by, shown beside its value."""
-    from bench.accuracy import evaluate_runs, headline
+    from bench.accuracy import tracking_report
 
     ratios = ratios or {}
     names = [r.name for r in next(iter(columns.values()))]
-    per = {k: {r.name: headline(evaluate_runs([r]))["HOTA"] for r in v} for k, v in columns.items()}
+    per = {}
     for k, v in columns.items():
-        per[k]["overall"] = headline(evaluate_runs(v))["HOTA"]
+        rep = tracking_report(v)
+        per[k] = {n: 100 * m.hota for n, m in rep.per_sequence.items()}
+        per[k]["overall"] = 100 * rep.overall.hota
     lines = ["| scenario | " + " | ".join(columns) + " |", "|---" * (len(columns) + 1) + "|"]
     for n in names + ["overall"]:
         cells = []

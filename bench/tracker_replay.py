@@ -145,13 +145,15 @@ def tracker_config(base: dict[str, Any], settings: list[str]) -> TrackerConfig:
 
 def table(runs) -> str:
     """Markdown table: HOTA, AssA and IDSW per scenario, then overall."""
-    from bench.accuracy import evaluate_runs, headline
+    from bench.accuracy import tracking_report
 
-    per = {r.name: headline(evaluate_runs([r])) for r in runs}
-    overall = headline(evaluate_runs(runs))
+    rep = tracking_report(runs)
     head = "| scenario | HOTA | AssA | IDSW |\n|---|---|---|---|\n"
-    rows = [f"| {n} | {h['HOTA']:.2f} | {h['AssA']:.2f} | {h['IDSW']} |" for n, h in per.items()]
-    rows.append(f"| overall | {overall['HOTA']:.2f} | {overall['AssA']:.2f} | {overall['IDSW']} |")
+    rows = [
+        f"| {n} | {100 * m.hota:.2f} | {100 * m.assa:.2f} | {m.idsw} |" for n, m in rep.per_sequence.items()
+    ]
+    m = rep.overall
+    rows.append(f"| overall | {100 * m.hota:.2f} | {100 * m.assa:.2f} | {m.idsw} |")
     return head + "\n".join(rows)
 
 
