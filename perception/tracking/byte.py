@@ -368,12 +368,10 @@ class ByteTracker:
             # A first box the border cut is as poor a guide to which track came back as a smeared one:
             # such a newcomer is matched against the exited tracks again at its next hit.
             seen = [(i, d) for i, d in m3 if tracks[i].last_det is not None]  # last_det: the previous box
-            if seen:
-                prev = np.array([tracks[i].last_det for i, _ in seen])
-                cut = clipped_by_border(prev, image_size, cfg.appearance_border_px).any(axis=1).tolist()
-                retry = [m for m, c in zip(seen, cut, strict=True) if c]
-                if retry:
-                    self._retry_reentries(preds, boxes, embs, retry, image_size)
+            prev = np.array([tracks[i].last_det for i, _ in seen]).reshape(-1, 4)
+            cut = clipped_by_border(prev, image_size, cfg.appearance_border_px).any(axis=1).tolist()
+            retry = [m for m, c in zip(seen, cut, strict=True) if c]
+            self._retry_reentries(preds, boxes, embs, retry, image_size)  # nothing to do when empty
 
         # 6) Kalman update of every matched track in one batch, from the prior it was matched on.
         if raw is not None and preds.used_camera:
@@ -772,7 +770,8 @@ class ByteTracker:
         image_size: tuple[int, int] | None,
     ) -> None:
         """Match this frame's detections of tentative tracks without an heir claim against the exited
-        tracks, before they are confirmed (``reentry_match``: while the view settles, or always)."""
+        tracks, before they are confirmed (``reentry_match``: while the view settles, or always; and
+        ``reentry_retry_cut``: those born in a box the border cut)."""
         tracks = self._tracks
         open_ = [(i, d) for i, d in matched if tracks[i].heir_of is None]
         if not open_:
