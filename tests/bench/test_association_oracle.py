@@ -30,17 +30,19 @@ def _crossing() -> Sequence:
     return Sequence("X", boxes, num_frames=N)
 
 
+def _swapped_at_the_crossing(gt: Sequence) -> Sequence:
+    """``gt`` as a tracker that swaps the two IDs where the targets cross, and keeps the swap."""
+    boxes = [EvalBox(b.frame, (3 - b.track_id) if b.frame >= N // 2 else b.track_id, b.box) for b in gt.boxes]
+    return Sequence("X", boxes, num_frames=N)
+
+
 def _hota(gt: Sequence, pred: Sequence) -> float:
     return evaluate_tracking({"X": gt}, {"X": pred}).overall.hota
 
 
 def test_perfect_ids_undo_a_swap_at_the_crossing():
     gt = _crossing()
-    # The tracker swaps the two IDs where the targets cross, and keeps the swap.
-    swapped = [
-        EvalBox(b.frame, (3 - b.track_id) if b.frame >= N // 2 else b.track_id, b.box) for b in gt.boxes
-    ]
-    pred = Sequence("X", swapped, num_frames=N)
+    pred = _swapped_at_the_crossing(gt)
     assert _hota(gt, pred) < 0.8
     fixed = perfect_ids(pred, gt)
     assert _hota(gt, fixed) == pytest.approx(1.0, abs=1e-6)
@@ -84,10 +86,7 @@ def test_perfect_detections_keep_every_found_target_whatever_its_score_and_nothi
 
 def test_the_table_bounds_the_ratio_to_a_baseline():
     gt = _crossing()
-    swapped = [
-        EvalBox(b.frame, (3 - b.track_id) if b.frame >= N // 2 else b.track_id, b.box) for b in gt.boxes
-    ]
-    pred = Sequence("X", swapped, num_frames=N)
+    pred = _swapped_at_the_crossing(gt)
 
     @dataclass
     class _Rec:
