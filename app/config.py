@@ -14,6 +14,7 @@ from typing import Any, Literal
 from pydantic import Field, ValidationInfo, field_validator
 
 from app.config_loading import StrictModel, deep_merge, read_yaml, validate
+from app.sinks.ground_config import FoxgloveConfig, StreamConfig
 from app.sinks.video_sink import fourcc_problem, video_name_problem
 from app.sinks.zenoh_config import ZenohConfig
 from mavlink_bridge.config import MavlinkConfig
@@ -113,6 +114,8 @@ class AppConfig(StrictModel):
     geometry: GeometryConfig = GeometryConfig()
     mavlink: MavlinkConfig = MavlinkConfig()
     zenoh: ZenohConfig = ZenohConfig()
+    stream: StreamConfig = StreamConfig()
+    foxglove: FoxgloveConfig = FoxgloveConfig()
     outputs: OutputsConfig = OutputsConfig()
     runtime: RuntimeConfig = RuntimeConfig()
 

@@ -31,11 +31,13 @@ from typing import Any, Protocol
 from mavlink_bridge.camera import LEGACY_REQUESTS, CameraInfo
 from mavlink_bridge.config import MavlinkConfig
 from mavlink_bridge.mav import connect, mavlink2, new_encoder, signing_secret
+from mavlink_bridge.skip_reasons import SkipCounter
 from mavlink_bridge.targets import (
     FrameSnapshot,
     PrimarySelector,
     TargetInfo,
     adsb_fields,
+    adsb_skip_reason,
     obstacle_xyz_frd,
     tracking_image_status_fields,
 )
@@ -107,6 +109,7 @@ class MavlinkBridge:
         self.decoder = TelemetryDecoder(self.clock.to_host, cfg.gimbal_frame, cfg.gimbal_max_age_s)
         self.selector = PrimarySelector(auto=cfg.auto_primary)
         self.camera = CameraInfo(cfg)
+        self.adsb_skipped = SkipCounter()  # confirmed targets withheld from ADSB_VEHICLE, by reason
         self.simulated = False
         self._t0 = time.monotonic()
         self._stop = threading.Event()
@@ -233,6 +236,7 @@ class MavlinkBridge:
             if self.selector.locked_id is not None
             else self.selector._auto_id,
             "counters": self._counters_copy(),
+            "adsb_skipped": self.adsb_skipped.as_dict(),
         }
 
     def _counters_copy(self) -> dict[str, int]:
@@ -691,7 +695,7 @@ class MavlinkBridge:
             self._send(
                 cfg.camera_component_id,
                 M.MAVLink_camera_tracking_image_status_message(
-                    **tracking_image_status_fields(primary, snap.width, snap.height)
+                    **tracking_image_status_fields(primary, snap.width, snap.height, self._tracking_mode())
                 ),
             )
             self._tracking_active = primary is not None
@@ -718,14 +722,17 @@ class MavlinkBridge:
                             cfg.obstacle_max_distance_m,
                         ),
                     )
-            if cfg.send_adsb and t.geo is not None and _finite(t.geo.lat_deg, t.geo.lon_deg, t.geo.alt_m):
+            skip = adsb_skip_reason(t, cfg.adsb_max_range_m) if cfg.send_adsb else None
+            if skip is not None:
+                self.adsb_skipped.count(skip)
+            elif cfg.send_adsb:
                 vel = self._geo_velocity(t, snap.frame_timestamp)
                 if now - self._adsb_last.get(t.track_id, -math.inf) >= 1.0 / cfg.adsb_rate_hz:
                     self._adsb_last[t.track_id] = now
                     self._send(
                         onboard,
                         M.MAVLink_adsb_vehicle_message(
-                            **adsb_fields(t, cfg.adsb_icao_base, self.simulated, vel)
+                            **adsb_fields(t, cfg.adsb_icao_base, self.simulated, vel, self.camera.fps or 30.0)
                         ),
                     )
             if cfg.statustext and t.label == "drone" and t.track_id not in self._announced:
@@ -735,6 +742,12 @@ class MavlinkBridge:
             self._adsb_last = {k: v for k, v in self._adsb_last.items() if k in live}
             self._geo_hist = {k: v for k, v in self._geo_hist.items() if k in live}
             self._vel_cache = {k: v for k, v in self._vel_cache.items() if k in live}
+
+    def _tracking_mode(self) -> int:
+        """POINT after the operator's TRACK_POINT, else RECTANGLE (a box is what we track)."""
+        if self.selector.mode == M.CAMERA_TRACKING_MODE_POINT:
+            return M.CAMERA_TRACKING_MODE_POINT
+        return M.CAMERA_TRACKING_MODE_RECTANGLE
 
     def _geo_velocity(self, t: TargetInfo, ts: float) -> tuple[float, float, float] | None:
         """NED velocity of a geolocated target from its positions >= 0.2 s apart (None until known)."""

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from dataclasses import dataclass
 
 from mavlink_bridge.mav import mavlink2
 
@@ -37,6 +39,34 @@ def stream_type(url: str) -> int:
     return M.VIDEO_STREAM_TYPE_MPEG_TS
 
 
+@dataclass(frozen=True)
+class VideoStreamAdvert:
+    """A video stream this camera serves, as VIDEO_STREAM_INFORMATION / _STATUS describe it.
+
+    For RTP/UDP ``uri`` is the bare port: QGC turns it into ``udp://0.0.0.0:PORT`` (its VideoManager
+    prefixes anything without ``udp://``; older versions prefix always), and plays RTP/UDP as H.264
+    unless ``encoding`` says H.265.
+    """
+
+    uri: str
+    stream_type: int = M.VIDEO_STREAM_TYPE_RTPUDP
+    encoding: int = M.VIDEO_STREAM_ENCODING_H264
+    bitrate_bps: int = 0
+    width: int = 0
+    height: int = 0
+    fps: float = 0.0
+    thermal: bool = False
+    running: bool = True
+    name: str = "eyeinsky"
+
+
+def advert_from_url(url: str, thermal: bool) -> VideoStreamAdvert:
+    """The advert for a stream served by something else (``mavlink.video_stream_url``)."""
+    t = stream_type(url)
+    enc = M.VIDEO_STREAM_ENCODING_H264 if t in (M.VIDEO_STREAM_TYPE_RTPUDP, M.VIDEO_STREAM_TYPE_RTSP) else 0
+    return VideoStreamAdvert(uri=url, stream_type=t, encoding=enc, thermal=thermal)
+
+
 class CameraInfo:
     """Builds the camera component's protocol v2 messages from the config and the run context."""
 
@@ -46,6 +76,30 @@ class CameraInfo:
         self.height = 0
         self.fps = 0.0
         self.hfov_rad: float | None = None
+        # The stream we serve (the app sets it when its RTP sink runs); else the configured URL.
+        self.stream: VideoStreamAdvert | Callable[[], VideoStreamAdvert] | None = None
+
+    def set_stream(self, advert: VideoStreamAdvert | Callable[[], VideoStreamAdvert] | None) -> None:
+        """Advertise ``advert``, or what a function returns at each request (None: ``video_stream_url``)."""
+        self.stream = advert
+
+    def _advert(self) -> VideoStreamAdvert | None:
+        if self.stream is not None:
+            return self.stream() if callable(self.stream) else self.stream
+        url = self.cfg.video_stream_url
+        return advert_from_url(url, self.cfg.video_stream_thermal) if url else None
+
+    def optics_mm(self) -> tuple[float, float, float]:
+        """(focal length, sensor width, sensor height) in mm from the image size, HFOV and pixel pitch.
+
+        Only the ratios are known from the intrinsics; ``camera_pixel_pitch_um`` sets the scale.
+        All 0 before the video geometry is known.
+        """
+        if not (self.width and self.height and self.hfov_rad):
+            return 0.0, 0.0, 0.0
+        pitch_mm = float(getattr(self.cfg, "camera_pixel_pitch_um", 3.0)) / 1000.0
+        fx_px = (self.width / 2.0) / math.tan(self.hfov_rad / 2.0)
+        return fx_px * pitch_mm, self.width * pitch_mm, self.height * pitch_mm
 
     def set_video(self, width: int, height: int, fps: float, hfov_rad: float | None) -> None:
         """Remember the video geometry (from the sink's RunContext)."""
@@ -54,7 +108,7 @@ class CameraInfo:
     @property
     def flags(self) -> int:
         f = M.CAMERA_CAP_FLAGS_HAS_TRACKING_POINT | M.CAMERA_CAP_FLAGS_HAS_TRACKING_RECTANGLE
-        if self.cfg.video_stream_url:
+        if self._advert() is not None:
             f |= M.CAMERA_CAP_FLAGS_HAS_VIDEO_STREAM
         return f
 
@@ -62,14 +116,15 @@ class CameraInfo:
         """The requested message, or None when this camera does not provide it."""
         c = self.cfg
         if msg_id == M.MAVLINK_MSG_ID_CAMERA_INFORMATION:
+            focal, sensor_w, sensor_h = self.optics_mm()
             return M.MAVLink_camera_information_message(
                 time_boot_ms,
                 _fixed(c.camera_vendor, 32),
                 _fixed(c.camera_model, 32),
                 0,
-                0.0,
-                0.0,
-                0.0,
+                focal,
+                sensor_w,
+                sensor_h,
                 self.width,
                 self.height,
                 0,
@@ -91,31 +146,31 @@ class CameraInfo:
                 time_boot_ms, 0, 0, M.STORAGE_STATUS_NOT_SUPPORTED, 0.0, 0.0, 0.0, 0.0, 0.0, 0, b"", 0
             )
         if msg_id in (M.MAVLINK_MSG_ID_VIDEO_STREAM_INFORMATION, M.MAVLINK_MSG_ID_VIDEO_STREAM_STATUS):
-            url = c.video_stream_url
-            if not url:
+            a = self._advert()
+            if a is None:
                 return None
-            flags = M.VIDEO_STREAM_STATUS_FLAGS_RUNNING
-            if c.video_stream_thermal:
+            flags = M.VIDEO_STREAM_STATUS_FLAGS_RUNNING if a.running else 0
+            if a.thermal:
                 flags |= M.VIDEO_STREAM_STATUS_FLAGS_THERMAL
             hfov = int(round(math.degrees(self.hfov_rad))) if self.hfov_rad else 0
+            w, h = (a.width, a.height) if a.width else (self.width, self.height)
+            fps = a.fps or self.fps
             if msg_id == M.MAVLINK_MSG_ID_VIDEO_STREAM_STATUS:
-                return M.MAVLink_video_stream_status_message(
-                    1, flags, self.fps, self.width, self.height, 0, 0, hfov, 0
-                )
+                return M.MAVLink_video_stream_status_message(1, flags, fps, w, h, a.bitrate_bps, 0, hfov, 0)
             return M.MAVLink_video_stream_information_message(
-                1,
-                1,
-                stream_type(url),
+                1,  # stream id: QGC asks for 0 (all), then for 1..count it has not got
+                1,  # count
+                a.stream_type,
                 flags,
-                self.fps,
-                self.width,
-                self.height,
-                0,
+                fps,
+                w,
+                h,
+                a.bitrate_bps,
                 0,
                 hfov,
-                b"eyeinsky",
-                url.encode("utf-8")[:159],
-                0,
+                a.name.encode("ascii", "replace")[:31],
+                a.uri.encode("utf-8")[:159],
+                a.encoding,
                 0,
             )
         return None

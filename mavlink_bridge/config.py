@@ -59,6 +59,12 @@ class MavlinkConfig(StrictModel):
     )
     adsb_rate_hz: float = Field(2.0, gt=0.0, le=50.0, description="per target")
     adsb_icao_base: int = Field(0xE00000, ge=0, le=0xFFFFFF - 0xFFFF)
+    adsb_max_range_m: float = Field(
+        10000.0,
+        gt=0.0,
+        description="targets estimated farther are withheld (counted as range_implausible); "
+        "ArduPilot's ADSB list radius is 10 km",
+    )
     send_obstacle_distance_3d: bool = Field(
         False, description="OBSTACLE_DISTANCE_3D per ranged target, opt-in"
     )
@@ -72,6 +78,13 @@ class MavlinkConfig(StrictModel):
     camera_model: str = Field("tracker", max_length=31)
     video_stream_url: str | None = Field(None, description="advertised in VIDEO_STREAM_INFORMATION when set")
     video_stream_thermal: bool = False
+    camera_pixel_pitch_um: float = Field(
+        3.0,
+        gt=0.0,
+        le=100.0,
+        description="sensor pixel pitch: scales the focal length and sensor size CAMERA_INFORMATION "
+        "reports (the intrinsics fix only their ratio to the image size)",
+    )
     # security
     signing_key: str | None = Field(
         None, description="MAVLink 2 signing: 64 hex chars, or a passphrase (SHA-256 of it, like MAVProxy)"

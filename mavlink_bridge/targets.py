@@ -8,6 +8,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from mavlink_bridge import skip_reasons
 from mavlink_bridge.mav import mavlink2
 from perception.types import Bearing, FrameResult, GeoPoint, TrackState
 
@@ -16,7 +17,7 @@ EMITTER_BY_LABEL = {
     "airplane": mavlink2.ADSB_EMITTER_TYPE_LIGHT,
     "helicopter": mavlink2.ADSB_EMITTER_TYPE_ROTOCRAFT,
     "bird": mavlink2.ADSB_EMITTER_TYPE_POINT_OBSTACLE,
-}
+}  # any other label (``unknown`` included) is ADSB_EMITTER_TYPE_NO_INFO: we do not guess a type
 CALLSIGN_PREFIX = {"drone": "DRN", "airplane": "AIR", "helicopter": "HEL", "bird": "BRD"}
 
 
@@ -35,6 +36,8 @@ class TargetInfo(NamedTuple):
     bearing: Bearing | None = None
     range_m: float | None = None
     geo: GeoPoint | None = None
+    frames_since_seen: int = 0  # frames since a detection last matched the track
+    range_sigma_m: float | None = None
 
 
 @dataclass(frozen=True)
@@ -72,6 +75,8 @@ def snapshot_from_result(result: FrameResult, t_write: float) -> FrameSnapshot:
                 tr.bearing,
                 None if tr.range is None else float(tr.range.range_m),
                 tr.geo,
+                int(tr.time_since_update),
+                None if tr.range is None else float(tr.range.sigma_m),
             )
         )
     tm = result.timings_ms or {}
@@ -203,8 +208,14 @@ class PrimarySelector:
         return best
 
 
-def tracking_image_status_fields(target: TargetInfo | None, width: int, height: int) -> dict:
-    """CAMERA_TRACKING_IMAGE_STATUS fields: the target's box as a normalised rectangle, or IDLE."""
+def tracking_image_status_fields(
+    target: TargetInfo | None, width: int, height: int, mode: int = mavlink2.CAMERA_TRACKING_MODE_RECTANGLE
+) -> dict:
+    """CAMERA_TRACKING_IMAGE_STATUS fields: the target's box as a normalised rectangle, or IDLE.
+
+    ``mode`` is what the operator asked for (POINT after MAV_CMD_CAMERA_TRACK_POINT); the point,
+    radius and rectangle are all filled either way, so a GCS drawing either shape finds its fields.
+    """
     if target is None:
         nan = float("nan")
         return dict(
@@ -225,7 +236,7 @@ def tracking_image_status_fields(target: TargetInfo | None, width: int, height: 
         status |= mavlink2.CAMERA_TRACKING_STATUS_FLAGS_COASTING
     return dict(
         tracking_status=status,
-        tracking_mode=mavlink2.CAMERA_TRACKING_MODE_RECTANGLE,
+        tracking_mode=mode,
         target_data=mavlink2.CAMERA_TRACKING_TARGET_DATA_IN_STATUS,
         point_x=(x1 + x2) / 2,
         point_y=(y1 + y2) / 2,
@@ -242,28 +253,59 @@ def callsign(target: TargetInfo) -> str:
     return f"{CALLSIGN_PREFIX.get(target.label, 'UNK')}{target.track_id % 10000:04d}"
 
 
+def adsb_skip_reason(target: TargetInfo, max_range_m: float) -> str | None:
+    """Why ``target`` must not go out as ADSB_VEHICLE (a :mod:`skip_reasons` name), or None to send it.
+
+    A position from a range we do not know, or one no size prior can explain, would put a phantom
+    on the map and in the autopilot's avoidance; it is withheld and counted instead.
+    """
+    g = target.geo
+    if g is None:
+        return skip_reasons.NO_GEOLOCATION
+    if not all(math.isfinite(v) for v in (g.lat_deg, g.lon_deg, g.alt_m)):
+        return skip_reasons.GEO_NOT_FINITE
+    r = target.range_m
+    if r is None:
+        return skip_reasons.RANGE_UNKNOWN
+    if not math.isfinite(r) or r <= 0.0 or r > max_range_m:
+        return skip_reasons.RANGE_IMPLAUSIBLE
+    return None
+
+
 def adsb_fields(
-    target: TargetInfo, icao_base: int, simulated: bool, velocity_ned: tuple[float, float, float] | None
+    target: TargetInfo,
+    icao_base: int,
+    simulated: bool,
+    velocity_ned: tuple[float, float, float] | None,
+    fps: float = 30.0,
 ) -> dict:
-    """ADSB_VEHICLE fields for a geolocated target (altitude geometric AMSL, mm)."""
+    """ADSB_VEHICLE fields for a geolocated target (altitude geometric AMSL, mm).
+
+    Flags claim only what is known: coordinates, altitude and callsign always; heading and
+    velocity once two positions give a velocity (QGC draws the target from VALID_COORDS alone and
+    turns its icon by a valid heading). No squawk: there is no transponder, so the squawk is 0 and
+    VALID_SQUAWK stays clear. ``tslc`` is the seconds since a detection last matched the track
+    (0 while it is seen; QGC drops a report whose tslc is too old).
+    """
     g = target.geo
     assert g is not None
-    vn, ve, vd = velocity_ned or (0.0, 0.0, 0.0)
-    if not all(math.isfinite(v) for v in (vn, ve, vd)):
-        vn, ve, vd = 0.0, 0.0, 0.0
-        velocity_ned = None
+    known = velocity_ned is not None and all(math.isfinite(v) for v in velocity_ned)
+    vn, ve, vd = velocity_ned if known else (0.0, 0.0, 0.0)
     heading = (math.degrees(math.atan2(ve, vn)) + 360.0) % 360.0
     flags = (
         mavlink2.ADSB_FLAGS_VALID_COORDS
         | mavlink2.ADSB_FLAGS_VALID_ALTITUDE
-        | mavlink2.ADSB_FLAGS_VALID_HEADING
-        | mavlink2.ADSB_FLAGS_VALID_VELOCITY
         | mavlink2.ADSB_FLAGS_VALID_CALLSIGN
     )
-    if velocity_ned is not None:
-        flags |= mavlink2.ADSB_FLAGS_VERTICAL_VELOCITY_VALID
+    if known:
+        flags |= (
+            mavlink2.ADSB_FLAGS_VALID_HEADING
+            | mavlink2.ADSB_FLAGS_VALID_VELOCITY
+            | mavlink2.ADSB_FLAGS_VERTICAL_VELOCITY_VALID
+        )
     if simulated:
         flags |= mavlink2.ADSB_FLAGS_SIMULATED
+    tslc = min(255, int(target.frames_since_seen / fps)) if fps > 0 else 0
     return dict(
         ICAO_address=icao_base + (target.track_id % 0xFFFF),
         lat=int(round(g.lat_deg * 1e7)),
@@ -274,8 +316,8 @@ def adsb_fields(
         hor_velocity=min(65535, int(round(math.hypot(vn, ve) * 100))),
         ver_velocity=max(-32768, min(32767, int(round(-vd * 100)))),
         callsign=callsign(target).encode("ascii"),
-        emitter_type=EMITTER_BY_LABEL.get(target.label, 0),
-        tslc=0,
+        emitter_type=EMITTER_BY_LABEL.get(target.label, mavlink2.ADSB_EMITTER_TYPE_NO_INFO),
+        tslc=tslc,
         flags=flags,
         squawk=0,
     )

@@ -26,6 +26,15 @@ def cli_overrides(args: argparse.Namespace) -> dict[str, Any]:
         o["mavlink"] = {"url": args.mavlink}
     if args.zenoh:
         o["zenoh"] = {"enabled": True}
+    if args.stream is not None:
+        o["stream"] = {"enabled": args.stream}
+    fox: dict[str, bool] = {}
+    if args.foxglove:
+        fox["websocket"] = True
+    if args.no_mcap:
+        fox["mcap"] = False
+    if fox:
+        o["foxglove"] = fox
     if args.no_video:
         o["outputs"]["video"] = False
     if args.max_frames is not None:
@@ -92,6 +101,19 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--config", help=f"YAML deep-merged over {resolve_repo_path('configs/default.yaml')}")
     p.add_argument("--mavlink", metavar="URL", help="autopilot link, e.g. udpin:127.0.0.1:14551")
     p.add_argument("--zenoh", action="store_true", help="publish results on Zenoh (loopback by default)")
+    p.add_argument(
+        "--stream",
+        dest="stream",
+        action="store_true",
+        default=None,
+        help="send the annotated video as RTP/UDP H.264 (default for live and simulated sources; "
+        "video files are then paced at their frame rate); stream.host/port, 127.0.0.1:5600 by default",
+    )
+    p.add_argument("--no-stream", dest="stream", action="store_false", help="no live video stream")
+    p.add_argument(
+        "--foxglove", action="store_true", help="serve a Foxglove WebSocket live view (127.0.0.1:8765)"
+    )
+    p.add_argument("--no-mcap", action="store_true", help="do not write run.mcap")
     p.add_argument("--out", help="output directory (default: runs/<UTC time>/)")
     p.add_argument("--max-frames", type=int, help="stop after this many frames")
     p.add_argument("--duration", type=float, help="length of a simulated scenario in seconds")

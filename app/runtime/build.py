@@ -56,7 +56,7 @@ def build_pipeline(cfg: AppConfig, modality: Modality, warnings: list[str] | Non
     )
 
 
-def build_sinks(cfg: AppConfig, out_dir: Path | None, live: bool) -> list[Sink]:
+def build_sinks(cfg: AppConfig, out_dir: Path | None, live: bool, simulated: bool = False) -> list[Sink]:
     """The enabled sinks, each able to keep up or wrapped so it cannot stall the loop.
 
     File outputs of an offline run must be complete, so their wrapper blocks when its queue is
@@ -85,7 +85,49 @@ def build_sinks(cfg: AppConfig, out_dir: Path | None, live: bool) -> list[Sink]:
         from app.sinks.zenoh_sink import ZenohSink
 
         sinks.append(ZenohSink(cfg.zenoh))
+    sinks.extend(build_ground_sinks(cfg, out_dir, live, simulated))
     return sinks
+
+
+def build_ground_sinks(cfg: AppConfig, out_dir: Path | None, live: bool, simulated: bool) -> list[Sink]:
+    """The ground-station outputs: the RTP/UDP stream, run.mcap and the Foxglove live view."""
+    from app.sinks.stream_sink import build_stream_sink, stream_wanted
+
+    sinks: list[Sink] = []
+    if stream_wanted(cfg.stream, live, simulated):
+        sinks.append(build_stream_sink(cfg.stream, live, cfg.outputs.draw_tentative))
+    fox = cfg.foxglove
+    if (fox.mcap and out_dir is not None) or fox.websocket:
+        from app.sinks.foxglove_sink import build_foxglove_sinks
+
+        sinks.extend(build_foxglove_sinks(fox, out_dir, live))
+    return sinks
+
+
+def stream_advert(sinks: list[Sink], thermal: bool):
+    """A function giving the current VIDEO_STREAM_INFORMATION advert of the stream sink among ``sinks``.
+
+    A function, not a value: the coded size and whether the stream still runs are known later.
+    None without a stream sink (or with ``stream.advertise`` off).
+    """
+    for s in sinks:
+        inner = getattr(s, "inner", s)
+        if hasattr(inner, "advert") and getattr(inner.cfg, "advertise", False):
+            return lambda: inner.advert(thermal)
+    return None
+
+
+def sink_reports(sinks: list[Sink]) -> tuple[dict[str, dict], dict[str, list[float]]]:
+    """Each reporting sink's counts (summary ``sinks``) and its stage timings (per-stage table rows)."""
+    reports: dict[str, dict] = {}
+    stages: dict[str, list[float]] = {}
+    for s in sinks:
+        inner = getattr(s, "inner", s)
+        if hasattr(inner, "report"):
+            reports[s.name] = inner.report()
+        if hasattr(inner, "stage_timings"):
+            stages.update(inner.stage_timings())
+    return reports, stages
 
 
 def sink_drops(sinks: list[Sink]) -> dict[str, int]:

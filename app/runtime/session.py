@@ -9,12 +9,20 @@ from typing import TYPE_CHECKING, Any
 
 from app.config import AppConfig
 from app.errors import InputError
-from app.runtime.build import build_pipeline, build_sinks, sink_drops, sink_errors
+from app.runtime.build import (
+    build_pipeline,
+    build_sinks,
+    sink_drops,
+    sink_errors,
+    sink_reports,
+    stream_advert,
+)
 from app.runtime.cpu_steal import STEAL_WARN, cpu_times, steal_share
 from app.runtime.loop import TelemetryFn, run_loop
 from app.runtime.pipeline import Pipeline
 from app.runtime.position import PositionBuffer
 from app.runtime.signals import StopFlag, stop_on_signals
+from app.runtime.stats import latency_stats
 from app.sinks.base import RunContext, Sink
 from app.sources.base import FrameSource, SourceItem
 from app.sources.factory import open_source
@@ -129,8 +137,11 @@ def run_session(
                 raise InputError(
                     f"{out_dir}: cannot write the output directory ({exc.strerror or exc})"
                 ) from None
-        sinks = build_sinks(cfg, out_dir, info.live) + list(extra_sinks or [])
+        sinks = build_sinks(cfg, out_dir, info.live, info.simulated) + list(extra_sinks or [])
         if mav_sink is not None:
+            advert = stream_advert(sinks, thermal=info.modality == "ir")
+            if advert is not None:  # QGC then opens the stream from VIDEO_STREAM_INFORMATION by itself
+                mav_sink.bridge.camera.set_stream(advert)
             for s in sinks:
                 if hasattr(s, "add_link"):  # the Zenoh status message reports the autopilot link
                     s.add_link("mavlink", lambda: "up" if mav_sink.bridge.link_up else "lost")
@@ -188,6 +199,12 @@ def run_session(
             mav_sink.close()
     summary = stats.summary(sink_drops(opened))
     summary["warnings"].extend(f"sink {n}: {msg}" for n, msg in sink_errors(opened).items())
+    reports, sink_stages = sink_reports(opened)
+    if reports:
+        summary["sinks"] = reports
+    for stage, ms in sink_stages.items():  # on the sinks' threads: beside, not inside, "total"
+        if ms:
+            summary["latency_ms"][stage] = {k: round(v, 3) for k, v in latency_stats(ms).items()}
     steal = steal_share(host_before, cpu_times())
     summary["cpu_steal"] = None if steal is None else round(steal, 4)
     if steal is not None and steal > STEAL_WARN:

@@ -93,7 +93,7 @@ def test_cli_flags_override_the_file(tmp_path):
     cfg = load_app_config(p, cli_overrides(args))
     assert (cfg.source.spec, cfg.source.modality) == ("clip.mp4", "ir")
     assert cfg.outputs.video is False and cfg.runtime.max_frames == 5 and cfg.zenoh.enabled is True
-    assert [s.name for s in build_sinks(cfg, tmp_path, live=False)] == ["files", "zenoh"]
+    assert [s.name for s in build_sinks(cfg, tmp_path, live=False)] == ["files", "zenoh", "foxglove"]
 
 
 def test_a_bad_flag_is_blamed_on_the_command_line_and_a_bad_file_on_the_file(tmp_path):

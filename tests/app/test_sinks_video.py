@@ -8,7 +8,8 @@ import cv2
 import numpy as np
 
 from app.sinks.base import RunContext
-from app.sinks.video_sink import VideoSink, annotate, track_caption
+from app.sinks.overlay import annotate, track_caption
+from app.sinks.video_sink import VideoSink
 from perception.types import (
     CameraIntrinsics,
     Frame,

@@ -177,9 +177,16 @@ def test_unencodable_frame_values_drop_that_output_not_the_link():
             bearing=Bearing(0, 0, nan, 0),
             range=RangeEstimate(50.0, 5.0, "drone"),
         ),
-        make_track(2, (30, 10, 40, 20), geo=GeoPoint(47.0, 8.0, 1e12)),  # altitude overflows int32 mm
+        # altitude overflows int32 mm
+        make_track(
+            2, (30, 10, 40, 20), geo=GeoPoint(47.0, 8.0, 1e12), range=RangeEstimate(50.0, 5.0, "drone")
+        ),
     ]
-    good = [make_track(3, (50, 10, 60, 20), geo=GeoPoint(47.0, 8.0, 600.0))]
+    good = [
+        make_track(
+            3, (50, 10, 60, 20), geo=GeoPoint(47.0, 8.0, 600.0), range=RangeEstimate(50.0, 5.0, "drone")
+        )
+    ]
     try:
         sink.open(_ctx())
         sink.write(make_result(bad, W, H, t=0.0))
