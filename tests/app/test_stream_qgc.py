@@ -1,0 +1,210 @@
+"""QGC finds and plays the stream by itself: a pymavlink ground-station stand-in asks the camera what
+QGC asks, in QGC's order (CameraDiscoveryStateMachine, then VehicleCameraControl), and plays the uri it
+is given with a real decoder. Then the stream's faults: no receiver, a bad host, an encoder failure,
+a size change mid-stream, odd frame sizes."""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+
+import numpy as np
+import pytest
+
+from app.sinks.base import RunContext
+from app.sinks.ground_config import StreamConfig
+from app.sinks.h264 import EncoderSettings, H264Encoder
+from app.sinks.mavlink_sink import build_mavlink_sink
+from app.sinks.stream_sink import StreamError, StreamSink, build_stream_sink
+from bench.rtp_receiver import RtpReceiver, free_rtp_port
+from mavlink_bridge.config import MavlinkConfig
+from mavlink_bridge.mav import connect
+from mavlink_bridge.mav import mavlink2 as M
+from mavlink_bridge.testing import free_udp_port, make_result, make_track, wait_for
+from perception.types import CameraIntrinsics
+
+W, H = 320, 240
+HFOV = 0.6
+
+
+def _ctx(w=W, h=H, fps=20.0):
+    return RunContext(
+        out_dir=None,
+        modality="rgb",
+        intrinsics=CameraIntrinsics.from_hfov(w, h, HFOV),
+        fps=fps,
+        simulated=True,
+    )
+
+
+def _request(peer, cmd, *params):
+    p = list(params) + [0.0] * (7 - len(params))
+    peer.mav.command_long_send(1, 100, cmd, 0, *p)
+
+
+def _await(peer, mtype, timeout=2.0):
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        m = peer.recv_match(type=[mtype, "COMMAND_ACK"], blocking=True, timeout=0.1)
+        if m is not None and m.get_type() == mtype:
+            return m
+    raise AssertionError(f"no {mtype}")
+
+
+def test_a_gcs_asking_like_qgc_gets_an_h264_rtp_stream_it_can_play():
+    mav_port, rtp_port = free_udp_port(), free_rtp_port()
+    peer = connect(f"udpin:127.0.0.1:{mav_port}", 255, 190)
+    mav = build_mavlink_sink(MavlinkConfig(url=f"udpout:127.0.0.1:{mav_port}", system_id=1))
+    stream = build_stream_sink(StreamConfig(enabled=True, port=rtp_port, pace=False), live=True)
+    mav.bridge.camera.set_stream(lambda: stream.inner.advert(thermal=False))
+    stop = threading.Event()
+    tr = [make_track(1, (100, 80, 140, 110))]
+
+    def feed():
+        k = 0
+        while not stop.is_set():
+            stream.write(make_result(tr, W, H, t=k / 20, seq=k))
+            mav.write(make_result(tr, W, H, t=k / 20, seq=k))
+            k += 1
+            time.sleep(0.05)
+
+    feeder = threading.Thread(target=feed, daemon=True)
+    rx = None
+    try:
+        stream.open(_ctx())
+        mav.open(_ctx())
+        feeder.start()
+        assert wait_for(
+            lambda: peer.recv_match(type="HEARTBEAT", blocking=True, timeout=0.1) is not None, 3.0
+        )
+        # CameraDiscoveryStateMachine: REQUEST_MESSAGE first, the legacy command on its retry.
+        _request(peer, M.MAV_CMD_REQUEST_MESSAGE, M.MAVLINK_MSG_ID_CAMERA_INFORMATION)
+        info = _await(peer, "CAMERA_INFORMATION")
+        _request(peer, M.MAV_CMD_REQUEST_CAMERA_INFORMATION, 1)
+        assert _await(peer, "CAMERA_INFORMATION").flags == info.flags
+        assert info.flags & M.CAMERA_CAP_FLAGS_HAS_VIDEO_STREAM
+        assert (
+            info.flags & M.CAMERA_CAP_FLAGS_HAS_TRACKING_POINT
+            and info.flags & M.CAMERA_CAP_FLAGS_HAS_TRACKING_RECTANGLE
+        )
+        # Focal length and sensor size agree with the intrinsics: f / sensor width = fx / width.
+        fx = (W / 2) / math.tan(HFOV / 2)
+        assert info.focal_length > 0 and info.sensor_size_h > 0 and info.sensor_size_v > 0
+        assert info.focal_length / info.sensor_size_h == pytest.approx(fx / W, rel=1e-4)
+        assert info.sensor_size_h / info.sensor_size_v == pytest.approx(W / H, rel=1e-4)
+        # VehicleCameraControl: settings at 0.5 s, streams (id 0 = all) at 1 s, both ways.
+        _request(peer, M.MAV_CMD_REQUEST_MESSAGE, M.MAVLINK_MSG_ID_CAMERA_SETTINGS)
+        _await(peer, "CAMERA_SETTINGS")
+        _request(peer, M.MAV_CMD_REQUEST_MESSAGE, M.MAVLINK_MSG_ID_VIDEO_STREAM_INFORMATION, 0)
+        vs = _await(peer, "VIDEO_STREAM_INFORMATION")
+        _request(peer, M.MAV_CMD_REQUEST_VIDEO_STREAM_INFORMATION, 0)
+        assert _await(peer, "VIDEO_STREAM_INFORMATION").uri == vs.uri
+        _request(peer, M.MAV_CMD_REQUEST_MESSAGE, M.MAVLINK_MSG_ID_CAMERA_CAPTURE_STATUS)
+        _await(peer, "CAMERA_CAPTURE_STATUS")
+        _request(peer, M.MAV_CMD_REQUEST_MESSAGE, M.MAVLINK_MSG_ID_STORAGE_INFORMATION)
+        _await(peer, "STORAGE_INFORMATION")
+        _request(peer, M.MAV_CMD_REQUEST_MESSAGE, M.MAVLINK_MSG_ID_VIDEO_STREAM_STATUS, vs.stream_id)
+        status = _await(peer, "VIDEO_STREAM_STATUS")
+        _request(peer, M.MAV_CMD_REQUEST_VIDEO_STREAM_STATUS, vs.stream_id)
+        _await(peer, "VIDEO_STREAM_STATUS")
+
+        assert (vs.stream_id, vs.count) == (1, 1)
+        assert vs.type == M.VIDEO_STREAM_TYPE_RTPUDP and vs.encoding == M.VIDEO_STREAM_ENCODING_H264
+        assert vs.uri == str(rtp_port)  # QGC: udp://0.0.0.0:<uri>
+        assert (vs.resolution_h, vs.resolution_v, vs.framerate) == (W, H, 20.0)
+        assert vs.bitrate == 2_000_000 and vs.hfov == round(math.degrees(HFOV))
+        assert (
+            vs.flags & M.VIDEO_STREAM_STATUS_FLAGS_RUNNING
+            and not vs.flags & M.VIDEO_STREAM_STATUS_FLAGS_THERMAL
+        )
+        assert status.flags == vs.flags and status.resolution_h == W
+
+        # Play what was advertised, joining mid-stream as QGC does: a keyframe within a second.
+        rx = RtpReceiver(vs.uri, idle_timeout_s=2.0).start()
+        time.sleep(2.5)
+
+        # TRACK_POINT: the status reports POINT mode, not RECTANGLE.
+        peer.mav.command_long_send(1, 100, M.MAV_CMD_CAMERA_TRACK_POINT, 0, 0.37, 0.4, 0, 0, 0, 0, 0)
+        end, mode = time.monotonic() + 2.0, None
+        while time.monotonic() < end and mode != M.CAMERA_TRACKING_MODE_POINT:
+            m = peer.recv_match(type="CAMERA_TRACKING_IMAGE_STATUS", blocking=True, timeout=0.1)
+            mode = m.tracking_mode if m is not None and m.tracking_status else mode
+        assert mode == M.CAMERA_TRACKING_MODE_POINT
+    finally:
+        stop.set()
+        feeder.join(2)
+        frames = rx.stop() if rx is not None else []
+        stream.close()
+        mav.close()
+        peer.close()
+    assert rx.error is None
+    assert len(frames) >= 20 and (frames[0].width, frames[0].height) == (W, H)
+
+
+def test_no_receiver_is_no_error_and_no_log_flood(caplog):
+    sink = StreamSink(StreamConfig(enabled=True, port=free_rtp_port()))
+    sink.open(_ctx())
+    for k in range(40):
+        sink.write(make_result([], W, H, t=k / 20, seq=k))
+    sink.close()
+    rep = sink.report()
+    assert rep["failure"] is None and rep["frames_sent"] == 40 and rep["packets"] >= 40
+    assert len([r for r in caplog.records if "stream" in r.getMessage() and r.levelname == "WARNING"]) <= 1
+
+
+def test_an_unresolvable_host_ends_the_stream_once_and_not_the_run():
+    sink = build_stream_sink(StreamConfig(enabled=True, host="no-such-host.invalid", port=5600), live=True)
+    sink.open(_ctx())
+    for k in range(5):
+        sink.write(make_result([], W, H, t=k / 20, seq=k))  # never raises into the pipeline
+    sink.close()
+    assert sink.errors == 1 and "no-such-host.invalid" in sink.first_error
+    assert sink.inner.frames_skipped + sink.dropped == 5 and sink.inner.advert().running is False
+
+
+def test_an_encoder_failure_is_named_and_the_frames_after_it_are_skipped(monkeypatch):
+    sink = StreamSink(StreamConfig(enabled=True, port=free_rtp_port()))
+    sink.open(_ctx())
+    sink.write(make_result([], W, H, t=0.0))
+
+    def broken(*a, **k):
+        raise RuntimeError("libx264 gave up")
+
+    monkeypatch.setattr(sink.encoder, "encode", broken)
+    with pytest.raises(StreamError, match="libx264 gave up"):
+        sink.write(make_result([], W, H, t=0.05, seq=1))
+    sink.write(make_result([], W, H, t=0.10, seq=2))  # no second raise
+    sink.close()
+    assert sink.report()["failure"].startswith("encoder failed") and sink.frames_skipped == 1
+
+
+def test_a_size_change_restarts_the_encoder_on_a_keyframe_and_the_receiver_follows():
+    port = free_rtp_port()
+    rx = RtpReceiver(port, idle_timeout_s=1.5).start()
+    sink = StreamSink(StreamConfig(enabled=True, port=port))
+    sink.open(_ctx())
+    for k in range(30):
+        w, h = (W, H) if k < 15 else (480, 272)
+        sink.write(make_result([], w, h, t=k / 20, seq=k))
+        time.sleep(0.01)
+    sink.close()
+    frames = rx.wait_idle(10)
+    assert rx.error is None
+    assert sink.encoder.restarts == 1 and sink.keyframes >= 2
+    sizes = [(f.width, f.height) for f in frames]
+    assert sizes[0] == (W, H) and sizes[-1] == (480, 272) and len(frames) >= 28
+
+
+def test_odd_frame_sizes_are_padded_to_even_and_keep_their_pixels():
+    enc = H264Encoder(EncoderSettings(fps=20))
+    img = np.zeros((121, 161, 3), np.uint8)
+    img[40:60, 50:90] = (0, 0, 255)
+    out = enc.encode(img, 0)
+    assert out and (out[0].width, out[0].height) == (162, 122) and out[0].keyframe
+    import av
+
+    dec = av.CodecContext.create("h264", "r")
+    pic = dec.decode(av.Packet(out[0].data))[0].to_ndarray(format="bgr24")
+    assert pic.shape == (122, 162, 3)
+    assert pic[45:55, 60:80, 2].mean() > 200 and pic[45:55, 60:80, 0].mean() < 60  # the red block, in place
