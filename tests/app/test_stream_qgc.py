@@ -208,3 +208,27 @@ def test_odd_frame_sizes_are_padded_to_even_and_keep_their_pixels():
     pic = dec.decode(av.Packet(out[0].data))[0].to_ndarray(format="bgr24")
     assert pic.shape == (122, 162, 3)
     assert pic[45:55, 60:80, 2].mean() > 200 and pic[45:55, 60:80, 0].mean() < 60  # the red block, in place
+
+
+def test_a_foxglove_port_in_use_leaves_the_record_and_names_the_failure(tmp_path):
+    import socket
+
+    from app.sinks.foxglove_sink import build_foxglove_sinks
+    from app.sinks.ground_config import FoxgloveConfig
+
+    blocker = socket.socket()
+    blocker.bind(("127.0.0.1", 0))
+    blocker.listen()
+    port = blocker.getsockname()[1]
+    try:
+        (sink,) = build_foxglove_sinks(FoxgloveConfig(websocket=True, port=port), tmp_path, live=False)
+        ctx = _ctx()
+        ctx.out_dir = tmp_path
+        sink.open(ctx)
+        for k in range(3):
+            sink.write(make_result([], W, H, t=k / 20, seq=k))
+        sink.close()
+    finally:
+        blocker.close()
+    assert sink.errors == 1 and str(port) in sink.first_error
+    assert sink.inner.frames == 3 and (tmp_path / "run.mcap").stat().st_size > 0
