@@ -119,6 +119,11 @@ class RtpReceiver:
             self.error = f"open: {type(exc).__name__}: {exc}"
             return
         try:
+            # One decoding thread: FFmpeg's frame threading holds a frame per extra thread, latency
+            # a ground station would not have (QGC's decoder returns each picture as it completes).
+            vctx = c.streams.video[0].codec_context
+            vctx.thread_count = 1
+            vctx.thread_type = "SLICE"
             for frame in c.decode(video=0):
                 img = frame.to_ndarray(format="bgr24") if self.keep_images else None
                 self.frames.append(

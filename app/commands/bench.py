@@ -8,7 +8,15 @@ from pathlib import Path
 from app.commands.argtypes import number
 from app.config import load_app_config
 
-WHAT = ("stages", "targets", "accuracy", "ablation", "sinks", "models")  # "all"; "real" needs the dataset
+WHAT = (
+    "stages",
+    "targets",
+    "accuracy",
+    "ablation",
+    "sinks",
+    "models",
+    "stream",
+)  # "all"; "real" needs the dataset
 REAL_CONFIG = "configs/examples/real_camera.yaml"
 
 
@@ -54,6 +62,12 @@ def _run(args: argparse.Namespace) -> int:
             from bench import models
 
             data, md = models.run(cfg, runs=args.frames)
+        elif what == "stream":
+            from bench import stream
+            from bench.stages import parse_sizes
+
+            sizes = parse_sizes(args.sizes) if args.sizes else stream.SIZES
+            data, md = stream.run(frames=args.frames, sizes=sizes)
         else:
             from bench import sinks
 

@@ -66,6 +66,11 @@ def _run(args: argparse.Namespace) -> int:
         return 0
     out_dir = Path(args.out) if args.out else default_out_dir(cfg.outputs.dir)
     print(f"eyeinsky run: {cfg.source.spec} ({cfg.source.modality}) -> {out_dir}")
+    from app.sinks.stream_sink import stream_hint
+
+    hint = stream_hint(cfg.stream, cfg.source.spec)
+    if hint:
+        print(hint)
     summary = run_session(cfg, out_dir)
     print(format_summary_table(summary))
     print(f"outputs in {out_dir}")

@@ -75,10 +75,10 @@ def format_summary_table(summary: dict[str, Any]) -> str:
     lines = [
         f"frames: {summary['frames']}   wall: {summary['wall_s']:.2f} s   fps: {summary['fps']:.1f}"
         + (f"   stopped by: {summary['stopped_by']}" if summary.get("stopped_by") else ""),
-        f"{'stage':<12}{'mean ms':>10}{'p50 ms':>10}{'p99 ms':>10}{'max ms':>10}",
+        f"{'stage':<16}{'mean ms':>10}{'p50 ms':>10}{'p99 ms':>10}{'max ms':>10}",
     ]
     for stage, st in summary["latency_ms"].items():
-        lines.append(f"{stage:<12}{st['mean']:>10.2f}{st['p50']:>10.2f}{st['p99']:>10.2f}{st['max']:>10.2f}")
+        lines.append(f"{stage:<16}{st['mean']:>10.2f}{st['p50']:>10.2f}{st['p99']:>10.2f}{st['max']:>10.2f}")
     drops = summary["frames_dropped"]
     sink_drops = ", ".join(f"{k} {v}" for k, v in drops["sinks"].items()) or "none"
     lines.append(f"frames dropped: source {drops['source']}; sinks: {sink_drops}")

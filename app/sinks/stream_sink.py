@@ -204,3 +204,21 @@ def build_stream_sink(cfg: StreamConfig, live: bool, draw_tentative: bool = Fals
     pace = pace_wanted(cfg, live)
     inner = StreamSink(cfg, pace=pace, draw_tentative=draw_tentative)
     return AsyncSink(inner, maxsize=cfg.queue_size, policy="block" if pace else "drop_oldest")
+
+
+def stream_hint(cfg: StreamConfig, source_spec: str) -> str | None:
+    """What ``eyeinsky run`` prints so a user can watch the stream (None when it will not stream).
+
+    Decided from the source spec before the source opens: ``sim:``, a camera index or a network
+    URL streams under ``auto``; a file only with ``--stream``.
+    """
+    spec = source_spec.strip().lower()
+    live_or_sim = spec.startswith(("sim:", "rtsp:", "http:", "https:", "udp:", "rtp:")) or spec.isdigit()
+    if not stream_wanted(cfg, live=live_or_sim, simulated=False):
+        return None
+    return (
+        f"live video: RTP/UDP H.264 to {cfg.host}:{cfg.port}. In QGroundControl: Application Settings > "
+        f"General > Video, Source 'UDP h.264 Video Stream', port {cfg.port} (with --mavlink the camera "
+        "advertises it and QGC opens it by itself); or: ffplay -protocol_whitelist file,udp,rtp "
+        "<run dir>/stream.sdp"
+    )
