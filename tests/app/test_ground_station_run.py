@@ -210,6 +210,7 @@ def test_run_mcap_holds_video_annotations_locations_one_annotation_per_frame(gro
     assert schemas["/camera/h264"] == "foxglove.CompressedVideo" and counts["/camera/h264"] == frames
     assert counts["/tracks"] == frames and counts["/egomotion"] == frames and counts["/telemetry"] == frames
     assert schemas["/targets/location"] == "foxglove.LocationFix" and counts["/targets/location"] > 0
+    assert schemas["/vehicle/location"] == "foxglove.LocationFix" and counts["/vehicle/location"] == frames
 
 
 def _varint(buf: bytes, i: int) -> tuple[int, int]:

@@ -232,3 +232,45 @@ def test_a_foxglove_port_in_use_leaves_the_record_and_names_the_failure(tmp_path
         blocker.close()
     assert sink.errors == 1 and str(port) in sink.first_error
     assert sink.inner.frames == 3 and (tmp_path / "run.mcap").stat().st_size > 0
+
+
+def test_a_paced_stream_sends_at_the_source_rate_and_blocks_the_offline_pipeline():
+    sink = build_stream_sink(StreamConfig(enabled=True, port=free_rtp_port(), pace="auto"), live=False)
+    assert sink.policy == "block" and sink.inner.pace
+    sink.open(_ctx(fps=20.0))
+    t0 = time.perf_counter()
+    for k in range(12):
+        sink.write(make_result([], W, H, t=k / 20, seq=k))
+    sink.close()
+    assert time.perf_counter() - t0 >= 0.5  # 12 frames at 20 fps: 0.55 s of video
+    assert sink.inner.frames_sent == 12 and sink.dropped == 0
+    live = build_stream_sink(StreamConfig(enabled=True), live=True)
+    assert live.policy == "drop_oldest" and not live.inner.pace
+
+
+def test_the_stream_is_on_for_live_and_sim_off_for_files_and_the_flags_win(monkeypatch):
+    from app.cli import build_parser
+    from app.commands.run import cli_overrides
+    from app.config import load_app_config
+    from app.sinks.ground_config import NO_STREAM_ENV
+    from app.sinks.stream_sink import stream_hint, stream_wanted
+
+    monkeypatch.delenv(NO_STREAM_ENV, raising=False)
+    auto = StreamConfig()
+    assert stream_wanted(auto, live=True, simulated=False) and stream_wanted(auto, live=False, simulated=True)
+    assert not stream_wanted(auto, live=False, simulated=False)  # a video file: opt-in
+    assert "5600" in stream_hint(auto, "sim:M2") and stream_hint(auto, "clip.mp4") is None
+
+    def cfg(*argv):
+        return load_app_config(overrides=cli_overrides(build_parser().parse_args(["run", *argv])))
+
+    assert cfg("--stream").stream.enabled is True and cfg("--no-stream").stream.enabled is False
+    assert stream_wanted(cfg("--stream", "--source", "clip.mp4").stream, live=False, simulated=False)
+    assert not stream_wanted(cfg("--no-stream").stream, live=True, simulated=True)
+    assert cfg("--foxglove", "--no-mcap").foxglove.model_dump(include={"websocket", "mcap"}) == {
+        "websocket": True,
+        "mcap": False,
+    }
+    monkeypatch.setenv(NO_STREAM_ENV, "1")  # what the test suite sets: auto is off, an explicit on is on
+    assert not stream_wanted(auto, live=True, simulated=True)
+    assert stream_wanted(StreamConfig(enabled=True), live=False, simulated=False)
