@@ -150,3 +150,84 @@ class RtpReceiver:
         """Wait until the sender stops (no data for ``idle_timeout_s``) and return what was decoded."""
         self._thread.join(timeout)
         return self.stop()
+
+
+class MarkerBitReceiver:
+    """A receiver that completes each picture on the RTP marker bit, as GStreamer's rtph264depay does.
+
+    FFmpeg's RTP demuxer (:class:`RtpReceiver`) hands an access unit to the decoder only when the
+    next one starts, a frame period late; QGC's GStreamer pipeline does not wait. This depayloader
+    (RFC 6184 single NAL, STAP-A, FU-A) measures what QGC would see. Bench use only: the runtime
+    sends with FFmpeg's muxer and is tested against FFmpeg's demuxer.
+    """
+
+    def __init__(self, port: int, host: str = "127.0.0.1", idle_timeout_s: float = 2.0) -> None:
+        self.host, self.port, self.idle_timeout_s = host, int(port), idle_timeout_s
+        self.frames: list[Decoded] = []
+        self.error: str | None = None
+        self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self._sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4 << 20)
+        self._sock.bind((host, self.port))
+        self._sock.settimeout(0.2)
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, name="rtp-marker-receiver", daemon=True)
+
+    def start(self) -> MarkerBitReceiver:
+        self._thread.start()
+        return self
+
+    def _run(self) -> None:
+        codec = av.CodecContext.create("h264", "r")
+        codec.thread_count = 1
+        au, ts0, last = bytearray(), None, time.monotonic()
+        sc = b"\x00\x00\x00\x01"
+        try:
+            while not self._stop.is_set():
+                try:
+                    data = self._sock.recv(65536)
+                except TimeoutError:
+                    if time.monotonic() - last > self.idle_timeout_s and self.frames:
+                        break
+                    continue
+                last = time.monotonic()
+                if len(data) < 13:
+                    continue
+                cc, ext, marker = data[0] & 0x0F, data[0] & 0x10, data[1] & 0x80
+                ts = int.from_bytes(data[4:8], "big")
+                i = 12 + 4 * cc
+                if ext:
+                    i += 4 + 4 * int.from_bytes(data[i + 2 : i + 4], "big")
+                p = data[i:]
+                kind = p[0] & 0x1F
+                if 1 <= kind <= 23:
+                    au += sc + p
+                elif kind == 24:  # STAP-A: 16-bit sizes, then NAL units
+                    j = 1
+                    while j + 2 <= len(p):
+                        n = int.from_bytes(p[j : j + 2], "big")
+                        au += sc + p[j + 2 : j + 2 + n]
+                        j += 2 + n
+                elif kind == 28:  # FU-A
+                    if p[1] & 0x80:
+                        au += sc + bytes([(p[0] & 0xE0) | (p[1] & 0x1F)])
+                    au += p[2:]
+                if marker and au:
+                    ts0 = ts if ts0 is None else ts0
+                    for frame in codec.decode(av.Packet(bytes(au))):
+                        self.frames.append(
+                            Decoded(
+                                (ts - ts0) & 0xFFFFFFFF, time.perf_counter(), frame.width, frame.height, None
+                            )
+                        )
+                    au = bytearray()
+        except Exception as exc:
+            self.error = f"{type(exc).__name__}: {exc}"
+        finally:
+            self._sock.close()
+
+    def wait_idle(self, timeout: float = 20.0) -> list[Decoded]:
+        """Wait until the sender goes quiet and return what was decoded."""
+        self._thread.join(timeout)
+        self._stop.set()
+        self._thread.join(2)
+        return self.frames

@@ -20,7 +20,7 @@ from app.sinks.ground_config import StreamConfig
 from app.sinks.h264 import CLOCK_HZ
 from app.sinks.stream_sink import StreamSink
 from app.sources.memory import prerender_sim
-from bench.rtp_receiver import RtpReceiver, free_rtp_port
+from bench.rtp_receiver import MarkerBitReceiver, RtpReceiver, free_rtp_port
 from perception.types import FrameResult, Homography, Track, TrackState
 
 SIZES = ((360, 360), (640, 512), (1280, 720))
@@ -48,13 +48,16 @@ def _result(item, seq: int) -> FrameResult:
 
 
 def bench_size(
-    width: int, height: int, frames: int, fps: float = 30.0, scenario: str = "M2"
+    width: int, height: int, frames: int, fps: float = 30.0, scenario: str = "M2", receiver: str = "marker"
 ) -> dict[str, Any]:
     """Stream ``frames`` frames at ``width`` x ``height``; time each from capture to decoded picture."""
     src = prerender_sim(scenario, "rgb", width=width, height=height, frames=frames)
     items = list(src)
     port = free_rtp_port()
-    rx = RtpReceiver(port, keep_images=False, idle_timeout_s=1.5).start()
+    if receiver == "marker":
+        rx = MarkerBitReceiver(port, idle_timeout_s=1.5).start()
+    else:
+        rx = RtpReceiver(port, keep_images=False, idle_timeout_s=1.5).start()
     sink = StreamSink(StreamConfig(enabled=True, port=port, pace=False))
     sink.open(RunContext(None, "rgb", src.info.intrinsics, fps))
     t_cap: dict[int, float] = {}
@@ -89,28 +92,70 @@ def bench_size(
     }
 
 
-def run(frames: int = 150, sizes=SIZES) -> tuple[dict[str, Any], str]:
-    """The table and its data for every size."""
+def pipeline_overhead(cfg, width: int = 640, height: int = 512, frames: int = 60) -> dict[str, Any]:
+    """What the stream adds to the whole pipeline: CPU time per frame (all threads) without and with it.
+
+    CPU time rather than wall time: it is what the stream takes from the pipeline, and far less
+    disturbed than latency by other work on the machine. Foxglove outputs off in both runs.
+    """
+    from bench.stages import bench_size as pipeline_bench
+
+    fox = cfg.foxglove.model_copy(update={"mcap": False, "websocket": False})
+    off = cfg.model_copy(update={"stream": cfg.stream.model_copy(update={"enabled": False}), "foxglove": fox})
+    on_stream = cfg.stream.model_copy(update={"enabled": True, "port": free_rtp_port(), "pace": False})
+    on = cfg.model_copy(update={"stream": on_stream, "foxglove": fox})
+    a = pipeline_bench(off, width, height, frames, "M2", "rgb")
+    b = pipeline_bench(on, width, height, frames, "M2", "rgb")
+    return {
+        "size": f"{width}x{height}",
+        "cpu_ms_per_frame_without": round(a["cpu_ms_per_frame"], 2),
+        "cpu_ms_per_frame_with": round(b["cpu_ms_per_frame"], 2),
+        "added_share": round(b["cpu_ms_per_frame"] / a["cpu_ms_per_frame"] - 1.0, 4),
+        "frame_p50_ms_without": round(a["latency_p50_ms"], 2),
+        "frame_p50_ms_with": round(b["latency_p50_ms"], 2),
+    }
+
+
+def run(frames: int = 150, sizes=SIZES, cfg=None) -> tuple[dict[str, Any], str]:
+    """The table and its data for every size (and, given the app config, the pipeline overhead)."""
     rows = [bench_size(w, h, frames) for w, h in sizes]
+    ffmpeg = [bench_size(w, h, frames, receiver="ffmpeg") for w, h in sizes]
     md = [
         "## Live stream, glass to glass (loopback, 30 fps, 2 Mbit/s, ultrafast/zerolatency, 1 thread)",
         "",
         "| size | p50 ms | p99 ms | encode mean ms | encode p99 ms | overlay mean ms | kbit/s | decoded "
-        "| share of frame |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| share of frame | p50 / p99 ms, FFmpeg receiver |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
-    for r in rows:
-        g, e, a = r["glass_to_glass_ms"], r["encode_ms"], r["overlay_ms"]
+    for r, f in zip(rows, ffmpeg, strict=True):
+        g, e, a, gf = r["glass_to_glass_ms"], r["encode_ms"], r["overlay_ms"], f["glass_to_glass_ms"]
         md.append(
             f"| {r['size']} | {g['p50']:.1f} | {g['p99']:.1f} | {e['mean']:.2f} | {e['p99']:.2f} "
             f"| {a['mean']:.2f} | {r['kbps']:.0f} | {r['frames_decoded']}/{r['frames_sent']} "
-            f"| {100 * r['share_of_frame']:.1f} % |"
+            f"| {100 * r['share_of_frame']:.1f} % | {gf['p50']:.1f} / {gf['p99']:.1f} |"
         )
     md += [
         "",
         "share of frame: overlay + encode mean over the 33.3 ms frame period (the stream's worker-thread "
-        "time). Goal at 640x512: p99 <= 100 ms, encode <= 5 ms mean. The PyAV receiver adds about one "
-        "frame period: FFmpeg's H.264 parser closes an access unit when the next one starts (GStreamer's "
-        "rtph264depay, which QGC uses, closes it on the RTP marker bit).",
+        "time). Goal at 640x512: p99 <= 100 ms, encode <= 5 ms mean. The main columns complete each "
+        "picture on the RTP marker bit, as QGC's GStreamer rtph264depay does; FFmpeg's demuxer (last "
+        "column, PyAV with an SDP) closes an access unit only when the next one starts, a frame later.",
     ]
-    return {"rows": rows}, "\n".join(md)
+    data: dict[str, Any] = {"rows": rows, "ffmpeg_receiver": ffmpeg}
+    if cfg is not None:
+        o = pipeline_overhead(cfg, frames=min(frames, 60))
+        data["pipeline_overhead"] = o
+        md += [
+            "",
+            f"## What the stream adds to the pipeline ({o['size']}, sim:M2, CPU time of all threads "
+            "per frame)",
+            "",
+            "| without ms | with ms | added | frame p50 without ms | frame p50 with ms |",
+            "|---|---|---|---|---|",
+            f"| {o['cpu_ms_per_frame_without']:.1f} | {o['cpu_ms_per_frame_with']:.1f} "
+            f"| {100 * o['added_share']:.1f} % | {o['frame_p50_ms_without']:.1f} "
+            f"| {o['frame_p50_ms_with']:.1f} |",
+            "",
+            "Goal: <= 10 % added.",
+        ]
+    return data, "\n".join(md)

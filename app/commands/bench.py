@@ -67,7 +67,7 @@ def _run(args: argparse.Namespace) -> int:
             from bench.stages import parse_sizes
 
             sizes = parse_sizes(args.sizes) if args.sizes else stream.SIZES
-            data, md = stream.run(frames=args.frames, sizes=sizes)
+            data, md = stream.run(frames=args.frames, sizes=sizes, cfg=cfg)
         else:
             from bench import sinks
 

@@ -4,6 +4,7 @@ subprotocol. One run feeds all three (it is the expensive part)."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import socket
 import struct
@@ -11,6 +12,7 @@ import threading
 import time
 from pathlib import Path
 
+import cv2
 import numpy as np
 import pytest
 import websocket
@@ -114,9 +116,26 @@ class FoxgloveWsClient:
         self._thread.join(5)
 
 
-def _overlay_share(img, raw, edge, drawn, dw) -> float:
-    """How much of the overlay's change from the scene ``img`` carries on the drawn pixels (1: all)."""
-    return float(((img - raw)[edge][drawn] * dw).sum() / (dw * dw).sum())
+def _luma(bgr: np.ndarray) -> np.ndarray:
+    return cv2.cvtColor(bgr, cv2.COLOR_BGR2GRAY).astype(float)
+
+
+def _box_share(got, raw, want, box) -> float | None:
+    """How much of the overlay's change from the scene, along ``box``'s outline, ``got`` carries (1: all).
+
+    None where the overlay barely changed that outline (a box line on a background of its colour).
+    """
+    h, w = got.shape[:2]
+    x1, y1, x2, y2 = (int(round(float(v))) for v in box)
+    x1, x2, y1, y2 = max(0, x1), min(w - 1, x2), max(0, y1), min(h - 1, y2)
+    edge = np.zeros(got.shape[:2], bool)
+    edge[y1, x1 : x2 + 1] = edge[y2, x1 : x2 + 1] = True
+    edge[y1 : y2 + 1, x1] = edge[y1 : y2 + 1, x2] = True
+    dw = (want - raw)[edge]
+    drawn = np.abs(dw) > 20
+    if drawn.sum() < 10:
+        return None
+    return float(((got - raw)[edge][drawn] * dw[drawn]).sum() / (dw[drawn] ** 2).sum())
 
 
 @pytest.fixture(scope="module")
@@ -170,29 +189,21 @@ def test_the_stream_of_a_simulated_run_decodes_with_each_box_where_the_track_is(
         ]
         if i not in by_index or not shown:
             continue
-        want = annotate(r).astype(np.int16)
-        raw = r.frame.image.astype(np.int16)
-        got = by_index[i].image.astype(np.int16)
+        # Luma: full resolution in yuv420p, where a 1-px box line survives (chroma is halved).
+        raw, got = _luma(r.frame.image), _luma(by_index[i].image)
+        want = _luma(annotate(r))
+        # The control: the same boxes drawn 10 px off their place, which the picture must not hold.
+        off = dataclasses.replace(r, tracks=[dataclasses.replace(t, box=t.box + 10.0) for t in r.tracks])
+        want_off = _luma(annotate(off))
         for t in shown:
-            x1, y1, x2, y2 = (int(round(float(v))) for v in t.box)
-            h, w = got.shape[:2]
-            x1, x2, y1, y2 = max(0, x1), min(w - 1, x2), max(0, y1), min(h - 1, y2)
-            edge = np.zeros(got.shape[:2], bool)
-            edge[y1, x1 : x2 + 1] = edge[y2, x1 : x2 + 1] = True
-            edge[y1 : y2 + 1, x1] = edge[y1 : y2 + 1, x2] = True
-            drawn = np.abs(want - raw)[edge].sum(axis=1) > 60  # where the overlay changed the picture
-            if drawn.sum() < 10:
-                continue
-            dw = (want - raw)[edge][drawn].astype(float)
-
-            fractions.append(_overlay_share(got, raw, edge, drawn, dw))
-            shifted.append(
-                _overlay_share(np.roll(got, (-6, -6), axis=(0, 1)), raw, edge, drawn, dw)
-            )  # 6 px off (away from its caption)
+            share = _box_share(got, raw, want, t.box)
+            if share is not None:
+                fractions.append(share)
+                shifted.append(_box_share(got, raw, want_off, t.box + 10.0) or 0.0)
     assert len(fractions) >= 5
-    print("overlay share in place", np.round(fractions, 2), "6 px off", np.round(shifted, 2))
-    assert np.mean(fractions) >= 0.45 and min(fractions) >= 0.3, fractions
-    assert np.mean(fractions) >= 2 * np.mean(shifted), shifted  # found at its place, not merely somewhere
+    print("overlay share in place", np.round(fractions, 2), "10 px off", np.round(shifted, 2))
+    assert np.mean(fractions) >= 0.8 and min(fractions) >= 0.5, fractions
+    assert np.mean(shifted) <= 0.3, shifted  # found at its place, not merely somewhere
 
 
 def test_run_mcap_holds_video_annotations_locations_one_annotation_per_frame(ground_run):
