@@ -45,6 +45,8 @@ classifier: {}
 geometry: {}
 mavlink: {}
 zenoh: {}
+stream: {}    # live annotated H.264 over RTP/UDP to 127.0.0.1:5600 (live and sim sources; --no-stream)
+foxglove: {}  # run.mcap every run (--no-mcap); WebSocket live view with --foxglove
 
 outputs:
   dir: runs               # parent of runs/<time>/ when --out is not given

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Literal
 
-from pydantic import Field
+from pydantic import Field, field_validator
 
 from app.config_loading import StrictModel
 
@@ -53,3 +53,10 @@ class FoxgloveConfig(StrictModel):
     bitrate_kbps: int = Field(1500, ge=50, le=50000, description="H.264 bitrate of the Foxglove video")
     keyframe_interval_s: float = Field(1.0, gt=0.0, le=10.0, description="seconds between keyframes")
     queue_size: int = Field(8, ge=1, le=256, description="live frames waiting; the oldest is dropped")
+
+    @field_validator("mcap_name")
+    @classmethod
+    def _plain_mcap_name(cls, v: str) -> str:
+        if "/" in v or "\\" in v or v.startswith(".") or not v.endswith(".mcap"):
+            raise ValueError("a plain file name ending in .mcap, inside the run directory")
+        return v

@@ -274,3 +274,17 @@ def test_the_stream_is_on_for_live_and_sim_off_for_files_and_the_flags_win(monke
     monkeypatch.setenv(NO_STREAM_ENV, "1")  # what the test suite sets: auto is off, an explicit on is on
     assert not stream_wanted(auto, live=True, simulated=True)
     assert stream_wanted(StreamConfig(enabled=True), live=False, simulated=False)
+
+
+def test_bad_ground_station_keys_get_one_error_naming_the_key():
+    from app.config import load_app_config
+    from app.errors import ConfigError
+
+    for over, key in (
+        ({"stream": {"port": 70000}}, "stream.port"),
+        ({"stream": {"keyframe_interval_s": 0}}, "stream.keyframe_interval_s"),
+        ({"foxglove": {"mcap_name": "../elsewhere.mcap"}}, "foxglove.mcap_name"),
+        ({"stream": {"bitrat_kbps": 1000}}, "stream.bitrat_kbps"),
+    ):
+        with pytest.raises(ConfigError, match=key.replace(".", r"\.")):
+            load_app_config(overrides=over)
