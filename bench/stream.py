@@ -104,9 +104,15 @@ def pipeline_overhead(cfg, width: int = 640, height: int = 512, frames: int = 60
     off = cfg.model_copy(update={"stream": cfg.stream.model_copy(update={"enabled": False}), "foxglove": fox})
     on_stream = cfg.stream.model_copy(update={"enabled": True, "port": free_rtp_port(), "pace": False})
     on = cfg.model_copy(update={"stream": on_stream, "foxglove": fox})
+    both = cfg.model_copy(
+        update={"stream": on_stream, "foxglove": cfg.foxglove.model_copy(update={"mcap": True})}
+    )
     a = pipeline_bench(off, width, height, frames, "M2", "rgb")
     b = pipeline_bench(on, width, height, frames, "M2", "rgb")
+    c = pipeline_bench(both, width, height, frames, "M2", "rgb")
     return {
+        "cpu_ms_per_frame_with_mcap": round(c["cpu_ms_per_frame"], 2),
+        "added_share_with_mcap": round(c["cpu_ms_per_frame"] / a["cpu_ms_per_frame"] - 1.0, 4),
         "size": f"{width}x{height}",
         "cpu_ms_per_frame_without": round(a["cpu_ms_per_frame"], 2),
         "cpu_ms_per_frame_with": round(b["cpu_ms_per_frame"], 2),
@@ -150,12 +156,13 @@ def run(frames: int = 150, sizes=SIZES, cfg=None) -> tuple[dict[str, Any], str]:
             f"## What the stream adds to the pipeline ({o['size']}, sim:M2, CPU time of all threads "
             "per frame)",
             "",
-            "| without ms | with ms | added | frame p50 without ms | frame p50 with ms |",
-            "|---|---|---|---|---|",
+            "| without ms | with stream ms | added | + run.mcap ms | added | frame p50 without / with ms |",
+            "|---|---|---|---|---|---|",
             f"| {o['cpu_ms_per_frame_without']:.1f} | {o['cpu_ms_per_frame_with']:.1f} "
-            f"| {100 * o['added_share']:.1f} % | {o['frame_p50_ms_without']:.1f} "
-            f"| {o['frame_p50_ms_with']:.1f} |",
+            f"| {100 * o['added_share']:.1f} % | {o['cpu_ms_per_frame_with_mcap']:.1f} "
+            f"| {100 * o['added_share_with_mcap']:.1f} % "
+            f"| {o['frame_p50_ms_without']:.1f} / {o['frame_p50_ms_with']:.1f} |",
             "",
-            "Goal: <= 10 % added.",
+            "Goal: the stream adds <= 10 %. run.mcap (on by default) encodes the raw picture once more.",
         ]
     return data, "\n".join(md)
