@@ -67,6 +67,10 @@ class MavlinkSink:
                 time.sleep(0.01)
             self.bridge.stop()
 
+    def report(self) -> dict[str, Any]:
+        """For the run summary: confirmed targets withheld from ADSB_VEHICLE, by reason."""
+        return {"adsb_skipped": self.bridge.adsb_skipped.as_dict()}
+
     def status(self) -> dict[str, Any]:
         """The bridge's link status (see :meth:`MavlinkBridge.status`)."""
         return self.bridge.status()

@@ -288,3 +288,17 @@ def test_bad_ground_station_keys_get_one_error_naming_the_key():
     ):
         with pytest.raises(ConfigError, match=key.replace(".", r"\.")):
             load_app_config(overrides=over)
+
+
+def test_an_ir_camera_advertises_a_thermal_stream():
+    from mavlink_bridge.camera import CameraInfo
+
+    sink = StreamSink(StreamConfig(enabled=True, port=free_rtp_port()))
+    cam = CameraInfo(MavlinkConfig(url="udpin:127.0.0.1:1"))
+    cam.set_video(W, H, 20.0, HFOV)
+    cam.set_stream(lambda: sink.advert(thermal=True))
+    vs = cam.message(M.MAVLINK_MSG_ID_VIDEO_STREAM_INFORMATION, 0)
+    assert vs.flags & M.VIDEO_STREAM_STATUS_FLAGS_THERMAL and vs.flags & M.VIDEO_STREAM_STATUS_FLAGS_RUNNING
+    cam.set_stream(None)  # no stream and no video_stream_url: nothing advertised
+    assert cam.message(M.MAVLINK_MSG_ID_VIDEO_STREAM_INFORMATION, 0) is None
+    assert not cam.flags & M.CAMERA_CAP_FLAGS_HAS_VIDEO_STREAM
