@@ -276,3 +276,12 @@ def test_a_foxglove_websocket_client_receives_the_annotations(ground_run):
     assert ws.subprotocol in ("foxglove.sdk.v1", "foxglove.websocket.v1")
     assert "/camera/annotations" in ws.channels and "/camera/h264" in ws.channels
     assert len(ws.messages) >= 5
+    # ImageAnnotations (protobuf): field 2 the box outlines, field 3 the captions (TextAnnotation.text = 3).
+    captions = []
+    for m in ws.messages:
+        try:
+            _pb_bytes_field(m, 2)
+            captions.append(_pb_bytes_field(_pb_bytes_field(m, 3), 3).decode())
+        except KeyError:
+            continue  # a frame with nothing tracked: an empty annotations message
+    assert captions and all(c.startswith("#") and "| det " in c for c in captions), captions[:3]
