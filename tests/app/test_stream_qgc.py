@@ -122,7 +122,7 @@ def test_a_gcs_asking_like_qgc_gets_an_h264_rtp_stream_it_can_play():
 
         # Play what was advertised, joining mid-stream as QGC does: a keyframe within a second.
         rx = RtpReceiver(vs.uri, idle_timeout_s=2.0).start()
-        time.sleep(2.5)
+        assert wait_for(lambda: len(rx.frames) >= 20, 10.0)  # a second of video after the next keyframe
 
         # TRACK_POINT: the status reports POINT mode, not RECTANGLE.
         peer.mav.command_long_send(1, 100, M.MAV_CMD_CAMERA_TRACK_POINT, 0, 0.37, 0.4, 0, 0, 0, 0, 0)
