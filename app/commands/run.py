@@ -68,7 +68,7 @@ def _run(args: argparse.Namespace) -> int:
     print(f"eyeinsky run: {cfg.source.spec} ({cfg.source.modality}) -> {out_dir}")
     from app.sinks.stream_sink import stream_hint
 
-    hint = stream_hint(cfg.stream, cfg.source.spec)
+    hint = stream_hint(cfg.stream, cfg.source.spec, str(out_dir))
     if hint:
         print(hint)
     summary = run_session(cfg, out_dir)

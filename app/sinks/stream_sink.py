@@ -206,7 +206,7 @@ def build_stream_sink(cfg: StreamConfig, live: bool, draw_tentative: bool = Fals
     return AsyncSink(inner, maxsize=cfg.queue_size, policy="block" if pace else "drop_oldest")
 
 
-def stream_hint(cfg: StreamConfig, source_spec: str) -> str | None:
+def stream_hint(cfg: StreamConfig, source_spec: str, run_dir: str = "<run dir>") -> str | None:
     """What ``eyeinsky run`` prints so a user can watch the stream (None when it will not stream).
 
     Decided from the source spec before the source opens: ``sim:``, a camera index or a network
@@ -220,5 +220,5 @@ def stream_hint(cfg: StreamConfig, source_spec: str) -> str | None:
         f"live video: RTP/UDP H.264 to {cfg.host}:{cfg.port}. In QGroundControl: Application Settings > "
         f"General > Video, Source 'UDP h.264 Video Stream', port {cfg.port} (with --mavlink the camera "
         "advertises it and QGC opens it by itself); or: ffplay -protocol_whitelist file,udp,rtp "
-        "<run dir>/stream.sdp"
+        f"{run_dir}/stream.sdp"
     )
