@@ -302,3 +302,21 @@ def test_an_ir_camera_advertises_a_thermal_stream():
     cam.set_stream(None)  # no stream and no video_stream_url: nothing advertised
     assert cam.message(M.MAVLINK_MSG_ID_VIDEO_STREAM_INFORMATION, 0) is None
     assert not cam.flags & M.CAMERA_CAP_FLAGS_HAS_VIDEO_STREAM
+
+
+def test_an_encoder_failure_reaches_the_run_summary_warnings(monkeypatch):
+    from app.runtime.build import sink_errors
+    from app.sinks import h264
+
+    def broken(self, *a, **k):
+        raise RuntimeError("x264 out of memory")
+
+    monkeypatch.setattr(h264.H264Encoder, "encode", broken)
+    sink = build_stream_sink(StreamConfig(enabled=True, port=free_rtp_port(), pace=True), live=False)
+    sink.open(_ctx())
+    for k in range(5):
+        sink.write(make_result([], W, H, t=k / 20, seq=k))
+    sink.close()
+    (msg,) = sink_errors([sink]).values()
+    assert "encoder failed" in msg and "x264 out of memory" in msg and "more failures" not in msg
+    assert sink.inner.frames_skipped == 4 and sink.inner.frames_sent == 0
