@@ -265,7 +265,7 @@ class FakeAutopilot:
         if isinstance(conn, mavutil.mavtcpin):
             return getattr(conn, "port", None) is not None
         if isinstance(conn, mavutil.mavudp) and conn.udp_server:
-            return bool(getattr(conn, "last_address", None))
+            return bool(getattr(conn, "clients", None))
         return True
 
     def _emit(self, i: int, now: float) -> None:
