@@ -31,12 +31,13 @@ from typing import Any, Protocol
 from mavlink_bridge.camera import LEGACY_REQUESTS, CameraInfo
 from mavlink_bridge.config import MavlinkConfig
 from mavlink_bridge.mav import connect, mavlink2, new_encoder, signing_secret
+from mavlink_bridge.obstacles import ObstacleOutput
+from mavlink_bridge.rate_watch import RateWatch
 from mavlink_bridge.targets import (
     FrameSnapshot,
     PrimarySelector,
     TargetInfo,
     adsb_fields,
-    obstacle_xyz_frd,
     tracking_image_status_fields,
 )
 from mavlink_bridge.telemetry import TelemetryDecoder
@@ -123,6 +124,11 @@ class MavlinkBridge:
         self._last_ap_rx: float | None = None
         self.link_up = False
         self._streams = self._new_streams()
+        self.rate_watch = RateWatch()
+        self.obstacles = ObstacleOutput(
+            cfg.obstacle_min_distance_m, cfg.obstacle_max_distance_m, cfg.obstacle_clear_interval_s
+        )
+        self._watch_streams()
         self._inflight: _Stream | None = None
         self._ts_pending: dict[int, float] = {}
         self._next: dict[str, float] = collections.defaultdict(float)
@@ -208,6 +214,7 @@ class MavlinkBridge:
     def status(self) -> dict[str, Any]:
         """A JSON-able snapshot of the link state and counters."""
         now = time.monotonic()
+        rates = self.rate_watch.status(now)  # received rate of each requested stream
         off = self.clock.offset()
         rtt = self.clock.best_rtt_s()
         return {
@@ -220,7 +227,12 @@ class MavlinkBridge:
             "autopilot_component": self.autopilot_component,
             "heartbeat_age_s": None if self._last_ap_rx is None else round(now - self._last_ap_rx, 3),
             "intervals": {
-                s.name: {"rate_hz": s.rate_hz, "state": s.state, "attempts": s.attempts}
+                s.name: {
+                    "rate_hz": s.rate_hz,
+                    "state": s.state,
+                    "attempts": s.attempts,
+                    **{k: v for k, v in rates.get(s.name, {}).items() if k != "requested_hz"},
+                }
                 for s in self._streams.values()
             },
             "timesync": {
@@ -232,7 +244,7 @@ class MavlinkBridge:
             "primary_target": self.selector.locked_id
             if self.selector.locked_id is not None
             else self.selector._auto_id,
-            "counters": self._counters_copy(),
+            "counters": {**self._counters_copy(), **self.obstacles.counters},
         }
 
     def _counters_copy(self) -> dict[str, int]:
@@ -386,7 +398,23 @@ class MavlinkBridge:
     def _restart_requests(self) -> None:
         # Message rates are per link and lost on reboot: ask again.
         self._streams = self._new_streams()
+        self._watch_streams()
         self._inflight = None
+
+    def _watch_streams(self) -> None:
+        self.rate_watch.reset({mid: (s.name, s.rate_hz) for mid, s in self._streams.items()})
+
+    def _rerequest_slow_streams(self, now: float) -> None:
+        """Ask again for a stream arriving below half its accepted rate (see ``rate_watch``)."""
+        for mid, text in self.rate_watch.due(now):
+            s = self._streams.get(mid)
+            if s is None or s.state == "sent":
+                continue
+            if text:
+                log.warning("MAVLink: %s", text)
+                self.counters["rate_warnings"] += 1
+            s.state, s.attempts = "pending", 0
+            self.counters["rate_rerequests"] += 1
 
     # ----------------------------------------------------------------- receive
     def _handle(self, msg, now: float) -> None:
@@ -413,6 +441,7 @@ class MavlinkBridge:
                 return
             if self.link_up and comp == self.autopilot_component:
                 self._last_ap_rx = now  # any autopilot traffic proves the link (heartbeats are only 1 Hz)
+            self.rate_watch.on_message(msg.get_msgId(), now)
             if mtype == "ATTITUDE":
                 self._on_timestamped(msg, now)
                 att = self.decoder.on_attitude(msg)
@@ -495,6 +524,7 @@ class MavlinkBridge:
         if msg.result == M.MAV_RESULT_ACCEPTED:
             s.state = "accepted"
             self._inflight = None
+            self.rate_watch.accepted(s.msg_id, time.monotonic())
         elif msg.result == M.MAV_RESULT_IN_PROGRESS:
             s.t_sent = time.monotonic()
         elif msg.result == M.MAV_RESULT_TEMPORARILY_REJECTED:
@@ -594,6 +624,7 @@ class MavlinkBridge:
             self._enc[self.cfg.onboard_component_id].timesync_send(0, ts1)
             self.counters["tx_messages"] += 1
         if self.link_up:
+            self._rerequest_slow_streams(now)
             self._service_intervals(now)
         if now >= nx["tracking_idle"]:
             nx["tracking_idle"] = now + self.cfg.tracking_status_idle_interval_s
@@ -605,6 +636,10 @@ class MavlinkBridge:
                     ),
                 )
         self._named_values(now)
+        if self.cfg.send_obstacle_distance_3d and self.link_up:
+            clear = self.obstacles.keepalive(self._uptime_ms(), now)
+            if clear is not None:
+                self._send(self.cfg.onboard_component_id, clear)
 
     def _service_intervals(self, now: float) -> None:
         s = self._inflight
@@ -698,26 +733,13 @@ class MavlinkBridge:
             self._next["tracking_idle"] = now + cfg.tracking_status_idle_interval_s
 
         onboard = cfg.onboard_component_id
+        if cfg.send_obstacle_distance_3d:
+            confirmed = (t for t in snap.targets if t.confirmed)
+            for m in self.obstacles.frame(confirmed, self._uptime_ms(), now):
+                self._send(onboard, m)
         for t in snap.targets:
             if not t.confirmed:
                 continue
-            if cfg.send_obstacle_distance_3d:
-                xyz = obstacle_xyz_frd(t)
-                if xyz is not None and _finite(*xyz):
-                    self._send(
-                        onboard,
-                        M.MAVLink_obstacle_distance_3d_message(
-                            self._uptime_ms(),
-                            M.MAV_DISTANCE_SENSOR_UNKNOWN,
-                            M.MAV_FRAME_BODY_FRD,
-                            t.track_id & 0xFFFF,
-                            xyz[0],
-                            xyz[1],
-                            xyz[2],
-                            cfg.obstacle_min_distance_m,
-                            cfg.obstacle_max_distance_m,
-                        ),
-                    )
             if cfg.send_adsb and t.geo is not None and _finite(t.geo.lat_deg, t.geo.lon_deg, t.geo.alt_m):
                 vel = self._geo_velocity(t, snap.frame_timestamp)
                 if now - self._adsb_last.get(t.track_id, -math.inf) >= 1.0 / cfg.adsb_rate_hz:

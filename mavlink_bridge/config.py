@@ -63,7 +63,20 @@ class MavlinkConfig(StrictModel):
         False, description="OBSTACLE_DISTANCE_3D per ranged target, opt-in"
     )
     obstacle_min_distance_m: float = Field(1.0, ge=0.0)
-    obstacle_max_distance_m: float = Field(2000.0, gt=0.0)
+    obstacle_max_distance_m: float = Field(
+        655.0,
+        gt=0.0,
+        le=655.0,
+        description="OBSTACLE_DISTANCE_3D max_distance; farther targets are not sent. At most 655 m: "
+        "ArduPilot repacks it into DISTANCE_SENSOR as uint16 centimetres (more wraps around)",
+    )
+    obstacle_clear_interval_s: float = Field(
+        0.2,
+        ge=0.0,
+        le=0.45,
+        description="send an empty OBSTACLE_DISTANCE_3D when no obstacle went out for this long (ArduPilot "
+        "times proximity out after 0.5 s; with PRX1_TYPE=2 arming needs data); 0 disables",
+    )
     statustext: bool = True
     statustext_min_interval_s: float = Field(5.0, ge=0.0)
     named_value_rate_hz: float = Field(1.0, ge=0.0, le=50.0, description="0 disables NAMED_VALUE_FLOAT")

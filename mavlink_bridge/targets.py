@@ -289,3 +289,14 @@ def obstacle_xyz_frd(target: TargetInfo) -> tuple[float, float, float] | None:
     ce = math.cos(b.el_body)
     # el positive up, z down: z = -r sin(el).
     return (r * ce * math.cos(b.az_body), r * ce * math.sin(b.az_body), -r * math.sin(b.el_body))
+
+
+# ArduPilot repacks OBSTACLE_DISTANCE_3D into DISTANCE_SENSOR as uint16 centimetres: 655.35 m is the
+# most its proximity output can hold (a larger max_distance wraps, 2000 m reads 33.92 m).
+OBSTACLE_MAX_DISTANCE_M = 655.0
+
+
+def obstacle_in_range(xyz: tuple[float, float, float], min_m: float, max_m: float) -> bool:
+    """Whether ArduPilot's proximity backend would use an obstacle at ``xyz`` (FRD metres)."""
+    r = math.sqrt(xyz[0] * xyz[0] + xyz[1] * xyz[1] + xyz[2] * xyz[2])
+    return min_m <= r <= max_m and r > 0

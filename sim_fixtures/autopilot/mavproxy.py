@@ -1,5 +1,6 @@
 """A MAVProxy stand-in: what ``mavproxy.py --master M --out A --out B`` does with traffic.
 
+- It sends its own 1 Hz GCS heartbeat to the master.
 - Everything from the master goes to every output.
 - Traffic from an output goes to the master only, never to the other outputs: a companion on one
   output is invisible to a GCS on another (the wiring that hid the camera from QGC).
@@ -29,12 +30,14 @@ class FakeMavProxy:
         *,
         stream_rate_hz: int = 4,
         stream_request_interval_s: float = 15.0,
+        first_request_s: float = 0.2,
         system_id: int = 255,
         component_id: int = 230,
     ) -> None:
         self.master_url, self.out_urls = master, list(outs)
         self.stream_rate_hz = stream_rate_hz
         self.stream_request_interval_s = stream_request_interval_s
+        self.first_request_s = first_request_s
         self.system_id, self.component_id = system_id, component_id
         self.to_master: dict[str, int] = {}
         self.to_outs: dict[str, int] = {}
@@ -78,7 +81,8 @@ class FakeMavProxy:
                     c.close()
             return
         self._ready.set()
-        next_req = time.monotonic() + 0.2
+        next_req = time.monotonic() + self.first_request_s
+        next_hb = 0.0
         try:
             while not self._stop.is_set():
                 fds = {c.fd: c for c in conns if c.fd is not None}
@@ -103,6 +107,11 @@ class FakeMavProxy:
                             master.write(buf)
                             self.to_master[msg.get_type()] = self.to_master.get(msg.get_type(), 0) + 1
                 now = time.monotonic()
+                if now >= next_hb:  # MAVProxy's own 1 Hz GCS heartbeat to the master
+                    next_hb = now + 1.0
+                    master.mav.heartbeat_send(
+                        M.MAV_TYPE_GCS, M.MAV_AUTOPILOT_INVALID, 0, 0, M.MAV_STATE_ACTIVE
+                    )
                 if self.stream_request_interval_s > 0 and now >= next_req:
                     next_req = now + self.stream_request_interval_s
                     master.mav.request_data_stream_send(1, 1, M.MAV_DATA_STREAM_ALL, self.stream_rate_hz, 1)

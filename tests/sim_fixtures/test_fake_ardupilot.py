@@ -9,51 +9,15 @@ import time
 
 import pytest
 
-from mavlink_bridge.mav import connect
 from mavlink_bridge.mav import mavlink2 as M
 from mavlink_bridge.testing import free_udp_port, wait_for
 from sim_fixtures.autopilot import FakeAutopilot, FakeMavProxy
+from sim_fixtures.autopilot.peer import Peer
 from sim_fixtures.autopilot.routing import Router
 
 
-class Client:
-    """A pymavlink peer on one link (a GCS, a companion) that keeps what it receives."""
-
-    def __init__(self, port: int, sysid: int, compid: int, mav_type: int = M.MAV_TYPE_GCS):
-        self.conn = connect(f"udpout:127.0.0.1:{port}", sysid, compid)
-        self.mav_type = mav_type
-        self.got: list = []
-        self.heartbeat()
-
-    def heartbeat(self) -> None:
-        self.conn.mav.heartbeat_send(self.mav_type, M.MAV_AUTOPILOT_INVALID, 0, 0, M.MAV_STATE_ACTIVE)
-
-    def pump(self, seconds: float) -> list:
-        end = time.monotonic() + seconds
-        while time.monotonic() < end:
-            m = self.conn.recv_match(blocking=True, timeout=0.02)
-            if m is not None and m.get_type() != "BAD_DATA":
-                self.got.append((time.monotonic(), m))
-        return self.got
-
-    def of(self, mtype: str, src: tuple[int, int] | None = None) -> list:
-        return [
-            m
-            for _, m in self.got
-            if m.get_type() == mtype and (src is None or (m.get_srcSystem(), m.get_srcComponent()) == src)
-        ]
-
-    def wait(self, mtype: str, timeout: float = 3.0, pred=lambda m: True):
-        end = time.monotonic() + timeout
-        while time.monotonic() < end:
-            hit = [m for m in self.of(mtype) if pred(m)]
-            if hit:
-                return hit[-1]
-            self.pump(0.05)
-        return None
-
-    def close(self) -> None:
-        self.conn.close()
+def Client(port: int, sysid: int, compid: int, mav_type: int = M.MAV_TYPE_GCS) -> Peer:  # noqa: N802
+    return Peer(f"udpout:127.0.0.1:{port}", sysid, compid, mav_type)
 
 
 @pytest.fixture
