@@ -30,6 +30,7 @@ from typing import Any, Protocol
 
 from mavlink_bridge.camera import LEGACY_REQUESTS, CameraInfo
 from mavlink_bridge.config import MavlinkConfig
+from mavlink_bridge.gcs_link import GcsLink
 from mavlink_bridge.mav import connect, mavlink2, new_encoder, signing_secret
 from mavlink_bridge.obstacles import ObstacleOutput
 from mavlink_bridge.rate_watch import RateWatch
@@ -125,6 +126,9 @@ class MavlinkBridge:
         self.link_up = False
         self._streams = self._new_streams()
         self.rate_watch = RateWatch()
+        self.gcs_link = (
+            GcsLink(cfg.gcs_url, cfg.gcs_messages, cfg.onboard_component_id) if cfg.gcs_url else None
+        )
         self.obstacles = ObstacleOutput(
             cfg.obstacle_min_distance_m, cfg.obstacle_max_distance_m, cfg.obstacle_clear_interval_s
         )
@@ -166,6 +170,8 @@ class MavlinkBridge:
             self._thread.join(timeout)
             self._thread = None
         self._close_conn()
+        if self.gcs_link is not None:
+            self.gcs_link.close()
 
     @property
     def running(self) -> bool:
@@ -245,6 +251,7 @@ class MavlinkBridge:
             if self.selector.locked_id is not None
             else self.selector._auto_id,
             "counters": {**self._counters_copy(), **self.obstacles.counters},
+            "gcs_link": None if self.gcs_link is None else self.gcs_link.status(),
         }
 
     def _counters_copy(self) -> dict[str, int]:
@@ -595,12 +602,16 @@ class MavlinkBridge:
             return False
         enc.send(message)
         self.counters["tx_messages"] += 1
+        if self.gcs_link is not None:
+            self.gcs_link.forward(comp, message)
         return True
 
     def _timers(self, now: float) -> None:
         nx = self._next
         if self.link_up and self._last_ap_rx is not None and now - self._last_ap_rx > self.cfg.link_timeout_s:
             self._set_link(False)
+        if self.gcs_link is not None:
+            self.gcs_link.tick(now, self.system_id)
         if not self._enc:
             return
         if now >= nx["heartbeat"]:

@@ -48,6 +48,14 @@ class MavlinkConfig(StrictModel):
     gimbal_max_age_s: float = Field(
         0.5, gt=0.0, description="older gimbal samples are not attached to attitude"
     )
+    gcs_url: str | None = Field(
+        None,
+        description="second endpoint straight to the ground station (e.g. udpout:GCS_IP:14550) for the "
+        "messages in gcs_messages, which ArduPilot does not forward (ADSB_VEHICLE); None: off",
+    )
+    gcs_messages: list[str] = Field(
+        ["ADSB_VEHICLE"], description="MAVLink message names copied to gcs_url (our outgoing ones)"
+    )
     # out
     heartbeat_interval_s: float = Field(1.0, gt=0.0, le=10.0)
     tracking_status_idle_interval_s: float = Field(
@@ -105,7 +113,17 @@ class MavlinkConfig(StrictModel):
             raise ValueError("signing_key must not be empty (use null to disable signing)")
         return v
 
-    @field_validator("url")
+    @field_validator("gcs_messages")
+    @classmethod
+    def _known_messages(cls, v: list[str]) -> list[str]:
+        from mavlink_bridge.mav import mavlink2
+
+        bad = [n for n in v if not hasattr(mavlink2, f"MAVLINK_MSG_ID_{n}")]
+        if bad:
+            raise ValueError(f"unknown MAVLink message name(s) {', '.join(bad)}")
+        return v
+
+    @field_validator("url", "gcs_url")
     @classmethod
     def _url_shape(cls, v: str | None) -> str | None:
         if v is None:

@@ -24,6 +24,8 @@ def cli_overrides(args: argparse.Namespace) -> dict[str, Any]:
         o["source"]["sim_duration_s"] = args.duration
     if args.mavlink is not None:
         o["mavlink"] = {"url": args.mavlink}
+    if getattr(args, "mavlink_gcs", None) is not None:
+        o.setdefault("mavlink", {})["gcs_url"] = args.mavlink_gcs
     if args.zenoh:
         o["zenoh"] = {"enabled": True}
     if args.no_video:
@@ -91,6 +93,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--config", help=f"YAML deep-merged over {resolve_repo_path('configs/default.yaml')}")
     p.add_argument("--mavlink", metavar="URL", help="autopilot link, e.g. udpin:127.0.0.1:14551")
+    p.add_argument(
+        "--mavlink-gcs",
+        metavar="URL",
+        help="second MAVLink endpoint straight to the ground station for ADSB_VEHICLE, which ArduPilot "
+        "does not forward, e.g. udpout:127.0.0.1:14550 (docs/SITL.md)",
+    )
     p.add_argument("--zenoh", action="store_true", help="publish results on Zenoh (loopback by default)")
     p.add_argument("--out", help="output directory (default: runs/<UTC time>/)")
     p.add_argument("--max-frames", type=int, help="stop after this many frames")

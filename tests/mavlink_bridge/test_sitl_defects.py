@@ -15,7 +15,7 @@ from mavlink_bridge.config import MavlinkConfig
 from mavlink_bridge.mav import mavlink2 as M
 from mavlink_bridge.targets import FrameSnapshot, TargetInfo
 from mavlink_bridge.testing import ListBuffer, free_udp_port, wait_for
-from perception.types import Bearing
+from perception.types import Bearing, GeoPoint
 from sim_fixtures.autopilot import FakeAutopilot, FakeMavProxy
 from sim_fixtures.autopilot.peer import Peer
 
@@ -135,4 +135,33 @@ def test_the_vehicle_arms_with_prx1_type_2_before_any_target_is_seen():
     finally:
         bridge.stop()
         gcs.close()
+        fake.stop()
+
+
+def test_adsb_reaches_the_gcs_on_the_second_endpoint_while_ardupilot_consumes_its_copy():
+    """Defect 6: ArduPilot (ADSB_TYPE=1) keeps ADSB_VEHICLE and never forwards it to the GCS."""
+    gcs_port = free_udp_port()
+    qgc_udp = Peer(f"udpin:127.0.0.1:{gcs_port}")  # QGC listening on its UDP port
+    fake, gcs, bridge = _companion_wiring(
+        {"send_adsb": True, "gcs_url": f"udpout:127.0.0.1:{gcs_port}"}, params={"ADSB_TYPE": 1}
+    )
+    try:
+        assert bridge.wait_link(3.0)
+        pos = fake.sample_at(fake.boot_s())[1]
+        geo = GeoPoint(pos.lat_deg + 0.0005, pos.lon_deg, pos.alt_m + 10.0)
+        for _ in range(12):
+            bridge.submit(_snap([_target(7, 80.0, 0.0, geo)]))
+            qgc_udp.pump(0.05)
+            gcs.pump(0.05)
+        adsb = qgc_udp.wait("ADSB_VEHICLE", 2.0)
+        assert adsb is not None and adsb.get_srcSystem() == 1 and adsb.get_srcComponent() == 191
+        assert abs(adsb.lat * 1e-7 - geo.lat_deg) < 1e-6
+        assert qgc_udp.of("HEARTBEAT", (1, 191)), "the endpoint carries our heartbeat (QGC keeps the link)"
+        assert not gcs.of("ADSB_VEHICLE"), "the autopilot's GCS link never gets it"
+        assert fake.received[("ADSB_VEHICLE", 1, 191)] >= 1 and fake.vehicle.adsb  # avoidance still has it
+        assert bridge.status()["gcs_link"]["open"]
+    finally:
+        bridge.stop()
+        gcs.close()
+        qgc_udp.close()
         fake.stop()

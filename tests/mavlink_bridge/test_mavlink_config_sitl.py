@@ -1,0 +1,42 @@
+"""Config keys of the SITL wiring: the GCS endpoint and the obstacle range ArduPilot can hold."""
+
+from __future__ import annotations
+
+import argparse
+
+import pytest
+
+from app.commands.run import cli_overrides
+from app.config import load_app_config
+from app.errors import ConfigError
+
+
+def test_mavlink_gcs_flag_sets_the_second_endpoint():
+    args = argparse.Namespace(
+        source=None,
+        modality=None,
+        telemetry=None,
+        duration=None,
+        mavlink="tcp:127.0.0.1:5762",
+        mavlink_gcs="udpout:127.0.0.1:14550",
+        zenoh=False,
+        no_video=False,
+        max_frames=None,
+        no_progress=False,
+    )
+    cfg = load_app_config(overrides=cli_overrides(args))
+    assert cfg.mavlink.url == "tcp:127.0.0.1:5762" and cfg.mavlink.gcs_url == "udpout:127.0.0.1:14550"
+    assert cfg.mavlink.gcs_messages == ["ADSB_VEHICLE"]
+
+
+@pytest.mark.parametrize(
+    ("key", "value", "match"),
+    [
+        ("gcs_messages", ["ADSB_VEHICLE", "NOPE"], "NOPE"),
+        ("gcs_url", "udpout:nohost", "gcs_url"),
+        ("obstacle_max_distance_m", 2000.0, "obstacle_max_distance_m"),
+    ],
+)
+def test_bad_values_name_their_key(key, value, match):
+    with pytest.raises(ConfigError, match=match):
+        load_app_config(overrides={"mavlink": {key: value}})
