@@ -59,6 +59,19 @@ class SourceConfig(StrictModel):
     sim_attitude_noise_deg: float = Field(
         0.0, ge=0.0, le=10.0, allow_inf_nan=False, description="noise per sample, 1 sigma"
     )
+    sim_fly_from_link: bool = Field(
+        True,
+        description="with a MAVLink link, a sim: source renders its camera from the link's ATTITUDE, gimbal "
+        "and GLOBAL_POSITION_INT (SITL in the loop), its world anchored at the link's first position fix",
+    )
+    sim_link_gimbal: Literal["auto", "link", "scenario"] = Field(
+        "auto",
+        description="flown by the link: 'link' uses the link's gimbal, 'scenario' a stabilised mount "
+        "following the vehicle's heading at the scenario's tilt, 'auto' the link's gimbal when it has one",
+    )
+    sim_link_wait_s: float = Field(
+        30.0, gt=0.0, description="flown by the link: how long to wait for its first attitude and position"
+    )
     # live sources
     live_queue_size: int = Field(1, ge=1, description="frames buffered by the capture thread (latest wins)")
     live_read_timeout_s: float = Field(2.0, gt=0.0, description="no frame for this long: the camera is gone")

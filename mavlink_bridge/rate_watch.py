@@ -105,10 +105,16 @@ class RateWatch:
             text = ""
             if not s.warned:
                 s.warned = True
-                text = (
-                    f"{s.name} arrives at {hz:.1f} Hz, {s.requested_hz:g} Hz was asked and accepted "
-                    "(a GCS's REQUEST_DATA_STREAM on this link resets it); asking again"
-                )
+                if not s.arrivals:
+                    text = (
+                        f"{s.name} was accepted at {s.requested_hz:g} Hz but never arrives (nothing to "
+                        "send it, e.g. no gimbal on this vehicle?); asking again now and then"
+                    )
+                else:
+                    text = (
+                        f"{s.name} arrives at {hz:.1f} Hz, {s.requested_hz:g} Hz was asked and accepted "
+                        "(a GCS's REQUEST_DATA_STREAM on this link resets it); asking again"
+                    )
             out.append((mid, text))
         return out
 

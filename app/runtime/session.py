@@ -48,10 +48,16 @@ def _telemetry_for(cfg: AppConfig, source: FrameSource) -> tuple[TelemetryFn | N
     if cfg.mavlink.url is not None:
         from app.sinks.mavlink_sink import build_mavlink_sink
 
-        # Bridge attitude is on the host clock, which only live frames share.
-        feeds = telemetry is None and source.info.live
+        # Bridge attitude is on the host clock, which only live frames share (and a simulated camera
+        # flown by the link, which renders from these buffers).
+        fly = (
+            getattr(source, "fly_from", None) if cfg.source.sim_fly_from_link and telemetry is None else None
+        )
+        feeds = telemetry is None and (source.info.live or fly is not None)
         mav_sink = build_mavlink_sink(cfg.mavlink, att_buf if feeds else None, pos_buf if feeds else None)
         mav_sink.bridge.start()  # early, so attitude is flowing before the first frame
+        if fly is not None:
+            fly(att_buf, pos_buf, cfg.source.sim_link_gimbal, cfg.source.sim_link_wait_s)
         if feeds:
 
             def telemetry(t: float):
@@ -114,7 +120,8 @@ def run_session(
     """
     if source is None:
         source = open_source(cfg.source)
-        if not source.info.live:
+        flown = cfg.mavlink.url is not None and cfg.source.sim_fly_from_link and hasattr(source, "fly_from")
+        if not source.info.live and not flown:  # a flown sim renders each frame when it is due
             source = Prefetch(source)
     info = source.info
     mav_sink = None

@@ -50,6 +50,7 @@ class SimSource:
         if attitude_errors is not None:
             self._sc.attitude_errors = attitude_errors
         self._image_key = "rgb" if modality == "rgb" else ir_image
+        self.flown = None  # app.sources.flown_source.FlownFrames once fly_from() was called
         self._modality: Modality = modality
         self.warnings: list[str] = []
         self.info = SourceInfo(
@@ -68,7 +69,32 @@ class SimSource:
         """The underlying :class:`sim_fixtures.scenario.Scenario`."""
         return self._sc
 
+    def fly_from(self, att_buf, pos_buf, gimbal: str = "auto", wait_s: float = 30.0) -> None:
+        """Render from the autopilot link's attitude and position (buffers the MAVLink bridge fills)
+        instead of the scenario's own camera motion; frames then come live, on the host clock."""
+        import dataclasses
+
+        from app.sources.flown_source import FlownFrames
+        from sim_fixtures.flown import FlownScenario
+
+        self.flown = FlownFrames(
+            FlownScenario(self._sc, gimbal),  # type: ignore[arg-type]
+            att_buf,
+            pos_buf,
+            image_key=self._image_key,
+            modality=self._modality,
+            source_id=self.info.name,
+            warnings=self.warnings,
+            wait_s=wait_s,
+        )
+        self.info = dataclasses.replace(
+            self.info, live=True, extra={**self.info.extra, "flown_by_link": True}
+        )
+
     def __iter__(self) -> Iterator[SourceItem]:
+        if self.flown is not None:
+            yield from self.flown
+            return
         for f in self._sc.frames(modalities=(self._image_key,)):
             frame = Frame(
                 image=f.images[self._image_key],

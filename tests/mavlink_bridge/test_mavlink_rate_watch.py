@@ -40,3 +40,19 @@ def test_a_recovered_stream_is_left_alone_and_an_unaccepted_one_is_not_judged():
     feed(w, 30, 0.0, 10.0, 30.0)  # 30 of 50 Hz: more than half
     assert w.due(10.0) == []
     assert w.status(10.0)["GIMBAL_DEVICE_ATTITUDE_STATUS"]["received_hz"] == 0.0
+
+
+def test_a_stream_that_never_arrives_is_asked_for_with_a_growing_pause():
+    w = RateWatch()
+    w.reset({285: ("GIMBAL_DEVICE_ATTITUDE_STATUS", 20.0)})
+    w.accepted(285, 0.0)
+    times = []
+    for k in range(1, 1200):  # 2 min in 0.1 s steps
+        t = k / 10
+        due = w.due(t)
+        if due:
+            times.append(t)
+            if len(times) == 1:
+                assert "never arrives" in due[0][1]
+    gaps = [round(b - a) for a, b in zip(times, times[1:], strict=False)]
+    assert times[0] == 5.0 and gaps[:3] == [5, 10, 20] and max(gaps) <= 60
