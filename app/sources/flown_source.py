@@ -8,11 +8,13 @@ rendered with, stamped with the frame's host time, so the pipeline sees a perfec
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Iterator
 
 from app.errors import InputError
 from app.sources.base import SourceItem
+from perception.geometry.rotations import R_GIMBAL_FROM_CAM, camera_rotation, matrix_to_euler
 from perception.types import Frame
 
 
@@ -93,9 +95,9 @@ class FlownFrames:
                 intrinsics=sc.intrinsics,
                 source_id=self.source_id,
             )
-            from perception.geometry.rotations import R_GIMBAL_FROM_CAM, camera_rotation, matrix_to_euler
-
             yaw = matrix_to_euler(camera_rotation(cam_att) @ R_GIMBAL_FROM_CAM.T)[2]
             self.rendered.append((seq, index, now, yaw))
-            yield SourceItem(frame=frame, attitude=cam_att, position=pos, gt=list(f.gt))
+            # Ground truth numbered by the frames the run sees (the scene index skips late frames).
+            gt = [dataclasses.replace(g, frame=seq) for g in f.gt]
+            yield SourceItem(frame=frame, attitude=cam_att, position=pos, gt=gt)
             seq += 1
