@@ -128,6 +128,7 @@ def run_session(
     try:
         pipeline = pipeline or build_pipeline(cfg, info.modality, source.warnings)
         telemetry, mav_sink = _telemetry_for(cfg, source)
+        info = source.info  # a simulated source flown by the link is live from here on
         if out_dir is not None:
             try:
                 out_dir.mkdir(parents=True, exist_ok=True)

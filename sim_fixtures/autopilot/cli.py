@@ -194,8 +194,9 @@ def run_from_args(args: argparse.Namespace) -> int:
     if fake.error is not None:
         raise streaming_failed()
     print(
-        f"fake autopilot: sent {len(fake.sent_attitudes)} ATTITUDE, received "
-        f"{sum(fake.received.values())} messages",
+        "fake autopilot: sent "
+        + ", ".join(f"{fake.sent[(u, 'ATTITUDE')]} ATTITUDE on {u}" for u in fake.urls)
+        + f"; received {sum(fake.received.values())} messages",
         flush=True,
     )
     return 0

@@ -119,6 +119,7 @@ class FakeAutopilot:
         self.last_received: dict[str, object] = {}
         self.received_log: collections.deque = collections.deque(maxlen=record_limit)
         self.forwarded: collections.Counter[tuple[str, int]] = collections.Counter()  # (type, to link)
+        self.sent: collections.Counter[tuple[str, str]] = collections.Counter()  # (link url, type)
         self.statustexts: list[str] = []
         self.timesync_rtts_ms: list[float] = []
         self.commands: list[tuple[int, int, int, tuple[float, ...]]] = []  # (cmd, src, comp, params)
@@ -360,7 +361,9 @@ class FakeAutopilot:
             mav.heartbeat_send(M.MAV_TYPE_QUADROTOR, M.MAV_AUTOPILOT_ARDUPILOTMEGA, 0, 4, M.MAV_STATE_ACTIVE)
         else:
             return False
-        ln.sent[M.mavlink_map[mid].msgname if mid in M.mavlink_map else str(mid)] += 1
+        name = M.mavlink_map[mid].msgname if mid in M.mavlink_map else str(mid)
+        ln.sent[name] += 1
+        self.sent[(ln.url, name)] += 1
         return True
 
     def _vehicle_latlon(self) -> tuple[float, float] | None:
