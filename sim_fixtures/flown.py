@@ -94,16 +94,23 @@ class FlownScenario:
         self.anchor: Anchor | None = None
         self._scene_heading0 = _heading(camera_rotation(posed.attitude_at(0.0)))
 
+    def uses_link_gimbal(self, att: Attitude) -> bool:
+        """Whether the camera takes the link's gimbal (else the scenario's mount)."""
+        return self.gimbal == "link" or (self.gimbal == "auto" and att.gimbal_q is not None)
+
+    def mount_pan(self, t_scene: float) -> float:
+        """The scenario mount's pan from the vehicle's heading at scene time ``t_scene`` (rad)."""
+        return _heading(camera_rotation(self.scenario.attitude_at(t_scene))) - self._scene_heading0
+
     def camera_attitude(self, att: Attitude, t_scene: float) -> Attitude:
         """The link's attitude with the gimbal the camera really has, body-relative: the link's own, or
         a stabilised mount that tilts as the scenario's camera does and pans by as much as it turns
         from its start, on top of the vehicle's heading (so a scenario's targets stay in view)."""
-        if self.gimbal == "link" or (self.gimbal == "auto" and att.gimbal_q is not None):
+        if self.uses_link_gimbal(att):
             return att
-        sc = self.scenario
-        R_scen = camera_rotation(sc.attitude_at(t_scene)) @ R_GIMBAL_FROM_CAM.T  # noqa: N806
+        R_scen = camera_rotation(self.scenario.attitude_at(t_scene)) @ R_GIMBAL_FROM_CAM.T  # noqa: N806
         _, tilt, _ = matrix_to_euler(R_scen)
-        pan = _heading(camera_rotation(sc.attitude_at(t_scene))) - self._scene_heading0
+        pan = self.mount_pan(t_scene)
         R_body = euler_to_matrix(att.roll, att.pitch, att.yaw)  # noqa: N806
         R_gimbal = euler_to_matrix(0.0, tilt, att.yaw + pan)  # noqa: N806
         q = matrix_to_quat(R_body.T @ R_gimbal)

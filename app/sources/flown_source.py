@@ -39,7 +39,8 @@ class FlownFrames:
         self.image_key, self.modality, self.source_id = image_key, modality, source_id
         self.warnings = warnings
         self.wait_s, self.max_age_s = wait_s, max_age_s
-        self.rendered: list[tuple[int, int, float, float]] = []  # (seq, scene index, host time, camera yaw)
+        # (seq, scene index, host time, camera yaw, link's vehicle yaw) per frame, radians
+        self.rendered: list[tuple[int, int, float, float, float]] = []
         self.skipped = 0
 
     def _pose(self, t: float):
@@ -96,7 +97,7 @@ class FlownFrames:
                 source_id=self.source_id,
             )
             yaw = matrix_to_euler(camera_rotation(cam_att) @ R_GIMBAL_FROM_CAM.T)[2]
-            self.rendered.append((seq, index, now, yaw))
+            self.rendered.append((seq, index, now, yaw, att.yaw))
             # Ground truth numbered by the frames the run sees (the scene index skips late frames).
             gt = [dataclasses.replace(g, frame=seq) for g in f.gt]
             yield SourceItem(frame=frame, attitude=cam_att, position=pos, gt=gt)
