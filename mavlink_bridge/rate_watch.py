@@ -21,6 +21,7 @@ class StreamRate:
     name: str
     requested_hz: float
     arrivals: collections.deque = field(default_factory=lambda: collections.deque(maxlen=4096))
+    received: int = 0  # all arrivals since the last reset
     watch_from: float | None = None  # when its request was accepted (None: not watched)
     low_since: float | None = None
     last_request: float = float("-inf")
@@ -30,8 +31,8 @@ class StreamRate:
 
 
 class RateWatch:
-    """Received rates of the requested streams and when to re-request them (not thread-safe: the
-    bridge thread owns it; :meth:`status` only reads)."""
+    """Received rates of the requested streams and when to re-request them. The bridge thread owns
+    it; :meth:`status` may be called from another thread (it only reads copies)."""
 
     def __init__(
         self,
@@ -56,7 +57,11 @@ class RateWatch:
         """Count one arrival of ``msg_id``."""
         s = self.streams.get(msg_id)
         if s is not None:
-            s.arrivals.append(now)
+            s.received += 1
+            arr = s.arrivals
+            arr.append(now)
+            while arr[0] < now - 2.0 * self.window_s:  # keep about one window: counting stays cheap
+                arr.popleft()
 
     def accepted(self, msg_id: int, now: float) -> None:
         """The autopilot ACKed the request: judge the stream from now on."""
@@ -77,13 +82,13 @@ class RateWatch:
         span = now - start
         if span < 0.5 * self.window_s:
             return None
-        n = sum(1 for t in s.arrivals if start < t <= now)
+        n = sum(1 for t in list(s.arrivals) if start < t <= now)  # list(): one atomic copy
         return n / span
 
     def due(self, now: float) -> list[tuple[int, str]]:
         """Streams to request again now, each with a one-time warning text ('' after the first)."""
         out: list[tuple[int, str]] = []
-        for mid, s in self.streams.items():
+        for mid, s in list(self.streams.items()):
             if s.watch_from is None:
                 continue
             hz = self.received_hz(mid, now)
@@ -105,7 +110,7 @@ class RateWatch:
             text = ""
             if not s.warned:
                 s.warned = True
-                if not s.arrivals:
+                if not s.received:
                     text = (
                         f"{s.name} was accepted at {s.requested_hz:g} Hz but never arrives (nothing to "
                         "send it, e.g. no gimbal on this vehicle?); asking again now and then"

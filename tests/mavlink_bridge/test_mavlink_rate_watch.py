@@ -7,28 +7,36 @@ import pytest
 from mavlink_bridge.rate_watch import RateWatch
 
 
-def feed(w: RateWatch, mid: int, t0: float, t1: float, hz: float) -> None:
-    k = 0
-    while t0 + k / hz < t1:
-        w.on_message(mid, t0 + k / hz)
-        k += 1
+def run(w: RateWatch, mid: int, schedule, t_end: float, step: float = 0.01):
+    """Advance time in ``step``s: arrivals at ``schedule(t)`` Hz, ``due()`` at every step.
+    Returns [(t, due list)] for the steps where something was due."""
+    out, t, next_arrival = [], 0.0, 0.0
+    while t < t_end:
+        t = round(t + step, 6)
+        hz = schedule(t)
+        while hz > 0 and next_arrival <= t:
+            w.on_message(mid, next_arrival)
+            next_arrival += 1.0 / hz
+        if hz <= 0:
+            next_arrival = t
+        d = w.due(t)
+        if d:
+            out.append((t, d))
+    return out
 
 
 def test_a_stream_reset_to_4_hz_is_due_after_2_s_once_warned_then_rate_limited():
     w = RateWatch()
     w.reset({30: ("ATTITUDE", 50.0)})
     w.accepted(30, 0.0)
-    feed(w, 30, 0.0, 3.0, 50.0)
-    assert w.received_hz(30, 3.0) == pytest.approx(50.0, abs=1.0) and w.due(3.0) == []
-    feed(w, 30, 3.0, 12.0, 4.0)  # a REQUEST_DATA_STREAM reset it at t = 3 s
-    assert w.due(4.1) == []  # low, but not yet for 2 s
-    assert w.due(5.9) == []
-    ((mid, text),) = w.due(6.2)
-    assert mid == 30 and "ATTITUDE arrives at 4.0 Hz, 50 Hz was asked" in text
-    assert w.due(6.3) == []  # rate-limited
-    ((mid, text),) = w.due(11.3)
-    assert text == ""  # warned once only
-    st = w.status(11.3)["ATTITUDE"]
+    # 50 Hz, then a REQUEST_DATA_STREAM resets it to 4 Hz at t = 3 s.
+    due = run(w, 30, lambda t: 50.0 if t < 3.0 else 4.0, 12.0)
+    times = [t for t, _ in due]
+    assert 5.0 < times[0] < 6.5  # low from ~3.5 s (window), asked again after > 2 s
+    assert "ATTITUDE arrives at 4.0 Hz, 50 Hz was asked" in due[0][1][0][1]
+    assert all(d[0][1] == "" for _, d in due[1:])  # warned once only
+    assert [round(b - a) for a, b in zip(times, times[1:], strict=False)] == [5]  # rate-limited
+    st = w.status(12.0)["ATTITUDE"]
     assert st["requested_hz"] == 50.0 and st["received_hz"] == pytest.approx(4.0, abs=1.0)
     assert st["rerequests"] == 2
 
@@ -37,22 +45,17 @@ def test_a_recovered_stream_is_left_alone_and_an_unaccepted_one_is_not_judged():
     w = RateWatch()
     w.reset({30: ("ATTITUDE", 50.0), 285: ("GIMBAL_DEVICE_ATTITUDE_STATUS", 20.0)})
     w.accepted(30, 0.0)
-    feed(w, 30, 0.0, 10.0, 30.0)  # 30 of 50 Hz: more than half
-    assert w.due(10.0) == []
+    assert run(w, 30, lambda t: 30.0, 10.0) == []  # 30 of 50 Hz: more than half
     assert w.status(10.0)["GIMBAL_DEVICE_ATTITUDE_STATUS"]["received_hz"] == 0.0
+    assert len(w.streams[30].arrivals) < 100  # only about a window is kept
 
 
 def test_a_stream_that_never_arrives_is_asked_for_with_a_growing_pause():
     w = RateWatch()
     w.reset({285: ("GIMBAL_DEVICE_ATTITUDE_STATUS", 20.0)})
     w.accepted(285, 0.0)
-    times = []
-    for k in range(1, 1200):  # 2 min in 0.1 s steps
-        t = k / 10
-        due = w.due(t)
-        if due:
-            times.append(t)
-            if len(times) == 1:
-                assert "never arrives" in due[0][1]
+    due = run(w, 285, lambda t: 0.0, 120.0, step=0.1)
+    times = [t for t, _ in due]
+    assert "never arrives" in due[0][1][0][1]
     gaps = [round(b - a) for a, b in zip(times, times[1:], strict=False)]
-    assert times[0] == 5.0 and gaps[:3] == [5, 10, 20] and max(gaps) <= 60
+    assert times[0] == pytest.approx(5.0) and gaps[:3] == [5, 10, 20] and max(gaps) <= 60
