@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 
 from mavlink_bridge.mav import connect, mavlink2, mavutil
 from mavlink_bridge.tlog import Sample
+from sim_fixtures.autopilot.flight import FlightState
 from sim_fixtures.autopilot.providers import synthetic_telemetry
 from sim_fixtures.autopilot.routing import Router
 from sim_fixtures.autopilot.streams import apply_request_data_stream
@@ -110,6 +111,7 @@ class FakeAutopilot:
             raise ValueError(f"unknown parameter(s) {', '.join(sorted(unknown))}")
         self.vehicle = VehicleState(params={**DEFAULT_PARAMS, **(params or {})})
         self.router = Router(system_id, component_id)
+        self.flight = FlightState()
         self.links: list[_Link] = []
         self.interval_requests: list[tuple[int, float, int]] = []  # (msg id, interval us, confirmation)
         self.stream_requests: list[tuple[int, int, int, int]] = []  # (link, stream id, rate, start_stop)
@@ -281,7 +283,11 @@ class FakeAutopilot:
             if self.vehicle.armed:
                 base |= M.MAV_MODE_FLAG_SAFETY_ARMED
             mav.heartbeat_send(
-                M.MAV_TYPE_QUADROTOR, M.MAV_AUTOPILOT_ARDUPILOTMEGA, base, 4, M.MAV_STATE_ACTIVE
+                M.MAV_TYPE_QUADROTOR,
+                M.MAV_AUTOPILOT_ARDUPILOTMEGA,
+                base,
+                self.flight.mode,
+                M.MAV_STATE_ACTIVE,
             )
         if self.timesync_request_interval_s > 0 and now >= nx["timesync"]:
             nx["timesync"] = now + self.timesync_request_interval_s
@@ -301,7 +307,7 @@ class FakeAutopilot:
 
     def _send_stream(self, ln: _Link, mid: int, boot_ms: int, now: float) -> bool:
         mav = ln.conn.mav
-        att, pos = self.sample_at(boot_ms / 1000.0)
+        att, pos = self.flight.apply(*self.sample_at(boot_ms / 1000.0), now)
         if mid == M.MAVLINK_MSG_ID_ATTITUDE:
             if ln is self.links[0]:
                 # Recorded before it goes out: a peer on loopback can receive it (and a test compare it
@@ -461,6 +467,8 @@ class FakeAutopilot:
             else:
                 self.vehicle.armed = False
                 result = M.MAV_RESULT_ACCEPTED
+        elif (flown := self.flight.command(msg.command, params, self.vehicle.armed, now)) is not None:
+            result = flown
         elif msg.command == M.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN and msg.param1 == 1:
             mav.command_ack_send(msg.command, M.MAV_RESULT_ACCEPTED, 0, 0, src, comp)
             self._reboot()
@@ -471,6 +479,7 @@ class FakeAutopilot:
         """A reboot without dropping the sockets: clock from 0, default rates, no routes, new params."""
         self.reboots += 1
         self.vehicle.reboot()
+        self.flight = FlightState()
         self.router.reset()
         self.t_start = time.monotonic()
         for ln in self.links:

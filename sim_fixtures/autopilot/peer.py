@@ -59,8 +59,18 @@ class Peer:
     def command(self, target: tuple[int, int], cmd: int, *params: float, timeout: float = 3.0):
         """COMMAND_LONG and its COMMAND_ACK (None when none came)."""
         p = list(params) + [0.0] * (7 - len(params))
+        t0 = time.monotonic()
         self.conn.mav.command_long_send(target[0], target[1], cmd, 0, *p)
-        return self.wait("COMMAND_ACK", timeout, lambda m: m.command == cmd)
+        end = t0 + timeout
+        while True:  # only an ACK that came after this command
+            for t, m in reversed(self.got):
+                if t < t0:
+                    break
+                if m.get_type() == "COMMAND_ACK" and m.command == cmd:
+                    return m
+            if time.monotonic() >= end:
+                return None
+            self.pump(0.05)
 
     def close(self) -> None:
         self.conn.close()

@@ -5,6 +5,7 @@ Each link of the fake listens (``udpin``); the clients talk first, as a GCS or c
 
 from __future__ import annotations
 
+import math
 import time
 
 import pytest
@@ -192,3 +193,22 @@ def test_params_take_effect_after_a_reboot(two_links):
     gcs.conn.mav.command_long_send(1, 1, M.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN, 0, 1, 0, 0, 0, 0, 0, 0)
     assert wait_for(lambda: fake.reboots == 1, 2.0)
     assert fake.vehicle.params["PRX1_TYPE"] == 2
+
+
+def test_a_gcs_can_fly_the_fake_take_off_and_yaw(two_links):
+    fake, gcs, comp = two_links()
+    gcs.pump(0.3)
+    ack = gcs.command((1, 1), M.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, 10.0)
+    assert ack is not None and ack.result == M.MAV_RESULT_FAILED  # not armed
+    assert gcs.command((1, 1), M.MAV_CMD_DO_SET_MODE, 1, 4).result == M.MAV_RESULT_ACCEPTED
+    assert gcs.command((1, 1), M.MAV_CMD_COMPONENT_ARM_DISARM, 1).result == M.MAV_RESULT_ACCEPTED
+    assert gcs.command((1, 1), M.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, 2.0).result == M.MAV_RESULT_ACCEPTED
+    assert gcs.command((1, 1), M.MAV_CMD_CONDITION_YAW, 30, 60, 1, 1).result == M.MAV_RESULT_ACCEPTED
+    gcs.got.clear()
+    gcs.pump(1.2)
+    last = gcs.of("ATTITUDE")[-1]
+    replayed = fake.sample_at(last.time_boot_ms / 1000.0)[0].yaw
+    # On top of the replay, the command turned the heading 30 deg (at 60 deg/s: done in 0.5 s).
+    assert math.degrees(last.yaw - replayed) == pytest.approx(30.0, abs=0.5)
+    assert gcs.of("HEARTBEAT", (1, 1))[-1].base_mode & M.MAV_MODE_FLAG_SAFETY_ARMED
+    assert fake.flight.alt_offset(time.monotonic()) == pytest.approx(2.0)
