@@ -69,6 +69,15 @@ class SourceConfig(StrictModel):
         description="flown by the link: 'link' uses the link's gimbal, 'scenario' a stabilised mount "
         "following the vehicle's heading at the scenario's tilt, 'auto' the link's gimbal when it has one",
     )
+    sim_link_altitude: Literal["follow", "anchor"] = Field(
+        "follow",
+        description="flown by the link: 'follow' keeps the scenario's world at the vehicle's height (targets "
+        "stay in view whatever the altitude), 'anchor' fixes it at the first position fix",
+    )
+    sim_link_loop: bool = Field(
+        True,
+        description="flown by the link: start the scenario over when it ends (a live camera does not end)",
+    )
     sim_link_wait_s: float = Field(
         30.0, gt=0.0, description="flown by the link: how long to wait for its first attitude and position"
     )

@@ -144,7 +144,11 @@ def main() -> int:
     work = Path(args.work)
     work.mkdir(parents=True, exist_ok=True)
     cfg = work / "companion.yaml"
-    cfg.write_text("mavlink:\n  send_adsb: true\n  send_obstacle_distance_3d: true\n")
+    # The scenario's mount, not the link's gimbal: a SITL mount left at its default looks at the ground.
+    cfg.write_text(
+        "mavlink:\n  send_adsb: true\n  send_obstacle_distance_3d: true\n"
+        "source:\n  sim_link_gimbal: scenario\n"
+    )
     checks = Checks()
     log = open(work / "autopilot.log", "w")  # noqa: SIM115
     comp_log = open(work / "companion.log", "w")  # noqa: SIM115
@@ -168,7 +172,7 @@ def main() -> int:
                 "--source",
                 f"sim:{args.scenario}",
                 "--duration",
-                "900",
+                "30",  # the scenario's own length; a flown scene starts over when it ends
                 "--mavlink",
                 f"tcp:127.0.0.1:{SERIAL1}",
                 "--mavlink-gcs",
@@ -223,6 +227,30 @@ def main() -> int:
             armed,
             "ACCEPTED" + (f" (earlier: {prx[-1]})" if prx else "") if armed else why,
         )
+        # Targets first, on the ground: the world is anchored where the vehicle was first, so the
+        # camera sees the scenario as designed there (a climb or a turn can take them out of view).
+        pump(peers, 10.0)
+        tis = from_src(gcs, "CAMERA_TRACKING_IMAGE_STATUS", CAM)
+        active = [m for m in tis if m.tracking_status & M.CAMERA_TRACKING_STATUS_FLAGS_ACTIVE]
+        checks.add("tracking status", bool(tis), f"{len(tis)} messages, {len(active)} ACTIVE")
+        home = next((m for m in gcs.of("GLOBAL_POSITION_INT")), None)
+        adsb = udp.of("ADSB_VEHICLE")
+        if adsb and home is not None:
+            far = max(metres(home.lat * 1e-7, home.lon * 1e-7, m.lat * 1e-7, m.lon * 1e-7) for m in adsb)
+            checks.add(
+                "targets on the map",
+                far < 10000.0,
+                f"{len(adsb)} ADSB_VEHICLE on UDP {GCS_UDP}, farthest {far:.0f} m from the vehicle",
+            )
+        else:
+            checks.add("targets on the map", False, f"{len(adsb)} ADSB_VEHICLE on UDP {GCS_UDP}")
+        ds = gcs.of("DISTANCE_SENSOR")
+        ok = bool(ds) and all(m.current_distance <= m.max_distance and m.max_distance >= 60000 for m in ds)
+        checks.add(
+            "obstacles in range",
+            ok,
+            f"{len(ds)} DISTANCE_SENSOR, max {sorted({m.max_distance for m in ds})} cm",
+        )
         took_off = yawed = False
         if armed:
             gcs.command(AP, M.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, 30.0)
@@ -245,28 +273,6 @@ def main() -> int:
             took_off and yawed,
             f"altitude {'> 25 m' if took_off else 'not reached'}, "
             f"yaw {'turned 90 deg' if yawed else 'did not turn'}",
-        )
-        pump(peers, 10.0)
-        tis = from_src(gcs, "CAMERA_TRACKING_IMAGE_STATUS", CAM)
-        active = [m for m in tis if m.tracking_status & M.CAMERA_TRACKING_STATUS_FLAGS_ACTIVE]
-        checks.add("tracking status", bool(tis), f"{len(tis)} messages, {len(active)} ACTIVE")
-        home = next((m for m in gcs.of("GLOBAL_POSITION_INT")), None)
-        adsb = udp.of("ADSB_VEHICLE")
-        if adsb and home is not None:
-            far = max(metres(home.lat * 1e-7, home.lon * 1e-7, m.lat * 1e-7, m.lon * 1e-7) for m in adsb)
-            checks.add(
-                "targets on the map",
-                far < 10000.0,
-                f"{len(adsb)} ADSB_VEHICLE on UDP {GCS_UDP}, farthest {far:.0f} m from the vehicle",
-            )
-        else:
-            checks.add("targets on the map", False, f"{len(adsb)} ADSB_VEHICLE on UDP {GCS_UDP}")
-        ds = gcs.of("DISTANCE_SENSOR")
-        ok = bool(ds) and all(m.current_distance <= m.max_distance and m.max_distance >= 60000 for m in ds)
-        checks.add(
-            "obstacles in range",
-            ok,
-            f"{len(ds)} DISTANCE_SENSOR, max {sorted({m.max_distance for m in ds})} cm",
         )
         # Relink: kill SITL hard, start it again, wait for the companion's camera to come back.
         autopilot.send_signal(signal.SIGKILL)

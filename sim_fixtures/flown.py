@@ -7,6 +7,11 @@ scenario camera's starting point, and the world is turned about the vertical so 
 heading at that moment is the scenario's starting heading. Every target then has a true position
 around the link's home, where geolocations, ADS-B and obstacle messages should put it.
 
+Vertically, ``altitude="follow"`` (the default) keeps the world at the vehicle's height: the camera
+stays at the scenario's own altitude above its targets whatever the pilot climbs to, so the
+targets stay in view (their true altitude moves with the vehicle); ``"anchor"`` fixes the world at
+the first fix, so climbing N m lifts the camera N m above the scenario's targets.
+
 Without a gimbal on the link (SITL without a mount), or with ``gimbal="scenario"``, the camera is on
 a stabilised mount riding on the vehicle: it tilts as the scenario's own camera does and pans by as
 much as that camera turns from its start, added to the vehicle's heading from the link.
@@ -34,6 +39,7 @@ from sim_fixtures.raster import Camera
 from sim_fixtures.scenario import Scenario, SimFrame
 
 GimbalSource = Literal["auto", "link", "scenario"]
+AltitudeMode = Literal["follow", "anchor"]
 
 
 def _rz(a: float) -> np.ndarray:
@@ -82,7 +88,9 @@ class _PosedScenario(Scenario):
 class FlownScenario:
     """Renders ``scenario`` from a link's attitude and position (see the module docstring)."""
 
-    def __init__(self, scenario: Scenario, gimbal: GimbalSource = "auto") -> None:
+    def __init__(
+        self, scenario: Scenario, gimbal: GimbalSource = "auto", altitude: AltitudeMode = "follow"
+    ) -> None:
         posed = object.__new__(_PosedScenario)
         posed.__dict__.update(scenario.__dict__)
         # Blur and rolling shutter sample the camera's own motion over time, which a live pose lacks.
@@ -91,7 +99,9 @@ class FlownScenario:
         )
         self.scenario = posed
         self.gimbal = gimbal
+        self.altitude = altitude
         self.anchor: Anchor | None = None
+        self._vehicle_alt: float | None = None  # AMSL of the last rendered pose
         self._scene_heading0 = _heading(camera_rotation(posed.attitude_at(0.0)))
 
     def uses_link_gimbal(self, att: Attitude) -> bool:
@@ -133,7 +143,11 @@ class FlownScenario:
         sc = self.scenario
         i = sc.intrinsics
         R = _rz(a.turn) @ camera_rotation(att)  # noqa: N806
-        sc.pose = Camera(i.K, R, a.to_scene(pos.lat_deg, pos.lon_deg, pos.alt_m), i.width, i.height)
+        c = a.to_scene(pos.lat_deg, pos.lon_deg, pos.alt_m)
+        if self.altitude == "follow":
+            c[2] = a.p0[2]  # the world rides up and down with the vehicle
+        self._vehicle_alt = pos.alt_m
+        sc.pose = Camera(i.K, R, c, i.width, i.height)
         try:
             return sc.render_frame(index, modalities)
         finally:
@@ -145,5 +159,8 @@ class FlownScenario:
             raise RuntimeError("not anchored yet: no frame was rendered")
         for tg in self.scenario.spec.scene.targets:
             if tg.track_id == track_id:
-                return self.anchor.to_geodetic(tg.path(t_scene))
+                lat, lon, alt = self.anchor.to_geodetic(tg.path(t_scene))
+                if self.altitude == "follow" and self._vehicle_alt is not None:
+                    alt += self._vehicle_alt - self.anchor.alt_m
+                return lat, lon, alt
         raise KeyError(track_id)

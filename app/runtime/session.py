@@ -57,7 +57,15 @@ def _telemetry_for(cfg: AppConfig, source: FrameSource) -> tuple[TelemetryFn | N
         mav_sink = build_mavlink_sink(cfg.mavlink, att_buf if feeds else None, pos_buf if feeds else None)
         mav_sink.bridge.start()  # early, so attitude is flowing before the first frame
         if fly is not None:
-            fly(att_buf, pos_buf, cfg.source.sim_link_gimbal, cfg.source.sim_link_wait_s)
+            src = cfg.source
+            fly(
+                att_buf,
+                pos_buf,
+                src.sim_link_gimbal,
+                src.sim_link_wait_s,
+                src.sim_link_altitude,
+                src.sim_link_loop,
+            )
         if feeds:
 
             def telemetry(t: float):

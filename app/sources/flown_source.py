@@ -2,8 +2,10 @@
 
 Frames are rendered when they are due on the host clock, at the scenario's frame rate, from the
 attitude and position the MAVLink bridge has just pushed (``sim_fixtures.flown``); a frame that is
-late is skipped, as a live camera would drop it. Each item carries the attitude and position it was
-rendered with, stamped with the frame's host time, so the pipeline sees a perfectly aligned camera.
+late is skipped, as a live camera would drop it, and the scene starts over when it ends
+(unless ``loop`` is off). Each item
+carries the attitude and position it was rendered with, stamped with the frame's host time, so the
+pipeline sees a perfectly aligned camera.
 """
 
 from __future__ import annotations
@@ -33,15 +35,18 @@ class FlownFrames:
         warnings: list[str],
         wait_s: float = 30.0,
         max_age_s: float = 0.2,
+        loop: bool = True,
     ) -> None:
         self.flown = flown
         self.att_buf, self.pos_buf = att_buf, pos_buf
         self.image_key, self.modality, self.source_id = image_key, modality, source_id
         self.warnings = warnings
         self.wait_s, self.max_age_s = wait_s, max_age_s
+        self.loop = loop
         # (seq, scene index, host time, camera yaw, link's vehicle yaw) per frame, radians
         self.rendered: list[tuple[int, int, float, float, float]] = []
         self.skipped = 0
+        self.loops = 0
 
     def _pose(self, t: float):
         att = self.att_buf.at(t, max_age_s=self.max_age_s)
@@ -69,7 +74,12 @@ class FlownFrames:
             now = time.monotonic()
             index = int((now - t0) * fps)
             if index >= sc.num_frames:
-                return
+                if not self.loop:
+                    return
+                t0 += sc.num_frames / fps  # a live camera does not end: the scene starts over
+                last_index = -1
+                self.loops += 1
+                continue
             if index == last_index:
                 time.sleep(max(0.0, t0 + (index + 1) / fps - now))
                 continue

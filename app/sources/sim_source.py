@@ -69,7 +69,15 @@ class SimSource:
         """The underlying :class:`sim_fixtures.scenario.Scenario`."""
         return self._sc
 
-    def fly_from(self, att_buf, pos_buf, gimbal: str = "auto", wait_s: float = 30.0) -> None:
+    def fly_from(
+        self,
+        att_buf,
+        pos_buf,
+        gimbal: str = "auto",
+        wait_s: float = 30.0,
+        altitude: str = "follow",
+        loop: bool = True,
+    ) -> None:
         """Render from the autopilot link's attitude and position (buffers the MAVLink bridge fills)
         instead of the scenario's own camera motion; frames then come live, on the host clock."""
         import dataclasses
@@ -78,7 +86,7 @@ class SimSource:
         from sim_fixtures.flown import FlownScenario
 
         self.flown = FlownFrames(
-            FlownScenario(self._sc, gimbal),  # type: ignore[arg-type]
+            FlownScenario(self._sc, gimbal, altitude),  # type: ignore[arg-type]
             att_buf,
             pos_buf,
             image_key=self._image_key,
@@ -86,6 +94,7 @@ class SimSource:
             source_id=self.info.name,
             warnings=self.warnings,
             wait_s=wait_s,
+            loop=loop,
         )
         self.info = dataclasses.replace(
             self.info, live=True, extra={**self.info.extra, "flown_by_link": True}

@@ -93,7 +93,7 @@ def test_a_sim_source_is_flown_by_the_link_and_geolocates_around_the_links_home(
     port = free_udp_port()
     cfg = load_app_config(
         overrides={
-            "source": {"spec": f"sim:{scenario}", "sim_duration_s": 5.5},
+            "source": {"spec": f"sim:{scenario}", "sim_duration_s": 5.5, "sim_link_loop": False},
             "mavlink": {"url": f"udpin:127.0.0.1:{port}"},
             "runtime": {"progress": False},
             "outputs": {"video": False},

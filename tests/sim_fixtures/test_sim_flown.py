@@ -51,3 +51,34 @@ def test_a_link_gimbal_is_used_as_is_and_without_one_the_scenario_mount_rides_th
         assert tilt == pytest.approx(own_tilt, abs=1e-6)
         assert math.remainder(heading - (0.5 + fl.mount_pan(t)), 2 * math.pi) == pytest.approx(0.0, abs=1e-6)
     assert abs(fl.mount_pan(3.0)) > 0.05  # M2's camera turns: so does the mount
+
+
+class _Fixed:
+    def __init__(self, value):
+        self.value = value
+
+    def at(self, t, max_age_s=0.0):
+        return self.value
+
+
+@pytest.mark.parametrize("loop", [True, False])
+def test_flown_frames_come_live_and_start_over_when_the_scene_ends(loop):
+    import itertools
+    import time
+
+    from app.sources.flown_source import FlownFrames
+
+    sc = get_scenario("S1", width=64, height=64, duration_s=0.2)  # 6 frames at 30 fps
+    att = Attitude(0.0, 0.0, 0.0, 0.3, 0, 0, 0)
+    frames = FlownFrames(
+        FlownScenario(sc), _Fixed(att), _Fixed(HOME), image_key="rgb", modality="rgb", source_id="t",
+        warnings=[], loop=loop,
+    )  # fmt: skip
+    t0 = time.monotonic()
+    items = list(itertools.islice(frames, 10))
+    assert [it.frame.seq for it in items] == list(range(len(items)))
+    assert all(it.frame.timestamp >= t0 and it.attitude.yaw == pytest.approx(0.3) for it in items)
+    if loop:
+        assert len(items) == 10 and frames.loops >= 1
+    else:
+        assert len(items) <= 6 and frames.loops == 0
