@@ -61,13 +61,15 @@ class SourceConfig(StrictModel):
     )
     sim_fly_from_link: bool = Field(
         True,
-        description="with a MAVLink link, a sim: source renders its camera from the link's ATTITUDE, gimbal "
-        "and GLOBAL_POSITION_INT (SITL in the loop), its world anchored at the link's first position fix",
+        description="with a MAVLink link, a sim: source renders its camera from the link's ATTITUDE and "
+        "GLOBAL_POSITION_INT (and gimbal, see sim_link_gimbal): SITL in the loop, its world anchored at the "
+        "link's first position fix",
     )
-    sim_link_gimbal: Literal["auto", "link", "scenario"] = Field(
-        "auto",
-        description="flown by the link: 'link' uses the link's gimbal, 'scenario' a stabilised mount "
-        "following the vehicle's heading at the scenario's tilt, 'auto' the link's gimbal when it has one",
+    sim_link_gimbal: Literal["scenario", "link", "auto"] = Field(
+        "scenario",
+        description="flown by the link: 'scenario' a stabilised mount that tilts and pans as the scenario's "
+        "camera does, on the vehicle's heading (its targets stay in view); 'link' the link's gimbal "
+        "(fly it from the GCS); 'auto' the link's gimbal when the link reports one",
     )
     sim_link_altitude: Literal["follow", "anchor"] = Field(
         "follow",

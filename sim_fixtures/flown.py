@@ -1,8 +1,8 @@
 """A scenario whose camera is flown by a live autopilot link (SITL in the loop).
 
 The scenario keeps its world and its targets' motion; its camera is put where the link says the
-vehicle is (GLOBAL_POSITION_INT) and pointed as the link says (ATTITUDE, and the gimbal when the
-link reports one). The world is anchored at the link's first position fix: that fix becomes the
+vehicle is (GLOBAL_POSITION_INT) and pointed as the link says (ATTITUDE, and with ``gimbal="link"``
+or ``"auto"`` the link's gimbal). The world is anchored at the link's first position fix: that fix becomes the
 scenario camera's starting point, and the world is turned about the vertical so that the camera's
 heading at that moment is the scenario's starting heading. Every target then has a true position
 around the link's home, where geolocations, ADS-B and obstacle messages should put it.
@@ -12,7 +12,7 @@ stays at the scenario's own altitude above its targets whatever the pilot climbs
 targets stay in view (their true altitude moves with the vehicle); ``"anchor"`` fixes the world at
 the first fix, so climbing N m lifts the camera N m above the scenario's targets.
 
-Without a gimbal on the link (SITL without a mount), or with ``gimbal="scenario"``, the camera is on
+With ``gimbal="scenario"`` (the default), or ``"auto"`` and no gimbal on the link, the camera is on
 a stabilised mount riding on the vehicle: it tilts as the scenario's own camera does and pans by as
 much as that camera turns from its start, added to the vehicle's heading from the link.
 """
@@ -89,7 +89,7 @@ class FlownScenario:
     """Renders ``scenario`` from a link's attitude and position (see the module docstring)."""
 
     def __init__(
-        self, scenario: Scenario, gimbal: GimbalSource = "auto", altitude: AltitudeMode = "follow"
+        self, scenario: Scenario, gimbal: GimbalSource = "scenario", altitude: AltitudeMode = "follow"
     ) -> None:
         posed = object.__new__(_PosedScenario)
         posed.__dict__.update(scenario.__dict__)

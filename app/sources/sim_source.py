@@ -73,7 +73,7 @@ class SimSource:
         self,
         att_buf,
         pos_buf,
-        gimbal: str = "auto",
+        gimbal: str = "scenario",
         wait_s: float = 30.0,
         altitude: str = "follow",
         loop: bool = True,

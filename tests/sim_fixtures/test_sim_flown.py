@@ -39,10 +39,13 @@ def test_the_links_first_fix_is_the_scenario_cameras_start_and_maps_round_trip()
         assert np.allclose(g.box, o.box, atol=1.5)
 
 
-def test_a_link_gimbal_is_used_as_is_and_without_one_the_scenario_mount_rides_the_vehicle():
-    fl = FlownScenario(get_scenario("M2", duration_s=4.0))
+def test_the_scenario_mount_rides_the_vehicle_unless_the_links_gimbal_is_asked_for():
+    sc = get_scenario("M2", duration_s=4.0)
     with_gimbal = Attitude(0.0, 0.0, 0.5, 0.0, 0, 0, 0, gimbal_q=gimbal_euler_to_quat(0.0, -0.6, 0.0))
-    assert fl.camera_attitude(with_gimbal, 1.0) is with_gimbal
+    for mode in ("auto", "link"):
+        assert FlownScenario(sc, mode).camera_attitude(with_gimbal, 1.0) is with_gimbal
+    fl = FlownScenario(sc)  # default: the scenario's mount, whatever the link's gimbal says
+    assert fl.camera_attitude(with_gimbal, 1.0).gimbal_q != with_gimbal.gimbal_q
     bare = Attitude(0.0, 0.05, -0.03, 0.5, 0, 0, 0)
     for t in (0.0, 1.0, 3.0):
         cam = fl.camera_attitude(bare, t)
