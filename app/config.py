@@ -60,6 +60,30 @@ class SourceConfig(StrictModel):
     sim_attitude_noise_deg: float = Field(
         0.0, ge=0.0, le=10.0, allow_inf_nan=False, description="noise per sample, 1 sigma"
     )
+    sim_fly_from_link: bool = Field(
+        True,
+        description="with a MAVLink link, a sim: source renders its camera from the link's ATTITUDE and "
+        "GLOBAL_POSITION_INT (and gimbal, see sim_link_gimbal): SITL in the loop, its world anchored at the "
+        "link's first position fix",
+    )
+    sim_link_gimbal: Literal["scenario", "link", "auto"] = Field(
+        "scenario",
+        description="flown by the link: 'scenario' a stabilised mount that tilts and pans as the scenario's "
+        "camera does, on the vehicle's heading (its targets stay in view); 'link' the link's gimbal "
+        "(fly it from the GCS); 'auto' the link's gimbal when the link reports one",
+    )
+    sim_link_altitude: Literal["follow", "anchor"] = Field(
+        "follow",
+        description="flown by the link: 'follow' keeps the scenario's world at the vehicle's height (targets "
+        "stay in view whatever the altitude), 'anchor' fixes it at the first position fix",
+    )
+    sim_link_loop: bool = Field(
+        True,
+        description="flown by the link: start the scenario over when it ends (a live camera does not end)",
+    )
+    sim_link_wait_s: float = Field(
+        30.0, gt=0.0, description="flown by the link: how long to wait for its first attitude and position"
+    )
     # live sources
     live_queue_size: int = Field(1, ge=1, description="frames buffered by the capture thread (latest wins)")
     live_read_timeout_s: float = Field(2.0, gt=0.0, description="no frame for this long: the camera is gone")

@@ -48,6 +48,14 @@ class MavlinkConfig(StrictModel):
     gimbal_max_age_s: float = Field(
         0.5, gt=0.0, description="older gimbal samples are not attached to attitude"
     )
+    gcs_url: str | None = Field(
+        None,
+        description="second endpoint straight to the ground station (e.g. udpout:GCS_IP:14550) for the "
+        "messages in gcs_messages, which ArduPilot does not forward (ADSB_VEHICLE); None: off",
+    )
+    gcs_messages: list[str] = Field(
+        ["ADSB_VEHICLE"], description="MAVLink message names copied to gcs_url (our outgoing ones)"
+    )
     # out
     heartbeat_interval_s: float = Field(1.0, gt=0.0, le=10.0)
     tracking_status_idle_interval_s: float = Field(
@@ -69,7 +77,20 @@ class MavlinkConfig(StrictModel):
         False, description="OBSTACLE_DISTANCE_3D per ranged target, opt-in"
     )
     obstacle_min_distance_m: float = Field(1.0, ge=0.0)
-    obstacle_max_distance_m: float = Field(2000.0, gt=0.0)
+    obstacle_max_distance_m: float = Field(
+        655.0,
+        gt=0.0,
+        le=655.0,
+        description="OBSTACLE_DISTANCE_3D max_distance; farther targets are not sent. At most 655 m: "
+        "ArduPilot repacks it into DISTANCE_SENSOR as uint16 centimetres (more wraps around)",
+    )
+    obstacle_clear_interval_s: float = Field(
+        0.2,
+        ge=0.0,
+        le=0.45,
+        description="send an empty OBSTACLE_DISTANCE_3D when no obstacle went out for this long (ArduPilot "
+        "times proximity out after 0.5 s; with PRX1_TYPE=2 arming needs data); 0 disables",
+    )
     statustext: bool = True
     statustext_min_interval_s: float = Field(5.0, ge=0.0)
     named_value_rate_hz: float = Field(1.0, ge=0.0, le=50.0, description="0 disables NAMED_VALUE_FLOAT")
@@ -105,7 +126,17 @@ class MavlinkConfig(StrictModel):
             raise ValueError("signing_key must not be empty (use null to disable signing)")
         return v
 
-    @field_validator("url")
+    @field_validator("gcs_messages")
+    @classmethod
+    def _known_messages(cls, v: list[str]) -> list[str]:
+        from mavlink_bridge.mav import mavlink2
+
+        bad = [n for n in v if not hasattr(mavlink2, f"MAVLINK_MSG_ID_{n}")]
+        if bad:
+            raise ValueError(f"unknown MAVLink message name(s) {', '.join(bad)}")
+        return v
+
+    @field_validator("url", "gcs_url")
     @classmethod
     def _url_shape(cls, v: str | None) -> str | None:
         if v is None:
