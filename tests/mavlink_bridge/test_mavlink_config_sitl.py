@@ -2,27 +2,17 @@
 
 from __future__ import annotations
 
-import argparse
-
 import pytest
 
+from app.cli import build_parser
 from app.commands.run import cli_overrides
 from app.config import load_app_config
 from app.errors import ConfigError
 
 
 def test_mavlink_gcs_flag_sets_the_second_endpoint():
-    args = argparse.Namespace(
-        source=None,
-        modality=None,
-        telemetry=None,
-        duration=None,
-        mavlink="tcp:127.0.0.1:5762",
-        mavlink_gcs="udpout:127.0.0.1:14550",
-        zenoh=False,
-        no_video=False,
-        max_frames=None,
-        no_progress=False,
+    args = build_parser().parse_args(
+        ["run", "--mavlink", "tcp:127.0.0.1:5762", "--mavlink-gcs", "udpout:127.0.0.1:14550"]
     )
     cfg = load_app_config(overrides=cli_overrides(args))
     assert cfg.mavlink.url == "tcp:127.0.0.1:5762" and cfg.mavlink.gcs_url == "udpout:127.0.0.1:14550"
