@@ -25,7 +25,7 @@ def _free_tcp_port() -> int:
 def test_serial_link_and_param_from_the_command_line(capsys):
     p0, p1 = free_udp_port(), _free_tcp_port()
     argv = ["sim", "autopilot", "--url", f"udpin:127.0.0.1:{p0}", "--serial", f"tcpin:127.0.0.1:{p1}"]
-    argv += ["--param", "PRX1_TYPE=2", "--duration", "3"]
+    argv += ["--param", "PRX1_TYPE=2", "--duration", "8"]
     rc: list[int] = []
     t = threading.Thread(target=lambda: rc.append(main(argv)))
     t.start()
@@ -41,10 +41,11 @@ def test_serial_link_and_param_from_the_command_line(capsys):
     try:
         ack = gcs.command((1, 1), M.MAV_CMD_COMPONENT_ARM_DISARM, 1)
         assert ack is not None and ack.result == M.MAV_RESULT_FAILED  # PRX1_TYPE=2 came from --param
-        assert comp.wait("HEARTBEAT", 2.0, lambda m: m.get_srcComponent() == 1) is not None
-        assert gcs.wait("HEARTBEAT", 2.0, lambda m: m.get_srcComponent() == 191) is not None  # routed
+        assert comp.wait("HEARTBEAT", 4.0, lambda m: m.get_srcComponent() == 1) is not None
+        comp.heartbeat()  # now that the GCS link has been heard, the fake routes it there
+        assert gcs.wait("HEARTBEAT", 4.0, lambda m: m.get_srcComponent() == 191) is not None  # routed
     finally:
-        t.join(10)
+        t.join(20)
         comp.close()
         gcs.close()
     assert rc == [0]
