@@ -1,13 +1,5 @@
-"""User-facing errors: caught by the CLI and printed as one line, never a deep stack trace."""
+"""Re-exports :mod:`common.errors` (the error types live in the bottom layer, usable by every package)."""
 
+from common.errors import ConfigError, EyeInSkyError, InputError
 
-class EyeInSkyError(Exception):
-    """Base class for errors the CLI reports as a single clear line."""
-
-
-class ConfigError(EyeInSkyError):
-    """A configuration value is invalid; the message names the file and the key."""
-
-
-class InputError(EyeInSkyError):
-    """An input file (video, ground truth, telemetry, model) is missing or malformed."""
+__all__ = ["ConfigError", "EyeInSkyError", "InputError"]

@@ -14,7 +14,6 @@ from pathlib import Path
 from typing import Any
 
 from app.config import AppConfig
-from app.errors import ConfigError
 from app.runtime.build import build_pipeline, build_sinks
 from app.runtime.cpu_steal import STEAL_WARN, cpu_times, steal_note, steal_share
 from app.runtime.loop import run_loop
@@ -22,6 +21,7 @@ from app.runtime.stats import latency_stats
 from app.sinks.base import RunContext
 from app.sources.memory import prerender_sim
 from bench.common import md_table
+from common.errors import ConfigError
 from perception.detection.cpu_features import has_int8_dot_product
 
 SIZES = ((360, 360), (640, 512), (1280, 720))

@@ -31,7 +31,7 @@ import yaml
 
 from app.commands.argtypes import number
 from app.config import AppConfig, load_app_config
-from app.errors import ConfigError, EyeInSkyError
+from common.errors import ConfigError, EyeInSkyError
 from perception.tracking import ByteTracker, TrackerConfig
 from perception.types import Detection, Homography, Track
 
@@ -132,7 +132,7 @@ def load(path: Path) -> dict[str, Recording]:
 
 def tracker_config(base: dict[str, Any], settings: list[str]) -> TrackerConfig:
     """``base`` tracker settings with ``key=value`` overrides (values parsed as YAML), validated."""
-    from app.config_loading import validate
+    from common.config_loading import validate
 
     merged = dict(base)
     for kv in settings:

@@ -6,7 +6,7 @@ from typing import Literal
 
 from pydantic import Field, field_validator
 
-from app.config_loading import StrictModel
+from common.config_loading import StrictModel
 
 GimbalFrameMode = Literal["body", "earth", "earth_yaw_vehicle", "flags"]
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from app.errors import InputError
+from common.errors import InputError
 
 
 def open_session(

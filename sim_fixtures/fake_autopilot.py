@@ -55,8 +55,8 @@ def telemetry_from_csv(path: str | Path) -> list[Sample]:
     Parsing is the runtime's own (``app.sources.telemetry``), so the fake autopilot replays exactly what
     ``eyeinsky run --telemetry`` would read; here a bad row is an error rather than a skipped line.
     """
-    from app.errors import InputError
     from app.sources.telemetry import read_telemetry_csv
+    from common.errors import InputError
 
     try:
         atts, poss, warnings = read_telemetry_csv(path)
@@ -461,7 +461,7 @@ _NET_URL_PREFIXES = ("udp:", "udpin:", "udpout:", "udpbcast:", "tcp:", "tcpin:")
 
 def _check_url(url: str) -> None:
     """Reject ``--url`` values that would only fail later, inside the streaming thread."""
-    from app.errors import ConfigError
+    from common.errors import ConfigError
 
     prefix = next((p for p in _NET_URL_PREFIXES if url.startswith(p)), None)
     if prefix is None:
@@ -479,7 +479,7 @@ def _check_url(url: str) -> None:
 
 def validate_args(args: argparse.Namespace) -> None:
     """Check the options up front so a bad value is one clear error, never a thread traceback."""
-    from app.errors import ConfigError
+    from common.errors import ConfigError
 
     rate = args.rate_hz
     if not (math.isfinite(rate) and 0 < rate <= MAX_RATE_HZ):
@@ -501,7 +501,7 @@ def validate_args(args: argparse.Namespace) -> None:
 
 def run_from_args(args: argparse.Namespace) -> int:
     """Run the fake autopilot until ``--duration`` elapses or Ctrl-C; 0 on success."""
-    from app.errors import InputError
+    from common.errors import InputError
 
     validate_args(args)
     try:
@@ -556,7 +556,7 @@ def main(argv: list[str] | None = None) -> int:
     """``python -m sim_fixtures.fake_autopilot``."""
     import sys
 
-    from app.errors import EyeInSkyError
+    from common.errors import EyeInSkyError
 
     parser = argparse.ArgumentParser(prog="fake_autopilot", description=__doc__.splitlines()[0])
     add_arguments(parser)

@@ -21,7 +21,7 @@ import torch
 import torch.nn.utils.parametrize as parametrize
 from torch import nn
 
-from app.errors import InputError
+from common.errors import InputError
 from perception.classification.prototypes import build_prototypes
 
 CLIP_MEAN = (0.48145466, 0.4578275, 0.40821073)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pydantic import Field
 
-from app.config_loading import StrictModel
+from common.config_loading import StrictModel
 
 
 class ClassifierConfig(StrictModel):

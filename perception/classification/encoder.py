@@ -13,7 +13,7 @@ from typing import Protocol
 import cv2
 import numpy as np
 
-from app.errors import InputError
+from common.errors import InputError
 from perception.onnx_session import open_session
 
 

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from app.errors import InputError
+from common.errors import InputError
 from perception.classification.encoder import l2_normalize
 from perception.types import UNKNOWN_LABEL
 

@@ -18,7 +18,7 @@ from typing import TextIO
 import cv2
 import numpy as np
 
-from app.errors import InputError
+from common.errors import InputError
 from perception.types import GTObject
 
 DEFAULT_ROOT = Path(__file__).resolve().parents[2].parent / "shared" / "datasets" / "drone-detection-dataset"

@@ -6,7 +6,7 @@ from typing import Literal
 
 from pydantic import Field
 
-from app.config_loading import StrictModel
+from common.config_loading import StrictModel
 
 DEFAULT_MODEL = "models/detector/eyeinsky_det.onnx"
 

@@ -10,7 +10,7 @@ from typing import Protocol
 import cv2
 import numpy as np
 
-from app.errors import InputError
+from common.errors import InputError
 from perception.detection.box_refine import refine_boxes
 from perception.detection.config import DetectorConfig
 from perception.detection.cpu_features import has_int8_dot_product

@@ -7,7 +7,7 @@ from typing import Literal
 
 from pydantic import Field
 
-from app.config_loading import StrictModel
+from common.config_loading import StrictModel
 
 
 class EgoMotionConfig(StrictModel):

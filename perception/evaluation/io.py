@@ -14,7 +14,7 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any, Literal
 
-from app.errors import InputError
+from common.errors import InputError
 from perception.evaluation.sequences import EvalBox, Sequence
 from perception.types import CLASS_NAMES
 

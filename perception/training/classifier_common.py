@@ -12,7 +12,7 @@ import torch
 from pydantic import Field
 from torch import nn
 
-from app.config_loading import StrictModel
+from common.config_loading import StrictModel
 from perception.classification.prototypes import PrototypeClassifier, build_prototypes
 from perception.training.classifier_metrics import per_class_f1
 from perception.training.classifier_model import base_encoder, export_onnx, merged_encoder

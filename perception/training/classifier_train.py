@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from app.config_loading import load_yaml_model
+from common.config_loading import load_yaml_model
 from perception.training.classifier_common import (
     NUM_CLASSES,
     EncoderTrainConfig,

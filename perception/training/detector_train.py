@@ -19,7 +19,7 @@ import numpy as np
 import torch
 import torch.nn.functional as F  # noqa: N812
 
-from app.config_loading import StrictModel, read_yaml, validate
+from common.config_loading import StrictModel, read_yaml, validate
 from perception.detection.decode import decode
 from perception.training.detector_data import (
     FrameCache,

@@ -20,7 +20,7 @@ from typing import Literal
 import numpy as np
 import torch
 
-from app.config_loading import load_yaml_model
+from common.config_loading import load_yaml_model
 from perception.classification.prototypes import PrototypeClassifier
 from perception.training.classifier_common import (
     NUM_CLASSES,
