@@ -55,8 +55,8 @@ def telemetry_from_csv(path: str | Path) -> list[Sample]:
     Parsing is the runtime's own (``app.sources.telemetry``), so the fake autopilot replays exactly what
     ``eyeinsky run --telemetry`` would read; here a bad row is an error rather than a skipped line.
     """
-    from app.sources.telemetry import read_telemetry_csv
     from common.errors import InputError
+    from mavlink_bridge.telemetry_files import read_telemetry_csv
 
     try:
         atts, poss, warnings = read_telemetry_csv(path)
