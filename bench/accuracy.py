@@ -1,6 +1,6 @@
 """Accuracy on the simulated suite (RGB, thermal, pseudo-IR) with the thesis's table layout (4.5-4.8).
 
-Each scenario runs through the shipped pipeline; ``perception.evaluation`` scores detection
+Each scenario runs through the shipped pipeline; ``evaluation`` scores detection
 (recall/precision/F1 with the thesis's 3 px centre rule, AP50) and tracking (HOTA, DetA, AssA,
 Frag, IDSW, IDs). A full report per modality (markdown, JSON, plots) goes to
 ``<out>/accuracy/<modality>/``.
@@ -75,7 +75,7 @@ def run_suite(
 
 def evaluate_runs(runs: list[SimRun]):
     """``EvalReport`` of a list of runs (detection and tracking)."""
-    from perception.evaluation import evaluate_sequences
+    from evaluation import evaluate_sequences
 
     return evaluate_sequences(
         {r.name: r.gt for r in runs},
@@ -88,7 +88,7 @@ def evaluate_runs(runs: list[SimRun]):
 def tracking_report(runs: list[SimRun]):
     """``TrackingReport`` of a list of runs, tracking only: per scenario and combined from one
     trackeval pass (scoring each run alone and then all of them would run it twice)."""
-    from perception.evaluation import evaluate_tracking
+    from evaluation import evaluate_tracking
 
     return evaluate_tracking({r.name: r.gt for r in runs}, {r.name: r.pred for r in runs})
 
@@ -121,7 +121,7 @@ def run(
 ) -> tuple[dict[str, Any], str]:
     """Every modality over ``scenarios``; full reports under ``out_dir/accuracy``. ``seed`` renders
     another instance of every scenario (0: the suite the README reports; others: held-out checks)."""
-    from perception.evaluation import render_markdown, write_report
+    from evaluation import render_markdown, write_report
 
     scenarios = scenarios or default_scenarios()
     results: dict[str, Any] = {}

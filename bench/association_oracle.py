@@ -27,8 +27,8 @@ from typing import Any
 
 import numpy as np
 
-from perception.evaluation import EvalBox, Sequence
-from perception.evaluation.matching import boxes_array, match_iou
+from evaluation import EvalBox, Sequence
+from evaluation.matching import boxes_array, match_iou
 
 # HOTA counts a pair as matched from a similarity of 0.05 (its lowest alpha): any overlap it could
 # score is one an oracle may claim.

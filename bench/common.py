@@ -73,7 +73,7 @@ def write_result(out_dir: Path, name: str, data: dict[str, Any], markdown: str) 
 
 def track_boxes(frame: int, tracks: list[Track]) -> list:
     """The reportable tracks of one frame as evaluation boxes (what the track files would hold)."""
-    from perception.evaluation import EvalBox
+    from evaluation import EvalBox
 
     return [
         EvalBox(
@@ -94,7 +94,7 @@ class CollectSink:
     name = "collect"
 
     def __init__(self) -> None:
-        from perception.evaluation import EvalBox
+        from evaluation import EvalBox
 
         self._box = EvalBox
         self.tracks: list = []
@@ -139,7 +139,7 @@ def run_sequence(
     cfg: AppConfig, source: FrameSource, pipeline: Pipeline, name: str, meta: dict[str, Any] | None = None
 ) -> SimRun:
     """Run ``pipeline`` over ``source`` (which carries GT) and collect GT, tracks and detections."""
-    from perception.evaluation import Sequence, sequence_from_gt_objects
+    from evaluation import Sequence, sequence_from_gt_objects
 
     gt: list[GTObject] = []
 

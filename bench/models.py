@@ -13,8 +13,8 @@ import numpy as np
 
 from app.config import AppConfig
 from bench.common import md_table
+from bench.detector_latency import measure_latency, time_calls
 from perception.classification.encoder import OnnxEncoder
-from perception.detection.bench import measure_latency, time_calls
 
 DETECTOR_SIZES = ((360, 360), (640, 512), (1280, 720))
 CROP_BATCHES = (1, 4, 16)

@@ -40,8 +40,8 @@ HEAD = [
 def run_clips(cfg: AppConfig, clips: list, duration_s: float | None) -> list[SimRun]:
     """One :class:`SimRun` per clip, ground truth cut to the frames the pipeline saw."""
     from app.sources.video_source import VideoFileSource
-    from perception.evaluation.real_clips import clip_sequence
-    from perception.evaluation.sequences import Sequence
+    from evaluation.real_clips import clip_sequence
+    from evaluation.sequences import Sequence
 
     runs = []
     for clip in clips:
@@ -57,7 +57,7 @@ def run_clips(cfg: AppConfig, clips: list, duration_s: float | None) -> list[Sim
 
 
 def _row(sensor: str, cls: str, runs: list[SimRun], min_score: float) -> list[Any]:
-    from perception.evaluation import evaluate_sequences
+    from evaluation import evaluate_sequences
 
     rep = evaluate_sequences(
         {r.name: r.gt for r in runs},
@@ -98,7 +98,7 @@ def run(
     limit: int = 0,
 ) -> tuple[dict[str, Any], str]:
     """Every validation clip of ``sensors``; a row per sensor and per (sensor, class)."""
-    from perception.datasets import real_footage as rf
+    from evaluation import real_footage as rf
 
     _, val = rf.split_clips(rf.read_manifest(root))
     thr = cfg.tracker.high_thresh  # detection P/R/F1 count what the tracker calls a confident detection

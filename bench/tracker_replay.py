@@ -44,7 +44,7 @@ class Recording:
 
     name: str
     inputs: list[tuple[list[Detection], Homography | None, float, tuple[int, int] | None]]
-    gt: Any  # perception.evaluation.Sequence
+    gt: Any  # evaluation.Sequence
     detections: Any
     pred: Any  # what the full pipeline reported (replaying its own settings must give the same)
     meta: dict[str, Any] = field(default_factory=dict)
@@ -90,7 +90,7 @@ def record(
 def replay(recordings: dict[str, Recording], tracker_cfg: TrackerConfig):
     """The tracker alone over each recording: a list of ``bench.common.SimRun``."""
     from bench.common import SimRun, track_boxes
-    from perception.evaluation import Sequence
+    from evaluation import Sequence
 
     runs = []
     for name, r in recordings.items():

@@ -11,7 +11,7 @@ from app.errors import InputError
 
 
 def _clips(args: argparse.Namespace):
-    from perception.datasets import real_footage as rf
+    from evaluation import real_footage as rf
 
     clips = rf.read_manifest(Path(args.root) if args.root else None)
     if args.sensor != "all":
@@ -54,8 +54,8 @@ def _split(args: argparse.Namespace) -> int:
 
 
 def _to_mot(args: argparse.Namespace) -> int:
-    from perception.evaluation.io import write_mot_gt
-    from perception.evaluation.real_clips import clip_sequence
+    from evaluation.io import write_mot_gt
+    from evaluation.real_clips import clip_sequence
 
     train, val = _clips(args)
     clips = {"train": train, "val": val, "all": train + val}[args.split]

@@ -71,7 +71,7 @@ def _check_flags(args: argparse.Namespace) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from perception.evaluation import evaluate_sequences, load_pairs, write_report
+    from evaluation import evaluate_sequences, load_pairs, write_report
 
     tasks = WHAT[args.what]
     _check_flags(args)

@@ -9,9 +9,9 @@ from app.errors import ConfigError
 
 # Each trainer module exposes ``run(config_path: str | None, resume: bool, out_dir: str | None) -> int``.
 TRAINERS = {
-    "detector": ("perception.training.detector_train", "configs/train/detector.yaml"),
-    "classifier": ("perception.training.classifier_train", "configs/train/classifier.yaml"),
-    "distill": ("perception.training.distill_train", "configs/train/distill_flip.yaml"),
+    "detector": ("training.detector_train", "configs/train/detector.yaml"),
+    "classifier": ("training.classifier_train", "configs/train/classifier.yaml"),
+    "distill": ("training.distill_train", "configs/train/distill_flip.yaml"),
 }
 
 

@@ -22,7 +22,7 @@ from app.sources.prefetch import Prefetch
 from perception.types import GTObject
 
 if TYPE_CHECKING:
-    from perception.evaluation import Sequence as EvalSequence
+    from evaluation import Sequence as EvalSequence
 
 log = logging.getLogger(__name__)
 
@@ -68,7 +68,7 @@ def _telemetry_for(cfg: AppConfig, source: FrameSource) -> tuple[TelemetryFn | N
 
 def evaluate_run(gt: EvalSequence, num_frames: int, mot_path: Path) -> dict[str, Any]:
     """HOTA & co. of a run's ``mot.txt`` against ground truth, over the first ``num_frames`` frames."""
-    from perception.evaluation import evaluate_tracking, read_mot_pred
+    from evaluation import evaluate_tracking, read_mot_pred
 
     gt.num_frames = num_frames
     pred = read_mot_pred(mot_path, name=gt.name)
@@ -89,7 +89,7 @@ def evaluate_run(gt: EvalSequence, num_frames: int, mot_path: Path) -> dict[str,
 
 def _ground_truth(info, gt_objects: list[GTObject]) -> EvalSequence | None:
     """The run's GT: the simulator's objects, or ``gt/gt.txt`` beside a recorded video (sim render layout)."""
-    from perception.evaluation import read_mot_gt, sequence_from_gt_objects
+    from evaluation import read_mot_gt, sequence_from_gt_objects
 
     if info.simulated:
         return sequence_from_gt_objects(info.name.removeprefix("sim:"), gt_objects)

@@ -1,4 +1,4 @@
-# Detector training (perception/training/detector_train.py: DetectorTrainConfig).
+# Detector training (training/detector_train.py: DetectorTrainConfig).
 # CPU budget: 2 shared cores; the schedule ends at time_budget_min even if max_steps is not reached.
 out_dir: work/detector
 cache_dir: work/detector

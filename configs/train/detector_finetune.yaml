@@ -1,6 +1,6 @@
 # Second phase (warm restart from work/detector/ckpt_last.pt of configs/train/detector.yaml): 30 more
 # minutes with a larger simulator share (the first phase left simulator-frame F1 at ~0.4).
-# Detector training (perception/training/detector_train.py: DetectorTrainConfig).
+# Detector training (training/detector_train.py: DetectorTrainConfig).
 # CPU budget: 2 shared cores; the schedule ends at time_budget_min even if max_steps is not reached.
 out_dir: work/detector
 cache_dir: work/detector

@@ -1,7 +1,7 @@
 # Long schedule: the phase-1 recipe (real clips + 10 % simulator) stretched to 145 min. To continue phase 1
 # instead of starting over, copy work/detector/ckpt_phase1_final.pt to work/detector3/ckpt_last.pt first
 # (the cosine then resumes at 78/145 of the way, a warm restart at ~0.45 x the peak learning rate).
-# Detector training (perception/training/detector_train.py: DetectorTrainConfig).
+# Detector training (training/detector_train.py: DetectorTrainConfig).
 # CPU budget: 2 shared cores; the schedule ends at time_budget_min even if max_steps is not reached.
 out_dir: work/detector3
 cache_dir: work/detector

@@ -8,8 +8,8 @@ import pytest
 
 from app.cli import main
 from app.errors import InputError
-from perception.datasets import real_footage as rf
-from perception.evaluation.io import read_mot_gt
+from evaluation import real_footage as rf
+from evaluation.io import read_mot_gt
 
 
 @pytest.fixture
@@ -100,7 +100,7 @@ def test_a_binary_manifest_or_label_file_is_one_line_error(fake_root, tmp_path, 
 
 
 def test_real_clip_sequences_library_matches_the_command(fake_root, tmp_path, capsys):
-    from perception.evaluation.real_clips import real_clip_sequences
+    from evaluation.real_clips import real_clip_sequences
 
     root = fake_root
     seqs = real_clip_sequences("val", root=root)

@@ -5,8 +5,8 @@ from __future__ import annotations
 import json
 
 from app.cli import main
-from perception.evaluation.io import write_mot_gt, write_mot_pred
-from perception.evaluation.sequences import EvalBox, Sequence
+from evaluation.io import write_mot_gt, write_mot_pred
+from evaluation.sequences import EvalBox, Sequence
 
 
 def _gt(name: str, frames: int = 30) -> Sequence:

@@ -16,7 +16,7 @@ from bench.association_oracle import (
     truth_as_detections,
 )
 from bench.common import SimRun
-from perception.evaluation import EvalBox, Sequence, evaluate_tracking
+from evaluation import EvalBox, Sequence, evaluate_tracking
 
 N = 40
 

@@ -12,7 +12,7 @@ from app.config import load_app_config
 from app.runtime.build import NoClassifier
 from app.runtime.pipeline import Pipeline
 from bench import real_clips
-from perception.datasets import real_footage as rf
+from evaluation import real_footage as rf
 from perception.egomotion import EgoMotionEstimator
 from perception.geometry import TargetGeometry
 from perception.tracking import ByteTracker

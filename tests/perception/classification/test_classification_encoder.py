@@ -6,7 +6,7 @@ from torch import nn
 
 from app.errors import InputError
 from perception.classification.encoder import OnnxEncoder, crops_to_tensor
-from perception.training.classifier_model import export_onnx
+from training.classifier_model import export_onnx
 
 
 class TinyEncoder(nn.Module):

@@ -9,8 +9,8 @@ import pytest
 
 from app.config_loading import validate
 from app.errors import ConfigError, InputError
+from bench.detector_latency import measure_latency
 from perception.detection import DetectorConfig, build_detector
-from perception.detection.bench import measure_latency
 from perception.types import CameraIntrinsics, Frame
 
 

@@ -68,8 +68,8 @@ def test_flip_tta_makes_detection_mirror_equivariant() -> None:
 
 @pytest.mark.slow
 def test_shipped_model_on_real_validation_clips() -> None:
-    from perception.datasets.real_footage import iter_frames, read_labels, read_manifest, split_clips
-    from perception.training.detector_eval import DetectionStats
+    from evaluation.real_footage import iter_frames, read_labels, read_manifest, split_clips
+    from training.detector_eval import DetectionStats
 
     _, val = split_clips(read_manifest())
     for modality, sensor in (("ir", "IR"), ("rgb", "RGB")):
