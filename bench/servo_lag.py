@@ -15,7 +15,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from app.commands.argtypes import number
+from common.argtypes import number
 
 
 def _slewed(cmd: Callable[[float], np.ndarray], t0: float, t1: float, rate_rad_s: float):

@@ -29,8 +29,8 @@ from typing import Any
 import numpy as np
 import yaml
 
-from app.commands.argtypes import number
 from app.config import AppConfig, load_app_config
+from common.argtypes import number
 from common.errors import ConfigError, EyeInSkyError
 from perception.tracking import ByteTracker, TrackerConfig
 from perception.types import Detection, Homography, Track
