@@ -32,7 +32,7 @@ class TelemetryReplay:
         lookahead_s: float = 0.5,
         max_age_s: float = 0.2,
     ) -> None:
-        from app.runtime.position import PositionBuffer
+        from app.sources.position import PositionBuffer
 
         self._atts = attitudes
         self._pos = positions

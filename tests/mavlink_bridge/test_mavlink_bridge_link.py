@@ -104,7 +104,7 @@ def test_rejected_interval_is_not_retried_forever():
 
 def test_pipeline_buffers_interpolate_the_autopilot_attitude_at_frame_time():
     """With the real AttitudeBuffer / PositionBuffer: at(t) is the autopilot's attitude at host time t."""
-    from app.runtime.position import PositionBuffer
+    from app.sources.position import PositionBuffer
     from perception.egomotion import AttitudeBuffer
 
     port = free_udp_port()
