@@ -10,16 +10,15 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Iterator, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import cv2
 import numpy as np
 
 from perception.geometry.rotations import camera_rotation, rotation_homography
 from perception.types import Attitude, CameraIntrinsics, GTObject, VehiclePosition
-from sim_fixtures.pose import PlatformMotion
+from sim_fixtures import suite
 from sim_fixtures.raster import Camera
-from sim_fixtures.render import Scene
 from sim_fixtures.sensor import (
     AttitudeErrors,
     Degradations,
@@ -30,6 +29,7 @@ from sim_fixtures.sensor import (
     motion_blur,
     pseudo_ir,
 )
+from sim_fixtures.spec import ScenarioSpec
 
 MODALITIES = ("rgb", "thermal", "pseudo_ir")
 
@@ -44,20 +44,6 @@ class SimFrame:
     gt: list[GTObject]
     attitude: Attitude
     position: VehiclePosition
-
-
-@dataclass
-class ScenarioSpec:
-    """What a scenario is made of (built by ``sim_fixtures.suite``)."""
-
-    name: str
-    description: str
-    duration_s: float
-    platform: PlatformMotion
-    scene: Scene
-    degradations: Degradations = field(default_factory=Degradations)
-    fps: float = 30.0
-    meta: dict = field(default_factory=dict)
 
 
 class Scenario:
@@ -243,12 +229,6 @@ class Scenario:
         }
 
 
-def _suite():
-    from sim_fixtures import suite
-
-    return suite
-
-
 SUITE_DEFAULT: list[str] = [
     "S1",
     "S2",
@@ -305,7 +285,7 @@ def get_scenario(
         degradations.validate()
     if fps is not None and not (math.isfinite(fps) and 0 < fps <= 1000):
         raise ValueError(f"fps must be in (0, 1000], got {fps}")
-    spec = _suite().build(key, seed=int(seed), width=width, height=height, hfov=hfov, duration_s=duration_s)
+    spec = suite.build(key, seed=int(seed), width=width, height=height, hfov=hfov, duration_s=duration_s)
     if fps is not None:  # a slower camera (or a pipeline that keeps only every k-th frame)
         spec.fps = float(fps)
     if degradations is not None:
@@ -315,4 +295,4 @@ def get_scenario(
 
 def describe_suite() -> list[tuple[str, str]]:
     """(name, description) of every suite scenario."""
-    return [(n, _suite().DESCRIPTIONS[n]) for n in ALL_SCENARIOS]
+    return [(n, suite.DESCRIPTIONS[n]) for n in ALL_SCENARIOS]

@@ -23,9 +23,9 @@ from sim_fixtures.background import Background, GroundParams, SkyParams
 from sim_fixtures.pose import PlatformMotion, Vibration
 from sim_fixtures.raster import OCCLUDER_ID, Lighting
 from sim_fixtures.render import Scene, Target
-from sim_fixtures.scenario import ScenarioSpec
 from sim_fixtures.sensor import Degradations
 from sim_fixtures.shapes import TargetModel, building_prims, tree_prims
+from sim_fixtures.spec import ScenarioSpec
 from sim_fixtures.trajectories import CrashPath, OffsetAlong, Path, PolarAroundPath, SplinePath, Static
 
 # name: (description, drones, cam alt, max dist, min dist, max alt diff, default duration s)

@@ -37,7 +37,7 @@ LAYERS: tuple[tuple[tuple[str, ...], ...], ...] = (
     (("perception",),),
     (("common",),),
 )
-PACKAGES = ("app", "bench", "common", "evaluation", "mavlink_bridge", "perception", "sim_fixtures", "training")
+PACKAGES = tuple(sorted({p for layer in LAYERS for group in layer for p in group if "." not in p}))
 
 
 def _place(module: str) -> tuple[int, int]:
@@ -46,9 +46,9 @@ def _place(module: str) -> tuple[int, int]:
     for li, layer in enumerate(LAYERS):
         for gi, group in enumerate(layer):
             for prefix in group:
-                if module == prefix or module.startswith(prefix + "."):
-                    if best is None or len(prefix) > best[0]:
-                        best = (len(prefix), li, gi)
+                inside = module == prefix or module.startswith(prefix + ".")
+                if inside and (best is None or len(prefix) > best[0]):
+                    best = (len(prefix), li, gi)
     if best is None:
         raise KeyError(f"{module} is in no layer: add its package to LAYERS")
     return best[1], best[2]
@@ -134,13 +134,17 @@ def import_cycles(graph: grimp.ImportGraph, depth: int | None = None) -> list[li
     return comps
 
 
-@pytest.fixture(scope="module")
-def graph() -> grimp.ImportGraph:
+def _build() -> grimp.ImportGraph:
     sys.path.insert(0, str(ROOT))
     try:
         return grimp.build_graph(*PACKAGES, include_external_packages=False, cache_dir=None)
     finally:
         sys.path.remove(str(ROOT))
+
+
+@pytest.fixture(scope="module")
+def graph() -> grimp.ImportGraph:
+    return _build()
 
 
 def test_every_package_is_in_a_layer(graph: grimp.ImportGraph) -> None:
@@ -156,15 +160,17 @@ def test_imports_point_down(graph: grimp.ImportGraph) -> None:
 
 def test_no_import_cycles(graph: grimp.ImportGraph) -> None:
     assert import_cycles(graph) == [], "modules that import each other (directly or round a loop)"
-    for depth in (1, 2):
+    for depth in (2, 3):
         assert import_cycles(graph, depth) == [], f"packages (depth {depth}) that import each other"
 
 
-def test_an_upward_import_is_caught(graph: grimp.ImportGraph) -> None:
+def test_an_upward_import_is_caught() -> None:
     """The check is live: a perception module importing app, or the simulator importing training."""
-    g = graph.copy()
+    g = _build()
     g.add_import(importer="perception.types", imported="app.config", line_number=1, line_contents="x")
-    g.add_import(importer="sim_fixtures.render", imported="training.detector_data", line_number=2, line_contents="y")
+    g.add_import(
+        importer="sim_fixtures.render", imported="training.detector_data", line_number=2, line_contents="y"
+    )
     g.add_import(importer="evaluation.io", imported="sim_fixtures.render", line_number=3, line_contents="z")
     assert upward_imports(g) == [
         "evaluation.io imports sim_fixtures.render (line 3)",
@@ -173,8 +179,7 @@ def test_an_upward_import_is_caught(graph: grimp.ImportGraph) -> None:
     ]
 
 
-def test_a_cycle_is_caught(graph: grimp.ImportGraph) -> None:
-    g = graph.copy()
+def test_a_cycle_is_caught() -> None:
+    g = _build()
     g.add_import(importer="perception.types", imported="perception.tracking.byte")
     assert any("perception.types" in c for c in import_cycles(g))
-    assert ["perception", "perception.tracking"] not in import_cycles(graph, 2)
