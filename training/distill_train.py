@@ -52,7 +52,7 @@ log = logging.getLogger(__name__)
 
 
 class DistillConfig(EncoderTrainConfig):
-    """Student training settings (configs/train/distill.yaml). Loss weights start from table 3.2."""
+    """Student training settings (configs/train/distill_flip.yaml). Loss weights start from table 3.2."""
 
     mode: Literal["distill", "supervised"] = "distill"
     out_dir: str = "work/classifier/student"

@@ -1,4 +1,6 @@
-# RGB teacher: EfficientNet-Lite0 (ImageNet) + LoRA (r=8, alpha=32 as thesis table 3.2) on the 1x1
+# Made: models/classifier/rgb_encoder.onnx + prototypes_rgb.* (the RGB encoder, and the teacher that
+# distill_flip.yaml and distill_supervised_flip.yaml read). `eyeinsky train classifier`.
+# EfficientNet-Lite0 (ImageNet) + LoRA (r=8, alpha=32 as thesis table 3.2) on the 1x1
 # expand/project convs of blocks 8-15 + a 1280->128 embedding head. Real RGB clips, split by clip.
 out_dir: work/classifier/teacher
 cache: work/classifier/cache_96_s5.npz

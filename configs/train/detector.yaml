@@ -1,3 +1,5 @@
+# Made: the phase-1 checkpoint (work/detector) that models/detector/eyeinsky_det.onnx continues
+# (detector_long.yaml) and eyeinsky_det_sim.onnx fine-tunes (detector_finetune.yaml). `eyeinsky train detector`.
 # Detector training (training/detector_train.py: DetectorTrainConfig).
 # CPU budget: 2 shared cores; the schedule ends at time_budget_min even if max_steps is not reached.
 out_dir: work/detector

@@ -1,5 +1,6 @@
+# Made: models/detector/eyeinsky_det_sim.onnx (+ _int8), the simulator-camera detector.
 # Second phase (warm restart from work/detector/ckpt_last.pt of configs/train/detector.yaml): 30 more
-# minutes with a larger simulator share (the first phase left simulator-frame F1 at ~0.4).
+# minutes with a larger simulator share (models/detector/MODEL_CARD.md has its scores).
 # Detector training (training/detector_train.py: DetectorTrainConfig).
 # CPU budget: 2 shared cores; the schedule ends at time_budget_min even if max_steps is not reached.
 out_dir: work/detector

@@ -1,3 +1,4 @@
+# Made: models/detector/eyeinsky_det.onnx (+ _int8 by training.detector_calibrate), the shipped detector.
 # Long schedule: the phase-1 recipe (real clips + 10 % simulator) stretched to 145 min. To continue phase 1
 # instead of starting over, copy work/detector/ckpt_phase1_final.pt to work/detector3/ckpt_last.pt first
 # (the cosine then resumes at 78/145 of the way, a warm restart at ~0.45 x the peak learning rate).

@@ -1,9 +1,9 @@
-# Shipped IR encoder (models/classifier/ir_encoder.onnx, the runtime default): the IR student by
-# cross-modal distillation from the RGB teacher (thesis eq. 3.12), loss weights from thesis table 3.2
-# "LoRA + CMKD (IR)": lambda_clip 0.5, lambda_kl 1, lambda_cross (focal) 0.3, focal gamma 0, KD
-# temperature 4, LoRA r 8 / alpha 32; SupCon 0.1 (T 0.2). Crops and their mirror images
-# (flip_augment), 10 epochs: real IR val macro-F1 0.859 per crop, 0.868 with the runtime's mirrored-crop
-# TTA (6 epochs: 0.846; 3 epochs: 0.816; distill.yaml, plain crops, 2 epochs: 0.801). ~45 min on 2 cores.
+# Made: models/classifier/ir_encoder.onnx + prototypes_ir.* (the shipped IR encoder, the runtime
+# default). `eyeinsky train distill`. The IR student by cross-modal distillation from the RGB teacher
+# (thesis eq. 3.12), loss weights from thesis table 3.2 "LoRA + CMKD (IR)": lambda_clip 0.5, lambda_kl 1,
+# lambda_cross (focal) 0.3, focal gamma 0, KD temperature 4, LoRA r 8 / alpha 32; SupCon 0.1 (T 0.2).
+# Crops and their mirror images (flip_augment), 10 epochs; ~45 min on 2 cores. Its scores and the
+# schedules tried are in models/classifier/MODEL_CARD.md.
 mode: distill
 out_dir: work/classifier/student_flip10
 teacher_config: configs/train/classifier.yaml

@@ -1,9 +1,7 @@
-# The undistilled baseline (models/classifier/ir_encoder_undistilled.onnx): the same student as
-# distill_flip.yaml, same data, trained with the supervised terms only (focal + SupCon), no teacher,
-# at its best schedule: 6 epochs, real IR val macro-F1 0.834 (0.853 with the mirrored-crop TTA). At 10
-# epochs (distill_supervised_flip10.yaml) it overfits: 0.824 (TTA 0.834) vs 0.859 (0.868) distilled;
-# at 6 epochs the distilled student scored 0.846, at 3 epochs 0.816 vs 0.823 undistilled
-# (distill_supervised.yaml, plain crops, 2 epochs: 0.805 vs 0.801).
+# Made: models/classifier/ir_encoder_undistilled.onnx + prototypes_ir_undistilled.* (the undistilled
+# baseline): the same student as distill_flip.yaml, same data, trained with the supervised terms only
+# (focal + SupCon), no teacher, at its best schedule (6 epochs; models/classifier/MODEL_CARD.md has the
+# comparison with the distilled student).
 mode: supervised
 out_dir: work/classifier/student_supervised_flip6
 teacher_config: configs/train/classifier.yaml
