@@ -229,30 +229,11 @@ class Scenario:
         }
 
 
-SUITE_DEFAULT: list[str] = [
-    "S1",
-    "S2",
-    "S3",
-    "S4",
-    "S5",
-    "S6",
-    "S7",
-    "S8",
-    "M1",
-    "M2",
-    "M3",
-    "M4",
-    "M5",
-    "M6",
-    "M7",
-    "X1",
-    "X2",
-    "X3",
-]
-# Camera attitude replayed from the real SITL logs: the ego-motion ablation's scenarios (not in the
-# accuracy suite, which follows the thesis's table 3.3).
-REPLAY_SCENARIOS: list[str] = ["T1", "T2", "T3"]
-ALL_SCENARIOS: list[str] = SUITE_DEFAULT + REPLAY_SCENARIOS  # every name get_scenario accepts
+# The names come from the scenario table (sim_fixtures/scenarios.yaml): the accuracy suite follows the
+# thesis's table 3.3; the replays (camera attitude from real SITL logs) feed the ego-motion ablation.
+SUITE_DEFAULT: list[str] = [n for n, e in suite.scenario_table().items() if e.suite == "accuracy"]
+REPLAY_SCENARIOS: list[str] = [n for n, e in suite.scenario_table().items() if e.suite == "replay"]
+ALL_SCENARIOS: list[str] = list(suite.scenario_table())  # every name get_scenario accepts
 
 
 def get_scenario(
@@ -293,6 +274,26 @@ def get_scenario(
     return Scenario(spec, seed, width, height, hfov)
 
 
+def describe_table() -> list[dict[str, str]]:
+    """One row per scenario of the table: name, suite, camera motion, targets, thesis row, description."""
+    rows = []
+    for name, e in suite.scenario_table().items():
+        counts: dict[str, int] = {}
+        for g in e.targets:
+            counts[g.cls] = counts.get(g.cls, 0) + (2 if g.path.kind == "crash_pair" else g.count)
+        rows.append(
+            {
+                "name": name,
+                "suite": e.suite,
+                "camera": e.camera.motion,
+                "targets": ", ".join(f"{n} {c}" for c, n in counts.items()),
+                "thesis": e.thesis or "-",
+                "description": e.description,
+            }
+        )
+    return rows
+
+
 def describe_suite() -> list[tuple[str, str]]:
     """(name, description) of every suite scenario."""
-    return [(n, suite.DESCRIPTIONS[n]) for n in ALL_SCENARIOS]
+    return [(n, suite.scenario_table()[n].description) for n in ALL_SCENARIOS]

@@ -1,17 +1,15 @@
-"""The scenario suite, shaped after table 3.3 of the thesis (S1-S8, M1-M7) plus mixed-class X1-X3.
+"""The scenario builder: an entry of ``scenarios.yaml`` (sim_fixtures/scenario_table.py) to a ScenarioSpec.
 
-Table 3.3 (drones, description, camera altitude m, max/min distance m, max altitude difference m):
-S1 1 simple motion 150 35/10 0; S2 1 altitude difference 150 35/10 10; S3 1 far away 150 85/10 12;
-S4 2 simple motion 150 38/4 0; S5 2 altitude difference 150 38/8 11; S6 2 far away 150 93/11 12;
-S7 2 minor occlusion 4.5 50/30 4.5; S8 2 crash 200 40/5 0; M1 1 rotating 200 55/6 6;
-M2 2 rotating 200 65/6 10; M3 2 rotating 150 55/5 6; M4 1 follow 200 14/14 0;
-M5 2 follow + rotating, low 15 20/20 0; M6 2 follow + rotating, low 25 15-25;
-M7 2 follow, sharp turns 40 10-15.
-Durations are shortened to 20-40 s (the thesis used 1-4.5 min).
+The table says what a scenario holds (targets, classes, paths, camera motion, sensor, the thesis row);
+this module turns an entry into a seeded scene. One random generator per (scenario, seed) is drawn
+from in a fixed order: the view's heading, the background, the platform's vibration, the camera's own
+track (follow) or pan phase, the targets in table order (a drone's path before its shape, any other
+class's shape first), a follow camera's vibration, then the occluders.
 """
 
 from __future__ import annotations
 
+import functools
 import math
 import zlib
 from collections.abc import Callable
@@ -23,65 +21,12 @@ from sim_fixtures.background import Background, GroundParams, SkyParams
 from sim_fixtures.pose import PlatformMotion, Vibration
 from sim_fixtures.raster import OCCLUDER_ID, Lighting
 from sim_fixtures.render import Scene, Target
+from sim_fixtures.replay import SITL_LOG_DIR, AttitudeReplay, GimbalReplay
+from sim_fixtures.scenario_table import Camera, Occluder, ScenarioEntry, TargetGroup, evaluate, load_table
 from sim_fixtures.sensor import Degradations
 from sim_fixtures.shapes import TargetModel, building_prims, tree_prims
 from sim_fixtures.spec import ScenarioSpec
 from sim_fixtures.trajectories import CrashPath, OffsetAlong, Path, PolarAroundPath, SplinePath, Static
-
-# name: (description, drones, cam alt, max dist, min dist, max alt diff, default duration s)
-TABLE: dict[str, tuple[str, int, float, float, float, float, float]] = {
-    "S1": ("Stationary, 1 drone, simple motion", 1, 150, 35, 10, 0, 30),
-    "S2": ("Stationary, 1 drone, altitude difference", 1, 150, 35, 10, 10, 36),
-    "S3": ("Stationary, 1 drone, far away, altitude difference", 1, 150, 85, 10, 12, 32),
-    "S4": ("Stationary, 2 drones, simple motion (overlapping)", 2, 150, 38, 4, 0, 24),
-    "S5": ("Stationary, 2 drones, altitude difference", 2, 150, 38, 8, 11, 34),
-    "S6": ("Stationary, 2 drones, far away, altitude difference", 2, 150, 93, 11, 12, 40),
-    "S7": ("Stationary, 2 drones, minor occlusion by trees, low camera", 2, 4.5, 50, 30, 4.5, 24),
-    "S8": ("Stationary, 2 drones, crash", 2, 200, 40, 5, 0, 20),
-    "M1": ("Moving, 1 drone, rotating camera", 1, 200, 55, 6, 6, 28),
-    "M2": ("Moving, 2 drones, rotating camera", 2, 200, 65, 6, 10, 32),
-    "M3": ("Moving, 2 drones, rotating and translating camera", 2, 150, 55, 5, 6, 28),
-    "M4": ("Moving, 1 drone, follow simple", 1, 200, 14, 14, 0, 20),
-    "M5": ("Moving, 2 drones, follow and rotating camera, low altitude", 2, 15, 20, 20, 0, 20),
-    "M6": ("Moving, 2 drones, follow and rotating camera, low altitude", 2, 25, 25, 15, 0, 24),
-    "M7": ("Moving, 2 drones, follow, sharp turns", 2, 40, 15, 10, 0, 40),
-    "X1": ("Mixed: drone with birds nearby, low stationary camera over fields", 1, 30, 60, 8, 8, 25),
-    "X2": ("Mixed: drones, a bird, a light aircraft and a far airliner", 2, 120, 70, 10, 10, 25),
-    "X3": ("Mixed: drones, birds and a helicopter, panning camera", 2, 80, 60, 10, 8, 25),
-    # Attitude replayed from the real ArduPilot SITL logs in sim_fixtures/sitl_logs (the ego-motion case).
-    "T1": (
-        "Replay: SITL yaw sweep 20 deg/s back and forth, 3 drones in the swept sector",
-        3,
-        60,
-        60,
-        20,
-        6,
-        24,
-    ),
-    "T2": (
-        "Replay: SITL square with sharp turns (yaw rate to 71 deg/s, tilt to 30 deg), 4 drones",
-        4,
-        60,
-        60,
-        20,
-        6,
-        24,
-    ),
-    "T3": (
-        "Replay: SITL gimbal moves (yaw steps of 45 and 114 deg, yaw-locked mount through a 180 deg "
-        "turn, a look at the ground) during the yaw sweeps, 6 drones",
-        6,
-        60,
-        60,
-        20,
-        6,
-        40,
-    ),
-}
-# T3: the drones' bearings from the camera's starting heading (deg), where the logged gimbal's steps
-# and slews point the camera (it visits -107..+135 deg of it, sweep, step and lock included).
-_T3_BEARINGS_DEG = (0.0, 12.0, 50.0, 95.0, -50.0, -95.0)
-DESCRIPTIONS = {k: v[0] for k, v in TABLE.items()}
 
 
 def _rng_for(name: str, seed: int) -> np.random.Generator:
@@ -266,169 +211,156 @@ def _loop_path(
     return np.array(pts)
 
 
+@functools.lru_cache(maxsize=1)
+def scenario_table() -> dict[str, ScenarioEntry]:
+    """The scenario table, loaded once per process (``scenarios.yaml`` plus ``$EYEINSKY_SCENARIOS``)."""
+    return load_table()
+
+
 def build(
     name: str, seed: int, width: int, height: int, hfov: float, duration_s: float | None
 ) -> ScenarioSpec:
-    """Build the ScenarioSpec of suite scenario ``name``."""
-    desc, n_drones, alt, dmax, dmin, dh_max, default_dur = TABLE[name]
+    """Build the ScenarioSpec of scenario ``name`` of the table."""
+    entry = scenario_table()[name]
+    row = entry.row
     rng = _rng_for(name, seed)
-    dur = float(duration_s or default_dur)
+    dur = float(duration_s or entry.duration_s)
     vfov = 2 * math.atan(math.tan(hfov / 2) * height / width)
     bhalf = 0.8 * hfov / 2
     vhalf = 0.7 * vfov / 2
     yaw0 = float(rng.uniform(-math.pi, math.pi))
-    low = alt < 50
     bg, light = make_background(rng, ground=True)
-    occluders: list = []
-    targets: list[Target] = []
-    degr = Degradations(noise_sigma=1.5)
-    home = np.array([0.0, 0.0, -alt])
+    home = np.array([0.0, 0.0, -row.cam_alt_m])
     vib = Vibration.random(rng, 0.003)
-    meta: dict = {
-        "table_3_3": {
-            "drones": n_drones,
-            "cam_alt_m": alt,
-            "max_dist_m": dmax,
-            "min_dist_m": dmin,
-            "max_alt_diff_m": dh_max,
-        }
-    }
+    names = {**row.model_dump(), "duration_s": dur, "hfov": hfov, "bearing_half": bhalf, "cam_h_half": vhalf}
+    meta: dict = {"table_3_3": row.model_dump()}
+    view = _View(rng, seed, dur, yaw0, home, hfov, bhalf, vhalf, names)
 
-    def drone(tid: int, path: Path, size: float | None = None, quad_only: bool = True) -> Target:
-        m = TargetModel.random("drone", rng, size)
-        if quad_only and m.variant == 3:
-            m.variant = int(rng.integers(0, 3))
-            m.size_m = size or float(rng.uniform(0.35, 0.8))
-        return Target(tid, m, path)
+    camera = _CameraBuilder(entry.camera, view, vib)
+    targets: list[Target] = []
+    for group in entry.targets:
+        targets += _targets(group, view, camera, meta)
+    platform = camera.platform([t.path for t, g in zip(targets, _groups_of(entry), strict=True) if g.aim])
+    occluders: list = []
+    for occ in entry.occluders:
+        occluders += _occluders(occ, view)
+    degr = Degradations(
+        noise_sigma=entry.degradations.noise_sigma, motion_blur_s=entry.degradations.motion_blur_s
+    )
+    scene = Scene(bg, light, occluders, targets)
+    return ScenarioSpec(name, entry.description, dur, platform, scene, degr, 30.0, meta)
 
-    if name[0] == "S" or name == "X1" or name == "X2":
-        centre = Static(home)
-        platform = PlatformMotion(
+
+def _groups_of(entry: ScenarioEntry) -> list[TargetGroup]:
+    """The group of each target, in order (a crash pair is two targets)."""
+    out = []
+    for g in entry.targets:
+        out += [g] * (2 if g.path.kind == "crash_pair" else g.count)
+    return out
+
+
+class _View:
+    """What every part of a scenario draws on: the generator, the heading and the field of view."""
+
+    def __init__(self, rng, seed, dur, yaw0, home, hfov, bhalf, vhalf, names) -> None:
+        self.rng, self.seed, self.dur, self.yaw0, self.home = rng, seed, dur, yaw0, home
+        self.hfov, self.bhalf, self.vhalf, self.names = hfov, bhalf, vhalf, names
+
+    def num(self, value) -> float:
+        return evaluate(value, self.names)
+
+
+class _CameraBuilder:
+    """The camera platform: its draws before the targets, and the platform once they exist."""
+
+    def __init__(self, cam: Camera, v: _View, vib: Vibration) -> None:
+        self.cam, self.v, self.vib = cam, v, vib
+        self.bearings: np.ndarray | None = None
+        self._followers = 0
+        home, yaw0 = v.home, v.yaw0
+        if cam.motion == "static":
+            self.centre: Path = Static(home)
+        elif cam.motion == "pan":
+            if cam.track is not None:
+                cpts = home + np.array(cam.track, float) @ np.array(euler_to_matrix(0, 0, yaw0)).T
+                self.centre = SplinePath.constant_speed(cpts, v.num(cam.track_speed), t0=cam.track_t0)
+            else:
+                self.centre = Static(home)
+            self.ph = float(v.rng.uniform(0, 2 * math.pi))
+        elif cam.motion == "follow":
+            length = cam.speed * (v.dur + 10) + 60
+            pts = _loop_path(v.rng, home, length, 30.0, 0.35, sharp=cam.sharp_turns)
+            self.centre = SplinePath.constant_speed(pts, cam.speed, t0=-3.0)
+        else:  # sitl_replay
+            self.centre = Static(home)
+            self._replay()
+
+    def _replay(self) -> None:
+        cam, v, home = self.cam, self.v, self.v.home
+        n = v.names["drones"]
+        log = SITL_LOG_DIR / f"{cam.log}.tlog"
+        replay = AttitudeReplay(log, cam.log_start_s)
+        if cam.logged_gimbal_pitch_offset_deg is not None:
+            mount = GimbalReplay(
+                log, cam.log_start_s, pitch_offset=math.radians(cam.logged_gimbal_pitch_offset_deg)
+            )
+
+            def euler(t: float, replay=replay, off=v.yaw0 - float(replay(0.0)[2])) -> np.ndarray:
+                return replay(t) + np.array([0.0, 0.0, off])
+
+            self._platform = PlatformMotion(
+                position=lambda t: home, euler=euler, gimbal=mount, vibration=self.vib
+            )
+            self.bearings = np.radians(tuple(cam.bearings_deg or ())[:n])
+            return
+        # The logged vehicle flies its own heading; turn it so the sweep's middle faces the view.
+        y_mid = 0.5 * (replay.rpy[:, 2].min() + replay.rpy[:, 2].max())
+
+        def euler(t: float, replay=replay, off=v.yaw0 - y_mid) -> np.ndarray:  # noqa: F811
+            return replay(t) + np.array([0.0, 0.0, off])
+
+        self._platform = PlatformMotion(
             position=lambda t: home,
-            euler=lambda t: np.array([0.0, 0.0, yaw0]),
-            gimbal=lambda t: np.array([0.0, 0.02, 0.0]),
-            vibration=vib,
+            euler=euler,
+            # Pitch held level by the mount (the log's own gimbal looks at the ground).
+            gimbal=_stabilised_gimbal(euler, None, lambda t: home, 0.03),
+            vibration=self.vib,
         )
-        if name in ("S1", "S2", "S3", "S5", "S6"):
-            for k in range(n_drones):
-                far = dmax if k == 0 or name not in ("S5", "S6") else 0.6 * dmax
-                targets.append(
-                    drone(k + 1, polar_path(rng, centre, dur, yaw0, bhalf, dmin, far, dh_max, vhalf))
-                )
-        elif name == "S4":
-            # Two drones criss-crossing so that they overlap in the image.
-            for k in range(n_drones):
-                targets.append(
-                    drone(
-                        k + 1,
-                        polar_path(
-                            rng,
-                            centre,
-                            dur,
-                            yaw0,
-                            bhalf * 0.6,
-                            dmin if k else 12,
-                            dmax,
-                            0.0,
-                            vhalf,
-                            leg_s=4.0,
-                        ),
-                    )
-                )
-        elif name == "S7":
-            for k in range(n_drones):
-                targets.append(
-                    drone(
-                        k + 1,
-                        polar_path(
-                            rng,
-                            centre,
-                            dur,
-                            yaw0,
-                            bhalf,
-                            dmin,
-                            dmax,
-                            dh_max,
-                            vhalf,
-                            leg_s=6.0,
-                            min_height=-2.5,
-                        ),
-                    )
-                )
-            # A few trees between the camera and the drones, and a treeline behind them.
-            for k, side in enumerate((-1.0, 1.0)):
-                b = yaw0 + side * bhalf * float(rng.uniform(0.35, 0.8))
-                r = float(rng.uniform(22, 28))
-                base = np.array([r * math.cos(b), r * math.sin(b), 0.0])
-                occluders += tree_prims(base, float(rng.uniform(4.0, 6.0)), rng, OCCLUDER_ID + 200 + k)
-            occluders += scatter_trees(rng, home, 40, 60, 140, yaw0, 0.7, (8.0, 16.0), first_id=100)
-        elif name == "S8":
-            t_c = 0.55 * dur
-            meet = home + np.array([22 * math.cos(yaw0), 22 * math.sin(yaw0), 0.0])
-            for k in range(2):
-                side = -1 if k == 0 else 1
-                perp = np.array([-math.sin(yaw0), math.cos(yaw0), 0.0])
-                along = np.array([math.cos(yaw0), math.sin(yaw0), 0.0])
-                start = meet + side * perp * 5 + along * float(rng.uniform(-3, 10))
-                wp_t = np.array([-2.0, 0.3 * t_c, 0.7 * t_c, t_c, t_c + 2.0])
-                mid = meet + side * perp * 4 + along * float(rng.uniform(-5, 5))
-                wps = np.stack([start + side * perp * 2, start, mid, meet, meet - side * perp * 3])
-                targets.append(drone(k + 1, CrashPath(SplinePath(wp_t, wps), t_c, ground_z=0.0)))
-            meta["crash_time_s"] = t_c
-        elif name == "X1":
-            targets.append(drone(1, polar_path(rng, centre, dur, yaw0, bhalf, 12, 45, dh_max, vhalf)))
-            for k in range(3):
-                b = Target(
-                    10 + k,
-                    TargetModel.random("bird", rng),
-                    polar_path(rng, centre, dur, yaw0, bhalf * 1.2, 8, 60, dh_max, vhalf, leg_s=3.0),
-                )
-                targets.append(b)
-            occluders += scatter_trees(rng, home, 30, 80, 250, yaw0, 0.8, (8.0, 18.0))
-        else:  # X2
-            for k in range(n_drones):
-                targets.append(
-                    drone(k + 1, polar_path(rng, centre, dur, yaw0, bhalf, dmin, dmax, dh_max, vhalf))
-                )
-            targets.append(
-                Target(
-                    10,
-                    TargetModel.random("bird", rng),
-                    polar_path(rng, centre, dur, yaw0, bhalf, 15, 50, 8, vhalf, leg_s=3.0),
-                )
-            )
-            ga = TargetModel.random("airplane", rng)
-            ga.variant, ga.size_m = 0, 11.0
-            targets.append(Target(20, ga, _crossing(home, yaw0, 450.0, 55.0, dur, rng, 60.0, hfov)))
-            liner = TargetModel.random("airplane", rng)
-            liner.variant, liner.size_m = 1, 36.0
-            targets.append(Target(21, liner, _crossing(home, yaw0, 5000.0, 230.0, dur, rng, 900.0, hfov)))
-    elif name in ("M1", "M2", "M3", "X3"):
-        if name == "M3":
-            cpts = (
-                home
-                + np.array(
-                    [[0, 0, 0], [15, 10, 0], [30, 5, -3], [45, 20, 0], [60, 10, 0], [75, 25, 0]], float
-                )
-                @ np.array(euler_to_matrix(0, 0, yaw0)).T
-            )
-            path = SplinePath.constant_speed(cpts, 75.0 / (dur + 4), t0=-2.0)
-            pos = path
-        else:
-            path = Static(home)
-            pos = path
-        amp1, amp2 = (0.3, 0.12) if name != "X3" else (0.35, 0.0)
-        ph = float(rng.uniform(0, 2 * math.pi))
-        for k in range(n_drones):
-            targets.append(
-                drone(
-                    k + 1,
-                    polar_path(rng, path, dur, yaw0, 0.9, dmin + 2, dmax, dh_max, vhalf, leg_s=5.0),
-                )
-            )
-        drone_paths = [tg.path for tg in targets]
+        y_lo, y_hi = replay.rpy[:, 2].min() - y_mid, replay.rpy[:, 2].max() - y_mid
+        if cam.bearings == "sweep":  # spread over the swept sector, inside it by half a field of view
+            self.bearings = np.linspace(y_lo + v.hfov / 2, y_hi - v.hfov / 2, n)
+        else:  # one ahead of each leg of the square
+            self.bearings = np.arange(n) * (math.pi / 2) + (replay(1.0)[2] - y_mid)
 
-        def aim(t: float, paths=drone_paths) -> np.ndarray:
+    def next_follower(self) -> int:
+        """0, 1, 2, ...: each follow target's wobble seed is the scenario's seed plus this."""
+        self._followers += 1
+        return self._followers - 1
+
+    def platform(self, aimed: list[Path]) -> PlatformMotion:
+        """The platform, once the targets it pans after or follows (``aimed``) exist."""
+        cam, v, home, yaw0 = self.cam, self.v, self.v.home, self.v.yaw0
+        if cam.motion == "static":
+            return PlatformMotion(
+                position=lambda t: home,
+                euler=lambda t: np.array([0.0, 0.0, yaw0]),
+                gimbal=lambda t: np.array([0.0, 0.02, 0.0]),
+                vibration=self.vib,
+            )
+        if cam.motion == "sitl_replay":
+            return self._platform
+        if cam.motion == "follow":
+            lead = aimed[0]
+            euler = _follow_euler(self.centre, lead, 0.3, (cam.yaw_swing, cam.yaw_swing_period_s))
+            return PlatformMotion(
+                position=self.centre,
+                euler=euler,
+                gimbal=_stabilised_gimbal(euler, lead, self.centre, 0.0, lag=0.3),
+                vibration=Vibration.random(v.rng, 0.002),
+            )
+        pos, ph, amp1, amp2 = self.centre, self.ph, cam.pan_amplitude, cam.jitter_amplitude
+
+        def aim(t: float, paths=aimed) -> np.ndarray:
             return np.mean([p(t) for p in paths], axis=0)
 
         def euler(t: float, ph=ph, amp1=amp1, amp2=amp2, aim=aim) -> np.ndarray:
@@ -441,122 +373,121 @@ def build(
         def extra(t: float, ph=ph) -> tuple[float, float]:
             return 0.06 * math.sin(2 * math.pi * t / 9.0 + ph), 0.0
 
-        platform = PlatformMotion(
+        return PlatformMotion(
             position=lambda t, pos=pos: pos(t),
             euler=euler,
             gimbal=_stabilised_gimbal(euler, aim, pos, 0.0, lag=1.2, extra=extra),
-            vibration=vib,
+            vibration=self.vib,
         )
-        if name == "X3":
-            for k in range(2):
-                targets.append(
-                    Target(
-                        10 + k,
-                        TargetModel.random("bird", rng),
-                        polar_path(rng, path, dur, yaw0, amp1, 10, 45, 6, vhalf, leg_s=3.0),
-                    )
-                )
-            targets.append(
-                Target(
-                    30,
-                    TargetModel.random("helicopter", rng),
-                    polar_path(rng, path, dur, yaw0, amp1, 200, 450, 30, vhalf, leg_s=8.0),
-                )
+
+
+def _model(group: TargetGroup, rng: np.random.Generator) -> TargetModel:
+    if group.cls == "drone":
+        m = TargetModel.random("drone", rng, group.size_m)
+        if m.variant == 3:  # quadcopters only: the fixed wing is re-drawn
+            m.variant = int(rng.integers(0, 3))
+            m.size_m = group.size_m or float(rng.uniform(0.35, 0.8))
+        return m
+    m = TargetModel.random(group.cls, rng)
+    if group.variant is not None:
+        m.variant = group.variant
+    if group.size_m is not None:
+        m.size_m = group.size_m
+    return m
+
+
+def _targets(group: TargetGroup, v: _View, camera: _CameraBuilder, meta: dict) -> list[Target]:
+    """The group's targets; a drone draws its path before its shape, other classes the shape first."""
+    p, rng = group.path, v.rng
+    if p.kind == "crash_pair":
+        return _crash_pair(group, v, meta)
+    out = []
+    for k in range(group.count):
+        model = None if group.cls == "drone" else _model(group, rng)
+        if p.kind == "polar":
+            bias = 0.0 if camera.bearings is None else float(camera.bearings[k])
+            path: Path = polar_path(
+                rng,
+                camera.centre,
+                v.dur,
+                v.yaw0,
+                v.num(p.bearing_half),
+                v.num(p.r_min),
+                v.num(p.r_max),
+                v.num(p.dh_max),
+                v.vhalf,
+                leg_s=p.leg_s,
+                bearing_bias=bias,
+                min_height=p.min_height,
             )
-        degr = Degradations(noise_sigma=1.5, motion_blur_s=0.004)
-        if name == "M3":
-            occluders += scatter_buildings(rng, home * np.array([1, 1, 0]), 25, 150, 900)
-    elif name in ("T1", "T2", "T3"):
-        from sim_fixtures.replay import SITL_LOG_DIR, AttitudeReplay, GimbalReplay
-
-        centre = Static(home)
-        if name == "T3":
-            log = SITL_LOG_DIR / "b_yaw_sweep.tlog"
-            replay = AttitudeReplay(log, 1.0)
-            # The log's gimbal as the mount reported it (body-relative, steps included), raised 45 deg
-            # so its default -45 deg look is level: the pipeline gets this gimbal in its telemetry.
-            mount = GimbalReplay(log, 1.0, pitch_offset=math.radians(45.0))
-
-            def euler(t: float, replay=replay, off=yaw0 - float(replay(0.0)[2])) -> np.ndarray:
-                return replay(t) + np.array([0.0, 0.0, off])
-
-            platform = PlatformMotion(position=lambda t: home, euler=euler, gimbal=mount, vibration=vib)
-            bearings = np.radians(_T3_BEARINGS_DEG[:n_drones])
-        else:
-            log, t0 = ("b_yaw_sweep", 3.0) if name == "T1" else ("c_square_land", 8.0)
-            replay = AttitudeReplay(SITL_LOG_DIR / f"{log}.tlog", t0)
-            # The logged vehicle flies its own heading; turn it so the sweep's middle faces yaw0.
-            y_mid = 0.5 * (replay.rpy[:, 2].min() + replay.rpy[:, 2].max())
-
-            def euler(t: float, replay=replay, off=yaw0 - y_mid) -> np.ndarray:
-                return replay(t) + np.array([0.0, 0.0, off])
-
-            platform = PlatformMotion(
-                position=lambda t: home,
-                euler=euler,
-                # Pitch held level by the mount (the log's own gimbal looks at the ground).
-                gimbal=_stabilised_gimbal(euler, None, lambda t: home, 0.03),
-                vibration=vib,
+        elif p.kind == "crossing":
+            path = _crossing(v.home, v.yaw0, p.distance_m, p.speed_m_s, v.dur, rng, p.height_m, v.hfov)
+        else:  # follow: ahead of the camera on its own track
+            speed = camera.cam.speed
+            path = OffsetAlong(
+                camera.centre,
+                v.num(p.lead_m) / speed,
+                np.array([0.0, 0.0, -p.height_m]),
+                wobble=p.wobble,
+                seed=v.seed + camera.next_follower(),
             )
-            y_lo, y_hi = replay.rpy[:, 2].min() - y_mid, replay.rpy[:, 2].max() - y_mid
-            if name == "T1":  # spread over the swept sector, inside it by half a field of view
-                bearings = np.linspace(y_lo + hfov / 2, y_hi - hfov / 2, n_drones)
-            else:  # one drone ahead of each leg of the square
-                bearings = np.arange(n_drones) * (math.pi / 2) + (replay(1.0)[2] - y_mid)
-        for k, b in enumerate(bearings):
-            targets.append(
-                drone(
-                    k + 1,
-                    polar_path(
-                        rng,
-                        centre,
-                        dur,
-                        yaw0,
-                        0.12,
-                        dmin,
-                        dmax,
-                        dh_max,
-                        vhalf,
-                        leg_s=5.0,
-                        bearing_bias=float(b),
-                    ),
-                )
-            )
-        degr = Degradations(noise_sigma=1.5, motion_blur_s=0.004)
-    else:  # follow scenarios M4..M7
-        speed = {"M4": 6.0, "M5": 5.0, "M6": 6.0, "M7": 7.0}[name]
-        lead1 = dmin if name != "M7" else 12.0
-        lead2 = dmax * 1.8 if name in ("M5", "M6", "M7") else None
-        length = speed * (dur + 10) + 60
-        pts = _loop_path(rng, home, length, 30.0, 0.35, sharp=(name == "M7"))
-        cam_path = SplinePath.constant_speed(pts, speed, t0=-3.0)
-        t1 = OffsetAlong(cam_path, lead1 / speed, np.array([0.0, 0.0, -0.5]), wobble=1.0, seed=seed)
-        targets.append(drone(1, t1))
-        if lead2 is not None:
-            targets.append(
-                drone(
-                    2,
-                    OffsetAlong(
-                        cam_path, lead2 / speed, np.array([0.0, 0.0, -1.5]), wobble=3.0, seed=seed + 1
-                    ),
-                )
-            )
-        yaw_osc = (0.18, 7.0) if name in ("M5", "M6") else (0.0, 1.0)
-        euler = _follow_euler(cam_path, t1, 0.3, yaw_osc)
-        platform = PlatformMotion(
-            position=cam_path,
-            euler=euler,
-            gimbal=_stabilised_gimbal(euler, t1, cam_path, 0.0, lag=0.3),
-            vibration=Vibration.random(rng, 0.002),
+        out.append(Target(group.id + k, model if model is not None else _model(group, rng), path))
+    return out
+
+
+def _crash_pair(group: TargetGroup, v: _View, meta: dict) -> list[Target]:
+    """Two drones converging from either side onto a point ahead, colliding and falling."""
+    p, rng, yaw0 = group.path, v.rng, v.yaw0
+    t_c = p.crash_at * v.dur
+    meet = v.home + np.array([p.meet_m * math.cos(yaw0), p.meet_m * math.sin(yaw0), 0.0])
+    out = []
+    for k in range(2):
+        side = -1 if k == 0 else 1
+        perp = np.array([-math.sin(yaw0), math.cos(yaw0), 0.0])
+        along = np.array([math.cos(yaw0), math.sin(yaw0), 0.0])
+        start = meet + side * perp * 5 + along * float(rng.uniform(-3, 10))
+        wp_t = np.array([-2.0, 0.3 * t_c, 0.7 * t_c, t_c, t_c + 2.0])
+        mid = meet + side * perp * 4 + along * float(rng.uniform(-5, 5))
+        wps = np.stack([start + side * perp * 2, start, mid, meet, meet - side * perp * 3])
+        path = CrashPath(SplinePath(wp_t, wps), t_c, ground_z=0.0)
+        out.append(Target(group.id + k, _model(group, rng), path))
+    meta["crash_time_s"] = t_c
+    return out
+
+
+def _occluders(occ: Occluder, v: _View) -> list:
+    rng, yaw0 = v.rng, v.yaw0
+    ground = v.home * np.array([1, 1, 0])
+    if occ.kind == "flanking_trees":
+        prims = []
+        for k, side in enumerate((-1.0, 1.0)):
+            b = yaw0 + side * v.bhalf * float(rng.uniform(occ.spread_min, occ.spread_max))
+            r = float(rng.uniform(occ.r_min, occ.r_max))
+            base = np.array([r * math.cos(b), r * math.sin(b), 0.0])
+            h = float(rng.uniform(v.num(occ.h_min), v.num(occ.h_max)))
+            prims += tree_prims(base, h, rng, OCCLUDER_ID + (occ.first_id or 0) + k)
+        return prims
+    if occ.kind == "trees":
+        return scatter_trees(
+            rng,
+            ground,
+            occ.count,
+            occ.r_min,
+            occ.r_max,
+            None if occ.spread is None else yaw0,
+            math.pi if occ.spread is None else occ.spread,
+            (v.num(occ.h_min), v.num(occ.h_max)),
+            first_id=occ.first_id or 0,
         )
-        if low:
-            c = home * np.array([1, 1, 0])
-            # Trees stay below the flight altitude (the platform flies over them, not through them).
-            occluders += scatter_trees(rng, c, 260, 20, 400, None, math.pi, (5.0, min(15.0, 0.7 * alt)))
-            occluders += scatter_buildings(rng, c, 20, 60, 400, h_max=min(18.0, 0.7 * alt))
-        degr = Degradations(noise_sigma=1.5, motion_blur_s=0.004)
-    scene = Scene(bg, light, occluders, targets)
-    return ScenarioSpec(name, desc, dur, platform, scene, degr, 30.0, meta)
+    return scatter_buildings(
+        rng,
+        ground,
+        occ.count,
+        occ.r_min,
+        occ.r_max,
+        3000 if occ.first_id is None else occ.first_id,
+        h_max=v.num(occ.h_max),
+    )
 
 
 def _crossing(

@@ -34,10 +34,14 @@ def _parse_modalities(text: str) -> tuple[str, ...]:
 
 
 def _list(args: argparse.Namespace) -> int:
-    from sim_fixtures.scenario import describe_suite
+    from sim_fixtures.scenario import describe_table
 
-    for name, desc in describe_suite():
-        print(f"{name:4s} {desc}")
+    rows = describe_table()  # from sim_fixtures/scenarios.yaml (+ $EYEINSKY_SCENARIOS)
+    cols = ("name", "suite", "camera", "targets", "thesis")
+    width = {c: max(len(c), *(len(r[c]) for r in rows)) for c in cols}
+    print("  ".join(c.ljust(width[c]) for c in cols) + "  description")
+    for r in rows:
+        print("  ".join(r[c].ljust(width[c]) for c in cols) + "  " + r["description"])
     return 0
 
 
@@ -210,7 +214,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     ssub = p.add_subparsers(dest="sim_command", metavar="SIMCOMMAND")
     p.set_defaults(func=lambda a: (p.print_help(), 2)[1])
 
-    pl = ssub.add_parser("list", help="list the scenarios of the default suite")
+    pl = ssub.add_parser("list", help="list the scenarios (sim_fixtures/scenarios.yaml)")
     pl.set_defaults(func=_list)
 
     pr = ssub.add_parser("render", help="render scenarios to videos + MOT ground truth + telemetry")
