@@ -110,6 +110,16 @@ def headline(report) -> dict[str, Any]:
     }
 
 
+def thin_curve(recall, precision, points: int = 101) -> dict[str, list[float]]:
+    """At most ``points`` evenly spaced points of a PR curve (the JSON keeps a plot's worth, not every
+    detection)."""
+    r, p = list(recall or []), list(precision or [])
+    if len(r) > points:
+        idx = sorted({round(i * (len(r) - 1) / (points - 1)) for i in range(points)})
+        r, p = [r[i] for i in idx], [p[i] for i in idx]
+    return {"recall": [round(float(v), 5) for v in r], "precision": [round(float(v), 5) for v in p]}
+
+
 def run(
     cfg: AppConfig,
     out_dir: Path,
@@ -133,6 +143,7 @@ def run(
         results[m] = {
             "overall": headline(report),
             "per_sequence": {n: report.tracking.per_sequence[n].hota * 100 for n in report.sequences},
+            "pr_curve": thin_curve(report.detection.overall.pr_recall, report.detection.overall.pr_precision),
         }
         md.append(render_markdown(report, title).replace("# " + title, "## " + title, 1))
     rows = []

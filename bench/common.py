@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import os
 import platform
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -66,7 +67,9 @@ def write_result(out_dir: Path, name: str, data: dict[str, Any], markdown: str) 
     """``<out>/<name>.json`` and ``<out>/<name>.md``; returns both paths."""
     out_dir.mkdir(parents=True, exist_ok=True)
     js, md = out_dir / f"{name}.json", out_dir / f"{name}.md"
-    js.write_text(json.dumps({"machine": machine(), "load": load_average(), **data}, indent=2, default=float))
+    stamp = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
+    head = {"machine": machine(), "load": load_average(), "date": stamp}
+    js.write_text(json.dumps({**head, **data}, indent=2, default=float))
     md.write_text(f"{markdown}\n\nMachine: {machine()}; {load_average()} at the end of the run.\n")
     return {"json": js, "markdown": md}
 
