@@ -13,6 +13,8 @@ REAL_CONFIG = "configs/examples/real_camera.yaml"
 
 
 def _run(args: argparse.Namespace) -> int:
+    if args.what == "report":
+        return _report(args)
     from bench.common import DEFAULT_OUT, load_average, machine, write_result
 
     attitude_errors = _attitude_errors(args)  # before any work: a bad flag is a one-line error
@@ -64,6 +66,18 @@ def _run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _report(args: argparse.Namespace) -> int:
+    """docs/RESULTS.md + plots (and the README's results table) from the JSON in docs/results/."""
+    from bench import report
+
+    results = Path(args.results) if args.results else report.RESULTS_DIR
+    target = Path(args.out) if args.out else report.REPORT
+    readme = report.README if args.out is None else None  # a report elsewhere leaves the README alone
+    for path in report.render(results, target, readme):
+        print(f"-> {path}")
+    return 0
+
+
 def _attitude_errors(args: argparse.Namespace):
     """The ablation's ``--attitude-*`` flags as :class:`AttitudeErrors` (None when all are 0).
 
@@ -99,13 +113,17 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument(
         "what",
-        choices=(*WHAT, "real", "all"),
-        help="which benchmark (all: every one but real; real: the real validation clips)",
+        choices=(*WHAT, "real", "all", "report"),
+        help="which benchmark (all: every one but real; real: the real validation clips; report: "
+        "regenerate docs/RESULTS.md from the JSON in docs/results/)",
     )
+    p.add_argument("--results", help="report: folder of the benchmarks' JSON (default docs/results)")
     p.add_argument(
         "--config", help=f"app config YAML merged over configs/default.yaml (real: default {REAL_CONFIG})"
     )
-    p.add_argument("--out", help="directory for the markdown/JSON results (default runs/bench)")
+    p.add_argument(
+        "--out", help="directory for the markdown/JSON results (default runs/bench; report: the .md file)"
+    )
     p.add_argument(
         "--frames",
         type=number(1, 1_000_000, integer=True),
