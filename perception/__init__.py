@@ -1,1 +1,1 @@
-"""Perception stages: ego-motion, detection, tracking, classification, evaluation."""
+"""The per-frame stages (ego-motion, detection, tracking, classification, geometry) and their types."""
