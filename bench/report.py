@@ -51,7 +51,8 @@ def _table(head: list[str], rows: list[list[Any]], digits: int = 2) -> str:
 
 
 def _provenance(data: dict[str, Any], command: str) -> str:
-    return f"`{command}` — {data.get('machine', 'unknown machine')}; {data.get('date', 'undated')}."
+    load = f"; {data['load']} at the end of the run" if data.get("load") else ""
+    return f"`{command}` — {data.get('machine', 'unknown machine')}; {data.get('date', 'undated')}{load}."
 
 
 def _pyplot():
