@@ -72,6 +72,12 @@ def _save(fig, path: Path) -> None:
     fig.clf()
 
 
+def _machine(data: dict[str, Any]) -> str:
+    """The machine, with the load average it ran under (timings on a busy host are not the CPU's)."""
+    m = re.search(r"load average ([0-9.]+)", str(data.get("load", "")))
+    return data.get("machine", "?") + (f", load {m.group(1)}" if m else "")
+
+
 def headline_rows(results: dict[str, dict[str, Any]]) -> list[list[str]]:
     """The README's table: one row per headline figure, with its machine and date."""
     rows = []
@@ -85,7 +91,7 @@ def headline_rows(results: dict[str, dict[str, Any]]) -> list[list[str]]:
                 [
                     f"sim suite, {MODALITY_NAMES.get(m, m)} ({len(acc['scenarios'])} scenarios, {span})",
                     f"HOTA {o['HOTA']:.2f}, IDSW {o['IDSW']}, AP50 {o['AP50']:.2f}",
-                    acc.get("machine", "?"),
+                    _machine(acc),
                     acc.get("date", "?"),
                 ]
             )
@@ -98,7 +104,7 @@ def headline_rows(results: dict[str, dict[str, Any]]) -> list[list[str]]:
                         f"real validation clips, {r['sensor']} ({r['clips']} clips)",
                         f"HOTA {r['HOTA']:.2f}, IDF1 {r['IDF1']:.2f}, "
                         f"class accuracy per track {_f(r.get('cls acc/track'))}",
-                        real.get("machine", "?"),
+                        _machine(real),
                         real.get("date", "?"),
                     ]
                 )
@@ -109,7 +115,7 @@ def headline_rows(results: dict[str, dict[str, Any]]) -> list[list[str]]:
                 [
                     f"latency {r['size']}, {st.get('modality', 'rgb')}",
                     f"{r['fps_median']:.1f} fps median, p99 {r['latency_p99_ms']:.1f} ms",
-                    st.get("machine", "?"),
+                    _machine(st),
                     st.get("date", "?"),
                 ]
             )
