@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import os
 import platform
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -66,14 +67,16 @@ def write_result(out_dir: Path, name: str, data: dict[str, Any], markdown: str) 
     """``<out>/<name>.json`` and ``<out>/<name>.md``; returns both paths."""
     out_dir.mkdir(parents=True, exist_ok=True)
     js, md = out_dir / f"{name}.json", out_dir / f"{name}.md"
-    js.write_text(json.dumps({"machine": machine(), "load": load_average(), **data}, indent=2, default=float))
+    stamp = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
+    head = {"machine": machine(), "load": load_average(), "date": stamp}
+    js.write_text(json.dumps({**head, **data}, indent=2, default=float))
     md.write_text(f"{markdown}\n\nMachine: {machine()}; {load_average()} at the end of the run.\n")
     return {"json": js, "markdown": md}
 
 
 def track_boxes(frame: int, tracks: list[Track]) -> list:
     """The reportable tracks of one frame as evaluation boxes (what the track files would hold)."""
-    from perception.evaluation import EvalBox
+    from evaluation import EvalBox
 
     return [
         EvalBox(
@@ -94,7 +97,7 @@ class CollectSink:
     name = "collect"
 
     def __init__(self) -> None:
-        from perception.evaluation import EvalBox
+        from evaluation import EvalBox
 
         self._box = EvalBox
         self.tracks: list = []
@@ -139,7 +142,7 @@ def run_sequence(
     cfg: AppConfig, source: FrameSource, pipeline: Pipeline, name: str, meta: dict[str, Any] | None = None
 ) -> SimRun:
     """Run ``pipeline`` over ``source`` (which carries GT) and collect GT, tracks and detections."""
-    from perception.evaluation import Sequence, sequence_from_gt_objects
+    from evaluation import Sequence, sequence_from_gt_objects
 
     gt: list[GTObject] = []
 

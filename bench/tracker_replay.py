@@ -29,9 +29,9 @@ from typing import Any
 import numpy as np
 import yaml
 
-from app.commands.argtypes import number
 from app.config import AppConfig, load_app_config
-from app.errors import ConfigError, EyeInSkyError
+from common.argtypes import number
+from common.errors import ConfigError, EyeInSkyError
 from perception.tracking import ByteTracker, TrackerConfig
 from perception.types import Detection, Homography, Track
 
@@ -44,7 +44,7 @@ class Recording:
 
     name: str
     inputs: list[tuple[list[Detection], Homography | None, float, tuple[int, int] | None]]
-    gt: Any  # perception.evaluation.Sequence
+    gt: Any  # evaluation.Sequence
     detections: Any
     pred: Any  # what the full pipeline reported (replaying its own settings must give the same)
     meta: dict[str, Any] = field(default_factory=dict)
@@ -90,7 +90,7 @@ def record(
 def replay(recordings: dict[str, Recording], tracker_cfg: TrackerConfig):
     """The tracker alone over each recording: a list of ``bench.common.SimRun``."""
     from bench.common import SimRun, track_boxes
-    from perception.evaluation import Sequence
+    from evaluation import Sequence
 
     runs = []
     for name, r in recordings.items():
@@ -132,7 +132,7 @@ def load(path: Path) -> dict[str, Recording]:
 
 def tracker_config(base: dict[str, Any], settings: list[str]) -> TrackerConfig:
     """``base`` tracker settings with ``key=value`` overrides (values parsed as YAML), validated."""
-    from app.config_loading import validate
+    from common.config_loading import validate
 
     merged = dict(base)
     for kv in settings:

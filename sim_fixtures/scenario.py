@@ -10,16 +10,15 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Iterator, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import cv2
 import numpy as np
 
 from perception.geometry.rotations import camera_rotation, rotation_homography
 from perception.types import Attitude, CameraIntrinsics, GTObject, VehiclePosition
-from sim_fixtures.pose import PlatformMotion
+from sim_fixtures import suite
 from sim_fixtures.raster import Camera
-from sim_fixtures.render import Scene
 from sim_fixtures.sensor import (
     AttitudeErrors,
     Degradations,
@@ -30,6 +29,7 @@ from sim_fixtures.sensor import (
     motion_blur,
     pseudo_ir,
 )
+from sim_fixtures.spec import ScenarioSpec
 
 MODALITIES = ("rgb", "thermal", "pseudo_ir")
 
@@ -44,20 +44,6 @@ class SimFrame:
     gt: list[GTObject]
     attitude: Attitude
     position: VehiclePosition
-
-
-@dataclass
-class ScenarioSpec:
-    """What a scenario is made of (built by ``sim_fixtures.suite``)."""
-
-    name: str
-    description: str
-    duration_s: float
-    platform: PlatformMotion
-    scene: Scene
-    degradations: Degradations = field(default_factory=Degradations)
-    fps: float = 30.0
-    meta: dict = field(default_factory=dict)
 
 
 class Scenario:
@@ -243,36 +229,11 @@ class Scenario:
         }
 
 
-def _suite():
-    from sim_fixtures import suite
-
-    return suite
-
-
-SUITE_DEFAULT: list[str] = [
-    "S1",
-    "S2",
-    "S3",
-    "S4",
-    "S5",
-    "S6",
-    "S7",
-    "S8",
-    "M1",
-    "M2",
-    "M3",
-    "M4",
-    "M5",
-    "M6",
-    "M7",
-    "X1",
-    "X2",
-    "X3",
-]
-# Camera attitude replayed from the real SITL logs: the ego-motion ablation's scenarios (not in the
-# accuracy suite, which follows the thesis's table 3.3).
-REPLAY_SCENARIOS: list[str] = ["T1", "T2", "T3"]
-ALL_SCENARIOS: list[str] = SUITE_DEFAULT + REPLAY_SCENARIOS  # every name get_scenario accepts
+# The names come from the scenario table (sim_fixtures/scenarios.yaml): the accuracy suite follows the
+# thesis's table 3.3; the replays (camera attitude from real SITL logs) feed the ego-motion ablation.
+SUITE_DEFAULT: list[str] = [n for n, e in suite.scenario_table().items() if e.suite == "accuracy"]
+REPLAY_SCENARIOS: list[str] = [n for n, e in suite.scenario_table().items() if e.suite == "replay"]
+ALL_SCENARIOS: list[str] = list(suite.scenario_table())  # every name get_scenario accepts
 
 
 def get_scenario(
@@ -305,7 +266,7 @@ def get_scenario(
         degradations.validate()
     if fps is not None and not (math.isfinite(fps) and 0 < fps <= 1000):
         raise ValueError(f"fps must be in (0, 1000], got {fps}")
-    spec = _suite().build(key, seed=int(seed), width=width, height=height, hfov=hfov, duration_s=duration_s)
+    spec = suite.build(key, seed=int(seed), width=width, height=height, hfov=hfov, duration_s=duration_s)
     if fps is not None:  # a slower camera (or a pipeline that keeps only every k-th frame)
         spec.fps = float(fps)
     if degradations is not None:
@@ -313,6 +274,26 @@ def get_scenario(
     return Scenario(spec, seed, width, height, hfov)
 
 
+def describe_table() -> list[dict[str, str]]:
+    """One row per scenario of the table: name, suite, camera motion, targets, thesis row, description."""
+    rows = []
+    for name, e in suite.scenario_table().items():
+        counts: dict[str, int] = {}
+        for g in e.targets:
+            counts[g.cls] = counts.get(g.cls, 0) + (2 if g.path.kind == "crash_pair" else g.count)
+        rows.append(
+            {
+                "name": name,
+                "suite": e.suite,
+                "camera": e.camera.motion,
+                "targets": ", ".join(f"{n} {c}" for c, n in counts.items()),
+                "thesis": e.thesis or "-",
+                "description": e.description,
+            }
+        )
+    return rows
+
+
 def describe_suite() -> list[tuple[str, str]]:
     """(name, description) of every suite scenario."""
-    return [(n, _suite().DESCRIPTIONS[n]) for n in ALL_SCENARIOS]
+    return [(n, suite.scenario_table()[n].description) for n in ALL_SCENARIOS]

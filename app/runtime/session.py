@@ -20,17 +20,17 @@ from app.runtime.build import (
 from app.runtime.cpu_steal import STEAL_WARN, cpu_times, steal_share
 from app.runtime.loop import TelemetryFn, run_loop
 from app.runtime.pipeline import Pipeline
-from app.runtime.position import PositionBuffer
 from app.runtime.signals import StopFlag, stop_on_signals
 from app.runtime.stats import latency_stats
 from app.sinks.base import RunContext, Sink
 from app.sources.base import FrameSource, SourceItem
 from app.sources.factory import open_source
+from app.sources.position import PositionBuffer
 from app.sources.prefetch import Prefetch
 from perception.types import GTObject
 
 if TYPE_CHECKING:
-    from perception.evaluation import Sequence as EvalSequence
+    from evaluation import Sequence as EvalSequence
 
 log = logging.getLogger(__name__)
 
@@ -90,7 +90,7 @@ def _telemetry_for(cfg: AppConfig, source: FrameSource) -> tuple[TelemetryFn | N
 
 def evaluate_run(gt: EvalSequence, num_frames: int, mot_path: Path) -> dict[str, Any]:
     """HOTA & co. of a run's ``mot.txt`` against ground truth, over the first ``num_frames`` frames."""
-    from perception.evaluation import evaluate_tracking, read_mot_pred
+    from evaluation import evaluate_tracking, read_mot_pred
 
     gt.num_frames = num_frames
     pred = read_mot_pred(mot_path, name=gt.name)
@@ -111,7 +111,7 @@ def evaluate_run(gt: EvalSequence, num_frames: int, mot_path: Path) -> dict[str,
 
 def _ground_truth(info, gt_objects: list[GTObject]) -> EvalSequence | None:
     """The run's GT: the simulator's objects, or ``gt/gt.txt`` beside a recorded video (sim render layout)."""
-    from perception.evaluation import read_mot_gt, sequence_from_gt_objects
+    from evaluation import read_mot_gt, sequence_from_gt_objects
 
     if info.simulated:
         return sequence_from_gt_objects(info.name.removeprefix("sim:"), gt_objects)

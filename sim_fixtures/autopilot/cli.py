@@ -83,7 +83,7 @@ _NET_URL_PREFIXES = ("udp:", "udpin:", "udpout:", "udpbcast:", "tcp:", "tcpin:")
 
 def _check_url(url: str) -> None:
     """Reject ``--url`` values that would only fail later, inside the streaming thread."""
-    from app.errors import ConfigError
+    from common.errors import ConfigError
 
     prefix = next((p for p in _NET_URL_PREFIXES if url.startswith(p)), None)
     if prefix is None:
@@ -101,7 +101,7 @@ def _check_url(url: str) -> None:
 
 def validate_args(args: argparse.Namespace) -> None:
     """Check the options up front so a bad value is one clear error, never a thread traceback."""
-    from app.errors import ConfigError
+    from common.errors import ConfigError
 
     rate = args.rate_hz
     if not (math.isfinite(rate) and 0 < rate <= MAX_RATE_HZ):
@@ -126,7 +126,7 @@ def validate_args(args: argparse.Namespace) -> None:
 
 def parse_params(items: list[str]) -> dict[str, float]:
     """``NAME=VALUE`` options as a parameter dict (one clear error for a bad one)."""
-    from app.errors import ConfigError
+    from common.errors import ConfigError
 
     out: dict[str, float] = {}
     for item in items:
@@ -147,7 +147,7 @@ def parse_params(items: list[str]) -> dict[str, float]:
 
 def run_from_args(args: argparse.Namespace) -> int:
     """Run the fake autopilot until ``--duration`` elapses or Ctrl-C; 0 on success."""
-    from app.errors import InputError
+    from common.errors import InputError
 
     validate_args(args)
     try:
@@ -206,7 +206,7 @@ def main(argv: list[str] | None = None) -> int:
     """``python -m sim_fixtures.fake_autopilot``."""
     import sys
 
-    from app.errors import EyeInSkyError
+    from common.errors import EyeInSkyError
 
     parser = argparse.ArgumentParser(prog="fake_autopilot", description="A fake ArduPilot speaking MAVLink")
     add_arguments(parser)

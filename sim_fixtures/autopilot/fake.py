@@ -26,10 +26,10 @@ from dataclasses import dataclass, field
 
 from mavlink_bridge.mav import connect, mavlink2, mavutil
 from mavlink_bridge.tlog import Sample
+from sim_fixtures.autopilot import streams
 from sim_fixtures.autopilot.flight import FlightState
 from sim_fixtures.autopilot.providers import synthetic_telemetry
 from sim_fixtures.autopilot.routing import Router
-from sim_fixtures.autopilot.streams import apply_request_data_stream
 from sim_fixtures.autopilot.vehicle import DEFAULT_PARAMS, VehicleState
 
 log = logging.getLogger(__name__)
@@ -412,7 +412,7 @@ class FakeAutopilot:
             self.vehicle.on_obstacle_3d(msg, now)
         elif mt == "REQUEST_DATA_STREAM":
             self.stream_requests.append((link, msg.req_stream_id, msg.req_message_rate, msg.start_stop))
-            apply_request_data_stream(
+            streams.apply_request_data_stream(
                 self.links[link].rates_hz, msg.req_stream_id, msg.req_message_rate, msg.start_stop
             )
         elif mt in ("PARAM_SET", "PARAM_REQUEST_READ"):
