@@ -1,7 +1,8 @@
 """``AppConfig``: the whole application's configuration, one section per stage.
 
-``configs/default.yaml`` holds the defaults; a user's ``--config FILE`` is deep-merged over it and
-command-line flags over both. Every section is a :class:`StrictModel`, so a typo is an error that
+``configs/default.yaml`` holds the defaults (a real camera's); a profile from ``configs/profiles/``
+goes over them (``app.profiles``), a user's ``--config FILE`` over that and command-line flags over
+all. Every section is a :class:`StrictModel`, so a typo is an error that
 names the key. Relative model paths are resolved against the repository root, so the same config
 works from any working directory.
 """
@@ -14,6 +15,8 @@ from typing import Any, Literal
 from pydantic import Field, ValidationInfo, field_validator
 
 from app.config_loading import StrictModel, deep_merge, read_yaml, validate
+from app.errors import ConfigError
+from app.profiles import choose_profile, profile_path
 from app.sinks.video_sink import fourcc_problem, video_name_problem
 from app.sinks.zenoh_config import ZenohConfig
 from mavlink_bridge.config import MavlinkConfig
@@ -102,9 +105,18 @@ class RuntimeConfig(StrictModel):
     vehicle: str = "uav1"
 
 
+class ActiveProfile(StrictModel):
+    """Which overlay of ``configs/profiles/`` went over ``configs/default.yaml``, and why (set by the
+    loader from ``--profile``, a config file's ``profile`` key, or the source)."""
+
+    name: str = Field("real", description="profile applied over configs/default.yaml")
+    reason: str = Field("", description="why this profile is active")
+
+
 class AppConfig(StrictModel):
     """The full configuration of ``eyeinsky run``."""
 
+    profile: ActiveProfile = ActiveProfile()
     source: SourceConfig = SourceConfig()
     egomotion: EgoMotionConfig = EgoMotionConfig()
     detector: DetectorConfig = DetectorConfig()
@@ -123,16 +135,38 @@ def resolve_repo_path(path: str | Path) -> Path:
     return p if p.is_absolute() else REPO_ROOT / p
 
 
-def load_app_config(path: str | Path | None = None, overrides: dict[str, Any] | None = None) -> AppConfig:
-    """Defaults, then ``path`` deep-merged over them, then ``overrides``; validated as a whole.
+def load_app_config(
+    path: str | Path | None = None, overrides: dict[str, Any] | None = None, profile: str | None = None
+) -> AppConfig:
+    """Defaults, then a profile overlay, then ``path`` deep-merged over them, then ``overrides``.
+
+    ``profile`` names an overlay in ``configs/profiles/``; None takes the file's ``profile`` key, else
+    ``sim`` for a ``sim:`` source (as the file and the flags leave it) and ``real`` (nothing over the
+    defaults) otherwise.
 
     Raises:
         ConfigError: naming the file and the dotted key of every invalid value.
     """
     data = read_yaml(DEFAULT_CONFIG_PATH)
-    origin = str(DEFAULT_CONFIG_PATH)
+    user = read_yaml(path) if path is not None else {}
+    # A file may name its profile (--print-config and config.json write it): a resolved config
+    # loads back under the profile it was resolved with. --profile still wins.
+    in_file = user.pop("profile", None)
+    if isinstance(in_file, dict):
+        in_file = in_file.get("name")
+    if in_file is not None and not isinstance(in_file, str):
+        raise ConfigError(f"{path}: profile: need a profile name, got {in_file!r}")
+    spec = deep_merge(deep_merge(data, user), overrides or {}).get("source", {})
+    name, reason = choose_profile(profile, spec.get("spec") if isinstance(spec, dict) else None)
+    if profile is None and in_file is not None:
+        name, reason = in_file, f"named in {path}"
+    overlay = profile_path(name)
+    data = deep_merge(data, read_yaml(overlay))
+    data["profile"] = {"name": name, "reason": reason}
+    origin = str(overlay)
+    validate(data, AppConfig, origin)  # a bad value in the overlay is blamed on it
     if path is not None:
-        data = deep_merge(data, read_yaml(path))
+        data = deep_merge(data, user)
         origin = str(path)
     cfg = validate(data, AppConfig, origin)
     if not overrides:

@@ -1,7 +1,7 @@
 """Accuracy of the whole pipeline on the real validation clips (drone-detection-dataset, held out by clip).
 
 Each validation clip (``real_footage.split_clips``, never trained on) runs through ``eyeinsky run``'s
-pipeline (``configs/examples/real_camera.yaml`` unless another config is given) for its first
+pipeline (``configs/default.yaml``, the real camera's, unless another config is given) for its first
 ``duration_s`` seconds; detection, tracking and per-track classification are scored against the
 clip's labels (track ids linked by ``real_footage.link_tracks``), per sensor and per class, in the
 thesis's table layout (4.5-4.8) plus the classification columns.

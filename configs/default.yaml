@@ -1,5 +1,9 @@
-# Defaults of `eyeinsky run`. A file given with --config is deep-merged over this one, and
-# command-line flags over both. Unknown keys are errors. Relative model paths are relative to the
+# Defaults of `eyeinsky run`: the configuration of a real camera (the drone-detection dataset's RGB
+# 640x512 and IR 320x256 cameras, the settings its validation numbers were measured with, see
+# models/detector/MODEL_CARD.md). A profile from configs/profiles/ goes over it: `sim` by itself for a
+# `sim:` source, `real` (nothing) otherwise, or the one `--profile NAME` picks; start-up, --print-config
+# and config.json say which and why. A file given with --config is deep-merged over both, and
+# command-line flags over all. Unknown keys are errors. Relative model paths are relative to the
 # repository root.
 
 source:
@@ -21,26 +25,17 @@ source:
 # Stage sections: the stages' own defaults apply (see `eyeinsky run --print-config` for every
 # value); set only what you change, e.g. `tracker: {min_hits: 2}`.
 egomotion: {}
-# The built-in source is the simulated 360x360 camera, whose ground truth is the tight visible
-# extent: full-resolution input and raw boxes. The dataset's 640x512 RGB / 320x256 IR cameras use
-# 0.5 / 1.0 input scale and the label-margin box calibration (scale 0.9 / 0.85, then +3 / +1.5 px
-# per side: the stage defaults, see models/detector/MODEL_CARD.md); configs/examples/real_camera.yaml
-# sets them back.
-# The simulated camera also uses the detector's second training phase (35 % simulator samples,
-# configs/train/detector_finetune.yaml): better on rendered frames, worse on real footage.
+# The detector's own defaults already are the real camera's: the real-footage model, RGB at half
+# resolution, the label-margin box calibration.
 detector:
-  model: models/detector/eyeinsky_det_sim_int8.onnx   # static int8 QDQ; simulator F1 0.542 vs fp32 0.539
-  input_scale_rgb: 1.0
-  box_scale_rgb: 1.0
-  box_scale_ir: 1.0
-  box_pad_rgb: 0.0
-  box_pad_ir: 0.0
-  refine_small_boxes: true   # simulator ground truth is the tight visible extent (see box_refine.py)
-  # Mirrored-frame test-time augmentation on the thermal camera: sim suite (8 s, 18 scenarios) thermal
-  # HOTA 49.33 -> 50.26, and 45.39 -> 46.17 on a second rendering (seed 1) not used to choose it; the
-  # detect stage costs ~1.8x (docs/RESULTS.md, Latency). RGB passes its bar without it and stays faster.
-  flip_tta_ir: true
-tracker: {}
+  # Mirrored-frame test-time augmentation on RGB (about 1.8x the detector's time); IR meets its
+  # targets without it. Set false for the faster pipeline.
+  flip_tta_rgb: true
+  flip_tta_ir: false
+# Re-find gate (a fraction of the image diagonal) halved from the stage default: on the real
+# validation clips the wider gate handed an ID to a new track that was not the lost target.
+tracker:
+  refind_max_dist: 0.1
 classifier: {}
 geometry: {}
 mavlink: {}

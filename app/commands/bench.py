@@ -9,7 +9,6 @@ from app.commands.argtypes import number
 from app.config import load_app_config
 
 WHAT = ("stages", "targets", "accuracy", "ablation", "sinks", "models")  # "all"; "real" needs the dataset
-REAL_CONFIG = "configs/examples/real_camera.yaml"
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -19,8 +18,9 @@ def _run(args: argparse.Namespace) -> int:
     overrides: dict = {"runtime": {"progress": False}}
     if args.fps is not None:
         overrides["source"] = {"fps": args.fps}
-    config = args.config or (REAL_CONFIG if args.what == "real" else None)
-    cfg = load_app_config(config, overrides)
+    profile = args.profile or ("real" if args.what == "real" else None)
+    cfg = load_app_config(args.config, overrides, profile=profile)
+    print(f"profile: {cfg.profile.name} ({cfg.profile.reason})")
     out = Path(args.out) if args.out else DEFAULT_OUT
     scenarios = [s.strip() for s in args.scenarios.split(",")] if args.scenarios else None
     duration = args.duration if args.duration and args.duration > 0 else None
@@ -102,8 +102,12 @@ def register(sub: argparse._SubParsersAction) -> None:
         choices=(*WHAT, "real", "all"),
         help="which benchmark (all: every one but real; real: the real validation clips)",
     )
+    p.add_argument("--config", help="app config YAML merged over configs/default.yaml and the profile")
     p.add_argument(
-        "--config", help=f"app config YAML merged over configs/default.yaml (real: default {REAL_CONFIG})"
+        "--profile",
+        metavar="NAME",
+        help="overlay from configs/profiles/ (default: sim, the simulated frames the benchmarks "
+        "render; real for bench real)",
     )
     p.add_argument("--out", help="directory for the markdown/JSON results (default runs/bench)")
     p.add_argument(

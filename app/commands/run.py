@@ -49,14 +49,16 @@ def _run(args: argparse.Namespace) -> int:
     from app.runtime.session import run_session
     from app.runtime.stats import format_summary_table
 
-    cfg = load_app_config(args.config, cli_overrides(args))
+    cfg = load_app_config(args.config, cli_overrides(args), profile=args.profile)
     if args.print_config:
         import yaml
 
+        print(f"# profile: {cfg.profile.name} ({cfg.profile.reason})")
         print(yaml.safe_dump(cfg.model_dump(mode="json"), sort_keys=False), end="")
         return 0
     out_dir = Path(args.out) if args.out else default_out_dir(cfg.outputs.dir)
     print(f"eyeinsky run: {cfg.source.spec} ({cfg.source.modality}) -> {out_dir}")
+    print(f"profile: {cfg.profile.name} ({cfg.profile.reason})")
     summary = run_session(cfg, out_dir)
     print(format_summary_table(summary))
     print(f"outputs in {out_dir}")
@@ -90,6 +92,11 @@ def register(sub: argparse._SubParsersAction) -> None:
         "(source.telemetry_offset_s: the telemetry time at the video's first frame)",
     )
     p.add_argument("--config", help=f"YAML deep-merged over {resolve_repo_path('configs/default.yaml')}")
+    p.add_argument(
+        "--profile",
+        metavar="NAME",
+        help="overlay from configs/profiles/ over the defaults (default: sim for a sim: source, else real)",
+    )
     p.add_argument("--mavlink", metavar="URL", help="autopilot link, e.g. udpin:127.0.0.1:14551")
     p.add_argument("--zenoh", action="store_true", help="publish results on Zenoh (loopback by default)")
     p.add_argument("--out", help="output directory (default: runs/<UTC time>/)")

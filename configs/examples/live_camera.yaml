@@ -6,7 +6,7 @@ source:
   modality: rgb
   hfov_rad: 1.2             # the lens, for bearings and the IMU homography
   live_queue_size: 1        # always process the newest frame
-detector:                   # a 640x512-class camera: see configs/examples/real_camera.yaml
+detector:                   # a 640x512-class camera: see configs/default.yaml
   model: models/detector/eyeinsky_det.onnx
   input_scale_rgb: 0.5
   box_scale_rgb: 1.0        # tight boxes (the calibrated scale/pad only reproduce the dataset's label margin)

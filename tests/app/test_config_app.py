@@ -11,27 +11,110 @@ from app.config import REPO_ROOT, AppConfig, load_app_config, resolve_repo_path
 from app.errors import ConfigError
 from app.runtime.build import build_sinks
 
+# What `--config configs/examples/real_camera.yaml` set over the stage defaults before
+# configs/default.yaml became the real camera's configuration: a camera or video source with no
+# --config must resolve to exactly this.
+PREVIOUS_REAL_CAMERA = {
+    "detector": {
+        "model": "models/detector/eyeinsky_det.onnx",
+        "input_scale_rgb": 0.5,
+        "input_scale_ir": 1.0,
+        "box_scale_rgb": 0.9,
+        "box_scale_ir": 0.85,
+        "box_pad_rgb": 3.0,
+        "box_pad_ir": 1.5,
+        "refine_small_boxes": False,
+        "flip_tta_rgb": True,
+        "flip_tta_ir": False,
+    },
+    "tracker": {"refind_max_dist": 0.1},
+}
+# What configs/default.yaml set for the simulated camera before it moved into configs/profiles/sim.yaml.
+PREVIOUS_SIM_DETECTOR = {
+    "model": "models/detector/eyeinsky_det_sim_int8.onnx",
+    "input_scale_rgb": 1.0,
+    "box_scale_rgb": 1.0,
+    "box_scale_ir": 1.0,
+    "box_pad_rgb": 0.0,
+    "box_pad_ir": 0.0,
+    "refine_small_boxes": True,
+    "flip_tta_ir": True,
+}
 
-def test_defaults_file_matches_model_defaults():
-    # configs/default.yaml must validate, and its stage sections must not drift from the code defaults
-    cfg = load_app_config()
-    # The one deliberate difference: the built-in simulated camera runs the detector at full resolution
-    # with raw boxes refined to the blob extent (tight visible-extent GT), and the thermal camera with
-    # the detector's mirrored-frame TTA, see configs/default.yaml.
-    assert cfg.model_dump(exclude={"detector"}) == AppConfig().model_dump(exclude={"detector"})
-    assert cfg.detector == AppConfig().detector.model_copy(
-        update={
-            "model": "models/detector/eyeinsky_det_sim_int8.onnx",
-            "input_scale_rgb": 1.0,
-            "box_scale_rgb": 1.0,
-            "box_scale_ir": 1.0,
-            "box_pad_rgb": 0.0,
-            "box_pad_ir": 0.0,
-            "refine_small_boxes": True,
-            "flip_tta_ir": True,
-        }
+
+def test_a_real_source_with_no_config_gets_the_real_camera_settings():
+    cfg = load_app_config(None, {"source": {"spec": "flight.mp4"}})
+    assert (cfg.profile.name, cfg.profile.reason) == (
+        "real",
+        "source is a camera, video or stream (not sim:)",
     )
+    expected = AppConfig().model_dump()
+    for section, values in PREVIOUS_REAL_CAMERA.items():
+        expected[section].update(values)
+    got = cfg.model_dump()
+    for key in ("profile", "source"):
+        got.pop(key), expected.pop(key)
+    assert got == expected
+
+
+def test_a_sim_source_applies_the_sim_profile_by_itself():
+    # The same values the simulated camera ran with before profiles: its accuracy cannot have moved.
+    cfg = load_app_config()
     assert cfg.source.spec.startswith("sim:")
+    assert cfg.profile.name == "sim" and "simulated" in cfg.profile.reason
+    assert cfg.model_dump(exclude={"detector", "profile"}) == AppConfig().model_dump(
+        exclude={"detector", "profile"}
+    )
+    assert cfg.detector == AppConfig().detector.model_copy(update=PREVIOUS_SIM_DETECTOR)
+
+
+def test_profile_flag_wins_over_the_source_and_the_user_file_over_the_profile(tmp_path):
+    cfg = load_app_config(None, {"source": {"spec": "sim:S1"}}, profile="real")
+    assert cfg.profile.name == "real" and cfg.profile.reason == "chosen with --profile"
+    assert cfg.detector.model == "models/detector/eyeinsky_det.onnx"
+    p = tmp_path / "c.yaml"
+    p.write_text("detector:\n  input_scale_rgb: 0.75\n")
+    cfg = load_app_config(p, {"source": {"spec": "clip.mp4"}}, profile="sim")
+    assert cfg.profile.name == "sim" and cfg.detector.refine_small_boxes is True
+    assert cfg.detector.input_scale_rgb == 0.75
+
+
+def test_a_source_set_in_the_user_file_chooses_the_profile(tmp_path):
+    p = tmp_path / "c.yaml"
+    p.write_text("source:\n  spec: /data/flight.mp4\n")
+    assert load_app_config(p).profile.name == "real"
+
+
+def test_an_unknown_profile_or_a_profile_key_in_a_file_is_one_clear_error(tmp_path):
+    with pytest.raises(ConfigError, match=r"--profile 'simm': no such profile \(known: real, sim"):
+        load_app_config(None, profile="simm")
+    p = tmp_path / "c.yaml"
+    p.write_text("profile: [sim]\n")
+    with pytest.raises(ConfigError, match="c.yaml: profile: need a profile name"):
+        load_app_config(p)
+    p.write_text("profile: simm\n")
+    with pytest.raises(ConfigError, match="no such profile"):
+        load_app_config(p)
+
+
+def test_a_file_may_name_its_profile(tmp_path):
+    p = tmp_path / "c.yaml"
+    p.write_text("profile: sim\nsource:\n  spec: clip.mp4\n")
+    cfg = load_app_config(p)
+    assert cfg.profile.name == "sim" and cfg.profile.reason == f"named in {p}"
+    assert cfg.detector.refine_small_boxes is True
+    assert load_app_config(p, profile="real").detector.refine_small_boxes is False
+
+
+def test_print_config_and_start_up_say_which_profile_and_why(tmp_path, capsys):
+    from app.cli import main
+
+    assert main(["run", "--source", "clip.mp4", "--print-config"]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith("# profile: real (source is a camera, video or stream (not sim:))")
+    assert "profile:\n  name: real\n" in out
+    assert main(["run", "--print-config"]) == 0
+    assert "# profile: sim (source 'sim:M2' is simulated)" in capsys.readouterr().out
 
 
 def test_user_file_is_deep_merged(tmp_path):
@@ -149,9 +232,10 @@ def test_print_config_round_trips(tmp_path, capsys):
     assert "min_hits" in printed["tracker"]  # every stage value is shown, not just what YAML set
     p = tmp_path / "resolved.yaml"
     p.write_text(yaml.safe_dump(printed))
-    assert load_app_config(p) == load_app_config(
-        overrides={"source": {"modality": "ir"}, "runtime": {"max_frames": 3}}
-    )
+    back = load_app_config(p)
+    direct = load_app_config(overrides={"source": {"modality": "ir"}, "runtime": {"max_frames": 3}})
+    assert back.profile.name == direct.profile.name == "sim"
+    assert back.model_dump(exclude={"profile"}) == direct.model_dump(exclude={"profile"})
 
 
 def test_a_simulated_source_can_hand_the_pipeline_a_late_attitude():

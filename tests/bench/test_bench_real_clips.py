@@ -7,7 +7,6 @@ import cv2
 import numpy as np
 import pytest
 
-from app.commands.bench import REAL_CONFIG
 from app.config import load_app_config
 from app.runtime.build import NoClassifier
 from app.runtime.pipeline import Pipeline
@@ -78,7 +77,7 @@ def blob_pipeline(monkeypatch):
 def test_real_clip_benchmark_scores_val_clips_per_sensor_and_class(fake_root, blob_pipeline):
     root = fake_root
     _, val = rf.split_clips(rf.read_manifest(root))
-    cfg = load_app_config(REAL_CONFIG, {"runtime": {"progress": False}, "outputs": {"video": False}})
+    cfg = load_app_config(None, {"runtime": {"progress": False}, "outputs": {"video": False}}, profile="real")
     data, md = real_clips.run(cfg, duration_s=None, sensors=("IR", "RGB"), root=root)
     rows = {(r["sensor"], r["class"]): r for r in data["rows"]}
     assert set(rows) == {("IR", "all"), ("IR", "bird"), ("IR", "drone")}  # no RGB clips: no RGB rows
@@ -92,7 +91,7 @@ def test_real_clip_benchmark_scores_val_clips_per_sensor_and_class(fake_root, bl
 
 def test_real_clip_benchmark_cuts_each_clip_to_the_duration(fake_root, blob_pipeline):
     root = fake_root
-    cfg = load_app_config(REAL_CONFIG, {"runtime": {"progress": False}, "outputs": {"video": False}})
+    cfg = load_app_config(None, {"runtime": {"progress": False}, "outputs": {"video": False}}, profile="real")
     data, _ = real_clips.run(cfg, duration_s=0.5, sensors=("IR",), root=root, limit=1)
     r = data["rows"][0]
     assert r["clips"] == 1 and r["frames"] == 15  # 0.5 s at 30 fps

@@ -1,0 +1,21 @@
+# The simulated camera (`sim:` sources apply this profile by themselves; `--profile sim` elsewhere).
+# Its ground truth is the tight visible extent of each target, so the detector sees the frame at full
+# resolution and its boxes stay raw, small ones refined to the blob extent (box_refine.py). It runs the
+# detector's second training phase, which saw simulator samples: better on rendered frames, worse on
+# real footage (models/detector/MODEL_CARD.md, "Phase 2").
+detector:
+  model: models/detector/eyeinsky_det_sim_int8.onnx
+  input_scale_rgb: 1.0
+  box_scale_rgb: 1.0
+  box_scale_ir: 1.0
+  box_pad_rgb: 0.0
+  box_pad_ir: 0.0
+  refine_small_boxes: true
+  # Mirrored-frame test-time augmentation on the thermal camera only; RGB keeps the faster single pass
+  # (measurements: docs/RESULTS.md, Latency).
+  flip_tta_rgb: false
+  flip_tta_ir: true
+# The simulator's targets cross and re-enter often; the wider re-find gate of the stage default serves
+# them (the real-camera default halves it).
+tracker:
+  refind_max_dist: 0.2
