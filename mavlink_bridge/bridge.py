@@ -41,6 +41,7 @@ from mavlink_bridge.targets import (
 )
 from mavlink_bridge.telemetry import TelemetryDecoder
 from mavlink_bridge.timesync import ClockMapper
+from perception.geometry.range_mixture import range_too_uncertain
 
 log = logging.getLogger(__name__)
 M = mavlink2
@@ -701,7 +702,12 @@ class MavlinkBridge:
         for t in snap.targets:
             if not t.confirmed:
                 continue
-            if cfg.send_obstacle_distance_3d:
+            ranged = t.range_m is None or not range_too_uncertain(
+                t.range_m, t.range_sigma_m, cfg.max_range_sigma_rel
+            )
+            if not ranged and (cfg.send_obstacle_distance_3d or cfg.send_adsb):
+                self.counters["targets_range_too_uncertain"] += 1
+            if cfg.send_obstacle_distance_3d and ranged:
                 xyz = obstacle_xyz_frd(t)
                 if xyz is not None and _finite(*xyz):
                     self._send(
@@ -718,7 +724,12 @@ class MavlinkBridge:
                             cfg.obstacle_max_distance_m,
                         ),
                     )
-            if cfg.send_adsb and t.geo is not None and _finite(t.geo.lat_deg, t.geo.lon_deg, t.geo.alt_m):
+            if (
+                cfg.send_adsb
+                and ranged
+                and t.geo is not None
+                and _finite(t.geo.lat_deg, t.geo.lon_deg, t.geo.alt_m)
+            ):
                 vel = self._geo_velocity(t, snap.frame_timestamp)
                 if now - self._adsb_last.get(t.track_id, -math.inf) >= 1.0 / cfg.adsb_rate_hz:
                     self._adsb_last[t.track_id] = now

@@ -62,6 +62,15 @@ class MavlinkConfig(StrictModel):
     send_obstacle_distance_3d: bool = Field(
         False, description="OBSTACLE_DISTANCE_3D per ranged target, opt-in"
     )
+    # A range is the target's class size over its angular size: too wide a spread (class uncertain or
+    # not locked yet, perception/geometry/range_mixture.py) is no position to avoid or to show as
+    # traffic. Such targets still go out with their spread on Zenoh and in tracks.jsonl.
+    max_range_sigma_rel: float = Field(
+        0.6,
+        gt=0.0,
+        description="ADSB_VEHICLE / OBSTACLE_DISTANCE_3D only for targets whose range 1-sigma is at "
+        "most this fraction of the range (skipped ones are counted: targets_range_too_uncertain)",
+    )
     obstacle_min_distance_m: float = Field(1.0, ge=0.0)
     obstacle_max_distance_m: float = Field(2000.0, gt=0.0)
     statustext: bool = True

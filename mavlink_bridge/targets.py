@@ -35,6 +35,7 @@ class TargetInfo(NamedTuple):
     bearing: Bearing | None = None
     range_m: float | None = None
     geo: GeoPoint | None = None
+    range_sigma_m: float | None = None
 
 
 @dataclass(frozen=True)
@@ -72,6 +73,7 @@ def snapshot_from_result(result: FrameResult, t_write: float) -> FrameSnapshot:
                 tr.bearing,
                 None if tr.range is None else float(tr.range.range_m),
                 tr.geo,
+                None if tr.range is None else float(tr.range.sigma_m),
             )
         )
     tm = result.timings_ms or {}

@@ -1,8 +1,11 @@
 """Nearest-prototype classification by cosine similarity with an open-set "unknown" label.
 
-Prototype files (``.npz``) hold ``prototypes`` (C x D, L2-normalised class means of training
-embeddings), ``class_names`` (C strings), ``unknown_threshold`` (cosine below which the crop is
-"unknown", calibrated on validation) and ``temperature`` (softmax temperature for confidences).
+Prototype files (``.npz``) hold ``prototypes`` (M x D, L2-normalised means of training embeddings),
+``class_names`` (C strings), ``unknown_threshold`` (cosine below which the crop is "unknown",
+calibrated on validation) and ``temperature`` (softmax temperature for confidences). A class may
+have several prototypes (real footage and simulator renders look different): ``prototype_class``
+(M ints) then says whose each row is, and a class's similarity is that of its nearest prototype.
+Without it there is one prototype per class, in class order.
 """
 
 from __future__ import annotations
@@ -41,15 +44,23 @@ class PrototypeClassifier:
         class_names: Sequence[str],
         unknown_threshold: float = -1.0,
         temperature: float = 0.05,
+        prototype_class: Sequence[int] | np.ndarray | None = None,
     ) -> None:
         p = np.asarray(prototypes, np.float32)
-        if p.ndim != 2 or p.shape[0] != len(class_names) or p.shape[0] == 0:
-            raise ValueError(f"prototypes must be C x D with C = {len(class_names)} classes, got {p.shape}")
+        n = len(class_names)
+        owner = np.arange(n) if prototype_class is None else np.asarray(prototype_class, np.int64).ravel()
+        if p.ndim != 2 or p.shape[0] != len(owner) or p.shape[0] == 0 or n == 0:
+            rows = f"C = {n} classes" if prototype_class is None else f"M = {len(owner)} owned rows"
+            raise ValueError(f"prototypes must be C x D with {rows}, got {p.shape}")
+        if owner.min() < 0 or owner.max() >= n or len(np.unique(owner)) != n:
+            raise ValueError(f"prototype_class must name each of the {n} classes at least once")
         if not np.all(np.isfinite(p)):
             raise ValueError("prototypes contain non-finite values")
         if temperature <= 0:
             raise ValueError(f"temperature must be > 0, got {temperature}")
         self.prototypes = l2_normalize(p)
+        self.prototype_class = owner
+        self._single = prototype_class is None or np.array_equal(owner, np.arange(n))
         self.class_names = tuple(str(c) for c in class_names)
         self.unknown_threshold = float(unknown_threshold)
         self.temperature = float(temperature)
@@ -59,11 +70,17 @@ class PrototypeClassifier:
         return int(self.prototypes.shape[1])
 
     def similarities(self, emb: np.ndarray) -> np.ndarray:
-        """Cosine similarities N x C (embeddings are re-normalised)."""
+        """Cosine similarity N x C to each class's nearest prototype (embeddings are re-normalised)."""
         emb = np.atleast_2d(np.asarray(emb, np.float32))
         if emb.shape[1] != self.dim:
             raise ValueError(f"embedding dim {emb.shape[1]} does not match prototypes ({self.dim})")
-        return l2_normalize(emb) @ self.prototypes.T
+        sims = l2_normalize(emb) @ self.prototypes.T
+        if self._single:
+            return sims
+        out = np.full((len(sims), len(self.class_names)), -np.inf, np.float32)
+        for c in range(len(self.class_names)):
+            out[:, c] = sims[:, self.prototype_class == c].max(axis=1)
+        return out
 
     def classify(self, emb: np.ndarray) -> list[ClassScores]:
         """One :class:`ClassScores` per embedding row."""
@@ -94,6 +111,7 @@ class PrototypeClassifier:
             class_names=np.array(self.class_names),
             unknown_threshold=np.float32(self.unknown_threshold),
             temperature=np.float32(self.temperature),
+            prototype_class=self.prototype_class,
             **{k: np.asarray(v) for k, v in meta.items()},
         )
 
@@ -117,6 +135,7 @@ class PrototypeClassifier:
                 names = [str(c) for c in z["class_names"]]
                 thr = float(z["unknown_threshold"]) if "unknown_threshold" in z else -1.0
                 temp = float(z["temperature"]) if "temperature" in z else 0.05
+                owner = np.array(z["prototype_class"]) if "prototype_class" in z else None
         except KeyError as exc:
             raise InputError(f"{path}: prototype file lacks {exc}") from None
         except Exception as exc:  # zipfile/pickle errors for truncated or foreign files
@@ -126,7 +145,7 @@ class PrototypeClassifier:
                 f"{path}: prototypes have shape {protos.shape}, the encoder embeds to {expected_dim}"
             )
         try:
-            return cls(protos, names, thr if unknown_threshold is None else unknown_threshold, temp)
+            return cls(protos, names, thr if unknown_threshold is None else unknown_threshold, temp, owner)
         except ValueError as exc:
             raise InputError(f"{path}: {exc}") from None
 

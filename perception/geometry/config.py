@@ -31,6 +31,18 @@ class GeometryConfig(StrictModel):
     size_priors: dict[str, SizePrior] = Field(default_factory=_default_priors)
     unknown_prior: str = Field("drone", description="prior used for 'unknown' or unlisted labels")
     unknown_sigma_rel: float = Field(1.0, gt=0.0, description="relative sigma for the unknown prior")
+    range_model: Literal["mixture", "top_label"] = Field(
+        "mixture",
+        description="mixture: range of the most probable class, spread over every class the scores "
+        "allow (perception/geometry/range_mixture.py); top_label: the label's prior alone",
+    )
+    unlocked_prior_weight: float = Field(
+        0.1,
+        ge=0.0,
+        le=1.0,
+        description="share of the uniform class prior mixed into the class scores of a track whose "
+        "class is not locked (mixture)",
+    )
     size_measure: Literal["max", "mean", "width"] = Field(
         "max", description="which angular extent of the box is matched to the prior size"
     )

@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 
 import numpy as np
 
 from perception.geometry.config import GeometryConfig
+from perception.geometry.range_mixture import track_range
 from perception.geometry.rotations import R_GIMBAL_FROM_CAM, camera_rotation, euler_to_matrix
 from perception.types import (
     UNKNOWN_LABEL,
@@ -134,16 +136,28 @@ class TargetGeometry:
         az_n, el_n = az_el_frd(r_ned) if r_ned is not None else (None, None)
         track.bearing = Bearing(az_c, el_c, az_b, el_b, az_n, el_n, ang_w, ang_h)
 
-        track.range = self.estimate_range(track.label, ang_w, ang_h, intr)
+        track.range = self.estimate_range(
+            track.label, ang_w, ang_h, intr, track.class_scores, track.class_locked
+        )
         track.geo = None
         if self.cfg.geolocate and r_ned is not None and track.range is not None and position is not None:
             track.geo = self.geolocate(position, r_ned, track.range)
         return track
 
     def estimate_range(
-        self, label: str, ang_w: float, ang_h: float, intr: CameraIntrinsics
+        self,
+        label: str,
+        ang_w: float,
+        ang_h: float,
+        intr: CameraIntrinsics,
+        scores: Mapping[str, float] | None = None,
+        locked: bool = False,
     ) -> RangeEstimate | None:
-        """Range = prior size / angular size, with prior and pixel errors combined in quadrature."""
+        """Range = prior size / angular size, with prior and pixel errors combined in quadrature.
+
+        ``range_model: mixture`` spreads it over the classes ``scores`` allow (``range_mixture``);
+        ``top_label`` uses the label's prior alone.
+        """
         cfg = self.cfg
         if cfg.size_measure == "max":
             theta = max(ang_w, ang_h)
@@ -153,6 +167,13 @@ class TargetGeometry:
             theta = ang_w
         if not math.isfinite(theta) or theta < cfg.min_angular_size_rad:
             return None
+        theta_sigma_rel = (cfg.box_sigma_px / max(intr.fx, 1e-9)) / theta
+        if (
+            cfg.range_model == "mixture"
+            and cfg.size_priors
+            and (label in cfg.size_priors or cfg.unknown_prior in cfg.size_priors)
+        ):
+            return track_range(label, scores or {}, locked, theta, theta_sigma_rel, cfg)
         if label in cfg.size_priors and label != UNKNOWN_LABEL:
             prior, sigma_rel, name = cfg.size_priors[label], cfg.size_priors[label].sigma_rel, label
         else:
@@ -161,7 +182,6 @@ class TargetGeometry:
             prior, sigma_rel, name = cfg.size_priors[cfg.unknown_prior], cfg.unknown_sigma_rel, UNKNOWN_LABEL
         # Exact for a target of the prior size seen face-on: extent subtends theta.
         rng = prior.size_m / (2.0 * math.tan(theta / 2.0))
-        theta_sigma_rel = (cfg.box_sigma_px / max(intr.fx, 1e-9)) / theta
         sigma = rng * math.hypot(sigma_rel, theta_sigma_rel)
         return RangeEstimate(range_m=rng, sigma_m=sigma, prior_class=name)
 

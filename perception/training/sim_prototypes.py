@@ -1,0 +1,124 @@
+"""Class prototypes from simulator renders, added beside the real-footage ones in the prototype files.
+
+The encoders were trained on real footage only, and the simulator's targets land far from the real
+prototypes of their class (a rendered quadcopter read as an airplane). The classifier is nearest
+prototype, so the cheapest fix that leaves real footage alone is to give each class a few more
+prototypes where its rendered crops lie: crops of random simulator samples
+(``sim_fixtures.samples.random_training_sample``, never the evaluation suite's scenarios), embedded by
+the shipped encoder as the runtime does (mirrored-crop TTA as configured), clustered per class
+(k-means on the unit sphere). The real rows of the file stay as they are; the open-set threshold and
+the temperature too.
+
+    python -m perception.training.sim_prototypes --samples 400 --seed 30 --k 2
+
+The crops are cached (``--crops``, git-ignored ``work/``); the prototype files are written in place.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+from pathlib import Path
+
+import numpy as np
+from scipy.cluster.vq import kmeans2
+
+from perception.classification.config import ClassifierConfig
+from perception.classification.encoder import OnnxEncoder, l2_normalize
+from perception.classification.prototypes import PrototypeClassifier
+from perception.types import CLASS_NAMES
+
+log = logging.getLogger(__name__)
+
+REPO = Path(__file__).resolve().parents[2]
+SOURCE_REAL, SOURCE_SIM = "real", "sim"
+
+
+def class_prototypes(
+    emb: np.ndarray, labels: np.ndarray, k: int, seed: int = 0
+) -> tuple[np.ndarray, np.ndarray]:
+    """Up to ``k`` unit-norm prototypes per class (k-means++ on L2-normalised embeddings).
+
+    Returns ``(prototypes (M x D), owning class (M,))``; a class with fewer than ``2 k`` crops gets one
+    prototype, its mean.
+    """
+    emb = l2_normalize(emb)
+    protos, owner = [], []
+    for c in np.unique(labels):
+        sel = emb[labels == c]
+        if k > 1 and len(sel) >= 2 * k:
+            centres, assign = kmeans2(sel.astype(np.float64), k, minit="++", seed=seed + int(c))
+            centres = [sel[assign == j].mean(axis=0) for j in range(k) if np.any(assign == j)]
+        else:
+            centres = [sel.mean(axis=0)]
+        protos += centres
+        owner += [int(c)] * len(centres)
+    return l2_normalize(np.asarray(protos, np.float32)), np.asarray(owner, np.int64)
+
+
+def real_rows(path: Path) -> tuple[PrototypeClassifier, np.ndarray, np.ndarray, dict]:
+    """The real-footage prototypes of a prototype file (every row of a file made before sim rows)."""
+    clf = PrototypeClassifier.load(path)
+    with np.load(path, allow_pickle=False) as z:
+        source = np.array(z["prototype_source"]) if "prototype_source" in z else None
+        meta = {k: np.array(z[k]) for k in z.files if k == "crop_size"}
+    keep = np.ones(len(clf.prototypes), bool) if source is None else source == SOURCE_REAL
+    return clf, clf.prototypes[keep], clf.prototype_class[keep], meta
+
+
+def add_sim_prototypes(path: Path, emb: np.ndarray, labels: np.ndarray, k: int, seed: int = 0) -> dict:
+    """Rewrite ``path`` as its real prototypes plus ``k`` per class from simulator embeddings."""
+    clf, real, real_cls, meta = real_rows(path)
+    sim, sim_cls = class_prototypes(emb, labels, k, seed)
+    out = PrototypeClassifier(
+        np.concatenate([real, sim]),
+        clf.class_names,
+        clf.unknown_threshold,
+        clf.temperature,
+        np.concatenate([real_cls, sim_cls]),
+    )
+    source = np.array([SOURCE_REAL] * len(real) + [SOURCE_SIM] * len(sim))
+    tmp = path.with_name(path.stem + ".tmp.npz")
+    out.save(tmp, prototype_source=source, **meta)
+    tmp.replace(path)
+    counts = {CLASS_NAMES[c]: int(np.sum(labels == c)) for c in np.unique(labels)}
+    return {"real_prototypes": len(real), "sim_prototypes": len(sim), "sim_crops_per_class": counts}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--samples", type=int, default=400, help="random simulator samples to render")
+    ap.add_argument("--seed", type=int, default=30, help="generator seed of the samples")
+    ap.add_argument("--k", type=int, default=2, help="simulator prototypes per class")
+    ap.add_argument("--crops", type=Path, default=REPO / "work" / "sim_crops.npz", help="crop cache")
+    ap.add_argument("--modality", choices=("rgb", "ir", "both"), default="both")
+    args = ap.parse_args()
+    logging.basicConfig(level=logging.INFO, format="%(message)s")
+    from perception.training.classifier_data import build_sim_cache
+
+    if not args.crops.is_file():
+        build_sim_cache(args.crops, args.samples, min_box_px=3.0, seed=args.seed, width=360, height=360)
+    z = np.load(args.crops)
+    labels = z["y"]
+    cfg = ClassifierConfig()
+    for modality in ("rgb", "ir") if args.modality == "both" else (args.modality,):
+        if modality == "rgb":
+            crops = list(z["rgb"])
+            enc_path, proto_path, tta = cfg.rgb_encoder, cfg.rgb_prototypes, cfg.flip_tta_rgb
+        else:
+            crops = [np.repeat(c[..., None], 3, axis=2) for c in z["thermal"]]
+            enc_path, proto_path, tta = cfg.ir_encoder, cfg.ir_prototypes, cfg.flip_tta_ir
+        enc = OnnxEncoder(REPO / enc_path, flip_tta=tta)
+        emb = np.concatenate([enc.embed(crops[i : i + 64]) for i in range(0, len(crops), 64)])
+        report = add_sim_prototypes(REPO / proto_path, emb, labels, args.k)
+        report |= {"samples": args.samples, "seed": args.seed, "k": args.k, "flip_tta": tta}
+        side = (REPO / proto_path).with_suffix(".json")
+        info = json.loads(side.read_text()) if side.is_file() else {}
+        info["sim_prototypes"] = report
+        side.write_text(json.dumps(info, indent=2) + "\n")
+        log.info("%s: %s", proto_path, report)
+
+
+if __name__ == "__main__":
+    main()
