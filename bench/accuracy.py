@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING, Any
 from app.config import AppConfig
 from app.runtime.build import build_pipeline
 from app.sources.sim_source import SimSource, attitude_errors_of
+from bench.class_range import class_and_range
 from bench.common import SimRun, md_table, run_sequence
 
 if TYPE_CHECKING:
@@ -110,6 +111,41 @@ def headline(report) -> dict[str, Any]:
     }
 
 
+def class_range_table(results: dict[str, Any]) -> str:
+    """Per-track class and range accuracy per modality (``bench.class_range``), as markdown."""
+
+    def pct(v):
+        return "-" if v is None else f"{100 * v:.1f} %"
+
+    rows = []
+    for m, r in results.items():
+        cr = r["class_range"]
+        per_class = ", ".join(f"{c} {pct(v)}" for c, v in cr["range_inside_2sigma_per_class"].items())
+        rows.append(
+            [
+                m,
+                cr["tracks"],
+                cr["tracks_right"],
+                "-" if cr["class_macro_f1"] is None else f"{cr['class_macro_f1']:.3f}",
+                ", ".join(f"{c} {v:.2f}" for c, v in cr["class_f1"].items()),
+                pct(cr["range_median_rel_error_right_class"]),
+                pct(cr["range_inside_2sigma"]),
+                per_class,
+            ]
+        )
+    head = [
+        "modality",
+        "tracks",
+        "class right",
+        "class macro-F1 (per track)",
+        "per-class F1",
+        "median range error (class right)",
+        "true range within ±2σ (all)",
+        "within ±2σ per class",
+    ]
+    return "### Per-track class and range (bench/class_range.py)\n\n" + md_table(head, rows)
+
+
 def run(
     cfg: AppConfig,
     out_dir: Path,
@@ -127,12 +163,14 @@ def run(
     results: dict[str, Any] = {}
     md = []
     for m in modalities:
-        report = evaluate_runs(run_suite(cfg, scenarios, m, duration_s, seed=seed))
+        runs = run_suite(cfg, scenarios, m, duration_s, seed=seed)
+        report = evaluate_runs(runs)
         title = f"Sim suite, {m}"
         write_report(report, out_dir / "accuracy" / m, title=title, plots=plots)
         results[m] = {
             "overall": headline(report),
             "per_sequence": {n: report.tracking.per_sequence[n].hota * 100 for n in report.sequences},
+            "class_range": class_and_range(runs),
         }
         md.append(render_markdown(report, title).replace("# " + title, "## " + title, 1))
     rows = []
@@ -156,10 +194,11 @@ def run(
             ]
         )
     head = ["modality", "Recall", "Precision", "F1", "AP50", "HOTA", "DetA", "AssA", "IDSW", "IDs", "bar"]
+    summary_cr = class_range_table(results)
     summary = (
         f"## Sim suite accuracy ({len(scenarios)} scenarios, "
         f"{'full length' if duration_s is None else f'{duration_s:g} s each'}"
-        f"{'' if seed == 0 else f', seed {seed}'})\n\n" + md_table(head, rows)
+        f"{'' if seed == 0 else f', seed {seed}'})\n\n" + md_table(head, rows) + "\n\n" + summary_cr
     )
     return {
         "scenarios": scenarios,

@@ -82,6 +82,7 @@ def track_boxes(frame: int, tracks: list[Track]) -> list:
             box=tuple(float(v) for v in t.box),
             score=float(t.score),
             label=t.label,
+            distance_m=None if t.range is None else float(t.range.range_m),
         )
         for t in tracks
         if reportable(t)
@@ -98,6 +99,7 @@ class CollectSink:
 
         self._box = EvalBox
         self.tracks: list = []
+        self.range_sigma: dict[tuple[int, int], float] = {}  # (frame, track id) -> range 1-sigma, m
         self.detections: list = []
         self.frames = 0
 
@@ -108,6 +110,9 @@ class CollectSink:
         f = r.frame.seq
         self.frames = max(self.frames, f + 1)
         self.tracks.extend(track_boxes(f, r.tracks))
+        for t in r.tracks:
+            if t.range is not None and reportable(t):
+                self.range_sigma[(f, t.track_id)] = float(t.range.sigma_m)
         for k, d in enumerate(r.detections):
             label = (
                 CLASS_NAMES[d.class_id]
@@ -133,6 +138,7 @@ class SimRun:
     pred: Any
     detections: Any
     summary: dict[str, Any] = field(default_factory=dict)
+    range_sigma: dict[tuple[int, int], float] = field(default_factory=dict)
 
 
 def run_sequence(
@@ -158,4 +164,5 @@ def run_sequence(
         pred=Sequence(name, sink.tracks, num_frames=n),
         detections=Sequence(name, sink.detections, num_frames=n),
         summary=stats.summary(),
+        range_sigma=sink.range_sigma,
     )

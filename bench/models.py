@@ -11,10 +11,20 @@ from typing import Any
 
 import numpy as np
 
-from app.config import AppConfig
+from app.config import AppConfig, resolve_repo_path
 from bench.common import md_table
 from perception.classification.encoder import OnnxEncoder
 from perception.detection.bench import measure_latency, time_calls
+from perception.detection.cpu_features import (
+    INT8_SUFFIX,
+    chosen_precision,
+    fp32_stem,
+    has_int8_dot_product,
+    pick_model,
+    precision_table,
+)
+
+PRECISION_SIZES = ((360, 360), (640, 512))
 
 DETECTOR_SIZES = ((360, 360), (640, 512), (1280, 720))
 CROP_BATCHES = (1, 4, 16)
@@ -43,8 +53,85 @@ def _encoder_rows(path: Path, name: str, runs: int, warmup: int) -> list[dict[st
     return rows
 
 
+def precision_rows(
+    cfg: AppConfig, runs: int, warmup: int, precision_sizes: tuple[tuple[int, int], ...] = PRECISION_SIZES
+) -> list[dict[str, Any]]:
+    """int8 vs fp32 detector ms per shipped model, camera and frame size (back to back, interleaved
+    per size), the precision ``precision.json`` picks on this CPU, and whether this config loads it."""
+    dot = has_int8_dot_product()
+    d = cfg.detector
+    folder = resolve_repo_path(d.model).parent
+    used = {
+        m: fp32_stem(resolve_repo_path(d.model_ir if m == "ir" and d.model_ir else d.model))
+        for m in ("rgb", "ir")
+    }
+    as_given = d.model_copy(update={"precision": "as_given", "flip_tta_rgb": False, "flip_tta_ir": False})
+    rows = []
+    for stem, per_mod in precision_table(folder).items():
+        if stem.startswith("_") or not isinstance(per_mod, dict):
+            continue
+        fp32, int8 = folder / f"{stem}.onnx", folder / f"{stem}{INT8_SUFFIX}"
+        for modality in per_mod:
+            for w, h in precision_sizes:
+                ms = {}
+                for name, path in (("fp32", fp32), ("int8", int8)):
+                    if path.is_file():
+                        (r,) = measure_latency(
+                            path, [(w, h)], (modality,), runs, warmup, threads=d.threads, cfg=as_given
+                        )
+                        ms[name] = r["median_ms"]
+                picked = chosen_precision(fp32, modality, dot) or (
+                    "int8" if pick_model(fp32, modality, dot) == int8 else "fp32"
+                )
+                rows.append(
+                    {
+                        "model": stem,
+                        "camera": modality,
+                        "frame": f"{w}x{h}",
+                        "fp32_ms": ms.get("fp32"),
+                        "int8_ms": ms.get("int8"),
+                        "picked": picked,
+                        "default": used[modality] == stem,
+                        "why": str(per_mod[modality].get("why", "")),
+                    }
+                )
+    return rows
+
+
+def _precision_md(rows: list[dict[str, Any]], dot: bool | None) -> str:
+    kind = {True: "with int8 dot-product instructions", False: "without int8 dot-product instructions"}
+    head = f"## int8 vs fp32 (detector, no TTA; this CPU: {kind.get(dot, 'unknown')})\n\n"
+    return head + md_table(
+        [
+            "model",
+            "camera",
+            "frame",
+            "fp32 median ms",
+            "int8 median ms",
+            "picked here",
+            "this config loads it",
+        ],
+        [
+            [
+                r["model"],
+                r["camera"],
+                r["frame"],
+                "-" if r["fp32_ms"] is None else r["fp32_ms"],
+                "-" if r["int8_ms"] is None else r["int8_ms"],
+                r["picked"],
+                "yes" if r["default"] else "",
+            ]
+            for r in rows
+        ],
+    )
+
+
 def run(
-    cfg: AppConfig, runs: int = 50, warmup: int = 5, sizes: tuple[tuple[int, int], ...] | None = None
+    cfg: AppConfig,
+    runs: int = 50,
+    warmup: int = 5,
+    sizes: tuple[tuple[int, int], ...] | None = None,
+    precision_sizes: tuple[tuple[int, int], ...] | None = None,
 ) -> tuple[dict[str, Any], str]:
     """Latency of the configured detector (its ``threads``, as the pipeline runs it) and encoders (1 thread).
 
@@ -54,6 +141,7 @@ def run(
         sizes: detector frame sizes (width, height); default :data:`DETECTOR_SIZES`.
     """
     sizes = sizes or DETECTOR_SIZES
+    prec_rows = precision_rows(cfg, runs, warmup, precision_sizes or PRECISION_SIZES)
     det_rows: list[dict[str, Any]] = []
     d = cfg.detector
     for modality in ("rgb", "ir"):
@@ -74,7 +162,9 @@ def run(
     enc_rows = _encoder_rows(Path(c.rgb_encoder), "rgb encoder", runs, warmup)
     enc_rows += _encoder_rows(Path(c.ir_encoder), "ir encoder", runs, warmup)
     md = (
-        f"## Detector ONNX latency ({Path(d.model).name}; resize + onnxruntime + decode, "
+        _precision_md(prec_rows, has_int8_dot_product())
+        + "\n\n"
+        + f"## Detector ONNX latency ({Path(d.model).name}; resize + onnxruntime + decode, "
         f"{d.threads} threads)\n\n"
         + md_table(
             ["frame", "camera", "model input", "flip TTA", "median ms", "p90 ms", "min ms"],
@@ -108,4 +198,5 @@ def run(
             ],
         )
     )
-    return {"runs": runs, "detector": det_rows, "encoders": enc_rows}, md
+    data = {"runs": runs, "precision": prec_rows, "detector": det_rows, "encoders": enc_rows}
+    return data, md

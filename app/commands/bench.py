@@ -39,7 +39,20 @@ def _run(args: argparse.Namespace) -> int:
         elif what == "accuracy":
             from bench import accuracy
 
-            data, md = accuracy.run(cfg, out, scenarios=scenarios, duration_s=duration, seed=args.seed)
+            mods = tuple(m.strip() for m in args.modalities.split(",")) if args.modalities else None
+            bad = [m for m in mods or () if m not in accuracy.MODALITIES]
+            if bad:
+                from app.errors import ConfigError
+
+                raise ConfigError(f"--modalities: unknown {bad}; choose from {', '.join(accuracy.MODALITIES)}")
+            data, md = accuracy.run(
+                cfg,
+                out,
+                scenarios=scenarios,
+                duration_s=duration,
+                seed=args.seed,
+                **({"modalities": mods} if mods else {}),
+            )
         elif what == "real":
             from bench import real_clips
 
@@ -137,6 +150,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="stages: the camera (ir: the simulator's thermal image)",
     )
     p.add_argument("--scenarios", help="comma-separated scenario names (accuracy, ablation)")
+    p.add_argument("--modalities", help="accuracy: comma-separated, of rgb,thermal,pseudo_ir (default all)")
     p.add_argument(
         "--seed",
         type=number(0, integer=True),

@@ -24,6 +24,7 @@ from perception.classification.config import ClassifierConfig
 from perception.classification.crops import square_crop
 from perception.classification.encoder import Encoder, OnnxEncoder
 from perception.classification.prototypes import ClassScores, PrototypeClassifier
+from perception.detection.cpu_features import has_int8_dot_product, pick_model
 from perception.types import UNKNOWN_LABEL, Frame, Modality, Track, TrackState
 
 
@@ -148,7 +149,8 @@ def build_track_classifier(
     enc_path = cfg.rgb_encoder if modality == "rgb" else cfg.ir_encoder
     proto_path = cfg.rgb_prototypes if modality == "rgb" else cfg.ir_prototypes
     flip_tta = cfg.flip_tta_rgb if modality == "rgb" else cfg.flip_tta_ir
-    encoder = OnnxEncoder(root / enc_path, flip_tta=flip_tta)
+    # The int8 or fp32 twin the model folder's precision.json picks for this CPU (cpu_features).
+    encoder = OnnxEncoder(pick_model(root / enc_path, modality, has_int8_dot_product()), flip_tta=flip_tta)
     classifier = PrototypeClassifier.load(root / proto_path, cfg.unknown_threshold, expected_dim=encoder.dim)
     return TrackClassifier(encoder, classifier, cfg)
 

@@ -32,6 +32,11 @@ class DetectorConfig(StrictModel):
         description="modalities whose int8 model gives way to its fp32 twin "
         "on a CPU without int8 dot-product instructions",
     )
+    precision: Literal["auto", "as_given"] = Field(
+        "auto",
+        description="auto: load the int8 or fp32 twin of the model that the model folder's "
+        "precision.json chooses for this CPU and camera; as_given: the file named",
+    )
     # The model sees the frame resized by this factor (then rounded to a multiple of 16); boxes are mapped
     # back to frame pixels. 0.5 for RGB matches training (RGB 640x512 clips were halved to 320x256).
     input_scale_rgb: float = Field(0.5, gt=0.0, le=4.0)

@@ -33,3 +33,51 @@ def has_int8_dot_product(cpuinfo_path: str | Path = "/proc/cpuinfo") -> bool | N
     except OSError:
         return None
     return bool(flags & INT8_DOT_FLAGS.keys()) if flags else None
+
+
+# Which precision each shipped model runs in, per camera and CPU kind, is data beside the models:
+# ``precision.json`` in the model's folder maps the fp32 file's stem and the modality to the precision
+# for a CPU with int8 dot-product instructions ("dot") and without ("no_dot"), with the measurements
+# behind each choice: int8 only where it was as accurate as fp32 (F1 within 0.005) and faster.
+PRECISION_FILE = "precision.json"
+INT8_SUFFIX = "_int8.onnx"
+
+
+def fp32_stem(path: Path) -> str:
+    """``eyeinsky_det`` for ``eyeinsky_det.onnx`` and ``eyeinsky_det_int8.onnx`` alike."""
+    name = path.name
+    return name[: -len(INT8_SUFFIX)] if name.endswith(INT8_SUFFIX) else path.stem
+
+
+def precision_table(folder: Path) -> dict:
+    """The ``precision.json`` of a model folder ({} when there is none or it is unreadable)."""
+    import json
+
+    try:
+        data = json.loads((folder / PRECISION_FILE).read_text())
+    except (OSError, ValueError):
+        return {}
+    return data if isinstance(data, dict) else {}
+
+
+def chosen_precision(path: Path, modality: str, int8_dot: bool | None) -> str | None:
+    """``"int8"`` / ``"fp32"`` for ``path``'s model on ``modality`` on this CPU kind, None when the
+    table does not say (unknown CPU, or a model it does not list)."""
+    if int8_dot is None:
+        return None
+    entry = precision_table(path.parent).get(fp32_stem(path), {}).get(modality)
+    if not isinstance(entry, dict):
+        return None
+    want = entry.get("dot" if int8_dot else "no_dot")
+    return want if want in ("int8", "fp32") else None
+
+
+def pick_model(path: Path, modality: str, int8_dot: bool | None) -> Path:
+    """The int8 or fp32 twin of ``path`` that ``precision.json`` chooses for this CPU, when it exists;
+    ``path`` itself when the table does not say or the twin is not there."""
+    want = chosen_precision(path, modality, int8_dot)
+    if want is None:
+        return path
+    stem = fp32_stem(path)
+    twin = path.with_name(stem + (INT8_SUFFIX if want == "int8" else ".onnx"))
+    return twin if twin.is_file() else path

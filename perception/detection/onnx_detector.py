@@ -13,7 +13,7 @@ import numpy as np
 from app.errors import InputError
 from perception.detection.box_refine import refine_boxes
 from perception.detection.config import DetectorConfig
-from perception.detection.cpu_features import has_int8_dot_product
+from perception.detection.cpu_features import chosen_precision, has_int8_dot_product, pick_model
 from perception.detection.decode import decode, nms, scale_boxes
 from perception.onnx_session import open_session
 from perception.types import Detection, Frame, Modality
@@ -220,8 +220,17 @@ class RFDETROnnxDetector:
 
 def model_choice(path: Path, cfg: DetectorConfig, modality: Modality, int8_dot: bool | None) -> Path:
     """The model to load for ``path`` on a CPU with (True), without (False) or with unknown (None) int8
-    dot-product instructions: the fp32 twin ``NAME.onnx`` of an int8 ``NAME_int8.onnx`` stands in only
-    where they are known to lack, for the modalities ``cfg.int8_fp32_twin`` names, and if it exists."""
+    dot-product instructions. ``precision: auto``: the twin the model folder's ``precision.json`` chooses
+    for this CPU kind and ``modality`` (``cpu_features.pick_model``); for a model it does not list, the
+    fp32 twin ``NAME.onnx`` of an int8 ``NAME_int8.onnx`` stands in only where they are known to lack,
+    for the modalities ``cfg.int8_fp32_twin`` names, and if it exists. ``as_given``: ``path``."""
+    if cfg.precision == "as_given":
+        return path
+    if chosen_precision(path, modality, int8_dot) is not None:
+        picked = pick_model(path, modality, int8_dot)
+        if picked != path:
+            log.info("detector: %s instead of %s for %s (precision.json, this CPU)", picked, path, modality)
+        return picked
     if int8_dot is not False or modality not in cfg.int8_fp32_twin or not path.name.endswith("_int8.onnx"):
         return path
     twin = path.with_name(path.name[: -len("_int8.onnx")] + ".onnx")

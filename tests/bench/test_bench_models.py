@@ -10,7 +10,18 @@ from bench import models
 
 def test_models_benchmark_covers_each_model_size_and_tta_setting():
     cfg = load_app_config()
-    data, md = models.run(cfg, runs=2, warmup=1, sizes=((96, 80),))
+    data, md = models.run(cfg, runs=2, warmup=1, sizes=((96, 80),), precision_sizes=((96, 80),))
+    prec = data["precision"]
+    # Both shipped detectors, both cameras, fp32 and int8 timed, the pick of this CPU, the one loaded.
+    assert {(r["model"], r["camera"]) for r in prec} == {
+        (m, c) for m in ("eyeinsky_det", "eyeinsky_det_sim") for c in ("rgb", "ir")
+    }
+    assert all(r["fp32_ms"] > 0 and r["int8_ms"] > 0 and r["picked"] in ("int8", "fp32") for r in prec)
+    assert {(r["model"], r["camera"]) for r in prec if r["default"]} == {
+        ("eyeinsky_det_sim", "rgb"),
+        ("eyeinsky_det_sim", "ir"),
+    }
+    assert "int8 vs fp32" in md
     det = data["detector"]
     want = {(m, t) for m in ("rgb", "ir") for t in (False, True)}
     assert {(r["modality"], r["flip_tta"]) for r in det} == want
@@ -29,6 +40,7 @@ def test_models_command_writes_its_table(tmp_path, capsys, monkeypatch):
 
     monkeypatch.setattr(models, "DETECTOR_SIZES", ((64, 64),))
     monkeypatch.setattr(models, "CROP_BATCHES", (1,))
+    monkeypatch.setattr(models, "PRECISION_SIZES", ((64, 64),))
     out = tmp_path / "b"
     assert main(["bench", "models", "--frames", "2", "--out", str(out)]) == 0
     text = capsys.readouterr().out

@@ -1,0 +1,111 @@
+"""Per-track class and range accuracy of simulated runs (the simulator knows each target's class and
+true range).
+
+Each predicted box is paired with a ground-truth box of its frame (Hungarian on IoU, at least 0.5). A
+track's true class is the ground-truth object it was paired with most often; its predicted class is
+its last label (as ``mot.txt`` and the evaluation's ``last`` rule). Range: on every paired frame,
+the relative error ``|r - true| / true``, and whether the truth lies within ``r * exp(+-2 s)``,
+``s = sigma_m / range_m`` (ranges are log-normal, see ``perception/geometry/range_mixture.py``).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import Counter, defaultdict
+from typing import Any
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+from perception.types import CLASS_NAMES, UNKNOWN_LABEL
+
+MIN_IOU = 0.5
+
+
+def _iou(a, b) -> float:
+    ix = max(0.0, min(a[2], b[2]) - max(a[0], b[0]))
+    iy = max(0.0, min(a[3], b[3]) - max(a[1], b[1]))
+    inter = ix * iy
+    union = (a[2] - a[0]) * (a[3] - a[1]) + (b[2] - b[0]) * (b[3] - b[1]) - inter
+    return inter / union if union > 0 else 0.0
+
+
+def pairs(gt, pred) -> list[tuple[Any, Any]]:
+    """(gt box, predicted box) pairs of every frame, one-to-one at IoU >= 0.5."""
+    by_gt, by_pred = defaultdict(list), defaultdict(list)
+    for b in gt.boxes:
+        by_gt[b.frame].append(b)
+    for b in pred.boxes:
+        by_pred[b.frame].append(b)
+    out = []
+    for f, ps in by_pred.items():
+        gs = by_gt.get(f, [])
+        if not gs:
+            continue
+        iou = np.array([[_iou(g.box, p.box) for p in ps] for g in gs])
+        rows, cols = linear_sum_assignment(-iou)
+        out += [(gs[r], ps[c]) for r, c in zip(rows, cols, strict=True) if iou[r, c] >= MIN_IOU]
+    return out
+
+
+def macro_f1(true: list[str], pred: list[str]) -> tuple[float | None, dict[str, float]]:
+    """Macro-F1 over the classes in the truth or the predictions (``unknown`` counts as a miss)."""
+    classes = [c for c in CLASS_NAMES if c in set(true) | set(pred)]
+    f1 = {}
+    for c in classes:
+        tp = sum(t == c and p == c for t, p in zip(true, pred, strict=True))
+        fp = sum(t != c and p == c for t, p in zip(true, pred, strict=True))
+        fn = sum(t == c and p != c for t, p in zip(true, pred, strict=True))
+        f1[c] = 2 * tp / (2 * tp + fp + fn) if tp + fp + fn else 0.0
+    return (float(np.mean(list(f1.values()))) if f1 else None), f1
+
+
+def class_and_range(runs) -> dict[str, Any]:
+    """Per-track class macro-F1 and range error / coverage over a list of :class:`bench.common.SimRun`."""
+    true_cls, pred_cls = [], []
+    rel_err_right: list[float] = []
+    inside: dict[str, list[bool]] = defaultdict(list)
+    per_scenario = {}
+    for run in runs:
+        matched = pairs(run.gt, run.pred)
+        gt_of: dict[int, Counter] = defaultdict(Counter)
+        cls_of_gt = {b.track_id: b.label for b in run.gt.boxes}
+        last: dict[int, tuple[int, str]] = {}
+        for p in run.pred.boxes:
+            if p.track_id not in last or p.frame >= last[p.track_id][0]:
+                last[p.track_id] = (p.frame, p.label or UNKNOWN_LABEL)
+        for g, p in matched:
+            gt_of[p.track_id][g.track_id] += 1
+        right_track = {}
+        s_true, s_pred = [], []
+        for tid, counts in gt_of.items():
+            t = cls_of_gt[counts.most_common(1)[0][0]]
+            lab = last[tid][1]
+            s_true.append(t)
+            s_pred.append(lab)
+            right_track[tid] = t == lab
+        true_cls += s_true
+        pred_cls += s_pred
+        per_scenario[run.name] = {"tracks": len(s_true), "right": int(sum(right_track.values()))}
+        sigma = getattr(run, "range_sigma", {}) or {}
+        for g, p in matched:
+            r, true = p.distance_m, g.distance_m
+            s = sigma.get((p.frame, p.track_id))
+            if r is None or true is None or s is None or not (r > 0 and true > 0):
+                continue
+            inside[g.label].append(abs(math.log(true / r)) <= 2.0 * s / r)
+            if right_track.get(p.track_id):
+                rel_err_right.append(abs(r - true) / true)
+    macro, per_class = macro_f1(true_cls, pred_cls)
+    all_inside = [v for vs in inside.values() for v in vs]
+    return {
+        "tracks": len(true_cls),
+        "tracks_right": int(sum(t == p for t, p in zip(true_cls, pred_cls, strict=True))),
+        "class_macro_f1": macro,
+        "class_f1": per_class,
+        "range_median_rel_error_right_class": float(np.median(rel_err_right)) if rel_err_right else None,
+        "range_pairs_right_class": len(rel_err_right),
+        "range_inside_2sigma": float(np.mean(all_inside)) if all_inside else None,
+        "range_inside_2sigma_per_class": {c: float(np.mean(v)) for c, v in sorted(inside.items())},
+        "per_scenario": per_scenario,
+    }
