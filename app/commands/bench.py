@@ -44,7 +44,8 @@ def _run(args: argparse.Namespace) -> int:
             if bad:
                 from app.errors import ConfigError
 
-                raise ConfigError(f"--modalities: unknown {bad}; choose from {', '.join(accuracy.MODALITIES)}")
+                known = ", ".join(accuracy.MODALITIES)
+                raise ConfigError(f"--modalities: unknown {bad}; choose from {known}")
             data, md = accuracy.run(
                 cfg,
                 out,
