@@ -87,16 +87,33 @@ def bench_size(
 
 
 def run(
-    cfg: AppConfig, frames: int = 150, scenario: str = "M2", modality: str = "rgb", sizes=SIZES
+    cfg: AppConfig,
+    frames: int = 150,
+    scenario: str = "M2",
+    modality: str = "rgb",
+    sizes=SIZES,
+    co_load_n: int = 0,
+    co_load_encoder: bool = False,
 ) -> tuple[dict[str, Any], str]:
-    """All sizes; returns the result dict and its markdown."""
-    results = [bench_size(cfg, w, h, frames, scenario, modality) for w, h in sizes]
+    """All sizes; returns the result dict and its markdown.
+
+    ``co_load_n`` busy ``nice -n 15`` processes (and with ``co_load_encoder`` an H.264 encoder of the
+    frame size at 30 fps) run beside each size's measurement (``bench/co_load.py``).
+    """
+    from bench.co_load import co_load
+
+    results, company = [], []
+    for w, h in sizes:
+        with co_load(co_load_n, (w, h, 30.0) if co_load_encoder else None) as what:
+            results.append(bench_size(cfg, w, h, frames, scenario, modality))
+        company = what
     rows = []
     for r in results:
         for k, st in r["stages_ms"].items():
             rows.append([r["size"], k, st["mean"], st["p50"], st["p99"]])
+    alone = "alone" if not company else "with company: " + ", ".join(company)
     md = [
-        f"## Per-stage latency (sim:{scenario}, {modality}, {frames} timed frames per size)",
+        f"## Per-stage latency (sim:{scenario}, {modality}, {frames} timed frames per size, {alone})",
         "",
         md_table(["size", "stage", "mean ms", "p50 ms", "p99 ms"], rows),
         "",
@@ -131,7 +148,8 @@ def run(
     hint = _slow_cpu_hint(results, has_int8_dot_product())
     if hint:
         md += ["", hint]
-    return {"scenario": scenario, "modality": modality, "results": results}, "\n".join(md)
+    data = {"scenario": scenario, "modality": modality, "co_load": company, "results": results}
+    return data, "\n".join(md)
 
 
 def _slow_cpu_hint(results: list[dict[str, Any]], int8_dot: bool | None) -> str:

@@ -31,7 +31,14 @@ def _run(args: argparse.Namespace) -> int:
             from bench import stages
 
             sizes = stages.parse_sizes(args.sizes) if args.sizes else stages.SIZES
-            data, md = stages.run(cfg, frames=args.frames, sizes=sizes, modality=args.modality)
+            data, md = stages.run(
+                cfg,
+                frames=args.frames,
+                sizes=sizes,
+                modality=args.modality,
+                co_load_n=args.co_load,
+                co_load_encoder=args.co_load_encoder,
+            )
         elif what == "targets":
             from bench import targets
 
@@ -149,6 +156,17 @@ def register(sub: argparse._SubParsersAction) -> None:
         choices=("rgb", "ir"),
         default="rgb",
         help="stages: the camera (ir: the simulator's thermal image)",
+    )
+    p.add_argument(
+        "--co-load",
+        type=number(0, 64, integer=True),
+        default=0,
+        help="stages: run this many busy `nice -n 15` processes beside the measurement",
+    )
+    p.add_argument(
+        "--co-load-encoder",
+        action="store_true",
+        help="stages: also run an H.264 encoder (PyAV libx264, 30 fps, the frame size) beside it",
     )
     p.add_argument("--scenarios", help="comma-separated scenario names (accuracy, ablation)")
     p.add_argument("--modalities", help="accuracy: comma-separated, of rgb,thermal,pseudo_ir (default all)")
