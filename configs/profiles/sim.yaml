@@ -19,3 +19,8 @@ detector:
 # them (the real-camera default halves it).
 tracker:
   refind_max_dist: 0.2
+# The classifier's prototypes plus a few per class where the simulator's rendered targets lie
+# (perception/training/sim_prototypes.py); real cameras keep the real-footage prototypes alone.
+classifier:
+  rgb_prototypes: models/classifier/prototypes_rgb_sim.npz
+  ir_prototypes: models/classifier/prototypes_ir_sim.npz

@@ -3,7 +3,9 @@
 The encoders were trained on real footage only, and the simulator's targets land far from the real
 prototypes of their class (a rendered quadcopter read as an airplane). The classifier is nearest
 prototype, so the cheapest fix that leaves real footage alone is to give each class a few more
-prototypes where its rendered crops lie: crops of random simulator samples
+prototypes where its rendered crops lie, in a file of their own that the simulator profile loads
+(``configs/profiles/sim.yaml``; beside the real rows they took real crops from their classes, so real
+cameras keep the real prototypes alone): crops of random simulator samples
 (``sim_fixtures.samples.random_training_sample``, never the evaluation suite's scenarios), embedded by
 the shipped encoder as the runtime does (mirrored-crop TTA as configured), clustered per class
 (k-means on the unit sphere). The real rows of the file stay as they are; the open-set threshold and
@@ -11,7 +13,8 @@ the temperature too.
 
     python -m perception.training.sim_prototypes --samples 400 --seed 30 --k 2
 
-The crops are cached (``--crops``, git-ignored ``work/``); the prototype files are written in place.
+The crops are cached (``--crops``, git-ignored ``work/``); ``prototypes_rgb.npz`` gives
+``prototypes_rgb_sim.npz`` (and a ``.json`` saying how it was made), the same for IR.
 """
 
 from __future__ import annotations
@@ -67,8 +70,17 @@ def real_rows(path: Path) -> tuple[PrototypeClassifier, np.ndarray, np.ndarray, 
     return clf, clf.prototypes[keep], clf.prototype_class[keep], meta
 
 
-def add_sim_prototypes(path: Path, emb: np.ndarray, labels: np.ndarray, k: int, seed: int = 0) -> dict:
-    """Rewrite ``path`` as its real prototypes plus ``k`` per class from simulator embeddings."""
+def sim_path(path: Path) -> Path:
+    """``prototypes_rgb_sim.npz`` beside ``prototypes_rgb.npz``: the simulated camera's file."""
+    return path.with_name(path.stem + "_sim.npz")
+
+
+def add_sim_prototypes(
+    path: Path, emb: np.ndarray, labels: np.ndarray, k: int, seed: int = 0, out: Path | None = None
+) -> dict:
+    """Write ``out`` (default ``path`` itself) as the real prototypes of ``path`` plus ``k`` per class
+    from simulator embeddings."""
+    out_path = path if out is None else out
     clf, real, real_cls, meta = real_rows(path)
     sim, sim_cls = class_prototypes(emb, labels, k, seed)
     out = PrototypeClassifier(
@@ -79,9 +91,9 @@ def add_sim_prototypes(path: Path, emb: np.ndarray, labels: np.ndarray, k: int, 
         np.concatenate([real_cls, sim_cls]),
     )
     source = np.array([SOURCE_REAL] * len(real) + [SOURCE_SIM] * len(sim))
-    tmp = path.with_name(path.stem + ".tmp.npz")
+    tmp = out_path.with_name(out_path.stem + ".tmp.npz")
     out.save(tmp, prototype_source=source, **meta)
-    tmp.replace(path)
+    tmp.replace(out_path)
     counts = {CLASS_NAMES[c]: int(np.sum(labels == c)) for c in np.unique(labels)}
     return {"real_prototypes": len(real), "sim_prototypes": len(sim), "sim_crops_per_class": counts}
 
@@ -111,13 +123,18 @@ def main() -> None:
             enc_path, proto_path, tta = cfg.ir_encoder, cfg.ir_prototypes, cfg.flip_tta_ir
         enc = OnnxEncoder(REPO / enc_path, flip_tta=tta)
         emb = np.concatenate([enc.embed(crops[i : i + 64]) for i in range(0, len(crops), 64)])
-        report = add_sim_prototypes(REPO / proto_path, emb, labels, args.k)
-        report |= {"samples": args.samples, "seed": args.seed, "k": args.k, "flip_tta": tta}
-        side = (REPO / proto_path).with_suffix(".json")
-        info = json.loads(side.read_text()) if side.is_file() else {}
-        info["sim_prototypes"] = report
-        side.write_text(json.dumps(info, indent=2) + "\n")
-        log.info("%s: %s", proto_path, report)
+        base = REPO / proto_path
+        out = sim_path(base)
+        report = add_sim_prototypes(base, emb, labels, args.k, out=out)
+        report |= {
+            "from": base.name,
+            "samples": args.samples,
+            "seed": args.seed,
+            "k": args.k,
+            "flip_tta": tta,
+        }
+        out.with_suffix(".json").write_text(json.dumps({"sim_prototypes": report}, indent=2) + "\n")
+        log.info("%s: %s", out, report)
 
 
 if __name__ == "__main__":

@@ -58,14 +58,20 @@ def test_a_real_source_with_no_config_gets_the_real_camera_settings():
 
 
 def test_a_sim_source_applies_the_sim_profile_by_itself():
-    # The same values the simulated camera ran with before profiles: its accuracy cannot have moved.
+    # The detector and tracker values the simulated camera ran with before profiles; the classifier
+    # adds the prototypes of the simulator's targets.
     cfg = load_app_config()
     assert cfg.source.spec.startswith("sim:")
     assert cfg.profile.name == "sim" and "simulated" in cfg.profile.reason
-    assert cfg.model_dump(exclude={"detector", "profile"}) == AppConfig().model_dump(
-        exclude={"detector", "profile"}
-    )
+    ignore = {"detector", "classifier", "profile"}
+    assert cfg.model_dump(exclude=ignore) == AppConfig().model_dump(exclude=ignore)
     assert cfg.detector == AppConfig().detector.model_copy(update=PREVIOUS_SIM_DETECTOR)
+    assert cfg.classifier == AppConfig().classifier.model_copy(
+        update={
+            "rgb_prototypes": "models/classifier/prototypes_rgb_sim.npz",
+            "ir_prototypes": "models/classifier/prototypes_ir_sim.npz",
+        }
+    )
 
 
 def test_profile_flag_wins_over_the_source_and_the_user_file_over_the_profile(tmp_path):
