@@ -80,6 +80,7 @@ def precision_rows(
                             path, [(w, h)], (modality,), runs, warmup, threads=d.threads, cfg=as_given
                         )
                         ms[name] = r["median_ms"]
+                        ms[name + "_min"] = r["min_ms"]
                 picked = chosen_precision(fp32, modality, dot) or (
                     "int8" if pick_model(fp32, modality, dot) == int8 else "fp32"
                 )
@@ -90,6 +91,8 @@ def precision_rows(
                         "frame": f"{w}x{h}",
                         "fp32_ms": ms.get("fp32"),
                         "int8_ms": ms.get("int8"),
+                        "fp32_min_ms": ms.get("fp32_min"),
+                        "int8_min_ms": ms.get("int8_min"),
                         "picked": picked,
                         "default": used[modality] == stem,
                         "why": str(per_mod[modality].get("why", "")),
@@ -118,6 +121,8 @@ def _precision_md(rows: list[dict[str, Any]], dot: bool | None) -> str:
                 r["frame"],
                 "-" if r["fp32_ms"] is None else r["fp32_ms"],
                 "-" if r["int8_ms"] is None else r["int8_ms"],
+                "-" if r["fp32_min_ms"] is None else r["fp32_min_ms"],
+                "-" if r["int8_min_ms"] is None else r["int8_min_ms"],
                 r["picked"],
                 "yes" if r["default"] else "",
             ]

@@ -72,14 +72,13 @@ class DetectorConfig(StrictModel):
     nms_iou: float = Field(0.5, gt=0.0, le=1.0)
     max_detections: int = Field(100, ge=1)
     threads: int = Field(2, ge=1, description="onnxruntime intra-op threads")
-    # onnxruntime's worker threads busy-wait between parallel sections (its default), which keeps a
-    # short run fast but takes the cores from the stages after the detector on a 2-core computer.
-    # 360x360 default pipeline on a 2-vCPU Xeon without VNNI, four interleaved pairs, spinning -> not:
-    # RGB (int8) 18.8 -> 20.0 fps median, CPU 98-108 -> 86-88 ms a frame; thermal (fp32 twin, TTA)
-    # 9.6 -> 9.8 fps but p99 131-137 -> 147-150 ms. Not measured where the default was tuned (AMX,
-    # 9 ms detector), so the default stays onnxruntime's; configs/examples/cpu_without_vnni.yaml sets it.
+    # onnxruntime's worker threads busy-wait between parallel sections by default, which keeps a run
+    # alone on the machine fast but burns the cores its neighbours need (the video encoder, the MAVLink
+    # router, the pipeline's other stages); with company a spinning pool also waits on whichever of its
+    # threads was descheduled. Off by default: measured with `eyeinsky bench stages --co-load`
+    # (docs/decisions.md, #30).
     spin_wait: bool = Field(
-        True, description="let onnxruntime's intra-op threads busy-wait between parallel sections"
+        False, description="let onnxruntime's intra-op threads busy-wait between parallel sections"
     )
     providers: list[str] = Field(
         default_factory=lambda: ["CUDAExecutionProvider", "CPUExecutionProvider"],
