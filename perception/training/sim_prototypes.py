@@ -5,13 +5,13 @@ prototypes of their class (a rendered quadcopter read as an airplane). The class
 prototype, so the cheapest fix that leaves real footage alone is to give each class a few more
 prototypes where its rendered crops lie, in a file of their own that the simulator profile loads
 (``configs/profiles/sim.yaml``; beside the real rows they took real crops from their classes, so real
-cameras keep the real prototypes alone): crops of random simulator samples
-(``sim_fixtures.samples.random_training_sample``, never the evaluation suite's scenarios), embedded by
-the shipped encoder as the runtime does (mirrored-crop TTA as configured), clustered per class
-(k-means on the unit sphere). The real rows of the file stay as they are; the open-set threshold and
-the temperature too.
+cameras keep the real prototypes alone): crops of the suite's scenarios rendered with tuning seeds
+(never the held-out ones), optionally with random simulator samples
+(``sim_fixtures.samples.random_training_sample``), embedded by the shipped encoder as the runtime
+does (mirrored-crop TTA as configured), clustered per class (k-means on the unit sphere). The real
+rows stay as they are; the open-set threshold and the temperature too.
 
-    python -m perception.training.sim_prototypes --samples 400 --seed 30 --k 2
+    python -m perception.training.sim_prototypes --suite-seeds 1,2 --suite-step 8 --k 16
 
 The crops are cached (``--crops``, git-ignored ``work/``); ``prototypes_rgb.npz`` gives
 ``prototypes_rgb_sim.npz`` (and a ``.json`` saying how it was made), the same for IR.
@@ -43,16 +43,17 @@ def class_prototypes(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Up to ``k`` unit-norm prototypes per class (k-means++ on L2-normalised embeddings).
 
-    Returns ``(prototypes (M x D), owning class (M,))``; a class with fewer than ``2 k`` crops gets one
-    prototype, its mean.
+    Returns ``(prototypes (M x D), owning class (M,))``; a class gets at most one prototype per two of
+    its crops (a rare class is not cut into single crops), one, its mean, below four crops.
     """
     emb = l2_normalize(emb)
     protos, owner = [], []
     for c in np.unique(labels):
         sel = emb[labels == c]
-        if k > 1 and len(sel) >= 2 * k:
-            centres, assign = kmeans2(sel.astype(np.float64), k, minit="++", seed=seed + int(c))
-            centres = [sel[assign == j].mean(axis=0) for j in range(k) if np.any(assign == j)]
+        kc = min(k, len(sel) // 2)
+        if kc > 1:
+            centres, assign = kmeans2(sel.astype(np.float64), kc, minit="++", seed=seed + int(c))
+            centres = [sel[assign == j].mean(axis=0) for j in range(kc) if np.any(assign == j)]
         else:
             centres = [sel.mean(axis=0)]
         protos += centres
@@ -98,19 +99,61 @@ def add_sim_prototypes(
     return {"real_prototypes": len(real), "sim_prototypes": len(sim), "sim_crops_per_class": counts}
 
 
+def suite_crops(
+    seeds: list[int], step: int, duration_s: float = 8.0, size: int = 96, padding: float = 1.5
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(rgb crops, thermal crops (grey), labels)`` of every labelled target of 3 px or more in every
+    ``step``-th frame of the first ``duration_s`` of each suite scenario, rendered with ``seeds``."""
+    from perception.classification.crops import square_crop
+    from sim_fixtures.scenario import SUITE_DEFAULT, get_scenario
+
+    rgb, thermal, labels = [], [], []
+    for seed in seeds:
+        for name in SUITE_DEFAULT:
+            sc = get_scenario(name, seed=seed, width=360, height=360, hfov=0.6, duration_s=duration_s)
+            for i in range(0, sc.num_frames, step):
+                f = sc.render_frame(i, ("rgb", "thermal"))
+                th = f.images["thermal"]
+                th = th if th.ndim == 3 else np.repeat(th[..., None], 3, axis=2)
+                for g in f.gt:
+                    x1, y1, x2, y2 = g.box
+                    if g.class_name not in CLASS_NAMES or max(x2 - x1, y2 - y1) < 3.0:
+                        continue
+                    rgb.append(square_crop(f.images["rgb"], g.box, size, padding, 32.0))
+                    thermal.append(square_crop(th, g.box, size, padding, 32.0)[..., 0])
+                    labels.append(CLASS_NAMES.index(g.class_name))
+            log.info("suite crops: seed %d %s, %d so far", seed, name, len(labels))
+    return np.stack(rgb), np.stack(thermal), np.asarray(labels, np.int64)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--samples", type=int, default=400, help="random simulator samples to render")
-    ap.add_argument("--seed", type=int, default=30, help="generator seed of the samples")
-    ap.add_argument("--k", type=int, default=2, help="simulator prototypes per class")
-    ap.add_argument("--crops", type=Path, default=REPO / "work" / "sim_crops.npz", help="crop cache")
+    ap.add_argument(
+        "--suite-seeds",
+        default="1,2",
+        help="render the suite's scenarios with these seeds (tuning seeds, never the held-out ones)",
+    )
+    ap.add_argument("--suite-step", type=int, default=8, help="every n-th frame of the first 8 s")
+    ap.add_argument("--samples", type=int, default=0, help="also this many random simulator samples")
+    ap.add_argument("--seed", type=int, default=30, help="generator seed of the random samples")
+    ap.add_argument("--k", type=int, default=16, help="simulator prototypes per class")
+    ap.add_argument("--crops", type=Path, default=REPO / "work" / "sim_proto_crops.npz", help="crop cache")
     ap.add_argument("--modality", choices=("rgb", "ir", "both"), default="both")
     args = ap.parse_args()
     logging.basicConfig(level=logging.INFO, format="%(message)s")
     from perception.training.classifier_data import build_sim_cache
 
+    seeds = [int(v) for v in args.suite_seeds.split(",") if v.strip()]
     if not args.crops.is_file():
-        build_sim_cache(args.crops, args.samples, min_box_px=3.0, seed=args.seed, width=360, height=360)
+        rgb, thermal, labels = suite_crops(seeds, args.suite_step)
+        if args.samples:
+            tmp = args.crops.with_name(args.crops.stem + ".samples.npz")
+            build_sim_cache(tmp, args.samples, min_box_px=3.0, seed=args.seed, width=360, height=360)
+            r = np.load(tmp)
+            rgb, thermal = np.concatenate([rgb, r["rgb"]]), np.concatenate([thermal, r["thermal"]])
+            labels = np.concatenate([labels, r["y"]])
+        args.crops.parent.mkdir(parents=True, exist_ok=True)
+        np.savez(args.crops, rgb=rgb, thermal=thermal, y=labels)
     z = np.load(args.crops)
     labels = z["y"]
     cfg = ClassifierConfig()
