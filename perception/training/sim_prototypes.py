@@ -11,7 +11,7 @@ cameras keep the real prototypes alone): crops of the suite's scenarios rendered
 does (mirrored-crop TTA as configured), clustered per class (k-means on the unit sphere). The real
 rows stay as they are; the open-set threshold and the temperature too.
 
-    python -m perception.training.sim_prototypes --suite-seeds 1,2 --suite-step 8 --k 16
+    python -m perception.training.sim_prototypes --suite-seeds 1,2 --suite-step 8 --crops-per-prototype 32
 
 The crops are cached (``--crops``, git-ignored ``work/``); ``prototypes_rgb.npz`` gives
 ``prototypes_rgb_sim.npz`` (and a ``.json`` saying how it was made), the same for IR.
@@ -39,18 +39,20 @@ SOURCE_REAL, SOURCE_SIM = "real", "sim"
 
 
 def class_prototypes(
-    emb: np.ndarray, labels: np.ndarray, k: int, seed: int = 0
+    emb: np.ndarray, labels: np.ndarray, k: int, seed: int = 0, crops_per_prototype: int = 2
 ) -> tuple[np.ndarray, np.ndarray]:
     """Up to ``k`` unit-norm prototypes per class (k-means++ on L2-normalised embeddings).
 
-    Returns ``(prototypes (M x D), owning class (M,))``; a class gets at most one prototype per two of
-    its crops (a rare class is not cut into single crops), one, its mean, below four crops.
+    A class gets one prototype per ``crops_per_prototype`` of its crops (at least one, its mean; at
+    most ``k``), so prototypes are as dense as the crops: like a nearest-neighbour rule, the nearest
+    prototype then keeps the classes' frequencies instead of favouring a rare class cut as finely as a
+    common one. Returns ``(prototypes (M x D), owning class (M,))``.
     """
     emb = l2_normalize(emb)
     protos, owner = [], []
     for c in np.unique(labels):
         sel = emb[labels == c]
-        kc = min(k, len(sel) // 2)
+        kc = int(min(k, max(1, round(len(sel) / crops_per_prototype))))
         if kc > 1:
             centres, assign = kmeans2(sel.astype(np.float64), kc, minit="++", seed=seed + int(c))
             centres = [sel[assign == j].mean(axis=0) for j in range(kc) if np.any(assign == j)]
@@ -77,13 +79,19 @@ def sim_path(path: Path) -> Path:
 
 
 def add_sim_prototypes(
-    path: Path, emb: np.ndarray, labels: np.ndarray, k: int, seed: int = 0, out: Path | None = None
+    path: Path,
+    emb: np.ndarray,
+    labels: np.ndarray,
+    k: int,
+    seed: int = 0,
+    out: Path | None = None,
+    crops_per_prototype: int = 2,
 ) -> dict:
     """Write ``out`` (default ``path`` itself) as the real prototypes of ``path`` plus ``k`` per class
     from simulator embeddings."""
     out_path = path if out is None else out
     clf, real, real_cls, meta = real_rows(path)
-    sim, sim_cls = class_prototypes(emb, labels, k, seed)
+    sim, sim_cls = class_prototypes(emb, labels, k, seed, crops_per_prototype)
     out = PrototypeClassifier(
         np.concatenate([real, sim]),
         clf.class_names,
@@ -136,7 +144,8 @@ def main() -> None:
     ap.add_argument("--suite-step", type=int, default=8, help="every n-th frame of the first 8 s")
     ap.add_argument("--samples", type=int, default=0, help="also this many random simulator samples")
     ap.add_argument("--seed", type=int, default=30, help="generator seed of the random samples")
-    ap.add_argument("--k", type=int, default=16, help="simulator prototypes per class")
+    ap.add_argument("--k", type=int, default=96, help="most simulator prototypes per class")
+    ap.add_argument("--crops-per-prototype", type=int, default=32, help="one prototype per this many crops")
     ap.add_argument("--crops", type=Path, default=REPO / "work" / "sim_proto_crops.npz", help="crop cache")
     ap.add_argument("--modality", choices=("rgb", "ir", "both"), default="both")
     args = ap.parse_args()
@@ -168,12 +177,15 @@ def main() -> None:
         emb = np.concatenate([enc.embed(crops[i : i + 64]) for i in range(0, len(crops), 64)])
         base = REPO / proto_path
         out = sim_path(base)
-        report = add_sim_prototypes(base, emb, labels, args.k, out=out)
+        report = add_sim_prototypes(
+            base, emb, labels, args.k, out=out, crops_per_prototype=args.crops_per_prototype
+        )
         report |= {
             "from": base.name,
             "samples": args.samples,
             "seed": args.seed,
             "k": args.k,
+            "crops_per_prototype": args.crops_per_prototype,
             "flip_tta": tta,
         }
         out.with_suffix(".json").write_text(json.dumps({"sim_prototypes": report}, indent=2) + "\n")
