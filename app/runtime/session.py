@@ -195,6 +195,9 @@ def run_session(
             f"the hypervisor took {100 * steal:.0f} % of this machine's CPU time during the run (CPU "
             "steal): its latency and dropped frames say as much about the host as about the pipeline"
         )
+    if mav_sink is not None:  # targets the MAVLink output left out because their range was too wide
+        skipped = mav_sink.bridge.counters.get("targets_range_too_uncertain", 0)
+        summary["mavlink_range_too_uncertain"] = int(skipped)
     summary["source"] = {
         "name": info.name,
         "modality": info.modality,
