@@ -9,7 +9,8 @@ cameras keep the real prototypes alone): crops of the suite's scenarios rendered
 (never the held-out ones), optionally with random simulator samples
 (``sim_fixtures.samples.random_training_sample``), embedded by the shipped encoder as the runtime
 does (mirrored-crop TTA as configured), clustered per class (k-means on the unit sphere). The real
-rows stay as they are; the open-set threshold and the temperature too.
+rows stay as they are, and the open-set threshold; the softmax temperature is chosen anew (least NLL)
+on crops of another tuning seed, since rendered crops sit closer to their prototypes than real ones.
 
     python -m perception.training.sim_prototypes --suite-seeds 1,2 --suite-step 8 --crops-per-prototype 32
 
@@ -73,6 +74,24 @@ def real_rows(path: Path) -> tuple[PrototypeClassifier, np.ndarray, np.ndarray, 
     return clf, clf.prototypes[keep], clf.prototype_class[keep], meta
 
 
+TEMPERATURES = (0.01, 0.015, 0.02, 0.03, 0.04, 0.05, 0.07, 0.1, 0.15, 0.2, 0.3)
+
+
+def calibrate_temperature(clf: PrototypeClassifier, emb: np.ndarray, labels: np.ndarray) -> float:
+    """The softmax temperature of :data:`TEMPERATURES` with the least NLL of ``labels`` (as the real
+    files' temperature was chosen on their validation crops)."""
+    sims = clf.similarities(emb)
+    best, best_nll = clf.temperature, np.inf
+    for t in TEMPERATURES:
+        logits = sims / t
+        logits -= logits.max(axis=1, keepdims=True)
+        logp = logits - np.log(np.exp(logits).sum(axis=1, keepdims=True))
+        nll = -float(np.mean(logp[np.arange(len(labels)), labels]))
+        if nll < best_nll:
+            best, best_nll = t, nll
+    return float(best)
+
+
 def sim_path(path: Path) -> Path:
     """``prototypes_rgb_sim.npz`` beside ``prototypes_rgb.npz``: the simulated camera's file."""
     return path.with_name(path.stem + "_sim.npz")
@@ -86,6 +105,7 @@ def add_sim_prototypes(
     seed: int = 0,
     out: Path | None = None,
     crops_per_prototype: int = 2,
+    calibration: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> dict:
     """Write ``out`` (default ``path`` itself) as the real prototypes of ``path`` plus ``k`` per class
     from simulator embeddings."""
@@ -99,12 +119,19 @@ def add_sim_prototypes(
         clf.temperature,
         np.concatenate([real_cls, sim_cls]),
     )
+    if calibration is not None:  # the simulator's crops sit closer to their prototypes than real ones
+        out.temperature = calibrate_temperature(out, *calibration)
     source = np.array([SOURCE_REAL] * len(real) + [SOURCE_SIM] * len(sim))
     tmp = out_path.with_name(out_path.stem + ".tmp.npz")
     out.save(tmp, prototype_source=source, **meta)
     tmp.replace(out_path)
     counts = {CLASS_NAMES[c]: int(np.sum(labels == c)) for c in np.unique(labels)}
-    return {"real_prototypes": len(real), "sim_prototypes": len(sim), "sim_crops_per_class": counts}
+    return {
+        "real_prototypes": len(real),
+        "sim_prototypes": len(sim),
+        "sim_crops_per_class": counts,
+        "temperature": out.temperature,
+    }
 
 
 def suite_crops(
@@ -148,6 +175,11 @@ def main() -> None:
     ap.add_argument("--crops-per-prototype", type=int, default=32, help="one prototype per this many crops")
     ap.add_argument("--crops", type=Path, default=REPO / "work" / "sim_proto_crops.npz", help="crop cache")
     ap.add_argument("--modality", choices=("rgb", "ir", "both"), default="both")
+    ap.add_argument(
+        "--calibration-seeds", default="0", help="suite seeds whose crops choose the softmax temperature"
+    )
+    ap.add_argument("--calibration-step", type=int, default=12, help="every n-th frame for calibration")
+    ap.add_argument("--calibration-crops", type=Path, default=REPO / "work" / "sim_calib_crops.npz")
     args = ap.parse_args()
     logging.basicConfig(level=logging.INFO, format="%(message)s")
     from perception.training.classifier_data import build_sim_cache
@@ -163,22 +195,42 @@ def main() -> None:
             labels = np.concatenate([labels, r["y"]])
         args.crops.parent.mkdir(parents=True, exist_ok=True)
         np.savez(args.crops, rgb=rgb, thermal=thermal, y=labels)
+    cal_seeds = [int(v) for v in args.calibration_seeds.split(",") if v.strip()]
+    if cal_seeds and not args.calibration_crops.is_file():
+        rgb, thermal, labels = suite_crops(cal_seeds, args.calibration_step)
+        np.savez(args.calibration_crops, rgb=rgb, thermal=thermal, y=labels)
+    cal = np.load(args.calibration_crops) if cal_seeds else None
     z = np.load(args.crops)
     labels = z["y"]
     cfg = ClassifierConfig()
     for modality in ("rgb", "ir") if args.modality == "both" else (args.modality,):
         if modality == "rgb":
             crops = list(z["rgb"])
+            cal_crops = list(cal["rgb"]) if cal is not None else []
             enc_path, proto_path, tta = cfg.rgb_encoder, cfg.rgb_prototypes, cfg.flip_tta_rgb
         else:
             crops = [np.repeat(c[..., None], 3, axis=2) for c in z["thermal"]]
+            cal_crops = (
+                [np.repeat(c[..., None], 3, axis=2) for c in cal["thermal"]] if cal is not None else []
+            )
             enc_path, proto_path, tta = cfg.ir_encoder, cfg.ir_prototypes, cfg.flip_tta_ir
         enc = OnnxEncoder(REPO / enc_path, flip_tta=tta)
-        emb = np.concatenate([enc.embed(crops[i : i + 64]) for i in range(0, len(crops), 64)])
+
+        def embed(cs: list[np.ndarray], enc: OnnxEncoder = enc) -> np.ndarray:
+            return np.concatenate([enc.embed(cs[i : i + 64]) for i in range(0, len(cs), 64)])
+
+        emb = embed(crops)
+        calibration = (embed(cal_crops), cal["y"]) if cal is not None else None
         base = REPO / proto_path
         out = sim_path(base)
         report = add_sim_prototypes(
-            base, emb, labels, args.k, out=out, crops_per_prototype=args.crops_per_prototype
+            base,
+            emb,
+            labels,
+            args.k,
+            out=out,
+            crops_per_prototype=args.crops_per_prototype,
+            calibration=calibration,
         )
         report |= {
             "from": base.name,
@@ -186,6 +238,7 @@ def main() -> None:
             "seed": args.seed,
             "k": args.k,
             "crops_per_prototype": args.crops_per_prototype,
+            "calibration_seeds": cal_seeds,
             "flip_tta": tta,
         }
         out.with_suffix(".json").write_text(json.dumps({"sim_prototypes": report}, indent=2) + "\n")
