@@ -50,3 +50,17 @@ def test_sim_rows_are_added_beside_the_real_ones_and_replaced_on_a_rebuild(tmp_p
         assert list(z["prototype_source"]) == ["real"] * 4 + ["sim"] * 8 and int(z["crop_size"]) == 96
     protos, owner = class_prototypes(emb, labels, k=1)
     assert protos.shape == (4, 8) and list(owner) == [0, 1, 2, 3]
+
+
+def test_the_temperature_is_the_one_that_fits_the_calibration_crops_best():
+    from perception.training.sim_prototypes import calibrate_temperature
+
+    clf = PrototypeClassifier(np.eye(4, 8, dtype=np.float32), NAMES, 0.0, 0.23)
+    rng = np.random.default_rng(1)
+    labels = np.repeat(np.arange(4), 25)
+    near = np.eye(4, 8)[labels] + 0.05 * rng.normal(size=(100, 8))
+    sharp = calibrate_temperature(clf, near.astype(np.float32), labels)
+    noisy = np.eye(4, 8)[labels] + 0.8 * rng.normal(size=(100, 8))
+    soft = calibrate_temperature(clf, noisy.astype(np.float32), labels)
+    assert sharp < soft  # crops close to their own prototypes earn confident scores, noisy ones do not
+    assert clf.temperature == 0.23  # chosen, not applied
