@@ -17,8 +17,11 @@ class SizePrior(StrictModel):
 
 
 def _default_priors() -> dict[str, SizePrior]:
+    # The largest visible extent, as the detector's box measures it: a small quadcopter's rotors
+    # reach past its motor-to-motor diagonal (a 0.35 m diagonal spans about 0.6 m tip to tip), and
+    # drones range from palm-sized to over a metre.
     return {
-        "drone": SizePrior(size_m=0.35, sigma_rel=0.35),
+        "drone": SizePrior(size_m=0.6, sigma_rel=0.5),
         "bird": SizePrior(size_m=0.5, sigma_rel=0.5),
         "helicopter": SizePrior(size_m=12.0, sigma_rel=0.35),
         "airplane": SizePrior(size_m=35.0, sigma_rel=0.5),

@@ -78,10 +78,10 @@ def test_body_bearing_of_a_pitched_up_gimbal():
 @pytest.mark.parametrize(
     ("label", "size_m", "true_range"),
     [
-        ("drone", 0.35, 80.0),
-        ("bird", 0.5, 40.0),
-        ("helicopter", 12.0, 900.0),
-        ("airplane", 35.0, 2500.0),
+        ("drone", GeometryConfig().size_priors["drone"].size_m, 80.0),
+        ("bird", GeometryConfig().size_priors["bird"].size_m, 40.0),
+        ("helicopter", GeometryConfig().size_priors["helicopter"].size_m, 900.0),
+        ("airplane", GeometryConfig().size_priors["airplane"].size_m, 2500.0),
     ],
 )
 def test_range_from_size_prior_within_sigma(label, size_m, true_range):
@@ -110,7 +110,7 @@ def test_geolocation_flat_earth_offset():
     att = Attitude(0.0, roll=0.0, pitch=0.0, yaw=0.0)  # looking north, level
     pos = VehiclePosition(0.0, lat_deg=47.0, lon_deg=8.0, alt_m=500.0)
     true_range = 100.0
-    w_px = INTR.fx * 0.35 / true_range
+    w_px = INTR.fx * GeometryConfig().size_priors["drone"].size_m / true_range
     t = TargetGeometry().annotate(_track(INTR.cx, INTR.cy, w=w_px, label="drone"), FRAME, att, pos)
     assert t.range.range_m == pytest.approx(true_range, rel=1e-6)
     assert t.geo.lat_deg == pytest.approx(47.0 + math.degrees(true_range / EARTH_RADIUS_M), abs=1e-9)

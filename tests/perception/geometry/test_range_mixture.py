@@ -16,9 +16,10 @@ W = H = 360
 INTR = CameraIntrinsics.from_hfov(W, H, 0.6)
 FRAME = Frame(np.zeros((H, W, 3), np.uint8), 0.0, 0, "rgb", INTR)
 GATE = 0.6  # mavlink.max_range_sigma_rel's default
+DRONE = GeometryConfig().size_priors["drone"]
 
 
-def _ranged(label, scores, locked, true_range=60.0, size_m=0.35):
+def _ranged(label, scores, locked, true_range=60.0, size_m=DRONE.size_m):
     w_px = INTR.fx * size_m / true_range
     c = W / 2
     t = Track(
@@ -41,8 +42,8 @@ def _inside_2_sigma(est, true_range):
 def test_a_locked_class_gets_its_own_prior_and_a_range_narrow_enough_to_send():
     est = _ranged("drone", {"drone": 0.7, "bird": 0.2, "airplane": 0.05, "helicopter": 0.05}, True)
     assert est.prior_class == "drone" and est.range_m == pytest.approx(60.0, rel=1e-6)
-    w_px = INTR.fx * 0.35 / 60.0  # the prior's spread and one pixel of box error, nothing else
-    assert est.sigma_m / est.range_m == pytest.approx(math.hypot(0.35, 1.0 / w_px), rel=0.01)
+    w_px = INTR.fx * DRONE.size_m / 60.0  # the prior's spread and one pixel of box error, nothing else
+    assert est.sigma_m / est.range_m == pytest.approx(math.hypot(DRONE.sigma_rel, 1.0 / w_px), rel=0.01)
     assert not range_too_uncertain(est.range_m, est.sigma_m, GATE)
 
 
@@ -78,4 +79,6 @@ def test_top_label_model_keeps_the_label_prior_alone():
     t = Track(1, np.array([170.0, 170, 174, 174]), 0.9, TrackState.CONFIRMED, label="drone")
     t.class_scores = {"drone": 0.5, "airplane": 0.5}
     est = TargetGeometry(cfg).annotate(t, FRAME, None, None).range
-    assert est.sigma_m / est.range_m < 0.5
+    assert est.sigma_m / est.range_m == pytest.approx(math.hypot(DRONE.sigma_rel, 1.0 / 4.0), rel=0.01)
+    mixed = TargetGeometry().annotate(t, FRAME, None, None).range
+    assert mixed.sigma_m / mixed.range_m > 2.0
