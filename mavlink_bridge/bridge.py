@@ -34,7 +34,7 @@ from mavlink_bridge.gcs_link import GcsLink
 from mavlink_bridge.mav import connect, mavlink2, new_encoder, signing_secret
 from mavlink_bridge.obstacles import ObstacleOutput
 from mavlink_bridge.rate_watch import RateWatch
-from mavlink_bridge.skip_reasons import SkipCounter
+from mavlink_bridge.skip_reasons import RANGE_TOO_UNCERTAIN, SkipCounter
 from mavlink_bridge.targets import (
     FrameSnapshot,
     PrimarySelector,
@@ -45,6 +45,7 @@ from mavlink_bridge.targets import (
 )
 from mavlink_bridge.telemetry import TelemetryDecoder
 from mavlink_bridge.timesync import ClockMapper
+from perception.geometry.range_mixture import range_too_uncertain
 
 log = logging.getLogger(__name__)
 M = mavlink2
@@ -748,14 +749,25 @@ class MavlinkBridge:
             self._next["tracking_idle"] = now + cfg.tracking_status_idle_interval_s
 
         onboard = cfg.onboard_component_id
+        confirmed = [t for t in snap.targets if t.confirmed]
+        # A range whose sigma is too wide for the autopilot to act on stays off ADSB / obstacles
+        # (it still reaches Zenoh and the track files with its sigma).
+        uncertain = {
+            t.track_id
+            for t in confirmed
+            if t.range_m is not None
+            and range_too_uncertain(t.range_m, t.range_sigma_m, cfg.max_range_sigma_rel)
+        }
+        if uncertain and (cfg.send_obstacle_distance_3d or cfg.send_adsb):
+            self.counters["targets_range_too_uncertain"] += len(uncertain)
         if cfg.send_obstacle_distance_3d:
-            confirmed = (t for t in snap.targets if t.confirmed)
-            for m in self.obstacles.frame(confirmed, self._uptime_ms(), now):
+            ranged = (t for t in confirmed if t.track_id not in uncertain)
+            for m in self.obstacles.frame(ranged, self._uptime_ms(), now):
                 self._send(onboard, m)
-        for t in snap.targets:
-            if not t.confirmed:
-                continue
+        for t in confirmed:
             skip = adsb_skip_reason(t, cfg.adsb_max_range_m) if cfg.send_adsb else None
+            if skip is None and t.track_id in uncertain:
+                skip = RANGE_TOO_UNCERTAIN
             if skip is not None:
                 self.adsb_skipped.count(skip)
             elif cfg.send_adsb:

@@ -17,7 +17,6 @@ WHAT = (
     "models",
     "stream",
 )  # "all"; "real" needs the dataset
-REAL_CONFIG = "configs/examples/real_camera.yaml"
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -29,8 +28,9 @@ def _run(args: argparse.Namespace) -> int:
     overrides: dict = {"runtime": {"progress": False}}
     if args.fps is not None:
         overrides["source"] = {"fps": args.fps}
-    config = args.config or (REAL_CONFIG if args.what == "real" else None)
-    cfg = load_app_config(config, overrides)
+    profile = args.profile or ("real" if args.what == "real" else None)
+    cfg = load_app_config(args.config, overrides, profile=profile)
+    print(f"profile: {cfg.profile.name} ({cfg.profile.reason})")
     out = Path(args.out) if args.out else DEFAULT_OUT
     scenarios = [s.strip() for s in args.scenarios.split(",")] if args.scenarios else None
     duration = args.duration if args.duration and args.duration > 0 else None
@@ -41,7 +41,14 @@ def _run(args: argparse.Namespace) -> int:
             from bench import stages
 
             sizes = stages.parse_sizes(args.sizes) if args.sizes else stages.SIZES
-            data, md = stages.run(cfg, frames=args.frames, sizes=sizes, modality=args.modality)
+            data, md = stages.run(
+                cfg,
+                frames=args.frames,
+                sizes=sizes,
+                modality=args.modality,
+                co_load_n=args.co_load,
+                co_load_encoder=args.co_load_encoder,
+            )
         elif what == "targets":
             from bench import targets
 
@@ -49,7 +56,21 @@ def _run(args: argparse.Namespace) -> int:
         elif what == "accuracy":
             from bench import accuracy
 
-            data, md = accuracy.run(cfg, out, scenarios=scenarios, duration_s=duration, seed=args.seed)
+            mods = tuple(m.strip() for m in args.modalities.split(",")) if args.modalities else None
+            bad = [m for m in mods or () if m not in accuracy.MODALITIES]
+            if bad:
+                from app.errors import ConfigError
+
+                known = ", ".join(accuracy.MODALITIES)
+                raise ConfigError(f"--modalities: unknown {bad}; choose from {known}")
+            data, md = accuracy.run(
+                cfg,
+                out,
+                scenarios=scenarios,
+                duration_s=duration,
+                seed=args.seed,
+                **({"modalities": mods} if mods else {}),
+            )
         elif what == "real":
             from bench import real_clips
 
@@ -132,8 +153,12 @@ def register(sub: argparse._SubParsersAction) -> None:
         "regenerate docs/RESULTS.md from the JSON in docs/results/)",
     )
     p.add_argument("--results", help="report: folder of the benchmarks' JSON (default docs/results)")
+    p.add_argument("--config", help="app config YAML merged over configs/default.yaml and the profile")
     p.add_argument(
-        "--config", help=f"app config YAML merged over configs/default.yaml (real: default {REAL_CONFIG})"
+        "--profile",
+        metavar="NAME",
+        help="overlay from configs/profiles/ (default: sim, the simulated frames the benchmarks "
+        "render; real for bench real)",
     )
     p.add_argument(
         "--out", help="directory for the markdown/JSON results (default runs/bench; report: the .md file)"
@@ -164,7 +189,19 @@ def register(sub: argparse._SubParsersAction) -> None:
         default="rgb",
         help="stages: the camera (ir: the simulator's thermal image)",
     )
+    p.add_argument(
+        "--co-load",
+        type=number(0, 64, integer=True),
+        default=0,
+        help="stages: run this many busy `nice -n 15` processes beside the measurement",
+    )
+    p.add_argument(
+        "--co-load-encoder",
+        action="store_true",
+        help="stages: also run an H.264 encoder (PyAV libx264, 30 fps, the frame size) beside it",
+    )
     p.add_argument("--scenarios", help="comma-separated scenario names (accuracy, ablation)")
+    p.add_argument("--modalities", help="accuracy: comma-separated, of rgb,thermal,pseudo_ir (default all)")
     p.add_argument(
         "--seed",
         type=number(0, integer=True),

@@ -17,8 +17,11 @@ class SizePrior(StrictModel):
 
 
 def _default_priors() -> dict[str, SizePrior]:
+    # The largest visible extent, as the detector's box measures it: a small quadcopter's rotors
+    # reach past its motor-to-motor diagonal (a 0.35 m diagonal spans about 0.6 m tip to tip), and
+    # drones range from palm-sized to over a metre.
     return {
-        "drone": SizePrior(size_m=0.35, sigma_rel=0.35),
+        "drone": SizePrior(size_m=0.6, sigma_rel=0.5),
         "bird": SizePrior(size_m=0.5, sigma_rel=0.5),
         "helicopter": SizePrior(size_m=12.0, sigma_rel=0.35),
         "airplane": SizePrior(size_m=35.0, sigma_rel=0.5),
@@ -31,6 +34,18 @@ class GeometryConfig(StrictModel):
     size_priors: dict[str, SizePrior] = Field(default_factory=_default_priors)
     unknown_prior: str = Field("drone", description="prior used for 'unknown' or unlisted labels")
     unknown_sigma_rel: float = Field(1.0, gt=0.0, description="relative sigma for the unknown prior")
+    range_model: Literal["mixture", "top_label"] = Field(
+        "mixture",
+        description="mixture: range of the most probable class, spread over every class the scores "
+        "allow (perception/geometry/range_mixture.py); top_label: the label's prior alone",
+    )
+    unlocked_prior_weight: float = Field(
+        0.1,
+        ge=0.0,
+        le=1.0,
+        description="share of the uniform class prior mixed into the class scores of a track whose "
+        "class is not locked (mixture)",
+    )
     size_measure: Literal["max", "mean", "width"] = Field(
         "max", description="which angular extent of the box is matched to the prior size"
     )
