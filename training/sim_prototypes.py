@@ -182,7 +182,7 @@ def main() -> None:
     ap.add_argument("--calibration-crops", type=Path, default=REPO / "work" / "sim_calib_crops.npz")
     args = ap.parse_args()
     logging.basicConfig(level=logging.INFO, format="%(message)s")
-    from perception.training.classifier_data import build_sim_cache
+    from training.classifier_data import build_sim_cache
 
     seeds = [int(v) for v in args.suite_seeds.split(",") if v.strip()]
     if not args.crops.is_file():

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from perception.training.sim_prototypes import add_sim_prototypes, class_prototypes
+from training.sim_prototypes import add_sim_prototypes, class_prototypes
 
 from perception.classification.prototypes import PrototypeClassifier
 
@@ -53,7 +53,7 @@ def test_sim_rows_are_added_beside_the_real_ones_and_replaced_on_a_rebuild(tmp_p
 
 
 def test_the_temperature_is_the_one_that_fits_the_calibration_crops_best():
-    from perception.training.sim_prototypes import calibrate_temperature
+    from training.sim_prototypes import calibrate_temperature
 
     clf = PrototypeClassifier(np.eye(4, 8, dtype=np.float32), NAMES, 0.0, 0.23)
     rng = np.random.default_rng(1)
