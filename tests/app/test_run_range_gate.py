@@ -36,12 +36,18 @@ def test_an_unclassified_target_is_ranged_but_not_sent_and_the_summary_counts_it
     with FakeAutopilot(f"udpout:127.0.0.1:{port}", synthetic_telemetry(30.0)) as ap:
         summary = run_session(cfg, tmp_path / "run", pipeline=pipeline, source=PacedLive(20))
         kinds = {k[0] for k in ap.received}
+        # The bridge's keep-alive OBSTACLE_DISTANCE_3D ("nothing near", an all-zero vector) is not a target.
+        obstacles = [
+            m
+            for _, m in ap.received_log
+            if m.get_type() == "OBSTACLE_DISTANCE_3D" and (m.x, m.y, m.z) != (0.0, 0.0, 0.0)
+        ]
     assert summary["frames"] == 20
     if gate < 1:
         assert summary["mavlink_range_too_uncertain"] > 0
-        assert "ADSB_VEHICLE" not in kinds and "OBSTACLE_DISTANCE_3D" not in kinds
+        assert "ADSB_VEHICLE" not in kinds and not obstacles
     else:  # the same target with the gate wide open goes out: the gate is what held it back
-        assert summary["mavlink_range_too_uncertain"] == 0 and "OBSTACLE_DISTANCE_3D" in kinds
+        assert summary["mavlink_range_too_uncertain"] == 0 and obstacles
     lines = (tmp_path / "run" / "tracks.jsonl").read_text().splitlines()
     ranged = [t["range"] for line in lines for t in json.loads(line)["tracks"] if t.get("range")]
     assert ranged and all(r["sigma_m"] > r["range_m"] for r in ranged)  # still written, with its spread
