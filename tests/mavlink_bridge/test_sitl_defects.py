@@ -76,7 +76,16 @@ def _companion_wiring(bridge_cfg: dict, **fake_kw):
 def _target(tid: int, range_m: float, az_deg: float = 0.0, geo=None) -> TargetInfo:
     az = math.radians(az_deg)
     return TargetInfo(
-        tid, (10.0, 10.0, 30.0, 30.0), 0.9, True, False, "drone", Bearing(az, 0.0, az, 0.0), range_m, geo
+        tid,
+        (10.0, 10.0, 30.0, 30.0),
+        0.9,
+        True,
+        False,
+        "drone",
+        Bearing(az, 0.0, az, 0.0),
+        range_m,
+        geo,
+        range_sigma_m=0.2 * range_m,  # a locked class's spread: within the gate for ADSB / obstacles
     )
 
 
