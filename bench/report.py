@@ -142,7 +142,7 @@ def _accuracy(acc: dict[str, Any], plot_dir: Path, plt) -> list[str]:
         _provenance(acc, f"eyeinsky bench accuracy --duration {dur:g}" if dur else "eyeinsky bench accuracy"),
         f"Seed {acc.get('seed', 0)}; {len(scen)} scenarios "
         f"({'full length' if dur is None else f'{dur:g} s each'}). HOTA/DetA/AssA in percent;",
-        "Recall/Precision by the thesis's 3-px centre rule; F1 and AP50 at IoU 0.5.",
+        "Recall/Precision/F1 by the thesis's 3-px centre rule over every detection; AP50 at IoU 0.5.",
         "",
         _table(head, rows),
         "",
