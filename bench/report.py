@@ -25,12 +25,25 @@ BEGIN, END = "<!-- results:begin -->", "<!-- results:end -->"
 
 
 def load_results(folder: Path) -> dict[str, dict[str, Any]]:
-    """The known result files of ``folder`` by name (missing ones are left out)."""
+    """The known result files of ``folder`` by name (missing ones are left out).
+
+    ``accuracy-<anything>.json`` files (one accuracy run per modality, say) are merged into
+    ``accuracy``'s modalities, each modality keeping the machine and date it was measured on.
+    """
     out = {}
     for name in KNOWN:
         path = folder / f"{name}.json"
         if path.is_file():
             out[name] = json.loads(path.read_text(encoding="utf-8"))
+    for path in sorted(folder.glob("accuracy-*.json")):
+        part = json.loads(path.read_text(encoding="utf-8"))
+        base = out.setdefault("accuracy", {**part, "results": {}})
+        for m, r in part["results"].items():
+            base["results"][m] = {**r, "_from": {k: part.get(k) for k in ("machine", "load", "date")}}
+    if "accuracy" in out:
+        acc = out["accuracy"]
+        for r in acc["results"].values():
+            r.setdefault("_from", {k: acc.get(k) for k in ("machine", "load", "date")})
     return out
 
 
@@ -91,8 +104,8 @@ def headline_rows(results: dict[str, dict[str, Any]]) -> list[list[str]]:
                 [
                     f"sim suite, {MODALITY_NAMES.get(m, m)} ({len(acc['scenarios'])} scenarios, {span})",
                     f"HOTA {o['HOTA']:.2f}, IDSW {o['IDSW']}, AP50 {o['AP50']:.2f}",
-                    _machine(acc),
-                    acc.get("date", "?"),
+                    _machine(r["_from"]),
+                    r["_from"].get("date") or "?",
                 ]
             )
     real = results.get("real")
@@ -139,7 +152,17 @@ def _accuracy(acc: dict[str, Any], plot_dir: Path, plt) -> list[str]:
     out = [
         "## Simulated suite",
         "",
-        _provenance(acc, f"eyeinsky bench accuracy --duration {dur:g}" if dur else "eyeinsky bench accuracy"),
+        *sorted(
+            {
+                f"- {MODALITY_NAMES.get(m, m)}: "
+                + _provenance(
+                    r["_from"],
+                    f"eyeinsky bench accuracy --duration {dur:g}" if dur else "eyeinsky bench accuracy",
+                )
+                for m, r in acc["results"].items()
+            }
+        ),
+        "",
         f"Seed {acc.get('seed', 0)}; {len(scen)} scenarios "
         f"({'full length' if dur is None else f'{dur:g} s each'}). HOTA/DetA/AssA in percent;",
         "Recall/Precision/F1 by the thesis's 3-px centre rule over every detection; AP50 at IoU 0.5.",

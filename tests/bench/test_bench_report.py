@@ -67,8 +67,13 @@ def test_report_renders_tables_plots_and_readme_block(tmp_path: Path) -> None:
     res, md, readme = tmp_path / "results", tmp_path / "RESULTS.md", tmp_path / "README.md"
     _inputs(res)
     readme.write_text(f"# x\n\n{report.BEGIN}\nold\n{report.END}\n\nafter\n")
+    acc = json.loads((res / "accuracy.json").read_text())
+    part = {**acc, "date": "2026-12-24 08:00 UTC", "results": {"pseudo_ir": acc["results"]["thermal"]}}
+    (res / "accuracy-pseudo.json").write_text(json.dumps(part))  # a second run, merged by modality
     report.render(res, md, readme)
     text = md.read_text()
+    assert "- pseudo-IR: `eyeinsky bench accuracy --duration 8` — test CPU; 2026-12-24 08:00 UTC" in text
+    assert "| sim suite, pseudo-IR (2 scenarios, 8 s each) | HOTA 51.30" in readme.read_text()
     assert "| RGB | 61.23 | 57.10 | 65.30 | 2 | 40 |" in text  # fixed decimals, ints as ints
     assert "| M2 | 52.25 | 42.00 |" in text
     assert "| 360x360 | detect | 15.50 | 3.90 | 7.50 |" in text
