@@ -13,11 +13,11 @@ from app.runtime.build import build_pipeline, build_sinks, sink_drops, sink_erro
 from app.runtime.cpu_steal import STEAL_WARN, cpu_times, steal_share
 from app.runtime.loop import TelemetryFn, run_loop
 from app.runtime.pipeline import Pipeline
+from app.runtime.position import PositionBuffer
 from app.runtime.signals import StopFlag, stop_on_signals
 from app.sinks.base import RunContext, Sink
 from app.sources.base import FrameSource, SourceItem
 from app.sources.factory import open_source
-from app.sources.position import PositionBuffer
 from app.sources.prefetch import Prefetch
 from perception.types import GTObject
 
