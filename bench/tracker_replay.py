@@ -139,7 +139,12 @@ def tracker_config(base: dict[str, Any], settings: list[str]) -> TrackerConfig:
         key, sep, value = kv.partition("=")
         if not sep:
             raise ValueError(f"--set {kv!r}: expected key=value")
-        merged[key.strip()] = yaml.safe_load(value)
+        *sections, leaf = key.strip().split(".")  # reentry.max_s=0 sets a key of a section
+        node = merged
+        for sec in sections:
+            node[sec] = dict(node.get(sec) or {})
+            node = node[sec]
+        node[leaf] = yaml.safe_load(value)
     return validate(merged, TrackerConfig, "tracker")
 
 

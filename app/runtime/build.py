@@ -52,7 +52,7 @@ def build_pipeline(cfg: AppConfig, modality: Modality, warnings: list[str] | Non
         tracker=ByteTracker(cfg.tracker),
         classifier=build_classifier(cfg, modality, warnings),
         geometry=TargetGeometry(cfg.geometry),
-        appearance=box_contrast if cfg.tracker.reentry_appearance_weight > 0 else None,
+        appearance=box_contrast if cfg.tracker.reentry.appearance_weight > 0 else None,
     )
 
 

@@ -15,9 +15,6 @@ detector:
 # without it (0.866; 0.873 with it, for twice the time). Set false for the faster pipeline.
   flip_tta_rgb: true
   flip_tta_ir: false        # configs/default.yaml turns it on for the simulated thermal camera
-# Re-find gate (tracker.refind_max_dist, a fraction of the image diagonal) halved from the simulator's
-# 0.2: on the validation clips (bench real --duration 3) 0.2 handed an ID to a new track that was not
-# the lost target (IR HOTA 65.13 -> 64.86); 0.1 keeps IR at 65.13 and RGB at 62.42 (62.52 with
-# re-find off: one bird clip).
+# Re-find gate (a fraction of the image diagonal) halved from the simulator's: see docs/decisions.md.
 tracker:
-  refind_max_dist: 0.1
+  refind: {max_dist: 0.1}

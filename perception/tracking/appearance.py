@@ -23,19 +23,19 @@ def box_contrast(image: np.ndarray, box: np.ndarray, ring: float = 0.5) -> np.nd
         (C,) float vector, or None when the box has no pixel inside the image or no ring round it.
     """
     h, w = image.shape[:2]
-    x0, y0, x1, y1 = (float(v) for v in box)
-    ix0, iy0 = max(int(np.floor(x0)), 0), max(int(np.floor(y0)), 0)
-    ix1, iy1 = min(int(np.ceil(x1)), w), min(int(np.ceil(y1)), h)
-    if ix1 <= ix0 or iy1 <= iy0:
+    left, top, right, bottom = (float(v) for v in box)
+    ix0, iy0 = max(int(np.floor(left)), 0), max(int(np.floor(top)), 0)
+    ix_end, iy_end = min(int(np.ceil(right)), w), min(int(np.ceil(bottom)), h)
+    if ix_end <= ix0 or iy_end <= iy0:
         return None
-    pad = max(2, int(round(ring * max(x1 - x0, y1 - y0))))
+    pad = max(2, int(round(ring * max(right - left, bottom - top))))
     ox0, oy0 = max(ix0 - pad, 0), max(iy0 - pad, 0)
-    ox1, oy1 = min(ix1 + pad, w), min(iy1 + pad, h)
-    n_out, n_in = (oy1 - oy0) * (ox1 - ox0), (iy1 - iy0) * (ix1 - ix0)
+    ox1, oy1 = min(ix_end + pad, w), min(iy_end + pad, h)
+    n_out, n_in = (oy1 - oy0) * (ox1 - ox0), (iy_end - iy0) * (ix_end - ix0)
     if n_out == n_in:  # the box fills the frame: no ring to measure against
         return None
     img = image if image.ndim == 3 else image[:, :, None]
     outer = img[oy0:oy1, ox0:ox1].astype(np.float32)
-    s_in = outer[iy0 - oy0 : iy1 - oy0, ix0 - ox0 : ix1 - ox0].sum(axis=(0, 1))
+    s_in = outer[iy0 - oy0 : iy_end - oy0, ix0 - ox0 : ix_end - ox0].sum(axis=(0, 1))
     s_ring = outer.sum(axis=(0, 1)) - s_in
     return (s_in / n_in - s_ring / (n_out - n_in)) / 255.0

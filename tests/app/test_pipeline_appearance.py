@@ -55,10 +55,14 @@ def test_detections_reach_the_tracker_with_their_contrast_only_when_asked():
 
 def test_the_built_pipeline_measures_appearance_as_the_tracker_config_says():
     cfg = load_app_config()
-    assert cfg.tracker.reentry_appearance_weight > 0
+    assert cfg.tracker.reentry.appearance_weight > 0
     p = build_pipeline(cfg, "rgb")
     assert p.appearance is box_contrast and isinstance(p.tracker, ByteTracker)
     off = cfg.model_copy(
-        update={"tracker": cfg.tracker.model_copy(update={"reentry_appearance_weight": 0.0})}
+        update={
+            "tracker": cfg.tracker.model_copy(
+                update={"reentry": cfg.tracker.reentry.model_copy(update={"appearance_weight": 0.0})}
+            )
+        }
     )
     assert build_pipeline(off, "rgb").appearance is None

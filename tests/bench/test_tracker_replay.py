@@ -36,7 +36,7 @@ def test_overrides_change_the_tracker_and_bad_values_name_the_key(recording, tmp
     cfg, recs = recording
     base = recs["M2"].meta["tracker"]
     strict = tr.tracker_config(base, ["min_hits=100"])  # never confirms within 90 frames
-    assert strict.min_hits == 100 and strict.size_memory == cfg.tracker.size_memory
+    assert strict.min_hits == 100 and strict.memory.size == cfg.tracker.memory.size
     (run,) = tr.replay(recs, strict)
     assert run.pred.boxes == []
     with pytest.raises(ConfigError, match="still_penalty"):

@@ -302,8 +302,9 @@ def _returns_smeared(cfg: TrackerConfig) -> set[int]:
 def test_a_newcomer_whose_first_box_is_smeared_still_takes_the_id_of_the_track_that_left():
     # Matched at its first box only, the newcomer fails the size gate and takes a fresh ID; matched
     # again at its second (an ordinary box), it takes the old one before it is ever output.
-    assert _returns_smeared(TrackerConfig(reentry_match="birth")) == {2}
-    assert _returns_smeared(TrackerConfig(reentry_match="each_hit")) == {1}
+    # (The smeared box reaches the right edge, so the border-cut retry gives it a second chance.)
+    assert _returns_smeared(TrackerConfig(reentry={"retry_while_settling": False})) == {2}
+    assert _returns_smeared(TrackerConfig()) == {1}
 
 
 def _swept_away_and_back(tracker):
@@ -634,25 +635,16 @@ def test_a_track_lost_inside_the_view_still_expires_after_the_lost_buffer():
     assert tracker.num_tracks == 0
 
 
-def test_output_box_is_the_kalman_posterior_or_the_matched_detection():
-    outs = {}
-    for mode in ("kalman", "detection"):
-        tracker = ByteTracker(TrackerConfig(min_hits=1, output_box=mode))
-        rng = np.random.default_rng(0)
-        boxes = []
-        for k in range(20):
-            jx, jy, js = rng.normal(0, [1.5, 1.5, 1.0])
-            d = _det(100.0 + 3 * k + jx, 100.0 + jy, size=8 + js)
-            out = tracker.update([d], None, k / 30)
-            boxes.append((out[0].box.copy(), d.box.copy()))
-        outs[mode] = boxes
-    for reported, det in outs["detection"]:
-        np.testing.assert_array_equal(reported, det)
-    # The posterior smooths the jitter: it differs from the detections after the first frame.
-    diffs = [np.abs(r - d).max() for r, d in outs["kalman"][1:]]
-    assert min(diffs) > 0 and np.mean(diffs) > 0.2
+def test_the_reported_box_is_the_matched_detection_and_a_lost_tracks_the_prediction():
+    tracker = ByteTracker(TrackerConfig(min_hits=1))
+    rng = np.random.default_rng(0)
+    for k in range(20):
+        jx, jy, js = rng.normal(0, [1.5, 1.5, 1.0])
+        d = _det(100.0 + 3 * k + jx, 100.0 + jy, size=8 + js)
+        (out,) = tracker.update([d], None, k / 30)
+        np.testing.assert_array_equal(out.box, d.box)
     # A missed frame reports nothing by default, and the predicted box when lost tracks are output.
-    tracker = ByteTracker(TrackerConfig(min_hits=1, output_box="detection", output_lost=True))
+    tracker = ByteTracker(TrackerConfig(min_hits=1, output={"lost": True}))
     tracker.update([_det(100.0, 100.0)], None, 0.0)
     tracker.update([_det(103.0, 100.0)], None, 1 / 30)
     lost = tracker.update([], None, 2 / 30)[0]
@@ -681,30 +673,6 @@ def test_a_reentry_that_two_exited_tracks_could_claim_gets_a_fresh_id():
     assert before == {1, 2} and after == {3}  # not the other target's ID
     before, after = _two_exit_one_returns(TrackerConfig(reentry_ambiguity_ratio=0.0))
     assert before == {1, 2} and after == {2}  # without the check the nearer exit wins
-
-
-def _crossing_behind(lost_tracks: str) -> tuple[int, int, list]:
-    """B (8 px) flies at 4 px/frame behind A (16 px, still); B vanishes at frame 10, and at frame 11
-    only the right half of A is seen, exactly where B's coasting prediction lies."""
-    tracker = ByteTracker(TrackerConfig(lost_tracks=lost_tracks))
-    ids_a = ids_b = None
-    out = []
-    for k in range(12):
-        dets = [_det(100, 100, 16)] if k < 11 else [_det(104, 100, 8)]
-        if k < 10:
-            dets.append(_det(60 + 4 * k, 100, 8))
-        out = tracker.update(dets, None, k / 30.0)
-        if k == 9:
-            ids_a = next(t.track_id for t in out if t.box[2] - t.box[0] > 12)
-            ids_b = next(t.track_id for t in out if t.box[2] - t.box[0] < 12)
-    return ids_a, ids_b, out
-
-
-def test_lost_tracks_only_take_what_confirmed_tracks_leave_in_the_cascade():
-    a, b, out = _crossing_behind("with_confirmed")
-    assert [t.track_id for t in out] == [b]  # ByteTrack's joint pool: the coasting B steals A's detection
-    a, b, out = _crossing_behind("after_confirmed")
-    assert [t.track_id for t in out] == [a]  # the track seen last frame keeps it
 
 
 def _missed_then_back(cfg: TrackerConfig, gap: int, back_dx: float, sliver: bool = False) -> list[int]:
@@ -746,10 +714,10 @@ def _id_at(out, cx: float, tol: float) -> int | None:
     return next((t.track_id for t in out if abs((t.box[0] + t.box[2]) / 2 - cx) < tol), None)
 
 
-def _ids_after_a_newcomer(assignment: str) -> tuple[int | None, int | None]:
+def _ids_after_a_newcomer() -> tuple[int | None, int | None]:
     """A (24 px, ID 1) and B (10 px, overlapping A's right edge, ID 2) are tracked; then B vanishes and
     a small detection appears at A's left edge. Returns the IDs output on A's box and on the newcomer."""
-    tracker = ByteTracker(TrackerConfig(assignment=assignment))
+    tracker = ByteTracker(TrackerConfig())
     for k in range(4):
         tracker.update([_det(100, 100, 24), _det(112, 100, 10)], None, k / 30.0)
     out = tracker.update([_det(100, 100, 24), _det(88, 100, 10)], None, 4 / 30.0)
@@ -758,9 +726,9 @@ def _ids_after_a_newcomer(assignment: str) -> tuple[int | None, int | None]:
 
 def test_cost_limited_assignment_never_trades_one_good_pair_for_two_mediocre_ones():
     # A keeps its box (cost ~0); B is lost; the newcomer starts tentative (not output yet).
-    assert _ids_after_a_newcomer("cost_limited") == (1, None)
-    # Two pairs under the threshold beat one: A's track jumps to the newcomer, B's takes A's box.
-    assert _ids_after_a_newcomer("most_matches") == (2, 1)
+    # (Taking the most pairs under the threshold instead, A's track would jump to the newcomer and
+    # B's would take A's box.)
+    assert _ids_after_a_newcomer() == (1, None)
 
 
 def _fast_newcomer_ids(cfg: TrackerConfig) -> list[set[int]]:
@@ -821,7 +789,7 @@ def test_a_target_that_stops_while_missed_is_found_where_it_stopped():
     # Re-find off, so only the association itself can keep the ID.
     still = TrackerConfig(refind_max_s=0.0)
     coast = TrackerConfig(refind_max_s=0.0, lost_hypotheses="coast")
-    assert still.lost_hypotheses == "coast+still"  # the default
+    assert still.memory.still_hypothesis  # the default
     ids = _stops_while_missed(still)
     # output from its confirmation, and again from its first detection after the miss
     assert set(ids) == {1} and len(ids) == 15 - (still.min_hits - 1) + 9
@@ -967,7 +935,7 @@ def test_a_target_seen_while_the_servo_still_slides_in_waits_for_the_view_to_set
     # jump_settle_s (0.2 s) after the step, it is matched where the view has settled, and keeps its ID.
     # (A 4-s re-entry window: the 5-s absence makes it an heir's case, not the ordinary association's.)
     cfg = TrackerConfig(reentry_max_dist=0.15, reentry_max_s=4.0)
-    assert _servo_returns(cfg.model_copy(update={"jump_settle_s": 0.0})) == {2}
+    assert _servo_returns(TrackerConfig(reentry_max_dist=0.15, reentry_max_s=4.0, jump_settle_s=0.0)) == {2}
     assert _servo_returns(cfg) == {1}
 
 
@@ -1050,7 +1018,7 @@ def test_boxes_the_border_cuts_leave_a_tracks_look_alone():
             d.embedding = np.full(3, -0.5 if x0 > 0 else -0.1)
             tracker.update([d], None, k / 30, SIZE)
         (rec,) = tracker._tracks
-        return rec.appearance, rec.appearance_spread()
+        return rec.memory.appearance, rec.memory.appearance_spread()
 
     look, spread = cross(TrackerConfig())
     assert look == pytest.approx([-0.5] * 3) and spread == pytest.approx(0.0, abs=1e-9)

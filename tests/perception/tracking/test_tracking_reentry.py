@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from perception.tracking.reentry import clipped_by_border, exit_point, match_reentries
+from perception.tracking.policies.heir_match import clipped_by_border, exit_point, match_reentries
 
 SIZE = (360, 360)
 
@@ -120,10 +120,9 @@ def test_appearance_ranks_only_candidates_whose_looks_do_not_overlap():
 
 
 def test_a_tracks_appearance_spread_is_how_much_its_look_wanders():
-    from perception.tracking.byte import _TrackRecord
-    from perception.types import TrackState
+    from perception.tracking.state import Memory
 
-    steady, wandering = (_TrackRecord(i, TrackState.CONFIRMED, 0.9) for i in (1, 2))
+    steady, wandering = Memory(), Memory()
     rng = np.random.default_rng(0)
     for k in range(200):
         steady.add_appearance(np.array([-0.3, -0.3, -0.3]))

@@ -1,10 +1,11 @@
-"""Re-entry of tracks that left the view: where a track left, and which new detections come back.
+"""Which newborn tracks are lost tracks coming back: the matching behind re-find and re-entry.
 
-A target that drifts out of a panning camera's view, or crosses it and is caught up with, comes back
-either at the edge where it left (a camera that follows it) or where the frame homography has carried
-its exit point (a camera that swept away and back). :class:`perception.tracking.byte.ByteTracker`
-keeps such tracks for ``reentry_max_s`` (``reentry_wait_s`` for an heir) and lets a new track inherit
-the ID of the one matched here.
+A lost track waiting for an heir has cues where it may come back: the camera-fixed point where it
+was lost (cx, cy of its :data:`ExitPoint`), where the camera motion has carried that point (its
+world-fixed prediction), and where its image motion carries it (a target the camera follows). Each
+newborn detection is paired with at most one waiting track by the Hungarian method, over the nearest
+cue's distance, within each track's gate, with size and appearance as tie-breakers between
+candidates, and no pair where a second candidate is nearly as close.
 """
 
 from __future__ import annotations
@@ -12,8 +13,8 @@ from __future__ import annotations
 import numpy as np
 
 from perception.tracking.costs import linear_assignment
+from perception.tracking.state import ExitPoint
 
-ExitPoint = tuple[float, float, float, float]  # cx, cy (clipped to the frame), w, h at exit
 _AGE_FLOOR_S = 1.0  # ambiguity_age_ratio compares against at least this long an absence
 
 
@@ -27,11 +28,11 @@ def exit_point(box: np.ndarray, image_size: tuple[int, int], border_frac: float)
     """
     w, h = image_size
     margin = border_frac * min(w, h)
-    x0, y0, x1, y1 = (float(v) for v in box)
-    if x0 > margin and y0 > margin and x1 < w - margin and y1 < h - margin:
+    left, top, right, bottom = (float(v) for v in box)
+    if left > margin and top > margin and right < w - margin and bottom < h - margin:
         return None
-    cx, cy = (x0 + x1) / 2, (y0 + y1) / 2
-    return float(np.clip(cx, 0, w)), float(np.clip(cy, 0, h)), x1 - x0, y1 - y0
+    cx, cy = (left + right) / 2, (top + bottom) / 2
+    return float(np.clip(cx, 0, w)), float(np.clip(cy, 0, h)), right - left, bottom - top
 
 
 def _best_gated(values: np.ndarray, in_gate: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -134,9 +135,9 @@ def match_reentries(
     ratio = _size_ratio(det_cxcywh, exits, det_clipped)
     cost[(ratio > max_size_ratio) | (ratio < 1 / max_size_ratio)] = 1e6
     if size_weight > 0:
-        # Two targets that left by one edge may differ in size where their looks do not (M7's big and
-        # small drone). As with the appearance below, a candidate pays only for fitting worse than the
-        # best-fitting one in the gates, so a sole candidate is never vetoed by its size.
+        # Two targets that left by one edge may differ in size where their looks do not. As with the
+        # appearance below, a candidate pays only for fitting worse than the best-fitting one in the
+        # gates, so a sole candidate is never vetoed by its size.
         d_size = np.abs(np.log(ratio))
         _, best_size = _best_gated(d_size, cost <= gate)
         worse = np.where(np.isfinite(best_size)[None, :], d_size - best_size[None, :], 0.0)

@@ -1,0 +1,120 @@
+"""One BYTE association stage: the cost of every track/detection pair and the assignment.
+
+The cost averages 1 - IoU with the centre distance normalised by the box diagonal (floored at
+``cost.distance_min_px``, saturating at 1), which keeps small, non-overlapping boxes associable. A
+track can be priced at several predicted boxes (its hypotheses) and takes the cheapest:
+
+- ``world``: the Kalman prediction carried into this image by the camera motion (a world-fixed
+  target);
+- ``camera``: the same prediction without the camera motion (a target the camera follows), when the
+  motion policy keeps it;
+- ``still``: for a lost track, where it was last seen (size memory policy), at a penalty.
+
+With size memory a pair pays the worse of the box at the predicted size and the same box at the
+track's median recent size, plus a small term for the size ratio. Pairs over the stage's threshold
+are worth as much as leaving both unmatched (ByteTrack's ``lap.lapjv(cost_limit=thresh)``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from perception.tracking.costs import association_cost, linear_assignment
+from perception.tracking.state import TrackRecord
+
+Matches = list[tuple[int, int]]  # (track index, detection index)
+
+
+@dataclass
+class Predictions:
+    """This frame's predicted boxes of every track (row-aligned with the tracker's records)."""
+
+    world: np.ndarray  # (N, 4) xyxy, carried by the camera motion
+    camera: np.ndarray | None = None  # (N, 4) xyxy without the camera motion, when kept
+    memory_wh: np.ndarray | None = None  # (N, 2) median recent size per track, NaN where too few
+    still: dict[int, np.ndarray] = field(default_factory=dict)  # lost track -> box where last seen
+    still_penalty: float = 0.0
+    size_cost_weight: float = 0.0
+    used_camera: set[int] = field(default_factory=set)  # tracks matched on the camera hypothesis
+    used_still: set[int] = field(default_factory=set)  # tracks matched on the still hypothesis
+
+
+def associate(
+    preds: Predictions,
+    tracks: list[TrackRecord],
+    track_idx: list[int],
+    det_boxes: np.ndarray,
+    det_idx: np.ndarray | list[int],
+    thresh: float,
+    distance_min_px: float,
+    new_track_distance_scale: float,
+) -> tuple[Matches, list[int], list[int]]:
+    """Match ``track_idx`` to ``det_idx`` at cost <= ``thresh``: (matches, unmatched tracks, unmatched
+    detections); the hypothesis each match used is noted in ``preds``."""
+    det_idx = list(det_idx)
+    if not track_idx or not det_idx:
+        return [], list(track_idx), det_idx
+    dets = det_boxes[det_idx]
+    n = len(track_idx)
+    # Every hypothesis's boxes go through one cost call (its Python overhead, not the arithmetic,
+    # dominates at these sizes): world-fixed, camera-fixed, both again at the remembered sizes, and
+    # the lost tracks' still boxes.
+    hyps = [preds.world[track_idx]] + ([preds.camera[track_idx]] if preds.camera is not None else [])
+    blocks = list(hyps)
+    known = None
+    if preds.memory_wh is not None:
+        wh = preds.memory_wh[track_idx]
+        known = ~np.isnan(wh[:, 0])
+        if known.any():
+            for h in hyps:
+                centre = (h[known, :2] + h[known, 2:]) / 2
+                blocks.append(np.concatenate([centre - wh[known] / 2, centre + wh[known] / 2], axis=1))
+        else:
+            known = None
+    rows = [r for r, i in enumerate(track_idx) if i in preds.still]
+    if rows:
+        blocks.append(np.array([preds.still[track_idx[r]] for r in rows]))
+    # A track matched once has no velocity yet, so its next box may be anywhere its first motion
+    # takes it; the distance floor goes with each block's rows.
+    young = np.array([tracks[i].hits <= 1 for i in track_idx])
+    floor = np.where(young, distance_min_px * new_track_distance_scale, distance_min_px)
+    floors = [floor] * len(hyps) + ([floor[known]] * len(hyps) if known is not None else [])
+    floors += [floor[rows]] if rows else []
+    c_all = association_cost(np.concatenate(blocks), dets, "iou+distance", np.concatenate(floors))
+    costs = [c_all[k * n : (k + 1) * n] for k in range(len(hyps))]
+    off = len(hyps) * n
+    if known is not None:  # size memory: a pair pays the worse of the two sizes
+        nk = int(known.sum())
+        for c in costs:
+            c[known] = np.maximum(c[known], c_all[off : off + nk])
+            off += nk
+    cost, camera_better = costs[0], None
+    if len(costs) > 1:  # match on the cheaper of the two predictions
+        camera_better = costs[1] < cost
+        cost = np.minimum(cost, costs[1])
+    still_better = None
+    if rows:  # lost tracks: also where they were last seen
+        cost_still = np.full_like(cost, np.inf)
+        cost_still[rows] = preds.still_penalty + c_all[off : off + len(rows)]
+        still_better = cost_still < cost
+        cost = np.minimum(cost, cost_still)
+    if known is not None and preds.size_cost_weight > 0:
+        # A tie-breaker between near-equal pairs: IoU barely prices a small box inside a big track's
+        # box, or a big one around a small track's.
+        det_area = np.maximum((dets[:, 2] - dets[:, 0]) * (dets[:, 3] - dets[:, 1]), 1e-6)
+        mem = wh[known]
+        ratio = det_area[None, :] / np.maximum(mem[:, 0] * mem[:, 1], 1e-6)[:, None]
+        cost[known] += preds.size_cost_weight * np.abs(0.5 * np.log(ratio))
+    m, ur, uc = linear_assignment(cost, thresh)
+    for r, c in m:
+        if still_better is not None and still_better[r, c]:
+            preds.used_still.add(track_idx[r])
+        elif camera_better is not None and camera_better[r, c]:
+            preds.used_camera.add(track_idx[r])
+    return (
+        [(track_idx[r], det_idx[c]) for r, c in m],
+        [track_idx[r] for r in ur],
+        [det_idx[c] for c in uc],
+    )

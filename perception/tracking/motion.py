@@ -1,0 +1,106 @@
+"""Camera motion handed to the tracker: a transformation from last frame's image into this one's.
+
+In the style of norfair's ``CoordinatesTransformation`` (``norfair/camera_motion.py``): the tracker
+is given an object that moves points and Kalman states between the previous and the current image,
+and does not know whether the IMU, optical flow, both or nothing produced it. ``None`` stands for a
+camera that held still. :func:`from_homography` builds one from a frame's
+:class:`perception.types.Homography`, and returns ``None`` for a matrix that moves no pixel of the
+frame by more than ``identity_px``: applying flow noise to a static camera only blurs its tracks.
+"""
+
+from __future__ import annotations
+
+from typing import Protocol
+
+import numpy as np
+
+from perception.tracking.kalman import BoxKalman
+from perception.types import Homography
+
+_COV_CAP = 1e8  # px^2: largest Kalman covariance entry kept (a 10^4 px sigma)
+_EYE3 = np.eye(3)
+
+
+class CoordinatesTransformation(Protocol):
+    """Moves image coordinates of the previous frame into the current frame."""
+
+    matrix: np.ndarray  # the 3x3 homography (homogeneous points: ``matrix @ [x, y, 1]``)
+
+    def warp_states(self, means: np.ndarray, covs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(N, 8) Kalman means and (N, 8, 8) covariances in the current image."""
+        ...
+
+    def warp_points(self, points: np.ndarray) -> np.ndarray:
+        """(N, 2) image points in the current image (unchanged where they map to infinity)."""
+        ...
+
+    def warp_rays(self, rays: np.ndarray) -> np.ndarray:
+        """(N, 3) homogeneous points in the current image, never divided through."""
+        ...
+
+
+class HomographyTransformation:
+    """A frame homography as a :class:`CoordinatesTransformation`."""
+
+    def __init__(self, matrix: np.ndarray) -> None:
+        self.matrix = np.asarray(matrix, dtype=float)
+
+    def warp_states(self, means: np.ndarray, covs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The centre moves exactly; velocities and covariances go through the Jacobian at the
+        centre (:meth:`BoxKalman.warp`), with covariances capped far beyond any gate: an exit point
+        turning towards 90 deg off the axis has a near-singular warp that would otherwise overflow."""
+        means, covs = BoxKalman.warp(means, covs, self.matrix)
+        if len(covs):
+            peak = np.abs(covs).max(axis=(1, 2))
+            big = peak > _COV_CAP
+            if big.any():
+                covs[big] *= (_COV_CAP / peak[big])[:, None, None]
+        return means, covs
+
+    def warp_points(self, points: np.ndarray) -> np.ndarray:
+        """See :class:`CoordinatesTransformation`."""
+        pts = np.array(points, dtype=float).reshape(-1, 2)
+        uvw = pts @ self.matrix[:, :2].T + self.matrix[:, 2]
+        ok = np.abs(uvw[:, 2]) > 1e-9
+        pts[ok] = uvw[ok, :2] / uvw[ok, 2:3]
+        return pts
+
+    def warp_rays(self, rays: np.ndarray) -> np.ndarray:
+        """See :class:`CoordinatesTransformation`."""
+        return np.asarray(rays, dtype=float).reshape(-1, 3) @ self.matrix.T
+
+    def centre_shift(self, image_size: tuple[int, int]) -> float:
+        """How far the image centre moves, in px (inf: it turns behind the camera)."""
+        w, h = image_size
+        c = self.matrix @ np.array([w / 2, h / 2, 1.0])
+        if c[2] <= 1e-9:
+            return float("inf")
+        return float(np.hypot(c[0] / c[2] - w / 2, c[1] / c[2] - h / 2))
+
+
+def max_corner_shift(matrix: np.ndarray, image_size: tuple[int, int]) -> float:
+    """Largest displacement, in px, of the frame's corners and centre under ``matrix``."""
+    w, h = image_size
+    pts = np.array([[0, 0, 1], [w, 0, 1], [0, h, 1], [w, h, 1], [w / 2, h / 2, 1]], dtype=float)
+    uvw = pts @ matrix.T
+    if np.any(uvw[:, 2] <= 1e-9):
+        return float("inf")
+    return float(np.hypot(*(uvw[:, :2] / uvw[:, 2:3] - pts[:, :2]).T).max())
+
+
+def from_homography(
+    H: Homography | None,  # noqa: N803
+    image_size: tuple[int, int] | None = None,
+    identity_px: float = 0.0,
+) -> HomographyTransformation | None:
+    """The transformation of a frame's homography; None for no motion: no homography, a non-finite
+    one, the identity, or (with ``identity_px`` > 0 and a known frame size) one that moves no corner
+    of the frame by more than ``identity_px``."""
+    if H is None or H.matrix is None:
+        return None
+    m = np.asarray(H.matrix, dtype=float)
+    if m.shape != (3, 3) or not np.all(np.isfinite(m)) or not np.any(m != _EYE3):
+        return None
+    if identity_px > 0 and image_size is not None and max_corner_shift(m, image_size) <= identity_px:
+        return None
+    return HomographyTransformation(m)

@@ -1,0 +1,74 @@
+"""Size and appearance memory: what a track looked like over its recent matched detections.
+
+The Kalman size follows every matched box, so a few frames on a merged detection (two targets seen
+as one box) or a tumbling target inflate or collapse it until it fits any box; the median of the
+recent detections does not. With ``size`` on, a pair is priced against the predicted box and against
+the same box at that median size and pays the worse (:mod:`perception.tracking.association`), plus a
+small term for the size ratio. With ``still_hypothesis`` a lost track is also sought where it was last
+seen, carried into the current image by the camera motion: a target that stopped while missed is not
+where its stale velocity says. Each detection's contrast against its surroundings
+(``Detection.embedding``) is folded into a running mean and spread, which re-entry uses to tell
+candidates apart; boxes the border cuts are left out (their ring is cut off too).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from perception.tracking.association import Predictions
+from perception.tracking.config import MemoryConfig
+from perception.tracking.motion import HomographyTransformation
+from perception.tracking.state import TrackRecord, cut_by_border, means_to_xyxy
+from perception.types import Detection, TrackState
+
+
+class MemoryPolicy:
+    """Fills the memory hypotheses of a frame's predictions and folds matches into the memory."""
+
+    def __init__(self, cfg: MemoryConfig) -> None:
+        self.cfg = cfg
+
+    def looks(self, dets: list[Detection], boxes: np.ndarray, image_size) -> list[np.ndarray | None]:
+        """The appearance each detection adds to its track: none from a box the frame's border cuts."""
+        cut = cut_by_border(boxes, image_size, self.cfg.appearance_border_px).any(axis=1).tolist()
+        return [None if c else d.embedding for d, c in zip(dets, cut, strict=True)]
+
+    def prepare(
+        self,
+        preds: Predictions,
+        tracks: list[TrackRecord],
+        means: np.ndarray,
+        motion: HomographyTransformation | None,
+    ) -> None:
+        """Fill ``preds`` with every track's remembered size and the lost tracks' still boxes, after
+        carrying the last-seen points into the current image."""
+        cfg = self.cfg
+        if not cfg.size and not cfg.still_hypothesis:
+            return
+        mem = np.array([t.memory.wh for t in tracks], dtype=float).reshape(-1, 2)
+        known = ~np.isnan(mem[:, 0])
+        if cfg.size:
+            preds.memory_wh = mem
+            preds.size_cost_weight = cfg.size_cost_weight
+        if not cfg.still_hypothesis:
+            return
+        preds.still_penalty = cfg.still_penalty
+        seen = [i for i, t in enumerate(tracks) if t.motion.last_seen is not None]
+        if not seen:
+            return
+        pts = np.array([tracks[i].motion.last_seen for i in seen], dtype=float)
+        if motion is not None:
+            pts = motion.warp_points(pts)
+        for k, i in enumerate(seen):
+            t = tracks[i]
+            t.motion.last_seen = (float(pts[k, 0]), float(pts[k, 1]))
+            if t.state is TrackState.LOST:
+                wh = mem[i] if known[i] else means[i, 2:4]
+                preds.still[i] = means_to_xyxy(np.concatenate([pts[k], wh])[None])[0]
+
+    @staticmethod
+    def on_match(t: TrackRecord, w: float, h: float, look: np.ndarray | None) -> None:
+        """Fold one matched detection's size and look into the track's memory."""
+        if look is not None:
+            t.memory.add_appearance(look)
+        t.memory.add_size(w, h)

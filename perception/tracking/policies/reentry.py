@@ -1,0 +1,220 @@
+"""Re-entry policy: tracks that left the view wait for a newcomer to take their ID.
+
+A track lost at (or beyond) the image border keeps an exit cue: the camera-fixed point where it left
+(a camera that follows its target sees it come back at the same edge) and, carried by every frame's
+camera motion as a homogeneous point, where that point is now (a camera that swept away and back,
+or turned full circle). It stays in the ordinary association for ``max_s``, then waits only for an
+heir (:mod:`perception.tracking.policies.heirs`) up to ``wait_s``.
+
+Which cue it waits at depends on how it left. One that held still in the world while the camera
+turned away (its image motion was the camera's, ``exit_world_frac``) waits only where its point is
+carried: the edge where it left is where the sweep brings the next target in. The camera-fixed cue
+expires after ``exit_camera_max_s``. A carried point that has been in view for ``exit_refute_s``
+with nobody found there refutes the track (it did not hold still): past ``max_s`` it is dropped,
+within it the edge it left by is its cue again (``exit_edge_on_refute``).
+
+A jump of the view (a gimbal step: the homography moves the image centre by more than
+``view_jump_frac`` of the diagonal) voids every camera-fixed cue, and tracks it carries out of the
+image become exited ones whose only cue is their carried point.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from perception.tracking.config import MotionConfig, ReentryConfig
+from perception.tracking.motion import HomographyTransformation
+from perception.tracking.policies.heir_match import exit_point
+from perception.tracking.state import ExitPoint, TrackRecord
+from perception.types import TrackState
+
+_EXIT_MOTION_S = 1.0  # s of consecutive hits that say how a track leaving the view moved
+_MIN_EXIT_STEP_PX = 0.5  # px a frame: slower image motion at exit says nothing about who moved it
+
+
+def unit_ray(cx: float, cy: float) -> np.ndarray:
+    """Image point (cx, cy) as a unit-length homogeneous vector."""
+    return np.array([cx, cy, 1.0]) / float(np.hypot(np.hypot(cx, cy), 1.0))
+
+
+class ReentryPolicy:
+    """Exit cues of tracks that left the view, and when they are matched, parked and dropped."""
+
+    def __init__(self, cfg: ReentryConfig, motion: MotionConfig) -> None:
+        self.cfg = cfg
+        self.jump_frac = motion.view_jump_frac
+
+    @property
+    def enabled(self) -> bool:
+        return self.cfg.max_s > 0
+
+    def border_exit(self, box: np.ndarray, image_size: tuple[int, int] | None) -> ExitPoint | None:
+        """Where a just-lost track left the view, or None when it was lost inside it (or the frame
+        size is unknown)."""
+        return exit_point(box, image_size, self.cfg.border_frac) if image_size is not None else None
+
+    def on_exit(
+        self, t: TrackRecord, i: int, means: np.ndarray, box: np.ndarray, at: ExitPoint, image_size
+    ) -> None:
+        """Note the exit cues of track ``t`` (row ``i`` of ``means``), lost at ``box`` by the border."""
+        if self._left_with_world(t, image_size):  # it comes back only where the camera motion carries it
+            if self.cfg.exit_edge_on_refute:
+                t.exit.held_edge = (at[0], at[1])
+            at = (float("nan"), float("nan"), at[2], at[3])
+        typical = t.memory.typical_size()
+        if typical is not None:
+            # The Kalman size follows the boxes the frame clips as the target leaves, down to a
+            # sliver, which the size gate would hold against its full-size return.
+            at = (at[0], at[1], max(at[2], typical[0]), max(at[3], typical[1]))
+        t.exit.point = at
+        t.exit.ray = unit_ray((box[0] + box[2]) / 2, (box[1] + box[3]) / 2)
+        # Out of view nothing corrects the velocity: hold it still in the world instead of
+        # extrapolating it for seconds.
+        means[i, 4:] = 0.0
+
+    def parked(self, t: TrackRecord, clock: float) -> bool:
+        """Out of view past ``max_s``: it waits only for an heir."""
+        return t.exit.point is not None and not t.exit.in_view and clock - t.exit.time > self.cfg.max_s + 1e-6
+
+    @staticmethod
+    def behind(t: TrackRecord) -> bool:
+        """Its carried exit point has turned behind the camera: its warped Kalman state means nothing."""
+        return t.exit.ray is not None and t.exit.ray[2] <= 1e-9
+
+    def window(self) -> float:
+        """Seconds an exited track is kept."""
+        return max(self.cfg.max_s, self.cfg.wait_s)
+
+    def camera_cue_expired(self, t: TrackRecord, clock: float) -> bool:
+        """Gone so long that only the carried point is a cue."""
+        m = self.cfg.exit_camera_max_s
+        return m > 0 and not t.exit.in_view and clock - t.exit.time > m + 1e-6
+
+    def carry(self, tracks: list[TrackRecord], motion: HomographyTransformation | None) -> None:
+        """Move every exit ray into the current image (kept homogeneous at unit length)."""
+        if motion is None:
+            return
+        for t in tracks:
+            if t.exit.ray is not None:
+                r = motion.matrix @ t.exit.ray
+                n = float(np.linalg.norm(r))
+                t.exit.ray = r / n if n > 0 and np.isfinite(n) else None
+
+    def refute(self, tracks: list[TrackRecord], image_size: tuple[int, int] | None, clock: float) -> set[int]:
+        """Indices of the parked tracks whose carried exit point has been in view for
+        ``exit_refute_s`` without them: dropped. A track still within ``max_s`` that left holding still
+        gets the edge it left by back as its cue instead, after ``exit_edge_refute_s``."""
+        cfg = self.cfg
+        refuted: set[int] = set()
+        if cfg.exit_refute_s <= 0 or image_size is None:
+            return refuted
+        w, h = image_size
+        margin = cfg.border_frac * min(w, h)
+        for i, t in enumerate(tracks):
+            e = t.exit
+            if t.claimed or e.ray is None or t.state is not TrackState.LOST:
+                continue
+            parked = self.parked(t, clock)
+            if not parked and (e.held_edge is None or e.ray_refuted):
+                continue
+            need = cfg.exit_refute_s if parked else cfg.exit_edge_refute_s
+            x, y, z = e.ray
+            if not (z > 1e-9 and margin < x / z < w - margin and margin < y / z < h - margin):
+                e.ray_in_view_since = None
+            elif e.ray_in_view_since is None:
+                e.ray_in_view_since = clock
+            elif clock - e.ray_in_view_since > need + 1e-6:
+                if parked:
+                    refuted.add(i)
+                else:  # it flew on, and may come back by the edge it left
+                    e.point = (e.held_edge[0], e.held_edge[1], e.point[2], e.point[3])
+                    e.held_edge, e.ray_refuted, e.ray_in_view_since = None, True, None
+        return refuted
+
+    def is_jump(self, motion: HomographyTransformation | None, image_size: tuple[int, int] | None) -> bool:
+        """Whether the camera motion moves the image centre farther than ``view_jump_frac`` of the
+        diagonal, or behind the camera."""
+        if motion is None or image_size is None or self.jump_frac <= 0:
+            return False
+        return motion.centre_shift(image_size) > self.jump_frac * float(np.hypot(*image_size))
+
+    def leave_view_in_jump(
+        self,
+        tracks: list[TrackRecord],
+        means: np.ndarray,
+        motion: HomographyTransformation,
+        image_size: tuple[int, int],
+        clock: float,
+    ) -> None:
+        """Before a jump of the view is applied: forget camera-fixed memory, and turn every confirmed
+        or lost track it carries out of the image into an exited one whose only cue is its ray
+        (``means``: the predictions in the previous image)."""
+        hm = motion.matrix
+        w, h = image_size
+        uvw = np.concatenate([means[:, :2], np.ones((len(means), 1))], axis=1) @ hm.T
+        nan = float("nan")
+        for i, t in enumerate(tracks):
+            t.motion.forget_camera_fixed()
+            if t.state is TrackState.TENTATIVE:
+                continue
+            e = t.exit
+            x, y, z = uvw[i]
+            if z > 1e-9 and 0.0 <= x / z <= w and 0.0 <= y / z <= h and e.ray is None:
+                # Still in view: the warped prediction carries it, and a lost one's re-find point
+                # goes with the world as well.
+                if e.point is not None:
+                    ex, ey, ez = hm @ np.array([e.point[0], e.point[1], 1.0])
+                    ok = ez > 1e-9
+                    e.point = (ex / ez if ok else nan, ey / ez if ok else nan, *e.point[2:])
+                continue
+            if e.point is not None:  # its place in the old image is someone else's place now
+                e.point = (nan, nan, e.point[2], e.point[3])
+            e.held_edge = None
+            if e.ray is not None:
+                continue  # already out of view: its ray goes on through the homographies
+            bw, bh = t.memory.wh if not math.isnan(t.memory.wh[0]) else (means[i, 2], means[i, 3])
+            if t.state is TrackState.CONFIRMED:
+                t.state = TrackState.LOST
+                e.time = clock
+            e.in_view = False
+            t.motion.last_seen = None
+            e.point = (nan, nan, float(bw), float(bh))
+            e.ray = unit_ray(means[i, 0], means[i, 1])  # carried through the motion right after the warp
+            means[i, 4:] = 0.0
+
+    @staticmethod
+    def note_step(
+        t: TrackRecord, cx: float, cy: float, motion: HomographyTransformation | None, clock: float
+    ) -> None:
+        """Record a consecutive hit's step in the image and against the world (the camera motion's
+        image of last frame's centre is where a world-fixed target would be now)."""
+        px, py = (t.last_det[0] + t.last_det[2]) / 2, (t.last_det[1] + t.last_det[3]) / 2
+        wx, wy = px, py
+        if motion is not None:
+            u, v, w = motion.matrix @ np.array([px, py, 1.0])
+            if w <= 1e-9:
+                t.motion.steps.clear()
+                return
+            wx, wy = u / w, v / w
+        t.motion.steps.append((clock, cx - px, cy - py, cx - wx, cy - wy))
+
+    def _left_with_world(self, t: TrackRecord, image_size: tuple[int, int]) -> bool:
+        """Whether a track leaving the view held still in the world while it was seen: over its last
+        second of consecutive hits its image motion was mostly the camera's, and what was left is
+        slow enough to keep it within the gate for ``max_s``."""
+        frac = self.cfg.exit_world_frac
+        steps = t.motion.steps
+        if frac <= 0 or len(steps) < 2:
+            return False
+        end = steps[-1][0]
+        recent = np.array([st for st in steps if st[0] >= end - _EXIT_MOTION_S])
+        if len(recent) < 2:
+            return False
+        span = end - recent[0, 0] + (recent[1, 0] - recent[0, 0])  # the first step's own time too
+        s = recent[:, 1:].sum(axis=0)
+        image, world = float(np.hypot(s[0], s[1])), float(np.hypot(s[2], s[3]))
+        drift = world / span * self.cfg.max_s  # px it would drift through the window
+        gate = self.cfg.max_dist * float(np.hypot(*image_size))
+        return image >= _MIN_EXIT_STEP_PX * len(recent) and world < frac * image and drift <= gate

@@ -1,0 +1,173 @@
+"""Track state: the per-track record and its life cycle, shared by the core and the policies.
+
+The bottom of the tracking package: it imports nothing from the tracker, and the core
+(:mod:`perception.tracking.byte`) and every policy (:mod:`perception.tracking.policies`) import it.
+A record holds what BYTE needs (ID, life cycle, hits, last box) and one small section per memory a
+policy keeps: where a lost track may come back (:class:`ExitState`), how it moved in the image and
+against the world (:class:`MotionHistory`), and its typical size and look (:class:`Memory`).
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from perception.types import Track, TrackState
+
+SIZE_HISTORY = 15  # matched detection sizes kept per track
+MIN_SIZE_SAMPLES = 3  # fewer than this: the Kalman size stands in for the remembered one
+APPEARANCE_RATE = 0.2  # weight of the newest detection in a track's running appearance
+MIN_APPEARANCE_SAMPLES = 5  # fewer than this: a track's appearance spread is not known
+
+ExitPoint = tuple[float, float, float, float]  # cx, cy (clipped to the frame), w, h where it was lost
+
+
+def median(values: deque[float]) -> float:
+    """Median of a short history (plain Python: np.median costs ~15 us per call, this ~1 us)."""
+    v = sorted(values)
+    n = len(v)
+    return v[n // 2] if n % 2 else (v[n // 2 - 1] + v[n // 2]) / 2
+
+
+@dataclass
+class Memory:
+    """Sizes and look of a track's recent matched detections."""
+
+    recent_w: deque[float] = field(default_factory=lambda: deque(maxlen=SIZE_HISTORY))
+    recent_h: deque[float] = field(default_factory=lambda: deque(maxlen=SIZE_HISTORY))
+    wh: tuple[float, float] = (float("nan"), float("nan"))  # their median; NaN while too few
+    appearance: np.ndarray | None = None  # running mean of ``Detection.embedding``
+    appearance_var: np.ndarray | None = None  # running variance about it, per channel
+    appearance_n: int = 0
+
+    def add_size(self, w: float, h: float) -> None:
+        """Fold one matched detection's size into the history and refresh the median."""
+        self.recent_w.append(w)
+        self.recent_h.append(h)
+        if len(self.recent_w) >= MIN_SIZE_SAMPLES:
+            self.wh = (median(self.recent_w), median(self.recent_h))
+
+    def typical_size(self) -> tuple[float, float] | None:
+        """Median size of the recent detections (any count), None before the first."""
+        if not self.recent_w:
+            return None
+        return median(self.recent_w), median(self.recent_h)
+
+    def add_appearance(self, emb: np.ndarray) -> None:
+        """Fold one matched detection's appearance into the running mean and variance."""
+        emb = np.asarray(emb, dtype=float)
+        if self.appearance is None:
+            self.appearance, self.appearance_var = emb.copy(), np.zeros_like(emb)
+        else:
+            diff = emb - self.appearance
+            self.appearance = self.appearance + APPEARANCE_RATE * diff
+            self.appearance_var = (1 - APPEARANCE_RATE) * (self.appearance_var + APPEARANCE_RATE * diff**2)
+        self.appearance_n += 1
+
+    def appearance_spread(self) -> float:
+        """Norm of the per-channel standard deviation of its appearance, NaN until enough samples."""
+        if self.appearance_var is None or self.appearance_n < MIN_APPEARANCE_SAMPLES:
+            return float("nan")
+        return float(np.sqrt(self.appearance_var.sum()))
+
+
+@dataclass
+class MotionHistory:
+    """How a track moved while it was seen, in the image and against the world."""
+
+    # (clock, cx, cy) of the last matched detections, never warped: a lost track's camera-fixed
+    # coast (a target the camera follows goes on moving in the image) extrapolates them.
+    img_track: deque[tuple[float, float, float]] = field(default_factory=lambda: deque(maxlen=6))
+    # (clock, image dx, dy, world dx, dy) of consecutive hits: the image step less the camera's
+    # motion at the point is the target's motion against the world.
+    steps: deque[tuple[float, float, float, float, float]] = field(default_factory=lambda: deque(maxlen=60))
+    last_seen: tuple[float, float] | None = None  # last matched centre, carried into the current image
+
+    def forget_camera_fixed(self) -> None:
+        """Drop what only means something in the old view (after a jump of the view)."""
+        self.img_track.clear()
+        self.steps.clear()
+
+
+@dataclass
+class ExitState:
+    """Where a lost track may come back: the cues the re-find and re-entry policies match against."""
+
+    point: ExitPoint | None = None  # camera-fixed cue (cx or cy NaN: none) and the size to expect
+    time: float = 0.0  # tracker clock when it was lost
+    in_view: bool = False  # lost inside the view (re-find) rather than at or beyond the border
+    # Where it left, as a homogeneous image point carried by every frame's homography and never
+    # divided through: exact however far the camera turns (w < 0: behind the camera).
+    ray: np.ndarray | None = None
+    ray_in_view_since: float | None = None  # clock since when the carried point is inside the view
+    held_edge: tuple[float, float] | None = None  # the edge it left by, held back (world-still exit)
+    ray_refuted: bool = False  # the carried point was in view without it: it flew on
+
+    def clear(self) -> None:
+        """Forget every cue (a match, or a fresh loss)."""
+        self.point, self.ray, self.ray_in_view_since = None, None, None
+        self.held_edge, self.ray_refuted = None, False
+
+
+@dataclass
+class TrackRecord:
+    """Internal state of one track (the public view is :class:`perception.types.Track`)."""
+
+    track_id: int
+    state: TrackState
+    score: float
+    hits: int = 1
+    age: int = 0
+    time_since_update: int = 0
+    last_update_time: float = 0.0  # tracker clock of the last matched (or first) detection
+    last_output: Track | None = None
+    last_det: np.ndarray | None = None  # the detection matched this frame (None when missed)
+    claimed: bool = False  # a tentative heir has claimed this lost track's ID
+    heir_of: TrackRecord | None = None  # for a tentative heir: the lost track whose ID it will take
+    memory: Memory = field(default_factory=Memory)
+    motion: MotionHistory = field(default_factory=MotionHistory)
+    exit: ExitState = field(default_factory=ExitState)
+
+    def hit(self, box: np.ndarray, score: float, clock: float) -> None:
+        """Book-keeping of a match (the Kalman update is the core's)."""
+        self.score = score
+        self.hits += 1
+        self.time_since_update = 0
+        self.last_update_time = clock
+        self.exit.point = None
+        self.exit.in_view = False
+        self.last_det = box.copy()
+
+    def lost_for(self, clock: float) -> float:
+        """Seconds since its last match."""
+        return clock - self.last_update_time
+
+
+def xyxy_to_cxcywh(b: np.ndarray) -> np.ndarray:
+    """(N, 4) xyxy boxes as (cx, cy, w, h)."""
+    b = np.asarray(b, dtype=float).reshape(-1, 4)
+    cx, cy = (b[:, 0] + b[:, 2]) / 2, (b[:, 1] + b[:, 3]) / 2
+    return np.stack([cx, cy, b[:, 2] - b[:, 0], b[:, 3] - b[:, 1]], 1)
+
+
+def means_to_xyxy(means: np.ndarray) -> np.ndarray:
+    """xyxy boxes of (N, >=4) Kalman means, at least 1 px wide and high."""
+    if len(means) == 0:
+        return np.zeros((0, 4))
+    cx, cy = means[:, 0], means[:, 1]
+    w, h = np.maximum(means[:, 2], 1.0), np.maximum(means[:, 3], 1.0)
+    return np.stack([cx - w / 2, cy - h / 2, cx + w / 2, cy + h / 2], axis=1)
+
+
+def cut_by_border(boxes: np.ndarray, image_size: tuple[int, int] | None, tol_px: float) -> np.ndarray:
+    """(N, 2) whether each xyxy box reaches the left/right and the top/bottom border (within
+    ``tol_px``); all False when ``tol_px`` is 0 or the frame size is unknown."""
+    b = np.asarray(boxes, dtype=float).reshape(-1, 4)
+    if tol_px <= 0 or image_size is None:
+        return np.zeros((len(b), 2), dtype=bool)
+    w, h = image_size
+    cut_x = (b[:, 0] <= tol_px) | (b[:, 2] >= w - tol_px)
+    cut_y = (b[:, 1] <= tol_px) | (b[:, 3] >= h - tol_px)
+    return np.stack([cut_x, cut_y], axis=1)
