@@ -37,8 +37,9 @@ HEAD = [
 ]
 
 
-def run_clips(cfg: AppConfig, clips: list, duration_s: float | None) -> list[SimRun]:
-    """One :class:`SimRun` per clip, ground truth cut to the frames the pipeline saw."""
+def run_clips(cfg: AppConfig, clips: list, duration_s: float | None, on_pipeline=None) -> list[SimRun]:
+    """One :class:`SimRun` per clip, ground truth cut to the frames the pipeline saw
+    (``on_pipeline(name, pipeline)``: called before each clip runs, e.g. to wrap a stage)."""
     from app.sources.video_source import VideoFileSource
     from perception.evaluation.real_clips import clip_sequence
     from perception.evaluation.sequences import Sequence
@@ -48,7 +49,10 @@ def run_clips(cfg: AppConfig, clips: list, duration_s: float | None) -> list[Sim
         frames = None if duration_s is None else max(1, int(round(duration_s * clip.fps)))
         run_cfg = cfg.model_copy(update={"runtime": cfg.runtime.model_copy(update={"max_frames": frames})})
         src = VideoFileSource(clip.video_path, clip.modality)
-        run = run_sequence(run_cfg, src, build_pipeline(run_cfg, clip.modality), clip.name, {})
+        pipeline = build_pipeline(run_cfg, clip.modality)
+        if on_pipeline is not None:
+            on_pipeline(clip.name, pipeline)
+        run = run_sequence(run_cfg, src, pipeline, clip.name, {})
         gt = clip_sequence(clip)
         n = run.pred.num_frames
         run.gt = Sequence(clip.name, [b for b in gt.boxes if b.frame < n], num_frames=n, meta=gt.meta)

@@ -87,6 +87,28 @@ def record(
     }
 
 
+def record_real(cfg: AppConfig, duration_s: float | None, sensors: tuple[str, ...], limit: int = 0):
+    """The real validation clips (``bench.real_clips``) through the full pipeline, keeping the
+    tracker's inputs; recordings are named by clip (``IR_...``, ``RGB_...``)."""
+    from bench.real_clips import run_clips
+    from perception.datasets import real_footage as rf
+
+    _, val = rf.split_clips(rf.read_manifest(None))
+    wrapped: dict[str, _RecordingTracker] = {}
+
+    def wrap(name: str, pipeline) -> None:
+        wrapped[name] = pipeline.tracker = _RecordingTracker(pipeline.tracker)
+
+    meta = {"modality": "real", "duration_s": duration_s, "tracker": cfg.tracker.model_dump()}
+    out: dict[str, Recording] = {}
+    for sensor in sensors:
+        clips = sorted((c for c in val if c.sensor == sensor), key=lambda c: c.name)[: limit or None]
+        for r in run_clips(cfg, clips, duration_s, on_pipeline=wrap):
+            rec_meta = {**meta, "sensor": sensor}
+            out[r.name] = Recording(r.name, wrapped[r.name].calls, r.gt, r.detections, r.pred, rec_meta)
+    return out
+
+
 def replay(recordings: dict[str, Recording], tracker_cfg: TrackerConfig):
     """The tracker alone over each recording: a list of ``bench.common.SimRun``."""
     from bench.common import SimRun, track_boxes
@@ -175,6 +197,14 @@ def main(argv: list[str] | None = None) -> int:
     )
     r.add_argument("--scenarios", help="comma-separated names (default: the 18-scenario suite)")
     r.add_argument("--out", required=True, help="recording file to write")
+    rr = sub.add_parser("record-real", help="the same on the real validation clips (bench real)")
+    rr.add_argument("--config", default="configs/examples/real_camera.yaml", help="app config YAML")
+    rr.add_argument("--duration", type=number(0, 3600), default=3.0, help="seconds per clip (0: whole)")
+    rr.add_argument("--sensors", default="IR,RGB", help="comma-separated: IR, RGB")
+    rr.add_argument(
+        "--limit", type=number(0, 1000, integer=True), default=0, help="clips per sensor (0: all)"
+    )
+    rr.add_argument("--out", required=True, help="recording file to write")
     q = sub.add_parser("replay", help="the tracker alone over a recording, with --set overrides")
     q.add_argument("recording")
     q.add_argument(
@@ -239,6 +269,13 @@ def _command(args: argparse.Namespace) -> int:
         recs = record(cfg, names, args.modality, args.duration if args.duration > 0 else None, args.seed)
         save(recs, Path(args.out))
         print(f"{len(recs)} scenarios -> {args.out}")
+        return 0
+    if args.cmd == "record-real":
+        cfg = load_app_config(args.config, {"runtime": {"progress": False}})
+        sensors = tuple(s.strip() for s in args.sensors.split(","))
+        recs = record_real(cfg, args.duration if args.duration > 0 else None, sensors, args.limit)
+        save(recs, Path(args.out))
+        print(f"{len(recs)} clips -> {args.out}")
         return 0
     recs = load(Path(args.recording))
     cfg = tracker_config(_base_settings(recs, args.defaults), args.set)
