@@ -15,6 +15,13 @@ REAL_CONFIG = "configs/examples/real_camera.yaml"
 def _run(args: argparse.Namespace) -> int:
     from bench.common import DEFAULT_OUT, load_average, machine, write_result
 
+    if args.what == "trackers":  # replays recordings: no config, no pipeline
+        from bench import trackers
+
+        if not args.recordings:
+            print("error: bench trackers needs --recordings FILE[,FILE...] (bench.tracker_replay record)")
+            return 1
+        return trackers.main([*args.recordings.split(","), "--peers", args.peers])
     attitude_errors = _attitude_errors(args)  # before any work: a bad flag is a one-line error
     overrides: dict = {"runtime": {"progress": False}}
     if args.fps is not None:
@@ -99,7 +106,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument(
         "what",
-        choices=(*WHAT, "real", "all"),
+        choices=(*WHAT, "real", "trackers", "all"),
         help="which benchmark (all: every one but real; real: the real validation clips)",
     )
     p.add_argument(
@@ -133,6 +140,10 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="stages: the camera (ir: the simulator's thermal image)",
     )
     p.add_argument("--scenarios", help="comma-separated scenario names (accuracy, ablation)")
+    p.add_argument("--recordings", help="trackers: comma-separated recordings (bench.tracker_replay record)")
+    p.add_argument(
+        "--peers", default="all", help="trackers: all (installed), none, or names (bench.trackers)"
+    )
     p.add_argument(
         "--seed",
         type=number(0, integer=True),
