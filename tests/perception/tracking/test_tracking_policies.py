@@ -5,7 +5,7 @@ import pytest
 
 from perception.tracking import ByteTracker, TrackerConfig
 from perception.tracking.association import Predictions
-from perception.tracking.config import MemoryConfig, MotionConfig, RefindConfig, ReentryConfig
+from perception.tracking.config import MemoryConfig, MotionConfig, ReentryConfig, RefindConfig
 from perception.tracking.kalman import BoxKalman
 from perception.tracking.motion import HomographyTransformation, from_homography
 from perception.tracking.policies.heirs import HeirMatcher
