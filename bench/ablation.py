@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from app.config import AppConfig
@@ -83,3 +84,103 @@ def _errors_note(e: AttitudeErrors | None) -> str:
     if e is None or e.exact:
         return ", exact attitude"
     return f", attitude {e.latency_s * 1000:g} ms late, held at {e.rate_hz:g} Hz, {e.noise_deg:g} deg noise"
+
+
+BAR_MEDIAN = 1.25  # compensated / uncompensated HOTA on the SITL-attitude scenarios, median over seeds
+BAR_FLOOR = 0.98  # ... and on every scenario of every seed: compensation never loses
+
+
+def find_recordings(folder: Path, seeds: list[int] | None = None) -> dict[str, dict[int, Path]]:
+    """``{prefix: {seed: path}}`` of the files ``PREFIX_imuflow_sSEED.pkl`` in ``folder``
+    (``bench.tracker_replay record`` with ``egomotion.mode: imu+flow``)."""
+    import re
+
+    out: dict[str, dict[int, Path]] = {}
+    for path in sorted(folder.glob("*_imuflow_s*.pkl")):
+        m = re.fullmatch(r"(.+)_imuflow_s(\d+)\.pkl", path.name)
+        if m and (not seeds or int(m.group(2)) in seeds):
+            out.setdefault(m.group(1), {})[int(m.group(2))] = path
+    return out
+
+
+def without_motion(recs: dict) -> dict:
+    """The same recordings with every homography dropped: what the tracker gets with
+    ``egomotion.mode: none``. The detections do not depend on the cue set (the ego-motion stage runs
+    beside the detector), so this equals a recording made without compensation."""
+    return {
+        n: dataclasses.replace(r, inputs=[(d, None, t, s) for d, _, t, s in r.inputs])
+        for n, r in recs.items()
+    }
+
+
+def run_replays(
+    folder: Path, seeds: list[int] | None = None, settings: list[str] | None = None
+) -> tuple[dict[str, Any], str]:
+    """The ego-motion bar from recordings: today's tracker replayed on each seed's compensated
+    (imu+flow) recording and on the same without its homographies; HOTA ratio per scenario, the
+    median over seeds of the SITL-attitude scenarios' combined ratio, and the smallest ratio anywhere."""
+    import statistics
+
+    from app.config import load_app_config
+    from bench.accuracy import tracking_report
+    from bench.tracker_replay import load, replay, tracker_config
+
+    cfg = tracker_config(load_app_config(None, {}).tracker.model_dump(), settings or [])
+    groups = find_recordings(folder, seeds)
+    if not groups:
+        raise ValueError(f"{folder}: no PREFIX_imuflow_sSEED.pkl recordings")
+    data: dict[str, Any] = {"groups": {}}
+    parts, replay_ratios, floor = [], [], (float("inf"), "")
+    for prefix, by_seed in groups.items():
+        rows, names = [], None
+        for seed, path in sorted(by_seed.items()):
+            comp = load(path)
+            recs = {"none": without_motion(comp), "imu+flow": comp}
+            reps = {k: tracking_report(replay(v, cfg)) for k, v in recs.items()}
+            names = names or list(reps["none"].per_sequence)
+            hota = {k: {n: 100 * r.per_sequence[n].hota for n in names} for k, r in reps.items()}
+            ratio = {n: hota["imu+flow"][n] / max(hota["none"][n], 1e-9) for n in names}
+            for n in names:
+                floor = min(floor, (ratio[n], f"{n}, seed {seed}"))
+            replay_names = [n for n in names if n.startswith("T")]
+            combined = None
+            o = {k: 100 * r.overall.hota for k, r in reps.items()}
+            if replay_names == names:
+                combined = o["imu+flow"] / max(o["none"], 1e-9)
+                replay_ratios.append(combined)
+            elif replay_names:
+                sub = {k: {n: recs[k][n] for n in replay_names} for k in recs}
+                t = {k: 100 * tracking_report(replay(v, cfg)).overall.hota for k, v in sub.items()}
+                combined = t["imu+flow"] / max(t["none"], 1e-9)
+                replay_ratios.append(combined)
+            rows.append(
+                [
+                    seed,
+                    *(f"{hota['none'][n]:.1f}/{hota['imu+flow'][n]:.1f} ({ratio[n]:.2f})" for n in names),
+                    f"{o['none']:.2f}/{o['imu+flow']:.2f}",
+                    "" if combined is None else f"{combined:.2f}",
+                ]
+            )
+            data["groups"].setdefault(prefix, {})[seed] = {
+                "hota": hota,
+                "ratio": ratio,
+                "replay_ratio": combined,
+            }
+        parts.append(
+            f"### {prefix}\n\n" + md_table(["seed", *names, "overall none/imu+flow", "T ratio"], rows)
+        )
+    med = statistics.median(replay_ratios) if replay_ratios else None
+    data.update({"replay_median_ratio": med, "min_ratio": floor[0], "min_at": floor[1]})
+    verdict = [
+        f"- SITL-attitude scenarios, imu+flow / none HOTA, median over {len(replay_ratios)} seed(s): "
+        + (f"{med:.3f} (bar >= {BAR_MEDIAN}: {'PASS' if med >= BAR_MEDIAN else 'FAIL'})" if med else "n/a"),
+        f"- smallest ratio on any scenario and seed: {floor[0]:.3f} at {floor[1]} "
+        f"(bar >= {BAR_FLOOR}: {'PASS' if floor[0] >= BAR_FLOOR else 'FAIL'})",
+    ]
+    md = (
+        "## Ego-motion bar (tracker replays of recorded runs; cells: HOTA none/imu+flow (ratio))\n\n"
+        + "\n\n".join(parts)
+        + "\n\n"
+        + "\n".join(verdict)
+    )
+    return data, md

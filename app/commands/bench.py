@@ -54,9 +54,16 @@ def _run(args: argparse.Namespace) -> int:
         elif what == "ablation":
             from bench import ablation
 
-            data, md = ablation.run(
-                cfg, scenarios=scenarios, duration_s=duration, attitude_errors=attitude_errors, seed=args.seed
-            )
+            if args.recordings:  # the bar from recorded runs (bench.tracker_replay record)
+                data, md = ablation.run_replays(Path(args.recordings), seeds=_seeds(args.seeds))
+            else:
+                data, md = ablation.run(
+                    cfg,
+                    scenarios=scenarios,
+                    duration_s=duration,
+                    attitude_errors=attitude_errors,
+                    seed=args.seed,
+                )
         elif what == "models":
             from bench import models
 
@@ -96,6 +103,17 @@ def _attitude_errors(args: argparse.Namespace):
             raise ConfigError(f"{flag} {given}: as source.{key} = {value}: {why}") from None
     e = AttitudeErrors(*(v for _, v in flags.values()))
     return None if e.exact else e
+
+
+def _seeds(text: str | None) -> list[int] | None:
+    """``1001-1005`` or ``1,2,5`` as a list (None: every seed found)."""
+    if not text:
+        return None
+    out: list[int] = []
+    for part in text.split(","):
+        lo, _, hi = part.partition("-")
+        out += list(range(int(lo), int(hi or lo) + 1))
+    return out
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -140,7 +158,12 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="stages: the camera (ir: the simulator's thermal image)",
     )
     p.add_argument("--scenarios", help="comma-separated scenario names (accuracy, ablation)")
-    p.add_argument("--recordings", help="trackers: comma-separated recordings (bench.tracker_replay record)")
+    p.add_argument(
+        "--recordings",
+        help="trackers: comma-separated recordings; ablation: a folder of PREFIX_none_sSEED.pkl / "
+        "PREFIX_imuflow_sSEED.pkl recordings (bench.tracker_replay record), replayed instead of rendered",
+    )
+    p.add_argument("--seeds", help="ablation --recordings: seeds to use, e.g. 1001-1005 or 1001,1003")
     p.add_argument(
         "--peers", default="all", help="trackers: all (installed), none, or names (bench.trackers)"
     )
