@@ -44,6 +44,7 @@ class HomographyTransformation:
 
     def __init__(self, matrix: np.ndarray) -> None:
         self.matrix = np.asarray(matrix, dtype=float)
+        self.rows: list[list[float]] = self.matrix.tolist()
 
     def warp_states(self, means: np.ndarray, covs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The centre moves exactly; velocities and covariances go through the Jacobian at the

@@ -190,10 +190,12 @@ class ReentryPolicy:
     ) -> None:
         """Record a consecutive hit's step in the image and against the world (the camera motion's
         image of last frame's centre is where a world-fixed target would be now)."""
-        px, py = (t.last_det[0] + t.last_det[2]) / 2, (t.last_det[1] + t.last_det[3]) / 2
+        b = t.last_det
+        px, py = float(b[0] + b[2]) / 2, float(b[1] + b[3]) / 2
         wx, wy = px, py
         if motion is not None:
-            u, v, w = motion.matrix @ np.array([px, py, 1.0])
+            (a, b_, c), (d, e, f), (g, h, i) = motion.rows  # plain floats: ~5x faster than a 3x3 matmul
+            u, v, w = a * px + b_ * py + c, d * px + e * py + f, g * px + h * py + i
             if w <= 1e-9:
                 t.motion.steps.clear()
                 return
