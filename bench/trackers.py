@@ -8,8 +8,9 @@ OcSort, BotSort without ReID) and norfair. Peers that take a camera motion get o
 norfair as its ``coord_transformations`` (norfair's own interface), BotSort as its camera-motion
 compensation (the affine part, which is all BotSort applies); the others, which take none, can be
 fed detections in the first frame's coordinates (``+H``: the product of the homographies maps them
-back), the way norfair tracks in absolute coordinates. Peers run with their defaults, at the
-recording's frame rate, with the detector's score thresholds of our config where they have one.
+back), the way norfair tracks in absolute coordinates. Peers run at the recording's frame rate with
+our config's score thresholds, lost buffer and confirmation count where they have one, their defaults
+otherwise (IoU gates, Kalman noise).
 
     python -m bench.trackers work/rec/rgb.pkl [work/rec/real.pkl ...] [--peers all|none|NAME,...]
 
@@ -93,12 +94,18 @@ class Roboflow:
     def __init__(self, name: str, fps: float, with_h: bool, cfg: Any) -> None:
         import trackers
 
-        cls = {
-            "bytetrack": trackers.ByteTrackTracker,
-            "ocsort": trackers.OCSORTTracker,
-            "sort": trackers.SORTTracker,
-        }
-        self.t = cls[name](frame_rate=fps)
+        buffer = max(1, int(round(cfg.max_lost_s * 30)))  # their buffers count 30-fps frames
+        if name == "bytetrack":
+            self.t = trackers.ByteTrackTracker(
+                frame_rate=fps,
+                lost_track_buffer=buffer,
+                track_activation_threshold=cfg.new_track_thresh,
+                minimum_consecutive_frames=cfg.min_hits,
+                high_conf_det_threshold=cfg.high_thresh,
+            )
+        else:
+            cls = trackers.OCSORTTracker if name == "ocsort" else trackers.SORTTracker
+            self.t = cls(frame_rate=fps, lost_track_buffer=buffer, minimum_consecutive_frames=cfg.min_hits)
         self.ref = _Reference() if with_h else None
         self.uses_h = with_h
 
@@ -142,14 +149,29 @@ class Boxmot:
         from boxmot.trackers.box.ocsort.tracker import OcSort
 
         fr = int(round(fps))
+        buffer = max(1, int(round(cfg.max_lost_s * 30)))
         if name == "botsort":
-            self.t = BotSort(use_embeddings=False, use_cmc=False, frame_rate=fr)
+            self.t = BotSort(
+                use_embeddings=False,
+                use_cmc=False,
+                frame_rate=fr,
+                track_buffer=buffer,
+                track_high_thresh=cfg.high_thresh,
+                track_low_thresh=cfg.low_thresh,
+                new_track_thresh=cfg.new_track_thresh,
+            )
             self.cmc = _GivenCMC() if with_h else None
             if self.cmc is not None:
                 self.t.cmc = self.cmc
             self.ref = None
         else:
-            self.t = ByteTrack(frame_rate=fr) if name == "bytetrack" else OcSort()
+            self.t = (
+                ByteTrack(
+                    frame_rate=fr, track_buffer=buffer, track_thresh=cfg.high_thresh, min_conf=cfg.low_thresh
+                )
+                if name == "bytetrack"
+                else OcSort(min_hits=cfg.min_hits)
+            )
             self.cmc, self.ref = None, (_Reference() if with_h else None)
         self.uses_h = with_h
         self._img: np.ndarray | None = None
