@@ -210,3 +210,23 @@ def test_heirs_pair_a_newborn_with_the_track_waiting_nearest_and_claim_it():
     # Too far from both: a fresh track.
     far = np.array([[100.0, 150.0, 108.0, 158.0]])
     assert matcher.match(tracks, preds, far, [None], [0], SIZE, set(), 1.0) == {}
+
+
+# -- config -------------------------------------------------------------------------------------------
+
+
+def test_old_flat_keys_land_in_their_sections_and_dropped_choices_are_named():
+    from pydantic import ValidationError
+
+    cfg = TrackerConfig(refind_max_dist=0.1, reentry_max_s=2.0, output_lost=True, motion_hypotheses="warped")
+    assert cfg.refind.max_dist == 0.1 and cfg.reentry.max_s == 2.0 and cfg.output.lost
+    assert not cfg.motion.camera_hypothesis
+    assert TrackerConfig(cost="iou+distance", assignment="cost_limited") == TrackerConfig()
+    with pytest.raises(ValidationError, match="lost_tracks"):
+        TrackerConfig(lost_tracks="after_confirmed")
+    with pytest.raises(ValidationError, match="reentry_match"):
+        TrackerConfig(reentry_match="each_hit")
+    with pytest.raises(ValidationError, match="no_such"):
+        TrackerConfig(reentry={"no_such": 1})
+    assert len(TrackerConfig.model_fields) <= 15
+    assert all(f.description for f in TrackerConfig.model_fields.values())
