@@ -11,7 +11,7 @@ track can be priced at several predicted boxes (its hypotheses) and takes the ch
 - ``still``: for a lost track, where it was last seen (size memory policy), at a penalty.
 
 With size memory a pair pays the worse of the box at the predicted size and the same box at the
-track's median recent size, plus a small term for the size ratio. Pairs over the stage's threshold
+track's median recent size. Pairs over the stage's threshold
 are worth as much as leaving both unmatched (ByteTrack's ``lap.lapjv(cost_limit=thresh)``).
 """
 
@@ -36,7 +36,6 @@ class Predictions:
     memory_wh: np.ndarray | None = None  # (N, 2) median recent size per track, NaN where too few
     still: dict[int, np.ndarray] = field(default_factory=dict)  # lost track -> box where last seen
     still_penalty: float = 0.0
-    size_cost_weight: float = 0.0
     used_camera: set[int] = field(default_factory=set)  # tracks matched on the camera hypothesis
     used_still: set[int] = field(default_factory=set)  # tracks matched on the still hypothesis
 
@@ -100,13 +99,6 @@ def associate(
         cost_still[rows] = preds.still_penalty + c_all[off : off + len(rows)]
         still_better = cost_still < cost
         cost = np.minimum(cost, cost_still)
-    if known is not None and preds.size_cost_weight > 0:
-        # A tie-breaker between near-equal pairs: IoU barely prices a small box inside a big track's
-        # box, or a big one around a small track's.
-        det_area = np.maximum((dets[:, 2] - dets[:, 0]) * (dets[:, 3] - dets[:, 1]), 1e-6)
-        mem = wh[known]
-        ratio = det_area[None, :] / np.maximum(mem[:, 0] * mem[:, 1], 1e-6)[:, None]
-        cost[known] += preds.size_cost_weight * np.abs(0.5 * np.log(ratio))
     m, ur, uc = linear_assignment(cost, thresh)
     for r, c in m:
         if still_better is not None and still_better[r, c]:

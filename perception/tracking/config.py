@@ -79,9 +79,6 @@ class MemoryConfig(StrictModel):
         True,
         description="price a detection also at the track's median recent size and pay the worse",
     )
-    size_cost_weight: float = Field(
-        0.01, ge=0.0, le=1.0, description="cost per |log| of the linear size ratio to the remembered size"
-    )
     still_hypothesis: bool = Field(
         True, description="also seek a lost track where it was last seen, not only where it coasts"
     )
@@ -256,7 +253,6 @@ LEGACY_KEYS: dict[str, tuple[str, str]] = {
     "view_jump_frac": ("motion", "view_jump_frac"),
     "jump_settle_s": ("motion", "jump_settle_s"),
     "size_memory": ("memory", "size"),
-    "size_cost_weight": ("memory", "size_cost_weight"),
     "still_penalty": ("memory", "still_penalty"),
     "appearance_border_px": ("memory", "appearance_border_px"),
     "refind_max_s": ("refind", "max_s"),
@@ -299,6 +295,7 @@ LEGACY_CHOICES: dict[str, dict[Any, tuple[str, str, Any] | None]] = {
     "assignment": {"cost_limited": None},
     "output_box": {"detection": None},
     "tentative_max_misses": {0: None},
+    "size_cost_weight": {0.01: None, 0.0: None},
 }
 
 

@@ -3,8 +3,8 @@
 The Kalman size follows every matched box, so a few frames on a merged detection (two targets seen
 as one box) or a tumbling target inflate or collapse it until it fits any box; the median of the
 recent detections does not. With ``size`` on, a pair is priced against the predicted box and against
-the same box at that median size and pays the worse (:mod:`perception.tracking.association`), plus a
-small term for the size ratio. With ``still_hypothesis`` a lost track is also sought where it was last
+the same box at that median size and pays the worse (:mod:`perception.tracking.association`).
+With ``still_hypothesis`` a lost track is also sought where it was last
 seen, carried into the current image by the camera motion: a target that stopped while missed is not
 where its stale velocity says. Each detection's contrast against its surroundings
 (``Detection.embedding``) is folded into a running mean and spread, which re-entry uses to tell
@@ -49,7 +49,6 @@ class MemoryPolicy:
         known = ~np.isnan(mem[:, 0])
         if cfg.size:
             preds.memory_wh = mem
-            preds.size_cost_weight = cfg.size_cost_weight
         if not cfg.still_hypothesis:
             return
         preds.still_penalty = cfg.still_penalty

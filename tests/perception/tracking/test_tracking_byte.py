@@ -748,23 +748,6 @@ def test_a_newborn_track_reaches_its_second_box_before_it_has_a_velocity():
     assert _fast_newcomer_ids(TrackerConfig(new_track_distance_scale=1.0)) == [set()] * 6
 
 
-def _id_on_the_same_size_box(cfg: TrackerConfig) -> tuple[int | None, int | None]:
-    """A 16-px target is tracked; then a 16-px box 8 px to its right and an 8-px one 5 px to its left
-    appear. By overlap and distance the small one is a hair cheaper (0.498 against 0.500). Returns
-    the IDs output on the right box and on the left one."""
-    tracker = ByteTracker(cfg)
-    for k in range(5):
-        tracker.update([_det(100.0, 100.0, 16.0)], None, k / 30, SIZE)
-    out = tracker.update([_det(95.0, 100.0, 8.0), _det(108.0, 100.0, 16.0)], None, 5 / 30, SIZE)
-    return _id_at(out, 108.0, 1.0), _id_at(out, 95.0, 1.0)
-
-
-def test_between_two_near_equal_boxes_a_track_takes_the_one_of_its_own_size():
-    assert _id_on_the_same_size_box(TrackerConfig()) == (1, None)
-    # Without the size term the cheaper one wins, though it is a quarter of the target's area.
-    assert _id_on_the_same_size_box(TrackerConfig(size_cost_weight=0.0)) == (None, 1)
-
-
 def _stops_while_missed(cfg: TrackerConfig, pan_px: float = 0.0, give_h: bool = True) -> list[int]:
     """A 12-px target flies right at 10 px/frame, stops as the detector loses it for 6 frames (its
     coasting prediction runs on 60 px), and is seen again where it stopped. The camera pans by
