@@ -34,7 +34,7 @@ from perception.tracking.policies.heirs import HeirMatcher
 from perception.tracking.policies.memory import MemoryPolicy
 from perception.tracking.policies.reentry import ReentryPolicy
 from perception.tracking.policies.refind import RefindPolicy
-from perception.tracking.state import TrackRecord, cut_by_border, means_to_xyxy, xyxy_to_cxcywh
+from perception.tracking.state import TrackRecord, means_to_xyxy, xyxy_to_cxcywh
 from perception.types import Detection, Homography, Track, TrackState
 
 
@@ -187,6 +187,7 @@ class ByteTracker:
                 )
             self._means, self._covs = motion.warp_states(self._means, self._covs)
         preds = Predictions(means_to_xyxy(self._means), means_to_xyxy(raw[0]) if raw is not None else None)
+        preds.camera_penalty = self.cfg.motion.camera_penalty
         if not self._tracks:
             return preds, set()
         self.memory.prepare(preds, self._tracks, self._means, motion)
@@ -237,33 +238,16 @@ class ByteTracker:
     def _associate_tentative(
         self, preds: Predictions, frame: _Frame, left_high: list[int]
     ) -> tuple[Matches, list[int], list[int]]:
-        """Step 5: tentative tracks vs the high detections nobody took (and, for a claim born in a
-        box the border cuts, the low ones too: a target coming back over the edge scores low)."""
-        tracks, cfg = self._tracks, self.cfg.reentry
+        """Step 5: tentative tracks vs the high detections nobody took. While the view settles after
+        a jump, their detections are matched against the waiting tracks again (a first box smeared by
+        a sliding view is a poor guide to which track came back)."""
+        tracks = self._tracks
         pool = [i for i, t in enumerate(tracks) if t.state is TrackState.TENTATIVE]
-        thresh = self.cfg.tentative_match_thresh
-        matched, unmatched, left_high = self._stage(preds, pool, frame, left_high, thresh)
-        if cfg.heir_low_match:
-            claims = [
-                i
-                for i in unmatched
-                if tracks[i].heir_of is not None
-                and tracks[i].last_det is not None
-                and cut_by_border(tracks[i].last_det, frame.image_size, cfg.cut_border_px).any()
-            ]
-            low, _, _ = self._stage(preds, claims, frame, frame.low, thresh)
-            matched += low
-            taken = {i for i, _ in low}
-            unmatched = [i for i in unmatched if i not in taken]
-        if cfg.retry_while_settling and frame.settling:
+        matched, unmatched, left_high = self._stage(
+            preds, pool, frame, left_high, self.cfg.tentative_match_thresh
+        )
+        if self.cfg.reentry.retry_while_settling and frame.settling:
             self.heirs.retry(tracks, preds, frame.boxes, frame.embs, matched, frame.image_size, self._clock)
-        elif cfg.retry_while_settling and cfg.retry_cut and matched and frame.image_size is not None:
-            # A first box the border cut is as poor a guide to which track came back as a smeared one.
-            seen = [(i, d) for i, d in matched if tracks[i].last_det is not None]  # the previous box
-            prev = np.array([tracks[i].last_det for i, _ in seen]).reshape(-1, 4)
-            cut = cut_by_border(prev, frame.image_size, cfg.cut_border_px).any(axis=1).tolist()
-            retry = [m for m, c in zip(seen, cut, strict=True) if c]
-            self.heirs.retry(tracks, preds, frame.boxes, frame.embs, retry, frame.image_size, self._clock)
         return matched, left_high, unmatched
 
     def _update_matched(self, preds: Predictions, frame: _Frame, raw, matched: Matches) -> None:

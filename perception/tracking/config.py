@@ -61,6 +61,12 @@ class MotionConfig(StrictModel):
         description="also predict every track without the camera motion (a target the camera "
         "follows) and match on the cheaper of the two predictions",
     )
+    camera_penalty: float = Field(
+        0.0,
+        ge=0.0,
+        le=1.0,
+        description="cost added to the prediction without the camera motion, the less likely one",
+    )
     view_jump_frac: float = Field(
         0.5,
         ge=0.0,
@@ -121,36 +127,10 @@ class ReentryConfig(StrictModel):
     cut_border_px: float = Field(
         1.0, ge=0.0, description="a box within this many px of the frame's border is cut by it"
     )
-    heir_low_match: bool = Field(
-        True,
-        description="a new track born in a box the border cuts, claiming a track that left, takes "
-        "low-score detections too",
-    )
-    retry_cut: bool = Field(
-        True,
-        description="a newcomer born in a box the border cuts is matched against the exited tracks "
-        "again at its next hit",
-    )
     retry_while_settling: bool = Field(
         True,
         description="while the view settles after a jump, tentative tracks are matched against the "
         "exited tracks again at each hit",
-    )
-    clipped_size: bool = Field(
-        True,
-        description="a returning box the border cuts is compared in size along the dimension left whole",
-    )
-    ambiguity_ratio: float = Field(
-        3.0,
-        ge=0.0,
-        description="refuse a re-entry when a second candidate is within this factor of the best "
-        "one's distance (0 = off)",
-    )
-    ambiguity_age_ratio: float = Field(
-        10.0,
-        ge=0.0,
-        description="a rival gone more than this many times as long as the best candidate is no "
-        "rival (0 = every rival counts)",
     )
     appearance_weight: float = Field(
         0.8,
@@ -261,11 +241,6 @@ LEGACY_KEYS: dict[str, tuple[str, str]] = {
     "reentry_wait_s": ("reentry", "wait_s"),
     "reentry_max_dist": ("reentry", "max_dist"),
     "reentry_border_frac": ("reentry", "border_frac"),
-    "heir_low_match": ("reentry", "heir_low_match"),
-    "reentry_retry_cut": ("reentry", "retry_cut"),
-    "reentry_clipped_size": ("reentry", "clipped_size"),
-    "reentry_ambiguity_ratio": ("reentry", "ambiguity_ratio"),
-    "reentry_ambiguity_age_ratio": ("reentry", "ambiguity_age_ratio"),
     "reentry_appearance_weight": ("reentry", "appearance_weight"),
     "reentry_appearance_separation": ("reentry", "appearance_separation"),
     "reentry_size_weight": ("reentry", "size_weight"),
@@ -296,6 +271,11 @@ LEGACY_CHOICES: dict[str, dict[Any, tuple[str, str, Any] | None]] = {
     "output_box": {"detection": None},
     "tentative_max_misses": {0: None},
     "size_cost_weight": {0.01: None, 0.0: None},
+    "heir_low_match": {True: None, False: None},
+    "reentry_retry_cut": {True: None, False: None},
+    "reentry_clipped_size": {True: None, False: None},
+    "reentry_ambiguity_ratio": {3.0: None, 0.0: None},
+    "reentry_ambiguity_age_ratio": {10.0: None, 0.0: None},
 }
 
 

@@ -15,8 +15,6 @@ import numpy as np
 from perception.tracking.costs import linear_assignment
 from perception.tracking.state import ExitPoint
 
-_AGE_FLOOR_S = 1.0  # ambiguity_age_ratio compares against at least this long an absence
-
 
 def exit_point(box: np.ndarray, image_size: tuple[int, int], border_frac: float) -> ExitPoint | None:
     """(cx, cy, w, h) where a just-lost track left the view, or None when it was lost inside it.
@@ -43,29 +41,11 @@ def _best_gated(values: np.ndarray, in_gate: np.ndarray) -> tuple[np.ndarray, np
     return rows, masked[rows, np.arange(values.shape[1])]
 
 
-def _size_ratio(det_cxcywh: np.ndarray, exits: np.ndarray, det_clipped: np.ndarray | None) -> np.ndarray:
-    """(T, D) linear size of each detection over each track's size at exit: the square root of the
-    area ratio, or the ratio of the dimension the border leaves whole (1 where it cuts both)."""
+def _size_ratio(det_cxcywh: np.ndarray, exits: np.ndarray) -> np.ndarray:
+    """(T, D) linear size of each detection over each track's size at exit (sqrt of the area ratio)."""
     det_area = det_cxcywh[:, 2] * det_cxcywh[:, 3]
     exit_area = np.maximum(exits[:, 2] * exits[:, 3], 1e-6)
-    ratio = np.sqrt(det_area[None, :] / exit_area[:, None])
-    if det_clipped is None:
-        return ratio
-    cut_x, cut_y = det_clipped[:, 0], det_clipped[:, 1]
-    by_h = det_cxcywh[None, :, 3] / np.maximum(exits[:, None, 3], 1e-6)
-    by_w = det_cxcywh[None, :, 2] / np.maximum(exits[:, None, 2], 1e-6)
-    ratio = np.where((cut_x & ~cut_y)[None, :], by_h, ratio)
-    ratio = np.where((cut_y & ~cut_x)[None, :], by_w, ratio)
-    return np.where((cut_x & cut_y)[None, :], 1.0, ratio)
-
-
-def clipped_by_border(det_xyxy: np.ndarray, image_size: tuple[int, int], tol_px: float = 1.0) -> np.ndarray:
-    """(D, 2) whether each box reaches the left/right and the top/bottom border (within ``tol_px``)."""
-    w, h = image_size
-    b = np.asarray(det_xyxy, dtype=float).reshape(-1, 4)
-    cut_x = (b[:, 0] <= tol_px) | (b[:, 2] >= w - tol_px)
-    cut_y = (b[:, 1] <= tol_px) | (b[:, 3] >= h - tol_px)
-    return np.stack([cut_x, cut_y], axis=1)
+    return np.sqrt(det_area[None, :] / exit_area[:, None])
 
 
 def match_reentries(
@@ -75,15 +55,11 @@ def match_reentries(
     image_size: tuple[int, int],
     max_dist: float | np.ndarray,
     max_size_ratio: float = 3.0,
-    ambiguity_ratio: float = 0.0,
-    ambiguity_ages: np.ndarray | None = None,
-    ambiguity_age_ratio: float = 0.0,
     camera_xy: np.ndarray | None = None,
     appearance: tuple[np.ndarray, np.ndarray, float] | None = None,
     appearance_spread: np.ndarray | None = None,
     appearance_separation: float = 0.0,
     size_weight: float = 0.0,
-    det_clipped: np.ndarray | None = None,
 ) -> list[tuple[int, int]]:
     """Pairs (exited track row, detection row) by the Hungarian method.
 
@@ -100,12 +76,6 @@ def match_reentries(
         image_size: (width, height).
         max_dist: gate, fraction of the image diagonal: one for all tracks or one per track (T,).
         max_size_ratio: gate on sqrt(area) ratio, either way.
-        ambiguity_ratio: a detection is not paired at all when another exited track lies within this
-            factor of its best track's distance (two look-alike targets that left at the same edge:
-            a fresh ID is better than the other target's ID). 0 = no check.
-        ambiguity_ages: (T,) seconds since each track left; with ``ambiguity_age_ratio`` a track gone
-            more than that many times as long as the best candidate (at least 1 s) is no rival.
-        ambiguity_age_ratio: see ``ambiguity_ages`` (0: every track within the distance ratio is).
         camera_xy: (T, 2) where each track's image velocity at loss has carried it (NaN: none).
         appearance: (track appearances (T, C), detection appearances (D, C), weight): a pair's cost
             grows by ``weight`` times how much farther its appearance is than the detection's
@@ -119,9 +89,6 @@ def match_reentries(
         size_weight: a pair's cost grows by this times how much worse the detection's size fits the
             track's size at exit (|log| of the square root of the area ratio) than it fits the
             best-fitting candidate's within the gates: a tie-breaker, like the appearance (0: off).
-        det_clipped: (D, 2) whether each detection is cut by the left/right and by the top/bottom
-            image border. A target coming back over the edge is seen in part: its size is compared
-            along the dimension the border does not cut (not at all when it cuts both).
     """
     diag = float(np.hypot(*image_size))
     d_world = np.linalg.norm(det_cxcywh[None, :, :2] - warped_cxcywh[:, None, :2], axis=2)
@@ -132,7 +99,7 @@ def match_reentries(
         cost = np.fmin(cost, d_cam / diag)
     cost[np.isnan(cost)] = np.inf
     gate = np.broadcast_to(np.asarray(max_dist, dtype=float).reshape(-1, 1), cost.shape)
-    ratio = _size_ratio(det_cxcywh, exits, det_clipped)
+    ratio = _size_ratio(det_cxcywh, exits)
     cost[(ratio > max_size_ratio) | (ratio < 1 / max_size_ratio)] = 1e6
     if size_weight > 0:
         # Two targets that left by one edge may differ in size where their looks do not. As with the
@@ -164,16 +131,4 @@ def match_reentries(
         cost = cost + weight * penalty
     # Gated per track (re-entry and re-find differ): cost over gate is <= 1 for an allowed pair.
     matches, _, _ = linear_assignment(cost / gate, 1.0, most_matches=True)
-    if ambiguity_ratio > 0 and cost.shape[0] > 1:
-        in_gate = cost <= gate
-        best, best_cost = _best_gated(cost, in_gate)
-        rival = in_gate & (cost <= ambiguity_ratio * best_cost[None, :])
-        rival[best, np.arange(cost.shape[1])] = False
-        if ambiguity_ages is not None and ambiguity_age_ratio > 0:
-            # A track gone many times longer than the best candidate could be almost anywhere by now:
-            # it does not make a close, recent candidate doubtful.
-            recent = np.maximum(ambiguity_ages[best], _AGE_FLOOR_S) * ambiguity_age_ratio
-            rival &= ambiguity_ages[:, None] <= recent[None, :]
-        ambiguous = rival.any(axis=0)
-        matches = [(r, c) for r, c in matches if not ambiguous[c]]
     return matches

@@ -12,7 +12,7 @@ import numpy as np
 
 from perception.tracking.association import Predictions
 from perception.tracking.config import ReentryConfig, RefindConfig
-from perception.tracking.policies.heir_match import clipped_by_border, match_reentries
+from perception.tracking.policies.heir_match import match_reentries
 from perception.tracking.policies.reentry import ReentryPolicy
 from perception.tracking.policies.refind import RefindPolicy
 from perception.tracking.state import TrackRecord, xyxy_to_cxcywh
@@ -92,19 +92,11 @@ class HeirMatcher:
             exits,
             image_size,
             gates,
-            ambiguity_ratio=cfg.ambiguity_ratio,
-            ambiguity_ages=(
-                np.array([clock - tracks[i].exit.time for i in cand]) if cfg.ambiguity_age_ratio > 0 else None
-            ),
-            ambiguity_age_ratio=cfg.ambiguity_age_ratio,
             camera_xy=camera,
             appearance=appearance,
             appearance_spread=spread if cfg.appearance_separation > 0 else None,
             appearance_separation=cfg.appearance_separation,
             size_weight=cfg.size_weight,
-            det_clipped=clipped_by_border(boxes[new], image_size, cfg.cut_border_px)
-            if cfg.clipped_size
-            else None,
         )
         out = {}
         for r, c in pairs:

@@ -248,21 +248,6 @@ def _comes_back_in_part(cfg: TrackerConfig, corner_first: bool = False) -> tuple
     return before, after
 
 
-def test_a_target_coming_back_over_the_edge_in_part_keeps_its_id():
-    # Its first boxes are 1-3 px slivers of a 30x12 target: by area 5-10x smaller than at exit, past
-    # the 3x size gate, so it was born anew and confirmed before its box grew. The border cuts only
-    # the width: the height (12 px, as at exit) is what says whether the size fits.
-    assert _comes_back_in_part(TrackerConfig()) == ({1}, {1})
-    assert _comes_back_in_part(TrackerConfig(reentry_clipped_size=False)) == ({1}, {2})
-
-
-def test_a_newcomer_born_in_a_corner_the_border_cuts_is_matched_again_at_its_next_hit():
-    # A 1x1 px first box fits no size (12 px tall at exit), so the claim waits for the next box.
-    assert _comes_back_in_part(TrackerConfig(), corner_first=True) == ({1}, {1})
-    assert _comes_back_in_part(TrackerConfig(reentry_retry_cut=False), corner_first=True) == ({1}, {2})
-    assert _comes_back_in_part(TrackerConfig(reentry_match="birth"), corner_first=True) == ({1}, {2})
-
-
 def test_reentry_is_gated_by_time_distance_and_confirmation():
     # Past reentry_max_s (6 s at 30 fps) the exited track is out of the ordinary association but
     # waits for an heir up to reentry_wait_s (30 s); past that, or far from where it left, a new ID.
@@ -299,12 +284,10 @@ def _returns_smeared(cfg: TrackerConfig) -> set[int]:
     return after
 
 
-def test_a_newcomer_whose_first_box_is_smeared_still_takes_the_id_of_the_track_that_left():
-    # Matched at its first box only, the newcomer fails the size gate and takes a fresh ID; matched
-    # again at its second (an ordinary box), it takes the old one before it is ever output.
-    # (The smeared box reaches the right edge, so the border-cut retry gives it a second chance.)
-    assert _returns_smeared(TrackerConfig(reentry={"retry_while_settling": False})) == {2}
-    assert _returns_smeared(TrackerConfig()) == {1}
+def test_a_newcomer_whose_first_box_is_smeared_takes_a_fresh_id_outside_a_jump_of_the_view():
+    # Matched against the waiting tracks at its first box only (no jump of the view, so no retry),
+    # the newcomer fails the size gate and takes a fresh ID rather than a guessed one.
+    assert _returns_smeared(TrackerConfig()) == {2}
 
 
 def _swept_away_and_back(tracker):
@@ -557,14 +540,6 @@ def _back_over_the_edge_at_low_scores(cfg: TrackerConfig | None = None) -> set[i
     return after
 
 
-def test_a_target_back_over_the_edge_at_low_scores_is_taken_up_by_its_claim():
-    # Its first box, cut by the border, claims the track that left there; the next one, at 0.45, is
-    # a low detection that only confirmed tracks take in BYTE, so without heir_low_match the claim
-    # dies and no later box scores high enough to start another: the target is never reported.
-    assert _back_over_the_edge_at_low_scores() == {1}
-    assert _back_over_the_edge_at_low_scores(TrackerConfig(heir_low_match=False)) == set()
-
-
 def _two_leave_one_returns(cfg: TrackerConfig) -> set[int]:
     """A white drone (contrast +0.25) and then a dark one (-0.45) leave over the right edge of a still
     camera, at y 130 and 200; the dark one comes back at y 150, nearer the white one's exit. Returns the
@@ -591,10 +566,10 @@ def _two_leave_one_returns(cfg: TrackerConfig) -> set[int]:
 
 
 def test_appearance_tells_apart_two_drones_that_left_by_the_same_edge():
-    # By position the returning drone is 2.5x nearer the white one's exit than its own: ambiguous, a
-    # fresh ID. Its contrast matches the dark one's, which settles it.
+    # By position the returning drone is 2.5x nearer the white one's exit than its own, and position
+    # alone hands it the white one's ID. Its contrast matches the dark one's, which settles it.
     assert _two_leave_one_returns(TrackerConfig()) == {2}
-    assert _two_leave_one_returns(TrackerConfig(reentry_appearance_weight=0)) == {3}
+    assert _two_leave_one_returns(TrackerConfig(reentry={"appearance_weight": 0})) == {1}
 
 
 def test_a_target_appearing_where_an_exited_track_lies_behind_the_camera_gets_a_new_id():
@@ -666,13 +641,6 @@ def _two_exit_one_returns(cfg: TrackerConfig) -> tuple[set[int], set[int]]:
         k += 1
         after |= {o.track_id for o in tracker.update([_det(354.0 - 4 * j, 206.0)], None, k / 30, SIZE)}
     return before, after
-
-
-def test_a_reentry_that_two_exited_tracks_could_claim_gets_a_fresh_id():
-    before, after = _two_exit_one_returns(TrackerConfig(reentry_ambiguity_ratio=3.0))
-    assert before == {1, 2} and after == {3}  # not the other target's ID
-    before, after = _two_exit_one_returns(TrackerConfig(reentry_ambiguity_ratio=0.0))
-    assert before == {1, 2} and after == {2}  # without the check the nearer exit wins
 
 
 def _missed_then_back(cfg: TrackerConfig, gap: int, back_dx: float, sliver: bool = False) -> list[int]:
