@@ -36,7 +36,6 @@ class Predictions:
     memory_wh: np.ndarray | None = None  # (N, 2) median recent size per track, NaN where too few
     still: dict[int, np.ndarray] = field(default_factory=dict)  # lost track -> box where last seen
     still_penalty: float = 0.0
-    camera_penalty: float = 0.0
     used_camera: set[int] = field(default_factory=set)  # tracks matched on the camera hypothesis
     used_still: set[int] = field(default_factory=set)  # tracks matched on the still hypothesis
 
@@ -92,9 +91,8 @@ def associate(
             off += nk
     cost, camera_better = costs[0], None
     if len(costs) > 1:  # match on the cheaper of the two predictions
-        cam = costs[1] + preds.camera_penalty if preds.camera_penalty > 0 else costs[1]
-        camera_better = cam < cost
-        cost = np.minimum(cost, cam)
+        camera_better = costs[1] < cost
+        cost = np.minimum(cost, costs[1])
     still_better = None
     if rows:  # lost tracks: also where they were last seen
         cost_still = np.full_like(cost, np.inf)

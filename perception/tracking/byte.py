@@ -187,7 +187,6 @@ class ByteTracker:
                 )
             self._means, self._covs = motion.warp_states(self._means, self._covs)
         preds = Predictions(means_to_xyxy(self._means), means_to_xyxy(raw[0]) if raw is not None else None)
-        preds.camera_penalty = self.cfg.motion.camera_penalty
         if not self._tracks:
             return preds, set()
         self.memory.prepare(preds, self._tracks, self._means, motion)

@@ -57,15 +57,9 @@ class MotionConfig(StrictModel):
         "as no motion (0: only the exact identity)",
     )
     camera_hypothesis: bool = Field(
-        True,
+        False,
         description="also predict every track without the camera motion (a target the camera "
         "follows) and match on the cheaper of the two predictions",
-    )
-    camera_penalty: float = Field(
-        0.0,
-        ge=0.0,
-        le=1.0,
-        description="cost added to the prediction without the camera motion, the less likely one",
     )
     view_jump_frac: float = Field(
         0.5,
