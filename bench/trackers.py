@@ -342,7 +342,10 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("recordings", nargs="+", help="files written by bench.tracker_replay record / record-real")
     p.add_argument("--peers", default="all", help="all (those installed), none, or comma-separated names")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="our tracker's settings")
-    p.add_argument("--defaults", action="store_true", help="our tracker at today's defaults")
+    p.add_argument("--defaults", action="store_true", help="(the default) our tracker at today's defaults")
+    p.add_argument(
+        "--recorded-settings", action="store_true", help="our tracker with the settings it was recorded with"
+    )
     args = p.parse_args(argv)
     if args.peers == "all":
         peers = available_peers()
@@ -361,7 +364,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         for path in args.recordings:
             recs = load(Path(path))
-            cfg = tracker_config(_base_settings(recs, args.defaults), args.set)
+            cfg = tracker_config(_base_settings(recs, not args.recorded_settings), args.set)
             first = next(iter(recs.values()))
             fps = float(first.meta.get("fps") or 30.0)
             if first.meta.get("modality") == "real":
