@@ -35,7 +35,7 @@ detector:
 # Re-find gate (a fraction of the image diagonal) halved from the stage default: on the real
 # validation clips the wider gate handed an ID to a new track that was not the lost target.
 tracker:
-  refind_max_dist: 0.1
+  refind: {max_dist: 0.1}
 classifier: {}
 geometry: {}
 mavlink: {}

@@ -24,6 +24,13 @@ def _run(args: argparse.Namespace) -> int:
         return _report(args)
     from bench.common import DEFAULT_OUT, load_average, machine, write_result
 
+    if args.what == "trackers":  # replays recordings: no config, no pipeline
+        from bench import trackers
+
+        if not args.recordings:
+            print("error: bench trackers needs --recordings FILE[,FILE...] (bench.tracker_replay record)")
+            return 1
+        return trackers.main([*args.recordings.split(","), "--peers", args.peers])
     attitude_errors = _attitude_errors(args)  # before any work: a bad flag is a one-line error
     overrides: dict = {"runtime": {"progress": False}}
     if args.fps is not None:
@@ -78,9 +85,16 @@ def _run(args: argparse.Namespace) -> int:
         elif what == "ablation":
             from bench import ablation
 
-            data, md = ablation.run(
-                cfg, scenarios=scenarios, duration_s=duration, attitude_errors=attitude_errors, seed=args.seed
-            )
+            if args.recordings:  # the bar from recorded runs (bench.tracker_replay record)
+                data, md = ablation.run_replays(Path(args.recordings), seeds=_seeds(args.seeds))
+            else:
+                data, md = ablation.run(
+                    cfg,
+                    scenarios=scenarios,
+                    duration_s=duration,
+                    attitude_errors=attitude_errors,
+                    seed=args.seed,
+                )
         elif what == "models":
             from bench import models
 
@@ -140,6 +154,17 @@ def _attitude_errors(args: argparse.Namespace):
     return None if e.exact else e
 
 
+def _seeds(text: str | None) -> list[int] | None:
+    """``1001-1005`` or ``1,2,5`` as a list (None: every seed found)."""
+    if not text:
+        return None
+    out: list[int] = []
+    for part in text.split(","):
+        lo, _, hi = part.partition("-")
+        out += list(range(int(lo), int(hi or lo) + 1))
+    return out
+
+
 def register(sub: argparse._SubParsersAction) -> None:
     """Add the ``bench`` subcommand."""
     p = sub.add_parser(
@@ -148,7 +173,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument(
         "what",
-        choices=(*WHAT, "real", "all", "report"),
+        choices=(*WHAT, "real", "trackers", "all", "report"),
         help="which benchmark (all: every one but real; real: the real validation clips; report: "
         "regenerate docs/RESULTS.md from the JSON in docs/results/)",
     )
@@ -202,6 +227,15 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--scenarios", help="comma-separated scenario names (accuracy, ablation)")
     p.add_argument("--modalities", help="accuracy: comma-separated, of rgb,thermal,pseudo_ir (default all)")
+    p.add_argument(
+        "--recordings",
+        help="trackers: comma-separated recordings; ablation: a folder of PREFIX_none_sSEED.pkl / "
+        "PREFIX_imuflow_sSEED.pkl recordings (bench.tracker_replay record), replayed instead of rendered",
+    )
+    p.add_argument("--seeds", help="ablation --recordings: seeds to use, e.g. 1001-1005 or 1001,1003")
+    p.add_argument(
+        "--peers", default="all", help="trackers: all (installed), none, or names (bench.trackers)"
+    )
     p.add_argument(
         "--seed",
         type=number(0, integer=True),

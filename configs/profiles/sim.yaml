@@ -18,7 +18,7 @@ detector:
 # The simulator's targets cross and re-enter often; the wider re-find gate of the stage default serves
 # them (the real-camera default halves it).
 tracker:
-  refind_max_dist: 0.2
+  refind: {max_dist: 0.2}
 # The classifier's prototypes plus a few per class where the simulator's rendered targets lie
 # (training/sim_prototypes.py); real cameras keep the real-footage prototypes alone.
 classifier:

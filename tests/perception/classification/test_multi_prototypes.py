@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from training.sim_prototypes import add_sim_prototypes, class_prototypes
 
 from perception.classification.prototypes import PrototypeClassifier
+from training.sim_prototypes import add_sim_prototypes, class_prototypes
 
 NAMES = ("drone", "bird", "airplane", "helicopter")
 

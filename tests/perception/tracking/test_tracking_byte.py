@@ -248,21 +248,6 @@ def _comes_back_in_part(cfg: TrackerConfig, corner_first: bool = False) -> tuple
     return before, after
 
 
-def test_a_target_coming_back_over_the_edge_in_part_keeps_its_id():
-    # Its first boxes are 1-3 px slivers of a 30x12 target: by area 5-10x smaller than at exit, past
-    # the 3x size gate, so it was born anew and confirmed before its box grew. The border cuts only
-    # the width: the height (12 px, as at exit) is what says whether the size fits.
-    assert _comes_back_in_part(TrackerConfig()) == ({1}, {1})
-    assert _comes_back_in_part(TrackerConfig(reentry_clipped_size=False)) == ({1}, {2})
-
-
-def test_a_newcomer_born_in_a_corner_the_border_cuts_is_matched_again_at_its_next_hit():
-    # A 1x1 px first box fits no size (12 px tall at exit), so the claim waits for the next box.
-    assert _comes_back_in_part(TrackerConfig(), corner_first=True) == ({1}, {1})
-    assert _comes_back_in_part(TrackerConfig(reentry_retry_cut=False), corner_first=True) == ({1}, {2})
-    assert _comes_back_in_part(TrackerConfig(reentry_match="birth"), corner_first=True) == ({1}, {2})
-
-
 def test_reentry_is_gated_by_time_distance_and_confirmation():
     # Past reentry_max_s (6 s at 30 fps) the exited track is out of the ordinary association but
     # waits for an heir up to reentry_wait_s (30 s); past that, or far from where it left, a new ID.
@@ -299,11 +284,10 @@ def _returns_smeared(cfg: TrackerConfig) -> set[int]:
     return after
 
 
-def test_a_newcomer_whose_first_box_is_smeared_still_takes_the_id_of_the_track_that_left():
-    # Matched at its first box only, the newcomer fails the size gate and takes a fresh ID; matched
-    # again at its second (an ordinary box), it takes the old one before it is ever output.
-    assert _returns_smeared(TrackerConfig(reentry_match="birth")) == {2}
-    assert _returns_smeared(TrackerConfig(reentry_match="each_hit")) == {1}
+def test_a_newcomer_whose_first_box_is_smeared_takes_a_fresh_id_outside_a_jump_of_the_view():
+    # Matched against the waiting tracks at its first box only (no jump of the view, so no retry),
+    # the newcomer fails the size gate and takes a fresh ID rather than a guessed one.
+    assert _returns_smeared(TrackerConfig()) == {2}
 
 
 def _swept_away_and_back(tracker):
@@ -556,14 +540,6 @@ def _back_over_the_edge_at_low_scores(cfg: TrackerConfig | None = None) -> set[i
     return after
 
 
-def test_a_target_back_over_the_edge_at_low_scores_is_taken_up_by_its_claim():
-    # Its first box, cut by the border, claims the track that left there; the next one, at 0.45, is
-    # a low detection that only confirmed tracks take in BYTE, so without heir_low_match the claim
-    # dies and no later box scores high enough to start another: the target is never reported.
-    assert _back_over_the_edge_at_low_scores() == {1}
-    assert _back_over_the_edge_at_low_scores(TrackerConfig(heir_low_match=False)) == set()
-
-
 def _two_leave_one_returns(cfg: TrackerConfig) -> set[int]:
     """A white drone (contrast +0.25) and then a dark one (-0.45) leave over the right edge of a still
     camera, at y 130 and 200; the dark one comes back at y 150, nearer the white one's exit. Returns the
@@ -590,10 +566,10 @@ def _two_leave_one_returns(cfg: TrackerConfig) -> set[int]:
 
 
 def test_appearance_tells_apart_two_drones_that_left_by_the_same_edge():
-    # By position the returning drone is 2.5x nearer the white one's exit than its own: ambiguous, a
-    # fresh ID. Its contrast matches the dark one's, which settles it.
+    # By position the returning drone is 2.5x nearer the white one's exit than its own, and position
+    # alone hands it the white one's ID. Its contrast matches the dark one's, which settles it.
     assert _two_leave_one_returns(TrackerConfig()) == {2}
-    assert _two_leave_one_returns(TrackerConfig(reentry_appearance_weight=0)) == {3}
+    assert _two_leave_one_returns(TrackerConfig(reentry={"appearance_weight": 0})) == {1}
 
 
 def test_a_target_appearing_where_an_exited_track_lies_behind_the_camera_gets_a_new_id():
@@ -634,25 +610,16 @@ def test_a_track_lost_inside_the_view_still_expires_after_the_lost_buffer():
     assert tracker.num_tracks == 0
 
 
-def test_output_box_is_the_kalman_posterior_or_the_matched_detection():
-    outs = {}
-    for mode in ("kalman", "detection"):
-        tracker = ByteTracker(TrackerConfig(min_hits=1, output_box=mode))
-        rng = np.random.default_rng(0)
-        boxes = []
-        for k in range(20):
-            jx, jy, js = rng.normal(0, [1.5, 1.5, 1.0])
-            d = _det(100.0 + 3 * k + jx, 100.0 + jy, size=8 + js)
-            out = tracker.update([d], None, k / 30)
-            boxes.append((out[0].box.copy(), d.box.copy()))
-        outs[mode] = boxes
-    for reported, det in outs["detection"]:
-        np.testing.assert_array_equal(reported, det)
-    # The posterior smooths the jitter: it differs from the detections after the first frame.
-    diffs = [np.abs(r - d).max() for r, d in outs["kalman"][1:]]
-    assert min(diffs) > 0 and np.mean(diffs) > 0.2
+def test_the_reported_box_is_the_matched_detection_and_a_lost_tracks_the_prediction():
+    tracker = ByteTracker(TrackerConfig(min_hits=1))
+    rng = np.random.default_rng(0)
+    for k in range(20):
+        jx, jy, js = rng.normal(0, [1.5, 1.5, 1.0])
+        d = _det(100.0 + 3 * k + jx, 100.0 + jy, size=8 + js)
+        (out,) = tracker.update([d], None, k / 30)
+        np.testing.assert_array_equal(out.box, d.box)
     # A missed frame reports nothing by default, and the predicted box when lost tracks are output.
-    tracker = ByteTracker(TrackerConfig(min_hits=1, output_box="detection", output_lost=True))
+    tracker = ByteTracker(TrackerConfig(min_hits=1, output={"lost": True}))
     tracker.update([_det(100.0, 100.0)], None, 0.0)
     tracker.update([_det(103.0, 100.0)], None, 1 / 30)
     lost = tracker.update([], None, 2 / 30)[0]
@@ -674,37 +641,6 @@ def _two_exit_one_returns(cfg: TrackerConfig) -> tuple[set[int], set[int]]:
         k += 1
         after |= {o.track_id for o in tracker.update([_det(354.0 - 4 * j, 206.0)], None, k / 30, SIZE)}
     return before, after
-
-
-def test_a_reentry_that_two_exited_tracks_could_claim_gets_a_fresh_id():
-    before, after = _two_exit_one_returns(TrackerConfig(reentry_ambiguity_ratio=3.0))
-    assert before == {1, 2} and after == {3}  # not the other target's ID
-    before, after = _two_exit_one_returns(TrackerConfig(reentry_ambiguity_ratio=0.0))
-    assert before == {1, 2} and after == {2}  # without the check the nearer exit wins
-
-
-def _crossing_behind(lost_tracks: str) -> tuple[int, int, list]:
-    """B (8 px) flies at 4 px/frame behind A (16 px, still); B vanishes at frame 10, and at frame 11
-    only the right half of A is seen, exactly where B's coasting prediction lies."""
-    tracker = ByteTracker(TrackerConfig(lost_tracks=lost_tracks))
-    ids_a = ids_b = None
-    out = []
-    for k in range(12):
-        dets = [_det(100, 100, 16)] if k < 11 else [_det(104, 100, 8)]
-        if k < 10:
-            dets.append(_det(60 + 4 * k, 100, 8))
-        out = tracker.update(dets, None, k / 30.0)
-        if k == 9:
-            ids_a = next(t.track_id for t in out if t.box[2] - t.box[0] > 12)
-            ids_b = next(t.track_id for t in out if t.box[2] - t.box[0] < 12)
-    return ids_a, ids_b, out
-
-
-def test_lost_tracks_only_take_what_confirmed_tracks_leave_in_the_cascade():
-    a, b, out = _crossing_behind("with_confirmed")
-    assert [t.track_id for t in out] == [b]  # ByteTrack's joint pool: the coasting B steals A's detection
-    a, b, out = _crossing_behind("after_confirmed")
-    assert [t.track_id for t in out] == [a]  # the track seen last frame keeps it
 
 
 def _missed_then_back(cfg: TrackerConfig, gap: int, back_dx: float, sliver: bool = False) -> list[int]:
@@ -746,10 +682,10 @@ def _id_at(out, cx: float, tol: float) -> int | None:
     return next((t.track_id for t in out if abs((t.box[0] + t.box[2]) / 2 - cx) < tol), None)
 
 
-def _ids_after_a_newcomer(assignment: str) -> tuple[int | None, int | None]:
+def _ids_after_a_newcomer() -> tuple[int | None, int | None]:
     """A (24 px, ID 1) and B (10 px, overlapping A's right edge, ID 2) are tracked; then B vanishes and
     a small detection appears at A's left edge. Returns the IDs output on A's box and on the newcomer."""
-    tracker = ByteTracker(TrackerConfig(assignment=assignment))
+    tracker = ByteTracker(TrackerConfig())
     for k in range(4):
         tracker.update([_det(100, 100, 24), _det(112, 100, 10)], None, k / 30.0)
     out = tracker.update([_det(100, 100, 24), _det(88, 100, 10)], None, 4 / 30.0)
@@ -758,9 +694,9 @@ def _ids_after_a_newcomer(assignment: str) -> tuple[int | None, int | None]:
 
 def test_cost_limited_assignment_never_trades_one_good_pair_for_two_mediocre_ones():
     # A keeps its box (cost ~0); B is lost; the newcomer starts tentative (not output yet).
-    assert _ids_after_a_newcomer("cost_limited") == (1, None)
-    # Two pairs under the threshold beat one: A's track jumps to the newcomer, B's takes A's box.
-    assert _ids_after_a_newcomer("most_matches") == (2, 1)
+    # (Taking the most pairs under the threshold instead, A's track would jump to the newcomer and
+    # B's would take A's box.)
+    assert _ids_after_a_newcomer() == (1, None)
 
 
 def _fast_newcomer_ids(cfg: TrackerConfig) -> list[set[int]]:
@@ -778,23 +714,6 @@ def test_a_newborn_track_reaches_its_second_box_before_it_has_a_velocity():
     assert _fast_newcomer_ids(TrackerConfig()) == [set(), {1}, {1}, {1}, {1}, {1}]
     # With the plain 24-px floor every box starts another tentative track and nothing is reported.
     assert _fast_newcomer_ids(TrackerConfig(new_track_distance_scale=1.0)) == [set()] * 6
-
-
-def _id_on_the_same_size_box(cfg: TrackerConfig) -> tuple[int | None, int | None]:
-    """A 16-px target is tracked; then a 16-px box 8 px to its right and an 8-px one 5 px to its left
-    appear. By overlap and distance the small one is a hair cheaper (0.498 against 0.500). Returns
-    the IDs output on the right box and on the left one."""
-    tracker = ByteTracker(cfg)
-    for k in range(5):
-        tracker.update([_det(100.0, 100.0, 16.0)], None, k / 30, SIZE)
-    out = tracker.update([_det(95.0, 100.0, 8.0), _det(108.0, 100.0, 16.0)], None, 5 / 30, SIZE)
-    return _id_at(out, 108.0, 1.0), _id_at(out, 95.0, 1.0)
-
-
-def test_between_two_near_equal_boxes_a_track_takes_the_one_of_its_own_size():
-    assert _id_on_the_same_size_box(TrackerConfig()) == (1, None)
-    # Without the size term the cheaper one wins, though it is a quarter of the target's area.
-    assert _id_on_the_same_size_box(TrackerConfig(size_cost_weight=0.0)) == (None, 1)
 
 
 def _stops_while_missed(cfg: TrackerConfig, pan_px: float = 0.0, give_h: bool = True) -> list[int]:
@@ -821,7 +740,7 @@ def test_a_target_that_stops_while_missed_is_found_where_it_stopped():
     # Re-find off, so only the association itself can keep the ID.
     still = TrackerConfig(refind_max_s=0.0)
     coast = TrackerConfig(refind_max_s=0.0, lost_hypotheses="coast")
-    assert still.lost_hypotheses == "coast+still"  # the default
+    assert still.memory.still_hypothesis  # the default
     ids = _stops_while_missed(still)
     # output from its confirmation, and again from its first detection after the miss
     assert set(ids) == {1} and len(ids) == 15 - (still.min_hits - 1) + 9
@@ -967,7 +886,7 @@ def test_a_target_seen_while_the_servo_still_slides_in_waits_for_the_view_to_set
     # jump_settle_s (0.2 s) after the step, it is matched where the view has settled, and keeps its ID.
     # (A 4-s re-entry window: the 5-s absence makes it an heir's case, not the ordinary association's.)
     cfg = TrackerConfig(reentry_max_dist=0.15, reentry_max_s=4.0)
-    assert _servo_returns(cfg.model_copy(update={"jump_settle_s": 0.0})) == {2}
+    assert _servo_returns(TrackerConfig(reentry_max_dist=0.15, reentry_max_s=4.0, jump_settle_s=0.0)) == {2}
     assert _servo_returns(cfg) == {1}
 
 
@@ -1050,7 +969,7 @@ def test_boxes_the_border_cuts_leave_a_tracks_look_alone():
             d.embedding = np.full(3, -0.5 if x0 > 0 else -0.1)
             tracker.update([d], None, k / 30, SIZE)
         (rec,) = tracker._tracks
-        return rec.appearance, rec.appearance_spread()
+        return rec.memory.appearance, rec.memory.appearance_spread()
 
     look, spread = cross(TrackerConfig())
     assert look == pytest.approx([-0.5] * 3) and spread == pytest.approx(0.0, abs=1e-9)

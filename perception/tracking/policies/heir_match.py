@@ -1,10 +1,11 @@
-"""Re-entry of tracks that left the view: where a track left, and which new detections come back.
+"""Which newborn tracks are lost tracks coming back: the matching behind re-find and re-entry.
 
-A target that drifts out of a panning camera's view, or crosses it and is caught up with, comes back
-either at the edge where it left (a camera that follows it) or where the frame homography has carried
-its exit point (a camera that swept away and back). :class:`perception.tracking.byte.ByteTracker`
-keeps such tracks for ``reentry_max_s`` (``reentry_wait_s`` for an heir) and lets a new track inherit
-the ID of the one matched here.
+A lost track waiting for an heir has cues where it may come back: the camera-fixed point where it
+was lost (cx, cy of its :data:`ExitPoint`), where the camera motion has carried that point (its
+world-fixed prediction), and where its image motion carries it (a target the camera follows). Each
+newborn detection is paired with at most one waiting track by the Hungarian method, over the nearest
+cue's distance, within each track's gate, with size and appearance as tie-breakers between
+candidates, and no pair where a second candidate is nearly as close.
 """
 
 from __future__ import annotations
@@ -12,9 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from perception.tracking.costs import linear_assignment
-
-ExitPoint = tuple[float, float, float, float]  # cx, cy (clipped to the frame), w, h at exit
-_AGE_FLOOR_S = 1.0  # ambiguity_age_ratio compares against at least this long an absence
+from perception.tracking.state import ExitPoint
 
 
 def exit_point(box: np.ndarray, image_size: tuple[int, int], border_frac: float) -> ExitPoint | None:
@@ -27,11 +26,11 @@ def exit_point(box: np.ndarray, image_size: tuple[int, int], border_frac: float)
     """
     w, h = image_size
     margin = border_frac * min(w, h)
-    x0, y0, x1, y1 = (float(v) for v in box)
-    if x0 > margin and y0 > margin and x1 < w - margin and y1 < h - margin:
+    left, top, right, bottom = (float(v) for v in box)
+    if left > margin and top > margin and right < w - margin and bottom < h - margin:
         return None
-    cx, cy = (x0 + x1) / 2, (y0 + y1) / 2
-    return float(np.clip(cx, 0, w)), float(np.clip(cy, 0, h)), x1 - x0, y1 - y0
+    cx, cy = (left + right) / 2, (top + bottom) / 2
+    return float(np.clip(cx, 0, w)), float(np.clip(cy, 0, h)), right - left, bottom - top
 
 
 def _best_gated(values: np.ndarray, in_gate: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -42,29 +41,11 @@ def _best_gated(values: np.ndarray, in_gate: np.ndarray) -> tuple[np.ndarray, np
     return rows, masked[rows, np.arange(values.shape[1])]
 
 
-def _size_ratio(det_cxcywh: np.ndarray, exits: np.ndarray, det_clipped: np.ndarray | None) -> np.ndarray:
-    """(T, D) linear size of each detection over each track's size at exit: the square root of the
-    area ratio, or the ratio of the dimension the border leaves whole (1 where it cuts both)."""
+def _size_ratio(det_cxcywh: np.ndarray, exits: np.ndarray) -> np.ndarray:
+    """(T, D) linear size of each detection over each track's size at exit (sqrt of the area ratio)."""
     det_area = det_cxcywh[:, 2] * det_cxcywh[:, 3]
     exit_area = np.maximum(exits[:, 2] * exits[:, 3], 1e-6)
-    ratio = np.sqrt(det_area[None, :] / exit_area[:, None])
-    if det_clipped is None:
-        return ratio
-    cut_x, cut_y = det_clipped[:, 0], det_clipped[:, 1]
-    by_h = det_cxcywh[None, :, 3] / np.maximum(exits[:, None, 3], 1e-6)
-    by_w = det_cxcywh[None, :, 2] / np.maximum(exits[:, None, 2], 1e-6)
-    ratio = np.where((cut_x & ~cut_y)[None, :], by_h, ratio)
-    ratio = np.where((cut_y & ~cut_x)[None, :], by_w, ratio)
-    return np.where((cut_x & cut_y)[None, :], 1.0, ratio)
-
-
-def clipped_by_border(det_xyxy: np.ndarray, image_size: tuple[int, int], tol_px: float = 1.0) -> np.ndarray:
-    """(D, 2) whether each box reaches the left/right and the top/bottom border (within ``tol_px``)."""
-    w, h = image_size
-    b = np.asarray(det_xyxy, dtype=float).reshape(-1, 4)
-    cut_x = (b[:, 0] <= tol_px) | (b[:, 2] >= w - tol_px)
-    cut_y = (b[:, 1] <= tol_px) | (b[:, 3] >= h - tol_px)
-    return np.stack([cut_x, cut_y], axis=1)
+    return np.sqrt(det_area[None, :] / exit_area[:, None])
 
 
 def match_reentries(
@@ -74,15 +55,11 @@ def match_reentries(
     image_size: tuple[int, int],
     max_dist: float | np.ndarray,
     max_size_ratio: float = 3.0,
-    ambiguity_ratio: float = 0.0,
-    ambiguity_ages: np.ndarray | None = None,
-    ambiguity_age_ratio: float = 0.0,
     camera_xy: np.ndarray | None = None,
     appearance: tuple[np.ndarray, np.ndarray, float] | None = None,
     appearance_spread: np.ndarray | None = None,
     appearance_separation: float = 0.0,
     size_weight: float = 0.0,
-    det_clipped: np.ndarray | None = None,
 ) -> list[tuple[int, int]]:
     """Pairs (exited track row, detection row) by the Hungarian method.
 
@@ -99,12 +76,6 @@ def match_reentries(
         image_size: (width, height).
         max_dist: gate, fraction of the image diagonal: one for all tracks or one per track (T,).
         max_size_ratio: gate on sqrt(area) ratio, either way.
-        ambiguity_ratio: a detection is not paired at all when another exited track lies within this
-            factor of its best track's distance (two look-alike targets that left at the same edge:
-            a fresh ID is better than the other target's ID). 0 = no check.
-        ambiguity_ages: (T,) seconds since each track left; with ``ambiguity_age_ratio`` a track gone
-            more than that many times as long as the best candidate (at least 1 s) is no rival.
-        ambiguity_age_ratio: see ``ambiguity_ages`` (0: every track within the distance ratio is).
         camera_xy: (T, 2) where each track's image velocity at loss has carried it (NaN: none).
         appearance: (track appearances (T, C), detection appearances (D, C), weight): a pair's cost
             grows by ``weight`` times how much farther its appearance is than the detection's
@@ -118,9 +89,6 @@ def match_reentries(
         size_weight: a pair's cost grows by this times how much worse the detection's size fits the
             track's size at exit (|log| of the square root of the area ratio) than it fits the
             best-fitting candidate's within the gates: a tie-breaker, like the appearance (0: off).
-        det_clipped: (D, 2) whether each detection is cut by the left/right and by the top/bottom
-            image border. A target coming back over the edge is seen in part: its size is compared
-            along the dimension the border does not cut (not at all when it cuts both).
     """
     diag = float(np.hypot(*image_size))
     d_world = np.linalg.norm(det_cxcywh[None, :, :2] - warped_cxcywh[:, None, :2], axis=2)
@@ -131,12 +99,12 @@ def match_reentries(
         cost = np.fmin(cost, d_cam / diag)
     cost[np.isnan(cost)] = np.inf
     gate = np.broadcast_to(np.asarray(max_dist, dtype=float).reshape(-1, 1), cost.shape)
-    ratio = _size_ratio(det_cxcywh, exits, det_clipped)
+    ratio = _size_ratio(det_cxcywh, exits)
     cost[(ratio > max_size_ratio) | (ratio < 1 / max_size_ratio)] = 1e6
     if size_weight > 0:
-        # Two targets that left by one edge may differ in size where their looks do not (M7's big and
-        # small drone). As with the appearance below, a candidate pays only for fitting worse than the
-        # best-fitting one in the gates, so a sole candidate is never vetoed by its size.
+        # Two targets that left by one edge may differ in size where their looks do not. As with the
+        # appearance below, a candidate pays only for fitting worse than the best-fitting one in the
+        # gates, so a sole candidate is never vetoed by its size.
         d_size = np.abs(np.log(ratio))
         _, best_size = _best_gated(d_size, cost <= gate)
         worse = np.where(np.isfinite(best_size)[None, :], d_size - best_size[None, :], 0.0)
@@ -163,16 +131,4 @@ def match_reentries(
         cost = cost + weight * penalty
     # Gated per track (re-entry and re-find differ): cost over gate is <= 1 for an allowed pair.
     matches, _, _ = linear_assignment(cost / gate, 1.0, most_matches=True)
-    if ambiguity_ratio > 0 and cost.shape[0] > 1:
-        in_gate = cost <= gate
-        best, best_cost = _best_gated(cost, in_gate)
-        rival = in_gate & (cost <= ambiguity_ratio * best_cost[None, :])
-        rival[best, np.arange(cost.shape[1])] = False
-        if ambiguity_ages is not None and ambiguity_age_ratio > 0:
-            # A track gone many times longer than the best candidate could be almost anywhere by now:
-            # it does not make a close, recent candidate doubtful.
-            recent = np.maximum(ambiguity_ages[best], _AGE_FLOOR_S) * ambiguity_age_ratio
-            rival &= ambiguity_ages[:, None] <= recent[None, :]
-        ambiguous = rival.any(axis=0)
-        matches = [(r, c) for r, c in matches if not ambiguous[c]]
     return matches
