@@ -90,9 +90,8 @@ def record(
 def record_real(cfg: AppConfig, duration_s: float | None, sensors: tuple[str, ...], limit: int = 0):
     """The real validation clips (``bench.real_clips``) through the full pipeline, keeping the
     tracker's inputs; recordings are named by clip (``IR_...``, ``RGB_...``)."""
-    from perception.datasets import real_footage as rf
-
     from bench.real_clips import run_clips
+    from evaluation import real_footage as rf
 
     _, val = rf.split_clips(rf.read_manifest(None))
     wrapped: dict[str, _RecordingTracker] = {}

@@ -282,9 +282,8 @@ def run_tracker(
     make: Callable[[float, Any], Any], recs: dict, cfg: Any, fps: float
 ) -> tuple[list, float, int]:
     """Every recording through one tracker: SimRun list, seconds spent in update, frames."""
-    from perception.evaluation import EvalBox, Sequence
-
     from bench.common import SimRun
+    from evaluation import EvalBox, Sequence
 
     runs, spent, frames = [], 0.0, 0
     for name, r in recs.items():

@@ -10,6 +10,7 @@ from app.commands.run import cli_overrides
 from app.config import REPO_ROOT, AppConfig, load_app_config, resolve_repo_path
 from app.errors import ConfigError
 from app.runtime.build import build_sinks
+from common.config_loading import deep_merge
 
 # What `--config configs/examples/real_camera.yaml` set over the stage defaults before
 # configs/default.yaml became the real camera's configuration: a camera or video source with no
@@ -27,7 +28,7 @@ PREVIOUS_REAL_CAMERA = {
         "flip_tta_rgb": True,
         "flip_tta_ir": False,
     },
-    "tracker": {"refind_max_dist": 0.1},
+    "tracker": {"refind": {"max_dist": 0.1}},
 }
 # What configs/default.yaml set for the simulated camera before it moved into configs/profiles/sim.yaml.
 PREVIOUS_SIM_DETECTOR = {
@@ -49,8 +50,7 @@ def test_a_real_source_with_no_config_gets_the_real_camera_settings():
         "source is a camera, video or stream (not sim:)",
     )
     expected = AppConfig().model_dump()
-    for section, values in PREVIOUS_REAL_CAMERA.items():
-        expected[section].update(values)
+    expected = deep_merge(expected, PREVIOUS_REAL_CAMERA)
     got = cfg.model_dump()
     for key in ("profile", "source"):
         got.pop(key), expected.pop(key)

@@ -2,10 +2,10 @@
 
 import numpy as np
 import pytest
-from perception.evaluation import EvalBox, Sequence
 
 from bench import trackers as bt
 from bench.tracker_replay import Recording
+from evaluation import EvalBox, Sequence
 from perception.tracking import TrackerConfig
 from perception.tracking.synthetic import pan_scenario
 from perception.types import Homography
