@@ -11,6 +11,7 @@ import yaml
 from pydantic import BaseModel, ConfigDict, ValidationError, ValidationInfo, field_validator
 
 from app.errors import ConfigError
+from app.redaction import MASK, is_secret_key
 
 M = TypeVar("M", bound=BaseModel)
 
@@ -46,6 +47,8 @@ def format_validation_error(exc: ValidationError, origin: str) -> str:
     for err in exc.errors():
         key = ".".join(str(p) for p in err["loc"]) or "<root>"
         got = err.get("input")
+        if err["loc"] and is_secret_key(str(err["loc"][-1])):
+            got = MASK  # a rejected secret is still a secret
         shown = "" if isinstance(got, dict) else f" (got {got!r})"
         lines.append(f"{origin}: {key}: {err['msg']}{shown}")
     return "; ".join(lines)

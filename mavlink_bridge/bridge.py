@@ -291,7 +291,7 @@ class MavlinkBridge:
         if self.cfg.signing_key:
             allow = (lambda mav, msg_id: True) if self.cfg.accept_unsigned else None
             conn.setup_signing(
-                signing_secret(self.cfg.signing_key),
+                signing_secret(self.cfg.signing_key.get_secret_value()),
                 sign_outgoing=True,
                 allow_unsigned_callback=allow,
                 link_id=self.cfg.signing_link_id,

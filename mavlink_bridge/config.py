@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Any, Literal
 
-from pydantic import Field, field_validator
+from pydantic import Field, SecretStr, field_validator, model_validator
 
 from app.config_loading import StrictModel
+from mavlink_bridge.secrets import ENV_SIGNING_KEY, resolve_signing_key
 
 GimbalFrameMode = Literal["body", "earth", "earth_yaw_vehicle", "flags"]
 
@@ -73,8 +74,13 @@ class MavlinkConfig(StrictModel):
     video_stream_url: str | None = Field(None, description="advertised in VIDEO_STREAM_INFORMATION when set")
     video_stream_thermal: bool = False
     # security
-    signing_key: str | None = Field(
-        None, description="MAVLink 2 signing: 64 hex chars, or a passphrase (SHA-256 of it, like MAVProxy)"
+    signing_key: SecretStr | None = Field(
+        None,
+        description="MAVLink 2 signing: 64 hex chars, or a passphrase (SHA-256 of it, like MAVProxy); "
+        f"masked in every dump. Prefer signing_key_file or ${ENV_SIGNING_KEY}",
+    )
+    signing_key_file: str | None = Field(
+        None, description="file holding the signing key (chmod 600); instead of an inline signing_key"
     )
     signing_link_id: int = Field(0, ge=0, le=255)
     accept_unsigned: bool = Field(
@@ -85,10 +91,15 @@ class MavlinkConfig(StrictModel):
     reconnect_interval_s: float = Field(1.0, gt=0.0, le=60.0)
     output_queue_size: int = Field(8, ge=1, le=1024, description="frames queued for sending; oldest dropped")
 
+    @model_validator(mode="before")
+    @classmethod
+    def _key_from_file_or_env(cls, data: Any) -> Any:
+        return resolve_signing_key(data) if isinstance(data, dict) else data
+
     @field_validator("signing_key")
     @classmethod
-    def _key_not_empty(cls, v: str | None) -> str | None:
-        if v is not None and not v.strip():
+    def _key_not_empty(cls, v: SecretStr | None) -> SecretStr | None:
+        if v is not None and not v.get_secret_value().strip():
             raise ValueError("signing_key must not be empty (use null to disable signing)")
         return v
 

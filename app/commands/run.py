@@ -53,10 +53,14 @@ def _run(args: argparse.Namespace) -> int:
     if args.print_config:
         import yaml
 
-        print(yaml.safe_dump(cfg.model_dump(mode="json"), sort_keys=False), end="")
+        from app.redaction import redact
+
+        print(yaml.safe_dump(redact(cfg.model_dump(mode="json")), sort_keys=False), end="")
         return 0
     out_dir = Path(args.out) if args.out else default_out_dir(cfg.outputs.dir)
-    print(f"eyeinsky run: {cfg.source.spec} ({cfg.source.modality}) -> {out_dir}")
+    from app.redaction import redact_text
+
+    print(f"eyeinsky run: {redact_text(cfg.source.spec)} ({cfg.source.modality}) -> {out_dir}")
     summary = run_session(cfg, out_dir)
     print(format_summary_table(summary))
     print(f"outputs in {out_dir}")

@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
-import json
 import logging
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from app.atomic_write import write_json_atomic
 from app.config import AppConfig
 from app.errors import InputError
+from app.redaction import redact, redact_text
 from app.runtime.build import build_pipeline, build_sinks, sink_drops, sink_errors
 from app.runtime.cpu_steal import STEAL_WARN, cpu_times, steal_share
 from app.runtime.loop import TelemetryFn, run_loop
@@ -124,7 +125,7 @@ def run_session(
         if out_dir is not None:
             try:
                 out_dir.mkdir(parents=True, exist_ok=True)
-                (out_dir / "config.json").write_text(json.dumps(cfg.model_dump(mode="json"), indent=2))
+                write_json_atomic(out_dir / "config.json", redact(cfg.model_dump(mode="json")))
             except OSError as exc:
                 raise InputError(
                     f"{out_dir}: cannot write the output directory ({exc.strerror or exc})"
@@ -148,7 +149,7 @@ def run_session(
         simulated=info.simulated,
         source=info.name,
         vehicle=cfg.runtime.vehicle,
-        config=cfg.model_dump(mode="json"),
+        config=redact(cfg.model_dump(mode="json")),  # served by the Zenoh config queryable
     )
     gt: list[GTObject] = []
     seen_frames = 0
@@ -196,7 +197,7 @@ def run_session(
             "steal): its latency and dropped frames say as much about the host as about the pipeline"
         )
     summary["source"] = {
-        "name": info.name,
+        "name": redact_text(info.name),
         "modality": info.modality,
         "fps": info.fps,
         "live": info.live,
@@ -215,5 +216,5 @@ def run_session(
             log.warning("evaluation failed: %s: %s", type(exc).__name__, exc)
             summary["evaluation"] = None
     if out_dir is not None:
-        (out_dir / "summary.json").write_text(json.dumps(summary, indent=2))
+        write_json_atomic(out_dir / "summary.json", summary)
     return summary

@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 
 from app.errors import ConfigError
+from app.redaction import redact
 from app.sinks.base import RunContext
 from app.sinks.zenoh_config import ZenohConfig, session_config
 from perception.serialize import SCHEMA_VERSION, detection_to_dict, frame_result_to_dict
@@ -186,7 +187,8 @@ class ZenohSink:
             self.prefix = self.cfg.prefix_for(ctx.vehicle)
         except ValueError as exc:
             raise ConfigError(f"zenoh.key_prefix: {exc}") from None
-        self._config_bytes = json.dumps(ctx.config, default=str, sort_keys=True).encode()
+        # masked again here: a caller building its own RunContext may pass the raw config
+        self._config_bytes = json.dumps(redact(ctx.config), default=str, sort_keys=True).encode()
         self._t_open = time.monotonic()
         try:
             import zenoh

@@ -1,0 +1,52 @@
+"""Run a test's network part in its own network namespace (``unshare -rn``), loopback only.
+
+Inside a fresh namespace nothing else listens, so fixed ports are free and a flood cannot reach (or
+be disturbed by) other processes on the host. Where unprivileged user namespaces are not allowed
+(some CI containers), the command runs in the host namespace instead: the scripts only bind
+127.0.0.1 on ephemeral ports, so they stay correct there, just less isolated.
+"""
+
+from __future__ import annotations
+
+import functools
+import os
+import subprocess
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+@functools.cache
+def netns_available() -> bool:
+    """True when ``unshare -rn`` works here and can bring loopback up."""
+    try:
+        r = subprocess.run(
+            ["unshare", "-rn", "sh", "-c", "ip link set lo up"], capture_output=True, timeout=10
+        )
+    except (OSError, subprocess.TimeoutExpired):
+        return False
+    return r.returncode == 0
+
+
+def isolated_argv(argv: Sequence[str]) -> list[str]:
+    """``argv`` wrapped to run in a new network namespace with only ``lo`` up (or as is, see above)."""
+    if not netns_available():
+        return list(argv)
+    return ["unshare", "-rn", "sh", "-c", 'ip link set lo up && exec "$@"', "sh", *argv]
+
+
+def run_python_isolated(
+    script: str | Path, *args: str, timeout: float = 60.0, env: dict[str, str] | None = None
+) -> subprocess.CompletedProcess[str]:
+    """Run ``python script args...`` in its own network namespace, repository on ``PYTHONPATH``."""
+    full_env = {**os.environ, "PYTHONPATH": str(REPO), **(env or {})}
+    return subprocess.run(
+        isolated_argv([sys.executable, str(script), *args]),
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        env=full_env,
+        cwd=str(REPO),
+    )
