@@ -29,6 +29,7 @@ from dataclasses import dataclass
 from typing import Any, Protocol
 
 from mavlink_bridge.camera import LEGACY_REQUESTS, CameraInfo
+from mavlink_bridge.command_policy import CommandPolicy
 from mavlink_bridge.config import MavlinkConfig
 from mavlink_bridge.mav import connect, mavlink2, new_encoder, signing_secret
 from mavlink_bridge.targets import (
@@ -41,28 +42,12 @@ from mavlink_bridge.targets import (
 )
 from mavlink_bridge.telemetry import TelemetryDecoder
 from mavlink_bridge.timesync import ClockMapper
+from mavlink_bridge.udp_peers import PeerGate
+from mavlink_bridge.vehicle_identity import VehicleIdentity
 
 log = logging.getLogger(__name__)
 M = mavlink2
 
-# MAV_TYPEs that are not a vehicle's autopilot even when their autopilot field is set.
-_NON_VEHICLE_TYPES = {
-    M.MAV_TYPE_GCS,
-    M.MAV_TYPE_ONBOARD_CONTROLLER,
-    M.MAV_TYPE_CAMERA,
-    M.MAV_TYPE_GIMBAL,
-    M.MAV_TYPE_ADSB,
-    M.MAV_TYPE_ANTENNA_TRACKER,
-    M.MAV_TYPE_SERVO,
-    M.MAV_TYPE_ODID,
-    M.MAV_TYPE_BATTERY,
-    M.MAV_TYPE_LOG,
-    M.MAV_TYPE_OSD,
-    M.MAV_TYPE_IMU,
-    M.MAV_TYPE_GPS,
-    M.MAV_TYPE_WINCH,
-    M.MAV_TYPE_GENERIC,
-}
 REQUESTED_STREAMS = (
     ("ATTITUDE", M.MAVLINK_MSG_ID_ATTITUDE, "attitude_rate_hz"),
     ("GIMBAL_DEVICE_ATTITUDE_STATUS", M.MAVLINK_MSG_ID_GIMBAL_DEVICE_ATTITUDE_STATUS, "gimbal_rate_hz"),
@@ -119,6 +104,15 @@ class MavlinkBridge:
         self._conn = None
         self._enc: dict[int, Any] = {}
         self.system_id: int | None = cfg.system_id
+        self.identity = VehicleIdentity(
+            cfg.system_id, cfg.vehicle_adopt_heartbeats, cfg.vehicle_adopt_window_s
+        )
+        allowed = cfg.command_allowed_sysids
+        self.policy = CommandPolicy(
+            None if allowed is None else tuple(allowed), require_signed=cfg.signing_key is not None
+        )
+        self._gate: PeerGate | None = None
+        self._refusal_log_t = -math.inf
         self.autopilot_component: int = cfg.autopilot_component_id
         self._last_ap_rx: float | None = None
         self.link_up = False
@@ -297,6 +291,7 @@ class MavlinkBridge:
                 link_id=self.cfg.signing_link_id,
             )
         self._conn = conn
+        self._gate = PeerGate(conn)  # udpin: answer only senders that passed the checks below
         self._enc = {}
         if self.system_id is not None:
             self._make_encoders()
@@ -411,6 +406,7 @@ class MavlinkBridge:
             if src != self.system_id:
                 self.counters["rx_foreign"] += 1
                 return
+            self._trust_sender()
             if self.link_up and comp == self.autopilot_component:
                 self._last_ap_rx = now  # any autopilot traffic proves the link (heartbeats are only 1 Hz)
             if mtype == "ATTITUDE":
@@ -448,15 +444,21 @@ class MavlinkBridge:
         buf.push(item)
         self.counters[f"{kind}_pushed"] += 1
 
+    def _trust_sender(self) -> None:
+        if self._gate is not None:
+            self._gate.trust()
+
     def _on_heartbeat(self, msg, src: int, comp: int, now: float) -> None:
-        if msg.autopilot == M.MAV_AUTOPILOT_INVALID or msg.type in _NON_VEHICLE_TYPES:
-            return
-        if self.system_id is None:
+        verdict = self.identity.on_heartbeat(src, msg.type, msg.autopilot, now)
+        if verdict == "adopted":
             self.system_id = src
             self._make_encoders()
-            log.info("MAVLink: vehicle system id %d discovered from its heartbeat", src)
-        if src != self.system_id:
+        elif verdict != "vehicle":
+            self.counters[f"heartbeats_{verdict}"] += 1
+            if msg.type == M.MAV_TYPE_GCS and self.policy.refusal(src, self.system_id, msg._signed) is None:
+                self._trust_sender()  # a ground station talking to us directly gets our heartbeats
             return
+        self._trust_sender()
         self.autopilot_component = comp
         self._last_ap_rx = now
         self._set_link(True)
@@ -507,6 +509,15 @@ class MavlinkBridge:
     def _on_command(self, msg, src: int, comp: int, now: float) -> None:
         if msg.target_system not in (0, self.system_id) or self.system_id is None:
             return
+        why = self.policy.refusal(src, self.system_id, bool(getattr(msg, "_signed", False)))
+        if why is not None:
+            # No ACK: a stranger learns nothing and gets nothing sent back (no reflection).
+            self.counters[f"commands_refused_{why}"] += 1
+            if now - self._refusal_log_t >= 10.0:
+                self._refusal_log_t = now
+                log.warning("MAVLink: command %d from system %d/%d refused (%s)", msg.command, src, comp, why)
+            return
+        self._trust_sender()
         cam = self.cfg.camera_component_id
         tc = msg.target_component
         cmd = msg.command

@@ -86,6 +86,17 @@ class MavlinkConfig(StrictModel):
     accept_unsigned: bool = Field(
         False, description="with signing on, still accept unsigned incoming messages"
     )
+    command_allowed_sysids: list[int] | None = Field(
+        None,
+        description="systems whose camera commands are obeyed; null: the vehicle's own sysid and the "
+        "GCS range 245-255 (with signing on, commands must also be signed)",
+    )
+    vehicle_adopt_heartbeats: int = Field(
+        3, ge=1, le=20, description="with system_id null: autopilot heartbeats needed to adopt a sysid"
+    )
+    vehicle_adopt_window_s: float = Field(
+        3.5, gt=0.0, le=60.0, description="... within this many seconds (autopilots send 1 Hz)"
+    )
     # robustness
     link_timeout_s: float = Field(3.0, gt=0.0, description="no autopilot heartbeat for this long: link down")
     reconnect_interval_s: float = Field(1.0, gt=0.0, le=60.0)

@@ -50,3 +50,35 @@ def run_python_isolated(
         env=full_env,
         cwd=str(REPO),
     )
+
+
+_INSIDE = "EYEINSKY_TEST_IN_NETNS"
+
+
+def in_own_netns(test_fn):
+    """Decorator: run this pytest test again in a child pytest inside a new network namespace.
+
+    The outer call only starts ``pytest FILE::NAME`` under :func:`isolated_argv` and fails with the
+    child's output when the child fails; the body runs in the child. Fixtures such as ``tmp_path``
+    work as usual (the child makes its own). Parametrised tests are not supported.
+    """
+    import inspect
+
+    @functools.wraps(test_fn)
+    def wrapper(*args, **kwargs):
+        if os.environ.get(_INSIDE) == "1" or not netns_available():
+            return test_fn(*args, **kwargs)
+        node = f"{inspect.getsourcefile(test_fn)}::{test_fn.__name__}"
+        r = subprocess.run(
+            isolated_argv([sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", node]),
+            capture_output=True,
+            text=True,
+            timeout=240,
+            env={**os.environ, _INSIDE: "1", "PYTHONPATH": str(REPO)},
+            cwd=str(REPO),
+        )
+        assert r.returncode == 0, (
+            f"{node} failed in its network namespace:\n{r.stdout[-6000:]}\n{r.stderr[-2000:]}"
+        )
+
+    return wrapper
