@@ -30,7 +30,7 @@ class BootClockWatch:
     min_interval_s: float = 10.0
     _last_boot: float | None = None  # newest boot time accepted
     _last_host: float = 0.0  # host time it arrived
-    _cand: tuple[float, float] | None = None  # (boot - host offset of the new clock, host time first seen)
+    _cand: tuple[float, float, set[bool]] | None = None  # new clock: (boot - host, first seen, kinds)
     _last_old_host: float = 0.0  # last host time a message on the old clock arrived
     _last_reboot_host: float = -1e18
 
@@ -57,8 +57,10 @@ class BootClockWatch:
         off = boot_s - now
         cand = self._cand
         if cand is None or abs(cand[0] - off) > self.agree_s:
-            self._cand = cand = (off, now)
-        agrees = system_time or now - max(self._last_old_host, cand[1]) >= self.quiet_old_s
+            self._cand = cand = (off, now, set())
+        cand[2].add(system_time)
+        both_kinds = len(cand[2]) == 2  # SYSTEM_TIME and a data message moved to the same new clock
+        agrees = both_kinds or now - max(self._last_old_host, cand[1]) >= self.quiet_old_s
         if agrees and now - self._last_reboot_host >= self.min_interval_s:
             self._last_reboot_host = now
             self._cand = None

@@ -28,9 +28,12 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, Protocol
 
+from mavlink_bridge.attitude_guard import attitude_msg_problem, quaternion_problem
+from mavlink_bridge.boot_clock import BootClockWatch
 from mavlink_bridge.camera import LEGACY_REQUESTS, CameraInfo
 from mavlink_bridge.command_policy import CommandPolicy
 from mavlink_bridge.config import MavlinkConfig
+from mavlink_bridge.link_counters import RateMeter, link_counters
 from mavlink_bridge.mav import connect, mavlink2, new_encoder, signing_secret
 from mavlink_bridge.targets import (
     FrameSnapshot,
@@ -112,6 +115,10 @@ class MavlinkBridge:
             None if allowed is None else tuple(allowed), require_signed=cfg.signing_key is not None
         )
         self._gate: PeerGate | None = None
+        self.boot_clock = BootClockWatch()
+        self.rejections: collections.Counter[str] = collections.Counter()  # impossible values, by reason
+        self.acks: collections.Counter[str] = collections.Counter()  # SET_MESSAGE_INTERVAL outcomes
+        self._attitude_rate = RateMeter()
         self._refusal_log_t = -math.inf
         self.autopilot_component: int = cfg.autopilot_component_id
         self._last_ap_rx: float | None = None
@@ -227,7 +234,22 @@ class MavlinkBridge:
             if self.selector.locked_id is not None
             else self.selector._auto_id,
             "counters": self._counters_copy(),
+            "rejections": _copy(self.rejections),
+            "attitude_rate_hz": round(self._attitude_rate.rate(now), 2),
+            "summary": self.counters_summary(),
         }
+
+    def attitude_rate_hz(self) -> float:
+        """ATTITUDE samples per second reaching the buffer over the last 2 s."""
+        return self._attitude_rate.rate(time.monotonic())
+
+    def counters_summary(self) -> dict[str, Any]:
+        """rx ok/bad/foreign, rejections by reason, reboots, ACK outcomes, commands (see link_counters)."""
+        out = link_counters(self._counters_copy(), _copy(self.rejections), _copy(self.acks))
+        out["attitude_rate_hz"] = round(self._attitude_rate.rate(time.monotonic()), 2)
+        out["link_up"] = bool(self.link_up)
+        out["system_id"] = self.system_id
+        return out
 
     def _counters_copy(self) -> dict[str, int]:
         # The bridge thread may add a key while we copy; retrying is cheaper than locking every count.
@@ -370,6 +392,7 @@ class MavlinkBridge:
             )
             # The autopilot may have rebooted while we could not hear it: start the clock mapping over.
             self.clock.reset()
+            self.boot_clock.reset()
             self.decoder.reset()
             self._restart_requests()
             self._next["timesync"] = 0.0
@@ -410,21 +433,26 @@ class MavlinkBridge:
             if self.link_up and comp == self.autopilot_component:
                 self._last_ap_rx = now  # any autopilot traffic proves the link (heartbeats are only 1 Hz)
             if mtype == "ATTITUDE":
-                self._on_timestamped(msg, now)
+                if self._rejected("attitude", attitude_msg_problem(msg)) or not self._on_timestamped(
+                    msg, now
+                ):
+                    return
                 att = self.decoder.on_attitude(msg)
                 if att is not None and self.attitude_buffer is not None:
                     self._push("attitude", self.attitude_buffer, att)
             elif mtype == "GIMBAL_DEVICE_ATTITUDE_STATUS":
-                self._on_timestamped(msg, now)
+                if self._rejected("gimbal", quaternion_problem(msg.q)) or not self._on_timestamped(msg, now):
+                    return
                 if self.decoder.on_gimbal(msg):
                     self.counters["gimbal_rx"] += 1
             elif mtype == "GLOBAL_POSITION_INT":
-                self._on_timestamped(msg, now)
+                if not self._on_timestamped(msg, now):
+                    return
                 pos = self.decoder.on_position(msg)
                 if pos is not None and self.position_buffer is not None:
                     self._push("position", self.position_buffer, pos)
             elif mtype == "SYSTEM_TIME":
-                self._on_timestamped(msg, now)
+                self._on_timestamped(msg, now, system_time=True)
             elif mtype == "TIMESYNC":
                 self._on_timesync(msg, src, comp, now)
             elif mtype == "COMMAND_ACK":
@@ -442,6 +470,8 @@ class MavlinkBridge:
             return
         self._last_pushed[kind] = item.timestamp
         buf.push(item)
+        if kind == "attitude":
+            self._attitude_rate.tick(time.monotonic())
         self.counters[f"{kind}_pushed"] += 1
 
     def _trust_sender(self) -> None:
@@ -463,15 +493,32 @@ class MavlinkBridge:
         self._last_ap_rx = now
         self._set_link(True)
 
-    def _on_timestamped(self, msg, now: float) -> None:
+    def _rejected(self, kind: str, why: str | None) -> bool:
+        """Count an impossible value (``why``) of a ``kind`` message; True when it was one."""
+        if why is None:
+            return False
+        self.rejections[f"{kind}_{why}"] += 1
+        return True
+
+    def _on_timestamped(self, msg, now: float, system_time: bool = False) -> bool:
+        """Check ``time_boot_ms`` against the boot clock; False when the message must be dropped."""
         boot_s = msg.time_boot_ms / 1000.0
-        if self.clock.check_reboot(boot_s):
+        verdict = self.boot_clock.observe(boot_s, now, system_time)
+        if verdict == "reboot":
             self.counters["autopilot_reboots"] += 1
-            log.warning("MAVLink: autopilot clock went back (reboot?); re-syncing and re-requesting streams")
+            log.warning(
+                "MAVLink: autopilot clock went back and SYSTEM_TIME agrees (reboot); "
+                "re-syncing and re-requesting streams"
+            )
+            self.clock.reset()
             self.decoder.reset()
             self._restart_requests()
             self._next["timesync"] = 0.0
+        elif verdict != "ok":
+            self.rejections[verdict] += 1
+            return False
         self.clock.observe_arrival(boot_s, now)
+        return True
 
     def _on_timesync(self, msg, src: int, comp: int, now: float) -> None:
         if msg.tc1 == 0:
@@ -494,6 +541,7 @@ class MavlinkBridge:
         s = self._inflight
         if s is None:
             return
+        self.acks[str(_RESULT_BY_VALUE.get(msg.result, msg.result))] += 1
         if msg.result == M.MAV_RESULT_ACCEPTED:
             s.state = "accepted"
             self._inflight = None
@@ -785,6 +833,16 @@ class MavlinkBridge:
         )
         self.counters["tx_messages"] += 1
         self.counters["statustext"] += 1
+
+
+def _copy(c: collections.Counter) -> dict:
+    # Another thread may add a key while we copy (see _counters_copy).
+    for _ in range(5):
+        try:
+            return dict(c)
+        except RuntimeError:
+            continue
+    return {}
 
 
 def _finite(*vals: float) -> bool:

@@ -10,6 +10,7 @@ from app.atomic_write import write_json_atomic
 from app.config import AppConfig
 from app.errors import InputError
 from app.redaction import redact, redact_text
+from app.runtime.attitude_starvation import StarvationMeter
 from app.runtime.build import build_pipeline, build_sinks, sink_drops, sink_errors
 from app.runtime.cpu_steal import STEAL_WARN, cpu_times, steal_share
 from app.runtime.loop import TelemetryFn, run_loop
@@ -54,9 +55,19 @@ def _telemetry_for(cfg: AppConfig, source: FrameSource) -> tuple[TelemetryFn | N
         mav_sink = build_mavlink_sink(cfg.mavlink, att_buf if feeds else None, pos_buf if feeds else None)
         mav_sink.bridge.start()  # early, so attitude is flowing before the first frame
         if feeds:
+            bridge = mav_sink.bridge
+            meter = StarvationMeter(
+                lambda: bridge.link_up,
+                details=lambda: _starve_details(mav_sink),
+                rate_hz=bridge.attitude_rate_hz,
+                requested_hz=cfg.mavlink.attitude_rate_hz,
+            )
+            mav_sink.attitude_meter = meter
 
             def telemetry(t: float):
-                return att_buf.at(t, max_age_s=max_age), pos_buf.at(t)
+                att = att_buf.at(t, max_age_s=max_age)
+                meter.note(att is not None)
+                return att, pos_buf.at(t)
 
         elif telemetry is None and not source.info.simulated:
             source.warnings.append(
@@ -65,6 +76,14 @@ def _telemetry_for(cfg: AppConfig, source: FrameSource) -> tuple[TelemetryFn | N
             )
 
     return telemetry, mav_sink
+
+
+def _starve_details(mav_sink) -> str:
+    c = mav_sink.bridge.counters_summary()
+    return (
+        f"rx bad {c['rx']['bad']}, foreign {c['rx']['foreign']}, rejected {sum(c['rejected'].values())}, "
+        f"attitude {c['attitude_rate_hz']} Hz at the end"
+    )
 
 
 def evaluate_run(gt: EvalSequence, num_frames: int, mot_path: Path) -> dict[str, Any]:
@@ -135,6 +154,8 @@ def run_session(
             for s in sinks:
                 if hasattr(s, "add_link"):  # the Zenoh status message reports the autopilot link
                     s.add_link("mavlink", lambda: "up" if mav_sink.bridge.link_up else "lost")
+                if hasattr(s, "add_status_source"):  # and the bridge's counters
+                    s.add_status_source("mavlink", mav_sink.bridge.counters_summary)
             sinks.append(mav_sink)
     except BaseException:
         source.close()
@@ -188,6 +209,13 @@ def run_session(
         if mav_sink is not None and mav_sink not in opened:
             mav_sink.close()
     summary = stats.summary(sink_drops(opened))
+    if mav_sink is not None:
+        summary["mavlink"] = mav_sink.bridge.counters_summary()
+        meter = getattr(mav_sink, "attitude_meter", None)
+        starved = meter.warning() if meter is not None else None
+        if starved:
+            log.warning(starved)
+            summary["warnings"].append(starved)
     summary["warnings"].extend(f"sink {n}: {msg}" for n, msg in sink_errors(opened).items())
     steal = steal_share(host_before, cpu_times())
     summary["cpu_steal"] = None if steal is None else round(steal, 4)

@@ -42,6 +42,7 @@ class MavlinkSink:
         self.bridge = bridge
         self.owns_bridge = owns_bridge
         self.frames = 0
+        self.attitude_meter = None  # app.runtime.attitude_starvation.StarvationMeter, set by the session
 
     def open(self, ctx: RunContext) -> None:
         """Tell the bridge the video geometry and start it if the pipeline has not already."""

@@ -152,6 +152,7 @@ class ZenohSink:
         self.degraded_reason: str | None = None
         self.links: dict[str, str] = {}  # other links' states for the status message (e.g. mavlink)
         self._link_fns: dict[str, Callable[[], str]] = {}
+        self._status_sources: dict[str, Callable[[], dict[str, Any]]] = {}
         self._session = None
         self._entities: list[Any] = []
         self._pubs: dict[str, Any] = {}
@@ -297,6 +298,19 @@ class ZenohSink:
         """
         self._link_fns[name] = state_fn
 
+    def add_status_source(self, name: str, fn: Callable[[], dict[str, Any]]) -> None:
+        """Add ``fn()`` (a JSON-able dict) to each status message under ``name`` (the bridge counters)."""
+        self._status_sources[name] = fn
+
+    def _extra_status(self) -> dict[str, Any]:
+        out = {}
+        for name, fn in self._status_sources.items():
+            try:
+                out[name] = fn()
+            except Exception as exc:  # a broken probe must not break status publishing
+                log.debug("zenoh: status source %s failed: %s", name, exc)
+        return out
+
     def _link_states(self) -> dict[str, str]:
         out = {"zenoh": "up", **self.links}
         for name, fn in self._link_fns.items():
@@ -373,6 +387,7 @@ class ZenohSink:
                 "queue_depth": len(self._queue),
                 "publish_errors": self.publish_errors,
             },
+            **self._extra_status(),
         }
 
     # ------------------------------------------------------------------ publisher thread
