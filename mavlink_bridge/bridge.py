@@ -584,6 +584,9 @@ class MavlinkBridge:
         cam = self.cfg.camera_component_id
         cmd = msg.command
         p = [float(msg.param1), float(msg.param2), float(msg.param3), float(msg.param4)]
+        if cmd == M.MAV_CMD_REQUEST_MESSAGE and not (math.isfinite(p[0]) and 0 <= p[0] < 2**24):
+            self._ack(cam, cmd, M.MAV_RESULT_DENIED, src, comp)  # no message id (found by the fuzz test)
+            return
         if cmd == M.MAV_CMD_REQUEST_MESSAGE or cmd in LEGACY_REQUESTS:
             msg_id = int(p[0]) if cmd == M.MAV_CMD_REQUEST_MESSAGE else LEGACY_REQUESTS[cmd]
             out = self.camera.message(msg_id, self._uptime_ms())

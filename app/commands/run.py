@@ -58,6 +58,14 @@ def _run(args: argparse.Namespace) -> int:
         print(yaml.safe_dump(redact(cfg.model_dump(mode="json")), sort_keys=False), end="")
         return 0
     out_dir = Path(args.out) if args.out else default_out_dir(cfg.outputs.dir)
+    if args.out and out_dir.is_dir() and any(out_dir.iterdir()) and not args.force:
+        # A crashed run's outputs are evidence; overwriting them silently loses it.
+        print(
+            f"eyeinsky run: error: --out {out_dir} already holds a run (its files would be overwritten); "
+            "give another directory, leave --out out for a new runs/<time>/, or add --force",
+            file=sys.stderr,
+        )
+        return 2
     from app.redaction import redact_text
 
     print(f"eyeinsky run: {redact_text(cfg.source.spec)} ({cfg.source.modality}) -> {out_dir}")
@@ -97,6 +105,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--mavlink", metavar="URL", help="autopilot link, e.g. udpin:127.0.0.1:14551")
     p.add_argument("--zenoh", action="store_true", help="publish results on Zenoh (loopback by default)")
     p.add_argument("--out", help="output directory (default: runs/<UTC time>/)")
+    p.add_argument("--force", action="store_true", help="write into an --out directory that is not empty")
     p.add_argument("--max-frames", type=int, help="stop after this many frames")
     p.add_argument("--duration", type=float, help="length of a simulated scenario in seconds")
     p.add_argument("--no-video", action="store_true", help="skip the annotated video")

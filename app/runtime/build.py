@@ -101,6 +101,11 @@ def sink_drops(sinks: list[Sink]) -> dict[str, int]:
     return out
 
 
+def sinks_stopped(sinks: list[Sink]) -> dict[str, dict[str, str]]:
+    """Sinks stopped by a fatal write error (a full disk): name -> {"error", "path"}."""
+    return {s.name: dict(s.stopped) for s in sinks if getattr(s, "stopped", None)}
+
+
 def sink_errors(sinks: list[Sink]) -> dict[str, str]:
     """What failed in each sink that had failures, one line per sink, for the summary's warnings.
 

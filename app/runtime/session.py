@@ -6,12 +6,12 @@ import logging
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from app.atomic_write import write_json_atomic
+from app.atomic_write import SUMMARY_RESERVE, release_space, reserve_space, write_json_atomic
 from app.config import AppConfig
 from app.errors import InputError
 from app.redaction import redact, redact_text
 from app.runtime.attitude_starvation import StarvationMeter
-from app.runtime.build import build_pipeline, build_sinks, sink_drops, sink_errors
+from app.runtime.build import build_pipeline, build_sinks, sink_drops, sink_errors, sinks_stopped
 from app.runtime.cpu_steal import STEAL_WARN, cpu_times, steal_share
 from app.runtime.loop import TelemetryFn, run_loop
 from app.runtime.pipeline import Pipeline
@@ -145,6 +145,7 @@ def run_session(
             try:
                 out_dir.mkdir(parents=True, exist_ok=True)
                 write_json_atomic(out_dir / "config.json", redact(cfg.model_dump(mode="json")))
+                reserve_space(out_dir / SUMMARY_RESERVE)
             except OSError as exc:
                 raise InputError(
                     f"{out_dir}: cannot write the output directory ({exc.strerror or exc})"
@@ -217,6 +218,9 @@ def run_session(
             log.warning(starved)
             summary["warnings"].append(starved)
     summary["warnings"].extend(f"sink {n}: {msg}" for n, msg in sink_errors(opened).items())
+    summary["sinks_stopped"] = sinks_stopped(opened)
+    for n, why in summary["sinks_stopped"].items():
+        summary["warnings"].append(f"sink {n} stopped: {why['error']} writing {why['path']}")
     steal = steal_share(host_before, cpu_times())
     summary["cpu_steal"] = None if steal is None else round(steal, 4)
     if steal is not None and steal > STEAL_WARN:
@@ -244,5 +248,6 @@ def run_session(
             log.warning("evaluation failed: %s: %s", type(exc).__name__, exc)
             summary["evaluation"] = None
     if out_dir is not None:
+        release_space(out_dir / SUMMARY_RESERVE)  # a full disk still has room for the summary
         write_json_atomic(out_dir / "summary.json", summary)
     return summary

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import errno
 import logging
 import threading
 from collections import deque
@@ -11,6 +12,9 @@ from app.sinks.base import RunContext, Sink
 from perception.types import FrameResult
 
 log = logging.getLogger(__name__)
+
+# Errors after which writing on is pointless (the disk is full, gone or read-only): stop this sink.
+_FATAL_ERRNOS = {errno.ENOSPC, errno.EDQUOT, errno.EFBIG, errno.EROFS, errno.EIO}
 
 
 class AsyncSink:
@@ -40,6 +44,7 @@ class AsyncSink:
         self.dropped = 0
         self.errors = 0
         self.first_error: str | None = None
+        self.stopped: dict[str, str] | None = None  # {"error", "path"} once a fatal OSError stopped it
         self._maxsize = maxsize
         self._q: deque[FrameResult] = deque()
         self._cond = threading.Condition()
@@ -73,11 +78,31 @@ class AsyncSink:
                     return
                 item = self._q.popleft()
                 self._cond.notify_all()
+            if self.stopped is not None:
+                self.dropped += 1
+                continue
             try:
                 self.inner.write(item)
             except Exception as exc:  # a broken sink must not take the pipeline down
                 if self._record("write", exc):
                     log.warning("sink %s: %s; further failures are only counted", self.name, self.first_error)
+                if isinstance(exc, OSError) and exc.errno in _FATAL_ERRNOS:
+                    self._stop_on(exc)
+
+    def _stop_on(self, exc: OSError) -> None:
+        """Stop writing to ``inner`` for the rest of the run, naming the sink and its file."""
+        path = (
+            exc.filename
+            or getattr(self.inner, "path", None)
+            or ", ".join(str(p) for p in getattr(self.inner, "paths", []))
+        )
+        self.stopped = {"error": exc.strerror or str(exc), "path": str(path) if path else ""}
+        log.error(
+            "sink %s stopped: %s writing %s; the other outputs go on",
+            self.name,
+            self.stopped["error"],
+            self.stopped["path"] or "?",
+        )
 
     def _record(self, what: str, exc: Exception) -> bool:
         """Count a failure; True for the first one, which ``first_error`` describes."""

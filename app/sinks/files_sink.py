@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
+import os
 from pathlib import Path
 from typing import IO
 
@@ -34,7 +36,8 @@ class FilesSink:
     """Writes ``tracks.jsonl`` and ``mot.txt`` in the run directory; every frame is flushed.
 
     Both files are valid after any interruption: each line is written whole and flushed before
-    the next frame, so the worst case is a missing final frame, never a torn line.
+    the next frame, and a line torn by a failed write (ENOSPC) is cut off at close, so the worst
+    case is missing final frames, never a torn line.
     """
 
     name = "files"
@@ -76,7 +79,40 @@ class FilesSink:
                 self._mot.flush()
 
     def close(self) -> None:
-        for fh in (self._jsonl, self._mot):
-            if fh is not None:
-                fh.close()
-        self._jsonl = self._mot = None
+        """Close both files, then cut a line torn by a failed write (a full disk) back to its start."""
+        try:
+            for fh in (self._jsonl, self._mot):
+                if fh is not None:
+                    with contextlib.suppress(OSError):  # the flush of a full disk: the tail is cut below
+                        fh.close()
+        finally:
+            self._jsonl = self._mot = None
+            for p in self.paths:
+                truncate_torn_tail(p)
+
+
+def truncate_torn_tail(path: Path) -> int:
+    """Cut ``path`` back to just after its last newline; the number of bytes removed (0 if whole).
+
+    Needs no free space (truncation only frees blocks), so it works on the disk that filled up.
+    """
+    try:
+        with open(path, "rb+") as fh:
+            size = fh.seek(0, os.SEEK_END)
+            pos, tail = size, b""
+            while pos > 0:
+                step = min(4096, pos)
+                fh.seek(pos - step)
+                tail = fh.read(step)
+                nl = tail.rfind(b"\n")
+                if nl >= 0:
+                    keep = pos - step + nl + 1
+                    break
+                pos -= step
+            else:
+                keep = 0
+            if keep < size:
+                fh.truncate(keep)
+            return size - keep
+    except FileNotFoundError:
+        return 0

@@ -15,6 +15,7 @@ import numpy as np
 from app.errors import ConfigError
 from app.sinks.base import RunContext
 from app.sinks.files_sink import reportable
+from app.sinks.video_writer import CRASH_TOLERANT_EXTENSIONS, FragmentedVideoWriter, encoder_for
 from perception.types import FrameResult, Track, TrackState
 
 # BGR colours by class label; unknown is grey so an unclassified track is visibly so.
@@ -129,12 +130,25 @@ class VideoSink:
         )
 
     def _start(self, w: int, h: int) -> None:
+        if self._crash_tolerant():
+            # Fragmented MP4 / MKV straight under the final name: playable up to the last fragment
+            # at any moment, so a SIGKILL or a full disk keeps what was written.
+            try:
+                self._writer = FragmentedVideoWriter(self.path, self._fourcc, self._fps, w, h)
+            except Exception as exc:
+                self._failed = self._cannot_write(f" at {w}x{h} ({type(exc).__name__}: {exc})")
+                raise ConfigError(self._failed) from None
+            self._size = (w, h)
+            return
         writer = cv2.VideoWriter(str(self._tmp), cv2.VideoWriter_fourcc(*self._fourcc), self._fps, (w, h))
         if not writer.isOpened():
             writer.release()
             self._failed = self._cannot_write(f" at {w}x{h}")
             raise ConfigError(self._failed)
         self._writer, self._size = writer, (w, h)
+
+    def _crash_tolerant(self) -> bool:
+        return self.path.suffix.lower() in CRASH_TOLERANT_EXTENSIONS and encoder_for(self._fourcc) is not None
 
     def write(self, result: FrameResult) -> None:
         """Annotate ``result`` and append it to the video (the writer starts at the first frame's size).
@@ -155,7 +169,10 @@ class VideoSink:
 
     def close(self) -> None:
         """Finalise the video and move it to its name; without a single frame there is no file."""
-        if self._writer is not None:
+        if self._writer is not None and self._crash_tolerant():
+            writer, self._writer = self._writer, None
+            writer.close()
+        elif self._writer is not None:
             self._writer.release()
             self._writer = None
             os.replace(self._tmp, self.path)

@@ -56,16 +56,24 @@ def test_only_current_confirmed_tracks_are_drawn_unless_tentative_asked():
     assert img[0:10, 0:100].any()  # status header
 
 
-def test_video_file_appears_only_when_complete(tmp_path: Path):
-    sink = VideoSink("out.mp4")
-    sink.open(RunContext(out_dir=tmp_path, modality="rgb", intrinsics=K, fps=30.0))
-    for i in range(12):
-        sink.write(result([track(1, [10 + i, 10, 30 + i, 20])], seq=i))
-        assert not (tmp_path / "out.mp4").exists()  # still under its temporary name
-    sink.close()
-    assert (tmp_path / "out.mp4").is_file() and not list(tmp_path.glob(".*"))
-    cap = cv2.VideoCapture(str(tmp_path / "out.mp4"))
+def _decodable(path: Path) -> int:
+    cap = cv2.VideoCapture(str(path))
     n = 0
     while cap.read()[0]:
         n += 1
-    assert n == 12 and cap.get(cv2.CAP_PROP_FRAME_WIDTH) == 320
+    return n
+
+
+def test_video_file_plays_while_written_and_is_complete_after_close(tmp_path: Path):
+    sink = VideoSink("out.mp4")
+    sink.open(RunContext(out_dir=tmp_path, modality="rgb", intrinsics=K, fps=30.0))
+    for i in range(45):
+        sink.write(result([track(1, [10 + i, 10, 30 + i, 20])], seq=i))
+    # fragmented MP4: what is on disk now plays (a kill here would keep it), to within 0.5 s
+    assert _decodable(tmp_path / "out.mp4") >= 45 - 15
+    for i in range(45, 12 + 45):
+        sink.write(result([track(1, [10, 10, 30, 20])], seq=i))
+    sink.close()
+    assert (tmp_path / "out.mp4").is_file() and not list(tmp_path.glob(".*"))
+    cap = cv2.VideoCapture(str(tmp_path / "out.mp4"))
+    assert _decodable(tmp_path / "out.mp4") == 57 and cap.get(cv2.CAP_PROP_FRAME_WIDTH) == 320

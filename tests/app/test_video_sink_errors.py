@@ -106,6 +106,11 @@ def test_writer_failing_at_the_frame_size_is_reported_and_close_does_not_crash(t
     sink = AsyncSink(video, maxsize=8, policy="block")
     sink.open(ctx(tmp_path))  # the probe passes
     monkeypatch.setattr(cv2, "VideoWriter", lambda *args: UnopenedWriter())
+
+    def no_writer(*args):
+        raise RuntimeError("encoder refused the size")
+
+    monkeypatch.setattr("app.sinks.video_sink.FragmentedVideoWriter", no_writer)
     for i in range(3):
         sink.write(result(i))
     sink.close()  # was: FileNotFoundError renaming a temporary file never created
