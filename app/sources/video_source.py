@@ -12,6 +12,7 @@ import cv2
 
 from app.errors import InputError
 from app.sources.base import SourceInfo, SourceItem
+from app.sources.mp4_boxes import missing_index_reason
 from app.sources.stderr_capture import captured_stderr, native_reason
 from perception.types import CameraIntrinsics, Frame, Modality
 
@@ -59,6 +60,10 @@ class VideoFileSource:
         if not ok or first is None:
             self._cap.release()
             why = native_reason(native)
+            no_index = missing_index_reason(self.path)
+            if no_index is not None:
+                ffmpeg = f" (FFmpeg: {why})" if why else ""
+                raise InputError(f"{self.path}: cannot decode any frame: it is {no_index}{ffmpeg}")
             raise InputError(
                 f"{self.path}: cannot decode any frame (not a video, or corrupt"
                 + (f"; FFmpeg: {why})" if why else ")")
