@@ -10,9 +10,10 @@ from __future__ import annotations
 import re
 from typing import Literal
 
-from pydantic import Field, field_validator
+from pydantic import Field, field_validator, model_validator
 
 from app.config_loading import StrictModel
+from app.sinks.zenoh_security import tls_problem
 
 # protocol/address[#config]; the protocols zenoh 1.x ships in its default build.
 _ENDPOINT_RE = re.compile(r"^(tcp|udp|tls|quic|ws|unixsock-stream|unixpipe|serial|vsock)/[^\s]+$")
@@ -50,6 +51,30 @@ class ZenohConfig(StrictModel):
     queryables: bool = True  # <prefix>/tracks/latest and <prefix>/config
     queue_size: int = Field(64, ge=1, le=10000)  # write() -> publisher thread; oldest dropped when full
     express: bool = True  # no batching: lower latency per message
+    # security (docs/ZENOH.md "Security"): TLS on tls/ endpoints, access control
+    tls_certificate_file: str | None = Field(None, description="PEM certificate of a tls/ listener")
+    tls_private_key_file: str | None = Field(None, description="PEM private key of a tls/ listener")
+    tls_root_ca_file: str | None = Field(
+        None, description="PEM CA that signs the peers' certificates (connecting to tls/, or tls_mtls)"
+    )
+    tls_mtls: bool = Field(
+        False, description="tls/ listener demands a client certificate signed by tls_root_ca_file"
+    )
+    access_control: bool = Field(
+        False,
+        description="deny by default; allow acl_key_exprs to peers on acl_interfaces / acl_cert_common_names",
+    )
+    acl_key_exprs: list[str] = Field(
+        default_factory=lambda: ["{prefix}/**"],
+        description="key expressions peers may use ({prefix}: key_prefix)",
+    )
+    acl_interfaces: list[str] = Field(
+        default_factory=lambda: ["lo"],
+        description="network interfaces whose peers are allowed (lo: loopback)",
+    )
+    acl_cert_common_names: list[str] = Field(
+        default_factory=list, description="with mTLS: certificate common names that are allowed"
+    )
 
     @field_validator("connect", "listen")
     @classmethod
@@ -64,6 +89,20 @@ class ZenohConfig(StrictModel):
                 "key_prefix must be slash-separated chunks without wildcards, e.g. eyeinsky/{vehicle}"
             )
         return v
+
+    @model_validator(mode="after")
+    def _tls_complete(self) -> ZenohConfig:
+        why = tls_problem(
+            self.listen,
+            self.connect,
+            self.tls_certificate_file,
+            self.tls_private_key_file,
+            self.tls_root_ca_file,
+            self.tls_mtls,
+        )
+        if why is not None:
+            raise ValueError(why)
+        return self
 
     def prefix_for(self, vehicle: str) -> str:
         """The key prefix with ``{vehicle}`` substituted."""

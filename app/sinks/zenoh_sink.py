@@ -31,6 +31,7 @@ from app.errors import ConfigError
 from app.redaction import redact
 from app.sinks.base import RunContext
 from app.sinks.zenoh_config import ZenohConfig, session_config
+from app.sinks.zenoh_security import apply_security
 from perception.serialize import SCHEMA_VERSION, detection_to_dict, frame_result_to_dict
 from perception.types import Detection, Frame, FrameResult, Track, TrackState
 
@@ -199,6 +200,7 @@ class ZenohSink:
         cfg = self.cfg
         try:
             conf = session_config(cfg.mode, cfg.connect, cfg.listen, cfg.multicast_scouting)
+            apply_security(conf, cfg, self.prefix)
             self._session = zenoh.open(conf)
         except Exception as exc:  # zenoh raises ZError; anything else is equally fatal for the session
             where = f"mode={cfg.mode} listen={cfg.listen} connect={cfg.connect}"
