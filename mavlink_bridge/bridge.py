@@ -569,10 +569,19 @@ class MavlinkBridge:
         cam = self.cfg.camera_component_id
         tc = msg.target_component
         cmd = msg.command
-        if tc == cam or (tc == 0 and cmd in _CAMERA_COMMANDS):
+        if tc == cam or (tc == 0 and (cmd in _CAMERA_COMMANDS or self._camera_provides(msg))):
             self._camera_command(msg, src, comp, now)
         elif tc == self.cfg.onboard_component_id:
             self._ack(self.cfg.onboard_component_id, cmd, M.MAV_RESULT_UNSUPPORTED, src, comp)
+
+    def _camera_provides(self, msg) -> bool:
+        """A broadcast REQUEST_MESSAGE for a message the camera component sends (others stay silent:
+        the autopilot or another component answers those)."""
+        if msg.command != M.MAV_CMD_REQUEST_MESSAGE or not (
+            math.isfinite(msg.param1) and 0 <= msg.param1 < 2**24
+        ):
+            return False
+        return self.camera.message(int(msg.param1), self._uptime_ms()) is not None
 
     def _ack(self, from_comp: int, cmd: int, result: int, src: int, comp: int) -> None:
         enc = self._enc.get(from_comp)

@@ -19,6 +19,8 @@ from app.errors import InputError
 from perception.types import Attitude, VehiclePosition
 
 REQUIRED = ("t", "roll", "pitch", "yaw")
+_NUMERIC = ("roll", "pitch", "yaw", "rollspeed", "pitchspeed", "yawspeed", "gq_w", "gq_x", "gq_y", "gq_z",
+            "lat", "lon", "alt", "vn", "ve", "vd")  # fmt: skip
 
 
 def _f(row: dict[str, str], key: str, default: float = 0.0) -> float:
@@ -52,6 +54,9 @@ def _parse_csv(p: Path) -> tuple[list[Attitude], list[VehiclePosition], list[str
     atts: list[Attitude] = []
     poss: list[VehiclePosition] = []
     bad: list[int] = []
+    non_finite: list[int] = []  # NaN/inf in a row: skipped (interpolation would spread it)
+    out_of_order: list[int] = []  # t not after the previous row's: kept, sorted below
+    last_t = -math.inf
     with p.open(newline="", encoding="utf-8") as fh:
         reader = csv.DictReader(fh)
         missing = [c for c in REQUIRED if c not in (reader.fieldnames or [])]
@@ -60,6 +65,12 @@ def _parse_csv(p: Path) -> tuple[list[Attitude], list[VehiclePosition], list[str
         for lineno, row in enumerate(reader, start=2):
             try:
                 t = _f(row, "t", math.nan)
+                if not all(math.isfinite(_f(row, k)) for k in _NUMERIC) or not math.isfinite(t):
+                    non_finite.append(lineno)
+                    continue
+                if t <= last_t:
+                    out_of_order.append(lineno)
+                last_t = max(last_t, t)
                 q = None
                 if (row.get("gq_w") or "").strip():
                     q = (_f(row, "gq_w"), _f(row, "gq_x"), _f(row, "gq_y"), _f(row, "gq_z"))
@@ -93,6 +104,16 @@ def _parse_csv(p: Path) -> tuple[list[Attitude], list[VehiclePosition], list[str
     warnings = []
     if bad:
         warnings.append(f"{p}: skipped {len(bad)} unparseable telemetry row(s), first at line {bad[0]}")
+    if non_finite:
+        warnings.append(
+            f"{p}: skipped {len(non_finite)} telemetry row(s) with NaN/inf values, "
+            f"first at line {non_finite[0]}"
+        )
+    if out_of_order:
+        warnings.append(
+            f"{p}: {len(out_of_order)} telemetry row(s) out of time order or repeated (first at line "
+            f"{out_of_order[0]}); sorted by t"
+        )
     atts.sort(key=lambda a: a.timestamp if math.isfinite(a.timestamp) else math.inf)
     poss.sort(key=lambda a: a.timestamp if math.isfinite(a.timestamp) else math.inf)
     return atts, poss, warnings

@@ -130,7 +130,7 @@ def save_checkpoint(path: Path, model: nn.Module, extra: dict[str, torch.Tensor]
 
 
 def load_checkpoint(path: Path, model: nn.Module) -> dict:
-    ck = torch.load(path, weights_only=False)
+    ck = torch.load(path, weights_only=True)  # tensors + plain values: no pickled code
     missing = model.load_state_dict(ck["model"], strict=False)
     if missing.unexpected_keys:
         raise RuntimeError(f"{path}: unexpected keys {missing.unexpected_keys[:3]}")

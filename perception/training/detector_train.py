@@ -332,7 +332,7 @@ def run(config_path: str | None, resume: bool = True, out_dir: str | None = None
         if not start_ckpt.is_file():
             raise FileNotFoundError(f"init_from: no checkpoint at {start_ckpt}")
     if start_ckpt is not None:
-        ck = torch.load(start_ckpt, map_location="cpu", weights_only=False)
+        ck = torch.load(start_ckpt, map_location="cpu", weights_only=True)
         model.load_state_dict(ck["model"])
         opt.load_state_dict(ck["opt"])
         step, elapsed, best = ck["step"], ck["elapsed"], ck.get("best", -1.0)

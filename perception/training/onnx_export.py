@@ -25,7 +25,7 @@ OUTPUT_NAMES = ("heat", "ltrb", "cls")
 
 def load_checkpoint(path: str | Path) -> CenterDetector:
     """Model with the weights of a ``detector_train`` checkpoint (no ImageNet download, no optimiser)."""
-    ck = torch.load(path, map_location="cpu", weights_only=False)
+    ck = torch.load(path, map_location="cpu", weights_only=True)
     model = CenterDetector(pretrained=False)
     model.load_state_dict(ck["model"])
     return model.eval()
@@ -140,7 +140,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("out")
     ap.add_argument("--int8", help="also write a static-QDQ int8 model here")
     args = ap.parse_args(argv)
-    ck = torch.load(args.checkpoint, map_location="cpu", weights_only=False)
+    ck = torch.load(args.checkpoint, map_location="cpu", weights_only=True)
     model = load_checkpoint(args.checkpoint)
     path = export_onnx(
         model,

@@ -142,3 +142,30 @@ def test_identity_adopts_only_a_persistent_autopilot_and_policy_defaults():
     assert p.refusal(42, 1, False) == "sysid"
     assert CommandPolicy((200,)).refusal(255, 1, False) == "sysid"
     assert CommandPolicy(require_signed=True).refusal(255, 1, False) == "unsigned"
+
+
+@in_own_netns
+def test_broadcast_request_message_for_camera_information_is_answered():
+    port = free_udp_port()
+    bridge, _ = _bridge(port, system_id=1)
+    bridge.start()
+    fake = FakeAutopilot(f"udpout:127.0.0.1:{port}").start()
+    gcs = connect(f"udpout:127.0.0.1:{port}", 255, 190)
+    try:
+        assert bridge.wait_link(10.0)
+        gcs.mav.heartbeat_send(M.MAV_TYPE_GCS, M.MAV_AUTOPILOT_INVALID, 0, 0, M.MAV_STATE_ACTIVE)
+        gcs.mav.command_long_send(
+            0, 0, M.MAV_CMD_REQUEST_MESSAGE, 0, M.MAVLINK_MSG_ID_CAMERA_INFORMATION, 0, 0, 0, 0, 0, 0
+        )
+        info = gcs.recv_match(type="CAMERA_INFORMATION", blocking=True, timeout=3.0)
+        assert info is not None and info.get_srcComponent() == 100
+        # a broadcast request for a message the camera does not send: no ACK from us (the autopilot answers)
+        gcs.mav.command_long_send(
+            0, 0, M.MAV_CMD_REQUEST_MESSAGE, 0, M.MAVLINK_MSG_ID_ATTITUDE, 0, 0, 0, 0, 0, 0
+        )
+        acks = [a for a in _acks(gcs, 1.0) if a.get_srcComponent() in (100, 191)]
+        assert acks == []
+    finally:
+        gcs.close()
+        fake.stop()
+        bridge.stop()
