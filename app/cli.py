@@ -8,6 +8,7 @@ import logging
 import sys
 
 from app.errors import EyeInSkyError
+from app.redaction import install_log_redaction, redact_text
 
 # Subcommand modules; each exposes ``register(subparsers)`` and sets ``func`` on its parser.
 COMMAND_MODULES = (
@@ -48,13 +49,14 @@ def main(argv: list[str] | None = None) -> int:
         level=logging.DEBUG if args.verbose else logging.INFO,
         format="%(asctime)s %(levelname)s %(name)s: %(message)s",
     )
+    install_log_redaction()  # a camera URL's password never reaches the log
     if not getattr(args, "func", None):
         parser.print_help()
         return 2
     try:
         return int(args.func(args) or 0)
     except EyeInSkyError as exc:
-        print(f"eyeinsky {args.command}: error: {exc}", file=sys.stderr)
+        print(f"eyeinsky {args.command}: error: {redact_text(str(exc))}", file=sys.stderr)
         return 1
     except OSError as exc:
         # What reaches here is the file system refusing (an --out that is a file, a read-only or

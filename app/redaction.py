@@ -7,6 +7,7 @@ that is not set (``null``) stays ``null`` so the dump still says whether signing
 
 from __future__ import annotations
 
+import logging
 import re
 from typing import Any
 
@@ -38,3 +39,21 @@ def redact(obj: Any) -> Any:
     if isinstance(obj, str):
         return redact_text(obj)
     return obj
+
+
+class RedactingFilter(logging.Filter):
+    """A logging filter that masks URL passwords in every record (a camera URL in a warning)."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        msg = record.getMessage()
+        clean = redact_text(msg)
+        if clean != msg:
+            record.msg, record.args = clean, ()
+        return True
+
+
+def install_log_redaction(logger: logging.Logger | None = None) -> None:
+    """Add :class:`RedactingFilter` to every handler of ``logger`` (default: the root logger)."""
+    for h in (logger or logging.getLogger()).handlers:
+        if not any(isinstance(f, RedactingFilter) for f in h.filters):
+            h.addFilter(RedactingFilter())

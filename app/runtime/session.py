@@ -247,6 +247,7 @@ def run_session(
         except Exception as exc:  # the run's outputs stand even if scoring fails
             log.warning("evaluation failed: %s: %s", type(exc).__name__, exc)
             summary["evaluation"] = None
+    summary["warnings"] = [redact_text(w) for w in summary["warnings"]]  # a camera URL's password
     if out_dir is not None:
         release_space(out_dir / SUMMARY_RESERVE)  # a full disk still has room for the summary
         write_json_atomic(out_dir / "summary.json", summary)

@@ -35,6 +35,9 @@ def test_signing_key_appears_nowhere_in_run_dir_zenoh_or_logs(tmp_path):
     assert replies, "the ground station got no config reply"
     conf = json.loads(replies[0])
     assert conf["mavlink"]["signing_key"] == MASK  # says signing is on, not with which key
+    # the status topic carries the bridge's counters
+    status = [json.loads(m) for m in zen if '"state"' in m and '"uptime_s"' in m]
+    assert any(st.get("mavlink", {}).get("rx", {}).get("ok", 0) > 0 for st in status)
     run = tmp_path / "run"
     assert json.loads((run / "config.json").read_text())["mavlink"]["signing_key"] == MASK
     assert stat.S_IMODE((run / "config.json").stat().st_mode) == 0o640
@@ -111,3 +114,12 @@ def test_redact_masks_secret_keys_and_url_passwords_only():
     assert out["source"]["spec"] == "rtsp://admin:***@10.0.0.5/stream"
     assert out["zenoh"] == {"key_prefix": "eyeinsky/{vehicle}", "password": MASK}
     assert out["mavlink"] == {"signing_key": None, "signing_key_file": "/etc/k"}
+
+
+def test_camera_url_password_is_masked_in_the_error_and_the_log(tmp_path):
+    quick = tmp_path / "quick.yaml"  # give up on the (unreachable) camera at once
+    quick.write_text("source:\n  live_read_timeout_s: 0.5\n  live_reconnect_s: 0\n")
+    url = "rtsp://admin:pa55word-x@127.0.0.1:1/stream"
+    r = _cli("--source", url, "--config", str(quick), "--out", str(tmp_path / "o"), "--no-progress")
+    assert "pa55word-x" not in r.stdout + r.stderr
+    assert "admin:***@" in r.stdout + r.stderr
