@@ -61,10 +61,10 @@ class LiveLoop:
                 now = time.monotonic()
                 if now >= end or self._stop:
                     return
-                if now > t_next + period:  # behind: a camera would have dropped this frame
-                    t_next += period
-                    self.dropped += 1
-                    continue
+                if now > t_next + period:  # behind: a camera would have dropped the frames missed
+                    missed = int((now - t_next) / period)
+                    self.dropped += missed
+                    t_next += missed * period
                 time.sleep(max(0.0, t_next - now))
                 t_next += period
                 f = item.frame
