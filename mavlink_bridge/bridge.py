@@ -115,6 +115,7 @@ class MavlinkBridge:
             None if allowed is None else tuple(allowed), require_signed=cfg.signing_key is not None
         )
         self._gate: PeerGate | None = None
+        self._last_vehicle_rx: float | None = None  # any message from the vehicle's sysid
         self.boot_clock = BootClockWatch()
         self.rejections: collections.Counter[str] = collections.Counter()  # impossible values, by reason
         self.acks: collections.Counter[str] = collections.Counter()  # SET_MESSAGE_INTERVAL outcomes
@@ -238,6 +239,15 @@ class MavlinkBridge:
             "attitude_rate_hz": round(self._attitude_rate.rate(now), 2),
             "summary": self.counters_summary(),
         }
+
+    def heard_vehicle(self) -> bool:
+        """True when any message from the vehicle arrived within ``link_timeout_s``.
+
+        Wider than ``link_up`` (which needs a heartbeat, 1 Hz): under a flood that loses most
+        messages the heartbeats can be lost while attitude still trickles in.
+        """
+        t = self._last_vehicle_rx
+        return t is not None and time.monotonic() - t <= self.cfg.link_timeout_s
 
     def attitude_rate_hz(self) -> float:
         """ATTITUDE samples per second reaching the buffer over the last 2 s."""
@@ -430,6 +440,7 @@ class MavlinkBridge:
                 self.counters["rx_foreign"] += 1
                 return
             self._trust_sender()
+            self._last_vehicle_rx = now
             if self.link_up and comp == self.autopilot_component:
                 self._last_ap_rx = now  # any autopilot traffic proves the link (heartbeats are only 1 Hz)
             if mtype == "ATTITUDE":

@@ -44,7 +44,7 @@ class StarvationMeter:
         extra = f": {extra}" if extra else ""
         if k > self.max_missing_share * n:
             return (
-                f"attitude starved: the MAVLink link was up for {n} frames but {k} of them "
+                f"attitude starved: the autopilot was heard for {n} frames but {k} of them "
                 f"({100 * k / n:.0f} %) had no attitude (IMU cue lost; a flood or a lossy link?){extra}"
             )
         rates = sorted(self._rates)
@@ -56,7 +56,7 @@ class StarvationMeter:
         ):
             return (
                 f"attitude starved: ATTITUDE reached the pipeline at {median:.1f} Hz (median) "
-                f"of the {self.requested_hz:.0f} Hz requested while the MAVLink link was up (a flood or a "
+                f"of the {self.requested_hz:.0f} Hz requested while the autopilot was heard (a flood or a "
                 f"lossy link?){extra}"
             )
         return None

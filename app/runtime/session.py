@@ -57,7 +57,7 @@ def _telemetry_for(cfg: AppConfig, source: FrameSource) -> tuple[TelemetryFn | N
         if feeds:
             bridge = mav_sink.bridge
             meter = StarvationMeter(
-                lambda: bridge.link_up,
+                lambda: bridge.link_up or bridge.heard_vehicle(),
                 details=lambda: _starve_details(mav_sink),
                 rate_hz=bridge.attitude_rate_hz,
                 requested_hz=cfg.mavlink.attitude_rate_hz,

@@ -22,7 +22,8 @@ def _flood(tmp_path, seconds: float) -> dict:
 def _check(out: dict) -> None:
     mav = out["mavlink"]
     assert mav["rx"]["bad"] > 1000  # the flood arrived (bounded: loopback, own namespace, fixed time)
-    assert mav["link_ups"] >= 1  # the link was up: exactly the case that used to pass silently
+    # the autopilot was heard all along (attitude trickled in): the case that used to pass silently
+    assert mav["rx"]["ok"] > 20 and mav["system_id"] == 1
     starved = [w for w in out["warnings"] if w.startswith("attitude starved")]
     assert starved, out["warnings"]
     assert "rx bad" in starved[0]  # the warning carries the counters that explain it

@@ -4,10 +4,7 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 import stat
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -16,7 +13,7 @@ from app.config import load_app_config
 from app.errors import ConfigError
 from app.redaction import MASK, redact
 from mavlink_bridge.secrets import ENV_SIGNING_KEY
-from sim_fixtures.netns import REPO, run_python_isolated
+from sim_fixtures.netns import run_python_isolated
 
 SCRIPTS = Path(__file__).parent / "netns_scripts"
 KEY = "hunter2-correct-horse-battery-staple-7f3a"
@@ -51,18 +48,17 @@ def test_signing_key_appears_nowhere_in_run_dir_zenoh_or_logs(tmp_path):
         assert not leaks, f"key form {form[:6]}... found in {leaks}"
 
 
-def _cli(*args: str, env: dict[str, str] | None = None) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, "-m", "app.cli", "run", *args],
-        capture_output=True,
-        text=True,
-        timeout=60,
-        cwd=str(REPO),
-        env={**os.environ, "PYTHONPATH": str(REPO), **(env or {})},
-    )
+def _cli(capsys, *args: str) -> tuple[int, str, str]:
+    """``eyeinsky run ARGS`` in this process (a subprocess per call costs seconds of imports)."""
+    from app.cli import main
+
+    capsys.readouterr()
+    rc = main(["run", *args])
+    out = capsys.readouterr()
+    return rc, out.out, out.err
 
 
-def test_print_config_masks_inline_file_and_env_keys(tmp_path):
+def test_print_config_masks_inline_file_and_env_keys(tmp_path, capsys, monkeypatch):
     key_file = tmp_path / "mav.key"
     key_file.write_text(KEY + "\n")
     key_file.chmod(0o600)
@@ -71,19 +67,21 @@ def test_print_config_masks_inline_file_and_env_keys(tmp_path):
     by_file = tmp_path / "file.yaml"
     by_file.write_text(f"mavlink:\n  signing_key_file: {key_file}\n")
     outs = [
-        _cli("--config", str(inline), "--print-config"),
-        _cli("--config", str(by_file), "--print-config"),
-        _cli("--print-config", env={ENV_SIGNING_KEY: KEY}),
+        _cli(capsys, "--config", str(inline), "--print-config"),
+        _cli(capsys, "--config", str(by_file), "--print-config"),
     ]
-    for r in outs:
-        assert r.returncode == 0, r.stderr
-        assert "signing_key: '***'" in r.stdout
-        assert KEY not in r.stdout + r.stderr
+    monkeypatch.setenv(ENV_SIGNING_KEY, KEY)
+    outs.append(_cli(capsys, "--print-config"))
+    monkeypatch.delenv(ENV_SIGNING_KEY)
+    for rc, out, err in outs:
+        assert rc == 0, err
+        assert "signing_key: '***'" in out
+        assert KEY not in out + err
     # a key given both ways is refused, naming both keys and not the value
     both = tmp_path / "both.yaml"
     both.write_text(f"mavlink:\n  signing_key: {KEY}\n  signing_key_file: {key_file}\n")
-    r = _cli("--config", str(both), "--print-config")
-    assert r.returncode != 0 and "signing_key_file" in r.stderr and KEY not in r.stderr
+    rc, out, err = _cli(capsys, "--config", str(both), "--print-config")
+    assert rc != 0 and "signing_key_file" in err and KEY not in out + err
 
 
 def test_key_from_file_and_env_reaches_the_config_unmasked_in_memory(tmp_path, monkeypatch):
@@ -116,10 +114,13 @@ def test_redact_masks_secret_keys_and_url_passwords_only():
     assert out["mavlink"] == {"signing_key": None, "signing_key_file": "/etc/k"}
 
 
-def test_camera_url_password_is_masked_in_the_error_and_the_log(tmp_path):
+def test_camera_url_password_is_masked_in_the_error_and_the_log(tmp_path, capsys, caplog):
     quick = tmp_path / "quick.yaml"  # give up on the (unreachable) camera at once
     quick.write_text("source:\n  live_read_timeout_s: 0.5\n  live_reconnect_s: 0\n")
     url = "rtsp://admin:pa55word-x@127.0.0.1:1/stream"
-    r = _cli("--source", url, "--config", str(quick), "--out", str(tmp_path / "o"), "--no-progress")
-    assert "pa55word-x" not in r.stdout + r.stderr
-    assert "admin:***@" in r.stdout + r.stderr
+    rc, out, err = _cli(
+        capsys, "--source", url, "--config", str(quick), "--out", str(tmp_path / "o"), "--no-progress"
+    )
+    assert rc != 0
+    assert "pa55word-x" not in out + err + caplog.text
+    assert "admin:***@" in out + err

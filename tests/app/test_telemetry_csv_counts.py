@@ -23,4 +23,6 @@ def test_nan_and_out_of_order_rows_are_counted(tmp_path):
     assert [a.timestamp for a in atts] == [0.0, 0.06, 0.06, 0.1]
     assert all(math.isfinite(a.roll) and math.isfinite(a.pitch) for a in atts)
     assert any("skipped 3 telemetry row(s) with NaN/inf values, first at line 3" in w for w in warns), warns
-    assert any("2 telemetry row(s) out of time order or repeated (first at line 6)" in w for w in warns), warns
+    assert any("2 telemetry row(s) out of time order or repeated (first at line 6)" in w for w in warns), (
+        warns
+    )

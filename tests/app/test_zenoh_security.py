@@ -3,10 +3,8 @@
 from __future__ import annotations
 
 import json
-import os
 import shutil
 import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -18,7 +16,7 @@ from app.sinks.zenoh_config import ZenohConfig, session_config
 from app.sinks.zenoh_sink import ZenohSink
 from mavlink_bridge.testing import free_udp_port, make_result, make_track, wait_for
 from perception.types import CameraIntrinsics
-from sim_fixtures.netns import REPO, in_own_netns
+from sim_fixtures.netns import in_own_netns
 
 needs_openssl = pytest.mark.skipif(
     shutil.which("openssl") is None, reason="openssl CLI makes the test certificates"
@@ -126,14 +124,12 @@ def test_access_control_denies_non_loopback_peers_and_keys_outside_the_allow_lis
         radio.close()
 
 
-def test_tls_endpoint_without_its_key_fails_at_start_up_naming_the_key(tmp_path):
+def test_tls_endpoint_without_its_key_fails_at_start_up_naming_the_key(tmp_path, capsys):
+    from app.cli import main
+
     conf = tmp_path / "tls.yaml"
     conf.write_text('zenoh:\n  enabled: true\n  listen: ["tls/127.0.0.1:7447"]\n')
-    r = subprocess.run(
-        [sys.executable, "-m", "app.cli", "run", "--config", str(conf), "--no-progress"],
-        capture_output=True, text=True, timeout=60, cwd=str(REPO),
-        env={**os.environ, "PYTHONPATH": str(REPO)},
-    )  # fmt: skip
-    assert r.returncode == 1
-    err = r.stderr.strip().splitlines()
-    assert len(err) == 1 and "zenoh.tls_private_key_file" in err[0], r.stderr
+    assert main(["run", "--config", str(conf), "--no-progress", "--out", str(tmp_path / "o")]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "zenoh.tls_private_key_file" in err[0], err
+    assert not (tmp_path / "o").exists()  # stopped before anything was written

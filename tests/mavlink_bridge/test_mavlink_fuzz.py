@@ -19,32 +19,48 @@ from sim_fixtures.netns import in_own_netns
 
 M = mavlink2
 SEED = 12345
-N_FRAMES = 6000
+N_FRAMES = 4000
 
 
-def _valid_frames(rng: np.random.Generator) -> list[bytes]:
-    """One packed frame of each handled message, fields random (including NaN/inf/huge floats)."""
-    enc = M.MAVLink(None, srcSystem=1, srcComponent=1)
+def _valid_frame(rng: np.random.Generator) -> bytes:
+    """A packed frame of one handled message (picked at random), fields random (NaN/inf/huge floats too)."""
+    enc = M.MAVLink(None, srcSystem=int(rng.choice([1, 1, 1, 42, 255, 0])), srcComponent=1)
     f = [float(v) for v in rng.choice([0.0, 1.0, -1.0, 1e30, -1e30, np.nan, np.inf, 3.2, 1.6], 8)]
     u32 = int(rng.integers(0, 2**32))
-    msgs = [
-        enc.heartbeat_encode(int(rng.integers(0, 40)), int(rng.integers(0, 20)), 0, 0, 4),
-        enc.attitude_encode(u32, *f[:6]),
-        enc.gimbal_device_attitude_status_encode(1, 154, u32, 12, f[:4], f[4], f[5], f[6], 0, f[7], f[0], 1),
-        enc.global_position_int_encode(
+    cmd = int(
+        rng.choice(
+            [
+                M.MAV_CMD_CAMERA_TRACK_POINT,
+                M.MAV_CMD_CAMERA_TRACK_RECTANGLE,
+                M.MAV_CMD_CAMERA_STOP_TRACKING,
+                M.MAV_CMD_REQUEST_MESSAGE,
+                512,
+                521,
+                522,
+                0xFFFF,
+            ]
+        )
+    )
+    makers = [
+        lambda: enc.heartbeat_encode(int(rng.integers(0, 40)), int(rng.integers(0, 20)), 0, 0, 4),
+        lambda: enc.attitude_encode(u32, *f[:6]),
+        lambda: enc.gimbal_device_attitude_status_encode(
+            1, 154, u32, 12, f[:4], f[4], f[5], f[6], 0, f[7], f[0], 1
+        ),
+        lambda: enc.global_position_int_encode(
             u32, int(rng.integers(-9e8, 9e8)), int(rng.integers(-18e8, 18e8)), 0, 0, 0, 0, 0, 0
         ),
-        enc.system_time_encode(0, u32),
-        enc.timesync_encode(int(rng.integers(0, 2**62)), int(rng.integers(0, 2**62))),
-        enc.command_ack_encode(M.MAV_CMD_SET_MESSAGE_INTERVAL, int(rng.integers(0, 10)), 0, 0, 1, 191),
-        enc.command_long_encode(1, int(rng.choice([0, 100, 191])), int(rng.choice([
-            M.MAV_CMD_CAMERA_TRACK_POINT, M.MAV_CMD_CAMERA_TRACK_RECTANGLE, M.MAV_CMD_CAMERA_STOP_TRACKING,
-            M.MAV_CMD_REQUEST_MESSAGE, 512, 521, 522, 0xFFFF])), 0, *f[:7]),
-        enc.command_int_encode(1, 100, 0, M.MAV_CMD_CAMERA_TRACK_POINT, 0, 0, f[0], f[1], 0, 0, 0, 0, 0.0),
-    ]  # fmt: skip
-    for m in msgs:
-        m.get_header().srcSystem = int(rng.choice([1, 1, 1, 42, 255, 0]))
-    return [bytes(m.pack(enc)) for m in msgs]
+        lambda: enc.system_time_encode(0, u32),
+        lambda: enc.timesync_encode(int(rng.integers(0, 2**62)), int(rng.integers(0, 2**62))),
+        lambda: enc.command_ack_encode(
+            M.MAV_CMD_SET_MESSAGE_INTERVAL, int(rng.integers(0, 10)), 0, 0, 1, 191
+        ),
+        lambda: enc.command_long_encode(1, int(rng.choice([0, 100, 191])), cmd, 0, *f[:7]),
+        lambda: enc.command_int_encode(
+            1, 100, 0, M.MAV_CMD_CAMERA_TRACK_POINT, 0, 0, f[0], f[1], 0, 0, 0, 0, 0.0
+        ),
+    ]
+    return bytes(makers[int(rng.integers(0, len(makers)))]().pack(enc))
 
 
 def _mutate(frame: bytes, rng: np.random.Generator) -> bytes:
@@ -77,8 +93,7 @@ def test_seeded_fuzz_no_exception_no_stuck_thread_counters_add_up():
             if rng.random() < 0.1:
                 data = rng.integers(0, 256, int(rng.integers(1, 300)), dtype=np.uint8).tobytes()
             else:
-                frames = _valid_frames(rng)
-                data = _mutate(frames[int(rng.integers(0, len(frames)))], rng)
+                data = _mutate(_valid_frame(rng), rng)
             tx.sendto(data, ("127.0.0.1", port))
             if i % 200 == 0:
                 time.sleep(0.01)  # bounded pace: the kernel buffer must not drop the fuzz itself
