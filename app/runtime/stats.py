@@ -87,6 +87,14 @@ def format_summary_table(summary: dict[str, Any]) -> str:
         lines.append(f"frames failed in the pipeline (skipped): {summary['frames_failed']}")
     if summary.get("attitude_rejected"):
         lines.append(f"attitude samples rejected: {summary['attitude_rejected']}")
+    mav = summary.get("mavlink")
+    if mav:
+        rx, rej = mav["rx"], sum(mav["rejected"].values())
+        refused = sum(mav["commands"]["refused"].values())
+        lines.append(
+            f"mavlink: rx ok {rx['ok']} bad {rx['bad']} foreign {rx['foreign']}; rejected {rej}; "
+            f"reboots {mav['reboots']}; commands refused {refused}; attitude {mav['attitude_rate_hz']} Hz"
+        )
     ev = summary.get("evaluation")
     if ev:
         keys = [k for k in ("HOTA", "DetA", "AssA", "IDF1", "MOTA", "IDSW", "Frag", "IDs") if k in ev]
