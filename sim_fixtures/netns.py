@@ -30,6 +30,26 @@ def netns_available() -> bool:
     return r.returncode == 0
 
 
+@functools.cache
+def mountns_available() -> bool:
+    """True when ``unshare -rm`` can mount a tmpfs (the full-disk tests)."""
+    try:
+        r = subprocess.run(
+            [
+                "unshare",
+                "-rm",
+                "sh",
+                "-c",
+                "mount -t tmpfs -o size=64k tmpfs /mnt || mount -t tmpfs tmpfs /tmp",
+            ],
+            capture_output=True,
+            timeout=10,
+        )
+    except (OSError, subprocess.TimeoutExpired):
+        return False
+    return r.returncode == 0
+
+
 def isolated_argv(argv: Sequence[str]) -> list[str]:
     """``argv`` wrapped to run in a new network namespace with only ``lo`` up (or as is, see above)."""
     if not netns_available():

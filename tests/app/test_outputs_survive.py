@@ -16,7 +16,7 @@ import pytest
 from app.atomic_write import write_json_atomic
 from app.cli import main
 from app.sinks.files_sink import truncate_torn_tail
-from sim_fixtures.netns import REPO
+from sim_fixtures.netns import REPO, mountns_available
 
 SCRIPT = Path(__file__).parent / "netns_scripts" / "outputs_run.py"
 ENV = {**os.environ, "PYTHONPATH": str(REPO)}
@@ -64,6 +64,7 @@ def test_sigkill_mid_run_leaves_a_playable_video_and_parseable_track_files(tmp_p
         assert len(line.split(",")) == 11
 
 
+@pytest.mark.skipif(not mountns_available(), reason="needs unshare -rm to mount a small tmpfs")
 def test_full_disk_keeps_summary_valid_and_names_the_failed_sink(tmp_path):
     mnt = tmp_path / "small"
     mnt.mkdir()

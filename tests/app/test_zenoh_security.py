@@ -16,7 +16,7 @@ from app.sinks.zenoh_config import ZenohConfig, session_config
 from app.sinks.zenoh_sink import ZenohSink
 from mavlink_bridge.testing import free_udp_port, make_result, make_track, wait_for
 from perception.types import CameraIntrinsics
-from sim_fixtures.netns import in_own_netns
+from sim_fixtures.netns import in_own_netns, netns_available
 
 needs_openssl = pytest.mark.skipif(
     shutil.which("openssl") is None, reason="openssl CLI makes the test certificates"
@@ -90,6 +90,7 @@ def test_tls_listener_serves_tls_peers_and_refuses_plain_tcp(tmp_path):
         g_plain.close()
 
 
+@pytest.mark.skipif(not netns_available(), reason="needs its own network namespace for a second interface")
 @in_own_netns
 def test_access_control_denies_non_loopback_peers_and_keys_outside_the_allow_list():
     # a second interface inside this namespace stands for the radio link
