@@ -141,8 +141,10 @@ def rss_report(samples: list[tuple[float, int]], warmup_s: float) -> dict[str, A
     return out
 
 
-def per_minute(probe: SoakProbe, t_start: float, bucket_s: float = 60.0) -> list[dict[str, Any]]:
-    """fps, latency p50/p99 and the IMU-cue share for each minute (``bucket_s``) of the run."""
+def per_minute(
+    probe: SoakProbe, t_start: float, bucket_s: float = 60.0, rss: list[tuple[float, int]] | None = None
+) -> list[dict[str, Any]]:
+    """fps, latency p50/p99, the IMU-cue share and the last RSS sample for each ``bucket_s`` of the run."""
     rows: dict[int, list[int]] = {}
     for i, t in enumerate(probe.t):
         rows.setdefault(int((t - t_start) // bucket_s), []).append(i)
@@ -159,9 +161,16 @@ def per_minute(probe: SoakProbe, t_start: float, bucket_s: float = 60.0) -> list
                 "p50_ms": round(float(np.percentile(lat, 50)), 1),
                 "p99_ms": round(float(np.percentile(lat, 99)), 1),
                 "imu_cue_share": round(sum(1 for i in idx if "imu" in probe.cue[i]) / len(idx), 3),
+                "rss_mb": _rss_at(rss, t_start + (k + 1) * bucket_s),
             }
         )
     return out
+
+
+def _rss_at(rss: list[tuple[float, int]] | None, t: float) -> float | None:
+    """The last RSS sample (MB) taken at or before host time ``t``."""
+    before = [b for ts, b in (rss or []) if ts <= t]
+    return round(before[-1] / 2**20, 1) if before else None
 
 
 def run_soak(args: argparse.Namespace) -> dict[str, Any]:
@@ -198,7 +207,8 @@ def run_soak(args: argparse.Namespace) -> dict[str, Any]:
         "scenario": args.scenario,
         "rss": rss_report(sampler.samples, warmup),
         "bucket_s": bucket_s,
-        "per_minute": per_minute(probe, t_start, bucket_s),
+        "per_minute": per_minute(probe, t_start, bucket_s, sampler.samples),
+        "rss_samples_mb": [[round(t - t_start, 1), round(b / 2**20, 1)] for t, b in sampler.samples[::6]],
         "frames": summary["frames"],
         "source_dropped": source.dropped,
         "sink_dropped": summary["frames_dropped"]["sinks"],
@@ -214,14 +224,15 @@ def run_soak(args: argparse.Namespace) -> dict[str, Any]:
 def format_report(r: dict[str, Any]) -> str:
     """The printed tables."""
     rows = [
-        [m["minute"], m["frames"], m["fps"], m["p50_ms"], m["p99_ms"], m["imu_cue_share"]]
+        [m["minute"], m["frames"], m["fps"], m["p50_ms"], m["p99_ms"], m["imu_cue_share"], m.get("rss_mb")]
         for m in r["per_minute"]
     ]
     lines = [
         f"soak: {r['minutes']} min, target {r['fps_target']} fps, sim:{r['scenario']} looped, "
         "MAVLink + Zenoh + video",
         md_table(
-            [f"{r['bucket_s']:.0f}-s bucket", "frames", "fps", "p50 ms", "p99 ms", "IMU cue share"], rows
+            [f"{r['bucket_s']:.0f}-s bucket", "frames", "fps", "p50 ms", "p99 ms", "IMU cue share", "RSS MB"],
+            rows,
         ),
         "",
     ]
