@@ -194,7 +194,8 @@ def run_soak(args: argparse.Namespace) -> dict[str, Any]:
     source = LiveLoop(args.scenario, args.fps, seconds)
     probe = SoakProbe()
     sampler = RssSampler(args.sample_s)
-    with FakeAutopilot(f"udpout:127.0.0.1:{mav_port}", synthetic_telemetry(120.0)):
+    # record_limit: the fake autopilot's own test records (20,000 by default) would be counted as app RSS
+    with FakeAutopilot(f"udpout:127.0.0.1:{mav_port}", synthetic_telemetry(120.0), record_limit=64):
         sampler.start()
         t_start = time.monotonic()
         summary = run_session(cfg, out_dir, source=source, extra_sinks=[probe])
