@@ -28,9 +28,13 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, Protocol
 
+from mavlink_bridge.attitude_guard import attitude_msg_problem, quaternion_problem
+from mavlink_bridge.boot_clock import BootClockWatch
 from mavlink_bridge.camera import LEGACY_REQUESTS, CameraInfo
+from mavlink_bridge.command_policy import CommandPolicy
 from mavlink_bridge.config import MavlinkConfig
 from mavlink_bridge.gcs_link import GcsLink
+from mavlink_bridge.link_counters import RateMeter, link_counters
 from mavlink_bridge.mav import connect, mavlink2, new_encoder, signing_secret
 from mavlink_bridge.obstacles import ObstacleOutput
 from mavlink_bridge.rate_watch import RateWatch
@@ -45,29 +49,13 @@ from mavlink_bridge.targets import (
 )
 from mavlink_bridge.telemetry import TelemetryDecoder
 from mavlink_bridge.timesync import ClockMapper
+from mavlink_bridge.udp_peers import PeerGate
+from mavlink_bridge.vehicle_identity import VehicleIdentity
 from perception.geometry.range_mixture import range_too_uncertain
 
 log = logging.getLogger(__name__)
 M = mavlink2
 
-# MAV_TYPEs that are not a vehicle's autopilot even when their autopilot field is set.
-_NON_VEHICLE_TYPES = {
-    M.MAV_TYPE_GCS,
-    M.MAV_TYPE_ONBOARD_CONTROLLER,
-    M.MAV_TYPE_CAMERA,
-    M.MAV_TYPE_GIMBAL,
-    M.MAV_TYPE_ADSB,
-    M.MAV_TYPE_ANTENNA_TRACKER,
-    M.MAV_TYPE_SERVO,
-    M.MAV_TYPE_ODID,
-    M.MAV_TYPE_BATTERY,
-    M.MAV_TYPE_LOG,
-    M.MAV_TYPE_OSD,
-    M.MAV_TYPE_IMU,
-    M.MAV_TYPE_GPS,
-    M.MAV_TYPE_WINCH,
-    M.MAV_TYPE_GENERIC,
-}
 REQUESTED_STREAMS = (
     ("ATTITUDE", M.MAVLINK_MSG_ID_ATTITUDE, "attitude_rate_hz"),
     ("GIMBAL_DEVICE_ATTITUDE_STATUS", M.MAVLINK_MSG_ID_GIMBAL_DEVICE_ATTITUDE_STATUS, "gimbal_rate_hz"),
@@ -125,6 +113,20 @@ class MavlinkBridge:
         self._conn = None
         self._enc: dict[int, Any] = {}
         self.system_id: int | None = cfg.system_id
+        self.identity = VehicleIdentity(
+            cfg.system_id, cfg.vehicle_adopt_heartbeats, cfg.vehicle_adopt_window_s
+        )
+        allowed = cfg.command_allowed_sysids
+        self.policy = CommandPolicy(
+            None if allowed is None else tuple(allowed), require_signed=cfg.signing_key is not None
+        )
+        self._gate: PeerGate | None = None
+        self._last_vehicle_rx: float | None = None  # any message from the vehicle's sysid
+        self.boot_clock = BootClockWatch()
+        self.rejections: collections.Counter[str] = collections.Counter()  # impossible values, by reason
+        self.acks: collections.Counter[str] = collections.Counter()  # SET_MESSAGE_INTERVAL outcomes
+        self._attitude_rate = RateMeter()
+        self._refusal_log_t = -math.inf
         self.autopilot_component: int = cfg.autopilot_component_id
         self._last_ap_rx: float | None = None
         self.link_up = False
@@ -236,15 +238,7 @@ class MavlinkBridge:
             "system_id": self.system_id,
             "autopilot_component": self.autopilot_component,
             "heartbeat_age_s": None if self._last_ap_rx is None else round(now - self._last_ap_rx, 3),
-            "intervals": {
-                s.name: {
-                    "rate_hz": s.rate_hz,
-                    "state": s.state,
-                    "attempts": s.attempts,
-                    **{k: v for k, v in rates.get(s.name, {}).items() if k != "requested_hz"},
-                }
-                for s in self._streams.values()
-            },
+            "intervals": self._intervals_status(rates),
             "timesync": {
                 "source": None if off is None else off[1],
                 "offset_s": None if off is None else off[0],
@@ -257,7 +251,48 @@ class MavlinkBridge:
             "counters": {**self._counters_copy(), **self.obstacles.counters},
             "adsb_skipped": self.adsb_skipped.as_dict(),
             "gcs_link": None if self.gcs_link is None else self.gcs_link.status(),
+            "rejections": _copy(self.rejections),
+            "attitude_rate_hz": round(self._attitude_rate.rate(now), 2),
+            "summary": self.counters_summary(),
         }
+
+    def heard_vehicle(self) -> bool:
+        """True when any message from the vehicle arrived within ``link_timeout_s``.
+
+        Wider than ``link_up`` (which needs a heartbeat, 1 Hz): under a flood that loses most
+        messages the heartbeats can be lost while attitude still trickles in.
+        """
+        t = self._last_vehicle_rx
+        return t is not None and time.monotonic() - t <= self.cfg.link_timeout_s
+
+    def attitude_rate_hz(self) -> float:
+        """ATTITUDE samples per second reaching the buffer over the last 2 s."""
+        return self._attitude_rate.rate(time.monotonic())
+
+    def _intervals_status(self, rates: dict[str, dict[str, Any]]) -> dict[str, dict[str, Any]]:
+        """Each requested stream: its rate, request state, attempts, received rate and re-requests."""
+        return {
+            s.name: {
+                "rate_hz": s.rate_hz,
+                "state": s.state,
+                "attempts": s.attempts,
+                **{k: v for k, v in rates.get(s.name, {}).items() if k != "requested_hz"},
+            }
+            for s in self._streams.values()
+        }
+
+    def counters_summary(self) -> dict[str, Any]:
+        """rx ok/bad/foreign, rejections by reason, reboots, ACK outcomes, commands (see link_counters),
+        the requested streams' received rates, and the targets withheld from ADSB / obstacles by reason."""
+        now = time.monotonic()
+        out = link_counters(self._counters_copy(), _copy(self.rejections), _copy(self.acks))
+        out["attitude_rate_hz"] = round(self._attitude_rate.rate(now), 2)
+        out["link_up"] = bool(self.link_up)
+        out["system_id"] = self.system_id
+        out["intervals"] = self._intervals_status(self.rate_watch.status(now))
+        out["adsb_skipped"] = self.adsb_skipped.as_dict()
+        out["obstacles"] = dict(self.obstacles.counters)
+        return out
 
     def _counters_copy(self) -> dict[str, int]:
         # The bridge thread may add a key while we copy; retrying is cheaper than locking every count.
@@ -315,12 +350,13 @@ class MavlinkBridge:
         if self.cfg.signing_key:
             allow = (lambda mav, msg_id: True) if self.cfg.accept_unsigned else None
             conn.setup_signing(
-                signing_secret(self.cfg.signing_key),
+                signing_secret(self.cfg.signing_key.get_secret_value()),
                 sign_outgoing=True,
                 allow_unsigned_callback=allow,
                 link_id=self.cfg.signing_link_id,
             )
         self._conn = conn
+        self._gate = PeerGate(conn)  # udpin: answer only senders that passed the checks below
         self._enc = {}
         if self.system_id is not None:
             self._make_encoders()
@@ -399,6 +435,7 @@ class MavlinkBridge:
             )
             # The autopilot may have rebooted while we could not hear it: start the clock mapping over.
             self.clock.reset()
+            self.boot_clock.reset()
             self.decoder.reset()
             self._restart_requests()
             self._next["timesync"] = 0.0
@@ -451,25 +488,32 @@ class MavlinkBridge:
             if src != self.system_id:
                 self.counters["rx_foreign"] += 1
                 return
+            self._trust_sender()
+            self._last_vehicle_rx = now
             if self.link_up and comp == self.autopilot_component:
                 self._last_ap_rx = now  # any autopilot traffic proves the link (heartbeats are only 1 Hz)
             self.rate_watch.on_message(msg.get_msgId(), now)
             if mtype == "ATTITUDE":
-                self._on_timestamped(msg, now)
+                if self._rejected("attitude", attitude_msg_problem(msg)) or not self._on_timestamped(
+                    msg, now
+                ):
+                    return
                 att = self.decoder.on_attitude(msg)
                 if att is not None and self.attitude_buffer is not None:
                     self._push("attitude", self.attitude_buffer, att)
             elif mtype == "GIMBAL_DEVICE_ATTITUDE_STATUS":
-                self._on_timestamped(msg, now)
+                if self._rejected("gimbal", quaternion_problem(msg.q)) or not self._on_timestamped(msg, now):
+                    return
                 if self.decoder.on_gimbal(msg):
                     self.counters["gimbal_rx"] += 1
             elif mtype == "GLOBAL_POSITION_INT":
-                self._on_timestamped(msg, now)
+                if not self._on_timestamped(msg, now):
+                    return
                 pos = self.decoder.on_position(msg)
                 if pos is not None and self.position_buffer is not None:
                     self._push("position", self.position_buffer, pos)
             elif mtype == "SYSTEM_TIME":
-                self._on_timestamped(msg, now)
+                self._on_timestamped(msg, now, system_time=True)
             elif mtype == "TIMESYNC":
                 self._on_timesync(msg, src, comp, now)
             elif mtype == "COMMAND_ACK":
@@ -487,30 +531,55 @@ class MavlinkBridge:
             return
         self._last_pushed[kind] = item.timestamp
         buf.push(item)
+        if kind == "attitude":
+            self._attitude_rate.tick(time.monotonic())
         self.counters[f"{kind}_pushed"] += 1
 
+    def _trust_sender(self) -> None:
+        if self._gate is not None:
+            self._gate.trust()
+
     def _on_heartbeat(self, msg, src: int, comp: int, now: float) -> None:
-        if msg.autopilot == M.MAV_AUTOPILOT_INVALID or msg.type in _NON_VEHICLE_TYPES:
-            return
-        if self.system_id is None:
+        verdict = self.identity.on_heartbeat(src, msg.type, msg.autopilot, now)
+        if verdict == "adopted":
             self.system_id = src
             self._make_encoders()
-            log.info("MAVLink: vehicle system id %d discovered from its heartbeat", src)
-        if src != self.system_id:
+        elif verdict != "vehicle":
+            self.counters[f"heartbeats_{verdict}"] += 1
+            if msg.type == M.MAV_TYPE_GCS and self.policy.refusal(src, self.system_id, msg._signed) is None:
+                self._trust_sender()  # a ground station talking to us directly gets our heartbeats
             return
+        self._trust_sender()
         self.autopilot_component = comp
         self._last_ap_rx = now
         self._set_link(True)
 
-    def _on_timestamped(self, msg, now: float) -> None:
+    def _rejected(self, kind: str, why: str | None) -> bool:
+        """Count an impossible value (``why``) of a ``kind`` message; True when it was one."""
+        if why is None:
+            return False
+        self.rejections[f"{kind}_{why}"] += 1
+        return True
+
+    def _on_timestamped(self, msg, now: float, system_time: bool = False) -> bool:
+        """Check ``time_boot_ms`` against the boot clock; False when the message must be dropped."""
         boot_s = msg.time_boot_ms / 1000.0
-        if self.clock.check_reboot(boot_s):
+        verdict = self.boot_clock.observe(boot_s, now, system_time)
+        if verdict == "reboot":
             self.counters["autopilot_reboots"] += 1
-            log.warning("MAVLink: autopilot clock went back (reboot?); re-syncing and re-requesting streams")
+            log.warning(
+                "MAVLink: autopilot clock went back and SYSTEM_TIME agrees (reboot); "
+                "re-syncing and re-requesting streams"
+            )
+            self.clock.reset()
             self.decoder.reset()
             self._restart_requests()
             self._next["timesync"] = 0.0
+        elif verdict != "ok":
+            self.rejections[verdict] += 1
+            return False
         self.clock.observe_arrival(boot_s, now)
+        return True
 
     def _on_timesync(self, msg, src: int, comp: int, now: float) -> None:
         if msg.tc1 == 0:
@@ -533,6 +602,7 @@ class MavlinkBridge:
         s = self._inflight
         if s is None:
             return
+        self.acks[str(_RESULT_BY_VALUE.get(msg.result, msg.result))] += 1
         if msg.result == M.MAV_RESULT_ACCEPTED:
             s.state = "accepted"
             self._inflight = None
@@ -549,13 +619,31 @@ class MavlinkBridge:
     def _on_command(self, msg, src: int, comp: int, now: float) -> None:
         if msg.target_system not in (0, self.system_id) or self.system_id is None:
             return
+        why = self.policy.refusal(src, self.system_id, bool(getattr(msg, "_signed", False)))
+        if why is not None:
+            # No ACK: a stranger learns nothing and gets nothing sent back (no reflection).
+            self.counters[f"commands_refused_{why}"] += 1
+            if now - self._refusal_log_t >= 10.0:
+                self._refusal_log_t = now
+                log.warning("MAVLink: command %d from system %d/%d refused (%s)", msg.command, src, comp, why)
+            return
+        self._trust_sender()
         cam = self.cfg.camera_component_id
         tc = msg.target_component
         cmd = msg.command
-        if tc == cam or (tc == 0 and cmd in _CAMERA_COMMANDS):
+        if tc == cam or (tc == 0 and (cmd in _CAMERA_COMMANDS or self._camera_provides(msg))):
             self._camera_command(msg, src, comp, now)
         elif tc == self.cfg.onboard_component_id:
             self._ack(self.cfg.onboard_component_id, cmd, M.MAV_RESULT_UNSUPPORTED, src, comp)
+
+    def _camera_provides(self, msg) -> bool:
+        """A broadcast REQUEST_MESSAGE for a message the camera component sends (others stay silent:
+        the autopilot or another component answers those)."""
+        if msg.command != M.MAV_CMD_REQUEST_MESSAGE or not (
+            math.isfinite(msg.param1) and 0 <= msg.param1 < 2**24
+        ):
+            return False
+        return self.camera.message(int(msg.param1), self._uptime_ms()) is not None
 
     def _ack(self, from_comp: int, cmd: int, result: int, src: int, comp: int) -> None:
         enc = self._enc.get(from_comp)
@@ -567,6 +655,9 @@ class MavlinkBridge:
         cam = self.cfg.camera_component_id
         cmd = msg.command
         p = [float(msg.param1), float(msg.param2), float(msg.param3), float(msg.param4)]
+        if cmd == M.MAV_CMD_REQUEST_MESSAGE and not (math.isfinite(p[0]) and 0 <= p[0] < 2**24):
+            self._ack(cam, cmd, M.MAV_RESULT_DENIED, src, comp)  # no message id (found by the fuzz test)
+            return
         if cmd == M.MAV_CMD_REQUEST_MESSAGE or cmd in LEGACY_REQUESTS:
             msg_id = int(p[0]) if cmd == M.MAV_CMD_REQUEST_MESSAGE else LEGACY_REQUESTS[cmd]
             out = self.camera.message(msg_id, self._uptime_ms())
@@ -832,6 +923,16 @@ class MavlinkBridge:
         )
         self.counters["tx_messages"] += 1
         self.counters["statustext"] += 1
+
+
+def _copy(c: collections.Counter) -> dict:
+    # Another thread may add a key while we copy (see _counters_copy).
+    for _ in range(5):
+        try:
+            return dict(c)
+        except RuntimeError:
+            continue
+    return {}
 
 
 def _finite(*vals: float) -> bool:

@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Any, Literal
 
-from pydantic import Field, field_validator
+from pydantic import Field, SecretStr, field_validator, model_validator
 
 from common.config_loading import StrictModel
+from mavlink_bridge.secrets import ENV_SIGNING_KEY, resolve_signing_key
 
 GimbalFrameMode = Literal["body", "earth", "earth_yaw_vehicle", "flags"]
 
@@ -116,22 +117,43 @@ class MavlinkConfig(StrictModel):
         "reports (the intrinsics fix only their ratio to the image size)",
     )
     # security
-    signing_key: str | None = Field(
-        None, description="MAVLink 2 signing: 64 hex chars, or a passphrase (SHA-256 of it, like MAVProxy)"
+    signing_key: SecretStr | None = Field(
+        None,
+        description="MAVLink 2 signing: 64 hex chars, or a passphrase (SHA-256 of it, like MAVProxy); "
+        f"masked in every dump. Prefer signing_key_file or ${ENV_SIGNING_KEY}",
+    )
+    signing_key_file: str | None = Field(
+        None, description="file holding the signing key (chmod 600); instead of an inline signing_key"
     )
     signing_link_id: int = Field(0, ge=0, le=255)
     accept_unsigned: bool = Field(
         False, description="with signing on, still accept unsigned incoming messages"
+    )
+    command_allowed_sysids: list[int] | None = Field(
+        None,
+        description="systems whose camera commands are obeyed; null: the vehicle's own sysid and the "
+        "GCS range 245-255 (with signing on, commands must also be signed)",
+    )
+    vehicle_adopt_heartbeats: int = Field(
+        3, ge=1, le=20, description="with system_id null: autopilot heartbeats needed to adopt a sysid"
+    )
+    vehicle_adopt_window_s: float = Field(
+        3.5, gt=0.0, le=60.0, description="... within this many seconds (autopilots send 1 Hz)"
     )
     # robustness
     link_timeout_s: float = Field(3.0, gt=0.0, description="no autopilot heartbeat for this long: link down")
     reconnect_interval_s: float = Field(1.0, gt=0.0, le=60.0)
     output_queue_size: int = Field(8, ge=1, le=1024, description="frames queued for sending; oldest dropped")
 
+    @model_validator(mode="before")
+    @classmethod
+    def _key_from_file_or_env(cls, data: Any) -> Any:
+        return resolve_signing_key(data) if isinstance(data, dict) else data
+
     @field_validator("signing_key")
     @classmethod
-    def _key_not_empty(cls, v: str | None) -> str | None:
-        if v is not None and not v.strip():
+    def _key_not_empty(cls, v: SecretStr | None) -> SecretStr | None:
+        if v is not None and not v.get_secret_value().strip():
             raise ValueError("signing_key must not be empty (use null to disable signing)")
         return v
 

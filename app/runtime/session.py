@@ -2,19 +2,21 @@
 
 from __future__ import annotations
 
-import json
 import logging
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from app.atomic_write import SUMMARY_RESERVE, release_space, reserve_space, write_json_atomic
 from app.config import AppConfig
 from app.errors import InputError
+from app.runtime.attitude_starvation import StarvationMeter
 from app.runtime.build import (
     build_pipeline,
     build_sinks,
     sink_drops,
     sink_errors,
     sink_reports,
+    sinks_stopped,
     stream_advert,
 )
 from app.runtime.cpu_steal import STEAL_WARN, cpu_times, steal_share
@@ -27,6 +29,7 @@ from app.sinks.base import RunContext, Sink
 from app.sources.base import FrameSource, SourceItem
 from app.sources.factory import open_source
 from app.sources.prefetch import Prefetch
+from common.redaction import redact, redact_text
 from perception.types import GTObject
 
 if TYPE_CHECKING:
@@ -75,9 +78,19 @@ def _telemetry_for(cfg: AppConfig, source: FrameSource) -> tuple[TelemetryFn | N
                 src.sim_link_loop,
             )
         if feeds:
+            bridge = mav_sink.bridge
+            meter = StarvationMeter(
+                lambda: bridge.link_up or bridge.heard_vehicle(),
+                details=lambda: _starve_details(mav_sink),
+                rate_hz=bridge.attitude_rate_hz,
+                requested_hz=cfg.mavlink.attitude_rate_hz,
+            )
+            mav_sink.attitude_meter = meter
 
             def telemetry(t: float):
-                return att_buf.at(t, max_age_s=max_age), pos_buf.at(t)
+                att = att_buf.at(t, max_age_s=max_age)
+                meter.note(att is not None)
+                return att, pos_buf.at(t)
 
         elif telemetry is None and not source.info.simulated:
             source.warnings.append(
@@ -86,6 +99,14 @@ def _telemetry_for(cfg: AppConfig, source: FrameSource) -> tuple[TelemetryFn | N
             )
 
     return telemetry, mav_sink
+
+
+def _starve_details(mav_sink) -> str:
+    c = mav_sink.bridge.counters_summary()
+    return (
+        f"rx bad {c['rx']['bad']}, foreign {c['rx']['foreign']}, rejected {sum(c['rejected'].values())}, "
+        f"attitude {c['attitude_rate_hz']} Hz at the end"
+    )
 
 
 def evaluate_run(gt: EvalSequence, num_frames: int, mot_path: Path) -> dict[str, Any]:
@@ -148,7 +169,8 @@ def run_session(
         if out_dir is not None:
             try:
                 out_dir.mkdir(parents=True, exist_ok=True)
-                (out_dir / "config.json").write_text(json.dumps(cfg.model_dump(mode="json"), indent=2))
+                write_json_atomic(out_dir / "config.json", redact(cfg.model_dump(mode="json")))
+                reserve_space(out_dir / SUMMARY_RESERVE)
             except OSError as exc:
                 raise InputError(
                     f"{out_dir}: cannot write the output directory ({exc.strerror or exc})"
@@ -161,6 +183,8 @@ def run_session(
             for s in sinks:
                 if hasattr(s, "add_link"):  # the Zenoh status message reports the autopilot link
                     s.add_link("mavlink", lambda: "up" if mav_sink.bridge.link_up else "lost")
+                if hasattr(s, "add_status_source"):  # and the bridge's counters
+                    s.add_status_source("mavlink", mav_sink.bridge.counters_summary)
             sinks.append(mav_sink)
     except BaseException:
         source.close()
@@ -175,7 +199,7 @@ def run_session(
         simulated=info.simulated,
         source=info.name,
         vehicle=cfg.runtime.vehicle,
-        config=cfg.model_dump(mode="json"),
+        config=redact(cfg.model_dump(mode="json")),  # served by the Zenoh config queryable
     )
     gt: list[GTObject] = []
     seen_frames = 0
@@ -214,6 +238,13 @@ def run_session(
         if mav_sink is not None and mav_sink not in opened:
             mav_sink.close()
     summary = stats.summary(sink_drops(opened))
+    if mav_sink is not None:
+        summary["mavlink"] = mav_sink.bridge.counters_summary()
+        meter = getattr(mav_sink, "attitude_meter", None)
+        starved = meter.warning() if meter is not None else None
+        if starved:
+            log.warning(starved)
+            summary["warnings"].append(starved)
     summary["warnings"].extend(f"sink {n}: {msg}" for n, msg in sink_errors(opened).items())
     reports, sink_stages = sink_reports(opened)
     if reports:
@@ -221,6 +252,9 @@ def run_session(
     for stage, ms in sink_stages.items():  # on the sinks' threads: beside, not inside, "total"
         if ms:
             summary["latency_ms"][stage] = {k: round(v, 3) for k, v in latency_stats(ms).items()}
+    summary["sinks_stopped"] = sinks_stopped(opened)
+    for n, why in summary["sinks_stopped"].items():
+        summary["warnings"].append(f"sink {n} stopped: {why['error']} writing {why['path']}")
     steal = steal_share(host_before, cpu_times())
     summary["cpu_steal"] = None if steal is None else round(steal, 4)
     if steal is not None and steal > STEAL_WARN:
@@ -232,7 +266,7 @@ def run_session(
         skipped = mav_sink.bridge.counters.get("targets_range_too_uncertain", 0)
         summary["mavlink_range_too_uncertain"] = int(skipped)
     summary["source"] = {
-        "name": info.name,
+        "name": redact_text(info.name),
         "modality": info.modality,
         "fps": info.fps,
         "live": info.live,
@@ -250,6 +284,8 @@ def run_session(
         except Exception as exc:  # the run's outputs stand even if scoring fails
             log.warning("evaluation failed: %s: %s", type(exc).__name__, exc)
             summary["evaluation"] = None
+    summary["warnings"] = [redact_text(w) for w in summary["warnings"]]  # a camera URL's password
     if out_dir is not None:
-        (out_dir / "summary.json").write_text(json.dumps(summary, indent=2))
+        release_space(out_dir / SUMMARY_RESERVE)  # a full disk still has room for the summary
+        write_json_atomic(out_dir / "summary.json", summary)
     return summary

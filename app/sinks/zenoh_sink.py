@@ -30,6 +30,8 @@ import numpy as np
 from app.errors import ConfigError
 from app.sinks.base import RunContext
 from app.sinks.zenoh_config import ZenohConfig, session_config
+from app.sinks.zenoh_security import apply_security
+from common.redaction import redact
 from perception.serialize import SCHEMA_VERSION, detection_to_dict, frame_result_to_dict
 from perception.types import Detection, Frame, FrameResult, Track, TrackState
 
@@ -151,6 +153,7 @@ class ZenohSink:
         self.degraded_reason: str | None = None
         self.links: dict[str, str] = {}  # other links' states for the status message (e.g. mavlink)
         self._link_fns: dict[str, Callable[[], str]] = {}
+        self._status_sources: dict[str, Callable[[], dict[str, Any]]] = {}
         self._session = None
         self._entities: list[Any] = []
         self._pubs: dict[str, Any] = {}
@@ -186,7 +189,8 @@ class ZenohSink:
             self.prefix = self.cfg.prefix_for(ctx.vehicle)
         except ValueError as exc:
             raise ConfigError(f"zenoh.key_prefix: {exc}") from None
-        self._config_bytes = json.dumps(ctx.config, default=str, sort_keys=True).encode()
+        # masked again here: a caller building its own RunContext may pass the raw config
+        self._config_bytes = json.dumps(redact(ctx.config), default=str, sort_keys=True).encode()
         self._t_open = time.monotonic()
         try:
             import zenoh
@@ -196,6 +200,7 @@ class ZenohSink:
         cfg = self.cfg
         try:
             conf = session_config(cfg.mode, cfg.connect, cfg.listen, cfg.multicast_scouting)
+            apply_security(conf, cfg, self.prefix)
             self._session = zenoh.open(conf)
         except Exception as exc:  # zenoh raises ZError; anything else is equally fatal for the session
             where = f"mode={cfg.mode} listen={cfg.listen} connect={cfg.connect}"
@@ -295,6 +300,19 @@ class ZenohSink:
         """
         self._link_fns[name] = state_fn
 
+    def add_status_source(self, name: str, fn: Callable[[], dict[str, Any]]) -> None:
+        """Add ``fn()`` (a JSON-able dict) to each status message under ``name`` (the bridge counters)."""
+        self._status_sources[name] = fn
+
+    def _extra_status(self) -> dict[str, Any]:
+        out = {}
+        for name, fn in self._status_sources.items():
+            try:
+                out[name] = fn()
+            except Exception as exc:  # a broken probe must not break status publishing
+                log.debug("zenoh: status source %s failed: %s", name, exc)
+        return out
+
     def _link_states(self) -> dict[str, str]:
         out = {"zenoh": "up", **self.links}
         for name, fn in self._link_fns.items():
@@ -371,6 +389,7 @@ class ZenohSink:
                 "queue_depth": len(self._queue),
                 "publish_errors": self.publish_errors,
             },
+            **self._extra_status(),
         }
 
     # ------------------------------------------------------------------ publisher thread
