@@ -21,7 +21,7 @@ import numpy as np
 from common.errors import InputError
 from perception.types import GTObject
 
-DEFAULT_ROOT = Path(__file__).resolve().parents[2].parent / "shared" / "datasets" / "drone-detection-dataset"
+DEFAULT_ROOT = Path(__file__).resolve().parents[1].parent / "shared" / "datasets" / "drone-detection-dataset"
 
 
 @dataclass(frozen=True)

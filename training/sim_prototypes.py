@@ -35,7 +35,7 @@ from perception.types import CLASS_NAMES
 
 log = logging.getLogger(__name__)
 
-REPO = Path(__file__).resolve().parents[2]
+REPO = Path(__file__).resolve().parents[1]
 SOURCE_REAL, SOURCE_SIM = "real", "sim"
 
 
