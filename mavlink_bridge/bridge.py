@@ -12,6 +12,12 @@ The pipeline thread only calls :meth:`MavlinkBridge.submit` (enqueue, drop-oldes
 everything that touches the socket runs on the bridge thread, so pymavlink is never shared
 between threads. A lost link or a dead socket is retried forever; a malformed or foreign message
 is counted and ignored.
+
+Why this file is long (~950 lines): it is the one place that owns the socket and the bridge
+thread's state, and each handler reads and writes that state. The policies it applies live in their
+own modules and are tested alone: ``vehicle_identity``, ``command_policy``, ``udp_peers``,
+``attitude_guard``, ``boot_clock``, ``rate_watch``, ``obstacles``, ``gcs_link``, ``camera``,
+``targets``. Splitting the handlers further would pass that state around instead of holding it.
 """
 
 from __future__ import annotations
