@@ -17,17 +17,10 @@ from typing import Any
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
+from mavlink_bridge.targets import box_iou
 from perception.types import CLASS_NAMES, UNKNOWN_LABEL
 
 MIN_IOU = 0.5
-
-
-def _iou(a, b) -> float:
-    ix = max(0.0, min(a[2], b[2]) - max(a[0], b[0]))
-    iy = max(0.0, min(a[3], b[3]) - max(a[1], b[1]))
-    inter = ix * iy
-    union = (a[2] - a[0]) * (a[3] - a[1]) + (b[2] - b[0]) * (b[3] - b[1]) - inter
-    return inter / union if union > 0 else 0.0
 
 
 def pairs(gt, pred) -> list[tuple[Any, Any]]:
@@ -42,7 +35,7 @@ def pairs(gt, pred) -> list[tuple[Any, Any]]:
         gs = by_gt.get(f, [])
         if not gs:
             continue
-        iou = np.array([[_iou(g.box, p.box) for p in ps] for g in gs])
+        iou = np.array([[box_iou(g.box, p.box) for p in ps] for g in gs])
         rows, cols = linear_sum_assignment(-iou)
         out += [(gs[r], ps[c]) for r, c in zip(rows, cols, strict=True) if iou[r, c] >= MIN_IOU]
     return out

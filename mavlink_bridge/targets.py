@@ -104,7 +104,8 @@ def _norm_box(box, w: int, h: int) -> tuple[float, float, float, float]:
     )
 
 
-def _iou(a, b) -> float:
+def box_iou(a, b) -> float:
+    """Intersection over union of two ``(x1, y1, x2, y2)`` boxes (0 when either is empty)."""
     ix = max(0.0, min(a[2], b[2]) - max(a[0], b[0]))
     iy = max(0.0, min(a[3], b[3]) - max(a[1], b[1]))
     inter = ix * iy
@@ -172,8 +173,8 @@ class PrimarySelector:
 
             best = min(cands, key=cost)[0]
         else:
-            best_iou = max(cands, key=lambda c: _iou(c[1], args))
-            if _iou(best_iou[1], args) > 0:
+            best_iou = max(cands, key=lambda c: box_iou(c[1], args))
+            if box_iou(best_iou[1], args) > 0:
                 best = best_iou[0]
             else:
                 mx, my = (args[0] + args[2]) / 2, (args[1] + args[3]) / 2

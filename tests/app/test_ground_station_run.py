@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import socket
 import struct
 import threading
 import time
@@ -24,6 +23,7 @@ from app.sinks.base import RunContext
 from app.sinks.h264 import CLOCK_HZ
 from app.sinks.overlay import annotate
 from bench.rtp_receiver import RtpReceiver, free_rtp_port
+from mavlink_bridge.testing import free_tcp_port
 from perception.types import FrameResult, TrackState
 
 
@@ -44,14 +44,6 @@ class Capture:
 
     def close(self) -> None:
         pass
-
-
-def _free_tcp_port() -> int:
-    s = socket.socket()
-    s.bind(("127.0.0.1", 0))
-    port = s.getsockname()[1]
-    s.close()
-    return port
 
 
 class FoxgloveWsClient:
@@ -141,7 +133,7 @@ def _box_share(got, raw, want, box) -> float | None:
 @pytest.fixture(scope="module")
 def ground_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("ground")
-    rtp_port, ws_port = free_rtp_port(), _free_tcp_port()
+    rtp_port, ws_port = free_rtp_port(), free_tcp_port()
     rx = RtpReceiver(rtp_port, idle_timeout_s=4.0).start()
     ws = FoxgloveWsClient(ws_port, "/camera/annotations").start()
     cfg = load_app_config(

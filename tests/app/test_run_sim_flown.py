@@ -16,6 +16,7 @@ import pytest
 from app.config import load_app_config
 from app.runtime.session import run_session
 from app.sources.sim_source import SimSource
+from mavlink_bridge.targets import box_iou
 from mavlink_bridge.testing import free_udp_port
 from sim_fixtures.autopilot import FakeAutopilot, telemetry_from_tlog
 from sim_fixtures.replay import SITL_LOG_DIR
@@ -67,14 +68,6 @@ class _Keep:
 
     def close(self):
         pass
-
-
-def _iou(a, b) -> float:
-    ix = max(0.0, min(a[2], b[2]) - max(a[0], b[0]))
-    iy = max(0.0, min(a[3], b[3]) - max(a[1], b[1]))
-    inter = ix * iy
-    union = (a[2] - a[0]) * (a[3] - a[1]) + (b[2] - b[0]) * (b[3] - b[1]) - inter
-    return inter / union if union > 0 else 0.0
 
 
 def _metres(lat1, lon1, lat2, lon2) -> float:
@@ -148,7 +141,7 @@ def test_a_sim_source_is_flown_by_the_link_and_geolocates_around_the_links_home(
         for tr in res.tracks:
             if tr.geo is None or tr.state.name != "CONFIRMED":
                 continue
-            hits = [(g, _iou(tr.box, g.box)) for g in src.gt.get(res.frame.seq, [])]
+            hits = [(g, box_iou(tr.box, g.box)) for g in src.gt.get(res.frame.seq, [])]
             g, iou = max(hits, key=lambda h: h[1], default=(None, 0.0))
             if g is None or iou < 0.3:
                 continue

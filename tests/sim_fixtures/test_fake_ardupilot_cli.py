@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import socket
 import threading
 import time
 
@@ -10,20 +9,12 @@ import pytest
 
 from app.cli import main
 from mavlink_bridge.mav import mavlink2 as M
-from mavlink_bridge.testing import free_udp_port
+from mavlink_bridge.testing import free_tcp_port, free_udp_port
 from sim_fixtures.autopilot.peer import Peer
 
 
-def _free_tcp_port() -> int:
-    s = socket.socket()
-    s.bind(("127.0.0.1", 0))
-    port = s.getsockname()[1]
-    s.close()
-    return port
-
-
 def test_serial_link_and_param_from_the_command_line(capsys):
-    p0, p1 = free_udp_port(), _free_tcp_port()
+    p0, p1 = free_udp_port(), free_tcp_port()
     argv = ["sim", "autopilot", "--url", f"udpin:127.0.0.1:{p0}", "--serial", f"tcpin:127.0.0.1:{p1}"]
     argv += ["--param", "PRX1_TYPE=2", "--duration", "8"]
     rc: list[int] = []
