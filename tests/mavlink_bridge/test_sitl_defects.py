@@ -27,14 +27,16 @@ def test_attitude_rate_reset_by_a_gcs_request_data_stream_is_requested_again():
     proxy = FakeMavProxy(
         f"udpout:127.0.0.1:{ap}",
         [f"udpout:127.0.0.1:{out_bridge}", f"udpin:127.0.0.1:{out_gcs}"],
-        first_request_s=2.0,
+        # After the bridge has adopted the vehicle (a few heartbeats) and set its intervals, as
+        # MAVProxy's periodic request arrives on a link that is already running.
+        first_request_s=4.0,
         stream_request_interval_s=60.0,
     ).start()
     att = ListBuffer()
     bridge = MavlinkBridge(MavlinkConfig(url=f"udpin:127.0.0.1:{out_bridge}"), att).start()
     try:
-        assert wait_for(lambda: bridge.status()["intervals"]["ATTITUDE"]["state"] == "accepted", 3.0)
-        assert wait_for(lambda: proxy.stream_requests_sent == 1, 3.0)
+        assert wait_for(lambda: bridge.status()["intervals"]["ATTITUDE"]["state"] == "accepted", 4.0)
+        assert wait_for(lambda: proxy.stream_requests_sent == 1, 4.0)
         assert wait_for(lambda: fake.rates_hz[M.MAVLINK_MSG_ID_ATTITUDE] == 4.0, 1.0)
         # Below half the rate for > 2 s: asked again, and the rate comes back.
         assert wait_for(lambda: bridge.counters["rate_rerequests"] >= 1, 4.0)
