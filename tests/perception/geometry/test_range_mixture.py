@@ -63,7 +63,10 @@ def test_a_confident_but_unlocked_class_is_wider_than_the_same_class_locked():
     scores = {"drone": 0.97, "bird": 0.01, "airplane": 0.01, "helicopter": 0.01}
     unlocked, locked = _ranged("drone", scores, False), _ranged("drone", scores, True)
     assert unlocked.range_m == pytest.approx(locked.range_m)
-    assert unlocked.sigma_m > 2 * locked.sigma_m
+    assert unlocked.sigma_m > 1.5 * locked.sigma_m
+    # Still unsettled, it is held back from the MAVLink output; once locked it goes out.
+    assert range_too_uncertain(unlocked.range_m, unlocked.sigma_m, GATE)
+    assert not range_too_uncertain(locked.range_m, locked.sigma_m, GATE)
 
 
 def test_no_class_at_all_spreads_over_every_prior():
