@@ -20,15 +20,15 @@ def _default_priors() -> dict[str, SizePrior]:
     # The largest visible extent, as the detector's box measures it: a small quadcopter's rotors
     # reach past its motor-to-motor diagonal (a 0.35 m diagonal spans about 0.6 m tip to tip), and
     # drones range from palm-sized to over a metre. Airplanes come in two kinds that a box cannot
-    # tell apart: light aircraft of 8-16 m span and airliners of 28-80 m. A prior at either kind
-    # leaves the other several sigma out (a light aircraft read as an airliner is ranged three times
-    # too far with a narrow sigma), so the prior sits at the log-centre of the whole span, with the
-    # spread that puts both kinds within +-2 sigma.
+    # tell apart: light aircraft of 8-16 m span and airliners of 28-80 m. A narrow prior at the
+    # airliners leaves a light aircraft three times too far with a confident sigma; the spread is
+    # that of the whole class (both kinds within +-2 sigma), which also says, truthfully, that an
+    # airplane's range from its box alone is too loose to send as a traffic report.
     return {
         "drone": SizePrior(size_m=0.6, sigma_rel=0.5),
         "bird": SizePrior(size_m=0.5, sigma_rel=0.5),
         "helicopter": SizePrior(size_m=12.0, sigma_rel=0.35),
-        "airplane": SizePrior(size_m=25.0, sigma_rel=0.5),
+        "airplane": SizePrior(size_m=35.0, sigma_rel=0.7),
     }
 
 

@@ -50,7 +50,7 @@ def test_a_small_box_gets_a_wider_relative_sigma_than_a_large_one():
     assert large.sigma_m / large.range_m < prior * 1.01
 
 
-def test_airplanes_of_both_kinds_fall_inside_two_sigma_and_a_locked_one_is_still_sent():
+def test_airplanes_of_both_kinds_fall_inside_two_sigma_and_are_too_loose_to_send():
     # Light aircraft (9-15 m span) and airliners (28-65 m), log-uniform within each, at ranges
     # where their boxes are 6-60 px: both kinds belong to the class, so both must be covered.
     rng = np.random.default_rng(0)
@@ -63,8 +63,12 @@ def test_airplanes_of_both_kinds_fall_inside_two_sigma_and_a_locked_one_is_still
     narrow = dict(GeometryConfig().size_priors)
     narrow["airplane"] = SizePrior(size_m=35.0, sigma_rel=0.5)
     assert _coverage("airplane", sizes, ranges, GeometryConfig(size_priors=narrow)) < 0.8
+    # Light aircraft or airliner, the box cannot say: even a locked airplane's range is held back
+    # from the MAVLink traffic reports, while a locked drone's goes out.
     est = _locked_range("airplane", 11.0, 1500.0)
-    assert not range_too_uncertain(est.range_m, est.sigma_m, GATE)
+    assert range_too_uncertain(est.range_m, est.sigma_m, GATE)
+    drone = _locked_range("drone", 0.6, 60.0)
+    assert not range_too_uncertain(drone.range_m, drone.sigma_m, GATE)
 
 
 def test_drones_from_palm_sized_to_a_metre_and_a_half_fall_inside_two_sigma():
