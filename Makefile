@@ -25,10 +25,10 @@ demo: $(STAMP)
 	$(BIN)/eyeinsky run
 
 test: $(STAMP)
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n 2
 
 test-all: $(STAMP)
-	$(BIN)/python -m pytest -q -m ''
+	$(BIN)/python -m pytest -q -n 2 -m ''
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
