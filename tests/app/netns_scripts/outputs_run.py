@@ -12,13 +12,14 @@ import time
 from pathlib import Path
 
 import numpy as np
+from one_box_stages import OneBoxStages
 
 from app.config import load_app_config
 from app.runtime.build import NoClassifier
 from app.runtime.pipeline import Pipeline
 from app.runtime.session import run_session
 from app.sources.base import SourceInfo, SourceItem
-from perception.types import CameraIntrinsics, Detection, Frame, Homography, Track, TrackState
+from perception.types import CameraIntrinsics, Frame
 
 
 class Noise:
@@ -42,19 +43,6 @@ class Noise:
         pass
 
 
-class Stages:
-    def update(self, *args, **kwargs):
-        if len(args) == 4:
-            return [Track(7, d.box.copy(), d.score, TrackState.CONFIRMED, hits=5) for d in args[0]]
-        return Homography.identity()
-
-    def detect(self, frame):
-        return [Detection(np.array([10.0, 10.0, 40.0, 30.0]), 0.8)]
-
-    def annotate(self, track, *args):
-        return track
-
-
 def main() -> None:
     out, n, w, h, paced = (
         Path(sys.argv[1]),
@@ -64,7 +52,7 @@ def main() -> None:
         sys.argv[5] == "1",
     )
     cfg = load_app_config(overrides={"runtime": {"progress": False, "evaluate": False}})
-    st = Stages()
+    st = OneBoxStages((10.0, 10.0, 40.0, 30.0))
     summary = run_session(
         cfg, out, pipeline=Pipeline(st, st, st, NoClassifier(), st), source=Noise(n, w, h, paced)
     )

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 import zenoh
+from one_box_stages import OneBoxStages
 
 from app.config import load_app_config
 from app.runtime.build import NoClassifier
@@ -24,7 +25,7 @@ from app.sinks.zenoh_config import session_config
 from app.sources.base import SourceInfo, SourceItem
 from mavlink_bridge.mav import signing_secret
 from mavlink_bridge.testing import free_udp_port
-from perception.types import CameraIntrinsics, Detection, Frame, Homography, Track, TrackState
+from perception.types import CameraIntrinsics, Frame
 from sim_fixtures.fake_autopilot import FakeAutopilot
 
 
@@ -44,19 +45,6 @@ class Live:
 
     def close(self):
         pass
-
-
-class Stages:
-    def update(self, *args, **kwargs):
-        if len(args) == 4:
-            return [Track(7, d.box.copy(), d.score, TrackState.CONFIRMED, hits=5) for d in args[0]]
-        return Homography.identity()
-
-    def detect(self, frame):
-        return [Detection(np.array([10.0, 10.0, 20.0, 16.0]), 0.8)]
-
-    def annotate(self, track, *args):
-        return track
 
 
 def main() -> None:
@@ -90,7 +78,7 @@ def main() -> None:
 
     th = threading.Thread(target=ground, daemon=True)
     th.start()
-    st = Stages()
+    st = OneBoxStages((10.0, 10.0, 20.0, 16.0))
     summary = run_session(
         cfg, out / "run", pipeline=Pipeline(st, st, st, NoClassifier(), st), source=Live(60)
     )
