@@ -240,6 +240,10 @@ def run_session(
     summary = stats.summary(sink_drops(opened))
     if mav_sink is not None:
         summary["mavlink"] = mav_sink.bridge.counters_summary()
+        # Targets the MAVLink output left out because their range was too wide to act on.
+        summary["mavlink_range_too_uncertain"] = int(
+            mav_sink.bridge.counters.get("targets_range_too_uncertain", 0)
+        )
         meter = getattr(mav_sink, "attitude_meter", None)
         starved = meter.warning() if meter is not None else None
         if starved:
@@ -262,9 +266,6 @@ def run_session(
             f"the hypervisor took {100 * steal:.0f} % of this machine's CPU time during the run (CPU "
             "steal): its latency and dropped frames say as much about the host as about the pipeline"
         )
-    if mav_sink is not None:  # targets the MAVLink output left out because their range was too wide
-        skipped = mav_sink.bridge.counters.get("targets_range_too_uncertain", 0)
-        summary["mavlink_range_too_uncertain"] = int(skipped)
     summary["source"] = {
         "name": redact_text(info.name),
         "modality": info.modality,
