@@ -12,7 +12,7 @@ detector:
   box_pad_ir: 0.0
   refine_small_boxes: true
   # Mirrored-frame test-time augmentation on the thermal camera only; RGB keeps the faster single pass
-  # (measurements: docs/RESULTS.md, Latency).
+  # (measurements: docs/decisions.md, the #32 history section, "Latency").
   flip_tta_rgb: false
   flip_tta_ir: true
 # The simulator's targets cross and re-enter often; the wider re-find gate of the stage default serves

@@ -44,8 +44,8 @@ class DetectorConfig(StrictModel):
     # How a frame is shrunk to the model input. "area" averages, the only alias-free choice for a 2x
     # shrink (the dataset's cameras); at a ratio that is not a whole number it costs 2.5-3.6 ms a 360x360
     # frame on a 2-vCPU Xeon, against 0.5-0.6 ms for "linear" (bilinear), which for mild shrinks
-    # (360 -> 352 px) scored about the same: 8-s suite RGB 61.46 -> 61.23, thermal 50.91 -> 51.02
-    # (docs/RESULTS.md, Latency). Enlarging is always bilinear.
+    # scored about the same (docs/decisions.md, "Precision measurements moved from the code").
+    # Enlarging is always bilinear.
     resize: Literal["area", "linear"] = "area"
     # Box width/height multiplier about the centre, then a margin in frame pixels on every side, both
     # calibrated on the TRAIN clips of the real dataset (its labels carry a roughly constant margin around

@@ -2,9 +2,9 @@
 
 onnxruntime's uint8 x int8 convolutions run on VNNI / AMX (x86) or the dot-product extension (Arm).
 Without them x86 falls back to a 16-bit multiply-add whose pairwise sums saturate, so the same int8
-model scores differently, and worse: on a Skylake-class Xeon without VNNI the shipped simulator
-detector in int8 lost the thermal suite 50.91 -> 47.75 HOTA against its fp32 twin (docs/RESULTS.md,
-"The same code on a second machine").
+model scores differently, and worse: on a Xeon without VNNI the shipped simulator detector in int8
+scored clearly below its fp32 twin on the thermal suite (docs/decisions.md, "Precision measurements
+moved from the code").
 """
 
 from __future__ import annotations
