@@ -37,7 +37,9 @@ class SourceConfig(StrictModel):
     spec: str = Field(
         "sim:M2", description="video file | camera index | rtsp/http/gstreamer url | sim:<name>"
     )
-    modality: Literal["rgb", "ir"] = "rgb"
+    modality: Literal["rgb", "ir"] = Field(
+        "rgb", description="what the camera sees: 'rgb' colour or 'ir' thermal (picks the models and tuning)"
+    )
     telemetry: str | None = Field(
         None, description="telemetry.csv or the flight's MAVLink .tlog beside a recorded video"
     )
@@ -47,11 +49,17 @@ class SourceConfig(StrictModel):
     hfov_rad: float = Field(0.6, gt=0.0, lt=3.14, description="camera horizontal FOV when no camera.json")
     fps: float | None = Field(None, gt=0.0, description="override a video's frame rate; sim: render rate")
     # simulated sources
-    sim_duration_s: float | None = Field(12.0, gt=0.0)
-    sim_width: int = Field(360, ge=32)
-    sim_height: int = Field(360, ge=32)
-    sim_seed: int = 0
-    sim_ir_image: Literal["thermal", "pseudo_ir"] = "thermal"
+    sim_duration_s: float | None = Field(
+        12.0, gt=0.0, description="sim: length of the scenario in seconds (null: the scenario's own)"
+    )
+    sim_width: int = Field(360, ge=32, description="sim: rendered frame width, pixels")
+    sim_height: int = Field(360, ge=32, description="sim: rendered frame height, pixels")
+    sim_seed: int = Field(0, description="sim: random seed of the scenario (targets' paths, noise)")
+    sim_ir_image: Literal["thermal", "pseudo_ir"] = Field(
+        "thermal",
+        description="sim, modality ir: 'thermal' a rendered microbolometer image, 'pseudo_ir' the "
+        "inverted, equalised grey of the RGB frame",
+    )
     # The attitude handed to the pipeline with each simulated frame, as a real link delivers it
     # (sim_fixtures.sensor.AttitudeErrors); all 0: the exact attitude the frame was rendered with.
     sim_attitude_latency_s: float = Field(
@@ -101,12 +109,22 @@ class OutputsConfig(StrictModel):
     dir: str = Field(
         "runs", description="parent of the per-run directory runs/<time>/ when --out is not given"
     )
-    video: bool = True
-    video_name: str = "annotated.mp4"
-    video_fourcc: str = Field("mp4v", min_length=4, max_length=4)
-    draw_tentative: bool = False
-    jsonl: bool = True
-    mot: bool = True
+    video: bool = Field(
+        True, description="write the annotated video (boxes, ids, classes) into the run directory"
+    )
+    video_name: str = Field(
+        "annotated.mp4", description="file name of the annotated video in the run directory"
+    )
+    video_fourcc: str = Field(
+        "mp4v", min_length=4, max_length=4, description="four-letter codec code of the annotated video"
+    )
+    draw_tentative: bool = Field(
+        False, description="also draw tracks not yet confirmed (annotated video and live stream)"
+    )
+    jsonl: bool = Field(True, description="write tracks.jsonl: one JSON line of tracks per frame")
+    mot: bool = Field(
+        True, description="write mot.txt: the tracks in MOTChallenge text format (for TrackEval)"
+    )
     async_queue: int = Field(64, ge=1, description="per-sink queue before drop-oldest starts")
 
     @field_validator("video_name", "video_fourcc")
@@ -121,13 +139,19 @@ class OutputsConfig(StrictModel):
 class RuntimeConfig(StrictModel):
     """The loop around the stages."""
 
-    max_frames: int | None = Field(None, ge=1)
-    progress: bool = True
+    max_frames: int | None = Field(
+        None, ge=1, description="stop after this many frames (null: run to the end)"
+    )
+    progress: bool = Field(True, description="show a progress bar on the terminal")
     evaluate: bool = Field(
         True, description="score the run when it has ground truth (the simulator, or gt/gt.txt by a video)"
     )
-    attitude_max_age_s: float = Field(0.2, gt=0.0)
-    vehicle: str = "uav1"
+    attitude_max_age_s: float = Field(
+        0.2,
+        gt=0.0,
+        description="a frame farther than this (seconds) from the nearest attitude sample gets no attitude",
+    )
+    vehicle: str = Field("uav1", description="vehicle name in outputs and the Zenoh key prefix ({vehicle})")
 
 
 class ActiveProfile(StrictModel):
@@ -141,19 +165,37 @@ class ActiveProfile(StrictModel):
 class AppConfig(StrictModel):
     """The full configuration of ``eyeinsky run``."""
 
-    profile: ActiveProfile = ActiveProfile()
-    source: SourceConfig = SourceConfig()
-    egomotion: EgoMotionConfig = EgoMotionConfig()
-    detector: DetectorConfig = DetectorConfig()
-    tracker: TrackerConfig = TrackerConfig()
-    classifier: ClassifierConfig = ClassifierConfig()
-    geometry: GeometryConfig = GeometryConfig()
-    mavlink: MavlinkConfig = MavlinkConfig()
-    zenoh: ZenohConfig = ZenohConfig()
-    stream: StreamConfig = StreamConfig()
-    foxglove: FoxgloveConfig = FoxgloveConfig()
-    outputs: OutputsConfig = OutputsConfig()
-    runtime: RuntimeConfig = RuntimeConfig()
+    profile: ActiveProfile = Field(
+        ActiveProfile(), description="the profile overlay in effect (set by the loader)"
+    )
+    source: SourceConfig = Field(
+        SourceConfig(), description="where frames come from: video, camera, stream or simulator"
+    )
+    egomotion: EgoMotionConfig = Field(
+        EgoMotionConfig(), description="camera motion between frames, from attitude and optical flow"
+    )
+    detector: DetectorConfig = Field(DetectorConfig(), description="the ONNX object detector")
+    tracker: TrackerConfig = Field(
+        TrackerConfig(), description="the multi-object tracker (BYTE) and its policies"
+    )
+    classifier: ClassifierConfig = Field(
+        ClassifierConfig(), description="what each track is (drone, bird, airplane, helicopter)"
+    )
+    geometry: GeometryConfig = Field(
+        GeometryConfig(), description="range from class size and angular size, and geolocation"
+    )
+    mavlink: MavlinkConfig = Field(
+        MavlinkConfig(), description="the MAVLink link to the autopilot and ground station"
+    )
+    zenoh: ZenohConfig = Field(ZenohConfig(), description="tracks, detections and video published on Zenoh")
+    stream: StreamConfig = Field(StreamConfig(), description="the annotated video as an RTP/UDP H.264 stream")
+    foxglove: FoxgloveConfig = Field(
+        FoxgloveConfig(), description="run.mcap recording and the Foxglove live view"
+    )
+    outputs: OutputsConfig = Field(OutputsConfig(), description="files written into the run directory")
+    runtime: RuntimeConfig = Field(
+        RuntimeConfig(), description="the processing loop: frame limit, progress, attitude age"
+    )
 
 
 def resolve_repo_path(path: str | Path) -> Path:

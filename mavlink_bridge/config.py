@@ -31,15 +31,38 @@ class MavlinkConfig(StrictModel):
     camera_component_id: int = Field(
         100, ge=100, le=105, description="MAV_COMP_ID_CAMERA..CAMERA6 (QGC needs 100-105)"
     )
-    autopilot_component_id: int = Field(1, ge=1, le=255)
+    autopilot_component_id: int = Field(
+        1,
+        ge=1,
+        le=255,
+        description="autopilot's component id until its heartbeat says otherwise (1: MAV_COMP_ID_AUTOPILOT1)",
+    )
     # in: rates the bridge asks for with MAV_CMD_SET_MESSAGE_INTERVAL (0 leaves the stream alone)
-    attitude_rate_hz: float = Field(50.0, ge=0.0, le=400.0)
-    gimbal_rate_hz: float = Field(20.0, ge=0.0, le=400.0)
-    position_rate_hz: float = Field(10.0, ge=0.0, le=100.0)
-    system_time_rate_hz: float = Field(1.0, ge=0.0, le=10.0)
-    command_ack_timeout_s: float = Field(0.5, gt=0.0, le=10.0)
+    attitude_rate_hz: float = Field(
+        50.0, ge=0.0, le=400.0, description="ATTITUDE stream rate asked for, Hz (0: leave it alone)"
+    )
+    gimbal_rate_hz: float = Field(
+        20.0,
+        ge=0.0,
+        le=400.0,
+        description="GIMBAL_DEVICE_ATTITUDE_STATUS stream rate asked for, Hz (0: leave it alone)",
+    )
+    position_rate_hz: float = Field(
+        10.0,
+        ge=0.0,
+        le=100.0,
+        description="GLOBAL_POSITION_INT stream rate asked for, Hz (0: leave it alone)",
+    )
+    system_time_rate_hz: float = Field(
+        1.0, ge=0.0, le=10.0, description="SYSTEM_TIME stream rate asked for, Hz (0: leave it alone)"
+    )
+    command_ack_timeout_s: float = Field(
+        0.5, gt=0.0, le=10.0, description="seconds to wait for a COMMAND_ACK before resending"
+    )
     command_retries: int = Field(5, ge=0, le=50, description="resends after the first try without an ACK")
-    timesync_interval_s: float = Field(1.0, gt=0.0, le=60.0)
+    timesync_interval_s: float = Field(
+        1.0, gt=0.0, le=60.0, description="seconds between TIMESYNC requests (clock offset to the autopilot)"
+    )
     gimbal_frame: GimbalFrameMode = Field(
         "body",
         description="how GIMBAL_DEVICE_ATTITUDE_STATUS.q composes with the vehicle attitude: 'body' "
@@ -58,7 +81,7 @@ class MavlinkConfig(StrictModel):
         ["ADSB_VEHICLE"], description="MAVLink message names copied to gcs_url (our outgoing ones)"
     )
     # out
-    heartbeat_interval_s: float = Field(1.0, gt=0.0, le=10.0)
+    heartbeat_interval_s: float = Field(1.0, gt=0.0, le=10.0, description="seconds between our HEARTBEATs")
     tracking_status_idle_interval_s: float = Field(
         1.0, gt=0.0, description="IDLE CAMERA_TRACKING_IMAGE_STATUS period"
     )
@@ -67,7 +90,12 @@ class MavlinkConfig(StrictModel):
         False, description="ADSB_VEHICLE per geolocated target: can trigger avoidance, opt-in"
     )
     adsb_rate_hz: float = Field(2.0, gt=0.0, le=50.0, description="per target")
-    adsb_icao_base: int = Field(0xE00000, ge=0, le=0xFFFFFF - 0xFFFF)
+    adsb_icao_base: int = Field(
+        0xE00000,
+        ge=0,
+        le=0xFFFFFF - 0xFFFF,
+        description="ICAO address of track 0 in ADSB_VEHICLE; a target's address is this plus its track id",
+    )
     adsb_max_range_m: float = Field(
         10000.0,
         gt=0.0,
@@ -86,7 +114,9 @@ class MavlinkConfig(StrictModel):
         description="ADSB_VEHICLE / OBSTACLE_DISTANCE_3D only for targets whose range 1-sigma is at "
         "most this fraction of the range (skipped ones are counted: targets_range_too_uncertain)",
     )
-    obstacle_min_distance_m: float = Field(1.0, ge=0.0)
+    obstacle_min_distance_m: float = Field(
+        1.0, ge=0.0, description="OBSTACLE_DISTANCE_3D min_distance, m; nearer targets are not sent"
+    )
     obstacle_max_distance_m: float = Field(
         655.0,
         gt=0.0,
@@ -101,14 +131,22 @@ class MavlinkConfig(StrictModel):
         description="send an empty OBSTACLE_DISTANCE_3D when no obstacle went out for this long (ArduPilot "
         "times proximity out after 0.5 s; with PRX1_TYPE=2 arming needs data); 0 disables",
     )
-    statustext: bool = True
-    statustext_min_interval_s: float = Field(5.0, ge=0.0)
+    statustext: bool = Field(True, description="announce each new drone track with a STATUSTEXT")
+    statustext_min_interval_s: float = Field(
+        5.0, ge=0.0, description="seconds between two STATUSTEXT announcements (more are suppressed)"
+    )
     named_value_rate_hz: float = Field(1.0, ge=0.0, le=50.0, description="0 disables NAMED_VALUE_FLOAT")
     # camera protocol v2
-    camera_vendor: str = Field("EyeInSky", max_length=31)
-    camera_model: str = Field("tracker", max_length=31)
+    camera_vendor: str = Field(
+        "EyeInSky", max_length=31, description="vendor name in CAMERA_INFORMATION (at most 31 characters)"
+    )
+    camera_model: str = Field(
+        "tracker", max_length=31, description="model name in CAMERA_INFORMATION (at most 31 characters)"
+    )
     video_stream_url: str | None = Field(None, description="advertised in VIDEO_STREAM_INFORMATION when set")
-    video_stream_thermal: bool = False
+    video_stream_thermal: bool = Field(
+        False, description="advertise the video stream as thermal in VIDEO_STREAM_INFORMATION"
+    )
     camera_pixel_pitch_um: float = Field(
         3.0,
         gt=0.0,
@@ -125,7 +163,9 @@ class MavlinkConfig(StrictModel):
     signing_key_file: str | None = Field(
         None, description="file holding the signing key (chmod 600); instead of an inline signing_key"
     )
-    signing_link_id: int = Field(0, ge=0, le=255)
+    signing_link_id: int = Field(
+        0, ge=0, le=255, description="MAVLink 2 signing link id of our messages, 0-255"
+    )
     accept_unsigned: bool = Field(
         False, description="with signing on, still accept unsigned incoming messages"
     )
@@ -142,7 +182,9 @@ class MavlinkConfig(StrictModel):
     )
     # robustness
     link_timeout_s: float = Field(3.0, gt=0.0, description="no autopilot heartbeat for this long: link down")
-    reconnect_interval_s: float = Field(1.0, gt=0.0, le=60.0)
+    reconnect_interval_s: float = Field(
+        1.0, gt=0.0, le=60.0, description="seconds between tries to reopen a failed link"
+    )
     output_queue_size: int = Field(8, ge=1, le=1024, description="frames queued for sending; oldest dropped")
 
     @model_validator(mode="before")

@@ -70,7 +70,9 @@ class Row(StrictModel):
 class PolarPath(StrictModel):
     """A smooth random walk around the camera inside a bearing sector and a range/height band."""
 
-    kind: Literal["polar"]
+    kind: Literal["polar"] = Field(
+        description="path type: 'polar', a random walk in a sector around the camera"
+    )
     bearing_half: Number = Field("bearing_half", description="half-width of the bearing sector, rad")
     r_min: Number = Field(description="nearest range, m")
     r_max: Number = Field(description="farthest range, m")
@@ -82,7 +84,7 @@ class PolarPath(StrictModel):
 class CrossingPath(StrictModel):
     """A straight pass across the view."""
 
-    kind: Literal["crossing"]
+    kind: Literal["crossing"] = Field(description="path type: 'crossing', a straight pass across the view")
     distance_m: float = Field(description="distance of the pass from the camera, m")
     speed_m_s: float = Field(description="ground speed, m/s")
     height_m: float = Field(description="height above the camera, m")
@@ -91,7 +93,9 @@ class CrossingPath(StrictModel):
 class CrashPairPath(StrictModel):
     """Two drones converging on a point ahead of the camera, colliding and falling."""
 
-    kind: Literal["crash_pair"]
+    kind: Literal["crash_pair"] = Field(
+        description="path type: 'crash_pair', two drones that collide and fall"
+    )
     meet_m: float = Field(description="distance of the meeting point from the camera, m")
     crash_at: float = Field(description="time of the collision, as a share of the duration")
 
@@ -99,7 +103,7 @@ class CrashPairPath(StrictModel):
 class FollowPath(StrictModel):
     """Ahead of the camera along the camera's own track (the camera follows it)."""
 
-    kind: Literal["follow"]
+    kind: Literal["follow"] = Field(description="path type: 'follow', ahead of the camera along its track")
     lead_m: Number = Field(description="distance ahead of the camera along its track, m")
     height_m: float = Field(description="height above the track, m")
     wobble: float = Field(description="amplitude of the random sideways/vertical wobble, m")
@@ -124,7 +128,9 @@ class TargetGroup(StrictModel):
 class Occluder(StrictModel):
     """Trees or buildings on the ground around the camera (they hide targets behind them)."""
 
-    kind: Literal["trees", "flanking_trees", "buildings"]
+    kind: Literal["trees", "flanking_trees", "buildings"] = Field(
+        description="'trees' around the view, 'flanking_trees' one each side of the view, or 'buildings'"
+    )
     count: int = Field(2, description="how many (flanking_trees: always one each side)")
     first_id: int | None = Field(None, description="first occluder id (default: trees 0, buildings 3000)")
     r_min: float = Field(description="nearest distance from the camera, m")

@@ -32,25 +32,53 @@ def check_endpoints(v: list[str]) -> list[str]:
 class ZenohConfig(StrictModel):
     """Zenoh session and publication settings."""
 
-    enabled: bool = False  # network output is opt-in: `eyeinsky run` opens no session unless asked
-    required: bool = False  # True: failing to open the session is an error; False: warn, run without
-    mode: Literal["peer", "client", "router"] = "peer"
-    connect: list[str] = Field(default_factory=list)
-    listen: list[str] = Field(default_factory=lambda: ["tcp/127.0.0.1:7447"])
-    multicast_scouting: bool = False
-    key_prefix: str = "eyeinsky/{vehicle}"
-    publish_tracks: bool = True
-    publish_detections: bool = True  # <prefix>/detections
-    tracks_include_detections: bool = False  # True: tracks messages carry detections too, as tracks.jsonl
-    status_rate_hz: float = Field(1.0, gt=0.0, le=50.0)
-    video: bool = False  # annotated JPEG on <prefix>/video
-    video_max_fps: float = Field(5.0, gt=0.0, le=60.0)
-    video_jpeg_quality: int = Field(70, ge=10, le=100)
-    video_max_width: int = Field(640, ge=32)  # wider frames are downscaled before encoding
-    liveliness: bool = True  # token <prefix>/alive for as long as the sink is open
-    queryables: bool = True  # <prefix>/tracks/latest and <prefix>/config
-    queue_size: int = Field(64, ge=1, le=10000)  # write() -> publisher thread; oldest dropped when full
-    express: bool = True  # no batching: lower latency per message
+    enabled: bool = Field(
+        False, description="open a Zenoh session and publish (network output is opt-in: off, none is opened)"
+    )
+    required: bool = Field(
+        False, description="true: failing to open the session stops the run; false: warn and run without"
+    )
+    mode: Literal["peer", "client", "router"] = Field(
+        "peer", description="Zenoh session mode: 'peer', 'client' (through a router) or 'router'"
+    )
+    connect: list[str] = Field(
+        default_factory=list, description="endpoints to connect to, e.g. tcp/192.168.1.10:7447"
+    )
+    listen: list[str] = Field(
+        default_factory=lambda: ["tcp/127.0.0.1:7447"],
+        description="endpoints to listen on (default: loopback only)",
+    )
+    multicast_scouting: bool = Field(
+        False, description="find peers by multicast (sends to 224.0.0.224 on every interface; opt-in)"
+    )
+    key_prefix: str = Field(
+        "eyeinsky/{vehicle}", description="key expression every topic goes under ({vehicle}: runtime.vehicle)"
+    )
+    publish_tracks: bool = Field(True, description="publish each frame's tracks on <prefix>/tracks")
+    publish_detections: bool = Field(
+        True, description="publish each frame's detections on <prefix>/detections"
+    )
+    tracks_include_detections: bool = Field(
+        False, description="tracks messages carry the frame's detections too, as in tracks.jsonl"
+    )
+    status_rate_hz: float = Field(1.0, gt=0.0, le=50.0, description="rate of <prefix>/status messages, Hz")
+    video: bool = Field(False, description="publish the annotated frame as JPEG on <prefix>/video")
+    video_max_fps: float = Field(5.0, gt=0.0, le=60.0, description="most video frames published per second")
+    video_jpeg_quality: int = Field(70, ge=10, le=100, description="JPEG quality of the video frames, 10-100")
+    video_max_width: int = Field(
+        640, ge=32, description="wider frames are downscaled to this width (pixels) before encoding"
+    )
+    liveliness: bool = Field(
+        True, description="hold a liveliness token <prefix>/alive while the sink is open"
+    )
+    queryables: bool = Field(True, description="answer queries on <prefix>/tracks/latest and <prefix>/config")
+    queue_size: int = Field(
+        64,
+        ge=1,
+        le=10000,
+        description="messages queued for the publisher thread; the oldest is dropped when full",
+    )
+    express: bool = Field(True, description="send each message at once, without batching (lower latency)")
     # security (docs/ZENOH.md "Security"): TLS on tls/ endpoints, access control
     tls_certificate_file: str | None = Field(None, description="PEM certificate of a tls/ listener")
     tls_private_key_file: str | None = Field(None, description="PEM private key of a tls/ listener")

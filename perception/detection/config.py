@@ -19,14 +19,17 @@ class DetectorConfig(StrictModel):
     1xQx4 normalised cxcywh and ``labels`` 1xQx(C+1) logits).
     """
 
-    backend: Literal["onnx", "rfdetr_onnx"] = "onnx"
+    backend: Literal["onnx", "rfdetr_onnx"] = Field(
+        "onnx",
+        description="'onnx': the shipped centre-heatmap detector; 'rfdetr_onnx': a user's RF-DETR export",
+    )
     model: str = Field(DEFAULT_MODEL, description="ONNX file; relative paths are relative to the repo root")
     model_ir: str | None = Field(None, description="separate model for IR frames (default: same as model)")
     # On a CPU without 8-bit dot-product instructions (no VNNI/AMX, no Arm dotprod) onnxruntime's int8
     # convolutions saturate (perception/detection/cpu_features.py). For these modalities an int8 model
-    # `NAME_int8.onnx` is then replaced by its fp32 twin `NAME.onnx` beside it, when there is one. On
-    # such a Xeon the 8-s thermal suite scored DetA 41.5 / HOTA 47.75 in int8 against 46.3 / 50.91 in
-    # fp32, while RGB lost nothing (DetA 58.1 vs 57.7) and keeps the faster int8 model.
+    # `NAME_int8.onnx` is then replaced by its fp32 twin `NAME.onnx` beside it, when there is one. Thermal
+    # loses accuracy to that saturation, RGB does not and keeps the faster int8 model (docs/decisions.md,
+    # "House — config descriptions").
     int8_fp32_twin: list[Literal["rgb", "ir"]] = Field(
         default_factory=lambda: ["ir"],
         description="modalities whose int8 model gives way to its fp32 twin "
@@ -39,38 +42,58 @@ class DetectorConfig(StrictModel):
     )
     # The model sees the frame resized by this factor (then rounded to a multiple of 16); boxes are mapped
     # back to frame pixels. 0.5 for RGB matches training (RGB 640x512 clips were halved to 320x256).
-    input_scale_rgb: float = Field(0.5, gt=0.0, le=4.0)
-    input_scale_ir: float = Field(1.0, gt=0.0, le=4.0)
+    input_scale_rgb: float = Field(
+        0.5, gt=0.0, le=4.0, description="RGB frames are resized by this factor for the model (1: as is)"
+    )
+    input_scale_ir: float = Field(
+        1.0, gt=0.0, le=4.0, description="IR frames are resized by this factor for the model (1: as is)"
+    )
     # How a frame is shrunk to the model input. "area" averages, the only alias-free choice for a 2x
-    # shrink (the dataset's cameras); at a ratio that is not a whole number it costs 2.5-3.6 ms a 360x360
-    # frame on a 2-vCPU Xeon, against 0.5-0.6 ms for "linear" (bilinear), which for mild shrinks
-    # scored about the same (docs/decisions.md, "Precision measurements moved from the code").
-    # Enlarging is always bilinear.
-    resize: Literal["area", "linear"] = "area"
+    # shrink (the dataset's cameras); at a ratio that is not a whole number it is several times slower
+    # than "linear" (bilinear), which for mild shrinks scores about the same (docs/decisions.md,
+    # "Precision measurements moved from the code"). Enlarging is always bilinear.
+    resize: Literal["area", "linear"] = Field(
+        "area",
+        description="how a frame is shrunk to the model input: 'area' (averaging) or 'linear' (bilinear)",
+    )
     # Box width/height multiplier about the centre, then a margin in frame pixels on every side, both
     # calibrated on the TRAIN clips of the real dataset (its labels carry a roughly constant margin around
     # the visible object, which a multiplier alone over-grows on large and under-grows on small boxes);
     # 1.0 and 0.0 = raw model.
-    box_scale_rgb: float = Field(0.9, gt=0.0, le=4.0)
-    box_scale_ir: float = Field(0.85, gt=0.0, le=4.0)
+    box_scale_rgb: float = Field(
+        0.9, gt=0.0, le=4.0, description="RGB box width/height multiplier about its centre (1: raw model)"
+    )
+    box_scale_ir: float = Field(
+        0.85, gt=0.0, le=4.0, description="IR box width/height multiplier about its centre (1: raw model)"
+    )
     box_pad_rgb: float = Field(3.0, ge=-8.0, le=32.0, description="pixels added on every side (RGB)")
     box_pad_ir: float = Field(1.5, ge=-8.0, le=32.0, description="pixels added on every side (IR)")
     # Tight boxes for small objects from local contrast (perception/detection/box_refine.py). For cameras
     # whose ground truth is the visible extent (the simulator); the real dataset's labels carry a margin.
-    refine_small_boxes: bool = False
+    refine_small_boxes: bool = Field(
+        False, description="tighten small boxes to the object's local contrast (for visible-extent labels)"
+    )
     refine_max_size_px: float = Field(24.0, gt=0.0, description="longer box side up to which to refine")
     refine_threshold_frac: float = Field(0.5, gt=0.0, lt=1.0, description="blob = contrast >= this x peak")
     refine_min_score: float = Field(0.25, ge=0.0, le=1.0, description="lower-scored boxes are not refined")
     # Test-time augmentation: the mirrored frame runs in the same batch and its maps are averaged in
-    # (about 1.8x the detector's cost). Real RGB validation clips: F1 0.833 -> 0.851, AP50 0.804 -> 0.816
-    # (models/detector/MODEL_CARD.md).
-    flip_tta_rgb: bool = False
-    flip_tta_ir: bool = False
+    # (nearly twice the detector's cost, for a small gain: models/detector/MODEL_CARD.md).
+    flip_tta_rgb: bool = Field(
+        False, description="RGB: also detect on the mirrored frame and average the two"
+    )
+    flip_tta_ir: bool = Field(False, description="IR: also detect on the mirrored frame and average the two")
     rfdetr_input_size: int = Field(384, ge=32, description="square input of an RF-DETR export (fixed shape)")
     # Low-score detections are kept for BYTE's second association stage.
-    score_threshold: float = Field(0.1, ge=0.0, le=1.0)
-    nms_iou: float = Field(0.5, gt=0.0, le=1.0)
-    max_detections: int = Field(100, ge=1)
+    score_threshold: float = Field(
+        0.1, ge=0.0, le=1.0, description="detections scoring lower (0-1) are dropped"
+    )
+    nms_iou: float = Field(
+        0.5,
+        gt=0.0,
+        le=1.0,
+        description="a box overlapping a better-scored one by more than this IoU (0-1) is suppressed",
+    )
+    max_detections: int = Field(100, ge=1, description="most detections kept per frame, best scores first")
     threads: int = Field(2, ge=1, description="onnxruntime intra-op threads")
     # onnxruntime's worker threads busy-wait between parallel sections by default, which keeps a run
     # alone on the machine fast but burns the cores its neighbours need (the video encoder, the MAVLink

@@ -18,20 +18,31 @@ class EgoMotionConfig(StrictModel):
     flow with the IMU rotation and gates it against the IMU prediction.
     """
 
-    mode: Literal["none", "flow", "imu", "imu+flow"] = "imu+flow"
+    mode: Literal["none", "flow", "imu", "imu+flow"] = Field(
+        "imu+flow",
+        description="cues for the camera motion: 'none' (identity), 'imu' (attitude only), 'flow' (optical "
+        "flow only) or 'imu+flow' (flow seeded and checked by the attitude)",
+    )
     flow_scale: float = Field(0.5, gt=0.05, le=1.0, description="image scale the flow runs at")
     flow_max_width_px: int = Field(
         320, ge=32, description="cap on the flow image width, so large frames stay within budget"
     )
-    dis_preset: Literal["ultrafast", "fast", "medium"] = "ultrafast"
+    dis_preset: Literal["ultrafast", "fast", "medium"] = Field(
+        "ultrafast", description="OpenCV DIS optical-flow preset: faster ones are coarser"
+    )
     grid_step_px: int = Field(8, ge=2, description="flow sample spacing, in pixels of the scaled image")
     min_gradient: float = Field(
         2.0, ge=0.0, description="mean |gradient| (grey levels/px) a grid cell needs to be sampled"
     )
     ransac_reproj_px: float = Field(2.0, gt=0.0, description="RANSAC inlier threshold, full-res px")
-    ransac_max_iters: int = Field(500, ge=10)
-    min_inliers: int = Field(24, ge=4)
-    min_inlier_ratio: float = Field(0.35, ge=0.0, le=1.0)
+    ransac_max_iters: int = Field(500, ge=10, description="most RANSAC iterations per flow fit")
+    min_inliers: int = Field(24, ge=4, description="flow fits with fewer inlier points are not trusted")
+    min_inlier_ratio: float = Field(
+        0.35,
+        ge=0.0,
+        le=1.0,
+        description="flow fits with a smaller share of inlier points (0-1) are not trusted",
+    )
     gate_px: float = Field(
         10.0, gt=0.0, description="max image-corner disagreement (full-res px) between flow and IMU"
     )
@@ -63,7 +74,9 @@ class EgoMotionConfig(StrictModel):
     )
     max_frame_dt_s: float = Field(1.0, gt=0.0, description="larger frame gaps invalidate the IMU delta")
     exclude_margin_px: float = Field(8.0, ge=0.0, description="dilation of excluded boxes, full-res px")
-    seed_with_imu: bool = True
+    seed_with_imu: bool = Field(
+        True, description="imu+flow: pre-warp the flow by the attitude rotation, so flow fits only the rest"
+    )
     seeded_residual_model: Literal["similarity", "affine", "homography"] = Field(
         "similarity",
         description="model of the flow residual after the IMU pre-warp; few DOF extrapolate safely "
@@ -74,4 +87,9 @@ class EgoMotionConfig(StrictModel):
         description="model fitted by flow alone (no IMU seed); auto = homography when inliers lie in "
         "at least min_homography_support of a 4x4 grid of image cells, else similarity",
     )
-    min_homography_support: float = Field(0.75, ge=0.0, le=1.0)
+    min_homography_support: float = Field(
+        0.75,
+        ge=0.0,
+        le=1.0,
+        description="flow_model auto: share (0-1) of the 4x4 image cells holding inliers a homography needs",
+    )
