@@ -61,12 +61,17 @@ def _run(args: argparse.Namespace) -> int:
     from app.runtime.stats import format_summary_table
 
     cfg = load_app_config(args.config, cli_overrides(args), profile=args.profile)
-    if args.print_config:
+    if args.print_config or args.explain:
         import yaml
 
         from common.redaction import redact
 
         print(f"# profile: {cfg.profile.name} ({cfg.profile.reason})")
+        if args.explain:
+            from app.config_explain import explain_yaml
+
+            print(explain_yaml(cfg), end="")
+            return 0
         print(yaml.safe_dump(redact(cfg.model_dump(mode="json")), sort_keys=False), end="")
         return 0
     out_dir = Path(args.out) if args.out else default_out_dir(cfg.outputs.dir)
@@ -155,5 +160,10 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--print-config",
         action="store_true",
         help="print the resolved configuration (every stage's values) as YAML and exit",
+    )
+    p.add_argument(
+        "--explain",
+        action="store_true",
+        help="print the resolved configuration with each key's description as a comment and exit",
     )
     p.set_defaults(func=_run)
