@@ -94,7 +94,7 @@ class MavlinkConfig(StrictModel):
         0xE00000,
         ge=0,
         le=0xFFFFFF - 0xFFFF,
-        description="ICAO address of track 0 in ADSB_VEHICLE; a target's address is this plus its track id",
+        description="ICAO address of track 0 in ADSB_VEHICLE; a target's is this + its track id mod 65535",
     )
     adsb_max_range_m: float = Field(
         10000.0,

@@ -36,7 +36,8 @@ class ZenohConfig(StrictModel):
         False, description="open a Zenoh session and publish (network output is opt-in: off, none is opened)"
     )
     required: bool = Field(
-        False, description="true: failing to open the session stops the run; false: warn and run without"
+        False,
+        description="true: failing to open the session stops the run with an error; false: warn, run without",
     )
     mode: Literal["peer", "client", "router"] = Field(
         "peer", description="Zenoh session mode: 'peer', 'client' (through a router) or 'router'"
