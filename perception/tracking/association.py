@@ -57,37 +57,50 @@ def associate(
         return [], list(track_idx), det_idx
     dets = det_boxes[det_idx]
     n = len(track_idx)
+    ti = np.array(track_idx, dtype=np.intp)
     # Every hypothesis's boxes go through one cost call (its Python overhead, not the arithmetic,
     # dominates at these sizes): world-fixed, camera-fixed, both again at the remembered sizes, and
     # the lost tracks' still boxes.
-    hyps = [preds.world[track_idx]] + ([preds.camera[track_idx]] if preds.camera is not None else [])
+    hyps = [preds.world[ti]] + ([preds.camera[ti]] if preds.camera is not None else [])
     blocks = list(hyps)
-    known = None
+    known, nk = None, 0
     if preds.memory_wh is not None:
-        wh = preds.memory_wh[track_idx]
+        wh = preds.memory_wh[ti]
         known = ~np.isnan(wh[:, 0])
-        if known.any():
+        nk = int(np.count_nonzero(known))
+        if nk == n:  # the usual case: no boolean selection needed
+            half = wh / 2
+            for h in hyps:
+                centre = (h[:, :2] + h[:, 2:]) / 2
+                blocks.append(np.concatenate([centre - half, centre + half], axis=1))
+        elif nk:
+            half = wh[known] / 2
             for h in hyps:
                 centre = (h[known, :2] + h[known, 2:]) / 2
-                blocks.append(np.concatenate([centre - wh[known] / 2, centre + wh[known] / 2], axis=1))
+                blocks.append(np.concatenate([centre - half, centre + half], axis=1))
         else:
             known = None
-    rows = [r for r, i in enumerate(track_idx) if i in preds.still]
+    rows = [r for r, i in enumerate(track_idx) if i in preds.still] if preds.still else []
     if rows:
         blocks.append(np.array([preds.still[track_idx[r]] for r in rows]))
     # A track matched once has no velocity yet, so its next box may be anywhere its first motion
     # takes it; the distance floor goes with each block's rows.
-    young = np.array([tracks[i].hits <= 1 for i in track_idx])
-    floor = np.where(young, distance_min_px * new_track_distance_scale, distance_min_px)
-    floors = [floor] * len(hyps) + ([floor[known]] * len(hyps) if known is not None else [])
-    floors += [floor[rows]] if rows else []
+    young_px = distance_min_px * new_track_distance_scale
+    floor = np.array([young_px if tracks[i].hits <= 1 else distance_min_px for i in track_idx])
+    floors = [floor] * len(hyps)
+    if known is not None:
+        floors += [floor if nk == n else floor[known]] * len(hyps)
+    if rows:
+        floors.append(floor[rows])
     c_all = association_cost(np.concatenate(blocks), dets, "iou+distance", np.concatenate(floors))
     costs = [c_all[k * n : (k + 1) * n] for k in range(len(hyps))]
     off = len(hyps) * n
     if known is not None:  # size memory: a pair pays the worse of the two sizes
-        nk = int(known.sum())
         for c in costs:
-            c[known] = np.maximum(c[known], c_all[off : off + nk])
+            if nk == n:
+                np.maximum(c, c_all[off : off + nk], out=c)
+            else:
+                c[known] = np.maximum(c[known], c_all[off : off + nk])
             off += nk
     cost, camera_better = costs[0], None
     if len(costs) > 1:  # match on the cheaper of the two predictions
@@ -100,11 +113,12 @@ def associate(
         still_better = cost_still < cost
         cost = np.minimum(cost, cost_still)
     m, ur, uc = linear_assignment(cost, thresh)
-    for r, c in m:
-        if still_better is not None and still_better[r, c]:
-            preds.used_still.add(track_idx[r])
-        elif camera_better is not None and camera_better[r, c]:
-            preds.used_camera.add(track_idx[r])
+    if still_better is not None or camera_better is not None:
+        for r, c in m:
+            if still_better is not None and still_better[r, c]:
+                preds.used_still.add(track_idx[r])
+            elif camera_better is not None and camera_better[r, c]:
+                preds.used_camera.add(track_idx[r])
     return (
         [(track_idx[r], det_idx[c]) for r, c in m],
         [track_idx[r] for r in ur],

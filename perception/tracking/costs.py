@@ -39,10 +39,29 @@ def normalised_centre_distance(a: np.ndarray, b: np.ndarray, min_px: float | np.
 
 def association_cost(a: np.ndarray, b: np.ndarray, kind: str, min_px: float | np.ndarray) -> np.ndarray:
     """Cost in [0, 1]: ``1 - IoU`` or its average with the saturated normalised centre distance."""
-    c = 1.0 - iou_matrix(a, b)
     if kind == "iou+distance":
-        c = 0.5 * c + 0.5 * np.minimum(normalised_centre_distance(a, b, min_px), 1.0)
-    return c
+        return iou_distance_cost(a, b, min_px)
+    return 1.0 - iou_matrix(a, b)
+
+
+def iou_distance_cost(a: np.ndarray, b: np.ndarray, min_px: float | np.ndarray) -> np.ndarray:
+    """``association_cost(a, b, "iou+distance", min_px)`` in one pass: the same arithmetic as
+    :func:`iou_matrix` and :func:`normalised_centre_distance`, in the same order (so the same
+    values), with x and y as the leading axis of (2, N, M) arrays to halve the number of calls."""
+    if len(a) == 0 or len(b) == 0:
+        return np.ones((len(a), len(b)))
+    at, bt = a.T, b.T  # (4, N), (4, M)
+    lo, hi = at[:2, :, None], at[2:, :, None]
+    blo, bhi = bt[:2, None, :], bt[2:, None, :]
+    iwh = np.maximum(np.minimum(hi, bhi) - np.maximum(lo, blo), 0.0)  # (2, N, M)
+    inter = iwh[0] * iwh[1]
+    wa, wb = at[2:] - at[:2], bt[2:] - bt[:2]  # (2, N), (2, M)
+    union = (wa[0] * wa[1])[:, None] + (wb[0] * wb[1])[None, :] - inter
+    cost = 1.0 - inter / np.maximum(union, 1e-9)
+    d = (at[:2] + at[2:])[:, :, None] - (bt[:2] + bt[2:])[:, None, :]  # doubled centre offsets
+    floor = 2.0 * (np.asarray(min_px, dtype=float)[:, None] if np.ndim(min_px) else float(min_px))
+    norm = np.maximum(np.hypot(wa[0], wa[1])[:, None] + np.hypot(wb[0], wb[1])[None, :], floor)
+    return 0.5 * cost + 0.5 * np.minimum(np.hypot(d[0], d[1]) / norm, 1.0)
 
 
 def linear_assignment(
@@ -61,18 +80,20 @@ def linear_assignment(
     if n == 0 or m == 0:
         return [], list(range(n)), list(range(m))
     valid = cost <= thresh
+    if not valid.any():  # nothing to match (the solver's pairs would all be dropped below)
+        return [], list(range(n)), list(range(m))
+    if n == 1 and m == 1:
+        return [(0, 0)], [], []
     # Pairs over the threshold get a cost no valid pair can lose to: with most_matches any valid pair
     # beats them, otherwise they are worth exactly as much as leaving both ends unmatched.
     c = np.where(valid, cost, thresh + 1e3) if most_matches else np.where(valid, cost - thresh, 0.0)
     rows, cols = linear_sum_assignment(c)
     ok = valid[rows, cols]
-    rows, cols = rows[ok], cols[ok]
-    free_r = np.ones(n, dtype=bool)
-    free_r[rows] = False
-    free_c = np.ones(m, dtype=bool)
-    free_c[cols] = False
+    rows, cols = rows[ok].tolist(), cols[ok].tolist()
+    # Python sets beat numpy masks at these sizes (tens of rows).
+    taken_r, taken_c = set(rows), set(cols)
     return (
-        list(zip(rows.tolist(), cols.tolist(), strict=True)),
-        np.flatnonzero(free_r).tolist(),
-        np.flatnonzero(free_c).tolist(),
+        list(zip(rows, cols, strict=True)),
+        [r for r in range(n) if r not in taken_r],
+        [c for c in range(m) if c not in taken_c],
     )

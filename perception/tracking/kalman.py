@@ -30,7 +30,8 @@ class BoxKalman:
         self.wv = std_weight_velocity
         self.fps = nominal_fps
         self.min_size = min_size_px
-        self._H = np.eye(NDIM, 2 * NDIM)
+        self._f_dt: float | None = None
+        self._f = np.eye(2 * NDIM)
 
     def _scale(self, wh: np.ndarray) -> np.ndarray:
         """(N, 4) per-component size scale [w, h, w, h], floored."""
@@ -46,10 +47,10 @@ class BoxKalman:
 
     def process_noise_diag(self, mean: np.ndarray, dt: float) -> np.ndarray:
         """(N, 8) variances of the diagonal Q; they grow linearly with dt (in nominal frames)."""
-        s = self._scale(mean[:, 2:4])
+        s = np.maximum(mean[:, 2:4], self.min_size)
         r = max(dt * self.fps, 1e-3)
-        std = np.concatenate([self.wp * s, self.wv * self.fps * s], axis=1)
-        return std**2 * r
+        p, v = self.wp * s, self.wv * self.fps * s
+        return np.concatenate([p, p, v, v], axis=1) ** 2 * r
 
     def process_noise(self, mean: np.ndarray, dt: float) -> np.ndarray:
         """(N, 8, 8) diagonal Q."""
@@ -81,12 +82,13 @@ class BoxKalman:
         """x = F x, P = F P F^T + Q for every track."""
         if len(mean) == 0:
             return mean, cov
-        F = self.transition(dt)  # noqa: N806
+        if dt != self._f_dt:  # frame intervals repeat: build F once per interval
+            self._f, self._f_dt = self.transition(dt), dt
+        F = self._f  # noqa: N806
         q = self.process_noise_diag(mean, dt)
         mean = mean @ F.T
         cov = F @ cov @ F.T
-        idx = np.arange(2 * NDIM)
-        cov[:, idx, idx] += q
+        _diagonal(cov)[:] += q
         return mean, cov
 
     def update(self, mean: np.ndarray, cov: np.ndarray, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -99,10 +101,8 @@ class BoxKalman:
             return mean, cov
         s_diag = (self.wp * np.maximum(z[:, 2:4], self.min_size)) ** 2
         S = cov[:, :NDIM, :NDIM].copy()  # noqa: N806
-        idx = np.arange(NDIM)
-        S[:, idx, idx] += np.concatenate([s_diag, s_diag], axis=1)
-        PHt = cov[:, :, :NDIM]  # noqa: N806
-        K = PHt @ _inv_spd4(S)  # noqa: N806
+        _diagonal(S)[:] += np.concatenate([s_diag, s_diag], axis=1)
+        K = cov[:, :, :NDIM] @ _inv_spd4(S)  # noqa: N806  (P H^T S^-1)
         y = z - mean[:, :NDIM]
         mean = mean + (K @ y[:, :, None])[:, :, 0]
         cov = cov - K @ cov[:, :NDIM, :]
@@ -139,33 +139,45 @@ class BoxKalman:
         return new_mean, new_cov
 
 
+def _diagonal(a: np.ndarray) -> np.ndarray:
+    """Writable view of the diagonals of a C-contiguous (N, k, k) stack (faster than fancy indexing)."""
+    n, k, _ = a.shape
+    if not a.flags.c_contiguous:
+        raise ValueError("_diagonal needs a C-contiguous stack")
+    return a.reshape(n, k * k)[:, :: k + 1]
+
+
 def _inv_spd4(S: np.ndarray) -> np.ndarray:  # noqa: N803
     """Inverse of a batch of symmetric positive-definite 4x4 matrices via 2x2 blocks.
 
     Closed form (Schur complement) is several times faster than ``np.linalg.inv`` on small
-    batches, where LAPACK's per-matrix call overhead dominates.
+    batches, where LAPACK's per-matrix call overhead dominates. Without a camera warp (and under
+    the warp's block-diagonal Jacobian) the centre block never couples with the size block, and the
+    inverse is that of the two diagonal blocks: the general form's own result, in half the calls.
     """
     a, b, d = S[:, :2, :2], S[:, :2, 2:], S[:, 2:, 2:]
+    out = np.zeros_like(S)
+    if not b.any():
+        blocks = _inv2(np.concatenate([a, d]))
+        n = len(S)
+        out[:, :2, :2], out[:, 2:, 2:] = blocks[:n], blocks[n:]
+        return out
     ai = _inv2(a)
     ai_b = ai @ b
     schur = d - b.transpose(0, 2, 1) @ ai_b
     si = _inv2(schur)
     top_right = -ai_b @ si
-    top_left = ai - top_right @ ai_b.transpose(0, 2, 1)
-    out = np.empty_like(S)
-    out[:, :2, :2] = top_left
+    out[:, :2, :2] = ai - top_right @ ai_b.transpose(0, 2, 1)
     out[:, :2, 2:] = top_right
     out[:, 2:, :2] = top_right.transpose(0, 2, 1)
     out[:, 2:, 2:] = si
     return out
 
 
+_ADJUGATE_SIGN = np.array([[1.0, -1.0], [-1.0, 1.0]])
+
+
 def _inv2(m: np.ndarray) -> np.ndarray:
-    """Batched closed-form 2x2 inverse."""
+    """Batched closed-form 2x2 inverse: [[d, -b], [-c, a]] / (ad - bc)."""
     det = m[:, 0, 0] * m[:, 1, 1] - m[:, 0, 1] * m[:, 1, 0]
-    out = np.empty_like(m)
-    out[:, 0, 0] = m[:, 1, 1]
-    out[:, 1, 1] = m[:, 0, 0]
-    out[:, 0, 1] = -m[:, 0, 1]
-    out[:, 1, 0] = -m[:, 1, 0]
-    return out / det[:, None, None]
+    return m[:, ::-1, ::-1].transpose(0, 2, 1) * _ADJUGATE_SIGN / det[:, None, None]

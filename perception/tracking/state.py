@@ -148,17 +148,16 @@ class TrackRecord:
 def xyxy_to_cxcywh(b: np.ndarray) -> np.ndarray:
     """(N, 4) xyxy boxes as (cx, cy, w, h)."""
     b = np.asarray(b, dtype=float).reshape(-1, 4)
-    cx, cy = (b[:, 0] + b[:, 2]) / 2, (b[:, 1] + b[:, 3]) / 2
-    return np.stack([cx, cy, b[:, 2] - b[:, 0], b[:, 3] - b[:, 1]], 1)
+    # Column pairs at once: np.stack of four columns costs several times more at these sizes.
+    return np.concatenate([(b[:, :2] + b[:, 2:]) / 2, b[:, 2:] - b[:, :2]], axis=1)
 
 
 def means_to_xyxy(means: np.ndarray) -> np.ndarray:
     """xyxy boxes of (N, >=4) Kalman means, at least 1 px wide and high."""
     if len(means) == 0:
         return np.zeros((0, 4))
-    cx, cy = means[:, 0], means[:, 1]
-    w, h = np.maximum(means[:, 2], 1.0), np.maximum(means[:, 3], 1.0)
-    return np.stack([cx - w / 2, cy - h / 2, cx + w / 2, cy + h / 2], axis=1)
+    c, half = means[:, :2], np.maximum(means[:, 2:4], 1.0) / 2
+    return np.concatenate([c - half, c + half], axis=1)
 
 
 def cut_by_border(boxes: np.ndarray, image_size: tuple[int, int] | None, tol_px: float) -> np.ndarray:
