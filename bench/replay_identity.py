@@ -118,7 +118,8 @@ def main(argv: list[str] | None = None) -> int:
         print(line)
     same = not problems and worst <= args.box_tol
     verdict = "identical" if same else ("IDs/states identical, boxes differ" if not problems else "DIFFERENT")
-    print(f"{len(tracks)} recordings, {n} frames, {rows} track rows: {verdict}; max box/velocity diff {worst:.3g} px")
+    print(f"{len(tracks)} recordings, {n} frames, {rows} track rows: {verdict}", end="")
+    print(f"; max box/velocity diff {worst:.3g} px")
     return 0 if same else 1
 
 
