@@ -35,7 +35,7 @@ from perception.tracking.policies.memory import MemoryPolicy
 from perception.tracking.policies.reentry import ReentryPolicy
 from perception.tracking.policies.refind import RefindPolicy
 from perception.tracking.state import TrackRecord, means_to_xyxy, xyxy_to_cxcywh
-from perception.types import Detection, Homography, Track, TrackState
+from perception.types import UNKNOWN_LABEL, Detection, Homography, Track, TrackState
 
 
 @dataclass
@@ -260,20 +260,24 @@ class ByteTracker:
             self._means[i, :4], self._means[i, 4:] = xyxy_to_cxcywh(preds.still[i])[0], 0.0
         if not matched:
             return
-        ti = [m[0] for m in matched]
-        z = xyxy_to_cxcywh(frame.boxes[[m[1] for m in matched]])
+        ti = np.array([m[0] for m in matched], dtype=np.intp)
+        di = [m[1] for m in matched]
+        det_boxes = frame.boxes[di]
+        z = xyxy_to_cxcywh(det_boxes)
         self._means[ti], self._covs[ti] = self.kf.update(self._means[ti], self._covs[ti], z)
         confirm = self.cfg.min_hits
-        for (i, d), (cx, cy, w, h) in zip(matched, z.tolist(), strict=True):
+        scores, clock, motion = frame.scores[di].tolist(), self._clock, frame.motion
+        # Row views of one fresh array stand in for a copy of each detection's box.
+        for (i, d), (cx, cy, w, h), box, score in zip(matched, z.tolist(), det_boxes, scores, strict=True):
             t = tracks[i]
             if t.last_det is not None and not frame.jump:  # matched last frame too: one step
-                self.reentry.note_step(t, cx, cy, frame.motion, self._clock)
+                self.reentry.note_step(t, cx, cy, motion, clock)
             elif t.last_det is None:
                 t.motion.steps.clear()
-            t.hit(frame.boxes[d], float(frame.scores[d]), self._clock)
+            t.hit(box, score, clock, copy=False)
             self.memory.on_match(t, w, h, frame.looks[d])
             t.motion.last_seen = (cx, cy)
-            t.motion.img_track.append((self._clock, cx, cy))
+            t.motion.img_track.append((clock, cx, cy))
             if t.state is TrackState.LOST or (
                 t.state is TrackState.TENTATIVE and t.hits >= confirm and not frame.settling
             ):
@@ -371,7 +375,7 @@ class ByteTracker:
     def _outputs(self) -> list[Track]:
         cfg = self.cfg.output
         out: list[Track] = []
-        boxes = means_to_xyxy(self._means)
+        boxes = None  # Kalman boxes, for the tracks output without this frame's detection
         vel = self._means[:, 4:6].tolist()
         for i, t in enumerate(self._tracks):
             # A confirmed track that missed this frame has already turned LOST.
@@ -379,20 +383,33 @@ class ByteTracker:
                 t.state is TrackState.LOST and (not cfg.lost or self._waits_for_heir(t))
             ):
                 continue
+            box = t.last_det
+            if box is None:
+                if boxes is None:
+                    boxes = means_to_xyxy(self._means)
+                box = boxes[i]
             prev = t.last_output
+            # Positional, in Track's field order: keyword construction costs more per track.
+            if prev is None:
+                label, confidence, class_scores, locked = UNKNOWN_LABEL, 0.0, {}, False
+            else:
+                label, confidence, locked = prev.label, prev.label_confidence, prev.class_locked
+                class_scores = dict(prev.class_scores)
+            v = vel[i]
             tr = Track(
-                track_id=t.track_id,
-                box=t.last_det if t.last_det is not None else boxes[i],
-                score=t.score,
-                state=t.state,
-                age=t.age,
-                hits=t.hits,
-                time_since_update=t.time_since_update,
-                velocity=(vel[i][0], vel[i][1]),
+                t.track_id,
+                box,
+                t.score,
+                t.state,
+                label,
+                confidence,
+                class_scores,
+                locked,
+                t.age,
+                t.hits,
+                t.time_since_update,
+                (v[0], v[1]),
             )
-            if prev is not None:
-                tr.label, tr.label_confidence = prev.label, prev.label_confidence
-                tr.class_scores, tr.class_locked = dict(prev.class_scores), prev.class_locked
             t.last_output = tr
             out.append(tr)
         return out

@@ -9,6 +9,7 @@ against the world (:class:`MotionHistory`), and its typical size and look (:clas
 
 from __future__ import annotations
 
+from bisect import bisect_left, insort
 from collections import deque
 from dataclasses import dataclass, field
 
@@ -24,11 +25,22 @@ MIN_APPEARANCE_SAMPLES = 5  # fewer than this: a track's appearance spread is no
 ExitPoint = tuple[float, float, float, float]  # cx, cy (clipped to the frame), w, h where it was lost
 
 
-def median(values: deque[float]) -> float:
+def median(values: deque[float] | list[float]) -> float:
     """Median of a short history (plain Python: np.median costs ~15 us per call, this ~1 us)."""
-    v = sorted(values)
+    return _sorted_median(sorted(values))
+
+
+def _sorted_median(v: list[float]) -> float:
     n = len(v)
     return v[n // 2] if n % 2 else (v[n // 2 - 1] + v[n // 2]) / 2
+
+
+def _slide(ordered: list[float], history: deque[float], value: float) -> None:
+    """Append ``value`` to ``history`` and keep ``ordered`` its sorted copy (the sizes are finite)."""
+    if len(history) == history.maxlen:
+        del ordered[bisect_left(ordered, history[0])]
+    history.append(value)
+    insort(ordered, value)
 
 
 @dataclass
@@ -41,19 +53,23 @@ class Memory:
     appearance: np.ndarray | None = None  # running mean of ``Detection.embedding``
     appearance_var: np.ndarray | None = None  # running variance about it, per channel
     appearance_n: int = 0
+    # recent_w and recent_h kept sorted as well: the median of every matched track, every frame,
+    # without sorting the histories again.
+    _sorted_w: list[float] = field(default_factory=list, repr=False)
+    _sorted_h: list[float] = field(default_factory=list, repr=False)
 
     def add_size(self, w: float, h: float) -> None:
         """Fold one matched detection's size into the history and refresh the median."""
-        self.recent_w.append(w)
-        self.recent_h.append(h)
+        _slide(self._sorted_w, self.recent_w, w)
+        _slide(self._sorted_h, self.recent_h, h)
         if len(self.recent_w) >= MIN_SIZE_SAMPLES:
-            self.wh = (median(self.recent_w), median(self.recent_h))
+            self.wh = (_sorted_median(self._sorted_w), _sorted_median(self._sorted_h))
 
     def typical_size(self) -> tuple[float, float] | None:
         """Median size of the recent detections (any count), None before the first."""
         if not self.recent_w:
             return None
-        return median(self.recent_w), median(self.recent_h)
+        return _sorted_median(self._sorted_w), _sorted_median(self._sorted_h)
 
     def add_appearance(self, emb: np.ndarray) -> None:
         """Fold one matched detection's appearance into the running mean and variance."""
@@ -130,15 +146,16 @@ class TrackRecord:
     motion: MotionHistory = field(default_factory=MotionHistory)
     exit: ExitState = field(default_factory=ExitState)
 
-    def hit(self, box: np.ndarray, score: float, clock: float) -> None:
-        """Book-keeping of a match (the Kalman update is the core's)."""
+    def hit(self, box: np.ndarray, score: float, clock: float, copy: bool = True) -> None:
+        """Book-keeping of a match (the Kalman update is the core's); ``copy=False`` keeps ``box``
+        itself (a caller's fresh array)."""
         self.score = score
         self.hits += 1
         self.time_since_update = 0
         self.last_update_time = clock
         self.exit.point = None
         self.exit.in_view = False
-        self.last_det = box.copy()
+        self.last_det = box.copy() if copy else box
 
     def lost_for(self, clock: float) -> float:
         """Seconds since its last match."""

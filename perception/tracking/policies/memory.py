@@ -55,15 +55,15 @@ class MemoryPolicy:
         seen = [i for i, t in enumerate(tracks) if t.motion.last_seen is not None]
         if not seen:
             return
-        pts = np.array([tracks[i].motion.last_seen for i in seen], dtype=float)
         if motion is not None:
-            pts = motion.warp_points(pts)
-        for k, i in enumerate(seen):
+            pts = motion.warp_points(np.array([tracks[i].motion.last_seen for i in seen], dtype=float))
+            for i, p in zip(seen, pts.tolist(), strict=True):
+                tracks[i].motion.last_seen = (p[0], p[1])
+        for i in seen:
             t = tracks[i]
-            t.motion.last_seen = (float(pts[k, 0]), float(pts[k, 1]))
             if t.state is TrackState.LOST:
                 wh = mem[i] if known[i] else means[i, 2:4]
-                preds.still[i] = means_to_xyxy(np.concatenate([pts[k], wh])[None])[0]
+                preds.still[i] = means_to_xyxy(np.concatenate([t.motion.last_seen, wh])[None])[0]
 
     @staticmethod
     def on_match(t: TrackRecord, w: float, h: float, look: np.ndarray | None) -> None:

@@ -190,8 +190,8 @@ class ReentryPolicy:
     ) -> None:
         """Record a consecutive hit's step in the image and against the world (the camera motion's
         image of last frame's centre is where a world-fixed target would be now)."""
-        b = t.last_det
-        px, py = float(b[0] + b[2]) / 2, float(b[1] + b[3]) / 2
+        x0, y0, x1, y1 = t.last_det.tolist()  # plain floats: numpy scalars cost more per operation
+        px, py = (x0 + x1) / 2, (y0 + y1) / 2
         wx, wy = px, py
         if motion is not None:
             (a, b_, c), (d, e, f), (g, h, i) = motion.rows  # plain floats: ~5x faster than a 3x3 matmul
