@@ -2,7 +2,9 @@
 
 Synthetic detections (targets moving across a 640x512 sky, positions jittered by a pixel) go
 through the real tracker, track classifier and geometry; the detector and ego-motion are left
-out because their cost does not depend on the number of targets.
+out because their cost does not depend on the number of targets. The tracker gets what the
+pipeline gives it: each detection's look (box contrast, computed before the track stage as in the
+pipeline) and the frame size.
 """
 
 from __future__ import annotations
@@ -58,6 +60,7 @@ def bench_count(
     """Per-stage ms for ``n`` targets (first 10 frames excluded: tracks are still being confirmed)."""
     from perception.geometry import TargetGeometry
     from perception.tracking import ByteTracker
+    from perception.tracking.appearance import box_contrast
 
     tracker = ByteTracker(cfg.tracker)
     geometry = TargetGeometry(cfg.geometry)
@@ -71,8 +74,12 @@ def bench_count(
     n_tracks = []
     for i, (img, dets) in enumerate(_scene(rng, n, width, height, frames + 10)):
         frame = Frame(img, i / 30.0, i, modality, K)
+        for d in dets:  # as the pipeline does before its track stage: the look re-entry compares
+            d.embedding = box_contrast(img, d.box)
+        still = Homography.identity()  # made by the ego-motion stage, outside the track stage
         t0 = time.perf_counter()
-        tracks = tracker.update(dets, Homography.identity(), frame.timestamp)
+        # The frame size, as the pipeline passes it: re-find and re-entry need it.
+        tracks = tracker.update(dets, still, frame.timestamp, (width, height))
         t1 = time.perf_counter()
         tracks = classifier.update(frame, tracks)
         t2 = time.perf_counter()

@@ -267,21 +267,22 @@ class ByteTracker:
         self._means[ti], self._covs[ti] = self.kf.update(self._means[ti], self._covs[ti], z)
         confirm = self.cfg.min_hits
         scores, clock, motion = frame.scores[di].tolist(), self._clock, frame.motion
+        zs = z.tolist()
+        hit = [tracks[i] for i in ti.tolist()]
         # Row views of one fresh array stand in for a copy of each detection's box.
-        for (i, d), (cx, cy, w, h), box, score in zip(matched, z.tolist(), det_boxes, scores, strict=True):
-            t = tracks[i]
+        for t, (cx, cy, _, _), box, score in zip(hit, zs, det_boxes, scores, strict=True):
             if t.last_det is not None and not frame.jump:  # matched last frame too: one step
                 self.reentry.note_step(t, cx, cy, motion, clock)
             elif t.last_det is None:
                 t.motion.steps.clear()
             t.hit(box, score, clock, copy=False)
-            self.memory.on_match(t, w, h, frame.looks[d])
             t.motion.last_seen = (cx, cy)
             t.motion.img_track.append((clock, cx, cy))
             if t.state is TrackState.LOST or (
                 t.state is TrackState.TENTATIVE and t.hits >= confirm and not frame.settling
             ):
                 t.state = TrackState.CONFIRMED
+        self.memory.on_matches(hit, [(w, h) for _, _, w, h in zs], [frame.looks[d] for d in di])
 
     def _handle_unmatched(self, matched: Matches, unmatched_tentative: list[int]) -> set[int]:
         """Confirmed heirs take over the ID they claimed; the rest age. Returns the indices that die:

@@ -10,6 +10,7 @@ frame by more than ``identity_px``: applying flow noise to a static camera only 
 
 from __future__ import annotations
 
+import math
 from typing import Protocol
 
 import numpy as np
@@ -19,6 +20,7 @@ from perception.types import Homography
 
 _COV_CAP = 1e8  # px^2: largest Kalman covariance entry kept (a 10^4 px sigma)
 _EYE3 = np.eye(3)
+_EYE3_FLAT = _EYE3.ravel().tolist()
 
 
 class CoordinatesTransformation(Protocol):
@@ -100,7 +102,10 @@ def from_homography(
     if H is None or H.matrix is None:
         return None
     m = np.asarray(H.matrix, dtype=float)
-    if m.shape != (3, 3) or not np.all(np.isfinite(m)) or not np.any(m != _EYE3):
+    if m.shape != (3, 3):
+        return None
+    flat = m.ravel().tolist()  # nine plain floats test faster than three numpy reductions
+    if flat == _EYE3_FLAT or not all(map(math.isfinite, flat)):
         return None
     if identity_px > 0 and image_size is not None and max_corner_shift(m, image_size) <= identity_px:
         return None

@@ -82,6 +82,34 @@ class Memory:
             self.appearance_var = (1 - APPEARANCE_RATE) * (self.appearance_var + APPEARANCE_RATE * diff**2)
         self.appearance_n += 1
 
+    @staticmethod
+    def add_appearances(memories: list[Memory], embs: list[np.ndarray]) -> None:
+        """:meth:`add_appearance` of each memory with its embedding, the running ones in one batch
+        (the same arithmetic row by row: per-record numpy calls on 3-vectors cost more than it)."""
+        running = [k for k, m in enumerate(memories) if m.appearance is not None]
+        batch: list[int] = []
+        if len(running) > 1:
+            try:
+                e = np.array([embs[k] for k in running], dtype=float)
+                a = np.array([memories[k].appearance for k in running])
+                v = np.array([memories[k].appearance_var for k in running])
+            except ValueError:  # ragged: one at a time below
+                pass
+            else:
+                if e.ndim == 2 and e.shape == a.shape == v.shape:
+                    diff = e - a
+                    a = a + APPEARANCE_RATE * diff
+                    v = (1 - APPEARANCE_RATE) * (v + APPEARANCE_RATE * diff**2)
+                    for r, k in enumerate(running):
+                        m = memories[k]
+                        m.appearance, m.appearance_var = a[r], v[r]
+                        m.appearance_n += 1
+                    batch = running
+        done = set(batch)
+        for k, m in enumerate(memories):
+            if k not in done:
+                m.add_appearance(embs[k])
+
     def appearance_spread(self) -> float:
         """Norm of the per-channel standard deviation of its appearance, NaN until enough samples."""
         if self.appearance_var is None or self.appearance_n < MIN_APPEARANCE_SAMPLES:

@@ -18,7 +18,7 @@ import numpy as np
 from perception.tracking.association import Predictions
 from perception.tracking.config import MemoryConfig
 from perception.tracking.motion import HomographyTransformation
-from perception.tracking.state import TrackRecord, cut_by_border, means_to_xyxy
+from perception.tracking.state import Memory, TrackRecord, cut_by_border, means_to_xyxy
 from perception.types import Detection, TrackState
 
 
@@ -66,8 +66,10 @@ class MemoryPolicy:
                 preds.still[i] = means_to_xyxy(np.concatenate([t.motion.last_seen, wh])[None])[0]
 
     @staticmethod
-    def on_match(t: TrackRecord, w: float, h: float, look: np.ndarray | None) -> None:
-        """Fold one matched detection's size and look into the track's memory."""
-        if look is not None:
-            t.memory.add_appearance(look)
-        t.memory.add_size(w, h)
+    def on_matches(tracks: list[TrackRecord], sizes: list[tuple[float, float]], looks: list) -> None:
+        """Fold each matched detection's size and look (None: none) into its track's memory."""
+        with_look = [k for k, look in enumerate(looks) if look is not None]
+        if with_look:
+            Memory.add_appearances([tracks[k].memory for k in with_look], [looks[k] for k in with_look])
+        for t, (w, h) in zip(tracks, sizes, strict=True):
+            t.memory.add_size(w, h)
