@@ -37,6 +37,10 @@ from perception.tracking.policies.refind import RefindPolicy
 from perception.tracking.state import TrackRecord, means_to_xyxy, xyxy_to_cxcywh
 from perception.types import UNKNOWN_LABEL, Detection, Homography, Track, TrackState
 
+# Enum members as module constants: a class attribute lookup on the enum costs ~0.2 us, and the
+# steps test every track's state several times a frame.
+_TENTATIVE, _CONFIRMED, _LOST = TrackState.TENTATIVE, TrackState.CONFIRMED, TrackState.LOST
+
 
 @dataclass
 class _Frame:
@@ -92,7 +96,7 @@ class ByteTracker:
 
     def active_boxes(self, include_lost: bool = False) -> np.ndarray:
         """(N, 4) xyxy boxes of alive tracks in the last processed frame (e.g. flow exclusion)."""
-        keep = [include_lost or t.state is not TrackState.LOST for t in self._tracks]
+        keep = [include_lost or t.state is not _LOST for t in self._tracks]
         return means_to_xyxy(self._means[np.array(keep, dtype=bool)]) if keep else np.zeros((0, 4))
 
     def update(
@@ -216,17 +220,17 @@ class ByteTracker:
 
     def _associate_high(self, preds: Predictions, frame: _Frame) -> tuple[Matches, list[int], list[int]]:
         """Step 3: confirmed and lost tracks vs the high detections."""
-        pool = [i for i, t in enumerate(self._tracks) if t.state is TrackState.CONFIRMED]
+        pool = [i for i, t in enumerate(self._tracks) if t.state is _CONFIRMED]
         pool += [
             i
             for i, t in enumerate(self._tracks)
-            if t.state is TrackState.LOST and not t.claimed and not self._waits_for_heir(t)
+            if t.state is _LOST and not t.claimed and not self._waits_for_heir(t)
         ]
         return self._stage(preds, pool, frame, frame.high, self.cfg.match_thresh)
 
     def _associate_low(self, preds: Predictions, frame: _Frame, unmatched: list[int]) -> Matches:
         """Step 4: the confirmed tracks still unmatched vs the low detections; those left are lost."""
-        pool = [i for i in unmatched if self._tracks[i].state is TrackState.CONFIRMED]
+        pool = [i for i in unmatched if self._tracks[i].state is _CONFIRMED]
         matched, still_unmatched, frame.low = self._stage(
             preds, pool, frame, frame.low, self.cfg.low_match_thresh
         )
@@ -241,7 +245,7 @@ class ByteTracker:
         a jump, their detections are matched against the waiting tracks again (a first box smeared by
         a sliding view is a poor guide to which track came back)."""
         tracks = self._tracks
-        pool = [i for i, t in enumerate(tracks) if t.state is TrackState.TENTATIVE]
+        pool = [i for i, t in enumerate(tracks) if t.state is _TENTATIVE]
         matched, unmatched, left_high = self._stage(
             preds, pool, frame, left_high, self.cfg.tentative_match_thresh
         )
@@ -278,10 +282,8 @@ class ByteTracker:
             t.hit(box, score, clock, copy=False)
             t.motion.last_seen = (cx, cy)
             t.motion.img_track.append((clock, cx, cy))
-            if t.state is TrackState.LOST or (
-                t.state is TrackState.TENTATIVE and t.hits >= confirm and not frame.settling
-            ):
-                t.state = TrackState.CONFIRMED
+            if t.state is _LOST or (t.state is _TENTATIVE and t.hits >= confirm and not frame.settling):
+                t.state = _CONFIRMED
         self.memory.on_matches(hit, [(w, h) for _, _, w, h in zs], [frame.looks[d] for d in di])
 
     def _handle_unmatched(self, matched: Matches, unmatched_tentative: list[int]) -> set[int]:
@@ -293,7 +295,7 @@ class ByteTracker:
         dead: set[int] = set()
         for i in matched_set:
             heir = tracks[i]
-            if heir.state is TrackState.CONFIRMED and heir.heir_of is not None:
+            if heir.state is _CONFIRMED and heir.heir_of is not None:
                 gone = heir.heir_of
                 heir.track_id, heir.last_output, heir.heir_of = gone.track_id, gone.last_output, None
                 dead |= {j for j, t in enumerate(tracks) if t is gone}
@@ -306,7 +308,7 @@ class ByteTracker:
             if tracks[i].heir_of is not None:
                 tracks[i].heir_of.claimed = False
         for i, t in enumerate(tracks):
-            if t.state is TrackState.LOST and not t.claimed and self._lost_too_long(t):
+            if t.state is _LOST and not t.claimed and self._lost_too_long(t):
                 window = self.refind.cfg.max_s if t.exit.in_view else self.reentry.window()
                 if t.exit.point is None or self._clock - t.exit.time > window:
                     dead.add(i)
@@ -326,12 +328,12 @@ class ByteTracker:
         if not new:
             return
         means, covs = self.kf.initiate(xyxy_to_cxcywh(frame.boxes[new]))
-        state = TrackState.CONFIRMED if self.cfg.min_hits <= 1 else TrackState.TENTATIVE
+        state = _CONFIRMED if self.cfg.min_hits <= 1 else _TENTATIVE
         born, taken_over = [], set()
         for d in new:
             gone = heirs.get(d)
             score = float(frame.scores[d])
-            if gone is not None and state is TrackState.CONFIRMED:  # no tentative phase: take over now
+            if gone is not None and state is _CONFIRMED:  # no tentative phase: take over now
                 rec = TrackRecord(gone.track_id, state, score, last_output=gone.last_output)
                 taken_over.add(id(gone))
             else:
@@ -360,7 +362,7 @@ class ByteTracker:
     def _mark_lost(self, i: int, box: np.ndarray, image_size: tuple[int, int] | None) -> None:
         """Turn confirmed track ``i`` LOST and let the policies note where it may come back."""
         t = self._tracks[i]
-        t.state = TrackState.LOST
+        t.state = _LOST
         t.exit.clear()
         t.exit.time = self._clock
         # Nothing measures a lost track's size: coasting on its size velocity shrinks or swells the
@@ -380,8 +382,8 @@ class ByteTracker:
         vel = self._means[:, 4:6].tolist()
         for i, t in enumerate(self._tracks):
             # A confirmed track that missed this frame has already turned LOST.
-            if (t.state is TrackState.TENTATIVE and not cfg.tentative) or (
-                t.state is TrackState.LOST and (not cfg.lost or self._waits_for_heir(t))
+            if (t.state is _TENTATIVE and not cfg.tentative) or (
+                t.state is _LOST and (not cfg.lost or self._waits_for_heir(t))
             ):
                 continue
             box = t.last_det

@@ -59,9 +59,10 @@ class MemoryPolicy:
             pts = motion.warp_points(np.array([tracks[i].motion.last_seen for i in seen], dtype=float))
             for i, p in zip(seen, pts.tolist(), strict=True):
                 tracks[i].motion.last_seen = (p[0], p[1])
+        lost = TrackState.LOST  # looked up once: enum class attributes are slow
         for i in seen:
             t = tracks[i]
-            if t.state is TrackState.LOST:
+            if t.state is lost:
                 wh = mem[i] if known[i] else means[i, 2:4]
                 preds.still[i] = means_to_xyxy(np.concatenate([t.motion.last_seen, wh])[None])[0]
 
