@@ -107,7 +107,10 @@ def run(cfg: AppConfig, frames: int = 150, counts=COUNTS) -> tuple[dict[str, Any
         [
             r["targets"],
             r["mean_tracks"],
-            *(r["stages_ms"][k][s] for k in ("track", "classify", "geometry") for s in ("mean", "p99")),
+            r["stages_ms"]["track"]["mean"],
+            r["stages_ms"]["track"]["p50"],
+            r["stages_ms"]["track"]["p99"],
+            *(r["stages_ms"][k][s] for k in ("classify", "geometry") for s in ("mean", "p99")),
             r["stages_ms"]["total"]["p50"],
             r["stages_ms"]["total"]["p99"],
         ]
@@ -117,6 +120,7 @@ def run(cfg: AppConfig, frames: int = 150, counts=COUNTS) -> tuple[dict[str, Any
         "targets",
         "tracks",
         "track mean",
+        "track p50",  # the mean of a loaded machine is its preemptions; the median is the code's
         "track p99",
         "classify mean",
         "classify p99",
