@@ -114,7 +114,8 @@ def test_fused_cost_equals_iou_and_distance_to_the_bit(shape):
     if len(a) and len(b):
         b[0] = a[0] + 0.5  # one overlapping pair
     for floor in (rng.uniform(8, 40, len(a)), 24.0):
-        expect = 0.5 * (1.0 - iou_matrix(a, b)) + 0.5 * np.minimum(normalised_centre_distance(a, b, floor), 1.0)
+        distance = np.minimum(normalised_centre_distance(a, b, floor), 1.0)
+        expect = 0.5 * (1.0 - iou_matrix(a, b)) + 0.5 * distance
         got = iou_distance_cost(a, b, floor)
         assert got.shape == expect.shape
         np.testing.assert_array_equal(got, expect)
