@@ -151,7 +151,7 @@ class ByteTracker:
             scores = np.array([float(d.score) for d in dets])
         else:
             boxes, scores = np.zeros((0, 4)), np.zeros(0)
-        ok = np.all(np.isfinite(boxes), axis=1) & (boxes[:, 2] > boxes[:, 0]) & (boxes[:, 3] > boxes[:, 1])
+        ok = np.isfinite(boxes).all(axis=1) & (boxes[:, 2:] > boxes[:, :2]).all(axis=1)
         jump = self.reentry.is_jump(motion, image_size)
         if jump:
             self._jump_clock = self._clock
@@ -299,15 +299,16 @@ class ByteTracker:
                 gone = heir.heir_of
                 heir.track_id, heir.last_output, heir.heir_of = gone.track_id, gone.last_output, None
                 dead |= {j for j, t in enumerate(tracks) if t is gone}
-        for i, t in enumerate(tracks):
-            if i not in matched_set:
-                t.time_since_update += 1
-                t.last_det = None
         for i in unmatched_tentative:
             dead.add(i)
             if tracks[i].heir_of is not None:
                 tracks[i].heir_of.claimed = False
+        # One pass (after the claims freed above): the unmatched age, and lost tracks expire.
         for i, t in enumerate(tracks):
+            if i in matched_set:
+                continue
+            t.time_since_update += 1
+            t.last_det = None
             if t.state is _LOST and not t.claimed and self._lost_too_long(t):
                 window = self.refind.cfg.max_s if t.exit.in_view else self.reentry.window()
                 if t.exit.point is None or self._clock - t.exit.time > window:

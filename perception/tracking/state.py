@@ -212,6 +212,5 @@ def cut_by_border(boxes: np.ndarray, image_size: tuple[int, int] | None, tol_px:
     if tol_px <= 0 or image_size is None:
         return np.zeros((len(b), 2), dtype=bool)
     w, h = image_size
-    cut_x = (b[:, 0] <= tol_px) | (b[:, 2] >= w - tol_px)
-    cut_y = (b[:, 1] <= tol_px) | (b[:, 3] >= h - tol_px)
-    return np.stack([cut_x, cut_y], axis=1)
+    # Both axes at once: (x0, y0) near the origin's borders, (x1, y1) near the far ones.
+    return (b[:, :2] <= tol_px) | (b[:, 2:] >= np.array([w - tol_px, h - tol_px]))
