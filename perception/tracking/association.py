@@ -55,17 +55,17 @@ def associate(
     det_idx = list(det_idx)
     if not track_idx or not det_idx:
         return [], list(track_idx), det_idx
-    dets = det_boxes[det_idx]
+    dets = _rows(det_boxes, det_idx)
     n = len(track_idx)
-    ti = np.array(track_idx, dtype=np.intp)
+    ti = track_idx if n == len(preds.world) and track_idx == list(range(n)) else np.array(track_idx)
     # Every hypothesis's boxes go through one cost call (its Python overhead, not the arithmetic,
     # dominates at these sizes): world-fixed, camera-fixed, both again at the remembered sizes, and
     # the lost tracks' still boxes.
-    hyps = [preds.world[ti]] + ([preds.camera[ti]] if preds.camera is not None else [])
+    hyps = [_rows(preds.world, ti)] + ([_rows(preds.camera, ti)] if preds.camera is not None else [])
     blocks = list(hyps)
     known, nk = None, 0
     if preds.memory_wh is not None:
-        wh = preds.memory_wh[ti]
+        wh = _rows(preds.memory_wh, ti)
         known = ~np.isnan(wh[:, 0])
         nk = int(np.count_nonzero(known))
         if nk == n:  # the usual case: no boolean selection needed
@@ -124,3 +124,11 @@ def associate(
         [track_idx[r] for r in ur],
         [det_idx[c] for c in uc],
     )
+
+
+def _rows(a: np.ndarray, idx) -> np.ndarray:
+    """``a[idx]``, or ``a`` itself when ``idx`` is the list of all its rows in order (the usual case:
+    every track or every detection), which saves the gather; callers never write into the result."""
+    if isinstance(idx, list) and len(idx) == len(a) and idx == list(range(len(a))):
+        return a
+    return a[idx]

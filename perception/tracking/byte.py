@@ -264,15 +264,18 @@ class ByteTracker:
             self._means[i, :4], self._means[i, 4:] = xyxy_to_cxcywh(preds.still[i])[0], 0.0
         if not matched:
             return
-        ti = np.array([m[0] for m in matched], dtype=np.intp)
+        ti = [m[0] for m in matched]
         di = [m[1] for m in matched]
         det_boxes = frame.boxes[di]
         z = xyxy_to_cxcywh(det_boxes)
-        self._means[ti], self._covs[ti] = self.kf.update(self._means[ti], self._covs[ti], z)
+        if ti == list(range(len(tracks))):  # every track, in order: no gather and scatter
+            self._means, self._covs = self.kf.update(self._means, self._covs, z)
+        else:
+            self._means[ti], self._covs[ti] = self.kf.update(self._means[ti], self._covs[ti], z)
         confirm = self.cfg.min_hits
         scores, clock, motion = frame.scores[di].tolist(), self._clock, frame.motion
         zs = z.tolist()
-        hit = [tracks[i] for i in ti.tolist()]
+        hit = [tracks[i] for i in ti]
         # Row views of one fresh array stand in for a copy of each detection's box.
         for t, (cx, cy, _, _), box, score in zip(hit, zs, det_boxes, scores, strict=True):
             if t.last_det is not None and not frame.jump:  # matched last frame too: one step
