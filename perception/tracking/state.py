@@ -86,29 +86,30 @@ class Memory:
     def add_appearances(memories: list[Memory], embs: list[np.ndarray]) -> None:
         """:meth:`add_appearance` of each memory with its embedding, the running ones in one batch
         (the same arithmetic row by row: per-record numpy calls on 3-vectors cost more than it)."""
-        running = [k for k, m in enumerate(memories) if m.appearance is not None]
-        batch: list[int] = []
-        if len(running) > 1:
+        pairs = list(zip(memories, embs, strict=True))
+        running = [(m, e) for m, e in pairs if m.appearance is not None]
+        one_by_one = [(m, e) for m, e in pairs if m.appearance is None]
+        if len(running) < 2:
+            one_by_one += running
+        else:
             try:
-                e = np.array([embs[k] for k in running], dtype=float)
-                a = np.array([memories[k].appearance for k in running])
-                v = np.array([memories[k].appearance_var for k in running])
-            except ValueError:  # ragged: one at a time below
-                pass
+                e = np.array([x for _, x in running], dtype=float)
+                a = np.array([m.appearance for m, _ in running])
+                v = np.array([m.appearance_var for m, _ in running])
+                ok = e.ndim == 2 and e.shape == a.shape == v.shape
+            except ValueError:  # ragged
+                ok = False
+            if not ok:
+                one_by_one += running
             else:
-                if e.ndim == 2 and e.shape == a.shape == v.shape:
-                    diff = e - a
-                    a = a + APPEARANCE_RATE * diff
-                    v = (1 - APPEARANCE_RATE) * (v + APPEARANCE_RATE * diff**2)
-                    for r, k in enumerate(running):
-                        m = memories[k]
-                        m.appearance, m.appearance_var = a[r], v[r]
-                        m.appearance_n += 1
-                    batch = running
-        done = set(batch)
-        for k, m in enumerate(memories):
-            if k not in done:
-                m.add_appearance(embs[k])
+                diff = e - a
+                a = a + APPEARANCE_RATE * diff
+                v = (1 - APPEARANCE_RATE) * (v + APPEARANCE_RATE * diff**2)
+                for (m, _), ar, vr in zip(running, a, v, strict=True):
+                    m.appearance, m.appearance_var = ar, vr
+                    m.appearance_n += 1
+        for m, x in one_by_one:
+            m.add_appearance(x)
 
     def appearance_spread(self) -> float:
         """Norm of the per-channel standard deviation of its appearance, NaN until enough samples."""
