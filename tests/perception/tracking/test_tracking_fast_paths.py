@@ -216,3 +216,43 @@ def test_twenty_targets_keep_their_ids_through_a_pan_with_their_looks():
                 assert t.velocity[0] == pytest.approx(30 * vel[k, 0], abs=10.0)
     assert all(len(v) == 1 for v in ids.values()), ids
     assert len({next(iter(v)) for v in ids.values()}) == n
+
+
+def test_output_tracks_carry_every_field_and_the_classifiers_labels():
+    """The core builds Track positionally (cheaper per track): each field lands where it belongs."""
+    from dataclasses import fields
+
+    from perception.types import Track
+
+    names = [f.name for f in fields(Track)][:12]
+    assert names == [
+        "track_id",
+        "box",
+        "score",
+        "state",
+        "label",
+        "label_confidence",
+        "class_scores",
+        "class_locked",
+        "age",
+        "hits",
+        "time_since_update",
+        "velocity",
+    ]
+    tracker = ByteTracker()
+    box = np.array([100.0, 100.0, 110.0, 106.0])
+    out = []
+    for f in range(6):
+        out = tracker.update([Detection(box + [2.0 * f, 0, 2.0 * f, 0], 0.9)], None, f / 30, (640, 512))
+        if f == 3:
+            out[0].label, out[0].label_confidence, out[0].class_locked = "drone", 0.7, True
+            out[0].class_scores["drone"] = 0.7
+    t = out[0]
+    assert (t.track_id, t.state.name, t.hits, t.age, t.time_since_update) == (1, "CONFIRMED", 6, 5, 0)
+    np.testing.assert_array_equal(t.box, box + [10.0, 0, 10.0, 0])
+    assert t.score == 0.9 and t.velocity[0] == pytest.approx(60.0, abs=15.0)
+    assert (t.label, t.label_confidence, t.class_locked) == ("drone", 0.7, True)
+    assert t.class_scores == {"drone": 0.7}
+    prev_scores = t.class_scores  # carried over as a copy: next frame's dict is a fresh one
+    again = tracker.update([Detection(box + [12.0, 0, 12.0, 0], 0.9)], None, 6 / 30, (640, 512))[0]
+    assert again.class_scores == prev_scores and again.class_scores is not prev_scores
