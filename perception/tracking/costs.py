@@ -81,7 +81,7 @@ def linear_assignment(
     if n == 0 or m == 0:
         return [], list(range(n)), list(range(m))
     valid = cost <= thresh
-    if not valid.any():  # nothing to match (the solver's pairs would all be dropped below)
+    if not np.count_nonzero(valid):  # nothing to match (the solver's pairs would all be dropped below)
         return [], list(range(n)), list(range(m))
     if n == 1 and m == 1:
         return [(0, 0)], [], []

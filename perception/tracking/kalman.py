@@ -117,7 +117,7 @@ class BoxKalman:
         The centre is mapped exactly; velocity and covariance go through the Jacobian J of H at
         the centre, and the sizes scale by the norms of J's columns (rotation-free stretch).
         """
-        if len(mean) == 0 or not np.any(H != _EYE3):
+        if len(mean) == 0 or not np.count_nonzero(H != _EYE3):
             return mean, cov
         c = mean[:, :2]
         uvw = c @ H[:, :2].T + H[:, 2]  # (N, 3)
@@ -156,8 +156,8 @@ def _inv_spd4(S: np.ndarray) -> np.ndarray:  # noqa: N803
     inverse is that of the two diagonal blocks: the general form's own result, in half the calls.
     """
     a, b, d = S[:, :2, :2], S[:, :2, 2:], S[:, 2:, 2:]
-    out = np.zeros_like(S)
-    if not b.any():
+    out = np.zeros(S.shape)
+    if not np.count_nonzero(b):
         blocks = _inv2(np.concatenate([a, d]))
         n = len(S)
         out[:, :2, :2], out[:, 2:, 2:] = blocks[:n], blocks[n:]

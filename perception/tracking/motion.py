@@ -56,7 +56,7 @@ class HomographyTransformation:
         if len(covs):
             peak = np.abs(covs).max(axis=(1, 2))
             big = peak > _COV_CAP
-            if big.any():
+            if np.count_nonzero(big):
                 covs[big] *= (_COV_CAP / peak[big])[:, None, None]
         return means, covs
 
