@@ -14,6 +14,7 @@ import numpy as np
 
 NDIM = 4
 _EYE3 = np.eye(3)
+_SIZE_IDX = np.array([2, 3, 6, 7])  # w, h and their velocities in the state
 
 
 class BoxKalman:
@@ -131,8 +132,7 @@ class BoxKalman:
         A = np.zeros((n, 2 * NDIM, 2 * NDIM))  # noqa: N806
         A[:, 0:2, 0:2] = J
         A[:, 4:6, 4:6] = J
-        idx = np.array([2, 3, 6, 7])
-        A[:, idx, idx] = np.concatenate([sxy, sxy], axis=1)
+        A[:, _SIZE_IDX, _SIZE_IDX] = np.concatenate([sxy, sxy], axis=1)
         new_mean = (A @ mean[:, :, None])[:, :, 0]
         new_mean[:, :2] = uv / w
         new_cov = A @ cov @ A.transpose(0, 2, 1)

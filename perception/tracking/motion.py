@@ -65,6 +65,8 @@ class HomographyTransformation:
         pts = np.array(points, dtype=float).reshape(-1, 2)
         uvw = pts @ self.matrix[:, :2].T + self.matrix[:, 2]
         ok = np.abs(uvw[:, 2]) > 1e-9
+        if np.count_nonzero(ok) == len(pts):  # the usual case: no point at infinity to keep
+            return uvw[:, :2] / uvw[:, 2:3]
         pts[ok] = uvw[ok, :2] / uvw[ok, 2:3]
         return pts
 
