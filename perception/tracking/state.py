@@ -213,5 +213,5 @@ def cut_by_border(boxes: np.ndarray, image_size: tuple[int, int] | None, tol_px:
     if tol_px <= 0 or image_size is None:
         return np.zeros((len(b), 2), dtype=bool)
     w, h = image_size
-    # Both axes at once: (x0, y0) near the origin's borders, (x1, y1) near the far ones.
+    # Both axes at once: the left/top corner near the near borders, the right/bottom near the far ones.
     return (b[:, :2] <= tol_px) | (b[:, 2:] >= np.array([w - tol_px, h - tol_px]))

@@ -190,8 +190,8 @@ class ReentryPolicy:
     ) -> None:
         """Record a consecutive hit's step in the image and against the world (the camera motion's
         image of last frame's centre is where a world-fixed target would be now)."""
-        x0, y0, x1, y1 = t.last_det.tolist()  # plain floats: numpy scalars cost more per operation
-        px, py = (x0 + x1) / 2, (y0 + y1) / 2
+        left, top, right, bottom = t.last_det.tolist()  # plain floats: numpy scalars cost more per op
+        px, py = (left + right) / 2, (top + bottom) / 2
         wx, wy = px, py
         if motion is not None:
             (a, b_, c), (d, e, f), (g, h, i) = motion.rows  # plain floats: ~5x faster than a 3x3 matmul
