@@ -35,7 +35,11 @@ from perception.tracking.policies.memory import MemoryPolicy
 from perception.tracking.policies.reentry import ReentryPolicy
 from perception.tracking.policies.refind import RefindPolicy
 from perception.tracking.state import TrackRecord, means_to_xyxy, xyxy_to_cxcywh
-from perception.types import Detection, Homography, Track, TrackState
+from perception.types import UNKNOWN_LABEL, Detection, Homography, Track, TrackState
+
+# Enum members as module constants: a class attribute lookup on the enum costs ~0.2 us, and the
+# steps test every track's state several times a frame.
+_TENTATIVE, _CONFIRMED, _LOST = TrackState.TENTATIVE, TrackState.CONFIRMED, TrackState.LOST
 
 
 @dataclass
@@ -92,7 +96,7 @@ class ByteTracker:
 
     def active_boxes(self, include_lost: bool = False) -> np.ndarray:
         """(N, 4) xyxy boxes of alive tracks in the last processed frame (e.g. flow exclusion)."""
-        keep = [include_lost or t.state is not TrackState.LOST for t in self._tracks]
+        keep = [include_lost or t.state is not _LOST for t in self._tracks]
         return means_to_xyxy(self._means[np.array(keep, dtype=bool)]) if keep else np.zeros((0, 4))
 
     def update(
@@ -147,7 +151,7 @@ class ByteTracker:
             scores = np.array([float(d.score) for d in dets])
         else:
             boxes, scores = np.zeros((0, 4)), np.zeros(0)
-        ok = np.all(np.isfinite(boxes), axis=1) & (boxes[:, 2] > boxes[:, 0]) & (boxes[:, 3] > boxes[:, 1])
+        ok = np.isfinite(boxes).all(axis=1) & (boxes[:, 2:] > boxes[:, :2]).all(axis=1)
         jump = self.reentry.is_jump(motion, image_size)
         if jump:
             self._jump_clock = self._clock
@@ -156,8 +160,8 @@ class ByteTracker:
             scores=scores,
             embs=[d.embedding for d in dets],
             looks=self.memory.looks(list(dets), boxes, image_size),
-            high=np.flatnonzero(ok & (scores >= cfg.high_thresh)).tolist(),
-            low=np.flatnonzero(ok & (scores >= cfg.low_thresh) & (scores < cfg.high_thresh)).tolist(),
+            high=(ok & (scores >= cfg.high_thresh)).nonzero()[0].tolist(),
+            low=(ok & (scores >= cfg.low_thresh) & (scores < cfg.high_thresh)).nonzero()[0].tolist(),
             image_size=image_size,
             motion=motion,
             jump=jump,
@@ -216,17 +220,17 @@ class ByteTracker:
 
     def _associate_high(self, preds: Predictions, frame: _Frame) -> tuple[Matches, list[int], list[int]]:
         """Step 3: confirmed and lost tracks vs the high detections."""
-        pool = [i for i, t in enumerate(self._tracks) if t.state is TrackState.CONFIRMED]
+        pool = [i for i, t in enumerate(self._tracks) if t.state is _CONFIRMED]
         pool += [
             i
             for i, t in enumerate(self._tracks)
-            if t.state is TrackState.LOST and not t.claimed and not self._waits_for_heir(t)
+            if t.state is _LOST and not t.claimed and not self._waits_for_heir(t)
         ]
         return self._stage(preds, pool, frame, frame.high, self.cfg.match_thresh)
 
     def _associate_low(self, preds: Predictions, frame: _Frame, unmatched: list[int]) -> Matches:
         """Step 4: the confirmed tracks still unmatched vs the low detections; those left are lost."""
-        pool = [i for i in unmatched if self._tracks[i].state is TrackState.CONFIRMED]
+        pool = [i for i in unmatched if self._tracks[i].state is _CONFIRMED]
         matched, still_unmatched, frame.low = self._stage(
             preds, pool, frame, frame.low, self.cfg.low_match_thresh
         )
@@ -241,7 +245,7 @@ class ByteTracker:
         a jump, their detections are matched against the waiting tracks again (a first box smeared by
         a sliding view is a poor guide to which track came back)."""
         tracks = self._tracks
-        pool = [i for i, t in enumerate(tracks) if t.state is TrackState.TENTATIVE]
+        pool = [i for i, t in enumerate(tracks) if t.state is _TENTATIVE]
         matched, unmatched, left_high = self._stage(
             preds, pool, frame, left_high, self.cfg.tentative_match_thresh
         )
@@ -261,23 +265,29 @@ class ByteTracker:
         if not matched:
             return
         ti = [m[0] for m in matched]
-        z = xyxy_to_cxcywh(frame.boxes[[m[1] for m in matched]])
-        self._means[ti], self._covs[ti] = self.kf.update(self._means[ti], self._covs[ti], z)
+        di = [m[1] for m in matched]
+        det_boxes = frame.boxes[di]
+        z = xyxy_to_cxcywh(det_boxes)
+        if ti == list(range(len(tracks))):  # every track, in order: no gather and scatter
+            self._means, self._covs = self.kf.update(self._means, self._covs, z)
+        else:
+            self._means[ti], self._covs[ti] = self.kf.update(self._means[ti], self._covs[ti], z)
         confirm = self.cfg.min_hits
-        for (i, d), (cx, cy, w, h) in zip(matched, z.tolist(), strict=True):
-            t = tracks[i]
+        scores, clock, motion = frame.scores[di].tolist(), self._clock, frame.motion
+        zs = z.tolist()
+        hit = [tracks[i] for i in ti]
+        # Row views of one fresh array stand in for a copy of each detection's box.
+        for t, (cx, cy, _, _), box, score in zip(hit, zs, det_boxes, scores, strict=True):
             if t.last_det is not None and not frame.jump:  # matched last frame too: one step
-                self.reentry.note_step(t, cx, cy, frame.motion, self._clock)
+                self.reentry.note_step(t, cx, cy, motion, clock)
             elif t.last_det is None:
                 t.motion.steps.clear()
-            t.hit(frame.boxes[d], float(frame.scores[d]), self._clock)
-            self.memory.on_match(t, w, h, frame.looks[d])
+            t.hit(box, score, clock, copy=False)
             t.motion.last_seen = (cx, cy)
-            t.motion.img_track.append((self._clock, cx, cy))
-            if t.state is TrackState.LOST or (
-                t.state is TrackState.TENTATIVE and t.hits >= confirm and not frame.settling
-            ):
-                t.state = TrackState.CONFIRMED
+            t.motion.img_track.append((clock, cx, cy))
+            if t.state is _LOST or (t.state is _TENTATIVE and t.hits >= confirm and not frame.settling):
+                t.state = _CONFIRMED
+        self.memory.on_matches(hit, [(w, h) for _, _, w, h in zs], [frame.looks[d] for d in di])
 
     def _handle_unmatched(self, matched: Matches, unmatched_tentative: list[int]) -> set[int]:
         """Confirmed heirs take over the ID they claimed; the rest age. Returns the indices that die:
@@ -288,20 +298,21 @@ class ByteTracker:
         dead: set[int] = set()
         for i in matched_set:
             heir = tracks[i]
-            if heir.state is TrackState.CONFIRMED and heir.heir_of is not None:
+            if heir.state is _CONFIRMED and heir.heir_of is not None:
                 gone = heir.heir_of
                 heir.track_id, heir.last_output, heir.heir_of = gone.track_id, gone.last_output, None
                 dead |= {j for j, t in enumerate(tracks) if t is gone}
-        for i, t in enumerate(tracks):
-            if i not in matched_set:
-                t.time_since_update += 1
-                t.last_det = None
         for i in unmatched_tentative:
             dead.add(i)
             if tracks[i].heir_of is not None:
                 tracks[i].heir_of.claimed = False
+        # One pass (after the claims freed above): the unmatched age, and lost tracks expire.
         for i, t in enumerate(tracks):
-            if t.state is TrackState.LOST and not t.claimed and self._lost_too_long(t):
+            if i in matched_set:
+                continue
+            t.time_since_update += 1
+            t.last_det = None
+            if t.state is _LOST and not t.claimed and self._lost_too_long(t):
                 window = self.refind.cfg.max_s if t.exit.in_view else self.reentry.window()
                 if t.exit.point is None or self._clock - t.exit.time > window:
                     dead.add(i)
@@ -321,12 +332,12 @@ class ByteTracker:
         if not new:
             return
         means, covs = self.kf.initiate(xyxy_to_cxcywh(frame.boxes[new]))
-        state = TrackState.CONFIRMED if self.cfg.min_hits <= 1 else TrackState.TENTATIVE
+        state = _CONFIRMED if self.cfg.min_hits <= 1 else _TENTATIVE
         born, taken_over = [], set()
         for d in new:
             gone = heirs.get(d)
             score = float(frame.scores[d])
-            if gone is not None and state is TrackState.CONFIRMED:  # no tentative phase: take over now
+            if gone is not None and state is _CONFIRMED:  # no tentative phase: take over now
                 rec = TrackRecord(gone.track_id, state, score, last_output=gone.last_output)
                 taken_over.add(id(gone))
             else:
@@ -355,7 +366,7 @@ class ByteTracker:
     def _mark_lost(self, i: int, box: np.ndarray, image_size: tuple[int, int] | None) -> None:
         """Turn confirmed track ``i`` LOST and let the policies note where it may come back."""
         t = self._tracks[i]
-        t.state = TrackState.LOST
+        t.state = _LOST
         t.exit.clear()
         t.exit.time = self._clock
         # Nothing measures a lost track's size: coasting on its size velocity shrinks or swells the
@@ -371,28 +382,41 @@ class ByteTracker:
     def _outputs(self) -> list[Track]:
         cfg = self.cfg.output
         out: list[Track] = []
-        boxes = means_to_xyxy(self._means)
+        boxes = None  # Kalman boxes, for the tracks output without this frame's detection
         vel = self._means[:, 4:6].tolist()
         for i, t in enumerate(self._tracks):
             # A confirmed track that missed this frame has already turned LOST.
-            if (t.state is TrackState.TENTATIVE and not cfg.tentative) or (
-                t.state is TrackState.LOST and (not cfg.lost or self._waits_for_heir(t))
+            if (t.state is _TENTATIVE and not cfg.tentative) or (
+                t.state is _LOST and (not cfg.lost or self._waits_for_heir(t))
             ):
                 continue
+            box = t.last_det
+            if box is None:
+                if boxes is None:
+                    boxes = means_to_xyxy(self._means)
+                box = boxes[i]
             prev = t.last_output
+            # Positional, in Track's field order: keyword construction costs more per track.
+            if prev is None:
+                label, confidence, class_scores, locked = UNKNOWN_LABEL, 0.0, {}, False
+            else:
+                label, confidence, locked = prev.label, prev.label_confidence, prev.class_locked
+                class_scores = dict(prev.class_scores)
+            v = vel[i]
             tr = Track(
-                track_id=t.track_id,
-                box=t.last_det if t.last_det is not None else boxes[i],
-                score=t.score,
-                state=t.state,
-                age=t.age,
-                hits=t.hits,
-                time_since_update=t.time_since_update,
-                velocity=(vel[i][0], vel[i][1]),
+                t.track_id,
+                box,
+                t.score,
+                t.state,
+                label,
+                confidence,
+                class_scores,
+                locked,
+                t.age,
+                t.hits,
+                t.time_since_update,
+                (v[0], v[1]),
             )
-            if prev is not None:
-                tr.label, tr.label_confidence = prev.label, prev.label_confidence
-                tr.class_scores, tr.class_locked = dict(prev.class_scores), prev.class_locked
             t.last_output = tr
             out.append(tr)
         return out

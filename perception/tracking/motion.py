@@ -10,6 +10,7 @@ frame by more than ``identity_px``: applying flow noise to a static camera only 
 
 from __future__ import annotations
 
+import math
 from typing import Protocol
 
 import numpy as np
@@ -19,6 +20,7 @@ from perception.types import Homography
 
 _COV_CAP = 1e8  # px^2: largest Kalman covariance entry kept (a 10^4 px sigma)
 _EYE3 = np.eye(3)
+_EYE3_FLAT = _EYE3.ravel().tolist()
 
 
 class CoordinatesTransformation(Protocol):
@@ -54,7 +56,7 @@ class HomographyTransformation:
         if len(covs):
             peak = np.abs(covs).max(axis=(1, 2))
             big = peak > _COV_CAP
-            if big.any():
+            if np.count_nonzero(big):
                 covs[big] *= (_COV_CAP / peak[big])[:, None, None]
         return means, covs
 
@@ -63,6 +65,8 @@ class HomographyTransformation:
         pts = np.array(points, dtype=float).reshape(-1, 2)
         uvw = pts @ self.matrix[:, :2].T + self.matrix[:, 2]
         ok = np.abs(uvw[:, 2]) > 1e-9
+        if np.count_nonzero(ok) == len(pts):  # the usual case: no point at infinity to keep
+            return uvw[:, :2] / uvw[:, 2:3]
         pts[ok] = uvw[ok, :2] / uvw[ok, 2:3]
         return pts
 
@@ -100,7 +104,10 @@ def from_homography(
     if H is None or H.matrix is None:
         return None
     m = np.asarray(H.matrix, dtype=float)
-    if m.shape != (3, 3) or not np.all(np.isfinite(m)) or not np.any(m != _EYE3):
+    if m.shape != (3, 3):
+        return None
+    flat = m.ravel().tolist()  # nine plain floats test faster than three numpy reductions
+    if flat == _EYE3_FLAT or not all(map(math.isfinite, flat)):
         return None
     if identity_px > 0 and image_size is not None and max_corner_shift(m, image_size) <= identity_px:
         return None

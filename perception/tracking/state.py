@@ -9,6 +9,7 @@ against the world (:class:`MotionHistory`), and its typical size and look (:clas
 
 from __future__ import annotations
 
+from bisect import bisect_left, insort
 from collections import deque
 from dataclasses import dataclass, field
 
@@ -24,11 +25,22 @@ MIN_APPEARANCE_SAMPLES = 5  # fewer than this: a track's appearance spread is no
 ExitPoint = tuple[float, float, float, float]  # cx, cy (clipped to the frame), w, h where it was lost
 
 
-def median(values: deque[float]) -> float:
+def median(values: deque[float] | list[float]) -> float:
     """Median of a short history (plain Python: np.median costs ~15 us per call, this ~1 us)."""
-    v = sorted(values)
+    return _sorted_median(sorted(values))
+
+
+def _sorted_median(v: list[float]) -> float:
     n = len(v)
     return v[n // 2] if n % 2 else (v[n // 2 - 1] + v[n // 2]) / 2
+
+
+def _slide(ordered: list[float], history: deque[float], value: float) -> None:
+    """Append ``value`` to ``history`` and keep ``ordered`` its sorted copy (the sizes are finite)."""
+    if len(history) == history.maxlen:
+        del ordered[bisect_left(ordered, history[0])]
+    history.append(value)
+    insort(ordered, value)
 
 
 @dataclass
@@ -41,19 +53,23 @@ class Memory:
     appearance: np.ndarray | None = None  # running mean of ``Detection.embedding``
     appearance_var: np.ndarray | None = None  # running variance about it, per channel
     appearance_n: int = 0
+    # recent_w and recent_h kept sorted as well: the median of every matched track, every frame,
+    # without sorting the histories again.
+    _sorted_w: list[float] = field(default_factory=list, repr=False)
+    _sorted_h: list[float] = field(default_factory=list, repr=False)
 
     def add_size(self, w: float, h: float) -> None:
         """Fold one matched detection's size into the history and refresh the median."""
-        self.recent_w.append(w)
-        self.recent_h.append(h)
+        _slide(self._sorted_w, self.recent_w, w)
+        _slide(self._sorted_h, self.recent_h, h)
         if len(self.recent_w) >= MIN_SIZE_SAMPLES:
-            self.wh = (median(self.recent_w), median(self.recent_h))
+            self.wh = (_sorted_median(self._sorted_w), _sorted_median(self._sorted_h))
 
     def typical_size(self) -> tuple[float, float] | None:
         """Median size of the recent detections (any count), None before the first."""
         if not self.recent_w:
             return None
-        return median(self.recent_w), median(self.recent_h)
+        return _sorted_median(self._sorted_w), _sorted_median(self._sorted_h)
 
     def add_appearance(self, emb: np.ndarray) -> None:
         """Fold one matched detection's appearance into the running mean and variance."""
@@ -65,6 +81,35 @@ class Memory:
             self.appearance = self.appearance + APPEARANCE_RATE * diff
             self.appearance_var = (1 - APPEARANCE_RATE) * (self.appearance_var + APPEARANCE_RATE * diff**2)
         self.appearance_n += 1
+
+    @staticmethod
+    def add_appearances(memories: list[Memory], embs: list[np.ndarray]) -> None:
+        """:meth:`add_appearance` of each memory with its embedding, the running ones in one batch
+        (the same arithmetic row by row: per-record numpy calls on 3-vectors cost more than it)."""
+        pairs = list(zip(memories, embs, strict=True))
+        running = [(m, e) for m, e in pairs if m.appearance is not None]
+        one_by_one = [(m, e) for m, e in pairs if m.appearance is None]
+        if len(running) < 2:
+            one_by_one += running
+        else:
+            try:
+                e = np.array([x for _, x in running], dtype=float)
+                a = np.array([m.appearance for m, _ in running])
+                v = np.array([m.appearance_var for m, _ in running])
+                ok = e.ndim == 2 and e.shape == a.shape == v.shape
+            except ValueError:  # ragged
+                ok = False
+            if not ok:
+                one_by_one += running
+            else:
+                diff = e - a
+                a = a + APPEARANCE_RATE * diff
+                v = (1 - APPEARANCE_RATE) * (v + APPEARANCE_RATE * diff**2)
+                for (m, _), ar, vr in zip(running, a, v, strict=True):
+                    m.appearance, m.appearance_var = ar, vr
+                    m.appearance_n += 1
+        for m, x in one_by_one:
+            m.add_appearance(x)
 
     def appearance_spread(self) -> float:
         """Norm of the per-channel standard deviation of its appearance, NaN until enough samples."""
@@ -130,15 +175,16 @@ class TrackRecord:
     motion: MotionHistory = field(default_factory=MotionHistory)
     exit: ExitState = field(default_factory=ExitState)
 
-    def hit(self, box: np.ndarray, score: float, clock: float) -> None:
-        """Book-keeping of a match (the Kalman update is the core's)."""
+    def hit(self, box: np.ndarray, score: float, clock: float, copy: bool = True) -> None:
+        """Book-keeping of a match (the Kalman update is the core's); ``copy=False`` keeps ``box``
+        itself (a caller's fresh array)."""
         self.score = score
         self.hits += 1
         self.time_since_update = 0
         self.last_update_time = clock
         self.exit.point = None
         self.exit.in_view = False
-        self.last_det = box.copy()
+        self.last_det = box.copy() if copy else box
 
     def lost_for(self, clock: float) -> float:
         """Seconds since its last match."""
@@ -148,17 +194,16 @@ class TrackRecord:
 def xyxy_to_cxcywh(b: np.ndarray) -> np.ndarray:
     """(N, 4) xyxy boxes as (cx, cy, w, h)."""
     b = np.asarray(b, dtype=float).reshape(-1, 4)
-    cx, cy = (b[:, 0] + b[:, 2]) / 2, (b[:, 1] + b[:, 3]) / 2
-    return np.stack([cx, cy, b[:, 2] - b[:, 0], b[:, 3] - b[:, 1]], 1)
+    # Column pairs at once: np.stack of four columns costs several times more at these sizes.
+    return np.concatenate([(b[:, :2] + b[:, 2:]) / 2, b[:, 2:] - b[:, :2]], axis=1)
 
 
 def means_to_xyxy(means: np.ndarray) -> np.ndarray:
     """xyxy boxes of (N, >=4) Kalman means, at least 1 px wide and high."""
     if len(means) == 0:
         return np.zeros((0, 4))
-    cx, cy = means[:, 0], means[:, 1]
-    w, h = np.maximum(means[:, 2], 1.0), np.maximum(means[:, 3], 1.0)
-    return np.stack([cx - w / 2, cy - h / 2, cx + w / 2, cy + h / 2], axis=1)
+    c, half = means[:, :2], np.maximum(means[:, 2:4], 1.0) / 2
+    return np.concatenate([c - half, c + half], axis=1)
 
 
 def cut_by_border(boxes: np.ndarray, image_size: tuple[int, int] | None, tol_px: float) -> np.ndarray:
@@ -168,6 +213,5 @@ def cut_by_border(boxes: np.ndarray, image_size: tuple[int, int] | None, tol_px:
     if tol_px <= 0 or image_size is None:
         return np.zeros((len(b), 2), dtype=bool)
     w, h = image_size
-    cut_x = (b[:, 0] <= tol_px) | (b[:, 2] >= w - tol_px)
-    cut_y = (b[:, 1] <= tol_px) | (b[:, 3] >= h - tol_px)
-    return np.stack([cut_x, cut_y], axis=1)
+    # Both axes at once: the left/top corner near the near borders, the right/bottom near the far ones.
+    return (b[:, :2] <= tol_px) | (b[:, 2:] >= np.array([w - tol_px, h - tol_px]))
