@@ -38,6 +38,8 @@ def evaluate_model(
         threads=threads,
         providers=["CPUExecutionProvider"],
         score_threshold=0.05,
+        # The file named is the file scored: precision.json would swap in its twin on some CPUs.
+        precision="as_given",
     )
     _, val = split_clips(read_manifest())
     results: dict = {}
