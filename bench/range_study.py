@@ -77,9 +77,10 @@ class _Recorder:
 
 
 def record(
-    seed: int, modality: str, duration_s: float, scenarios: list[str], cfg
+    seed: int, modality: str, duration_s: float, scenarios: list[str], cfg, bench_out: dict | None = None
 ) -> tuple[list[RangePair], float]:
-    """Run the scenarios once and return their range pairs and the camera's fx."""
+    """Run the scenarios once and return their range pairs and the camera's fx; ``bench_out`` gets
+    the bench's own per-track class and range figures of the same runs (``class_and_range``)."""
     from bench.accuracy import run_suite
     from sim_fixtures.scenario import get_scenario
 
@@ -89,6 +90,10 @@ def record(
         recorders[name] = pipeline.geometry = _Recorder(pipeline.geometry)
 
     runs = run_suite(cfg, scenarios, modality, duration_s, seed=seed, on_pipeline=hook)
+    if bench_out is not None:
+        from bench.class_range import class_and_range
+
+        bench_out.update(class_and_range(runs))
     out: list[RangePair] = []
     fx = 0.0
     for run in runs:
@@ -173,9 +178,15 @@ def summary(scored: list[tuple]) -> dict[str, Any]:
 
 def load_dumps(folder: Path, modality: str | None = None) -> list[tuple[str, int, list[RangePair], float]]:
     """``(modality, seed, pairs, fx)`` of every dump in ``folder``."""
+
+    class _Unpickler(pickle.Unpickler):
+        def find_class(self, module, name):  # dumps written by ``python -m bench.range_study``
+            return RangePair if name == "RangePair" else super().find_class(module, name)
+
     out = []
     for f in sorted(folder.glob("pairs_*.pkl")):
-        d = pickle.loads(f.read_bytes())
+        with f.open("rb") as fh:
+            d = _Unpickler(fh).load()
         if modality is None or d["modality"] == modality:
             out.append((d["modality"], d["seed"], d["pairs"], d["fx"]))
     return out
@@ -190,6 +201,7 @@ def main(argv: list[str] | None = None) -> int:
     r.add_argument("--duration", type=float, default=6.0)
     r.add_argument("--scenarios", default=",".join(SCENARIOS))
     r.add_argument("--out", type=Path, default=Path("work/range"))
+    r.add_argument("--config", help="app config YAML merged over the defaults and the sim profile")
     s = sub.add_parser("score")
     s.add_argument("--dumps", type=Path, default=Path("work/range"))
     s.add_argument(
@@ -200,18 +212,21 @@ def main(argv: list[str] | None = None) -> int:
     if args.cmd == "record":
         from app.config import load_app_config
 
-        cfg = load_app_config(None, profile="sim")
+        cfg = load_app_config(args.config, profile="sim")
         args.out.mkdir(parents=True, exist_ok=True)
         for seed in (int(v) for v in args.seeds.split(",")):
             for m in args.modalities.split(","):
                 path = args.out / f"pairs_{m}_{seed}.pkl"
                 if path.is_file():
                     continue
-                prs, fx = record(seed, m, args.duration, args.scenarios.split(","), cfg)
+                bench: dict = {}
+                prs, fx = record(seed, m, args.duration, args.scenarios.split(","), cfg, bench)
                 tmp = path.with_suffix(".tmp")
-                tmp.write_bytes(pickle.dumps({"modality": m, "seed": seed, "pairs": prs, "fx": fx}))
+                data = {"modality": m, "seed": seed, "pairs": prs, "fx": fx, "bench": bench}
+                tmp.write_bytes(pickle.dumps(data))
                 tmp.replace(path)
-                print(f"{path}: {len(prs)} pairs", flush=True)
+                err, cov = bench.get("range_median_rel_error_right_class"), bench.get("range_inside_2sigma")
+                print(f"{path}: {len(prs)} pairs; bench: error {err}, within 2 sigma {cov}", flush=True)
         return 0
     geo = GeometryConfig()
     if args.config:

@@ -847,18 +847,24 @@ class MavlinkBridge:
 
         onboard = cfg.onboard_component_id
         confirmed = [t for t in snap.targets if t.confirmed]
+
         # A range whose sigma is too wide for the autopilot to act on stays off ADSB / obstacles
         # (it still reaches Zenoh and the track files with its sigma).
-        uncertain = {
-            t.track_id
-            for t in confirmed
-            if t.range_m is not None
-            and range_too_uncertain(t.range_m, t.range_sigma_m, cfg.max_range_sigma_rel)
-        }
-        if uncertain and (cfg.send_obstacle_distance_3d or cfg.send_adsb):
-            self.counters["targets_range_too_uncertain"] += len(uncertain)
+        # Each use has its gate (mavlink.max_range_sigma_rel, adsb_max_range_sigma_rel).
+        def too_uncertain(gate: float) -> set[int]:
+            return {
+                t.track_id
+                for t in confirmed
+                if t.range_m is not None and range_too_uncertain(t.range_m, t.range_sigma_m, gate)
+            }
+
+        adsb_gate = cfg.adsb_max_range_sigma_rel or cfg.max_range_sigma_rel
+        uncertain_obst = too_uncertain(cfg.max_range_sigma_rel) if cfg.send_obstacle_distance_3d else set()
+        uncertain = too_uncertain(adsb_gate) if cfg.send_adsb else set()
+        if uncertain | uncertain_obst:
+            self.counters["targets_range_too_uncertain"] += len(uncertain | uncertain_obst)
         if cfg.send_obstacle_distance_3d:
-            ranged = (t for t in confirmed if t.track_id not in uncertain)
+            ranged = (t for t in confirmed if t.track_id not in uncertain_obst)
             for m in self.obstacles.frame(ranged, self._uptime_ms(), now):
                 self._send(onboard, m)
         for t in confirmed:

@@ -83,8 +83,19 @@ class MavlinkConfig(StrictModel):
     max_range_sigma_rel: float = Field(
         0.6,
         gt=0.0,
-        description="ADSB_VEHICLE / OBSTACLE_DISTANCE_3D only for targets whose range 1-sigma is at "
-        "most this fraction of the range (skipped ones are counted: targets_range_too_uncertain)",
+        description="OBSTACLE_DISTANCE_3D only for targets whose range 1-sigma is at most this "
+        "fraction of the range (skipped ones are counted: targets_range_too_uncertain)",
+    )
+    # A traffic report is read for where the traffic is and that it is there; a locked class's range
+    # keeps that class's own size spread (an airplane's box cannot tell a light aircraft from an
+    # airliner: 1-sigma ~0.7), while an unsettled class mixes priors 60x apart (1-sigma ~0.9 and up).
+    # The traffic gate sits between the two; obstacle avoidance acts on the distance and keeps the
+    # tighter one.
+    adsb_max_range_sigma_rel: float | None = Field(
+        0.8,
+        gt=0.0,
+        description="ADSB_VEHICLE only for targets whose range 1-sigma is at most this fraction of the "
+        "range (null: max_range_sigma_rel; skipped ones are counted: targets_range_too_uncertain)",
     )
     obstacle_min_distance_m: float = Field(1.0, ge=0.0)
     obstacle_max_distance_m: float = Field(

@@ -10,7 +10,7 @@ NO_GEOLOCATION = "no_geolocation"
 GEO_NOT_FINITE = "geo_not_finite"
 RANGE_UNKNOWN = "range_unknown"
 RANGE_IMPLAUSIBLE = "range_implausible"
-RANGE_TOO_UNCERTAIN = "range_too_uncertain"  # sigma wider than mavlink.max_range_sigma_rel
+RANGE_TOO_UNCERTAIN = "range_too_uncertain"  # sigma wider than mavlink.adsb_max_range_sigma_rel
 
 
 class SkipCounter:

@@ -70,11 +70,11 @@ def extent_samples(
     seeds: tuple[int, ...] = DERIVATION_SEEDS,
     scenarios: list[str] | None = None,
     every_s: float = SAMPLE_EVERY_S,
-) -> dict[str, list[float]]:
-    """Longest visible side (m) of every target in view, per class, over the suite's scenarios."""
+) -> dict[str, list[tuple[float, float]]]:
+    """Visible ``(width, height)`` (m) of every target in view, per class, over the suite's scenarios."""
     from sim_fixtures.scenario import SUITE_DEFAULT, get_scenario
 
-    out: dict[str, list[float]] = defaultdict(list)
+    out: dict[str, list[tuple[float, float]]] = defaultdict(list)
     for seed in seeds:
         for name in scenarios or SUITE_DEFAULT:
             sc = get_scenario(name, seed=seed)
@@ -93,14 +93,30 @@ def extent_samples(
                         continue
                     prims = tg.model.prims(float(t), pos, rot, tg.track_id)
                     w, h = silhouette_extent(prims, los, -cam_down)
-                    out[tg.model.class_name].append(max(w, h))
+                    out[tg.model.class_name].append((w, h))
     return dict(out)
 
 
-def fit_priors(samples: dict[str, list[float]]) -> dict[str, ExtentPrior]:
-    """Log-normal fit of each class's extents."""
+def measure(w: float, h: float, name: str) -> float:
+    """The extent ``geometry.size_measure`` matches to the prior (``TargetGeometry.estimate_range``)."""
+    if name == "max":
+        return max(w, h)
+    if name == "mean":
+        return 0.5 * (w + h)
+    if name == "diagonal":
+        return math.hypot(w, h)
+    if name == "width":
+        return w
+    raise ValueError(f"unknown size measure {name!r}")
+
+
+def fit_priors(
+    samples: dict[str, list[tuple[float, float]]], size_measure: str = "max"
+) -> dict[str, ExtentPrior]:
+    """Log-normal fit of each class's extents, measured as ``size_measure``."""
     fits = {}
-    for cls, vals in sorted(samples.items()):
+    for cls, wh in sorted(samples.items()):
+        vals = [measure(w, h, size_measure) for w, h in wh]
         logs = np.log(np.asarray(vals, float))
         fits[cls] = ExtentPrior(
             size_m=float(np.exp(logs.mean())),
@@ -113,15 +129,15 @@ def fit_priors(samples: dict[str, list[float]]) -> dict[str, ExtentPrior]:
 
 
 def derive(
-    seeds: tuple[int, ...] = DERIVATION_SEEDS, every_s: float = SAMPLE_EVERY_S
+    seeds: tuple[int, ...] = DERIVATION_SEEDS, every_s: float = SAMPLE_EVERY_S, size_measure: str = "max"
 ) -> dict[str, ExtentPrior]:
-    """The simulator's size prior per class."""
-    return fit_priors(extent_samples(seeds, every_s=every_s))
+    """The simulator's size prior per class for ``size_measure``."""
+    return fit_priors(extent_samples(seeds, every_s=every_s), size_measure)
 
 
-def as_yaml(fits: dict[str, ExtentPrior]) -> str:
-    """The ``geometry.size_priors`` block of the sim profile (2 decimals)."""
-    lines = ["geometry:", "  size_priors:"]
+def as_yaml(fits: dict[str, ExtentPrior], size_measure: str = "max") -> str:
+    """The ``geometry`` block of the sim profile (2 decimals)."""
+    lines = ["geometry:", f"  size_measure: {size_measure}", "  size_priors:"]
     for cls, f in fits.items():
         lines.append(f"    {cls}: {{size_m: {f.size_m:.2f}, sigma_rel: {f.sigma_rel:.2f}}}")
     return "\n".join(lines)
@@ -130,14 +146,15 @@ def as_yaml(fits: dict[str, ExtentPrior]) -> str:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=len(DERIVATION_SEEDS), help="how many derivation seeds")
+    ap.add_argument("--size-measure", default="max", choices=["max", "mean", "width", "diagonal"])
     args = ap.parse_args(argv)
-    fits = derive(DERIVATION_SEEDS[: args.seeds])
+    fits = derive(DERIVATION_SEEDS[: args.seeds], size_measure=args.size_measure)
     for cls, f in fits.items():
         print(
             f"# {cls}: {f.samples} samples, 5-95 % {f.p05_m:.2f}-{f.p95_m:.2f} m, "
             f"geometric mean {f.size_m:.3f} m, log sd {f.sigma_rel:.3f}"
         )
-    print(as_yaml(fits))
+    print(as_yaml(fits, args.size_measure))
     return 0
 
 

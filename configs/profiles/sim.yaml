@@ -24,3 +24,14 @@ tracker:
 classifier:
   rgb_prototypes: models/classifier/prototypes_rgb_sim.npz
   ir_prototypes: models/classifier/prototypes_ir_sim.npz
+# The simulator is its own world: its targets' sizes are what its generator declares, not the real
+# classes' of the default. These priors are computed from its target models and shapes (the visible
+# extent along the suite's paths, log-normal fit: `python -m sim_fixtures.size_priors` prints this
+# block); rerun it when sim_fixtures/shapes.py changes its sizes or shapes.
+geometry:
+  size_measure: max
+  size_priors:
+    airplane: {size_m: 24.77, sigma_rel: 0.67}
+    bird: {size_m: 0.62, sigma_rel: 0.50}
+    drone: {size_m: 0.80, sigma_rel: 0.30}
+    helicopter: {size_m: 10.79, sigma_rel: 0.18}

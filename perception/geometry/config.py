@@ -50,8 +50,10 @@ class GeometryConfig(StrictModel):
         description="share of the uniform class prior mixed into the class scores of a track whose "
         "class is not locked (mixture)",
     )
-    size_measure: Literal["max", "mean", "width"] = Field(
-        "max", description="which angular extent of the box is matched to the prior size"
+    size_measure: Literal["max", "mean", "width", "diagonal"] = Field(
+        "max",
+        description="which angular extent of the box is matched to the prior size: the longer side, "
+        "the mean of both, the width, or the diagonal (the priors must describe the same extent)",
     )
     box_sigma_px: float = Field(1.0, ge=0.0, description="1-sigma error of the box extent, px")
     min_angular_size_rad: float = Field(1e-5, gt=0.0, description="below this no range is given")

@@ -163,6 +163,8 @@ class TargetGeometry:
             theta = max(ang_w, ang_h)
         elif cfg.size_measure == "mean":
             theta = 0.5 * (ang_w + ang_h)
+        elif cfg.size_measure == "diagonal":
+            theta = math.hypot(ang_w, ang_h)
         else:
             theta = ang_w
         if not math.isfinite(theta) or theta < cfg.min_angular_size_rad:

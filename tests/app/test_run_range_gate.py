@@ -28,6 +28,7 @@ def test_an_unclassified_target_is_ranged_but_not_sent_and_the_summary_counts_it
                 "send_adsb": True,
                 "send_obstacle_distance_3d": True,
                 "max_range_sigma_rel": gate,
+                "adsb_max_range_sigma_rel": gate,
             },
             "runtime": {"progress": False},
             "outputs": {"video": False},
