@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 
+from mavlink_bridge.config import MavlinkConfig
 from perception.geometry import TargetGeometry
 from perception.geometry.config import GeometryConfig, SizePrior
 from perception.geometry.range_mixture import range_too_uncertain
@@ -14,7 +15,8 @@ from perception.types import CameraIntrinsics, Frame, Track, TrackState
 W = H = 640
 INTR = CameraIntrinsics.from_hfov(W, H, 0.6)
 FRAME = Frame(np.zeros((H, W, 3), np.uint8), 0.0, 0, "rgb", INTR)
-GATE = 0.6  # mavlink.max_range_sigma_rel's default
+GATE = MavlinkConfig().max_range_sigma_rel  # obstacles (OBSTACLE_DISTANCE_3D)
+ADSB_GATE = MavlinkConfig().adsb_max_range_sigma_rel  # traffic (ADSB_VEHICLE)
 
 
 def _locked_range(label: str, size_m: float, true_range: float, cfg: GeometryConfig | None = None):
@@ -63,10 +65,11 @@ def test_airplanes_of_both_kinds_fall_inside_two_sigma_and_are_too_loose_to_send
     narrow = dict(GeometryConfig().size_priors)
     narrow["airplane"] = SizePrior(size_m=35.0, sigma_rel=0.5)
     assert _coverage("airplane", sizes, ranges, GeometryConfig(size_priors=narrow)) < 0.8
-    # Light aircraft or airliner, the box cannot say: even a locked airplane's range is held back
-    # from the MAVLink traffic reports, while a locked drone's goes out.
+    # Light aircraft or airliner, the box cannot say: a locked airplane's range is too loose for an
+    # obstacle message but goes out as traffic; a locked drone's goes out as both.
     est = _locked_range("airplane", 11.0, 1500.0)
     assert range_too_uncertain(est.range_m, est.sigma_m, GATE)
+    assert not range_too_uncertain(est.range_m, est.sigma_m, ADSB_GATE)
     drone = _locked_range("drone", 0.6, 60.0)
     assert not range_too_uncertain(drone.range_m, drone.sigma_m, GATE)
 

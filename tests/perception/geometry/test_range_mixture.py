@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+from mavlink_bridge.config import MavlinkConfig
 from perception.geometry import TargetGeometry
 from perception.geometry.config import GeometryConfig
 from perception.geometry.range_mixture import class_weights, range_too_uncertain
@@ -15,7 +16,8 @@ from perception.types import CameraIntrinsics, Frame, Track, TrackState
 W = H = 360
 INTR = CameraIntrinsics.from_hfov(W, H, 0.6)
 FRAME = Frame(np.zeros((H, W, 3), np.uint8), 0.0, 0, "rgb", INTR)
-GATE = 0.6  # mavlink.max_range_sigma_rel's default
+GATE = MavlinkConfig().max_range_sigma_rel  # obstacles (OBSTACLE_DISTANCE_3D)
+ADSB_GATE = MavlinkConfig().adsb_max_range_sigma_rel  # traffic (ADSB_VEHICLE)
 DRONE = GeometryConfig().size_priors["drone"]
 
 
@@ -64,8 +66,9 @@ def test_a_confident_but_unlocked_class_is_wider_than_the_same_class_locked():
     unlocked, locked = _ranged("drone", scores, False), _ranged("drone", scores, True)
     assert unlocked.range_m == pytest.approx(locked.range_m)
     assert unlocked.sigma_m > 1.5 * locked.sigma_m
-    # Still unsettled, it is held back from the MAVLink output; once locked it goes out.
-    assert range_too_uncertain(unlocked.range_m, unlocked.sigma_m, GATE)
+    # Still unsettled, it is held back from the MAVLink output, traffic reports included; once
+    # locked it goes out.
+    assert range_too_uncertain(unlocked.range_m, unlocked.sigma_m, ADSB_GATE)
     assert not range_too_uncertain(locked.range_m, locked.sigma_m, GATE)
 
 
