@@ -19,7 +19,9 @@ Per crop: every crop a track classifier would vote on (each ground-truth track's
 ``every_n_frames``-th after), unknowns count as misses. Per track: those crops voted through the
 runtime's rule (``perception.classification.voting``), ground-truth boxes as tracks, tracks of 3 or
 more labelled frames. Spread: mean and standard deviation over folds, and a 90 % interval from
-resampling clips (2000 draws) of the pooled out-of-fold predictions.
+resampling clips (2000 draws) of the pooled out-of-fold predictions. The per-size and per-distance
+breakdowns are of the ``fold-protos`` row, which needs the validation clips alone (``--val-only``
+embeds nothing else).
 
     python -m training.classifier_kfold --modality ir --folds 5
 """
@@ -228,18 +230,25 @@ def confusion(pred: Predictions, level: str) -> list[list[int]]:
     return m.tolist()
 
 
-def run(modality: str, k: int, cache_dir: Path, cfg: ClassifierConfig, with_all: bool = True) -> dict:
-    """Every row of the module docstring for one modality."""
+def run(
+    modality: str,
+    k: int,
+    cache_dir: Path,
+    cfg: ClassifierConfig,
+    with_all: bool = True,
+    with_train: bool = True,
+) -> dict:
+    """Every row of the module docstring for one modality (``with_train`` False: the rows that need
+    no training-clip embeddings, ``shipped`` and ``fold-protos``)."""
     sensor = "IR" if modality == "ir" else "RGB"
     train, val = split_clips(read_manifest())
     train = [c for c in train if c.sensor == sensor]
     val = [c for c in val if c.sensor == sensor]
-    emb = clip_embeddings(val + (train if with_all else []), modality, cfg, cache_dir)
-    if not with_all:  # prototypes from the training clips still need their embeddings
-        emb |= clip_embeddings(train, modality, cfg, cache_dir)
+    with_all = with_all and with_train
+    emb = clip_embeddings(val + (train if with_train else []), modality, cfg, cache_dir)
     info = {c.name: c for c in train + val}
     shipped = PrototypeClassifier.load(Path(cfg.ir_prototypes if modality == "ir" else cfg.rgb_prototypes))
-    train_e = [emb[c.name] for c in train]
+    train_e = [emb[c.name] for c in train] if with_train else []
     rows: dict[str, dict] = {}
 
     def evaluate(name: str, clips: list[ClipInfo], make) -> Predictions:
@@ -260,12 +269,14 @@ def run(modality: str, k: int, cache_dir: Path, cfg: ClassifierConfig, with_all:
         return pooled
 
     evaluate("shipped", val, lambda rest: shipped)
+    if with_train:
+        evaluate(
+            "train-protos, cal out-of-fold",
+            val,
+            lambda rest: make_classifier(train_e, [emb[c.name] for c in rest]),
+        )
+    # The breakdowns below are of this row: it needs nothing but the validation clips.
     pooled = evaluate(
-        "train-protos, cal out-of-fold",
-        val,
-        lambda rest: make_classifier(train_e, [emb[c.name] for c in rest]),
-    )
-    evaluate(
         "fold-protos, cal out-of-fold",
         val,
         lambda rest: make_classifier([emb[c.name] for c in rest], [emb[c.name] for c in rest]),
@@ -382,10 +393,22 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument(
         "--no-all-clips", action="store_true", help="skip the fold over training + validation clips"
     )
+    ap.add_argument(
+        "--val-only",
+        action="store_true",
+        help="validation clips alone (no rows that need the training clips)",
+    )
     ap.add_argument("--out", type=Path, help="write the JSON here")
     args = ap.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(message)s")
-    res = run(args.modality, args.folds, args.cache, ClassifierConfig(), with_all=not args.no_all_clips)
+    res = run(
+        args.modality,
+        args.folds,
+        args.cache,
+        ClassifierConfig(),
+        with_all=not args.no_all_clips,
+        with_train=not args.val_only,
+    )
     if args.out:
         args.out.parent.mkdir(parents=True, exist_ok=True)
         args.out.write_text(json.dumps(res, indent=1))
