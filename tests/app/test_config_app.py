@@ -63,8 +63,13 @@ def test_a_sim_source_applies_the_sim_profile_by_itself():
     cfg = load_app_config()
     assert cfg.source.spec.startswith("sim:")
     assert cfg.profile.name == "sim" and "simulated" in cfg.profile.reason
-    ignore = {"detector", "classifier", "profile"}
+    ignore = {"detector", "classifier", "geometry", "profile"}
     assert cfg.model_dump(exclude=ignore) == AppConfig().model_dump(exclude=ignore)
+    # Ranging keeps its rules; the size priors are the simulator's own (sim_fixtures/size_priors.py).
+    geo = cfg.geometry.model_dump(exclude={"size_priors"})
+    assert geo == AppConfig().geometry.model_dump(exclude={"size_priors"})
+    assert set(cfg.geometry.size_priors) == set(AppConfig().geometry.size_priors)
+    assert cfg.geometry.size_priors["drone"].size_m > AppConfig().geometry.size_priors["drone"].size_m
     assert cfg.detector == AppConfig().detector.model_copy(update=PREVIOUS_SIM_DETECTOR)
     assert cfg.classifier == AppConfig().classifier.model_copy(
         update={
