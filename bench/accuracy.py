@@ -153,7 +153,17 @@ def class_range_table(results: dict[str, Any]) -> str:
         "true range within ±2σ (all)",
         "within ±2σ per class",
     ]
-    return "### Per-track class and range (bench/class_range.py)\n\n" + md_table(head, rows)
+    scen_rows = [
+        [m, name, ", ".join(f"{c} {k}/{n}" for c, (k, n) in sc.get("per_class", {}).items())]
+        for m, r in results.items()
+        for name, sc in r["class_range"]["per_scenario"].items()
+    ]
+    return (
+        "### Per-track class and range (bench/class_range.py)\n\n"
+        + md_table(head, rows)
+        + "\n\nTracks of the right class per scenario (true class: right/tracks)\n\n"
+        + md_table(["modality", "scenario", "per class"], scen_rows)
+    )
 
 
 def run(

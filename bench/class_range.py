@@ -79,7 +79,17 @@ def class_and_range(runs) -> dict[str, Any]:
             right_track[tid] = t == lab
         true_cls += s_true
         pred_cls += s_pred
-        per_scenario[run.name] = {"tracks": len(s_true), "right": int(sum(right_track.values()))}
+        by_class: dict[str, list[int]] = {}
+        for t, lab in zip(s_true, s_pred, strict=True):
+            by_class.setdefault(t, [0, 0])
+            by_class[t][0] += t == lab
+            by_class[t][1] += 1
+        per_scenario[run.name] = {
+            "tracks": len(s_true),
+            "right": int(sum(right_track.values())),
+            # true class -> [tracks labelled right, tracks]
+            "per_class": {c: by_class[c] for c in CLASS_NAMES if c in by_class},
+        }
         sigma = getattr(run, "range_sigma", {}) or {}
         for g, p in matched:
             r, true = p.distance_m, g.distance_m

@@ -15,7 +15,10 @@ on crops of another tuning seed, since rendered crops sit closer to their protot
     python -m training.sim_prototypes --suite-seeds 1,2 --suite-step 8 --crops-per-prototype 32
 
 The crops are cached (``--crops``, git-ignored ``work/``); ``prototypes_rgb.npz`` gives
-``prototypes_rgb_sim.npz`` (and a ``.json`` saying how it was made), the same for IR.
+``prototypes_rgb_sim.npz`` (and a ``.json`` saying how it was made) in ``--out-dir``, the same for IR.
+The simulator profile no longer loads these: it has an encoder of its own
+(``training.sim_encoder_train``, which reuses the clustering and calibration here), so the command
+writes into ``work/`` and leaves the shipped files alone.
 """
 
 from __future__ import annotations
@@ -180,6 +183,7 @@ def main() -> None:
     )
     ap.add_argument("--calibration-step", type=int, default=12, help="every n-th frame for calibration")
     ap.add_argument("--calibration-crops", type=Path, default=REPO / "work" / "sim_calib_crops.npz")
+    ap.add_argument("--out-dir", type=Path, default=REPO / "work" / "sim_prototypes", help="output folder")
     args = ap.parse_args()
     logging.basicConfig(level=logging.INFO, format="%(message)s")
     from training.classifier_data import build_sim_cache
@@ -222,7 +226,8 @@ def main() -> None:
         emb = embed(crops)
         calibration = (embed(cal_crops), cal["y"]) if cal is not None else None
         base = REPO / proto_path
-        out = sim_path(base)
+        args.out_dir.mkdir(parents=True, exist_ok=True)
+        out = args.out_dir / sim_path(base).name
         report = add_sim_prototypes(
             base,
             emb,

@@ -12,6 +12,7 @@ TRAINERS = {
     "detector": ("training.detector_train", "configs/train/detector.yaml"),
     "classifier": ("training.classifier_train", "configs/train/classifier.yaml"),
     "distill": ("training.distill_train", "configs/train/distill_flip.yaml"),
+    "classifier_sim": ("training.sim_encoder_train", "configs/train/classifier_sim.yaml"),
 }
 
 

@@ -19,8 +19,10 @@ detector:
 # them (the real-camera default halves it).
 tracker:
   refind: {max_dist: 0.2}
-# The classifier's prototypes plus a few per class where the simulator's rendered targets lie
-# (training/sim_prototypes.py); real cameras keep the real-footage prototypes alone.
+# The simulated camera's own crop encoder (trained on rendered targets, both cameras) and its
+# prototypes (training/sim_encoder_train.py); real cameras keep the real-footage encoders and files.
 classifier:
+  rgb_encoder: models/classifier/sim_encoder.onnx
+  ir_encoder: models/classifier/sim_encoder.onnx
   rgb_prototypes: models/classifier/prototypes_rgb_sim.npz
   ir_prototypes: models/classifier/prototypes_ir_sim.npz

@@ -59,7 +59,7 @@ def test_a_real_source_with_no_config_gets_the_real_camera_settings():
 
 def test_a_sim_source_applies_the_sim_profile_by_itself():
     # The detector and tracker values the simulated camera ran with before profiles; the classifier
-    # adds the prototypes of the simulator's targets.
+    # adds the encoder and prototypes of the simulator's targets.
     cfg = load_app_config()
     assert cfg.source.spec.startswith("sim:")
     assert cfg.profile.name == "sim" and "simulated" in cfg.profile.reason
@@ -68,6 +68,8 @@ def test_a_sim_source_applies_the_sim_profile_by_itself():
     assert cfg.detector == AppConfig().detector.model_copy(update=PREVIOUS_SIM_DETECTOR)
     assert cfg.classifier == AppConfig().classifier.model_copy(
         update={
+            "rgb_encoder": "models/classifier/sim_encoder.onnx",
+            "ir_encoder": "models/classifier/sim_encoder.onnx",
             "rgb_prototypes": "models/classifier/prototypes_rgb_sim.npz",
             "ir_prototypes": "models/classifier/prototypes_ir_sim.npz",
         }
