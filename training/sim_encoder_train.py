@@ -48,7 +48,7 @@ MODALITIES = ("rgb", "ir")
 class SimEncoderTrainConfig(EncoderTrainConfig):
     """Settings of the simulated camera's encoder (configs/train/classifier_sim.yaml)."""
 
-    out_dir: str = "work/classifier/sim_encoder"
+    out_dir: str = Field("work/classifier/sim_encoder", description="checkpoint, log and feature caches")
     cache: str = Field("work/classifier/sim", description="folder of the crop cache's parts")
     suite_seeds: list[int] = Field([1, 2, 3, 4], description="suite seeds rendered for training")
     suite_step: int = Field(4, ge=1, description="every n-th frame of the suite's scenarios")
@@ -63,23 +63,23 @@ class SimEncoderTrainConfig(EncoderTrainConfig):
     jitter_scale: float = Field(0.12, ge=0, description="training box log-scale jitter")
     calibration_seeds: list[int] = Field([0], description="suite seeds for calibration and the report")
     calibration_step: int = Field(6, ge=1, description="every n-th frame for calibration")
-    padding: float = 1.5
-    min_crop_px: float = 32.0
+    padding: float = Field(1.5, ge=1.0, description="crop side / longer box side (the runtime's)")
+    min_crop_px: float = Field(32.0, ge=1.0, description="smallest crop side in frame pixels")
     hidden: int = Field(256, ge=0, description="hidden width of the head (0: one linear layer)")
     head_dropout: float = Field(0.2, ge=0, lt=1, description="dropout before the head's last layer")
-    lr: float = 1e-3
-    batch_size: int = 128
-    epochs: int = 30
-    logit_scale: float = 14.0
-    supcon_weight: float = 0.5
+    lr: float = Field(1e-3, gt=0, description="peak learning rate (one-cycle)")
+    batch_size: int = Field(128, ge=2, description="crops per step")
+    epochs: int = Field(30, ge=1, description="passes over the crops of every camera")
+    logit_scale: float = Field(14.0, gt=0, description="scale of the cosine logits of the focal loss")
+    supcon_weight: float = Field(0.5, ge=0, description="weight of the supervised contrastive term")
     prototype_k: int = Field(8, ge=1, description="most prototypes per class (k-means)")
     crops_per_prototype: int = Field(200, ge=1, description="one prototype per this many crops")
     modalities: list[Literal["rgb", "ir"]] = Field(
         ["rgb", "ir"], description="cameras whose crops train the head and get a prototype file"
     )
-    export_encoder: str = "models/classifier/sim_encoder.onnx"
-    export_prototypes: str = "models/classifier/prototypes_rgb_sim.npz"
-    export_prototypes_ir: str = "models/classifier/prototypes_ir_sim.npz"
+    export_encoder: str = Field("models/classifier/sim_encoder.onnx", description="ONNX encoder written")
+    export_prototypes: str = Field("models/classifier/prototypes_rgb_sim.npz", description="RGB prototypes")
+    export_prototypes_ir: str = Field("models/classifier/prototypes_ir_sim.npz", description="IR prototypes")
 
 
 def _grey3(a: np.ndarray) -> np.ndarray:

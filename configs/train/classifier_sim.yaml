@@ -38,6 +38,7 @@ crops_per_prototype: 200
 unknown_percentile: 2.0
 threads: 2
 seed: 0
+modalities: [rgb, ir]
 export_encoder: models/classifier/sim_encoder.onnx
 export_prototypes: models/classifier/prototypes_rgb_sim.npz
 export_prototypes_ir: models/classifier/prototypes_ir_sim.npz
