@@ -16,36 +16,6 @@ from pydantic import BaseModel
 from app.config import AppConfig
 from sim_fixtures.scenario_table import ScenarioEntry
 
-# Pending: perception/classification/config.py and perception/geometry/config.py were being changed by
-# other work while the rest of the tree got its descriptions; these are the fields of those two
-# files still without one. The lead empties this set once both files describe every field (an entry
-# that has gained a description fails the test too, so the set cannot go stale).
-PENDING_UNDESCRIBED = frozenset(
-    {
-        "ClassifierConfig.enabled",
-        "ClassifierConfig.rgb_encoder",
-        "ClassifierConfig.ir_encoder",
-        "ClassifierConfig.rgb_prototypes",
-        "ClassifierConfig.ir_prototypes",
-        "ClassifierConfig.crop_size",
-        "ClassifierConfig.padding",
-        "ClassifierConfig.min_crop_px",
-        "ClassifierConfig.every_n_frames",
-        "ClassifierConfig.max_tracks_per_frame",
-        "ClassifierConfig.lock_after_votes",
-        "ClassifierConfig.min_confidence",
-        "ClassifierConfig.unknown_threshold",
-        "ClassifierConfig.forget_after_s",
-        "ClassifierConfig.flip_tta_rgb",
-        "ClassifierConfig.flip_tta_ir",
-        "GeometryConfig.size_priors",
-        "GeometryConfig.geolocate",
-        "SizePrior.size_m",
-        "SizePrior.sigma_rel",
-    }
-)
-PENDING_MODELS = {"ClassifierConfig", "GeometryConfig", "SizePrior"}
-
 
 def _models_in(annotation: object) -> list[type[BaseModel]]:
     """The pydantic models a field's type can hold (through Optional, unions, lists, dicts, Annotated)."""
@@ -110,13 +80,5 @@ def test_the_walk_reaches_nested_sections_collections_and_unions():
 
 def test_every_config_field_has_a_description():
     missing = _undescribed()
-    new = sorted(f"{k} ({missing[k]})" for k in missing.keys() - PENDING_UNDESCRIBED)
+    new = sorted(f"{k} ({missing[k]})" for k in missing)
     assert not new, "config fields without Field(description=...): " + ", ".join(new)
-
-
-def test_the_pending_list_holds_only_the_two_pending_files_and_is_not_stale():
-    assert {k.split(".")[0] for k in PENDING_UNDESCRIBED} <= PENDING_MODELS
-    described = sorted(PENDING_UNDESCRIBED - _undescribed().keys())
-    assert not described, "these have a description now; remove them from PENDING_UNDESCRIBED: " + ", ".join(
-        described
-    )

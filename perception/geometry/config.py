@@ -12,8 +12,8 @@ from common.config_loading import StrictModel
 class SizePrior(StrictModel):
     """Characteristic size (largest extent, m) of a class with its relative 1-sigma spread."""
 
-    size_m: float = Field(gt=0.0)
-    sigma_rel: float = Field(gt=0.0)
+    size_m: float = Field(gt=0.0, description="median largest visible extent of the class, m")
+    sigma_rel: float = Field(gt=0.0, description="1-sigma spread of the size, relative (log-normal)")
 
 
 def _default_priors() -> dict[str, SizePrior]:
@@ -35,7 +35,9 @@ def _default_priors() -> dict[str, SizePrior]:
 class GeometryConfig(StrictModel):
     """How bearings, ranges and geolocations are derived from a track box."""
 
-    size_priors: dict[str, SizePrior] = Field(default_factory=_default_priors)
+    size_priors: dict[str, SizePrior] = Field(
+        default_factory=_default_priors, description="size prior per class label, for range from box size"
+    )
     unknown_prior: str = Field("drone", description="prior used for 'unknown' or unlisted labels")
     unknown_sigma_rel: float = Field(1.0, gt=0.0, description="relative sigma for the unknown prior")
     range_model: Literal["mixture", "top_label"] = Field(
@@ -58,4 +60,6 @@ class GeometryConfig(StrictModel):
     box_sigma_px: float = Field(1.0, ge=0.0, description="1-sigma error of the box extent, px")
     min_angular_size_rad: float = Field(1e-5, gt=0.0, description="below this no range is given")
     bearing_sigma_rad: float = Field(0.01, ge=0.0, description="attitude/calibration error for geo sigma")
-    geolocate: bool = True
+    geolocate: bool = Field(
+        True, description="give each track a latitude/longitude/altitude from the vehicle's pose and range"
+    )
