@@ -8,7 +8,8 @@ track can be priced at several predicted boxes (its hypotheses) and takes the ch
   target);
 - ``camera``: the same prediction without the camera motion (a target the camera follows), when the
   motion policy keeps it;
-- ``still``: for a lost track, where it was last seen (size memory policy), at a penalty.
+- ``still``: for a lost track, where it was last seen (size memory policy), at a penalty; for a
+  track that left the view, the camera-fixed point where it left (re-entry policy), at none.
 
 With size memory a pair pays the worse of the box at the predicted size and the same box at the
 track's median recent size. Pairs over the stage's threshold
@@ -36,6 +37,7 @@ class Predictions:
     memory_wh: np.ndarray | None = None  # (N, 2) median recent size per track, NaN where too few
     still: dict[int, np.ndarray] = field(default_factory=dict)  # lost track -> box where last seen
     still_penalty: float = 0.0
+    edge: set[int] = field(default_factory=set)  # lost tracks whose still box is where they left: no penalty
     used_camera: set[int] = field(default_factory=set)  # tracks matched on the camera hypothesis
     used_still: set[int] = field(default_factory=set)  # tracks matched on the still hypothesis
 
@@ -96,7 +98,8 @@ def associate(
     still_better = None
     if rows:  # lost tracks: also where they were last seen
         cost_still = np.full_like(cost, np.inf)
-        cost_still[rows] = preds.still_penalty + c_all[off : off + len(rows)]
+        penalty = [0.0 if track_idx[r] in preds.edge else preds.still_penalty for r in rows]
+        cost_still[rows] = np.array(penalty)[:, None] + c_all[off : off + len(rows)]
         still_better = cost_still < cost
         cost = np.minimum(cost, cost_still)
     m, ur, uc = linear_assignment(cost, thresh)

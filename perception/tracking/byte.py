@@ -190,6 +190,7 @@ class ByteTracker:
         if not self._tracks:
             return preds, set()
         self.memory.prepare(preds, self._tracks, self._means, motion)
+        self.reentry.edge_hypotheses(preds, self._tracks, self._clock)
         self.reentry.carry(self._tracks, motion)
         return preds, self.reentry.refute(self._tracks, frame.image_size, self._clock)
 

@@ -143,6 +143,11 @@ class ReentryConfig(StrictModel):
         description="weight of a candidate's size mismatch (|log| of the sqrt-area ratio) relative "
         "to the best-fitting one (0 = off)",
     )
+    edge_hypothesis: bool = Field(
+        True,
+        description="an exited track still in the ordinary association is also sought at the "
+        "camera-fixed point where it left, when that point is one of its cues",
+    )
     exit_world_frac: float = Field(
         0.5,
         ge=0.0,

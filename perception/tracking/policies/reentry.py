@@ -24,6 +24,7 @@ import math
 
 import numpy as np
 
+from perception.tracking.association import Predictions
 from perception.tracking.config import MotionConfig, ReentryConfig
 from perception.tracking.motion import HomographyTransformation
 from perception.tracking.policies.heir_match import exit_point
@@ -91,6 +92,32 @@ class ReentryPolicy:
         """Gone so long that only the carried point is a cue."""
         m = self.cfg.exit_camera_max_s
         return m > 0 and not t.exit.in_view and clock - t.exit.time > m + 1e-6
+
+    def edge_hypotheses(self, preds: Predictions, tracks: list[TrackRecord], clock: float) -> None:
+        """Offer the ordinary association each exited track at the camera-fixed point where it left,
+        in place of its still box (for an exited track the same place as its carried prediction), at no
+        penalty: re-entry trusts the edge as much as the carried point.
+
+        With compensation the carried prediction of a target that left and comes back by the same
+        edge (a camera that pans away from its target and back) is wherever the pan took the world;
+        without this it could only come back as an heir, after a newborn track is confirmed."""
+        if not self.cfg.edge_hypothesis:
+            return
+        for i, t in enumerate(tracks):
+            e = t.exit
+            if (
+                t.state is not TrackState.LOST
+                or t.claimed
+                or e.in_view
+                or e.point is None
+                or math.isnan(e.point[0])
+                or self.parked(t, clock)
+                or self.camera_cue_expired(t, clock)
+            ):
+                continue
+            cx, cy, w, h = e.point
+            preds.still[i] = np.array([cx - w / 2, cy - h / 2, cx + w / 2, cy + h / 2])
+            preds.edge.add(i)
 
     def carry(self, tracks: list[TrackRecord], motion: HomographyTransformation | None) -> None:
         """Move every exit ray into the current image (kept homogeneous at unit length)."""
