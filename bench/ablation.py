@@ -90,6 +90,14 @@ BAR_MEDIAN = 1.25  # compensated / uncompensated HOTA on the SITL-attitude scena
 BAR_FLOOR = 0.98  # ... and on every scenario of every seed: compensation never loses
 
 
+def _ratio(compensated: float, uncompensated: float) -> float:
+    """compensated / uncompensated HOTA; 1 where both are zero (nothing detected either way: the
+    compensation did not lose)."""
+    if compensated <= 1e-9 and uncompensated <= 1e-9:
+        return 1.0
+    return compensated / max(uncompensated, 1e-9)
+
+
 def find_recordings(folder: Path, seeds: list[int] | None = None) -> dict[str, dict[int, Path]]:
     """``{prefix: {seed: path}}`` of the files ``PREFIX_imuflow_sSEED.pkl`` in ``folder``
     (``bench.tracker_replay record`` with ``egomotion.mode: imu+flow``)."""
@@ -139,7 +147,7 @@ def run_replays(
             reps = {k: tracking_report(replay(v, cfg)) for k, v in recs.items()}
             names = names or list(reps["none"].per_sequence)
             hota = {k: {n: 100 * r.per_sequence[n].hota for n in names} for k, r in reps.items()}
-            ratio = {n: hota["imu+flow"][n] / max(hota["none"][n], 1e-9) for n in names}
+            ratio = {n: _ratio(hota["imu+flow"][n], hota["none"][n]) for n in names}
             for n in names:
                 floor = min(floor, (ratio[n], f"{n}, seed {seed}"))
             replay_names = [n for n in names if n.startswith("T")]

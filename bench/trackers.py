@@ -13,6 +13,7 @@ our config's score thresholds, lost buffer and confirmation count where they hav
 otherwise (IoU gates, Kalman noise).
 
     python -m bench.trackers work/rec/rgb.pkl [work/rec/real.pkl ...] [--peers all|none|NAME,...]
+        [--per-sequence]
 
 Prints HOTA, AssA, IDF1, IDSW and ms/frame per tracker for every recording file and group
 (moving camera, static camera, real clips), over the scenarios of that group combined.
@@ -305,17 +306,39 @@ def run_tracker(
     return runs, spent, frames
 
 
-def compare(recs: dict, cfg: Any, peers: list[str], fps: float) -> list[list[Any]]:
-    """Rows (tracker, HOTA, AssA, IDF1, IDSW, ms/frame) over ``recs`` combined."""
+def compare(
+    recs: dict, cfg: Any, peers: list[str], fps: float, per_sequence: dict | None = None
+) -> list[list[Any]]:
+    """Rows (tracker, HOTA, AssA, IDF1, IDSW, ms/frame) over ``recs`` combined; ``per_sequence``, when
+    given, is filled with ``{tracker: {sequence: metrics}}``."""
     from bench.accuracy import tracking_report
 
     rows = []
     for name in ["ours", *peers]:
         make = (lambda f, c: Ours(c, f)) if name == "ours" else PEERS[name]
         runs, spent, frames = run_tracker(make, recs, cfg, fps)
-        m = tracking_report(runs).overall
+        rep = tracking_report(runs)
+        m = rep.overall
         rows.append([name, 100 * m.hota, 100 * m.assa, 100 * m.idf1, m.idsw, 1000 * spent / max(frames, 1)])
+        if per_sequence is not None:
+            per_sequence[name] = dict(rep.per_sequence)
     return rows
+
+
+def _per_sequence_table(per: dict) -> str:
+    """Sequences as rows, trackers as columns: HOTA / AssA / IDSW of each."""
+    names = list(per)
+    seqs = list(next(iter(per.values())))
+    head = "| sequence | " + " | ".join(names) + " |\n|---|" + "---|" * len(names) + "\n"
+    rows = [
+        f"| {s} | "
+        + " | ".join(
+            f"{100 * per[n][s].hota:.1f} / {100 * per[n][s].assa:.1f} / {per[n][s].idsw}" for n in names
+        )
+        + " |"
+        for s in seqs
+    ]
+    return head + "\n".join(rows)
 
 
 def _table(rows: list[list[Any]]) -> str:
@@ -346,6 +369,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument(
         "--recorded-settings", action="store_true", help="our tracker with the settings it was recorded with"
     )
+    p.add_argument(
+        "--per-sequence",
+        action="store_true",
+        help="also a table per sequence (HOTA / AssA / IDSW per tracker)",
+    )
     args = p.parse_args(argv)
     if args.peers == "all":
         peers = available_peers()
@@ -374,7 +402,10 @@ def main(argv: list[str] | None = None) -> int:
                 groups.setdefault(group_of(r), {})[name] = r
             for g, sub in sorted(groups.items()):
                 print(f"\n### {Path(path).name}: {g} ({len(sub)} sequences, {fps:g} fps)\n")
-                print(_table(compare(sub, cfg, peers, fps)), flush=True)
+                per: dict | None = {} if args.per_sequence else None
+                print(_table(compare(sub, cfg, peers, fps, per)), flush=True)
+                if per:
+                    print("\nHOTA / AssA / IDSW per sequence:\n\n" + _per_sequence_table(per), flush=True)
     except (OSError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 1
