@@ -51,6 +51,7 @@ def associate(
     thresh: float,
     distance_min_px: float,
     new_track_distance_scale: float,
+    lost_penalty: float = 0.0,
 ) -> tuple[Matches, list[int], list[int]]:
     """Match ``track_idx`` to ``det_idx`` at cost <= ``thresh``: (matches, unmatched tracks, unmatched
     detections); the hypothesis each match used is noted in ``preds``."""
@@ -102,6 +103,10 @@ def associate(
         cost_still[rows] = np.array(penalty)[:, None] + c_all[off : off + len(rows)]
         still_better = cost_still < cost
         cost = np.minimum(cost, cost_still)
+    if lost_penalty > 0:
+        lost = np.array([tracks[i].time_since_update > 0 for i in track_idx])
+        if lost.any():
+            cost = cost + lost_penalty * lost[:, None]
     m, ur, uc = linear_assignment(cost, thresh)
     for r, c in m:
         if still_better is not None and still_better[r, c]:

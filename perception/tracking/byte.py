@@ -213,6 +213,7 @@ class ByteTracker:
             thresh,
             c.distance_min_px,
             c.new_track_distance_scale,
+            c.lost_penalty,
         )
 
     def _associate_high(self, preds: Predictions, frame: _Frame) -> tuple[Matches, list[int], list[int]]:

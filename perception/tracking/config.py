@@ -38,6 +38,13 @@ class CostConfig(StrictModel):
         ge=1.0,
         description="the floor is this many times larger for a track matched once (it has no velocity yet)",
     )
+    lost_penalty: float = Field(
+        0.1,
+        ge=0.0,
+        le=1.0,
+        description="cost added to a pair whose track missed the last frame: a track seen last frame "
+        "predicts better than one coasting (0 = off)",
+    )
 
 
 class OutputConfig(StrictModel):
