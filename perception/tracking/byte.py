@@ -194,6 +194,7 @@ class ByteTracker:
         if not self._tracks:
             return preds, set()
         self.memory.prepare(preds, self._tracks, self._means, motion)
+        self.reentry.edge_hypotheses(preds, self._tracks, self._clock)
         self.reentry.carry(self._tracks, motion)
         return preds, self.reentry.refute(self._tracks, frame.image_size, self._clock)
 
@@ -216,6 +217,7 @@ class ByteTracker:
             thresh,
             c.distance_min_px,
             c.new_track_distance_scale,
+            c.lost_penalty,
         )
 
     def _associate_high(self, preds: Predictions, frame: _Frame) -> tuple[Matches, list[int], list[int]]:

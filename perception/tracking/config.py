@@ -38,6 +38,13 @@ class CostConfig(StrictModel):
         ge=1.0,
         description="the floor is this many times larger for a track matched once (it has no velocity yet)",
     )
+    lost_penalty: float = Field(
+        0.1,
+        ge=0.0,
+        le=1.0,
+        description="cost added to a pair whose track missed the last frame: a track seen last frame "
+        "predicts better than one coasting (0 = off)",
+    )
 
 
 class OutputConfig(StrictModel):
@@ -142,6 +149,11 @@ class ReentryConfig(StrictModel):
         ge=0.0,
         description="weight of a candidate's size mismatch (|log| of the sqrt-area ratio) relative "
         "to the best-fitting one (0 = off)",
+    )
+    edge_hypothesis: bool = Field(
+        True,
+        description="an exited track still in the ordinary association is also sought at the "
+        "camera-fixed point where it left, when that point is one of its cues",
     )
     exit_world_frac: float = Field(
         0.5,
