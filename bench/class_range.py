@@ -53,6 +53,20 @@ def macro_f1(true: list[str], pred: list[str]) -> tuple[float | None, dict[str, 
     return (float(np.mean(list(f1.values()))) if f1 else None), f1
 
 
+def track_classes(run, matched) -> dict[int, tuple[str, str]]:
+    """Each predicted track's (true class, final label): the class of the ground-truth target it
+    matched most often, and the label it carried on its last frame (``unknown`` when it had none)."""
+    cls_of_gt = {b.track_id: b.label for b in run.gt.boxes}
+    last: dict[int, tuple[int, str]] = {}
+    for p in run.pred.boxes:
+        if p.track_id not in last or p.frame >= last[p.track_id][0]:
+            last[p.track_id] = (p.frame, p.label or UNKNOWN_LABEL)
+    gt_of: dict[int, Counter] = defaultdict(Counter)
+    for g, p in matched:
+        gt_of[p.track_id][g.track_id] += 1
+    return {tid: (cls_of_gt[c.most_common(1)[0][0]], last[tid][1]) for tid, c in gt_of.items()}
+
+
 def class_and_range(runs) -> dict[str, Any]:
     """Per-track class macro-F1 and range error / coverage over a list of :class:`bench.common.SimRun`."""
     true_cls, pred_cls = [], []
@@ -61,19 +75,9 @@ def class_and_range(runs) -> dict[str, Any]:
     per_scenario = {}
     for run in runs:
         matched = pairs(run.gt, run.pred)
-        gt_of: dict[int, Counter] = defaultdict(Counter)
-        cls_of_gt = {b.track_id: b.label for b in run.gt.boxes}
-        last: dict[int, tuple[int, str]] = {}
-        for p in run.pred.boxes:
-            if p.track_id not in last or p.frame >= last[p.track_id][0]:
-                last[p.track_id] = (p.frame, p.label or UNKNOWN_LABEL)
-        for g, p in matched:
-            gt_of[p.track_id][g.track_id] += 1
         right_track = {}
         s_true, s_pred = [], []
-        for tid, counts in gt_of.items():
-            t = cls_of_gt[counts.most_common(1)[0][0]]
-            lab = last[tid][1]
+        for tid, (t, lab) in track_classes(run, matched).items():
             s_true.append(t)
             s_pred.append(lab)
             right_track[tid] = t == lab

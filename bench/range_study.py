@@ -16,14 +16,14 @@ from __future__ import annotations
 import argparse
 import math
 import pickle
-from collections import Counter, defaultdict
+from collections import defaultdict
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from bench.class_range import pairs
+from bench.class_range import pairs, track_classes
 from perception.geometry.config import GeometryConfig
 from perception.geometry.target import TargetGeometry
 from perception.types import UNKNOWN_LABEL, CameraIntrinsics
@@ -101,16 +101,8 @@ def record(
         fx = rec.fx or fx
         sc = get_scenario(run.name, seed=seed, width=cfg.source.sim_width, height=cfg.source.sim_height)
         size_of = {tg.track_id: tg.model.size_m for tg in sc.spec.scene.targets}
-        cls_of = {b.track_id: b.label for b in run.gt.boxes}
         matched = pairs(run.gt, run.pred)
-        gt_of: dict[int, Counter] = defaultdict(Counter)
-        last: dict[int, tuple[int, str]] = {}
-        for p in run.pred.boxes:
-            if p.track_id not in last or p.frame >= last[p.track_id][0]:
-                last[p.track_id] = (p.frame, p.label or UNKNOWN_LABEL)
-        for g, p in matched:
-            gt_of[p.track_id][g.track_id] += 1
-        right = {t: cls_of[c.most_common(1)[0][0]] == last[t][1] for t, c in gt_of.items()}
+        right = {t: true == lab for t, (true, lab) in track_classes(run, matched).items()}
         for g, p in matched:
             r = rec.rows.get((p.frame, p.track_id))
             if r is None or r["ang_w"] is None or g.distance_m is None:

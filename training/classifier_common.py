@@ -98,23 +98,6 @@ def prototype_eval(
     return protos, per_class_f1(val_y, pred)
 
 
-def calibrate(
-    protos: np.ndarray, val_emb: np.ndarray, val_y: np.ndarray, percentile: float
-) -> tuple[float, float]:
-    """Unknown threshold (``percentile`` of the best cosine on validation) and softmax temperature (NLL)."""
-    sims = val_emb @ protos.T
-    threshold = float(np.percentile(sims.max(axis=1), percentile))
-    best_t, best_nll = 0.05, float("inf")
-    for t in np.geomspace(0.005, 0.5, 60):
-        logits = sims / t
-        logits = logits - logits.max(axis=1, keepdims=True)
-        logp = logits - np.log(np.exp(logits).sum(axis=1, keepdims=True))
-        nll = float(-logp[np.arange(len(val_y)), val_y].mean())
-        if nll < best_nll:
-            best_t, best_nll = float(t), nll
-    return threshold, best_t
-
-
 def trainable_state(model: nn.Module) -> dict[str, torch.Tensor]:
     """The trainable tensors (LoRA, head) of a model, for small checkpoints."""
     names = {n for n, p in model.named_parameters() if p.requires_grad}

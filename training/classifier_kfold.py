@@ -44,6 +44,7 @@ from perception.classification.voting import _TrackVotes  # the runtime's voting
 from perception.types import CLASS_NAMES, UNKNOWN_LABEL
 from training.classifier_embed_cache import ClipEmbeddings, clip_embeddings
 from training.classifier_metrics import per_class_f1
+from training.prototype_calibration import calibrate
 
 log = logging.getLogger(__name__)
 SIZE_BINS = (0, 8, 16, 32, 64, 1 << 20)  # longest labelled box side, px
@@ -62,24 +63,6 @@ def stratified_group_folds(clips: list[ClipInfo], k: int, seed: str = "kfold-v1"
             fold[c.name] = (start + i) % k
         start += len(ranked)  # the next class starts where this one stopped, so fold sizes stay even
     return fold
-
-
-def calibrate(
-    protos: np.ndarray, emb: np.ndarray, y: np.ndarray, percentile: float = 2.0
-) -> tuple[float, float]:
-    """Open-set threshold (``percentile`` of the best cosine) and softmax temperature (least NLL), as
-    the trainers calibrate (``training.classifier_common.calibrate``, without its torch import)."""
-    sims = emb @ protos.T
-    threshold = float(np.percentile(sims.max(axis=1), percentile))
-    best_t, best_nll = 0.05, float("inf")
-    for t in np.geomspace(0.005, 0.5, 60):
-        logits = sims / t
-        logits = logits - logits.max(axis=1, keepdims=True)
-        logp = logits - np.log(np.exp(logits).sum(axis=1, keepdims=True))
-        nll = float(-logp[np.arange(len(y)), y].mean())
-        if nll < best_nll:
-            best_t, best_nll = float(t), nll
-    return threshold, best_t
 
 
 def _stack(embs: list[ClipEmbeddings]) -> tuple[np.ndarray, np.ndarray]:

@@ -22,7 +22,6 @@ from training.classifier_common import (
     NUM_CLASSES,
     EncoderTrainConfig,
     cached_features,
-    calibrate,
     embed_features,
     export_all,
     load_checkpoint,
@@ -37,6 +36,7 @@ from training.classifier_losses import (
     supcon_loss,
 )
 from training.classifier_model import base_encoder, build_encoder
+from training.prototype_calibration import calibrate
 
 log = logging.getLogger(__name__)
 

@@ -27,7 +27,6 @@ from training.classifier_common import (
     NUM_CLASSES,
     EncoderTrainConfig,
     cached_features,
-    calibrate,
     embed_features,
     export_all,
     frozen_features,
@@ -47,6 +46,7 @@ from training.classifier_losses import (
 from training.classifier_metrics import per_class_f1
 from training.classifier_model import base_encoder, build_encoder
 from training.classifier_train import TrainClassifierConfig, _setup
+from training.prototype_calibration import calibrate
 
 log = logging.getLogger(__name__)
 
