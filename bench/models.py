@@ -111,6 +111,8 @@ def _precision_md(rows: list[dict[str, Any]], dot: bool | None) -> str:
             "frame",
             "fp32 median ms",
             "int8 median ms",
+            "fp32 min ms",
+            "int8 min ms",
             "picked here",
             "this config loads it",
         ],
