@@ -23,23 +23,44 @@ class EncoderTrainConfig(StrictModel):
     """Settings shared by the RGB teacher and the IR student: data cache, encoder, LoRA, optimiser,
     calibration and export. Each command's config adds its own loss and schedule settings."""
 
-    out_dir: str = "work/classifier/teacher"
-    cache: str = "work/classifier/cache_96_s5.npz"
-    crop_size: int = 96
-    dim: int = 128
-    lora_r: int = 8
-    lora_alpha: int = 32
-    lora_dropout: float = 0.0
-    lr: float = 5e-4
-    weight_decay: float = 0.01
-    epochs: int = 4
-    focal_gamma: float = 2.0
-    supcon_temperature: float = 0.2
-    unknown_percentile: float = Field(2.0, ge=0.0, le=50.0)
-    threads: int = 1
-    seed: int = 0
-    export_encoder: str | None = "models/classifier/rgb_encoder.onnx"
-    export_prototypes: str | None = "models/classifier/prototypes_rgb.npz"
+    out_dir: str = Field(
+        "work/classifier/teacher",
+        description="run folder: checkpoint (last.pt), train.log, report.json, prototypes and feature caches",
+    )
+    cache: str = Field(
+        "work/classifier/cache_96_s5.npz",
+        description="npz of the real clips' labelled crops (RGB, pseudo-IR, IR; split by clip)",
+    )
+    crop_size: int = Field(
+        96, description="crop side in pixels: the cached crops and the exported encoder's input"
+    )
+    dim: int = Field(128, description="embedding width of the encoder's head (and of its prototypes)")
+    lora_r: int = Field(8, description="LoRA rank of the adapted convolutions (LoRA encoders only)")
+    lora_alpha: int = Field(32, description="LoRA scaling alpha (the update is scaled by alpha / r)")
+    lora_dropout: float = Field(0.0, description="dropout on the LoRA adapters' input (fraction)")
+    lr: float = Field(5e-4, description="peak learning rate of the one-cycle schedule (AdamW)")
+    weight_decay: float = Field(0.01, description="AdamW weight decay")
+    epochs: int = Field(4, description="training epochs (passes over the training crops)")
+    focal_gamma: float = Field(2.0, description="focusing exponent of the focal loss (0: cross-entropy)")
+    supcon_temperature: float = Field(
+        0.2, description="temperature of the supervised contrastive loss on the embeddings"
+    )
+    unknown_percentile: float = Field(
+        2.0,
+        ge=0.0,
+        le=50.0,
+        description="unknown threshold: this percentile (%) of the validation crops' best prototype cosine",
+    )
+    threads: int = Field(1, description="torch CPU threads")
+    seed: int = Field(0, description="seed of torch and of the batch shuffling")
+    export_encoder: str | None = Field(
+        "models/classifier/rgb_encoder.onnx",
+        description="ONNX encoder written at the end (None: not exported)",
+    )
+    export_prototypes: str | None = Field(
+        "models/classifier/prototypes_rgb.npz",
+        description="prototype file (with threshold and temperature) written at the end (None: not exported)",
+    )
 
 
 log = logging.getLogger(__name__)

@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from pydantic import Field
 
 from common.config_loading import load_yaml_model
 from training.classifier_common import (
@@ -44,14 +45,22 @@ log = logging.getLogger(__name__)
 class TrainClassifierConfig(EncoderTrainConfig):
     """Teacher training settings (configs/train/classifier.yaml)."""
 
-    export_encoder: str = "models/classifier/rgb_encoder.onnx"  # the teacher always exports
-    export_prototypes: str = "models/classifier/prototypes_rgb.npz"
-    frame_step: int = 5
-    padding: float = 1.5
-    min_crop_px: float = 32.0
-    batch_size: int = 128
-    logit_scale: float = 14.0
-    supcon_weight: float = 0.5
+    # The teacher always exports: the student reads its prototypes and the runtime its encoder.
+    export_encoder: str = Field(
+        "models/classifier/rgb_encoder.onnx", description="ONNX RGB encoder written at the end"
+    )
+    export_prototypes: str = Field(
+        "models/classifier/prototypes_rgb.npz",
+        description="RGB prototype file (with threshold and temperature) written at the end",
+    )
+    frame_step: int = Field(5, description="every n-th frame of each real clip is cut into the crop cache")
+    padding: float = Field(
+        1.5, description="crop side / longer box side when cutting the cache (the runtime's)"
+    )
+    min_crop_px: float = Field(32.0, description="smallest crop side in frame pixels when cutting the cache")
+    batch_size: int = Field(128, description="crops per optimiser step")
+    logit_scale: float = Field(14.0, description="scale of the cosine logits of the focal loss")
+    supcon_weight: float = Field(0.5, description="weight of the supervised contrastive term (0: off)")
 
 
 def _setup(cfg_out: Path) -> None:

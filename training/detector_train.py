@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 import torch
 import torch.nn.functional as F  # noqa: N812
+from pydantic import Field
 
 from common.config_loading import StrictModel, read_yaml, validate
 from perception.detection.decode import decode
@@ -38,37 +39,67 @@ from training.detector_model import OUT_STRIDE, CenterDetector, cell_centres
 class DetectorTrainConfig(StrictModel):
     """``configs/train/detector.yaml``."""
 
-    out_dir: str = "work/detector"
-    cache_dir: str = "work/detector"
-    train_step_ir: int = 6
-    train_step_rgb: int = 8
-    val_step: int = 10
-    crop: int = 128
-    batch: int = 24
-    freeze_blocks: int = 3  # stem + this many first blocks stay at their ImageNet weights (CPU budget)
-    lr_head: float = 1e-3
-    lr_backbone: float = 3e-4
-    weight_decay: float = 1e-4
-    warmup_steps: int = 100
-    max_steps: int = 20000
-    time_budget_min: float = 80.0
-    threads: int = 2
-    p_ir: float = 0.5
-    sim_fraction: float = 0.2
-    sim_pool_glob: str = "work/detector/sim_pool_*.npz"  # pre-rendered simulator samples (rendering is slow)
-    # Only the pool's grey renders (thermal, pseudo-IR): for a thermal-camera fine-tune.
-    sim_grey_only: bool = False
-    # Warm start for a new run directory: the checkpoint (model, optimiser, step, elapsed time) a
-    # fine-tune continues from when out_dir has no ckpt_last.pt yet; its schedule carries on from there.
-    init_from: str | None = None
-    p_copy_paste: float = 0.3
-    giou_weight: float = 2.0
-    cls_weight: float = 0.2
-    ckpt_every_min: float = 3.0
-    eval_every_min: float = 12.0
-    eval_stride: int = 3  # evaluate every Nth cached val frame during training
-    torch_eval: bool = False  # torch eval is slow on CPU; evaluate exported ONNX checkpoints instead
-    seed: int = 0
+    out_dir: str = Field(
+        "work/detector", description="run folder: ckpt_last.pt (resumable), ckpt_best.pt and train.log"
+    )
+    cache_dir: str = Field("work/detector", description="folder of the decoded train/val frame caches")
+    train_step_ir: int = Field(6, description="every n-th frame of each IR training clip is cached")
+    train_step_rgb: int = Field(8, description="every n-th frame of each RGB training clip is cached")
+    val_step: int = Field(10, description="every n-th frame of each validation clip is cached (both sensors)")
+    crop: int = Field(128, description="side in pixels of the square training crops")
+    batch: int = Field(24, description="crops per optimiser step")
+    # The frozen part keeps its ImageNet weights: fewer gradients to compute on the CPU budget.
+    freeze_blocks: int = Field(
+        3, description="backbone blocks after the stem that stay frozen (the stem is always frozen)"
+    )
+    lr_head: float = Field(1e-3, description="peak learning rate of the detection head (AdamW)")
+    lr_backbone: float = Field(3e-4, description="peak learning rate of the unfrozen backbone blocks")
+    weight_decay: float = Field(1e-4, description="AdamW weight decay of both parameter groups")
+    warmup_steps: int = Field(100, description="linear learning-rate warm-up, in optimiser steps")
+    max_steps: int = Field(20000, description="training ends at this step (or at time_budget_min, first)")
+    time_budget_min: float = Field(
+        80.0,
+        description="wall-clock budget in minutes; the cosine follows max(step/max_steps, elapsed/budget)",
+    )
+    threads: int = Field(2, description="torch CPU threads")
+    p_ir: float = Field(0.5, description="probability that a real-clip crop is drawn from IR (else RGB)")
+    sim_fraction: float = Field(
+        0.2, description="probability that a crop comes from the simulator pool (when it has samples)"
+    )
+    # Pre-rendered, because rendering one simulator sample takes seconds on this CPU.
+    sim_pool_glob: str = Field(
+        "work/detector/sim_pool_*.npz",
+        description="glob of the simulator sample files (training.detector_simpool), re-read as they appear",
+    )
+    sim_grey_only: bool = Field(
+        False,
+        description="use only the pool's grey renders (thermal, pseudo-IR): for a thermal-camera fine-tune",
+    )
+    init_from: str | None = Field(
+        None,
+        description=(
+            "warm start for a new run folder: the checkpoint (model, optimiser, step, elapsed time) a "
+            "fine-tune continues from when out_dir has no ckpt_last.pt yet; its schedule carries on "
+            "from there"
+        ),
+    )
+    p_copy_paste: float = Field(
+        0.3, description="probability of pasting targets from a random frame of the same sensor into a crop"
+    )
+    giou_weight: float = Field(2.0, description="weight of the GIoU box loss (heatmap focal loss weighs 1)")
+    cls_weight: float = Field(
+        0.2, description="weight of the class cross-entropy (heatmap focal loss weighs 1)"
+    )
+    ckpt_every_min: float = Field(3.0, description="minutes between rewrites of ckpt_last.pt")
+    eval_every_min: float = Field(
+        12.0, description="minutes between validation passes during training (torch_eval only)"
+    )
+    eval_stride: int = Field(3, description="validation uses every n-th cached val frame (torch_eval only)")
+    # Torch evaluation is slow on the CPU; exported ONNX checkpoints are evaluated instead.
+    torch_eval: bool = Field(
+        False, description="evaluate in torch during and after training and keep the best as ckpt_best.pt"
+    )
+    seed: int = Field(0, description="seed of torch and of the crop sampler (offset by the resumed step)")
 
 
 # ----------------------------------------------------------------------------------------------------------

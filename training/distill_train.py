@@ -19,6 +19,7 @@ from typing import Literal
 
 import numpy as np
 import torch
+from pydantic import Field
 
 from common.config_loading import load_yaml_model
 from perception.classification.prototypes import PrototypeClassifier
@@ -54,31 +55,68 @@ log = logging.getLogger(__name__)
 class DistillConfig(EncoderTrainConfig):
     """Student training settings (configs/train/distill_flip.yaml). Loss weights start from table 3.2."""
 
-    mode: Literal["distill", "supervised"] = "distill"
-    out_dir: str = "work/classifier/student"
-    teacher_config: str = "configs/train/classifier.yaml"
-    teacher_dir: str = "work/classifier/teacher"
-    feature_dir: str = "work/classifier/ir_features"  # frozen-block features, shared by both modes
-    flip_augment: bool = False  # also train on mirrored crops (doubles the feature cache)
-    sim_cache: str | None = None  # paired simulator rgb/thermal crops (classifier_data.build_sim_cache)
-    paired_batch: int = 64
-    ir_batch: int = 64
-    epochs: int = 2
-    lambda_clip: float = 0.5
-    lambda_kl: float = 1.0
-    lambda_focal: float = 0.3
-    lambda_supcon: float = 0.1
-    focal_gamma: float = 0.0
-    focal_logit_scale: float = 14.0
-    kd_temperature: float = 4.0
-    # "cosine": KD on bare cosines (first run); "clip_logits": on cosine x the learned CLIP logit scale,
-    # as CLIP's own logits are in the thesis (see classifier_losses.relational_kl).
-    kd_logits: Literal["cosine", "clip_logits"] = "cosine"
-    # Distill mode: focal-loss anchors start at the teacher's RGB prototypes; learn_anchors lets them move
-    # (the first run kept them fixed, like the thesis's text embeddings).
-    learn_anchors: bool = False
-    export_encoder: str | None = "models/classifier/ir_encoder.onnx"
-    export_prototypes: str | None = "models/classifier/prototypes_ir.npz"
+    mode: Literal["distill", "supervised"] = Field(
+        "distill",
+        description=(
+            "distill: cross-modal distillation from the RGB teacher (+ focal, SupCon); "
+            "supervised: the focal and SupCon terms only, no teacher (the undistilled baseline)"
+        ),
+    )
+    out_dir: str = Field(
+        "work/classifier/student",
+        description="run folder: checkpoint (last.pt), train.log, report.json and prototypes",
+    )
+    teacher_config: str = Field(
+        "configs/train/classifier.yaml",
+        description="the teacher's training config (its encoder shape: dim and LoRA settings); distill mode",
+    )
+    teacher_dir: str = Field(
+        "work/classifier/teacher",
+        description="the teacher's run folder (last.pt, prototypes.npy, RGB feature caches); distill mode",
+    )
+    feature_dir: str = Field(
+        "work/classifier/ir_features",
+        description="cache of the student's frozen-block features of the IR and pseudo-IR crops (both modes)",
+    )
+    flip_augment: bool = Field(False, description="also train on mirrored crops (doubles the feature cache)")
+    sim_cache: str | None = Field(
+        None,
+        description=(
+            "paired simulator RGB/thermal crops (classifier_data.build_sim_cache) added to the "
+            "pseudo-IR pairs (None: real crops only)"
+        ),
+    )
+    paired_batch: int = Field(64, description="pseudo-IR crops (paired with teacher embeddings) per step")
+    ir_batch: int = Field(64, description="real IR crops per step; an epoch is one pass over them")
+    epochs: int = Field(2, description="training epochs (passes over the real IR training crops)")
+    lambda_clip: float = Field(0.5, description="weight of the CLIP contrastive term (teacher vs student)")
+    lambda_kl: float = Field(1.0, description="weight of the relational KL distillation term")
+    lambda_focal: float = Field(0.3, description="weight of the focal classification term")
+    lambda_supcon: float = Field(0.1, description="weight of the supervised contrastive term (0: off)")
+    focal_gamma: float = Field(0.0, description="focusing exponent of the focal loss (0: cross-entropy)")
+    focal_logit_scale: float = Field(14.0, description="scale of the cosine logits of the focal loss")
+    kd_temperature: float = Field(4.0, description="softmax temperature of the relational KL term")
+    # "cosine" was the first run; "clip_logits" matches the thesis, where CLIP's own logits are distilled.
+    kd_logits: Literal["cosine", "clip_logits"] = Field(
+        "cosine",
+        description=(
+            "what the KL term compares: bare cosines, or cosines x the learned CLIP logit scale "
+            "(see classifier_losses.relational_kl)"
+        ),
+    )
+    # The first run kept the anchors fixed, like the thesis's text embeddings.
+    learn_anchors: bool = Field(
+        False,
+        description="distill mode: let the focal-loss anchors (started at the teacher's RGB prototypes) move",
+    )
+    export_encoder: str | None = Field(
+        "models/classifier/ir_encoder.onnx",
+        description="ONNX IR encoder written at the end (None: not exported)",
+    )
+    export_prototypes: str | None = Field(
+        "models/classifier/prototypes_ir.npz",
+        description="IR prototype file (with threshold and temperature) written at the end (None: no export)",
+    )
 
 
 def load_teacher(cfg: DistillConfig):
