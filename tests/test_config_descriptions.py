@@ -17,7 +17,6 @@ import types
 import typing
 from pathlib import Path
 
-import pytest
 from pydantic import BaseModel
 
 from app.commands.train import TRAINERS
@@ -50,8 +49,8 @@ def _train_config_models() -> dict[str, type[BaseModel]]:
 def _roots() -> list[tuple[type[BaseModel], str]]:
     """Every model a YAML file is validated into, with the name its keys are reported under."""
     roots: list[tuple[type[BaseModel], str]] = [(AppConfig, ""), (ScenarioEntry, "scenarios.yaml <name>")]
-    if importlib.util.find_spec("torch") is not None:  # without the train extra the guard below skips
-        roots += [(model, f"configs/train/{name}") for name, model in _train_config_models().items()]
+    # The training models import torch, which the test environment has (`dev` pulls in `train`).
+    roots += [(model, f"configs/train/{name}") for name, model in _train_config_models().items()]
     return roots
 
 
@@ -121,7 +120,6 @@ def test_the_walk_reaches_every_training_config():
     # right (each file validates into its model, and unknown keys are errors, so a wrong model fails),
     # each trainer's default file maps to a model of that trainer, and the walk reaches every config
     # model the trainer modules define.
-    pytest.importorskip("torch")
     table = _train_config_models()
     assert sorted(p.name for p in TRAIN_CONFIGS.glob("*.yaml")) == sorted(table)
     for name, model in table.items():
