@@ -162,3 +162,14 @@ def export_all(
         **meta,
     }
     proto_path.with_suffix(".json").write_text(json.dumps(sidecar, indent=2))
+
+
+def one_cycle_schedule(opt, max_lr: float, steps_per_epoch: int, epochs: int, start_epoch: int = 0):
+    """The trainers' one-cycle learning-rate schedule (10 % warm-up), advanced past ``start_epoch``
+    epochs so a resumed run continues the curve where it stopped."""
+    sched = torch.optim.lr_scheduler.OneCycleLR(
+        opt, max_lr=max_lr, total_steps=max(1, steps_per_epoch * epochs), pct_start=0.1
+    )
+    for _ in range(start_epoch * steps_per_epoch):
+        sched.step()
+    return sched

@@ -26,6 +26,7 @@ from training.classifier_common import (
     embed_features,
     export_all,
     load_checkpoint,
+    one_cycle_schedule,
     prototype_eval,
     save_checkpoint,
 )
@@ -118,11 +119,7 @@ def run(config_path: str | None, resume: bool = True, out_dir: str | None = None
         start = ck["epoch"] + 1
         log.info("resumed from %s at epoch %d", ckpt, start)
     steps = len(labels) // cfg.batch_size
-    sched = torch.optim.lr_scheduler.OneCycleLR(
-        opt, max_lr=cfg.lr, total_steps=max(1, steps * cfg.epochs), pct_start=0.1
-    )
-    for _ in range(start * steps):
-        sched.step()
+    sched = one_cycle_schedule(opt, cfg.lr, steps, cfg.epochs, start)
     enc = base_encoder(model)
     for epoch in range(start, cfg.epochs):
         enc.train()

@@ -32,6 +32,7 @@ from training.classifier_common import (
     export_all,
     frozen_features,
     load_checkpoint,
+    one_cycle_schedule,
     prototype_eval,
     save_checkpoint,
 )
@@ -218,11 +219,7 @@ def run(config_path: str | None, resume: bool = True, out_dir: str | None = None
         log.info("resumed from %s at epoch %d", ckpt, start)
     # One epoch = one pass over the real IR crops (plain orientation count).
     steps = len(d["ir_train_plain_y"]) // cfg.ir_batch
-    sched = torch.optim.lr_scheduler.OneCycleLR(
-        opt, max_lr=cfg.lr, total_steps=max(1, steps * cfg.epochs), pct_start=0.1
-    )
-    for _ in range(start * steps):
-        sched.step()
+    sched = one_cycle_schedule(opt, cfg.lr, steps, cfg.epochs, start)
     enc = base_encoder(student)
     for epoch in range(start, cfg.epochs):
         enc.train()

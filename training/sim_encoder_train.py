@@ -33,6 +33,7 @@ from perception.types import CLASS_NAMES
 from training.classifier_common import (
     NUM_CLASSES,
     EncoderTrainConfig,
+    one_cycle_schedule,
 )
 from training.classifier_losses import class_weights_from_labels, cosine_logits, focal_loss, supcon_loss
 from training.classifier_metrics import per_class_f1
@@ -264,11 +265,7 @@ def run(config_path: str | None, resume: bool = True, out_dir: str | None = None
         start = ck["epoch"] + 1
         log.info("resumed from %s at epoch %d", ckpt, start)
     steps = len(labels) // cfg.batch_size
-    sched = torch.optim.lr_scheduler.OneCycleLR(
-        opt, max_lr=cfg.lr, total_steps=max(1, steps * cfg.epochs), pct_start=0.1
-    )
-    for _ in range(start * steps):
-        sched.step()
+    sched = one_cycle_schedule(opt, cfg.lr, steps, cfg.epochs, start)
     for epoch in range(start, cfg.epochs):
         model.head.train()
         perm = torch.from_numpy(rng.permutation(len(labels)))
