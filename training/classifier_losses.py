@@ -65,6 +65,25 @@ def cosine_logits(z: torch.Tensor, anchors: torch.Tensor, scale: float | torch.T
     return scale * z @ F.normalize(anchors, dim=1).T
 
 
+def teacher_loss(
+    z: torch.Tensor,
+    labels: torch.Tensor,
+    anchors: torch.Tensor,
+    class_weights: torch.Tensor | None,
+    *,
+    logit_scale: float,
+    focal_gamma: float,
+    supcon_weight: float,
+    supcon_temperature: float,
+) -> torch.Tensor:
+    """The RGB teacher's objective (thesis table 3.2, "LoRA"): focal loss on the cosine logits to the
+    class anchors, plus ``supcon_weight`` x the supervised contrastive term (none at 0)."""
+    loss = focal_loss(cosine_logits(z, anchors, logit_scale), labels, focal_gamma, class_weights)
+    if supcon_weight > 0:
+        loss = loss + supcon_weight * supcon_loss(z, labels, supcon_temperature)
+    return loss
+
+
 def class_weights_from_labels(labels: torch.Tensor, num_classes: int) -> torch.Tensor:
     """Inverse-frequency class weights normalised to mean 1 (counter the imbalance toward drones)."""
     counts = torch.bincount(labels, minlength=num_classes).float().clamp(min=1.0)

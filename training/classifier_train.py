@@ -33,9 +33,7 @@ from training.classifier_common import (
 from training.classifier_data import build_real_cache, load_real_cache
 from training.classifier_losses import (
     class_weights_from_labels,
-    cosine_logits,
-    focal_loss,
-    supcon_loss,
+    teacher_loss,
 )
 from training.classifier_model import base_encoder, build_encoder
 from training.prototype_calibration import calibrate
@@ -130,9 +128,16 @@ def run(config_path: str | None, resume: bool = True, out_dir: str | None = None
             idx = perm[s * cfg.batch_size : (s + 1) * cfg.batch_size]
             z = enc.tail_embedding(feats[idx].float())
             y = labels[idx]
-            loss = focal_loss(cosine_logits(z, anchors, cfg.logit_scale), y, cfg.focal_gamma, weights)
-            if cfg.supcon_weight > 0:
-                loss = loss + cfg.supcon_weight * supcon_loss(z, y, cfg.supcon_temperature)
+            loss = teacher_loss(
+                z,
+                y,
+                anchors,
+                weights,
+                logit_scale=cfg.logit_scale,
+                focal_gamma=cfg.focal_gamma,
+                supcon_weight=cfg.supcon_weight,
+                supcon_temperature=cfg.supcon_temperature,
+            )
             opt.zero_grad()
             loss.backward()
             opt.step()

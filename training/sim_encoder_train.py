@@ -35,7 +35,10 @@ from training.classifier_common import (
     EncoderTrainConfig,
     one_cycle_schedule,
 )
-from training.classifier_losses import class_weights_from_labels, cosine_logits, focal_loss, supcon_loss
+from training.classifier_losses import (
+    class_weights_from_labels,
+    teacher_loss,
+)
 from training.classifier_metrics import per_class_f1
 from training.classifier_model import export_onnx
 from training.classifier_train import _setup
@@ -274,9 +277,16 @@ def run(config_path: str | None, resume: bool = True, out_dir: str | None = None
             idx = perm[s * cfg.batch_size : (s + 1) * cfg.batch_size]
             z = model.embed_pooled(x_all[idx])
             y = labels[idx]
-            loss = focal_loss(cosine_logits(z, anchors, cfg.logit_scale), y, cfg.focal_gamma, weights)
-            if cfg.supcon_weight > 0:
-                loss = loss + cfg.supcon_weight * supcon_loss(z, y, cfg.supcon_temperature)
+            loss = teacher_loss(
+                z,
+                y,
+                anchors,
+                weights,
+                logit_scale=cfg.logit_scale,
+                focal_gamma=cfg.focal_gamma,
+                supcon_weight=cfg.supcon_weight,
+                supcon_temperature=cfg.supcon_temperature,
+            )
             opt.zero_grad()
             loss.backward()
             opt.step()

@@ -35,6 +35,7 @@ from perception.classification.config import ClassifierConfig
 from perception.classification.encoder import OnnxEncoder, l2_normalize
 from perception.classification.prototypes import PrototypeClassifier
 from perception.types import CLASS_NAMES
+from training.prototype_calibration import fit_temperature
 
 log = logging.getLogger(__name__)
 
@@ -83,16 +84,7 @@ TEMPERATURES = (0.01, 0.015, 0.02, 0.03, 0.04, 0.05, 0.07, 0.1, 0.15, 0.2, 0.3)
 def calibrate_temperature(clf: PrototypeClassifier, emb: np.ndarray, labels: np.ndarray) -> float:
     """The softmax temperature of :data:`TEMPERATURES` with the least NLL of ``labels`` (as the real
     files' temperature was chosen on their validation crops)."""
-    sims = clf.similarities(emb)
-    best, best_nll = clf.temperature, np.inf
-    for t in TEMPERATURES:
-        logits = sims / t
-        logits -= logits.max(axis=1, keepdims=True)
-        logp = logits - np.log(np.exp(logits).sum(axis=1, keepdims=True))
-        nll = -float(np.mean(logp[np.arange(len(labels)), labels]))
-        if nll < best_nll:
-            best, best_nll = t, nll
-    return float(best)
+    return fit_temperature(clf.similarities(emb), labels, TEMPERATURES, default=clf.temperature)
 
 
 def sim_path(path: Path) -> Path:
