@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-# Seeds only this derivation uses (the suite is scored on its seed 0 and on other seeds picked per check).
+# Seeds only this derivation uses: no benchmark scores them, so the priors never see a scored draw.
 DERIVATION_SEEDS = tuple(range(500, 520))
 SAMPLE_EVERY_S = 0.5
 
