@@ -117,9 +117,9 @@ def associate(
         still_better = cost_still < cost
         cost = np.minimum(cost, cost_still)
     if lost_penalty > 0:
-        lost = np.array([tracks[i].time_since_update > 0 for i in track_idx])
-        if lost.any():
-            cost = cost + lost_penalty * lost[:, None]
+        lost = [tracks[i].time_since_update > 0 for i in track_idx]
+        if any(lost):
+            cost = cost + lost_penalty * np.array(lost)[:, None]
     m, ur, uc = linear_assignment(cost, thresh)
     if still_better is not None or camera_better is not None:
         for r, c in m:

@@ -274,22 +274,25 @@ class ByteTracker:
             self._means, self._covs = self.kf.update(self._means, self._covs, z)
         else:
             self._means[ti], self._covs[ti] = self.kf.update(self._means[ti], self._covs[ti], z)
-        confirm = self.cfg.min_hits
-        scores, clock, motion = frame.scores[di].tolist(), self._clock, frame.motion
+        confirm, may_confirm = self.cfg.min_hits, not frame.settling
+        scores, clock, motion, jump = frame.scores[di].tolist(), self._clock, frame.motion, frame.jump
+        note_step = self.reentry.note_step
         zs = z.tolist()
         hit = [tracks[i] for i in ti]
         # Row views of one fresh array stand in for a copy of each detection's box.
         for t, (cx, cy, _, _), box, score in zip(hit, zs, det_boxes, scores, strict=True):
-            if t.last_det is not None and not frame.jump:  # matched last frame too: one step
-                self.reentry.note_step(t, cx, cy, motion, clock)
-            elif t.last_det is None:
+            if t.last_det is None:
                 t.motion.steps.clear()
+            elif not jump:  # matched last frame too: one step
+                note_step(t, cx, cy, motion, clock)
             t.hit(box, score, clock, copy=False)
-            t.motion.last_seen = (cx, cy)
-            t.motion.img_track.append((clock, cx, cy))
-            if t.state is _LOST or (t.state is _TENTATIVE and t.hits >= confirm and not frame.settling):
+            m = t.motion
+            m.last_seen = (cx, cy)
+            m.img_track.append((clock, cx, cy))
+            state = t.state
+            if state is _LOST or (state is _TENTATIVE and may_confirm and t.hits >= confirm):
                 t.state = _CONFIRMED
-        self.memory.on_matches(hit, [(w, h) for _, _, w, h in zs], [frame.looks[d] for d in di])
+        self.memory.on_matches(hit, zs, [frame.looks[d] for d in di])
 
     def _handle_unmatched(self, matched: Matches, unmatched_tentative: list[int]) -> set[int]:
         """Confirmed heirs take over the ID they claimed; the rest age. Returns the indices that die:
@@ -383,13 +386,15 @@ class ByteTracker:
 
     def _outputs(self) -> list[Track]:
         cfg = self.cfg.output
+        tentative, lost = cfg.tentative, cfg.lost
         out: list[Track] = []
         boxes = None  # Kalman boxes, for the tracks output without this frame's detection
         vel = self._means[:, 4:6].tolist()
         for i, t in enumerate(self._tracks):
             # A confirmed track that missed this frame has already turned LOST.
-            if (t.state is _TENTATIVE and not cfg.tentative) or (
-                t.state is _LOST and (not cfg.lost or self._waits_for_heir(t))
+            state = t.state
+            if (state is _TENTATIVE and not tentative) or (
+                state is _LOST and (not lost or self._waits_for_heir(t))
             ):
                 continue
             box = t.last_det
@@ -409,7 +414,7 @@ class ByteTracker:
                 t.track_id,
                 box,
                 t.score,
-                t.state,
+                state,
                 label,
                 confidence,
                 class_scores,

@@ -15,6 +15,8 @@ import numpy as np
 NDIM = 4
 _EYE3 = np.eye(3)
 _SIZE_IDX = np.array([2, 3, 6, 7])  # w, h and their velocities in the state
+_SIZE_COLS8 = np.array([2, 3] * 4)  # w, h of the state, once per block of the noise diagonal
+_DT_FLAT = np.arange(NDIM) * (2 * NDIM + 1) + NDIM  # F[i, i + 4] in the flattened 8x8 F
 
 
 class BoxKalman:
@@ -31,8 +33,9 @@ class BoxKalman:
         self.wv = std_weight_velocity
         self.fps = nominal_fps
         self.min_size = min_size_px
-        self._f_dt: float | None = None
-        self._f = np.eye(2 * NDIM)
+        self._f = np.eye(2 * NDIM)  # F of the last predict: only its dt entries change
+        # Per state component: the size it scales with ([w, h] four times) and its noise weight.
+        self._q_weight = np.array([self.wp] * 4 + [self.wv * self.fps] * 4)
 
     def _scale(self, wh: np.ndarray) -> np.ndarray:
         """(N, 4) per-component size scale [w, h, w, h], floored."""
@@ -48,10 +51,13 @@ class BoxKalman:
 
     def process_noise_diag(self, mean: np.ndarray, dt: float) -> np.ndarray:
         """(N, 8) variances of the diagonal Q; they grow linearly with dt (in nominal frames)."""
-        s = np.maximum(mean[:, 2:4], self.min_size)
         r = max(dt * self.fps, 1e-3)
-        p, v = self.wp * s, self.wv * self.fps * s
-        return np.concatenate([p, p, v, v], axis=1) ** 2 * r
+        # One gather of [w, h] four times and one weight row: the products of the per-block form.
+        q = np.maximum(mean[:, _SIZE_COLS8], self.min_size)
+        q *= self._q_weight
+        np.square(q, out=q)
+        q *= r
+        return q
 
     def process_noise(self, mean: np.ndarray, dt: float) -> np.ndarray:
         """(N, 8, 8) diagonal Q."""
@@ -83,9 +89,8 @@ class BoxKalman:
         """x = F x, P = F P F^T + Q for every track."""
         if len(mean) == 0:
             return mean, cov
-        if dt != self._f_dt:  # frame intervals repeat: build F once per interval
-            self._f, self._f_dt = self.transition(dt), dt
         F = self._f  # noqa: N806
+        F.ravel()[_DT_FLAT] = dt  # the frame interval varies in its last bits: set, not rebuilt
         q = self.process_noise_diag(mean, dt)
         mean = mean @ F.T
         cov = F @ cov @ F.T
@@ -100,16 +105,20 @@ class BoxKalman:
         """
         if len(mean) == 0:
             return mean, cov
-        s_diag = (self.wp * np.maximum(z[:, 2:4], self.min_size)) ** 2
+        r = np.maximum(z[:, _SIZE_COLS8[:NDIM]], self.min_size)  # R's diagonal: [w, h, w, h] ...
+        r *= self.wp
+        np.square(r, out=r)  # ... as (wp * size)^2
         S = cov[:, :NDIM, :NDIM].copy()  # noqa: N806
-        _diagonal(S)[:] += np.concatenate([s_diag, s_diag], axis=1)
+        _diagonal(S)[:] += r
         K = cov[:, :, :NDIM] @ _inv_spd4(S)  # noqa: N806  (P H^T S^-1)
         y = z - mean[:, :NDIM]
         mean = mean + (K @ y[:, :, None])[:, :, 0]
-        cov = cov - K @ cov[:, :NDIM, :]
+        new_cov = K @ cov[:, :NDIM, :]
+        np.subtract(cov, new_cov, out=new_cov)
         # Symmetrise: the short form drifts by rounding otherwise.
-        cov = 0.5 * (cov + cov.transpose(0, 2, 1))
-        return mean, cov
+        sym = new_cov + new_cov.transpose(0, 2, 1)
+        sym *= 0.5
+        return mean, sym
 
     @staticmethod
     def warp(mean: np.ndarray, cov: np.ndarray, H: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # noqa: N803
@@ -155,13 +164,11 @@ def _inv_spd4(S: np.ndarray) -> np.ndarray:  # noqa: N803
     the warp's block-diagonal Jacobian) the centre block never couples with the size block, and the
     inverse is that of the two diagonal blocks: the general form's own result, in half the calls.
     """
-    a, b, d = S[:, :2, :2], S[:, :2, 2:], S[:, 2:, 2:]
-    out = np.zeros(S.shape)
+    b = S[:, :2, 2:]
     if not np.count_nonzero(b):
-        blocks = _inv2(np.concatenate([a, d]))
-        n = len(S)
-        out[:, :2, :2], out[:, 2:, 2:] = blocks[:n], blocks[n:]
-        return out
+        return _inv_block_diagonal(S)
+    a, d = S[:, :2, :2], S[:, 2:, 2:]
+    out = np.zeros(S.shape)
     ai = _inv2(a)
     ai_b = ai @ b
     schur = d - b.transpose(0, 2, 1) @ ai_b
@@ -175,6 +182,25 @@ def _inv_spd4(S: np.ndarray) -> np.ndarray:  # noqa: N803
 
 
 _ADJUGATE_SIGN = np.array([[1.0, -1.0], [-1.0, 1.0]])
+# The two diagonal 2x2 blocks of a flattened 4x4: their entries a, b, c, d, the adjugate's order
+# [d, b, c, a] (signs _ADJUGATE_SIGN), and where each inverse entry goes.
+_BLOCKS_ABCD = np.array([[0, 1, 4, 5], [10, 11, 14, 15]])
+_BLOCKS_ADJ = _BLOCKS_ABCD[:, [3, 1, 2, 0]]
+_BLOCKS_SIGN = np.tile(_ADJUGATE_SIGN.ravel(), 2)
+
+
+def _inv_block_diagonal(S: np.ndarray) -> np.ndarray:  # noqa: N803
+    """:func:`_inv2` of the centre and size blocks of (N, 4, 4) ``S`` whose off-diagonal blocks are 0:
+    the same products and quotients, gathered from the flattened matrices in one call each."""
+    n = len(S)
+    flat = S.reshape(n, 16)
+    e = flat[:, _BLOCKS_ABCD]  # (N, 2, 4): a, b, c, d of each block
+    det = e[:, :, 0] * e[:, :, 3] - e[:, :, 1] * e[:, :, 2]
+    adj = flat[:, _BLOCKS_ADJ.ravel()]
+    adj *= _BLOCKS_SIGN
+    out = np.zeros((n, 16))
+    out[:, _BLOCKS_ABCD.ravel()] = (adj.reshape(n, 2, 4) / det[:, :, None]).reshape(n, 8)
+    return out.reshape(n, 4, 4)
 
 
 def _inv2(m: np.ndarray) -> np.ndarray:

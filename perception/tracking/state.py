@@ -35,14 +35,6 @@ def _sorted_median(v: list[float]) -> float:
     return v[n // 2] if n % 2 else (v[n // 2 - 1] + v[n // 2]) / 2
 
 
-def _slide(ordered: list[float], history: deque[float], value: float) -> None:
-    """Append ``value`` to ``history`` and keep ``ordered`` its sorted copy (the sizes are finite)."""
-    if len(history) == history.maxlen:
-        del ordered[bisect_left(ordered, history[0])]
-    history.append(value)
-    insort(ordered, value)
-
-
 @dataclass
 class Memory:
     """Sizes and look of a track's recent matched detections."""
@@ -60,10 +52,19 @@ class Memory:
 
     def add_size(self, w: float, h: float) -> None:
         """Fold one matched detection's size into the history and refresh the median."""
-        _slide(self._sorted_w, self.recent_w, w)
-        _slide(self._sorted_h, self.recent_h, h)
-        if len(self.recent_w) >= MIN_SIZE_SAMPLES:
-            self.wh = (_sorted_median(self._sorted_w), _sorted_median(self._sorted_h))
+        # _slide and _sorted_median inlined: this runs for every matched track every frame.
+        rw, rh, sw, sh = self.recent_w, self.recent_h, self._sorted_w, self._sorted_h
+        if len(rw) == SIZE_HISTORY:
+            del sw[bisect_left(sw, rw[0])]
+            del sh[bisect_left(sh, rh[0])]
+        rw.append(w)
+        rh.append(h)
+        insort(sw, w)
+        insort(sh, h)
+        n = len(sw)
+        if n >= MIN_SIZE_SAMPLES:
+            k = n // 2
+            self.wh = (sw[k], sh[k]) if n % 2 else ((sw[k - 1] + sw[k]) / 2, (sh[k - 1] + sh[k]) / 2)
 
     def typical_size(self) -> tuple[float, float] | None:
         """Median size of the recent detections (any count), None before the first."""

@@ -13,6 +13,8 @@ candidates apart; boxes the border cuts are left out (their ring is cut off too)
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from perception.tracking.association import Predictions
@@ -20,6 +22,8 @@ from perception.tracking.config import MemoryConfig
 from perception.tracking.motion import HomographyTransformation
 from perception.tracking.state import Memory, TrackRecord, cut_by_border, means_to_xyxy
 from perception.types import Detection, TrackState
+
+_LOST = TrackState.LOST  # looked up once: enum class attributes are slow
 
 
 class MemoryPolicy:
@@ -46,31 +50,28 @@ class MemoryPolicy:
         if not cfg.size and not cfg.still_hypothesis:
             return
         mem = np.array([t.memory.wh for t in tracks], dtype=float).reshape(-1, 2)
-        known = ~np.isnan(mem[:, 0])
         if cfg.size:
             preds.memory_wh = mem
         if not cfg.still_hypothesis:
             return
         preds.still_penalty = cfg.still_penalty
-        seen = [i for i, t in enumerate(tracks) if t.motion.last_seen is not None]
-        if not seen:
-            return
         if motion is not None:
-            pts = motion.warp_points(np.array([tracks[i].motion.last_seen for i in seen], dtype=float))
-            for i, p in zip(seen, pts.tolist(), strict=True):
-                tracks[i].motion.last_seen = (p[0], p[1])
-        lost = TrackState.LOST  # looked up once: enum class attributes are slow
-        for i in seen:
-            t = tracks[i]
-            if t.state is lost:
-                wh = mem[i] if known[i] else means[i, 2:4]
+            seen = [i for i, t in enumerate(tracks) if t.motion.last_seen is not None]
+            if seen:
+                pts = motion.warp_points(np.array([tracks[i].motion.last_seen for i in seen], dtype=float))
+                for i, p in zip(seen, pts.tolist(), strict=True):
+                    tracks[i].motion.last_seen = (p[0], p[1])
+        for i, t in enumerate(tracks):
+            if t.state is _LOST and t.motion.last_seen is not None:
+                wh = means[i, 2:4] if math.isnan(t.memory.wh[0]) else mem[i]
                 preds.still[i] = means_to_xyxy(np.concatenate([t.motion.last_seen, wh])[None])[0]
 
     @staticmethod
-    def on_matches(tracks: list[TrackRecord], sizes: list[tuple[float, float]], looks: list) -> None:
-        """Fold each matched detection's size and look (None: none) into its track's memory."""
+    def on_matches(tracks: list[TrackRecord], boxes: list[list[float]], looks: list) -> None:
+        """Fold each matched detection's size (of its (cx, cy, w, h) box) and look (None: none)
+        into its track's memory."""
         with_look = [k for k, look in enumerate(looks) if look is not None]
         if with_look:
             Memory.add_appearances([tracks[k].memory for k in with_look], [looks[k] for k in with_look])
-        for t, (w, h) in zip(tracks, sizes, strict=True):
+        for t, (_, _, w, h) in zip(tracks, boxes, strict=True):
             t.memory.add_size(w, h)

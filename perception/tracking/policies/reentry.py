@@ -31,6 +31,8 @@ from perception.tracking.policies.heir_match import exit_point
 from perception.tracking.state import ExitPoint, TrackRecord
 from perception.types import TrackState
 
+# Looked up once: an enum class attribute costs ~0.2 us, and the loops test every track.
+_LOST = TrackState.LOST
 _EXIT_MOTION_S = 1.0  # s of consecutive hits that say how a track leaving the view moved
 _MIN_EXIT_STEP_PX = 0.5  # px a frame: slower image motion at exit says nothing about who moved it
 
@@ -104,10 +106,11 @@ class ReentryPolicy:
         if not self.cfg.edge_hypothesis:
             return
         for i, t in enumerate(tracks):
+            if t.state is not _LOST:
+                continue
             e = t.exit
             if (
-                t.state is not TrackState.LOST
-                or t.claimed
+                t.claimed
                 or e.in_view
                 or e.point is None
                 or math.isnan(e.point[0])
@@ -141,7 +144,7 @@ class ReentryPolicy:
         margin = cfg.border_frac * min(w, h)
         for i, t in enumerate(tracks):
             e = t.exit
-            if t.claimed or e.ray is None or t.state is not TrackState.LOST:
+            if e.ray is None or t.claimed or t.state is not _LOST:
                 continue
             parked = self.parked(t, clock)
             if not parked and (e.held_edge is None or e.ray_refuted):
