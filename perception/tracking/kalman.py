@@ -182,24 +182,29 @@ def _inv_spd4(S: np.ndarray) -> np.ndarray:  # noqa: N803
 
 
 _ADJUGATE_SIGN = np.array([[1.0, -1.0], [-1.0, 1.0]])
-# The two diagonal 2x2 blocks of a flattened 4x4: their entries a, b, c, d, the adjugate's order
-# [d, b, c, a] (signs _ADJUGATE_SIGN), and where each inverse entry goes.
-_BLOCKS_ABCD = np.array([[0, 1, 4, 5], [10, 11, 14, 15]])
-_BLOCKS_ADJ = _BLOCKS_ABCD[:, [3, 1, 2, 0]]
-_BLOCKS_SIGN = np.tile(_ADJUGATE_SIGN.ravel(), 2)
+# Entries a, b, c, d of the centre and the size 2x2 block of a flattened 4x4, pairwise: the rows
+# of the (8, N) gather below, and where each block's inverse goes.
+_BLOCK_ENTRIES = np.array([0, 10, 1, 11, 4, 14, 5, 15])
 
 
 def _inv_block_diagonal(S: np.ndarray) -> np.ndarray:  # noqa: N803
-    """:func:`_inv2` of the centre and size blocks of (N, 4, 4) ``S`` whose off-diagonal blocks are 0:
-    the same products and quotients, gathered from the flattened matrices in one call each."""
+    """:func:`_inv2` of the centre and the size block of (N, 4, 4) ``S`` (off-diagonal blocks 0):
+    the same products and quotients, on contiguous (2, N) rows of one gather (numpy's per-call cost
+    is lowest on contiguous operands)."""
     n = len(S)
-    flat = S.reshape(n, 16)
-    e = flat[:, _BLOCKS_ABCD]  # (N, 2, 4): a, b, c, d of each block
-    det = e[:, :, 0] * e[:, :, 3] - e[:, :, 1] * e[:, :, 2]
-    adj = flat[:, _BLOCKS_ADJ.ravel()]
-    adj *= _BLOCKS_SIGN
+    g = S.reshape(n, 16).T[_BLOCK_ENTRIES]
+    a, b, c, d = g[0:2], g[2:4], g[4:6], g[6:8]
+    det = a * d
+    det -= b * c
+    inv = np.empty((8, n))  # [d, -b, -c, a] / det, the adjugate over the determinant
+    np.divide(d, det, out=inv[0:2])
+    np.negative(b, out=inv[2:4])
+    np.divide(inv[2:4], det, out=inv[2:4])
+    np.negative(c, out=inv[4:6])
+    np.divide(inv[4:6], det, out=inv[4:6])
+    np.divide(a, det, out=inv[6:8])
     out = np.zeros((n, 16))
-    out[:, _BLOCKS_ABCD.ravel()] = (adj.reshape(n, 2, 4) / det[:, :, None]).reshape(n, 8)
+    out[:, _BLOCK_ENTRIES] = inv.T
     return out.reshape(n, 4, 4)
 
 

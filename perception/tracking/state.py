@@ -192,19 +192,37 @@ class TrackRecord:
         return clock - self.last_update_time
 
 
+# Arithmetic on tens of rows costs numpy's per-call overhead, and more when an operand is a column
+# slice of a row-major array (one short inner loop per row): the conversions below work on
+# coordinate rows, (4, N) arrays, and take their scalars as 0-d arrays (a Python float costs more
+# per call). Same operations, same order, so the same values.
+_HALF = np.array(0.5)
+_ONE = np.array(1.0)
+_TWO = np.array(2.0)
+_CENTRE_TWICE_SIZE_TWICE = np.array([0, 1, 0, 1, 2, 3, 2, 3])
+_MINUS_MINUS_PLUS_PLUS = np.array([-1.0, -1.0, 1.0, 1.0])[:, None]
+
+
 def xyxy_to_cxcywh(b: np.ndarray) -> np.ndarray:
     """(N, 4) xyxy boxes as (cx, cy, w, h)."""
-    b = np.asarray(b, dtype=float).reshape(-1, 4)
-    # Column pairs at once: np.stack of four columns costs several times more at these sizes.
-    return np.concatenate([(b[:, :2] + b[:, 2:]) / 2, b[:, 2:] - b[:, :2]], axis=1)
+    bt = np.array(np.asarray(b, dtype=float).reshape(-1, 4).T, order="C")  # (4, N) coordinate rows
+    out = np.empty((4, bt.shape[1]))
+    np.add(bt[:2], bt[2:], out=out[:2])
+    np.divide(out[:2], _TWO, out=out[:2])
+    np.subtract(bt[2:], bt[:2], out=out[2:])
+    return out.T
 
 
 def means_to_xyxy(means: np.ndarray) -> np.ndarray:
     """xyxy boxes of (N, >=4) Kalman means, at least 1 px wide and high."""
     if len(means) == 0:
         return np.zeros((0, 4))
-    c, half = means[:, :2], np.maximum(means[:, 2:4], 1.0) / 2
-    return np.concatenate([c - half, c + half], axis=1)
+    g = means.T[_CENTRE_TWICE_SIZE_TWICE]  # (8, N) rows: cx, cy, cx, cy, w, h, w, h
+    half = np.maximum(g[4:], _ONE)
+    np.divide(half, _TWO, out=half)
+    np.multiply(half, _MINUS_MINUS_PLUS_PLUS, out=half)  # c - half is c + (-half), to the bit
+    np.add(g[:4], half, out=half)
+    return half.T
 
 
 def cut_by_border(boxes: np.ndarray, image_size: tuple[int, int] | None, tol_px: float) -> np.ndarray:
