@@ -65,27 +65,26 @@ def associate(
     # dominates at these sizes): world-fixed, camera-fixed, both again at the remembered sizes, and
     # the lost tracks' still boxes.
     hyps = [_rows(preds.world, ti)] + ([_rows(preds.camera, ti)] if preds.camera is not None else [])
-    blocks = list(hyps)
+    # Blocks as (4, rows) coordinate rows: numpy's per-call cost is lowest on contiguous rows.
+    blocks = [h.T for h in hyps]
     known, nk = None, 0
     if preds.memory_wh is not None:
         wh = _rows(preds.memory_wh, ti)
         known = ~np.isnan(wh[:, 0])
         nk = int(np.count_nonzero(known))
-        if nk == n:  # the usual case: no boolean selection needed
-            half = wh / 2
+        if nk:
+            some = nk < n  # else the usual case: no boolean selection needed
+            half = np.divide((wh[known] if some else wh).T, 2, order="C")
             for h in hyps:
-                centre = (h[:, :2] + h[:, 2:]) / 2
-                blocks.append(np.concatenate([centre - half, centre + half], axis=1))
-        elif nk:
-            half = wh[known] / 2
-            for h in hyps:
-                centre = (h[known, :2] + h[known, 2:]) / 2
-                blocks.append(np.concatenate([centre - half, centre + half], axis=1))
+                ht = (h[known] if some else h).T
+                centre = np.add(ht[:2], ht[2:], order="C")
+                centre /= 2
+                blocks.append(np.concatenate([centre - half, centre + half]))
         else:
             known = None
     rows = [r for r, i in enumerate(track_idx) if i in preds.still] if preds.still else []
     if rows:
-        blocks.append(np.array([preds.still[track_idx[r]] for r in rows]))
+        blocks.append(np.array([preds.still[track_idx[r]] for r in rows]).T)
     # A track matched once has no velocity yet, so its next box may be anywhere its first motion
     # takes it; the distance floor goes with each block's rows.
     young_px = distance_min_px * new_track_distance_scale
@@ -95,7 +94,7 @@ def associate(
         floors += [floor if nk == n else floor[known]] * len(hyps)
     if rows:
         floors.append(floor[rows])
-    c_all = association_cost(np.concatenate(blocks), dets, "iou+distance", np.concatenate(floors))
+    c_all = association_cost(np.concatenate(blocks, axis=1).T, dets, "iou+distance", np.concatenate(floors))
     costs = [c_all[k * n : (k + 1) * n] for k in range(len(hyps))]
     off = len(hyps) * n
     if known is not None:  # size memory: a pair pays the worse of the two sizes

@@ -14,6 +14,7 @@ candidates apart; boxes the border cuts are left out (their ring is cut off too)
 from __future__ import annotations
 
 import math
+from itertools import chain
 
 import numpy as np
 
@@ -49,7 +50,9 @@ class MemoryPolicy:
         cfg = self.cfg
         if not cfg.size and not cfg.still_hypothesis:
             return
-        mem = np.array([t.memory.wh for t in tracks], dtype=float).reshape(-1, 2)
+        n = len(tracks)
+        # fromiter over the floats: np.array of a list of tuples costs twice as much.
+        mem = np.fromiter(chain.from_iterable(t.memory.wh for t in tracks), float, 2 * n).reshape(n, 2)
         if cfg.size:
             preds.memory_wh = mem
         if not cfg.still_hypothesis:
