@@ -5,6 +5,9 @@ from __future__ import annotations
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
+# Scalars as 0-d arrays: numpy's per-call cost is lower than with a Python float.
+_ZERO, _HALF, _ONE, _TINY = np.array(0.0), np.array(0.5), np.array(1.0), np.array(1e-9)
+
 
 def iou_matrix(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """(N, M) IoU between xyxy boxes ``a`` (N, 4) and ``b`` (M, 4)."""
@@ -50,19 +53,32 @@ def iou_distance_cost(a: np.ndarray, b: np.ndarray, min_px: float | np.ndarray) 
     values), with x and y as the leading axis of (2, N, M) arrays to halve the number of calls."""
     if len(a) == 0 or len(b) == 0:
         return np.ones((len(a), len(b)))
-    # Coordinates as contiguous rows: broadcasts over strided column views cost ~3x more.
+    # Coordinates as contiguous rows: broadcasts over strided column views cost ~3x more. In-place
+    # steps (out=) where a temporary is not needed again: the same operations, fewer allocations.
     at, bt = np.ascontiguousarray(a.T), np.ascontiguousarray(b.T)  # (4, N), (4, M)
     lo, hi = at[:2, :, None], at[2:, :, None]
     blo, bhi = bt[:2, None, :], bt[2:, None, :]
-    iwh = np.maximum(np.minimum(hi, bhi) - np.maximum(lo, blo), 0.0)  # (2, N, M)
+    iwh = np.minimum(hi, bhi)  # (2, N, M)
+    iwh -= np.maximum(lo, blo)
+    np.maximum(iwh, _ZERO, out=iwh)
     inter = iwh[0] * iwh[1]
     wa, wb = at[2:] - at[:2], bt[2:] - bt[:2]  # (2, N), (2, M)
-    union = (wa[0] * wa[1])[:, None] + (wb[0] * wb[1])[None, :] - inter
-    cost = 1.0 - inter / np.maximum(union, 1e-9)
+    union = (wa[0] * wa[1])[:, None] + (wb[0] * wb[1])[None, :]
+    union -= inter
+    np.maximum(union, _TINY, out=union)
+    np.divide(inter, union, out=union)
+    cost = np.subtract(_ONE, union, out=union)  # 1 - IoU
     d = (at[:2] + at[2:])[:, :, None] - (bt[:2] + bt[2:])[:, None, :]  # doubled centre offsets
     floor = 2.0 * (np.asarray(min_px, dtype=float)[:, None] if np.ndim(min_px) else float(min_px))
-    norm = np.maximum(np.hypot(wa[0], wa[1])[:, None] + np.hypot(wb[0], wb[1])[None, :], floor)
-    return 0.5 * cost + 0.5 * np.minimum(np.hypot(d[0], d[1]) / norm, 1.0)
+    norm = np.hypot(wa[0], wa[1])[:, None] + np.hypot(wb[0], wb[1])[None, :]
+    np.maximum(norm, floor, out=norm)
+    dist = np.hypot(d[0], d[1])
+    dist /= norm
+    np.minimum(dist, _ONE, out=dist)
+    # 0.5 * cost + 0.5 * dist, to the bit: halving is exact, so it commutes with the sum's rounding.
+    dist += cost
+    dist *= _HALF
+    return dist
 
 
 def linear_assignment(
@@ -90,7 +106,9 @@ def linear_assignment(
     c = np.where(valid, cost, thresh + 1e3) if most_matches else np.where(valid, cost - thresh, 0.0)
     rows, cols = linear_sum_assignment(c)
     ok = valid[rows, cols]
-    rows, cols = rows[ok].tolist(), cols[ok].tolist()
+    if np.count_nonzero(ok) < len(ok):  # else every solver pair is a match: no masks
+        rows, cols = rows[ok], cols[ok]
+    rows, cols = rows.tolist(), cols.tolist()
     # Python sets beat numpy masks at these sizes (tens of rows).
     taken_r, taken_c = set(rows), set(cols)
     return (
