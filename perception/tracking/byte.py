@@ -58,6 +58,17 @@ class _Frame:
     settling: bool  # new tracks wait to be confirmed while the view settles after a jump
 
 
+def _valid_boxes(boxes: np.ndarray) -> np.ndarray | None:
+    """Which (N, 4) xyxy boxes are finite with positive width and height; None when all are."""
+    if len(boxes):
+        # Usually every box is: two reductions of the sizes say so (a NaN or an infinite corner
+        # makes a size NaN or infinite and fails them), else the box-by-box test.
+        wh = boxes[:, 2:] - boxes[:, :2]
+        if np.minimum.reduce(wh, axis=None) > 0 and np.maximum.reduce(wh, axis=None) < np.inf:
+            return None
+    return np.isfinite(boxes).all(axis=1) & (boxes[:, 2:] > boxes[:, :2]).all(axis=1)
+
+
 class ByteTracker:
     """Two-stage (BYTE) tracker over detections of one camera.
 
@@ -151,17 +162,20 @@ class ByteTracker:
             scores = np.array([float(d.score) for d in dets])
         else:
             boxes, scores = np.zeros((0, 4)), np.zeros(0)
-        ok = np.isfinite(boxes).all(axis=1) & (boxes[:, 2:] > boxes[:, :2]).all(axis=1)
+        ok = _valid_boxes(boxes)
         jump = self.reentry.is_jump(motion, image_size)
         if jump:
             self._jump_clock = self._clock
+        high, low = scores >= cfg.high_thresh, (scores >= cfg.low_thresh) & (scores < cfg.high_thresh)
+        if ok is not None:
+            high, low = high & ok, low & ok
         return _Frame(
             boxes=boxes,
             scores=scores,
             embs=[d.embedding for d in dets],
             looks=self.memory.looks(list(dets), boxes, image_size),
-            high=(ok & (scores >= cfg.high_thresh)).nonzero()[0].tolist(),
-            low=(ok & (scores >= cfg.low_thresh) & (scores < cfg.high_thresh)).nonzero()[0].tolist(),
+            high=high.nonzero()[0].tolist(),
+            low=low.nonzero()[0].tolist(),
             image_size=image_size,
             motion=motion,
             jump=jump,

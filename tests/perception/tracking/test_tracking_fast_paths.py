@@ -14,6 +14,8 @@ import numpy as np
 import pytest
 
 from perception.tracking import ByteTracker
+from perception.tracking.byte import _valid_boxes
+from perception.tracking.config import MemoryConfig
 from perception.tracking.costs import (
     association_cost,
     iou_distance_cost,
@@ -21,8 +23,9 @@ from perception.tracking.costs import (
     linear_assignment,
     normalised_centre_distance,
 )
-from perception.tracking.kalman import BoxKalman, _inv_spd4
-from perception.tracking.state import Memory, means_to_xyxy, xyxy_to_cxcywh
+from perception.tracking.kalman import BoxKalman, _inv2, _inv_spd4
+from perception.tracking.policies.memory import MemoryPolicy
+from perception.tracking.state import Memory, cut_by_border, means_to_xyxy, xyxy_to_cxcywh
 from perception.types import Detection, Homography
 
 
@@ -67,6 +70,60 @@ def test_block_inverse_equals_the_matrix_inverse(warp):
     coupled = m @ m.transpose(0, 2, 1) + np.eye(4)
     np.testing.assert_allclose(_inv_spd4(coupled), np.linalg.inv(coupled), rtol=1e-9, atol=1e-12)
     np.testing.assert_allclose(_inv_spd4(coupled), _schur_inverse(coupled), rtol=1e-9, atol=1e-12)
+
+
+@pytest.mark.parametrize("warp", [False, True])
+def test_block_inverse_equals_the_two_2x2_inverses_to_the_bit(warp):
+    rng = np.random.default_rng(11)
+    _, _, cov = _states(rng, 9, warp)
+    s = cov[:, :4, :4] + np.eye(4) * 2.0
+    expect = np.zeros_like(s)
+    expect[:, :2, :2], expect[:, 2:, 2:] = _inv2(s[:, :2, :2]), _inv2(s[:, 2:, 2:])
+    np.testing.assert_array_equal(_inv_spd4(s), expect)
+
+
+def test_box_conversions_equal_the_column_formulas_to_the_bit():
+    rng = np.random.default_rng(12)
+    b = _boxes(rng, 17)
+    expect = np.concatenate([(b[:, :2] + b[:, 2:]) / 2, b[:, 2:] - b[:, :2]], axis=1)
+    np.testing.assert_array_equal(xyxy_to_cxcywh(b), expect)
+    np.testing.assert_array_equal(xyxy_to_cxcywh(b[0]), expect[:1])
+    means = np.concatenate([expect, rng.normal(0, 3, (17, 4))], axis=1)
+    means[0, 2] = 0.3  # under the 1 px floor
+    half = np.maximum(means[:, 2:4], 1.0) / 2
+    box = np.concatenate([means[:, :2] - half, means[:, :2] + half], axis=1)
+    np.testing.assert_array_equal(means_to_xyxy(means), box)
+
+
+def test_valid_box_shortcut_equals_the_box_by_box_test():
+    rng = np.random.default_rng(13)
+    good = _boxes(rng, 12)
+    assert _valid_boxes(good) is None  # every box valid: no mask needed
+    for bad in ([np.nan, 0, 0, 0], [0, 0, np.inf, 5], [-np.inf, 0, 3, 5], [5, 0, 5, 4], [6, 0, 5, 4]):
+        b = good.copy()
+        b[3] = bad
+        expect = np.isfinite(b).all(axis=1) & (b[:, 2:] > b[:, :2]).all(axis=1)
+        np.testing.assert_array_equal(_valid_boxes(b), expect)
+        assert not expect[3] and expect.sum() == 11
+
+
+def test_look_shortcut_equals_the_border_test():
+    policy, size = MemoryPolicy(MemoryConfig()), (640, 512)
+    rng = np.random.default_rng(14)
+    for case in range(6):
+        b = _boxes(rng, 8) * [0.8, 0.6, 0.8, 0.6] + 40  # well inside the frame
+        if case == 1:
+            b[2] = [0.5, 100, 12, 110]  # cut by the left border
+        elif case == 2:
+            b[5, 1] = np.nan  # a NaN corner takes the box-by-box test
+        elif case == 3:
+            b[4] = [600, 500, 639.9, 511.9]  # cut by the right and bottom borders
+        dets = [Detection(box, 0.9, embedding=np.full(3, k, dtype=float)) for k, box in enumerate(b)]
+        cut = cut_by_border(b, size, policy.cfg.appearance_border_px).any(axis=1)
+        looks = policy.looks(dets, b, size)
+        assert [look is None for look in looks] == cut.tolist()
+        assert cut.any() == (case in (1, 3))
+        assert all(look is d.embedding for look, d in zip(looks, dets, strict=True) if look is not None)
 
 
 def test_batched_predict_and_update_equal_the_per_track_matrix_form():
