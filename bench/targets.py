@@ -70,6 +70,9 @@ def bench_count(
     att = Attitude(0.0, 0.0, 0.05, 1.0)
     pos = VehiclePosition(0.0, 57.7, 11.9, 120.0)
     times: dict[str, list[float]] = {"track": [], "classify": [], "geometry": [], "total": []}
+    # The track stage's CPU time as well: on a shared machine the wall time also counts the waits
+    # for a core, which CPU time does not.
+    track_cpu: list[float] = []
     rng = np.random.default_rng(seed)
     n_tracks = []
     for i, (img, dets) in enumerate(_scene(rng, n, width, height, frames + 10)):
@@ -77,16 +80,17 @@ def bench_count(
         for d in dets:  # as the pipeline does before its track stage: the look re-entry compares
             d.embedding = box_contrast(img, d.box)
         still = Homography.identity()  # made by the ego-motion stage, outside the track stage
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.thread_time()
         # The frame size, as the pipeline passes it: re-find and re-entry need it.
         tracks = tracker.update(dets, still, frame.timestamp, (width, height))
-        t1 = time.perf_counter()
+        t1, c1 = time.perf_counter(), time.thread_time()
         tracks = classifier.update(frame, tracks)
         t2 = time.perf_counter()
         tracks = [geometry.annotate(t, frame, att, pos) for t in tracks]
         t3 = time.perf_counter()
         if i >= 10:
             times["track"].append((t1 - t0) * 1e3)
+            track_cpu.append((c1 - c0) * 1e3)
             times["classify"].append((t2 - t1) * 1e3)
             times["geometry"].append((t3 - t2) * 1e3)
             times["total"].append((t3 - t0) * 1e3)
@@ -97,6 +101,7 @@ def bench_count(
         "mean_tracks": float(np.mean(n_tracks)),
         "classifier": have_classifier,
         "stages_ms": {k: latency_stats(v) for k, v in times.items()},
+        "track_cpu_ms": latency_stats(track_cpu),
     }
 
 
@@ -110,6 +115,7 @@ def run(cfg: AppConfig, frames: int = 150, counts=COUNTS) -> tuple[dict[str, Any
             r["stages_ms"]["track"]["mean"],
             r["stages_ms"]["track"]["p50"],
             r["stages_ms"]["track"]["p99"],
+            r["track_cpu_ms"]["p50"],
             *(r["stages_ms"][k][s] for k in ("classify", "geometry") for s in ("mean", "p99")),
             r["stages_ms"]["total"]["p50"],
             r["stages_ms"]["total"]["p99"],
@@ -122,6 +128,7 @@ def run(cfg: AppConfig, frames: int = 150, counts=COUNTS) -> tuple[dict[str, Any
         "track mean",
         "track p50",  # the mean of a loaded machine is its preemptions; the median is the code's
         "track p99",
+        "track CPU p50",
         "classify mean",
         "classify p99",
         "geometry mean",

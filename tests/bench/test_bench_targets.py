@@ -29,4 +29,5 @@ def test_targets_benchmark_tracks_every_target():
         st = r["stages_ms"]
         assert st["total"]["n"] == 20
         assert st["total"]["p50"] >= st["track"]["p50"] > 0
+        assert r["track_cpu_ms"]["n"] == 20 and r["track_cpu_ms"]["p50"] > 0
     assert "| 5 |" in md
