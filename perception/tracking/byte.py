@@ -108,7 +108,9 @@ class ByteTracker:
     def active_boxes(self, include_lost: bool = False) -> np.ndarray:
         """(N, 4) xyxy boxes of alive tracks in the last processed frame (e.g. flow exclusion)."""
         keep = [include_lost or t.state is not _LOST for t in self._tracks]
-        return means_to_xyxy(self._means[np.array(keep, dtype=bool)]) if keep else np.zeros((0, 4))
+        if not keep:
+            return np.zeros((0, 4))
+        return np.ascontiguousarray(means_to_xyxy(self._means[np.array(keep, dtype=bool)]))
 
     def update(
         self,
@@ -413,8 +415,8 @@ class ByteTracker:
                 continue
             box = t.last_det
             if box is None:
-                if boxes is None:
-                    boxes = means_to_xyxy(self._means)
+                if boxes is None:  # rows of a row-major array: an output box is a plain (4,) array
+                    boxes = np.ascontiguousarray(means_to_xyxy(self._means))
                 box = boxes[i]
             prev = t.last_output
             # Positional, in Track's field order: keyword construction costs more per track.

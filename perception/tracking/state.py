@@ -204,7 +204,7 @@ _MINUS_MINUS_PLUS_PLUS = np.array([-1.0, -1.0, 1.0, 1.0])[:, None]
 
 
 def xyxy_to_cxcywh(b: np.ndarray) -> np.ndarray:
-    """(N, 4) xyxy boxes as (cx, cy, w, h)."""
+    """(N, 4) xyxy boxes as (cx, cy, w, h) (a transposed view of (4, N) rows)."""
     bt = np.array(np.asarray(b, dtype=float).reshape(-1, 4).T, order="C")  # (4, N) coordinate rows
     out = np.empty((4, bt.shape[1]))
     np.add(bt[:2], bt[2:], out=out[:2])
@@ -214,7 +214,8 @@ def xyxy_to_cxcywh(b: np.ndarray) -> np.ndarray:
 
 
 def means_to_xyxy(means: np.ndarray) -> np.ndarray:
-    """xyxy boxes of (N, >=4) Kalman means, at least 1 px wide and high."""
+    """xyxy boxes of (N, >=4) Kalman means, at least 1 px wide and high (a transposed view of
+    (4, N) coordinate rows, which the cost's coordinate rows then take without a copy)."""
     if len(means) == 0:
         return np.zeros((0, 4))
     g = means.T[_CENTRE_TWICE_SIZE_TWICE]  # (8, N) rows: cx, cy, cx, cy, w, h, w, h
