@@ -39,10 +39,10 @@ class MemoryPolicy:
         if tol > 0 and image_size is not None and len(boxes):
             # Usually no box is near the border: four reductions say so (a NaN fails them too, and
             # takes the box-by-box test).
-            x0, y0 = np.minimum.reduce(boxes[:, :2], axis=0).tolist()
-            x1, y1 = np.maximum.reduce(boxes[:, 2:], axis=0).tolist()
+            left, top = np.minimum.reduce(boxes[:, :2], axis=0).tolist()
+            right, bottom = np.maximum.reduce(boxes[:, 2:], axis=0).tolist()
             w, h = image_size
-            if x0 > tol and y0 > tol and x1 < w - tol and y1 < h - tol:
+            if left > tol and top > tol and right < w - tol and bottom < h - tol:
                 return [d.embedding for d in dets]
         cut = cut_by_border(boxes, image_size, tol).any(axis=1).tolist()
         return [None if c else d.embedding for d, c in zip(dets, cut, strict=True)]
