@@ -29,7 +29,7 @@ import numpy as np
 from perception.tracking.association import Matches, Predictions, associate
 from perception.tracking.config import TrackerConfig
 from perception.tracking.kalman import BoxKalman
-from perception.tracking.motion import HomographyTransformation, from_homography
+from perception.tracking.motion import CameraMotionChange, HomographyTransformation, from_homography
 from perception.tracking.policies.heirs import HeirMatcher
 from perception.tracking.policies.memory import MemoryPolicy
 from perception.tracking.policies.reentry import ReentryPolicy
@@ -74,6 +74,7 @@ class ByteTracker:
         self.refind = RefindPolicy(self.cfg.refind, self.cfg.max_lost_s)
         self.reentry = ReentryPolicy(self.cfg.reentry, self.cfg.motion)
         self.heirs = HeirMatcher(self.reentry, self.refind)
+        self.camera_change = CameraMotionChange()
         self.reset()
 
     def reset(self) -> None:
@@ -85,6 +86,8 @@ class ByteTracker:
         self._last_t: float | None = None
         self._clock = 0.0  # monotonic even when timestamps jump or repeat
         self._jump_clock = -np.inf  # tracker clock of the last jump of the view
+        self.camera_change.reset()
+        self._follow_step: tuple[np.ndarray, np.ndarray] | None = None  # (N, 2) px and px/s, see _warp
         if not hasattr(self, "_next_id"):
             self._next_id = 1
         self.frame_count = 0
@@ -120,7 +123,7 @@ class ByteTracker:
         dt = self._advance_clock(timestamp)
         frame = self._split(dets, from_homography(H, image_size, self.cfg.motion.identity_px), image_size)
         raw = self._predict(dt, frame)  # 1
-        preds, refuted = self._warp(frame, raw)  # 2
+        preds, refuted = self._warp(frame, raw, dt)  # 2
         matched, unmatched, left_high = self._associate_high(preds, frame)  # 3
         matched += self._associate_low(preds, frame, unmatched)  # 4
         tentative, left_high, unmatched_tentative = self._associate_tentative(preds, frame, left_high)  # 5
@@ -180,10 +183,16 @@ class ByteTracker:
             return None
         return self._means, self._covs
 
-    def _warp(self, frame: _Frame, raw) -> tuple[Predictions, set[int]]:
+    def _warp(self, frame: _Frame, raw, dt: float) -> tuple[Predictions, set[int]]:
         """Step 2: the states into the current image; the policies' cues follow. Returns this frame's
         predictions and the waiting tracks the carried cues refute."""
         motion = frame.motion
+        change = None
+        if self.cfg.motion.follow_hypothesis:
+            if frame.jump:  # the view after a jump is taken as a fresh start
+                self.camera_change.reset()
+            else:
+                change = self.camera_change.step(self._means[:, :2], motion)
         if self._tracks and motion is not None:
             if frame.jump:
                 self.reentry.leave_view_in_jump(
@@ -191,12 +200,25 @@ class ByteTracker:
                 )
             self._means, self._covs = motion.warp_states(self._means, self._covs)
         preds = Predictions(means_to_xyxy(self._means), means_to_xyxy(raw[0]) if raw is not None else None)
+        self._follow_step = None
+        if change is not None and raw is None:
+            preds.camera = self._follow_boxes(preds.world, change, dt)
         if not self._tracks:
             return preds, set()
         self.memory.prepare(preds, self._tracks, self._means, motion)
         self.reentry.edge_hypotheses(preds, self._tracks, self._clock)
         self.reentry.carry(self._tracks, motion)
         return preds, self.reentry.refute(self._tracks, frame.image_size, self._clock)
+
+    def _follow_boxes(self, world: np.ndarray, change: np.ndarray, dt: float) -> np.ndarray | None:
+        """The follow hypothesis: each warped box moved back by the change of the camera-induced
+        motion where that change exceeds ``motion.follow_min_px`` (None where it nowhere does)."""
+        big = np.hypot(change[:, 0], change[:, 1]) > self.cfg.motion.follow_min_px
+        if not np.count_nonzero(big):
+            return None
+        shift = np.where(big[:, None], change, 0.0)
+        self._follow_step = (shift, shift / max(dt, 1e-6))
+        return world - np.concatenate([shift, shift], axis=1)
 
     def _waits_for_heir(self, t: TrackRecord) -> bool:
         """A lost track out of the ordinary association, waiting only for an heir."""
@@ -262,6 +284,11 @@ class ByteTracker:
         if raw is not None and preds.used_camera:
             ri = sorted(preds.used_camera)
             self._means[ri], self._covs[ri] = raw[0][ri], raw[1][ri]
+        elif self._follow_step is not None and preds.used_camera:
+            # It kept its image motion: its motion against the world changed by the camera's.
+            ri = sorted(preds.used_camera)
+            self._means[ri, :2] -= self._follow_step[0][ri]
+            self._means[ri, 4:6] -= self._follow_step[1][ri]
         for i in preds.used_still:  # it stood still: restart it there, at rest
             self._means[i, :4], self._means[i, 4:] = xyxy_to_cxcywh(preds.still[i])[0], 0.0
         if not matched:

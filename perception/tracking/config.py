@@ -63,6 +63,18 @@ class MotionConfig(StrictModel):
         description="a homography moving no corner of the frame by more than this many px is treated "
         "as no motion (0: only the exact identity)",
     )
+    follow_hypothesis: bool = Field(
+        False,
+        description="where the camera's motion changed since the last frame, also predict each track "
+        "as keeping its image motion (a target the camera follows) and match on the cheaper of that "
+        "and the warped prediction",
+    )
+    follow_min_px: float = Field(
+        3.0,
+        ge=0.0,
+        description="the follow hypothesis is offered where the camera-induced motion at a track "
+        "changed by more than this many px since the last frame",
+    )
     camera_hypothesis: bool = Field(
         False,
         description="also predict every track without the camera motion (a target the camera "
@@ -161,6 +173,12 @@ class ReentryConfig(StrictModel):
         le=1.0,
         description="a track leaving the view whose world motion is below this fraction of its image "
         "motion waits only where the camera motion carries it (0 = off)",
+    )
+    drift_gate: float = Field(
+        0.0,
+        ge=0.0,
+        description="an exited track's heir gate around its carried exit point grows by this times "
+        "the distance it drifts against the world, at the speed it left with, since it left (0 = off)",
     )
     exit_camera_max_s: float = Field(
         8.0,

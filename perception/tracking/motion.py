@@ -112,3 +112,43 @@ def from_homography(
     if identity_px > 0 and image_size is not None and max_corner_shift(m, image_size) <= identity_px:
         return None
     return HomographyTransformation(m)
+
+
+class CameraMotionChange:
+    """How much the image motion the camera causes changed since the last frame, point by point.
+
+    The warp predicts every track as fixed in the world (its Kalman velocity is its motion against
+    the world). A target the camera follows keeps its place in the image instead; while the camera's
+    motion is steady its Kalman velocity cancels the camera's and the warped prediction is right for
+    it too, but when the camera's motion changes (a pan that starts, stops or turns sharply) the
+    warped prediction of such a target is off by exactly that change. Shifting the warped
+    prediction back by the change gives the prediction of a target that kept its image motion.
+    """
+
+    def __init__(self) -> None:
+        self._prev: np.ndarray | None = None  # last frame's homography (None: no motion)
+
+    def reset(self) -> None:
+        """Forget the previous frame's motion."""
+        self._prev = None
+
+    def step(self, points: np.ndarray, motion: CoordinatesTransformation | None) -> np.ndarray:
+        """(N, 2) change, in px, of the camera-induced displacement of ``points`` (previous image)
+        between the last frame and this one (``motion``: this frame's, None for none); remembers
+        this frame's motion for the next call."""
+        cur = None if motion is None else np.asarray(motion.matrix, dtype=float)
+        prev, self._prev = self._prev, cur
+        pts = np.asarray(points, dtype=float).reshape(-1, 2)
+        if cur is None and prev is None:
+            return np.zeros_like(pts)
+        return _displacement(cur, pts) - _displacement(prev, pts)
+
+
+def _displacement(matrix: np.ndarray | None, points: np.ndarray) -> np.ndarray:
+    """(N, 2) how far ``matrix`` moves each point (zero for no motion or a point sent to infinity)."""
+    if matrix is None:
+        return np.zeros_like(points)
+    uvw = points @ matrix[:, :2].T + matrix[:, 2]
+    w = uvw[:, 2:3]
+    ok = np.abs(w) > 1e-9
+    return np.where(ok, uvw[:, :2] / np.where(ok, w, 1.0) - points, 0.0)
