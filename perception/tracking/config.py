@@ -174,12 +174,6 @@ class ReentryConfig(StrictModel):
         description="a track leaving the view whose world motion is below this fraction of its image "
         "motion waits only where the camera motion carries it (0 = off)",
     )
-    drift_gate: float = Field(
-        0.0,
-        ge=0.0,
-        description="an exited track's heir gate around its carried exit point grows by this times "
-        "the distance it drifts against the world, at the speed it left with, since it left (0 = off)",
-    )
     exit_camera_max_s: float = Field(
         8.0,
         ge=0.0,

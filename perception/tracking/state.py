@@ -149,12 +149,11 @@ class ExitState:
     ray_in_view_since: float | None = None  # clock since when the carried point is inside the view
     held_edge: tuple[float, float] | None = None  # the edge it left by, held back (world-still exit)
     ray_refuted: bool = False  # the carried point was in view without it: it flew on
-    drift_px_s: float = 0.0  # its image speed against the world when it left (px/s)
 
     def clear(self) -> None:
         """Forget every cue (a match, or a fresh loss)."""
         self.point, self.ray, self.ray_in_view_since = None, None, None
-        self.held_edge, self.ray_refuted, self.drift_px_s = None, False, 0.0
+        self.held_edge, self.ray_refuted = None, False
 
 
 @dataclass

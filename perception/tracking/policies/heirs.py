@@ -62,14 +62,8 @@ class HeirMatcher:
         for r, i in enumerate(cand):  # long gone: only where the camera motion carries it
             if self.reentry.camera_cue_expired(tracks[i], clock):
                 exits[r, :2] = np.nan
-        diag = float(np.hypot(*image_size))
         gates = np.array(
-            [
-                self._refind_cfg.max_dist
-                if tracks[i].exit.in_view
-                else cfg.max_dist + self.reentry.drift_gate(tracks[i], clock, diag)
-                for i in cand
-            ]
+            [self._refind_cfg.max_dist if tracks[i].exit.in_view else cfg.max_dist for i in cand]
         )
         world = xyxy_to_cxcywh(preds.world[cand])
         camera = np.full((len(cand), 2), np.nan)

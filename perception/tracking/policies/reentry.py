@@ -60,7 +60,6 @@ class ReentryPolicy:
         self, t: TrackRecord, i: int, means: np.ndarray, box: np.ndarray, at: ExitPoint, image_size
     ) -> None:
         """Note the exit cues of track ``t`` (row ``i`` of ``means``), lost at ``box`` by the border."""
-        t.exit.drift_px_s = self._world_speed(t)
         if self._left_with_world(t, image_size):  # it comes back only where the camera motion carries it
             if self.cfg.exit_edge_on_refute:
                 t.exit.held_edge = (at[0], at[1])
@@ -229,30 +228,6 @@ class ReentryPolicy:
                 return
             wx, wy = u / w, v / w
         t.motion.steps.append((clock, cx - px, cy - py, cx - wx, cy - wy))
-
-    @staticmethod
-    def _world_speed(t: TrackRecord) -> float:
-        """Its image speed against the world (px/s) over its last second of consecutive hits (0: not
-        known)."""
-        steps = t.motion.steps
-        if len(steps) < 2:
-            return 0.0
-        end = steps[-1][0]
-        recent = [st for st in steps if st[0] >= end - _EXIT_MOTION_S]
-        if len(recent) < 2:
-            return 0.0
-        span = end - recent[0][0] + (recent[1][0] - recent[0][0])
-        wx, wy = sum(st[3] for st in recent), sum(st[4] for st in recent)
-        return float(np.hypot(wx, wy)) / span if span > 0 else 0.0
-
-    def drift_gate(self, t: TrackRecord, clock: float, diag: float) -> float:
-        """How much farther (fraction of the diagonal) than ``max_dist`` an exited track's carried
-        point may be from where it comes back: the distance it drifts against the world at the speed
-        it left with, times ``drift_gate``."""
-        k = self.cfg.drift_gate
-        if k <= 0 or t.exit.in_view or diag <= 0:
-            return 0.0
-        return k * t.exit.drift_px_s * max(clock - t.exit.time, 0.0) / diag
 
     def _left_with_world(self, t: TrackRecord, image_size: tuple[int, int]) -> bool:
         """Whether a track leaving the view held still in the world while it was seen: over its last
