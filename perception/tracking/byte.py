@@ -210,9 +210,15 @@ class ByteTracker:
         self.reentry.carry(self._tracks, motion)
         return preds, self.reentry.refute(self._tracks, frame.image_size, self._clock)
 
-    def _follow_boxes(self, world: np.ndarray, change: np.ndarray, dt: float) -> np.ndarray | None:
+    def _follow_boxes(
+        self, world: np.ndarray, change: tuple[np.ndarray, np.ndarray], dt: float
+    ) -> np.ndarray | None:
         """The follow hypothesis: each warped box moved back by the change of the camera-induced
-        motion where that change exceeds ``motion.follow_min_px`` (None where it nowhere does)."""
+        motion, or by all of it for a track whose velocity is still its prior (a newborn, or one
+        restarted at rest: world-still and image-still are as likely), where that exceeds
+        ``motion.follow_min_px`` (None where it nowhere does)."""
+        rest = np.array([t.at_rest for t in self._tracks], dtype=bool)
+        change = np.where(rest[:, None], change[1], change[0])
         big = np.hypot(change[:, 0], change[:, 1]) > self.cfg.motion.follow_min_px
         if not np.count_nonzero(big):
             return None
@@ -291,6 +297,7 @@ class ByteTracker:
             self._means[ri, 4:6] -= self._follow_step[1][ri]
         for i in preds.used_still:  # it stood still: restart it there, at rest
             self._means[i, :4], self._means[i, 4:] = xyxy_to_cxcywh(preds.still[i])[0], 0.0
+            tracks[i].at_rest = True
         if not matched:
             return
         ti = [m[0] for m in matched]
@@ -309,6 +316,7 @@ class ByteTracker:
         for t, (cx, cy, _, _), box, score in zip(hit, zs, det_boxes, scores, strict=True):
             if t.last_det is not None and not frame.jump:  # matched last frame too: one step
                 self.reentry.note_step(t, cx, cy, motion, clock)
+                t.at_rest = False
             elif t.last_det is None:
                 t.motion.steps.clear()
             t.hit(box, score, clock, copy=False)

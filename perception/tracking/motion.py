@@ -132,16 +132,19 @@ class CameraMotionChange:
         """Forget the previous frame's motion."""
         self._prev = None
 
-    def step(self, points: np.ndarray, motion: CoordinatesTransformation | None) -> np.ndarray:
+    def step(
+        self, points: np.ndarray, motion: CoordinatesTransformation | None
+    ) -> tuple[np.ndarray, np.ndarray]:
         """(N, 2) change, in px, of the camera-induced displacement of ``points`` (previous image)
-        between the last frame and this one (``motion``: this frame's, None for none); remembers
-        this frame's motion for the next call."""
+        between the last frame and this one, and (N, 2) this frame's displacement (``motion``: this
+        frame's, None for none); remembers this frame's motion for the next call."""
         cur = None if motion is None else np.asarray(motion.matrix, dtype=float)
         prev, self._prev = self._prev, cur
         pts = np.asarray(points, dtype=float).reshape(-1, 2)
         if cur is None and prev is None:
-            return np.zeros_like(pts)
-        return _displacement(cur, pts) - _displacement(prev, pts)
+            return np.zeros_like(pts), np.zeros_like(pts)
+        disp = _displacement(cur, pts)
+        return disp - _displacement(prev, pts), disp
 
 
 def _displacement(matrix: np.ndarray | None, points: np.ndarray) -> np.ndarray:

@@ -174,6 +174,9 @@ class TrackRecord:
     memory: Memory = field(default_factory=Memory)
     motion: MotionHistory = field(default_factory=MotionHistory)
     exit: ExitState = field(default_factory=ExitState)
+    # Its velocity is still the filter's prior (zero): no two consecutive hits since it was born or
+    # restarted at rest (it left the view, or was found where it stood).
+    at_rest: bool = True
 
     def hit(self, box: np.ndarray, score: float, clock: float, copy: bool = True) -> None:
         """Book-keeping of a match (the Kalman update is the core's); ``copy=False`` keeps ``box``

@@ -74,6 +74,7 @@ class ReentryPolicy:
         # Out of view nothing corrects the velocity: hold it still in the world instead of
         # extrapolating it for seconds.
         means[i, 4:] = 0.0
+        t.at_rest = True
 
     def parked(self, t: TrackRecord, clock: float) -> bool:
         """Out of view past ``max_s``: it waits only for an heir."""
@@ -210,6 +211,7 @@ class ReentryPolicy:
             e.point = (nan, nan, float(bw), float(bh))
             e.ray = unit_ray(means[i, 0], means[i, 1])  # carried through the motion right after the warp
             means[i, 4:] = 0.0
+            t.at_rest = True
 
     @staticmethod
     def note_step(

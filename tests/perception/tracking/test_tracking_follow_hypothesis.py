@@ -60,6 +60,10 @@ def test_camera_motion_change_is_zero_for_a_steady_pan():
     change = CameraMotionChange()
     pts = np.array([[10.0, 20.0], [300.0, 200.0]])
     change.step(pts, HomographyTransformation(_pan(5.0).matrix))
-    assert np.allclose(change.step(pts, HomographyTransformation(_pan(5.0).matrix)), 0.0)
+    step, disp = change.step(pts, HomographyTransformation(_pan(5.0).matrix))
+    assert np.allclose(step, 0.0)
+    assert np.allclose(disp, [[-5.0, 0.0], [-5.0, 0.0]])
     # The pan stops: the world's image motion changed by +5 px in x.
-    assert np.allclose(change.step(pts, None), [[5.0, 0.0], [5.0, 0.0]])
+    step, disp = change.step(pts, None)
+    assert np.allclose(step, [[5.0, 0.0], [5.0, 0.0]])
+    assert np.allclose(disp, 0.0)
