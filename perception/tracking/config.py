@@ -64,10 +64,11 @@ class MotionConfig(StrictModel):
         "as no motion (0: only the exact identity)",
     )
     follow_hypothesis: bool = Field(
-        False,
+        True,
         description="where the camera's motion changed since the last frame, also predict each track "
-        "as keeping its image motion (a target the camera follows) and match on the cheaper of that "
-        "and the warped prediction",
+        "as keeping its image motion (a target the camera follows; for a track whose velocity is "
+        "still its prior, as standing still in the image) and match on the cheaper of that and the "
+        "warped prediction",
     )
     follow_min_px: float = Field(
         3.0,

@@ -155,10 +155,10 @@ def test_occlusion_during_a_pan_keeps_the_id_with_the_homography():
     assert ids == {1}
 
 
-def _follow_run(hyp: str, world_fixed: bool) -> tuple[set[int], int]:
+def _follow_run(hyp: str, world_fixed: bool, follow: bool = False) -> tuple[set[int], int]:
     """The camera turns 40 px/frame back and forth; the target either stays centred (the camera
     follows it) or holds still in the world (it moves with the opposite of the turn)."""
-    tracker = ByteTracker(TrackerConfig(motion_hypotheses=hyp))
+    tracker = ByteTracker(TrackerConfig(motion_hypotheses=hyp, motion={"follow_hypothesis": follow}))
     ids, x, tracked = set(), 200.0, 0
     for k in range(40):
         shift = 40.0 if (k // 8) % 2 == 0 else -40.0  # direction reverses every 8 frames
@@ -180,6 +180,14 @@ def test_camera_fixed_hypothesis_keeps_a_followed_target_and_world_fixed_still_w
     # A target fixed in the world: the warp is right, and the extra hypothesis does not break it.
     assert _follow_run("warped", world_fixed=True) == ({1}, every_frame)
     assert _follow_run("warped+raw", world_fixed=True) == ({1}, every_frame)
+
+
+def test_follow_hypothesis_keeps_a_followed_target_through_turns_and_world_fixed_still_works():
+    # The turn reverses every 8 frames: the warped prediction is off by the change (80 px) then, and
+    # by the whole turn while the newborn track's velocity is still its prior.
+    every_frame = 40 - (TrackerConfig().min_hits - 1)
+    assert _follow_run("warped", world_fixed=False, follow=True) == ({1}, every_frame)
+    assert _follow_run("warped", world_fixed=True, follow=True) == ({1}, every_frame)
 
 
 SIZE = (360, 360)
