@@ -216,10 +216,15 @@ class ByteTracker:
         """The follow hypothesis: each warped box moved back by the change of the camera-induced
         motion, or by all of it for a track whose velocity is still its prior (a newborn, or one
         restarted at rest: world-still and image-still are as likely), where that exceeds
-        ``motion.follow_min_px`` (None where it nowhere does)."""
+        ``motion.follow_min_px``, for the tracks in view (None where it nowhere does)."""
         rest = np.array([t.at_rest for t in self._tracks], dtype=bool)
+        # A track out of view is sought where the re-entry policy's cues say, not here.
+        gone = np.array(
+            [t.state is _LOST and t.exit.point is not None and not t.exit.in_view for t in self._tracks],
+            dtype=bool,
+        )
         change = np.where(rest[:, None], change[1], change[0])
-        big = np.hypot(change[:, 0], change[:, 1]) > self.cfg.motion.follow_min_px
+        big = (np.hypot(change[:, 0], change[:, 1]) > self.cfg.motion.follow_min_px) & ~gone
         if not np.count_nonzero(big):
             return None
         shift = np.where(big[:, None], change, 0.0)
