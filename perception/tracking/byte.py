@@ -29,7 +29,7 @@ import numpy as np
 from perception.tracking.association import Matches, Predictions, associate
 from perception.tracking.config import TrackerConfig
 from perception.tracking.kalman import BoxKalman
-from perception.tracking.motion import CameraMotionChange, HomographyTransformation, from_homography
+from perception.tracking.motion import FollowHypothesis, HomographyTransformation, from_homography
 from perception.tracking.policies.heirs import HeirMatcher
 from perception.tracking.policies.memory import MemoryPolicy
 from perception.tracking.policies.reentry import ReentryPolicy
@@ -74,7 +74,7 @@ class ByteTracker:
         self.refind = RefindPolicy(self.cfg.refind, self.cfg.max_lost_s)
         self.reentry = ReentryPolicy(self.cfg.reentry, self.cfg.motion)
         self.heirs = HeirMatcher(self.reentry, self.refind)
-        self.camera_change = CameraMotionChange()
+        self.follow = FollowHypothesis(self.cfg.motion.follow_hypothesis, self.cfg.motion.follow_min_px)
         self.reset()
 
     def reset(self) -> None:
@@ -86,8 +86,7 @@ class ByteTracker:
         self._last_t: float | None = None
         self._clock = 0.0  # monotonic even when timestamps jump or repeat
         self._jump_clock = -np.inf  # tracker clock of the last jump of the view
-        self.camera_change.reset()
-        self._follow_step: tuple[np.ndarray, np.ndarray] | None = None  # (N, 2) px and px/s, see _warp
+        self.follow.reset()
         if not hasattr(self, "_next_id"):
             self._next_id = 1
         self.frame_count = 0
@@ -187,12 +186,7 @@ class ByteTracker:
         """Step 2: the states into the current image; the policies' cues follow. Returns this frame's
         predictions and the waiting tracks the carried cues refute."""
         motion = frame.motion
-        change = None
-        if self.cfg.motion.follow_hypothesis:
-            if frame.jump:  # the view after a jump is taken as a fresh start
-                self.camera_change.reset()
-            else:
-                change = self.camera_change.step(self._means[:, :2], motion)
+        self.follow.observe(self._means[:, :2], motion, frame.jump)
         if self._tracks and motion is not None:
             if frame.jump:
                 self.reentry.leave_view_in_jump(
@@ -200,36 +194,14 @@ class ByteTracker:
                 )
             self._means, self._covs = motion.warp_states(self._means, self._covs)
         preds = Predictions(means_to_xyxy(self._means), means_to_xyxy(raw[0]) if raw is not None else None)
-        self._follow_step = None
-        if change is not None and raw is None:
-            preds.camera = self._follow_boxes(preds.world, change, dt)
+        if raw is None:  # the camera hypothesis, when on, already holds the second box
+            preds.camera = self.follow.boxes(preds.world, self._tracks, dt)
         if not self._tracks:
             return preds, set()
         self.memory.prepare(preds, self._tracks, self._means, motion)
         self.reentry.edge_hypotheses(preds, self._tracks, self._clock)
         self.reentry.carry(self._tracks, motion)
         return preds, self.reentry.refute(self._tracks, frame.image_size, self._clock)
-
-    def _follow_boxes(
-        self, world: np.ndarray, change: tuple[np.ndarray, np.ndarray], dt: float
-    ) -> np.ndarray | None:
-        """The follow hypothesis: each warped box moved back by the change of the camera-induced
-        motion, or by all of it for a track whose velocity is still its prior (a newborn, or one
-        restarted at rest: world-still and image-still are as likely), where that exceeds
-        ``motion.follow_min_px``, for the tracks in view (None where it nowhere does)."""
-        rest = np.array([t.at_rest for t in self._tracks], dtype=bool)
-        # A track out of view is sought where the re-entry policy's cues say, not here.
-        gone = np.array(
-            [t.state is _LOST and t.exit.point is not None and not t.exit.in_view for t in self._tracks],
-            dtype=bool,
-        )
-        change = np.where(rest[:, None], change[1], change[0])
-        big = (np.hypot(change[:, 0], change[:, 1]) > self.cfg.motion.follow_min_px) & ~gone
-        if not np.count_nonzero(big):
-            return None
-        shift = np.where(big[:, None], change, 0.0)
-        self._follow_step = (shift, shift / max(dt, 1e-6))
-        return world - np.concatenate([shift, shift], axis=1)
 
     def _waits_for_heir(self, t: TrackRecord) -> bool:
         """A lost track out of the ordinary association, waiting only for an heir."""
@@ -295,11 +267,8 @@ class ByteTracker:
         if raw is not None and preds.used_camera:
             ri = sorted(preds.used_camera)
             self._means[ri], self._covs[ri] = raw[0][ri], raw[1][ri]
-        elif self._follow_step is not None and preds.used_camera:
-            # It kept its image motion: its motion against the world changed by the camera's.
-            ri = sorted(preds.used_camera)
-            self._means[ri, :2] -= self._follow_step[0][ri]
-            self._means[ri, 4:6] -= self._follow_step[1][ri]
+        elif preds.used_camera:
+            self.follow.move_matched(self._means, sorted(preds.used_camera))
         for i in preds.used_still:  # it stood still: restart it there, at rest
             self._means[i, :4], self._means[i, 4:] = xyxy_to_cxcywh(preds.still[i])[0], 0.0
             tracks[i].at_rest = True

@@ -16,7 +16,8 @@ from typing import Protocol
 import numpy as np
 
 from perception.tracking.kalman import BoxKalman
-from perception.types import Homography
+from perception.tracking.state import TrackRecord
+from perception.types import Homography, TrackState
 
 _COV_CAP = 1e8  # px^2: largest Kalman covariance entry kept (a 10^4 px sigma)
 _EYE3 = np.eye(3)
@@ -155,3 +156,64 @@ def _displacement(matrix: np.ndarray | None, points: np.ndarray) -> np.ndarray:
     w = uvw[:, 2:3]
     ok = np.abs(w) > 1e-9
     return np.where(ok, uvw[:, :2] / np.where(ok, w, 1.0) - points, 0.0)
+
+
+class FollowHypothesis:
+    """The follow hypothesis of each track (``tracker.motion.follow_hypothesis``).
+
+    Beside its warped prediction, a track in view is priced where it would be had it kept its image
+    motion: the warped box moved back by the change of the camera-induced motion at it
+    (:class:`CameraMotionChange`), or by all of this frame's camera motion while its velocity is
+    still the filter's prior (``TrackRecord.at_rest``: a newborn, or one restarted at rest, is as
+    likely still in the image as in the world). Only where that exceeds ``min_px``: a steady pan,
+    hover jitter or no motion adds nothing. Tracks out of view are sought at the re-entry cues.
+    """
+
+    def __init__(self, enabled: bool, min_px: float) -> None:
+        self.enabled, self.min_px = enabled, min_px
+        self._change = CameraMotionChange()
+        self._pending: tuple[np.ndarray, np.ndarray] | None = None  # measured before the warp
+        self._step: tuple[np.ndarray, np.ndarray] | None = None  # this frame's shift, px and px/s
+
+    def reset(self) -> None:
+        """Forget the previous frame's motion."""
+        self._change.reset()
+        self._pending = self._step = None
+
+    def observe(self, centres: np.ndarray, motion: CoordinatesTransformation | None, jump: bool) -> None:
+        """Before the warp: the change of the camera motion at the tracks' ``centres`` (N, 2) of the
+        previous image. A jump of the view restarts it (the view after a jump is a fresh start)."""
+        self._pending = self._step = None
+        if not self.enabled:
+            return
+        if jump:
+            self._change.reset()
+            return
+        self._pending = self._change.step(centres, motion)
+
+    def boxes(self, world: np.ndarray, tracks: list[TrackRecord], dt: float) -> np.ndarray | None:
+        """(N, 4) xyxy follow boxes of the warped boxes ``world`` (row-aligned with ``tracks``), or
+        None where no track's differs."""
+        if self._pending is None or not len(world):
+            return None
+        change, whole = self._pending
+        rest = np.array([t.at_rest for t in tracks], dtype=bool)
+        gone = np.array(
+            [t.state is TrackState.LOST and t.exit.point is not None and not t.exit.in_view for t in tracks],
+            dtype=bool,
+        )
+        shift = np.where(rest[:, None], whole, change)
+        big = (np.hypot(shift[:, 0], shift[:, 1]) > self.min_px) & ~gone
+        if not np.count_nonzero(big):
+            return None
+        shift = np.where(big[:, None], shift, 0.0)
+        self._step = (shift, shift / max(dt, 1e-6))
+        return world - np.concatenate([shift, shift], axis=1)
+
+    def move_matched(self, means: np.ndarray, rows: list[int]) -> None:
+        """Move the Kalman means of the ``rows`` matched on their follow box onto it: the target
+        kept its image motion, so its motion against the world changed by the camera's."""
+        if self._step is None or not rows:
+            return
+        means[rows, :2] -= self._step[0][rows]
+        means[rows, 4:6] -= self._step[1][rows]
