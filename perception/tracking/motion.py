@@ -133,6 +133,11 @@ class CameraMotionChange:
         """Forget the previous frame's motion."""
         self._prev = None
 
+    @property
+    def still(self) -> bool:
+        """The last frame had no camera motion."""
+        return self._prev is None
+
     def step(
         self, points: np.ndarray, motion: CoordinatesTransformation | None
     ) -> tuple[np.ndarray, np.ndarray]:
@@ -189,6 +194,8 @@ class FollowHypothesis:
         if jump:
             self._change.reset()
             return
+        if motion is None and self._change.still:  # a camera held still: nothing to measure
+            return
         self._pending = self._change.step(centres, motion)
 
     def boxes(self, world: np.ndarray, tracks: list[TrackRecord], dt: float) -> np.ndarray | None:
@@ -197,13 +204,17 @@ class FollowHypothesis:
         if self._pending is None or not len(world):
             return None
         change, whole = self._pending
+        big_change = np.hypot(change[:, 0], change[:, 1]) > self.min_px
+        big_whole = np.hypot(whole[:, 0], whole[:, 1]) > self.min_px
+        if not (np.count_nonzero(big_change) or np.count_nonzero(big_whole)):  # the usual frame
+            return None
         rest = np.array([t.at_rest for t in tracks], dtype=bool)
         gone = np.array(
             [t.state is TrackState.LOST and t.exit.point is not None and not t.exit.in_view for t in tracks],
             dtype=bool,
         )
         shift = np.where(rest[:, None], whole, change)
-        big = (np.hypot(shift[:, 0], shift[:, 1]) > self.min_px) & ~gone
+        big = np.where(rest, big_whole, big_change) & ~gone
         if not np.count_nonzero(big):
             return None
         shift = np.where(big[:, None], shift, 0.0)
