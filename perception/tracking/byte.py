@@ -29,7 +29,7 @@ import numpy as np
 from perception.tracking.association import Matches, Predictions, associate
 from perception.tracking.config import TrackerConfig
 from perception.tracking.kalman import BoxKalman
-from perception.tracking.motion import HomographyTransformation, from_homography
+from perception.tracking.motion import FollowHypothesis, HomographyTransformation, from_homography
 from perception.tracking.policies.heirs import HeirMatcher
 from perception.tracking.policies.memory import MemoryPolicy
 from perception.tracking.policies.reentry import ReentryPolicy
@@ -85,6 +85,7 @@ class ByteTracker:
         self.refind = RefindPolicy(self.cfg.refind, self.cfg.max_lost_s)
         self.reentry = ReentryPolicy(self.cfg.reentry, self.cfg.motion)
         self.heirs = HeirMatcher(self.reentry, self.refind)
+        self.follow = FollowHypothesis(self.cfg.motion.follow_hypothesis, self.cfg.motion.follow_min_px)
         self.reset()
 
     def reset(self) -> None:
@@ -96,6 +97,7 @@ class ByteTracker:
         self._last_t: float | None = None
         self._clock = 0.0  # monotonic even when timestamps jump or repeat
         self._jump_clock = -np.inf  # tracker clock of the last jump of the view
+        self.follow.reset()
         if not hasattr(self, "_next_id"):
             self._next_id = 1
         self.frame_count = 0
@@ -133,7 +135,7 @@ class ByteTracker:
         dt = self._advance_clock(timestamp)
         frame = self._split(dets, from_homography(H, image_size, self.cfg.motion.identity_px), image_size)
         raw = self._predict(dt, frame)  # 1
-        preds, refuted = self._warp(frame, raw)  # 2
+        preds, refuted = self._warp(frame, raw, dt)  # 2
         matched, unmatched, left_high = self._associate_high(preds, frame)  # 3
         matched += self._associate_low(preds, frame, unmatched)  # 4
         tentative, left_high, unmatched_tentative = self._associate_tentative(preds, frame, left_high)  # 5
@@ -196,10 +198,11 @@ class ByteTracker:
             return None
         return self._means, self._covs
 
-    def _warp(self, frame: _Frame, raw) -> tuple[Predictions, set[int]]:
+    def _warp(self, frame: _Frame, raw, dt: float) -> tuple[Predictions, set[int]]:
         """Step 2: the states into the current image; the policies' cues follow. Returns this frame's
         predictions and the waiting tracks the carried cues refute."""
         motion = frame.motion
+        self.follow.observe(self._means[:, :2], motion, frame.jump)
         if self._tracks and motion is not None:
             if frame.jump:
                 self.reentry.leave_view_in_jump(
@@ -207,6 +210,8 @@ class ByteTracker:
                 )
             self._means, self._covs = motion.warp_states(self._means, self._covs)
         preds = Predictions(means_to_xyxy(self._means), means_to_xyxy(raw[0]) if raw is not None else None)
+        if raw is None:  # the camera hypothesis, when on, already holds the second box
+            preds.camera = self.follow.boxes(preds.world, self._tracks, dt)
         if not self._tracks:
             return preds, set()
         self.memory.prepare(preds, self._tracks, self._means, motion)
@@ -278,8 +283,11 @@ class ByteTracker:
         if raw is not None and preds.used_camera:
             ri = sorted(preds.used_camera)
             self._means[ri], self._covs[ri] = raw[0][ri], raw[1][ri]
+        elif preds.used_camera:
+            self.follow.move_matched(self._means, sorted(preds.used_camera))
         for i in preds.used_still:  # it stood still: restart it there, at rest
             self._means[i, :4], self._means[i, 4:] = xyxy_to_cxcywh(preds.still[i])[0], 0.0
+            tracks[i].at_rest = True
         if not matched:
             return
         ti = [m[0] for m in matched]
@@ -301,6 +309,7 @@ class ByteTracker:
                 t.motion.steps.clear()
             elif not jump:  # matched last frame too: one step
                 note_step(t, cx, cy, motion, clock)
+                t.at_rest = False
             t.hit(box, score, clock, copy=False)
             m = t.motion
             m.last_seen = (cx, cy)

@@ -63,6 +63,19 @@ class MotionConfig(StrictModel):
         description="a homography moving no corner of the frame by more than this many px is treated "
         "as no motion (0: only the exact identity)",
     )
+    follow_hypothesis: bool = Field(
+        True,
+        description="where the camera's motion changed since the last frame, also predict each track "
+        "as keeping its image motion (a target the camera follows; for a track whose velocity is "
+        "still its prior, as standing still in the image) and match on the cheaper of that and the "
+        "warped prediction",
+    )
+    follow_min_px: float = Field(
+        3.0,
+        ge=0.0,
+        description="the follow hypothesis is offered where the camera-induced motion at a track "
+        "changed by more than this many px since the last frame",
+    )
     camera_hypothesis: bool = Field(
         False,
         description="also predict every track without the camera motion (a target the camera "
