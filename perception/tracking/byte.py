@@ -3,9 +3,8 @@
 :meth:`ByteTracker.update` is ByteTrack (Zhang et al., 2022), step by step:
 
 1. predict every Kalman state to this frame's time;
-2. warp it into the current image by the frame's camera motion
-   (:mod:`perception.tracking.motion`: the tracker does not know whether the IMU, optical flow or
-   both measured it);
+2. warp it into the current image by the frame's camera motion (:mod:`perception.tracking.motion`:
+   the tracker does not know whether the IMU, optical flow or both measured it);
 3. associate the high-score detections with the confirmed and lost tracks;
 4. associate the low-score detections with the confirmed tracks still unmatched;
 5. associate the tentative tracks with the high detections nobody took;
@@ -98,8 +97,7 @@ class ByteTracker:
         self._clock = 0.0  # monotonic even when timestamps jump or repeat
         self._jump_clock = -np.inf  # tracker clock of the last jump of the view
         self.follow.reset()
-        if not hasattr(self, "_next_id"):
-            self._next_id = 1
+        self._next_id = getattr(self, "_next_id", 1)
         self.frame_count = 0
 
     @property
@@ -109,8 +107,7 @@ class ByteTracker:
 
     def active_boxes(self, include_lost: bool = False) -> np.ndarray:
         """(N, 4) xyxy boxes of alive tracks in the last processed frame (e.g. flow exclusion)."""
-        keep = [include_lost or t.state is not _LOST for t in self._tracks]
-        if not keep:
+        if not (keep := [include_lost or t.state is not _LOST for t in self._tracks]):
             return np.zeros((0, 4))
         return np.ascontiguousarray(means_to_xyxy(self._means[np.array(keep, dtype=bool)]))
 
@@ -148,8 +145,7 @@ class ByteTracker:
     # -- steps ------------------------------------------------------------------------------------
 
     def _advance_clock(self, timestamp: float) -> float:
-        nominal = 1.0 / self.cfg.kalman.nominal_fps
-        dt = nominal
+        dt = 1.0 / self.cfg.kalman.nominal_fps
         if self._last_t is not None and 0.0 < timestamp - self._last_t < 10.0:
             dt = timestamp - self._last_t
         self._last_t = timestamp
@@ -167,8 +163,7 @@ class ByteTracker:
         else:
             boxes, scores = np.zeros((0, 4)), np.zeros(0)
         ok = _valid_boxes(boxes)
-        jump = self.reentry.is_jump(motion, image_size)
-        if jump:
+        if jump := self.reentry.is_jump(motion, image_size):
             self._jump_clock = self._clock
         high, low = scores >= cfg.high_thresh, (scores >= cfg.low_thresh) & (scores < cfg.high_thresh)
         if ok is not None:
