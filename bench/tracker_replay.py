@@ -260,6 +260,13 @@ def _base_settings(recs: dict[str, Recording], defaults: bool) -> dict[str, Any]
     return own
 
 
+def real_clip_config(path: str | None) -> AppConfig:
+    """The config ``record-real`` runs the real clips with: the real profile, as ``bench real``
+    uses, whatever the default source is (it is a ``sim:`` scenario, which would pick the sim
+    profile's detector and box calibration for real footage)."""
+    return load_app_config(path, {"runtime": {"progress": False}}, profile="real")
+
+
 def _command(args: argparse.Namespace) -> int:
     from sim_fixtures.scenario import SUITE_DEFAULT
 
@@ -271,7 +278,7 @@ def _command(args: argparse.Namespace) -> int:
         print(f"{len(recs)} scenarios -> {args.out}")
         return 0
     if args.cmd == "record-real":
-        cfg = load_app_config(args.config, {"runtime": {"progress": False}})
+        cfg = real_clip_config(args.config)
         sensors = tuple(s.strip() for s in args.sensors.split(","))
         recs = record_real(cfg, args.duration if args.duration > 0 else None, sensors, args.limit)
         save(recs, Path(args.out))

@@ -106,3 +106,14 @@ def test_a_recording_made_by_older_code_replays_with_todays_defaults(recording, 
     assert "max_size_ratio" in err and "--defaults" in err and "Traceback" not in err
     assert tr.main(["replay", str(path), "--defaults"]) == 0
     assert capsys.readouterr().out.splitlines()[-1].startswith("| overall |")
+
+
+def test_real_clip_recordings_run_the_real_profile_like_bench_real():
+    # The default source is a sim: scenario, so a config that names no profile would resolve the
+    # sim profile (its detector and box calibration) for real footage.
+    cfg = tr.real_clip_config("configs/examples/real_camera.yaml")
+    bench_real = load_app_config(None, {"runtime": {"progress": False}}, profile="real")
+    sim = load_app_config(None, {"runtime": {"progress": False}})
+    assert cfg.profile.name == "real" and sim.profile.name == "sim"
+    assert cfg.detector == bench_real.detector and cfg.classifier == bench_real.classifier
+    assert cfg.detector != sim.detector
