@@ -127,7 +127,7 @@ class CameraMotionChange:
     """
 
     def __init__(self) -> None:
-        self._prev: np.ndarray | None = None  # last frame's homography (None: no motion)
+        self._prev: CoordinatesTransformation | None = None  # last frame's motion (None: none)
 
     def reset(self) -> None:
         """Forget the previous frame's motion."""
@@ -144,23 +144,20 @@ class CameraMotionChange:
         """(N, 2) change, in px, of the camera-induced displacement of ``points`` (previous image)
         between the last frame and this one, and (N, 2) this frame's displacement (``motion``: this
         frame's, None for none); remembers this frame's motion for the next call."""
-        cur = None if motion is None else np.asarray(motion.matrix, dtype=float)
-        prev, self._prev = self._prev, cur
+        prev, self._prev = self._prev, motion
         pts = np.asarray(points, dtype=float).reshape(-1, 2)
-        if cur is None and prev is None:
+        if motion is None and prev is None:
             return np.zeros_like(pts), np.zeros_like(pts)
-        disp = _displacement(cur, pts)
+        disp = _displacement(motion, pts)
         return disp - _displacement(prev, pts), disp
 
 
-def _displacement(matrix: np.ndarray | None, points: np.ndarray) -> np.ndarray:
-    """(N, 2) how far ``matrix`` moves each point (zero for no motion or a point sent to infinity)."""
-    if matrix is None:
+def _displacement(motion: CoordinatesTransformation | None, points: np.ndarray) -> np.ndarray:
+    """(N, 2) how far ``motion`` moves each point (zero for no motion or a point sent to infinity,
+    which ``warp_points`` leaves in place)."""
+    if motion is None:
         return np.zeros_like(points)
-    uvw = points @ matrix[:, :2].T + matrix[:, 2]
-    w = uvw[:, 2:3]
-    ok = np.abs(w) > 1e-9
-    return np.where(ok, uvw[:, :2] / np.where(ok, w, 1.0) - points, 0.0)
+    return motion.warp_points(points) - points
 
 
 class FollowHypothesis:
