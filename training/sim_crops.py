@@ -88,6 +88,16 @@ class _Crops:
         tmp.replace(path)
 
 
+def mixed_class_scenarios() -> tuple[str, ...]:
+    """The suite's scenarios whose targets are of more than one class, in suite order: the scenes
+    where a wrong class is most likely, rendered whole for the training crops."""
+    from sim_fixtures.scenario import SUITE_DEFAULT
+    from sim_fixtures.scenario_table import load_table
+
+    table = load_table()
+    return tuple(n for n in SUITE_DEFAULT if len({g.cls for g in table[n].targets}) > 1)
+
+
 def suite_part(
     seed: int,
     step: int,

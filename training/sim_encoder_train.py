@@ -42,7 +42,7 @@ from training.classifier_losses import (
 from training.classifier_metrics import per_class_f1
 from training.classifier_model import export_onnx
 from training.classifier_train import _setup
-from training.sim_crops import CropParams, build_parts, load_parts
+from training.sim_crops import CropParams, build_parts, load_parts, mixed_class_scenarios
 from training.sim_prototypes import calibrate_temperature, class_prototypes
 
 log = logging.getLogger(__name__)
@@ -57,7 +57,9 @@ class SimEncoderTrainConfig(EncoderTrainConfig):
     suite_seeds: list[int] = Field([1, 2, 3, 4], description="suite seeds rendered for training")
     suite_step: int = Field(4, ge=1, description="every n-th frame of the suite's scenarios")
     suite_duration_s: float = Field(8.0, gt=0, description="seconds of each suite scenario")
-    full_length: list[str] = Field(["X1", "X2", "X3"], description="scenarios rendered whole")
+    whole_mixed_class: bool = Field(
+        True, description="render whole every suite scenario whose targets are of more than one class"
+    )
     full_step: int = Field(3, ge=1, description="every n-th frame of the scenarios rendered whole")
     samples: int = Field(6000, ge=0, description="random simulator samples")
     samples_seed: int = Field(30, description="generator seed of the random samples")
@@ -110,12 +112,13 @@ def _capped(d: dict, sample_part: int | None, suite_cap: int, sample_cap: int, s
 def _data(cfg: SimEncoderTrainConfig) -> tuple[dict, dict]:
     cache = Path(cfg.cache)
     jit = CropParams(cfg.crop_size, cfg.padding, cfg.min_crop_px, cfg.jitter_shift, cfg.jitter_scale)
+    whole = mixed_class_scenarios() if cfg.whole_mixed_class else ()
     parts = build_parts(
         cache / "train",
         cfg.suite_seeds,
         cfg.suite_step,
         cfg.suite_duration_s,
-        tuple(cfg.full_length),
+        whole,
         cfg.full_step,
         cfg.samples,
         cfg.samples_seed,
@@ -127,7 +130,7 @@ def _data(cfg: SimEncoderTrainConfig) -> tuple[dict, dict]:
         cfg.calibration_seeds,
         cfg.calibration_step,
         cfg.suite_duration_s,
-        tuple(cfg.full_length),
+        whole,
         cfg.calibration_step,
         0,
         0,

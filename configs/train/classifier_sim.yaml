@@ -9,7 +9,7 @@ cache: work/classifier/sim
 suite_seeds: [1, 2, 3, 4]
 suite_step: 4
 suite_duration_s: 8.0
-full_length: [X1, X2, X3]
+whole_mixed_class: true
 full_step: 3
 samples: 6000
 samples_seed: 30

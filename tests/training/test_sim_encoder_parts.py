@@ -70,3 +70,17 @@ def test_the_prototype_files_are_rebuilt_byte_for_byte_and_calibrated(tmp_path):
     assert np.bincount(clf.prototype_class).tolist() == [2, 2, 2, 2]
     # Separable classes: every calibration crop right, 2 % below the open-set threshold.
     assert report["rgb"]["calibration_per_crop"]["accuracy"] >= 0.95
+
+
+def test_the_scenarios_rendered_whole_are_those_where_targets_of_several_classes_fly():
+    from sim_fixtures.scenario import SUITE_DEFAULT, get_scenario
+    from training.sim_crops import mixed_class_scenarios
+
+    flying = {}
+    for name in SUITE_DEFAULT:  # the classes seen in the rendered ground truth, every 90th frame
+        sc = get_scenario(name, seed=0, width=360, height=360, hfov=0.6, duration_s=None)
+        flying[name] = {
+            g.class_name for i in range(0, sc.num_frames, 90) for g in sc.render_frame(i, ("rgb",)).gt
+        }
+    whole = mixed_class_scenarios()
+    assert whole and list(whole) == [n for n in SUITE_DEFAULT if len(flying[n]) > 1]
