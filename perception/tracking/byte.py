@@ -31,6 +31,7 @@ from perception.tracking.kalman import BoxKalman
 from perception.tracking.motion import FollowHypothesis, HomographyTransformation, from_homography
 from perception.tracking.policies.heirs import HeirMatcher
 from perception.tracking.policies.memory import MemoryPolicy
+from perception.tracking.policies.own_box import give_back
 from perception.tracking.policies.reentry import ReentryPolicy
 from perception.tracking.policies.refind import RefindPolicy
 from perception.tracking.state import TrackRecord, means_to_xyxy, xyxy_to_cxcywh
@@ -223,18 +224,9 @@ class ByteTracker:
         )
 
     def _stage(self, preds: Predictions, idx: list[int], frame: _Frame, det_idx, thresh: float):
-        c = self.cfg.cost
-        return associate(
-            preds,
-            self._tracks,
-            idx,
-            frame.boxes,
-            det_idx,
-            thresh,
-            c.distance_min_px,
-            c.new_track_distance_scale,
-            c.lost_penalty,
-        )
+        c, tracks = self.cfg.cost, self._tracks
+        args = (thresh, c.distance_min_px, c.new_track_distance_scale, c.lost_penalty)
+        return associate(preds, tracks, idx, frame.boxes, det_idx, *args)
 
     def _associate_high(self, preds: Predictions, frame: _Frame) -> tuple[Matches, list[int], list[int]]:
         """Step 3: confirmed and lost tracks vs the high detections."""
@@ -244,7 +236,13 @@ class ByteTracker:
             for i, t in enumerate(self._tracks)
             if t.state is _LOST and not t.claimed and not self._waits_for_heir(t)
         ]
-        return self._stage(preds, pool, frame, frame.high, self.cfg.match_thresh)
+        matched, unmatched, left = self._stage(preds, pool, frame, frame.high, self.cfg.match_thresh)
+        c = self.cfg.cost
+        if c.own_box_ratio > 0:  # a track whose own box scores low gives a look-alike's box back
+            args = (frame.boxes, frame.low, c.own_box_ratio, self.cfg.low_match_thresh, c.distance_min_px)
+            matched, back_t, back_d = give_back(preds, self._tracks, matched, *args)
+            unmatched, left = sorted(unmatched + back_t), sorted(left + back_d)
+        return matched, unmatched, left
 
     def _associate_low(self, preds: Predictions, frame: _Frame, unmatched: list[int]) -> Matches:
         """Step 4: the confirmed tracks still unmatched vs the low detections; those left are lost."""

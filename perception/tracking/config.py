@@ -45,6 +45,13 @@ class CostConfig(StrictModel):
         description="cost added to a pair whose track missed the last frame: a track seen last frame "
         "predicts better than one coasting (0 = off)",
     )
+    own_box_ratio: float = Field(
+        1.7,
+        ge=0.0,
+        description="a track matched to a high-score box whose square-root area differs from its "
+        "expected size by more than this factor gives the box back when a low-score box of its own "
+        "size is cheaper for it (the low stage then takes that one; 0 = off)",
+    )
 
 
 class OutputConfig(StrictModel):
