@@ -88,6 +88,7 @@ def _errors_note(e: AttitudeErrors | None) -> str:
 
 BAR_MEDIAN = 1.25  # compensated / uncompensated HOTA on the SITL-attitude scenarios, median over seeds
 BAR_FLOOR = 0.98  # ... and on every scenario of every seed: compensation never loses
+BAR_IDSW = 1.0  # imu+flow ID switches per scenario, as the mean over seeds (at most)
 
 
 def _ratio(compensated: float, uncompensated: float) -> float:
@@ -139,6 +140,7 @@ def run_replays(
         raise ValueError(f"{folder}: no PREFIX_imuflow_sSEED.pkl recordings")
     data: dict[str, Any] = {"groups": {}}
     parts, replay_ratios, floor = [], [], (float("inf"), "")
+    idsw: dict[str, list[int]] = {}  # "prefix scenario" -> imu+flow ID switches per seed
     for prefix, by_seed in groups.items():
         rows, names = [], None
         for seed, path in sorted(by_seed.items()):
@@ -150,6 +152,7 @@ def run_replays(
             ratio = {n: _ratio(hota["imu+flow"][n], hota["none"][n]) for n in names}
             for n in names:
                 floor = min(floor, (ratio[n], f"{n}, seed {seed}"))
+                idsw.setdefault(f"{prefix} {n}", []).append(reps["imu+flow"].per_sequence[n].idsw)
             replay_names = [n for n in names if n.startswith("T")]
             combined = None
             o = {k: 100 * r.overall.hota for k, r in reps.items()}
@@ -179,11 +182,17 @@ def run_replays(
         )
     med = statistics.median(replay_ratios) if replay_ratios else None
     data.update({"replay_median_ratio": med, "min_ratio": floor[0], "min_at": floor[1]})
+    mean_idsw = {k: statistics.mean(v) for k, v in idsw.items()}
+    over = sorted((k for k, v in mean_idsw.items() if v > BAR_IDSW), key=lambda k: -mean_idsw[k])
+    data.update({"idsw_mean_per_scenario": mean_idsw, "idsw_over_bar": over})
     verdict = [
         f"- SITL-attitude scenarios, imu+flow / none HOTA, median over {len(replay_ratios)} seed(s): "
         + (f"{med:.3f} (bar >= {BAR_MEDIAN}: {'PASS' if med >= BAR_MEDIAN else 'FAIL'})" if med else "n/a"),
         f"- smallest ratio on any scenario and seed: {floor[0]:.3f} at {floor[1]} "
         f"(bar >= {BAR_FLOOR}: {'PASS' if floor[0] >= BAR_FLOOR else 'FAIL'})",
+        f"- imu+flow ID switches per scenario, mean over seeds: {len(over)} of {len(mean_idsw)} "
+        f"scenarios over {BAR_IDSW} (bar <= {BAR_IDSW} on each: {'PASS' if not over else 'FAIL'})"
+        + "".join(f"; {k} {mean_idsw[k]:.1f}" for k in over),
     ]
     md = (
         "## Ego-motion bar (tracker replays of recorded runs; cells: HOTA none/imu+flow (ratio))\n\n"
