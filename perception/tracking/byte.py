@@ -166,6 +166,7 @@ class ByteTracker:
         ok = _valid_boxes(boxes)
         if jump := self.reentry.is_jump(motion, image_size):
             self._jump_clock = self._clock
+        self.heirs.note_view(settling := self._clock - self._jump_clock < cfg.motion.jump_settle_s)
         high, low = scores >= cfg.high_thresh, (scores >= cfg.low_thresh) & (scores < cfg.high_thresh)
         if ok is not None:
             high, low = high & ok, low & ok
@@ -179,7 +180,7 @@ class ByteTracker:
             image_size=image_size,
             motion=motion,
             jump=jump,
-            settling=self._clock - self._jump_clock < cfg.motion.jump_settle_s,
+            settling=settling,
         )
 
     def _predict(self, dt: float, frame: _Frame) -> tuple[np.ndarray, np.ndarray] | None:

@@ -158,6 +158,11 @@ class ReentryConfig(StrictModel):
         ge=0.0,
         description="weight of a candidate's appearance mismatch relative to the best-matching one (0 = off)",
     )
+    appearance_while_settling: bool = Field(
+        False,
+        description="also rank candidates by appearance while the view settles after a jump (the "
+        "first boxes of a sliding view are smeared, and so is their contrast)",
+    )
     appearance_separation: float = Field(
         1.0,
         ge=0.0,

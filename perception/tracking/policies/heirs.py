@@ -25,6 +25,11 @@ class HeirMatcher:
     def __init__(self, reentry: ReentryPolicy, refind: RefindPolicy) -> None:
         self.reentry = reentry
         self.refind = refind
+        self._settling = False
+
+    def note_view(self, settling: bool) -> None:
+        """Whether this frame's view is still settling after a jump (set before the matching)."""
+        self._settling = settling
 
     @property
     def _cfg(self) -> ReentryConfig:
@@ -77,7 +82,8 @@ class HeirMatcher:
             if t.exit.in_view and t.motion.img_track:
                 camera[r] = self.refind.camera_coast(t, clock)
         appearance, spread = None, None
-        if cfg.appearance_weight > 0:
+        # A box smeared by a sliding view has a contrast that says little about which track it is.
+        if cfg.appearance_weight > 0 and (cfg.appearance_while_settling or not self._settling):
             det_app = [embs[d] for d in new]
             trk_app = [tracks[i].memory.appearance for i in cand]
             n_ch = next((len(a) for a in det_app + trk_app if a is not None), 0)
