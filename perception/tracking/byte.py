@@ -15,7 +15,8 @@ The policies extend steps 2, 6 and 7 and can each be switched off in their confi
 size and appearance memory (:mod:`.policies.memory`), re-find of tracks lost in view
 (:mod:`.policies.refind`) and re-entry of tracks that left the view (:mod:`.policies.reentry`). A
 newborn track near where a lost one waits claims it and takes its ID once confirmed
-(:mod:`.policies.heirs`).
+(:mod:`.policies.heirs`). After step 3 a track whose own box scored low gives a look-alike's box of
+another size back to the low stage (:mod:`.policies.own_box`).
 """
 
 from __future__ import annotations
