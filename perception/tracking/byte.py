@@ -13,9 +13,9 @@
 
 The policies extend steps 2, 6 and 7 and can each be switched off in their config section:
 size and appearance memory (:mod:`.policies.memory`), re-find of tracks lost in view
-(:mod:`.policies.refind`) and re-entry of tracks that left the view (:mod:`.policies.reentry`). A
-newborn track near where a lost one waits claims it and takes its ID once confirmed
-(:mod:`.policies.heirs`).
+(:mod:`.policies.refind`), re-entry of tracks that left the view (:mod:`.policies.reentry`) and
+births of persistent low-score detections (:mod:`.policies.births`). A newborn track near where a
+lost one waits claims it and takes its ID once confirmed (:mod:`.policies.heirs`).
 """
 
 from __future__ import annotations
@@ -29,6 +29,7 @@ from perception.tracking.association import Matches, Predictions, associate
 from perception.tracking.config import TrackerConfig
 from perception.tracking.kalman import BoxKalman
 from perception.tracking.motion import FollowHypothesis, HomographyTransformation, from_homography
+from perception.tracking.policies.births import BirthPolicy
 from perception.tracking.policies.heirs import HeirMatcher
 from perception.tracking.policies.memory import MemoryPolicy
 from perception.tracking.policies.reentry import ReentryPolicy
@@ -84,6 +85,7 @@ class ByteTracker:
         self.refind = RefindPolicy(self.cfg.refind, self.cfg.max_lost_s)
         self.reentry = ReentryPolicy(self.cfg.reentry, self.cfg.motion)
         self.heirs = HeirMatcher(self.reentry, self.refind)
+        self.births = BirthPolicy(self.cfg.births, self.cfg.new_track_thresh)
         self.follow = FollowHypothesis(self.cfg.motion.follow_hypothesis, self.cfg.motion.follow_min_px)
         self.reset()
 
@@ -97,6 +99,7 @@ class ByteTracker:
         self._clock = 0.0  # monotonic even when timestamps jump or repeat
         self._jump_clock = -np.inf  # tracker clock of the last jump of the view
         self.follow.reset()
+        self.births.reset()
         self._next_id = getattr(self, "_next_id", 1)
         self.frame_count = 0
 
@@ -139,7 +142,7 @@ class ByteTracker:
         matched += tentative
         self._update_matched(preds, frame, raw, matched)  # 6
         dead = self._handle_unmatched(matched, unmatched_tentative) | refuted
-        self._births_and_deaths(preds, frame, left_high, dead)  # 7
+        self._births_and_deaths(preds, frame, left_high, dead, dt)  # 7
         return self._outputs()
 
     # -- steps ------------------------------------------------------------------------------------
@@ -344,39 +347,35 @@ class ByteTracker:
         return dead
 
     def _births_and_deaths(
-        self, preds: Predictions, frame: _Frame, left_high: list[int], dead: set[int]
+        self, preds: Predictions, frame: _Frame, left_high: list[int], dead: set[int], dt: float
     ) -> None:
-        """Step 7: drop the dead and start tracks from the unmatched high detections (a newcomer near
-        a waiting track claims it, or takes its ID at once without a tentative phase)."""
-        new = [d for d in left_high if frame.scores[d] >= self.cfg.new_track_thresh]
+        """Step 7: drop the dead and start the births policy's tracks from the detections nobody took
+        (a newcomer near a waiting track claims it, or takes its ID at once when born confirmed)."""
+        births = self.births.select(frame, left_high, dt, self.active_boxes)
         heirs = self.heirs.match(
-            self._tracks, preds, frame.boxes, frame.embs, new, frame.image_size, dead, self._clock
+            self._tracks, preds, frame.boxes, frame.embs, births.new, frame.image_size, dead, self._clock
         )
-        if dead:
-            self._keep([i for i in range(len(self._tracks)) if i not in dead])
-        if not new:
-            return
-        means, covs = self.kf.initiate(xyxy_to_cxcywh(frame.boxes[new]))
-        state = _CONFIRMED if self.cfg.min_hits <= 1 else _TENTATIVE
         born, taken_over = [], set()
-        for d in new:
-            gone = heirs.get(d)
-            score = float(frame.scores[d])
+        for d in births.new:
+            gone, state = heirs.get(d), _CONFIRMED if d in births.confirmed else _TENTATIVE
             if gone is not None and state is _CONFIRMED:  # no tentative phase: take over now
-                rec = TrackRecord(gone.track_id, state, score, last_output=gone.last_output)
+                rec = TrackRecord(gone.track_id, state, float(frame.scores[d]), last_output=gone.last_output)
                 taken_over.add(id(gone))
             else:
-                rec = TrackRecord(self._next_id, state, score, heir_of=gone)
+                rec = TrackRecord(self._next_id, state, float(frame.scores[d]), heir_of=gone)
                 self._next_id += 1
             rec.last_det, rec.last_update_time = frame.boxes[d].copy(), self._clock
+            rec.at_rest = d not in births.velocity  # else its velocity is the chain's, not the prior
             if frame.looks[d] is not None:
                 rec.memory.add_appearance(frame.looks[d])
             born.append(rec)
-        if taken_over:
-            self._keep([i for i, t in enumerate(self._tracks) if id(t) not in taken_over])
-        self._tracks += born
-        self._means = np.concatenate([self._means, means])
-        self._covs = np.concatenate([self._covs, covs])
+        if dead or taken_over:
+            self._keep([i for i, t in enumerate(self._tracks) if i not in dead and id(t) not in taken_over])
+        if born:
+            means, covs = self.births.initiate(self.kf, frame.boxes, births)
+            self._tracks += born
+            self._means = np.concatenate([self._means, means])
+            self._covs = np.concatenate([self._covs, covs])
 
     # -- life cycle -------------------------------------------------------------------------------
 

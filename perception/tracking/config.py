@@ -199,9 +199,44 @@ class ReentryConfig(StrictModel):
     )
 
 
+class BirthsConfig(StrictModel):
+    """Births: when a detection nobody took starts a track, and when that track is confirmed."""
+
+    min_hits: int = Field(2, ge=1, description="hits for a tentative track to be confirmed")
+    first_frame: bool = Field(
+        False,
+        description="tracks started on the tracker's first frame are confirmed at once (ByteTrack's "
+        "activation: no earlier frame could have confirmed them)",
+    )
+    persistent: bool = Field(
+        True,
+        description="also start tracks from leftover detections below new_track_thresh that persist: "
+        "a chain of them, each where the chain's velocity and the camera motion put it, seen in every "
+        "frame for persist_s and scoring min_mean_score on average over that time, is born confirmed",
+    )
+    min_score: float = Field(
+        0.3, ge=0.0, le=1.0, description="the lowest score a detection of such a chain may have"
+    )
+    min_mean_score: float = Field(
+        0.45, ge=0.0, le=1.0, description="the mean score a chain's detections need over persist_s"
+    )
+    persist_s: float = Field(
+        0.5, gt=0.0, description="seconds a chain must be seen, frame after frame, to be born"
+    )
+    max_shift: float = Field(
+        0.5,
+        gt=0.0,
+        description="a chain's next detection lies within this many box sizes (sqrt of its area, at "
+        "least 8 px) of where the chain predicts it; twice that for its second detection",
+    )
+    max_size_ratio: float = Field(
+        1.5, ge=1.0, description="most a chain's box size (sqrt of its area) may change frame to frame"
+    )
+
+
 class TrackerConfig(StrictModel):
     """BYTE thresholds, buffers and life cycle, and the sections of the Kalman filter, the pair cost,
-    the output, the camera motion and the three policies (memory, re-find, re-entry).
+    the output, the camera motion and the four policies (memory, re-find, re-entry, births).
 
     Scores and costs are in [0, 1]; a pair is matched only when its cost is at most the stage's
     threshold.
@@ -219,7 +254,6 @@ class TrackerConfig(StrictModel):
     tentative_match_thresh: float = Field(
         0.7, ge=0.0, le=1.0, description="max cost, leftover high detections vs tentative tracks"
     )
-    min_hits: int = Field(2, ge=1, description="hits for a tentative track to be confirmed")
     max_lost_s: float = Field(
         1.0, ge=0.0, description="seconds a lost track stays in the ordinary association"
     )
@@ -232,6 +266,14 @@ class TrackerConfig(StrictModel):
     reentry: ReentryConfig = Field(
         default_factory=ReentryConfig, description="re-entry of tracks that left the view"
     )
+    births: BirthsConfig = Field(
+        default_factory=BirthsConfig, description="births and confirmation of tracks"
+    )
+
+    @property
+    def min_hits(self) -> int:
+        """Hits for a tentative track to be confirmed (``births.min_hits``)."""
+        return self.births.min_hits
 
     @model_validator(mode="before")
     @classmethod
@@ -268,6 +310,7 @@ LEGACY_KEYS: dict[str, tuple[str, str]] = {
     "exit_refute_s": ("reentry", "exit_refute_s"),
     "exit_edge_on_refute": ("reentry", "exit_edge_on_refute"),
     "exit_edge_refute_s": ("reentry", "exit_edge_refute_s"),
+    "min_hits": ("births", "min_hits"),
 }
 # Old choices -> (section, key, value) today; a choice missing here is no longer offered.
 LEGACY_CHOICES: dict[str, dict[Any, tuple[str, str, Any] | None]] = {

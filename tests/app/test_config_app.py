@@ -148,7 +148,7 @@ def test_user_file_is_deep_merged(tmp_path):
         ("runtimee: {}\n", "runtimee"),
         # YAML booleans are ints to pydantic: `max_frames: true` would silently mean one frame.
         ("runtime:\n  max_frames: true\n", "runtime.max_frames"),
-        ("tracker:\n  min_hits: false\n", "tracker.min_hits"),
+        ("tracker:\n  births:\n    min_hits: false\n", "tracker.births.min_hits"),
         ("source:\n  fps: yes\n", "source.fps"),
     ],
 )
@@ -242,7 +242,7 @@ def test_print_config_round_trips(tmp_path, capsys):
     assert main(["run", "--print-config", "--modality", "ir", "--max-frames", "3"]) == 0
     printed = yaml.safe_load(capsys.readouterr().out)
     assert printed["source"]["modality"] == "ir" and printed["runtime"]["max_frames"] == 3
-    assert "min_hits" in printed["tracker"]  # every stage value is shown, not just what YAML set
+    assert "min_hits" in printed["tracker"]["births"]  # every stage value is shown, not just what YAML set
     p = tmp_path / "resolved.yaml"
     p.write_text(yaml.safe_dump(printed))
     back = load_app_config(p)

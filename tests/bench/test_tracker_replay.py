@@ -35,7 +35,8 @@ def test_replaying_the_recorded_settings_reproduces_the_pipeline_run(recording):
 def test_overrides_change_the_tracker_and_bad_values_name_the_key(recording, tmp_path):
     cfg, recs = recording
     base = recs["M2"].meta["tracker"]
-    strict = tr.tracker_config(base, ["min_hits=100"])  # never confirms within 90 frames
+    # never confirms within 90 frames, and starts no track from faint chains
+    strict = tr.tracker_config(base, ["min_hits=100", "births.persistent=false"])
     assert strict.min_hits == 100 and strict.memory.size == cfg.tracker.memory.size
     (run,) = tr.replay(recs, strict)
     assert run.pred.boxes == []
