@@ -15,8 +15,10 @@ otherwise (IoU gates, Kalman noise).
     python -m bench.trackers work/rec/rgb.pkl [work/rec/real.pkl ...] [--peers all|none|NAME,...]
         [--per-sequence]
 
-Prints HOTA, AssA, IDF1, IDSW and ms/frame per tracker for every recording file and group
-(moving camera, static camera, real clips), over the scenarios of that group combined.
+Prints HOTA, AssA, IDF1, IDSW, false IDs and ms/frame per tracker for every recording file and
+group (moving camera, static camera, real clips), over the scenarios of that group combined. False
+IDs are reported track IDs that never overlap a true object (IoU 0.5) in any frame: a rule that wins
+HOTA by putting many short false tracks on the link shows there.
 """
 
 from __future__ import annotations
@@ -306,11 +308,34 @@ def run_tracker(
     return runs, spent, frames
 
 
+FALSE_ID_IOU = 0.5  # a reported ID overlapping no true object this much in any frame is a false one
+
+
+def false_ids(gt, pred) -> int:
+    """Track IDs of ``pred`` (an ``evaluation.Sequence``) that never overlap a ``gt`` object at IoU
+    ``FALSE_ID_IOU`` in any frame they are reported in: what a link would have announced for nothing."""
+    from evaluation.matching import iou_matrix
+
+    truth: dict[int, list] = {}
+    for b in gt.boxes:
+        truth.setdefault(b.frame, []).append(b.box)
+    by_frame: dict[int, list] = {}
+    for b in pred.boxes:
+        by_frame.setdefault(b.frame, []).append(b)
+    real: set[int] = set()
+    for f, boxes in by_frame.items():
+        if f not in truth:
+            continue
+        hit = iou_matrix(np.array([b.box for b in boxes]), np.array(truth[f])) >= FALSE_ID_IOU
+        real |= {b.track_id for b, h in zip(boxes, hit.any(axis=1).tolist(), strict=True) if h}
+    return len({b.track_id for b in pred.boxes} - real)
+
+
 def compare(
     recs: dict, cfg: Any, peers: list[str], fps: float, per_sequence: dict | None = None
 ) -> list[list[Any]]:
-    """Rows (tracker, HOTA, AssA, IDF1, IDSW, ms/frame) over ``recs`` combined; ``per_sequence``, when
-    given, is filled with ``{tracker: {sequence: metrics}}``."""
+    """Rows (tracker, HOTA, AssA, IDF1, IDSW, false IDs, ms/frame) over ``recs`` combined;
+    ``per_sequence``, when given, is filled with ``{tracker: {sequence: (metrics, false IDs)}}``."""
     from bench.accuracy import tracking_report
 
     rows = []
@@ -319,32 +344,31 @@ def compare(
         runs, spent, frames = run_tracker(make, recs, cfg, fps)
         rep = tracking_report(runs)
         m = rep.overall
-        rows.append([name, 100 * m.hota, 100 * m.assa, 100 * m.idf1, m.idsw, 1000 * spent / max(frames, 1)])
+        false = {r.name: false_ids(r.gt, r.pred) for r in runs}
+        ms = 1000 * spent / max(frames, 1)
+        rows.append([name, 100 * m.hota, 100 * m.assa, 100 * m.idf1, m.idsw, sum(false.values()), ms])
         if per_sequence is not None:
-            per_sequence[name] = dict(rep.per_sequence)
+            per_sequence[name] = {s: (v, false[s]) for s, v in rep.per_sequence.items()}
     return rows
 
 
 def _per_sequence_table(per: dict) -> str:
-    """Sequences as rows, trackers as columns: HOTA / AssA / IDSW of each."""
+    """Sequences as rows, trackers as columns: HOTA / AssA / IDSW / false IDs of each."""
     names = list(per)
     seqs = list(next(iter(per.values())))
+
+    def cell(m, false: int) -> str:
+        return f"{100 * m.hota:.1f} / {100 * m.assa:.1f} / {m.idsw} / {false}"
+
     head = "| sequence | " + " | ".join(names) + " |\n|---|" + "---|" * len(names) + "\n"
-    rows = [
-        f"| {s} | "
-        + " | ".join(
-            f"{100 * per[n][s].hota:.1f} / {100 * per[n][s].assa:.1f} / {per[n][s].idsw}" for n in names
-        )
-        + " |"
-        for s in seqs
-    ]
+    rows = [f"| {s} | " + " | ".join(cell(*per[n][s]) for n in names) + " |" for s in seqs]
     return head + "\n".join(rows)
 
 
 def _table(rows: list[list[Any]]) -> str:
-    head = "| tracker | HOTA | AssA | IDF1 | IDSW | ms/frame |\n|---|---|---|---|---|---|\n"
+    head = "| tracker | HOTA | AssA | IDF1 | IDSW | false IDs | ms/frame |\n|---|---|---|---|---|---|---|\n"
     return head + "\n".join(
-        f"| {r[0]} | {r[1]:.2f} | {r[2]:.2f} | {r[3]:.2f} | {r[4]} | {r[5]:.3f} |" for r in rows
+        f"| {r[0]} | {r[1]:.2f} | {r[2]:.2f} | {r[3]:.2f} | {r[4]} | {r[5]} | {r[6]:.3f} |" for r in rows
     )
 
 
@@ -405,7 +429,10 @@ def main(argv: list[str] | None = None) -> int:
                 per: dict | None = {} if args.per_sequence else None
                 print(_table(compare(sub, cfg, peers, fps, per)), flush=True)
                 if per:
-                    print("\nHOTA / AssA / IDSW per sequence:\n\n" + _per_sequence_table(per), flush=True)
+                    print(
+                        "\nHOTA / AssA / IDSW / false IDs per sequence:\n\n" + _per_sequence_table(per),
+                        flush=True,
+                    )
     except (OSError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 1

@@ -41,9 +41,24 @@ def _pan_recording() -> Recording:
 def test_ours_keeps_one_id_through_the_pan_and_the_table_has_every_column():
     rec = _pan_recording()
     assert bt.group_of(rec) == "moving"
-    ((name, hota, assa, idf1, idsw, ms),) = bt.compare({"pan": rec}, TrackerConfig(), [], 15.0)
-    assert name == "ours" and idsw == 0 and assa > 80 and hota > 60 and ms > 0
-    assert "| ours |" in bt._table([[name, hota, assa, idf1, idsw, ms]])
+    ((name, hota, assa, idf1, idsw, false, ms),) = bt.compare({"pan": rec}, TrackerConfig(), [], 15.0)
+    assert name == "ours" and idsw == 0 and assa > 80 and hota > 60 and false == 0 and ms > 0
+    assert "| ours |" in bt._table([[name, hota, assa, idf1, idsw, false, ms]])
+
+
+def test_false_ids_count_the_reported_ids_that_never_overlap_a_true_object():
+    gt = Sequence("s", [EvalBox(frame=k, track_id=7, box=(10.0, 10.0, 30.0, 30.0)) for k in range(5)], 5)
+    pred = Sequence(
+        "s",
+        [EvalBox(frame=k, track_id=1, box=(11.0, 10.0, 31.0, 30.0)) for k in range(5)]  # the target
+        + [EvalBox(frame=1, track_id=2, box=(100.0, 100.0, 120.0, 120.0))]  # a one-frame false track
+        + [EvalBox(frame=k, track_id=3, box=(20.0, 20.0, 40.0, 40.0)) for k in range(5)]  # IoU 0.14
+        # a track that once overlapped the target well is not false, however poor elsewhere
+        + [EvalBox(frame=0, track_id=4, box=(10.0, 10.0, 30.0, 31.0))]
+        + [EvalBox(frame=k, track_id=4, box=(200.0, 0.0, 220.0, 20.0)) for k in range(1, 5)],
+        5,
+    )
+    assert bt.false_ids(gt, pred) == 2
 
 
 def test_an_unknown_peer_is_a_one_line_error(capsys, tmp_path):
