@@ -23,7 +23,7 @@ source:
   live_reconnect_s: 10.0  # a lost camera/stream is reopened for this long (growing pauses) before the run stops
 
 # Stage sections: the stages' own defaults apply (see `eyeinsky run --print-config` for every
-# value); set only what you change, e.g. `tracker: {min_hits: 2}`.
+# value); set only what you change, e.g. `tracker: {births: {min_hits: 2}}`.
 egomotion: {}
 # The detector's own defaults already are the real camera's: the real-footage model, RGB at half
 # resolution, the label-margin box calibration.
@@ -34,8 +34,11 @@ detector:
   flip_tta_ir: false
 # Re-find gate (a fraction of the image diagonal) halved from the stage default: on the real
 # validation clips the wider gate handed an ID to a new track that was not the lost target.
+# Tracks started on a run's first frame are reported at once (ByteTrack's activation: no earlier
+# frame could have confirmed them); the stage default confirms every track at its second hit.
 tracker:
   refind: {max_dist: 0.1}
+  births: {first_frame: true}
 classifier: {}
 geometry: {}
 mavlink: {}

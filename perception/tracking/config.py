@@ -218,7 +218,7 @@ class BirthsConfig(StrictModel):
         0.3, ge=0.0, le=1.0, description="the lowest score a detection of such a chain may have"
     )
     min_mean_score: float = Field(
-        0.45, ge=0.0, le=1.0, description="the mean score a chain's detections need over persist_s"
+        0.55, ge=0.0, le=1.0, description="the mean score a chain's detections need over persist_s"
     )
     persist_s: float = Field(
         0.5, gt=0.0, description="seconds a chain must be seen, frame after frame, to be born"
