@@ -120,6 +120,10 @@ class BirthPolicy:
         if faint:  # a faint box centred on a tracked target is a second box of it, not a newcomer
             faint = _off_tracks(frame.boxes, faint, track_boxes())
         for d, chain in self._extend(frame.boxes, scores, faint, frame.motion, dt).items():
+            # Two chains on one target (the detector's duplicate boxes) reaching the bar together,
+            # or a chain on a target starting an ordinary track this frame: one birth.
+            if out.new and not _off_tracks(frame.boxes, [d], frame.boxes[out.new]):
+                continue
             out.new.append(d)
             out.confirmed.add(d)
             out.velocity[d] = (chain.vx or 0.0, chain.vy or 0.0)

@@ -117,6 +117,15 @@ def test_chains_follow_the_camera_motion():
     )
 
 
+def test_duplicate_chains_on_one_target_give_one_birth():
+    policy = _policy(persist_s=0.5, min_mean_score=0.4)
+    born = []
+    for _ in range(20):
+        # The detector's two boxes of one faint target, a pixel apart, both kept every frame.
+        born += policy.select(_frame([(200, 200, 0.5), (201, 200, 0.45)]), [], 1 / FPS, _none).new
+    assert born == [0]
+
+
 def test_switched_off_no_chain_is_ever_born():
     policy = _policy(persistent=False)
     for _ in range(60):
