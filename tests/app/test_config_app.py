@@ -30,6 +30,8 @@ PREVIOUS_REAL_CAMERA = {
     },
     "tracker": {"refind": {"max_dist": 0.1}},
 }
+# What configs/default.yaml sets for every camera beyond the stage defaults: first-frame activation.
+APP_TRACKER = {"tracker": {"births": {"first_frame": True}}}
 # What configs/default.yaml set for the simulated camera before it moved into configs/profiles/sim.yaml.
 PREVIOUS_SIM_DETECTOR = {
     "model": "models/detector/eyeinsky_det_sim_int8.onnx",
@@ -51,6 +53,7 @@ def test_a_real_source_with_no_config_gets_the_real_camera_settings():
     )
     expected = AppConfig().model_dump()
     expected = deep_merge(expected, PREVIOUS_REAL_CAMERA)
+    expected = deep_merge(expected, APP_TRACKER)
     got = cfg.model_dump()
     for key in ("profile", "source"):
         got.pop(key), expected.pop(key)
@@ -63,8 +66,9 @@ def test_a_sim_source_applies_the_sim_profile_by_itself():
     cfg = load_app_config()
     assert cfg.source.spec.startswith("sim:")
     assert cfg.profile.name == "sim" and "simulated" in cfg.profile.reason
-    ignore = {"detector", "classifier", "geometry", "profile"}
+    ignore = {"detector", "classifier", "geometry", "profile", "tracker"}
     assert cfg.model_dump(exclude=ignore) == AppConfig().model_dump(exclude=ignore)
+    assert cfg.tracker.model_dump() == deep_merge(AppConfig().model_dump(), APP_TRACKER)["tracker"]
     # Ranging keeps its rules; the size priors are the simulator's own (sim_fixtures/size_priors.py).
     geo = cfg.geometry.model_dump(exclude={"size_priors"})
     assert geo == AppConfig().geometry.model_dump(exclude={"size_priors"})
