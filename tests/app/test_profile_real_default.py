@@ -11,7 +11,7 @@ from app.config import AppConfig, load_app_config
 from app.config_loading import deep_merge, validate
 from app.runtime.session import run_session
 from app.sources.memory import prerender_sim
-from tests.app.test_config_app import PREVIOUS_REAL_CAMERA
+from tests.app.test_config_app import APP_TRACKER, PREVIOUS_REAL_CAMERA
 
 FRAMES = 12
 
@@ -32,7 +32,10 @@ def test_a_video_with_no_config_gives_the_detections_of_the_previous_real_camera
     new = load_app_config(None, flags)
     assert new.profile.name == "real"
     before = validate(
-        deep_merge(deep_merge(AppConfig().model_dump(), PREVIOUS_REAL_CAMERA), flags), AppConfig
+        deep_merge(
+            deep_merge(deep_merge(AppConfig().model_dump(), PREVIOUS_REAL_CAMERA), APP_TRACKER), flags
+        ),
+        AppConfig,
     )
     assert new.model_dump(exclude={"profile"}) == before.model_dump(exclude={"profile"})
     outs = []
