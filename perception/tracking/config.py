@@ -180,6 +180,13 @@ class ReentryConfig(StrictModel):
         description="an exited track still in the ordinary association is also sought at the "
         "camera-fixed point where it left, when that point is one of its cues",
     )
+    exit_size_max_ratio: float = Field(
+        5.0,
+        ge=0.0,
+        description="a track leaving the view is expected back at its predicted size, at least its "
+        "typical detected size, but at the typical size where the prediction is more than this many "
+        "times it (stretched by a sharp warp; 0 = no limit)",
+    )
     exit_world_frac: float = Field(
         0.5,
         ge=0.0,

@@ -70,13 +70,20 @@ class ReentryPolicy:
         if typical is not None:
             # The Kalman size follows the boxes the frame clips as the target leaves, down to a
             # sliver, which the size gate would hold against its full-size return.
-            at = (at[0], at[1], max(at[2], typical[0]), max(at[3], typical[1]))
+            at = (at[0], at[1], *(self._exit_side(a, b) for a, b in zip(at[2:], typical, strict=True)))
         t.exit.point = at
         t.exit.ray = unit_ray((box[0] + box[2]) / 2, (box[1] + box[3]) / 2)
         # Out of view nothing corrects the velocity: hold it still in the world instead of
         # extrapolating it for seconds.
         means[i, 4:] = 0.0
         t.at_rest = True
+
+    def _exit_side(self, predicted: float, typical: float) -> float:
+        """One side of the size an exited track is expected back at: the predicted box's, at least
+        its typical detected size, but the typical size where the prediction is over
+        ``exit_size_max_ratio`` times it (a prediction stretched by a sharp warp, not a size)."""
+        k = self.cfg.exit_size_max_ratio
+        return typical if k > 0 and predicted > k * typical else max(predicted, typical)
 
     def parked(self, t: TrackRecord, clock: float) -> bool:
         """Out of view past ``max_s``: it waits only for an heir."""
