@@ -165,7 +165,9 @@ class Camera(StrictModel):
         None, description="sitl_replay: use the log's gimbal, raised by this many degrees"
     )
     bearings: Literal["sweep", "legs"] | None = Field(
-        None, description="sitl_replay: drones spread over the swept sector, or one ahead of each leg"
+        None,
+        description="sitl_replay: drones spread over the swept sector (with the logged gimbal: over the "
+        "camera's headings, vehicle yaw plus gimbal yaw), or one ahead of each leg",
     )
     bearings_deg: list[float] | None = Field(
         None, description="sitl_replay: the drones' bearings from the starting heading, deg"

@@ -137,7 +137,13 @@ class _CameraBuilder:
             self._platform = PlatformMotion(
                 position=lambda t: home, euler=euler, gimbal=mount, vibration=self.vib
             )
-            self.bearings = np.radians(tuple(cam.bearings_deg or ())[:n])
+            if cam.bearings == "sweep":  # over the headings the camera visits, inside by half a view
+                ts = np.arange(0.0, v.dur, 0.1)
+                heading = np.array([replay(t)[2] - replay(0.0)[2] + mount(t)[2] for t in ts])
+                lo, hi = heading.min() + v.hfov / 2, heading.max() - v.hfov / 2
+                self.bearings = np.linspace(lo, hi, n)
+            else:
+                self.bearings = np.radians(tuple(cam.bearings_deg or ())[:n])
             return
         # The logged vehicle flies its own heading; turn it so the sweep's middle faces the view.
         y_mid = 0.5 * (replay.rpy[:, 2].min() + replay.rpy[:, 2].max())
