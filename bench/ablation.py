@@ -121,6 +121,16 @@ def without_motion(recs: dict) -> dict:
     }
 
 
+def _replay_groups(groups: dict[str, dict[int, dict]]) -> dict[int, list[str]]:
+    """seed -> the recording groups holding SITL-attitude scenarios for it."""
+    out: dict[int, list[str]] = {}
+    for prefix, by_seed in groups.items():
+        for seed, d in by_seed.items():
+            if d["replay_ratio"] is not None:
+                out.setdefault(seed, []).append(prefix)
+    return out
+
+
 def run_replays(
     folder: Path, seeds: list[int] | None = None, settings: list[str] | None = None
 ) -> tuple[dict[str, Any], str]:
@@ -139,6 +149,9 @@ def run_replays(
         raise ValueError(f"{folder}: no PREFIX_imuflow_sSEED.pkl recordings")
     data: dict[str, Any] = {"groups": {}}
     parts, replay_ratios, floor = [], [], (float("inf"), "")
+    # seed -> cue set -> that seed's SITL-attitude recordings of every group (T1-T3 and T4-T5 may be
+    # recorded apart): the bar's ratio of a seed is over all of them together.
+    pooled: dict[int, dict[str, dict]] = {}
     for prefix, by_seed in groups.items():
         rows, names = [], None
         for seed, path in sorted(by_seed.items()):
@@ -161,6 +174,8 @@ def run_replays(
                 t = {k: 100 * tracking_report(replay(v, cfg)).overall.hota for k, v in sub.items()}
                 combined = t["imu+flow"] / max(t["none"], 1e-9)
                 replay_ratios.append(combined)
+            for k in recs if replay_names else ():
+                pooled.setdefault(seed, {}).setdefault(k, {}).update({n: recs[k][n] for n in replay_names})
             rows.append(
                 [
                     seed,
@@ -177,6 +192,13 @@ def run_replays(
         parts.append(
             f"### {prefix}\n\n" + md_table(["seed", *names, "overall none/imu+flow", "T ratio"], rows)
         )
+    if any(len(groups_of) > 1 for groups_of in _replay_groups(data["groups"]).values()):
+        per_seed = {}
+        for seed, sub in sorted(pooled.items()):
+            t = {k: 100 * tracking_report(replay(v, cfg)).overall.hota for k, v in sub.items()}
+            per_seed[seed] = t["imu+flow"] / max(t["none"], 1e-9)
+        replay_ratios = list(per_seed.values())
+        data["replay_ratio_per_seed"] = per_seed
     med = statistics.median(replay_ratios) if replay_ratios else None
     data.update({"replay_median_ratio": med, "min_ratio": floor[0], "min_at": floor[1]})
     verdict = [
@@ -185,6 +207,13 @@ def run_replays(
         f"- smallest ratio on any scenario and seed: {floor[0]:.3f} at {floor[1]} "
         f"(bar >= {BAR_FLOOR}: {'PASS' if floor[0] >= BAR_FLOOR else 'FAIL'})",
     ]
+    if "replay_ratio_per_seed" in data:
+        verdict.insert(
+            1,
+            "  (each seed's SITL-attitude scenarios of every group together: "
+            + ", ".join(f"seed {k} {r:.2f}" for k, r in data["replay_ratio_per_seed"].items())
+            + ")",
+        )
     md = (
         "## Ego-motion bar (tracker replays of recorded runs; cells: HOTA none/imu+flow (ratio))\n\n"
         + "\n\n".join(parts)
