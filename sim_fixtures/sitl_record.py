@@ -320,7 +320,7 @@ def start_sitl(arducopter: Path, work: Path) -> subprocess.Popen:
     work.mkdir(parents=True, exist_ok=True)
     for stale in ("eeprom.bin",):  # parameters from an earlier run would override the defaults
         (work / stale).unlink(missing_ok=True)
-    mount = work / "mount.parm"
+    mount = (work / "mount.parm").resolve()
     mount.write_text("".join(f"{k} {v}\n" for k, v in MOUNT_PARAMS.items()))
     defaults = f"{tree / 'Tools/autotest/default_params/copter.parm'},{mount}"
     argv = [str(arducopter), "--model", "+", "--speedup", "1", "--defaults", defaults, "-I0"]
