@@ -1,6 +1,6 @@
 # The simulated scenarios, one entry each, read by sim_fixtures/suite.py's builder (`eyeinsky sim list`).
 # S1-S8 and M1-M7 follow table 3.3 of the thesis (drones, camera altitude, max/min distance, max
-# altitude difference; durations shortened from 1-4.5 min to 20-40 s); X1-X3 mix classes; T1-T3
+# altitude difference; durations shortened from 1-4.5 min to 20-40 s); X1-X3 mix classes; T1-T5
 # replay the camera's attitude from the ArduPilot SITL logs in sim_fixtures/sitl_logs.
 #
 # Add a scenario by adding an entry (here, or in a YAML file named by EYEINSKY_SCENARIOS, colon-separated).
@@ -284,6 +284,34 @@ T3:
     log_start_s: 1.0
     logged_gimbal_pitch_offset_deg: 45.0
     bearings_deg: [0.0, 12.0, 50.0, 95.0, -50.0, -95.0]
+  degradations: {noise_sigma: 1.5, motion_blur_s: 0.004}
+  targets:
+    - {class: drone, id: 1, count: 6, path: {kind: polar, bearing_half: 0.12, r_min: min_dist_m, r_max: max_dist_m, leg_s: 5.0}}
+
+T4:
+  description: "Replay: SITL fast yaw (60-75 deg/s turns back and forth over 300 deg, hovering, then translating at 6 m/s), 4 drones in the swept sector"
+  suite: replay
+  row: {drones: 4, cam_alt_m: 60, max_dist_m: 60, min_dist_m: 20, max_alt_diff_m: 6}
+  duration_s: 48
+  # Drones spread over the swept sector, inside it by half a field of view.
+  camera: {motion: sitl_replay, log: d_fast_yaw, log_start_s: 1.0, bearings: sweep}
+  degradations: {noise_sigma: 1.5, motion_blur_s: 0.004}
+  targets:
+    - {class: drone, id: 1, count: 4, path: {kind: polar, bearing_half: 0.12, r_min: min_dist_m, r_max: max_dist_m, leg_s: 5.0}}
+
+T5:
+  description: "Replay: SITL gimbal sweep (joystick pitch -65..-20 deg and yaw -75..+76 deg, fast pans at 60 deg/s) while the vehicle turns 120 deg and back at 8 deg/s, 6 drones"
+  suite: replay
+  row: {drones: 6, cam_alt_m: 60, max_dist_m: 60, min_dist_m: 20, max_alt_diff_m: 6}
+  duration_s: 43
+  # The log's gimbal as the mount reported it (body-relative), raised 45 deg so its -45 deg look is
+  # level; drones spread over the headings the camera visits (vehicle yaw plus gimbal yaw).
+  camera:
+    motion: sitl_replay
+    log: e_gimbal_sweep
+    log_start_s: 1.0
+    logged_gimbal_pitch_offset_deg: 45.0
+    bearings: sweep
   degradations: {noise_sigma: 1.5, motion_blur_s: 0.004}
   targets:
     - {class: drone, id: 1, count: 6, path: {kind: polar, bearing_half: 0.12, r_min: min_dist_m, r_max: max_dist_m, leg_s: 5.0}}

@@ -23,7 +23,7 @@ def _camera_yaw_rate_deg(sc, t: float, h: float = 0.05) -> float:
 
 
 def test_replay_follows_the_logged_yaw_rate():
-    assert REPLAY_SCENARIOS == ["T1", "T2", "T3"]
+    assert REPLAY_SCENARIOS[:3] == ["T1", "T2", "T3"]
     samples = telemetry_from_tlog(SITL_LOG_DIR / "b_yaw_sweep.tlog")
     t = np.array([a.timestamp for a, _ in samples])
     yaw_rate = np.array([a.yawspeed for a, _ in samples])
