@@ -127,3 +127,45 @@ def test_the_recorder_says_what_it_needs(capsys):
     with pytest.raises(SystemExit):
         main(["fast_yaw"])
     assert "--arducopter" in capsys.readouterr().err
+
+
+def test_the_companion_asks_the_logs_rates_and_writes_a_segment_the_loader_reads(tmp_path):
+    """Against the fake autopilot (ArduPilot's link behaviour without SITL): the interval requests,
+    a commanded turn with its ACK, and the segment's frames both ways."""
+    from pymavlink import mavutil
+
+    from mavlink_bridge.testing import free_udp_port
+    from perception.types import Attitude
+    from sim_fixtures.autopilot import FakeAutopilot
+    from sim_fixtures.sitl_record import INTERVALS_HZ, Companion
+
+    port = free_udp_port()
+    hover = [(Attitude(k / 50, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0), None) for k in range(500)]
+    fake = FakeAutopilot(f"udpin:127.0.0.1:{port}", hover).start()
+    try:
+        comp = Companion(f"udpout:127.0.0.1:{port}")
+        comp.pump_until(lambda m: m.get_type() == "HEARTBEAT" and m.get_srcSystem() == 1, 10.0, "HEARTBEAT")
+        comp.set_intervals()
+        comp.pump_until(lambda m: comp.attitude is not None, 5.0, "ATTITUDE")
+
+        def turn(op) -> None:
+            op.yaw(30, 60, 1)
+            op.wait_yaw_reached(timeout_s=3.0)
+            op.hold(0.5)
+
+        seg = comp.fly_segment(tmp_path, "x_turn", turn)
+    finally:
+        fake.stop()
+    asked = {mid: us for mid, us, _ in fake.interval_requests}
+    assert asked == {mid: 1e6 / hz for mid, hz in INTERVALS_HZ.items()}
+    events = json.loads(seg.events_path.read_text())
+    yaw = next(e for e in events if e["what"] == "cmd MAV_CMD_CONDITION_YAW")
+    assert yaw["params"][:4] == [30, 60, 1, 1] and yaw["ack"] == "MAV_RESULT_ACCEPTED"
+    assert "yaw reached" in [e["what"] for e in events]
+    assert len(read_tlog(seg.tlog)) > 20  # ATTITUDE at the fake's rate through the segment
+    log = mavutil.mavlink_connection(str(seg.tlog))
+    ours = set()
+    while (m := log.recv_match()) is not None:
+        if (m.get_srcSystem(), m.get_srcComponent()) == (255, 191):
+            ours.add(m.get_type())
+    assert {"COMMAND_LONG", "HEARTBEAT"} <= ours  # the companion's own frames are in the log too
