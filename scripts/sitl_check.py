@@ -233,7 +233,8 @@ def main() -> int:
         tis = from_src(gcs, "CAMERA_TRACKING_IMAGE_STATUS", CAM)
         active = [m for m in tis if m.tracking_status & M.CAMERA_TRACKING_STATUS_FLAGS_ACTIVE]
         checks.add("tracking status", bool(tis), f"{len(tis)} messages, {len(active)} ACTIVE")
-        home = next((m for m in gcs.of("GLOBAL_POSITION_INT")), None)
+        # The vehicle's first fix: SITL sends GLOBAL_POSITION_INT at 0, 0 until the EKF has an origin.
+        home = next((m for m in gcs.of("GLOBAL_POSITION_INT") if m.lat or m.lon), None)
         adsb = udp.of("ADSB_VEHICLE")
         if adsb and home is not None:
             far = max(metres(home.lat * 1e-7, home.lon * 1e-7, m.lat * 1e-7, m.lon * 1e-7) for m in adsb)
@@ -253,6 +254,9 @@ def main() -> int:
         )
         took_off = yawed = False
         if armed:
+            # ArduPilot disarms on the ground after DISARM_DELAY (10 s, seen) while the targets are
+            # watched: arm again right before the take-off.
+            gcs.command(AP, M.MAV_CMD_COMPONENT_ARM_DISARM, 1)
             gcs.command(AP, M.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, 30.0)
             took_off = wait_until(
                 peers, lambda: any(m.relative_alt > 25000 for m in gcs.of("GLOBAL_POSITION_INT")), 60.0
