@@ -7,7 +7,7 @@ no default used any more are refused with a message naming the key.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Literal
 
 from pydantic import Field, model_validator
 
@@ -233,7 +233,30 @@ class BirthsConfig(StrictModel):
         0.55, ge=0.0, le=1.0, description="the mean score a chain's detections need over persist_s"
     )
     persist_s: float = Field(
-        0.5, gt=0.0, description="seconds a chain must be seen, frame after frame, to be born"
+        0.5,
+        gt=0.0,
+        description="seconds a chain must be seen, frame after frame, to be born (rules window and either)",
+    )
+    rule: Literal["window", "evidence", "either"] = Field(
+        "window",
+        description="when a chain is born: 'window', seen for persist_s at a mean score of "
+        "min_mean_score; 'evidence', once its detections' excess over evidence_floor, summed over "
+        "time, reaches evidence_s (a higher-scoring chain is born sooner, one at the floor never); "
+        "'either', by whichever of the two comes first",
+    )
+    evidence_floor: float = Field(
+        0.5,
+        ge=0.0,
+        le=1.0,
+        description="rules evidence and either: the score a chain's detection must exceed to add "
+        "evidence; one below it takes evidence away",
+    )
+    evidence_s: float = Field(
+        0.02,
+        gt=0.0,
+        description="rules evidence and either: the evidence a chain needs to be born, the sum over its "
+        "detections of (score - evidence_floor) x the frame interval in seconds (0.02: 0.25 s at "
+        "0.58, 1 s at 0.52)",
     )
     max_shift: float = Field(
         0.5,

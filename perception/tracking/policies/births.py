@@ -65,6 +65,7 @@ class _Chain:
     size: float  # sqrt(w h) of its last detection
     since: float  # the policy's clock at its first detection
     recent: deque[tuple[float, float]]  # (clock, score) of its detections within persist_s
+    evidence: float = 0.0  # sum of (score - evidence_floor) x frame interval over its detections
     hits: int = 1
     vx: float | None = None  # px/s in the current image; None until its second detection
     vy: float | None = None
@@ -181,12 +182,9 @@ class BirthPolicy:
             c.recent.append((clock, score))
             while c.recent[0][0] < clock - cfg.persist_s - 1e-6:
                 c.recent.popleft()
+            c.evidence += (score - cfg.evidence_floor) * dt
             # Three detections at least: the third is the first its velocity had to predict.
-            if (
-                c.hits >= 3
-                and clock - c.since >= cfg.persist_s - 1e-6
-                and c.mean_score() >= cfg.min_mean_score
-            ):
+            if c.hits >= 3 and self._ready(c):
                 born[dets[j]] = c
             else:
                 kept.append(c)
@@ -194,6 +192,20 @@ class BirthPolicy:
         for j, d in enumerate(dets):
             if j not in taken:
                 cx, cy = float(z[j, 0]), float(z[j, 1])
-                kept.append(_Chain(cx, cy, float(sizes[j]), clock, deque([(clock, float(scores[d]))])))
+                score = float(scores[d])
+                chain = _Chain(cx, cy, float(sizes[j]), clock, deque([(clock, score)]))
+                chain.evidence = (score - cfg.evidence_floor) * dt
+                kept.append(chain)
         self._chains = kept
         return born
+
+    def _ready(self, c: _Chain) -> bool:
+        """Whether the chain has shown enough to be born, by the configured rule."""
+        cfg = self.cfg
+        # Score above the floor accumulates with time seen: a sequential test in which a chain
+        # scoring well is born in a few frames and one near the floor waits long or forever.
+        evidence = c.evidence >= cfg.evidence_s - 1e-12
+        if cfg.rule == "evidence":
+            return evidence
+        window = self._clock - c.since >= cfg.persist_s - 1e-6 and c.mean_score() >= cfg.min_mean_score
+        return window or (cfg.rule == "either" and evidence)

@@ -145,6 +145,55 @@ def test_a_jump_of_the_view_drops_the_chains():
     ] * 14 + [True]
 
 
+def _born_at(policy, score, frames=90, cx=300.0):
+    """The frame a still chain scoring ``score`` every frame is born at; None: never."""
+    for k in range(frames):
+        if policy.select(_frame([(cx, 300, score)]), [], 1 / FPS, _none).new:
+            return k
+    return None
+
+
+def test_evidence_rule_a_higher_scoring_chain_is_born_sooner_and_one_below_the_floor_never():
+    def policy():
+        return _policy(rule="evidence", evidence_floor=0.5, evidence_s=0.01)
+
+    # Evidence (score - 0.5) / 30 per frame, 0.01 needed: 0.58 after 4 detections, 0.54 after 8.
+    assert _born_at(policy(), 0.58) == 3
+    assert _born_at(policy(), 0.54) == 7
+    # Steady clutter just under the floor gathers no evidence, however long it is seen.
+    assert _born_at(policy(), 0.48, frames=300) is None
+    # The window rule at its defaults waits its 0.5 s whatever the score.
+    assert _born_at(_policy(), 0.58) == 15
+
+
+def test_evidence_rule_needs_three_detections_and_time_below_the_floor_counts_against_a_chain():
+    # So little evidence needed that one detection has it: still the third detection at the soonest.
+    assert _born_at(_policy(rule="evidence", evidence_floor=0.5, evidence_s=0.001), 0.59) == 2
+    policy = _policy(rule="evidence", evidence_floor=0.5, evidence_s=0.01)
+    for _ in range(30):  # 1 s at 0.45: evidence -0.05
+        assert policy.select(_frame([(300, 300, 0.45)]), [], 1 / FPS, _none).new == []
+    # Rising to 0.58 on the same chain: 0.06 to make up at 0.08 / 30 a frame, 23 detections.
+    assert _born_at(policy, 0.58) == 22
+
+
+def test_either_rule_is_born_by_whichever_comes_first():
+    def policy():
+        return _policy(
+            rule="either", persist_s=0.5, min_mean_score=0.55, evidence_floor=0.55, evidence_s=0.01
+        )
+
+    assert _born_at(policy(), 0.59) == 7  # by evidence: 0.04 / 30 a frame
+    assert _born_at(policy(), 0.555) == 15  # by the window, long before its evidence would do it
+    assert _born_at(policy(), 0.5) is None
+
+
+def test_a_bad_birth_rule_names_the_key():
+    with pytest.raises(ConfigError, match="births.rule"):
+        validate({"births": {"rule": "sooner"}}, TrackerConfig, "t.yaml")
+    with pytest.raises(ConfigError, match="births.evidence_s"):
+        validate({"births": {"evidence_s": 0}}, TrackerConfig, "t.yaml")
+
+
 # -- through the tracker -----------------------------------------------------------------------------
 
 
