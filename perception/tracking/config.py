@@ -238,25 +238,25 @@ class BirthsConfig(StrictModel):
         description="seconds a chain must be seen, frame after frame, to be born (rules window and either)",
     )
     rule: Literal["window", "evidence", "either"] = Field(
-        "window",
+        "either",
         description="when a chain is born: 'window', seen for persist_s at a mean score of "
         "min_mean_score; 'evidence', once its detections' excess over evidence_floor, summed over "
         "time, reaches evidence_s (a higher-scoring chain is born sooner, one at the floor never); "
         "'either', by whichever of the two comes first",
     )
     evidence_floor: float = Field(
-        0.5,
+        0.54,
         ge=0.0,
         le=1.0,
         description="rules evidence and either: the score a chain's detection must exceed to add "
         "evidence; one below it takes evidence away",
     )
     evidence_s: float = Field(
-        0.02,
+        0.005,
         gt=0.0,
-        description="rules evidence and either: the evidence a chain needs to be born, the sum over its "
-        "detections of (score - evidence_floor) x the frame interval in seconds (0.02: 0.25 s at "
-        "0.58, 1 s at 0.52)",
+        description="rules evidence and either: the evidence a chain needs to be born, the sum over "
+        "its detections of (score - evidence_floor) x the frame interval in seconds (0.005 at a floor "
+        "of 0.54: 0.125 s at 0.58, 0.5 s at 0.55)",
     )
     max_shift: float = Field(
         0.5,

@@ -162,8 +162,8 @@ def test_evidence_rule_a_higher_scoring_chain_is_born_sooner_and_one_below_the_f
     assert _born_at(policy(), 0.54) == 7
     # Steady clutter just under the floor gathers no evidence, however long it is seen.
     assert _born_at(policy(), 0.48, frames=300) is None
-    # The window rule at its defaults waits its 0.5 s whatever the score.
-    assert _born_at(_policy(), 0.58) == 15
+    # The window rule waits its 0.5 s whatever the score.
+    assert _born_at(_policy(rule="window"), 0.58) == 15
 
 
 def test_evidence_rule_needs_three_detections_and_time_below_the_floor_counts_against_a_chain():
@@ -216,6 +216,22 @@ def test_the_tracker_reports_a_persistent_faint_target_only_once_born_and_keeps_
     # The same target with the policy off is never tracked.
     off = ByteTracker(TrackerConfig(births={"persistent": False}))
     assert not any(off.update([_det(100 + k, 200, 0.45)], None, k / FPS, (640, 512)) for k in range(60))
+
+
+def test_the_default_tracker_reports_a_faint_target_sooner_the_higher_it_scores():
+    def first_reported(score, **births):
+        tracker = ByteTracker(TrackerConfig(births=births))
+        for k in range(60):
+            if tracker.update([_det(100 + k, 200, score)], None, k / FPS, (640, 512)):
+                return k
+        return None
+
+    # Evidence over the floor of 0.54, 0.005 needed: at 0.58 (0.04 / 30 a frame) born at its 4th
+    # detection, reported from there; at 0.55 as the window would; at 0.5 never.
+    assert first_reported(0.58) == 3
+    assert first_reported(0.58, rule="window") == 15
+    assert first_reported(0.56) == 7
+    assert first_reported(0.5) is None
 
 
 def test_a_faint_duplicate_of_a_tracked_target_starts_no_second_track():

@@ -18,7 +18,9 @@ def _fly(ratio: float, small_w: float = 10.0, small_h: float = 3.0) -> tuple[lis
     5 px a frame. B's boxes score 0.55 (high, but too low to start a track), A's 0.9, except on
     frames 10 and 11 where A's own box scores 0.45 (low). Returns the IDs reported on A's box each
     frame and the centre y of A's track each frame."""
-    tracker = ByteTracker(TrackerConfig(cost={"own_box_ratio": ratio}))
+    # No persistent births: B, seen steadily at 0.55, would be born as its own track and take its
+    # box from the high stage before A's could be handed it.
+    tracker = ByteTracker(TrackerConfig(cost={"own_box_ratio": ratio}, births={"persistent": False}))
     ids, ys = [], []
     for k in range(20):
         x = 60.0 + 5 * k
