@@ -224,7 +224,7 @@ class BirthsConfig(StrictModel):
         True,
         description="also start tracks from leftover detections below new_track_thresh that persist: "
         "a chain of them, each where the chain's velocity and the camera motion put it, seen in every "
-        "frame for persist_s and scoring min_mean_score on average over that time, is born confirmed",
+        "frame, is born confirmed when its scores have shown enough by rule",
     )
     min_score: float = Field(
         0.3, ge=0.0, le=1.0, description="the lowest score a detection of such a chain may have"

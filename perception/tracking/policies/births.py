@@ -8,10 +8,13 @@ This policy adds two births to BYTE's:
 - **persistent chains**: a detection below ``new_track_thresh`` (at least ``min_score``) that no
   track took starts a *chain*, which the policy extends frame by frame with the leftover detection
   where the chain's own velocity, carried by the camera motion, predicts it, at a consistent size.
-  A chain seen in every frame for ``persist_s`` whose detections over that time score
-  ``min_mean_score`` on average is born as a confirmed track: one frame's score is a noisy
-  measurement, the mean of many a steadier one, so a lower bar on it adds few false tracks. A
-  one-frame blip never lasts that long; a detection that jumps around breaks its chain every frame.
+  A chain seen in every frame is born as a confirmed track by ``rule``: ``window``, seen for
+  ``persist_s`` with its detections over that time scoring ``min_mean_score`` on average (one
+  frame's score is a noisy measurement, the mean of many a steadier one, so a lower bar on it adds
+  few false tracks); ``evidence``, once its detections' excess over ``evidence_floor``, summed over
+  time, reaches ``evidence_s`` (a sequential test: a chain scoring well is born in a few frames,
+  one near the floor late or never); ``either``, whichever comes first. A one-frame blip never
+  lasts; a detection that jumps around breaks its chain every frame.
   Chains are not tracks: they are never output, matched by the BYTE stages, or heirs of lost tracks
   before they are born.
 - **first frame** (ByteTrack's activation): tracks started on the tracker's first frame are
