@@ -7,7 +7,7 @@ no default used any more are refused with a message naming the key.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Literal
 
 from pydantic import Field, model_validator
 
@@ -231,7 +231,7 @@ class BirthsConfig(StrictModel):
         True,
         description="also start tracks from leftover detections below new_track_thresh that persist: "
         "a chain of them, each where the chain's velocity and the camera motion put it, seen in every "
-        "frame for persist_s and scoring min_mean_score on average over that time, is born confirmed",
+        "frame, is born confirmed when its scores have shown enough by rule",
     )
     min_score: float = Field(
         0.3, ge=0.0, le=1.0, description="the lowest score a detection of such a chain may have"
@@ -240,7 +240,30 @@ class BirthsConfig(StrictModel):
         0.55, ge=0.0, le=1.0, description="the mean score a chain's detections need over persist_s"
     )
     persist_s: float = Field(
-        0.5, gt=0.0, description="seconds a chain must be seen, frame after frame, to be born"
+        0.5,
+        gt=0.0,
+        description="seconds a chain must be seen, frame after frame, to be born (rules window and either)",
+    )
+    rule: Literal["window", "evidence", "either"] = Field(
+        "either",
+        description="when a chain is born: 'window', seen for persist_s at a mean score of "
+        "min_mean_score; 'evidence', once its detections' excess over evidence_floor, summed over "
+        "time, reaches evidence_s (a higher-scoring chain is born sooner, one at the floor never); "
+        "'either', by whichever of the two comes first",
+    )
+    evidence_floor: float = Field(
+        0.54,
+        ge=0.0,
+        le=1.0,
+        description="rules evidence and either: the score a chain's detection must exceed to add "
+        "evidence; one below it takes evidence away",
+    )
+    evidence_s: float = Field(
+        0.005,
+        gt=0.0,
+        description="rules evidence and either: the evidence a chain needs to be born, the sum over "
+        "its detections of (score - evidence_floor) x the frame interval in seconds (0.005 at a floor "
+        "of 0.54: 0.125 s at 0.58, 0.5 s at 0.55)",
     )
     max_shift: float = Field(
         0.5,

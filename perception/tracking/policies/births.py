@@ -8,10 +8,13 @@ This policy adds two births to BYTE's:
 - **persistent chains**: a detection below ``new_track_thresh`` (at least ``min_score``) that no
   track took starts a *chain*, which the policy extends frame by frame with the leftover detection
   where the chain's own velocity, carried by the camera motion, predicts it, at a consistent size.
-  A chain seen in every frame for ``persist_s`` whose detections over that time score
-  ``min_mean_score`` on average is born as a confirmed track: one frame's score is a noisy
-  measurement, the mean of many a steadier one, so a lower bar on it adds few false tracks. A
-  one-frame blip never lasts that long; a detection that jumps around breaks its chain every frame.
+  A chain seen in every frame is born as a confirmed track by ``rule``: ``window``, seen for
+  ``persist_s`` with its detections over that time scoring ``min_mean_score`` on average (one
+  frame's score is a noisy measurement, the mean of many a steadier one, so a lower bar on it adds
+  few false tracks); ``evidence``, once its detections' excess over ``evidence_floor``, summed over
+  time, reaches ``evidence_s`` (a sequential test: a chain scoring well is born in a few frames,
+  one near the floor late or never); ``either``, whichever comes first. A one-frame blip never
+  lasts; a detection that jumps around breaks its chain every frame.
   Chains are not tracks: they are never output, matched by the BYTE stages, or heirs of lost tracks
   before they are born.
 - **first frame** (ByteTrack's activation): tracks started on the tracker's first frame are
@@ -65,6 +68,7 @@ class _Chain:
     size: float  # sqrt(w h) of its last detection
     since: float  # the policy's clock at its first detection
     recent: deque[tuple[float, float]]  # (clock, score) of its detections within persist_s
+    evidence: float = 0.0  # sum of (score - evidence_floor) x frame interval over its detections
     hits: int = 1
     vx: float | None = None  # px/s in the current image; None until its second detection
     vy: float | None = None
@@ -181,12 +185,9 @@ class BirthPolicy:
             c.recent.append((clock, score))
             while c.recent[0][0] < clock - cfg.persist_s - 1e-6:
                 c.recent.popleft()
+            c.evidence += (score - cfg.evidence_floor) * dt
             # Three detections at least: the third is the first its velocity had to predict.
-            if (
-                c.hits >= 3
-                and clock - c.since >= cfg.persist_s - 1e-6
-                and c.mean_score() >= cfg.min_mean_score
-            ):
+            if c.hits >= 3 and self._ready(c):
                 born[dets[j]] = c
             else:
                 kept.append(c)
@@ -194,6 +195,20 @@ class BirthPolicy:
         for j, d in enumerate(dets):
             if j not in taken:
                 cx, cy = float(z[j, 0]), float(z[j, 1])
-                kept.append(_Chain(cx, cy, float(sizes[j]), clock, deque([(clock, float(scores[d]))])))
+                score = float(scores[d])
+                chain = _Chain(cx, cy, float(sizes[j]), clock, deque([(clock, score)]))
+                chain.evidence = (score - cfg.evidence_floor) * dt
+                kept.append(chain)
         self._chains = kept
         return born
+
+    def _ready(self, c: _Chain) -> bool:
+        """Whether the chain has shown enough to be born, by the configured rule."""
+        cfg = self.cfg
+        # Score above the floor accumulates with time seen: a sequential test in which a chain
+        # scoring well is born in a few frames and one near the floor waits long or forever.
+        evidence = c.evidence >= cfg.evidence_s - 1e-12
+        if cfg.rule == "evidence":
+            return evidence
+        window = self._clock - c.since >= cfg.persist_s - 1e-6 and c.mean_score() >= cfg.min_mean_score
+        return window or (cfg.rule == "either" and evidence)
