@@ -43,6 +43,7 @@ from training.classifier_metrics import per_class_f1
 from training.classifier_model import export_onnx
 from training.classifier_train import _setup
 from training.sim_crops import CropParams, build_parts, load_parts, mixed_class_scenarios
+from training.sim_encoder_model import SimCropEncoder, front_features
 from training.sim_prototypes import calibrate_temperature, class_prototypes
 
 log = logging.getLogger(__name__)
@@ -71,6 +72,11 @@ class SimEncoderTrainConfig(EncoderTrainConfig):
     calibration_step: int = Field(6, ge=1, description="every n-th frame for calibration")
     padding: float = Field(1.5, ge=1.0, description="crop side / longer box side (the runtime's)")
     min_crop_px: float = Field(32.0, ge=1.0, description="smallest crop side in frame pixels")
+    tail_blocks: int = Field(
+        0, ge=0, le=16, description="last MBConv blocks of the backbone trained (0: the backbone frozen)"
+    )
+    tail_lr_scale: float = Field(0.1, gt=0, description="the tail's peak learning rate / the head's")
+    flip_augment: bool = Field(False, description="train on mirrored crops too (half the batches' crops)")
     hidden: int = Field(256, ge=0, description="hidden width of the head (0: one linear layer)")
     head_dropout: float = Field(0.2, ge=0, lt=1, description="dropout before the head's last layer")
     lr: float = Field(1e-3, gt=0, description="peak learning rate (one-cycle)")
@@ -151,79 +157,24 @@ def _images(d: dict, modality: str, idx: np.ndarray | slice = slice(None)) -> np
     return d["rgb"][idx] if modality == "rgb" else _grey3(d["thermal"][idx])
 
 
-class SimCropEncoder(torch.nn.Module):
-    """The ImageNet EfficientNet-Lite0, frozen, with a trained embedding head: RGB [0, 1] crops
-    (N x 3 x S x S) -> L2-normalised embeddings (N x dim)."""
-
-    def __init__(self, dim: int = 128, hidden: int = 256, dropout: float = 0.2) -> None:
-        super().__init__()
-        from training.models.efficientnet_lite import HEAD_CHANNELS, build_lite0
-
-        self.backbone = build_lite0(pretrained=True).eval()
-        for p in self.backbone.parameters():
-            p.requires_grad_(False)
-        if hidden:
-            self.head = torch.nn.Sequential(
-                torch.nn.Linear(HEAD_CHANNELS, hidden),
-                torch.nn.ReLU(),
-                torch.nn.Dropout(dropout),
-                torch.nn.Linear(hidden, dim),
-            )
-        else:
-            self.head = torch.nn.Linear(HEAD_CHANNELS, dim)
-
-    def pooled(self, x: torch.Tensor) -> torch.Tensor:
-        """The backbone's pooled 1280-d features (cacheable: the backbone does not train)."""
-        from training.models.efficientnet_lite import normalize_input
-
-        b = self.backbone
-        y = b.act(b._bn0(b._conv_stem(normalize_input(x))))
-        for block in b._blocks:
-            y = block(y)
-        return b.act(b._bn1(b._conv_head(y))).mean(dim=(2, 3))
-
-    def embed_pooled(self, f: torch.Tensor) -> torch.Tensor:
-        return torch.nn.functional.normalize(self.head(f), dim=1)
-
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return self.embed_pooled(self.pooled(x))
-
-
-@torch.no_grad()
-def pooled_features(model: SimCropEncoder, images: np.ndarray, path: Path, batch: int = 128) -> torch.Tensor:
-    """Pooled features of ``images`` (BGR uint8), cached in ``path`` and resumed batch by batch."""
-    from training.classifier_common import images_to_tensor
-
-    done: list[torch.Tensor] = []
-    part = path.with_name(path.stem + ".part.pt")
-    if path.is_file():
-        feats = torch.load(path, weights_only=True)
-        if len(feats) == len(images):
-            return feats
-    if part.is_file():
-        done = [torch.load(part, weights_only=True)]
-    n = sum(len(d) for d in done)
-    model.eval()
-    for i in range(n, len(images), batch):
-        done.append(model.pooled(images_to_tensor(images[i : i + batch])).half())
-        torch.save(torch.cat(done), part)
-        log.info("%s: %d/%d", path.name, min(i + batch, len(images)), len(images))
-    feats = torch.cat(done) if done else torch.zeros(0, 1280)
-    torch.save(feats, path)
-    part.unlink(missing_ok=True)
-    return feats
-
-
 def _features(
-    model: SimCropEncoder, d: dict, out: Path, tag: str, modalities=MODALITIES
+    model: SimCropEncoder, d: dict, out: Path, tag: str, modalities=MODALITIES, flip: bool = False
 ) -> dict[str, torch.Tensor]:
-    return {m: pooled_features(model, _images(d, m), out / f"pooled_{tag}_{m}.pt") for m in modalities}
+    """The front's cached outputs of ``d``'s crops per camera (``flip``: of their mirror images)."""
+    kind = "pooled" if not model.tail_blocks else f"front{model.split}"
+    suffix = "_flip" if flip else ""
+    return {
+        m: front_features(model, _images(d, m), out / f"{kind}_{tag}_{m}{suffix}.pt", flip=flip)
+        for m in modalities
+    }
 
 
 @torch.no_grad()
 def _embed(model: SimCropEncoder, f: torch.Tensor) -> np.ndarray:
     model.eval()
-    return model.embed_pooled(f.float()).numpy()
+    if not len(f):
+        return np.zeros((0, model.head(torch.zeros(1, 1280)).shape[1]), np.float32)
+    return torch.cat([model.embed_front(f[i : i + 512].float()) for i in range(0, len(f), 512)]).numpy()
 
 
 def _per_crop(model, feats, train_y, cal_feats, cal_y) -> dict[str, float]:
@@ -238,14 +189,44 @@ def _per_crop(model, feats, train_y, cal_feats, cal_y) -> dict[str, float]:
     return out
 
 
+def _resume(ckpt: Path, model: SimCropEncoder, anchors, opt) -> int:
+    """Load the last checkpoint; returns the next epoch (0 without one)."""
+    if not ckpt.is_file():
+        return 0
+    ck = torch.load(ckpt, weights_only=True)
+    if ck.get("tail_blocks", 0) != model.tail_blocks:
+        raise ValueError(f"{ckpt}: trained with tail_blocks {ck.get('tail_blocks', 0)}; use --fresh or --out")
+    model.head.load_state_dict(ck["head"])
+    if model.tail_blocks:
+        model.backbone.load_state_dict(ck["backbone"])
+    anchors.data.copy_(ck["anchors"])
+    opt.load_state_dict(ck["opt"])
+    log.info("resumed from %s at epoch %d", ckpt, ck["epoch"] + 1)
+    return ck["epoch"] + 1
+
+
+def _save(ckpt: Path, model: SimCropEncoder, anchors, opt, epoch: int) -> None:
+    state = {
+        "head": model.head.state_dict(),
+        "anchors": anchors.detach(),
+        "opt": opt.state_dict(),
+        "epoch": epoch,
+        "tail_blocks": model.tail_blocks,
+    }
+    if model.tail_blocks:
+        state["backbone"] = model.backbone.state_dict()
+    tmp = ckpt.with_suffix(".tmp")
+    torch.save(state, tmp)
+    tmp.replace(ckpt)
+
+
 def run(config_path: str | None, resume: bool = True, out_dir: str | None = None) -> int:
     cfg = load_yaml_model(config_path, SimEncoderTrainConfig) if config_path else SimEncoderTrainConfig()
     out = Path(out_dir or cfg.out_dir)
     _setup(out)
     torch.set_num_threads(cfg.threads)
     torch.manual_seed(cfg.seed)
-    rng = np.random.default_rng(cfg.seed)
-    model = SimCropEncoder(cfg.dim, cfg.hidden, cfg.head_dropout)
+    model = SimCropEncoder(cfg.dim, cfg.hidden, cfg.head_dropout, cfg.tail_blocks)
     train, calib = _data(cfg)
     log.info(
         "crops: train %s, calibration %s",
@@ -254,35 +235,40 @@ def run(config_path: str | None, resume: bool = True, out_dir: str | None = None
     )
     feats = _features(model, train, out, "train", cfg.modalities)
     cal_feats = _features(model, calib, out, "calib", cfg.modalities)
-    # Cameras named together train one head: a thermal crop is another view of the same class.
-    x_all = torch.cat([feats[m] for m in cfg.modalities]).float()
+    # Cameras named together train one encoder: a thermal crop is another view of the same class.
+    views = [torch.cat([feats[m] for m in cfg.modalities])]
+    if cfg.flip_augment:
+        flipped = _features(model, train, out, "train", cfg.modalities, flip=True)
+        views.append(torch.cat([flipped[m] for m in cfg.modalities]))
     labels = torch.from_numpy(np.concatenate([train["y"]] * len(cfg.modalities)))
     anchors = torch.nn.Parameter(torch.randn(NUM_CLASSES, cfg.dim) * 0.1)
-    params = list(model.head.parameters()) + [anchors]
-    opt = torch.optim.AdamW(params, lr=cfg.lr, weight_decay=cfg.weight_decay)
+    groups = [{"params": list(model.head.parameters()) + [anchors], "lr": cfg.lr}]
+    if model.tail_blocks:
+        groups.append({"params": model.tail_parameters(), "lr": cfg.lr * cfg.tail_lr_scale})
+    opt = torch.optim.AdamW(groups, lr=cfg.lr, weight_decay=cfg.weight_decay)
     weights = class_weights_from_labels(labels, NUM_CLASSES)
     ckpt = out / "last.pt"
-    start = 0
-    if resume and ckpt.is_file():
-        ck = torch.load(ckpt, weights_only=True)
-        model.head.load_state_dict(ck["head"])
-        anchors.data.copy_(ck["anchors"])
-        opt.load_state_dict(ck["opt"])
-        start = ck["epoch"] + 1
-        log.info("resumed from %s at epoch %d", ckpt, start)
+    start = _resume(ckpt, model, anchors, opt) if resume else 0
     steps = len(labels) // cfg.batch_size
-    sched = one_cycle_schedule(opt, cfg.lr, steps, cfg.epochs, start)
+    sched = one_cycle_schedule(opt, [g["lr"] for g in groups], steps, cfg.epochs, start)
     for epoch in range(start, cfg.epochs):
-        model.head.train()
-        perm = torch.from_numpy(rng.permutation(len(labels)))
+        # Each epoch draws its own permutation and views from a generator seeded by the epoch, so a
+        # resumed run sees the batches an uninterrupted one would.
+        erng = np.random.default_rng([cfg.seed, epoch])
+        model.train()
+        perm = torch.from_numpy(erng.permutation(len(labels)))
+        view = torch.from_numpy(erng.integers(0, len(views), len(labels)))
         t0, tot = time.time(), 0.0
         for s in range(steps):
             idx = perm[s * cfg.batch_size : (s + 1) * cfg.batch_size]
-            z = model.embed_pooled(x_all[idx])
-            y = labels[idx]
+            x = views[0][idx]
+            for v in range(1, len(views)):
+                pick = view[idx] == v
+                x[pick] = views[v][idx[pick]]
+            z = model.embed_front(x.float())
             loss = teacher_loss(
                 z,
-                y,
+                labels[idx],
                 anchors,
                 weights,
                 logit_scale=cfg.logit_scale,
@@ -301,10 +287,7 @@ def run(config_path: str | None, resume: bool = True, out_dir: str | None = None
                 f" calibration per-crop macro-F1 {_per_crop(model, feats, train['y'], cal_feats, calib['y'])}"
             )
         log.info(msg)
-        tmp = ckpt.with_suffix(".tmp")
-        state = {"head": model.head.state_dict(), "anchors": anchors.detach(), "opt": opt.state_dict()}
-        torch.save(state | {"epoch": epoch}, tmp)
-        tmp.replace(ckpt)
+        _save(ckpt, model, anchors, opt, epoch)
     model.eval()
     enc_path = export_onnx(model, cfg.export_encoder, cfg.crop_size)
     report = write_prototypes(cfg, model, feats, train, cal_feats, calib)
