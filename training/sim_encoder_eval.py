@@ -42,6 +42,15 @@ def size_bin_table(y: np.ndarray, pred: np.ndarray, size_px: np.ndarray) -> dict
     return {"bins": table, "macro_f1": f1["macro_f1"], "accuracy": f1["accuracy"]}
 
 
+def subsample(crops: dict, per_class: int, seed: int = 0) -> dict:
+    """At most ``per_class`` crops of each class, drawn with ``seed`` (the drones outnumber the rest)."""
+    rng = np.random.default_rng(seed)
+    y = crops["y"]
+    idx = [rng.permutation(np.flatnonzero(y == c))[:per_class] for c in np.unique(y)]
+    keep = np.sort(np.concatenate(idx))
+    return {k: v[keep] for k, v in crops.items()}
+
+
 def evaluate(encoder: str, prototypes: dict[str, str], crops: dict, flip_tta: bool = True) -> dict:
     """Per camera ("rgb", "ir"), the size-bin table of ``crops`` (a ``load_parts`` dict)."""
     from perception.classification.encoder import OnnxEncoder
@@ -82,6 +91,9 @@ def main() -> None:
     ap.add_argument("--step", type=int, default=6, help="every n-th frame")
     ap.add_argument("--duration", type=float, default=8.0, help="seconds of each suite scenario")
     ap.add_argument("--cache", default="work/classifier/sim/eval", help="folder of the crop parts")
+    ap.add_argument(
+        "--max-per-class", type=int, default=0, help="at most this many crops per class (seeded; 0: all)"
+    )
     ap.add_argument("--json", help="also write the tables here")
     args = ap.parse_args()
     logging.basicConfig(level=logging.INFO, format="%(message)s")
@@ -100,7 +112,10 @@ def main() -> None:
         0,
         CropParams(),
     )
-    result = evaluate(args.encoder, {"rgb": args.rgb_prototypes, "ir": args.ir_prototypes}, load_parts(parts))
+    crops = load_parts(parts)
+    if args.max_per_class:
+        crops = subsample(crops, args.max_per_class)
+    result = evaluate(args.encoder, {"rgb": args.rgb_prototypes, "ir": args.ir_prototypes}, crops)
     print(format_table(result))
     if args.json:
         Path(args.json).write_text(json.dumps(result, indent=2) + "\n")

@@ -11,7 +11,7 @@ suite_step: 4
 suite_duration_s: 8.0
 whole_mixed_class: true
 full_step: 3
-samples: 6000
+samples: 3000
 samples_seed: 30
 max_suite_crops_per_class: 1500
 max_sample_crops_per_class: 800
