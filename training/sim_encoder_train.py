@@ -1,15 +1,18 @@
 """``eyeinsky train classifier_sim``: the simulated camera's crop encoder and its prototypes.
 
 The real encoders never saw a rendered target: the simulator's helicopter reads "drone" at 22 px
-with either camera, whatever prototypes sit beside it. This trains a twin of the RGB teacher
-(EfficientNet-Lite0 + LoRA + embedding head, same loss) on simulator crops, both cameras in one
-encoder (thermal crops are grey replicated to three channels, as the runtime feeds them), and
+with either camera, whatever prototypes sit beside it. This trains an EfficientNet-Lite0 encoder
+(``training.sim_encoder_model``: a frozen front, the last ``tail_blocks`` blocks fine-tuned, an
+embedding head; the RGB teacher's loss) on simulator crops, both cameras in one encoder (thermal
+crops are grey replicated to three channels, as the runtime feeds them), and
 writes one prototype file per camera. The simulator profile loads them; real cameras keep their
 encoders and prototype files, untouched.
 
 Data (``training.sim_crops``): the suite rendered with tuning seeds and random simulator samples;
 another tuning seed's crops calibrate (open-set threshold, softmax temperature) and report per crop.
-Resumable: a checkpoint every epoch in ``out_dir``.
+Resumable: the front's outputs are cached once per crop (batch by batch) and a checkpoint is written
+every epoch in ``out_dir``; each epoch's batches are drawn from the epoch's own seed, so a resumed run
+trains as an uninterrupted one.
 
     python -m training.sim_encoder_train --config configs/train/classifier_sim.yaml
 """
