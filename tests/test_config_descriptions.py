@@ -38,7 +38,6 @@ def _train_config_models() -> dict[str, type[BaseModel]]:
     return {
         "classifier.yaml": TrainClassifierConfig,
         "classifier_sim.yaml": SimEncoderTrainConfig,
-        "classifier_sim_ir.yaml": SimEncoderTrainConfig,
         "detector.yaml": DetectorTrainConfig,
         "detector_finetune.yaml": DetectorTrainConfig,
         "detector_long.yaml": DetectorTrainConfig,

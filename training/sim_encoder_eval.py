@@ -6,8 +6,7 @@ the prototype file's open-set threshold). Prints, per camera, each class's recal
 (the box's longer side, px) and the macro-F1 over all crops.
 
     python -m training.sim_encoder_eval --seeds 5 6 7
-    python -m training.sim_encoder_eval --encoder work/x/enc.onnx --ir-encoder work/x/enc.onnx \
-        --rgb-prototypes ... --ir-prototypes ...
+    python -m training.sim_encoder_eval --encoder work/x/enc.onnx --rgb-prototypes ... --ir-prototypes ...
 """
 
 from __future__ import annotations
@@ -52,17 +51,14 @@ def subsample(crops: dict, per_class: int, seed: int = 0) -> dict:
     return {k: v[keep] for k, v in crops.items()}
 
 
-def evaluate(
-    encoder: str | dict[str, str], prototypes: dict[str, str], crops: dict, flip_tta: bool = True
-) -> dict:
-    """Per camera ("rgb", "ir"), the size-bin table of ``crops`` (a ``load_parts`` dict); ``encoder``
-    is one file for both cameras or one per camera."""
+def evaluate(encoder: str, prototypes: dict[str, str], crops: dict, flip_tta: bool = True) -> dict:
+    """Per camera ("rgb", "ir"), the size-bin table of ``crops`` (a ``load_parts`` dict)."""
     from perception.classification.encoder import OnnxEncoder
     from perception.classification.prototypes import PrototypeClassifier
 
+    enc = OnnxEncoder(encoder, flip_tta=flip_tta)
     out = {}
     for m, path in prototypes.items():
-        enc = OnnxEncoder(encoder if isinstance(encoder, str) else encoder[m], flip_tta=flip_tta)
         clf = PrototypeClassifier.load(path, expected_dim=enc.dim)
         images = crops["rgb"] if m == "rgb" else np.repeat(crops["thermal"][..., None], 3, axis=-1)
         emb = np.concatenate([enc.embed(list(images[i : i + 256])) for i in range(0, len(images), 256)])
@@ -88,8 +84,7 @@ def format_table(result: dict) -> str:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--encoder", default="models/classifier/sim_encoder.onnx", help="RGB encoder")
-    ap.add_argument("--ir-encoder", default="models/classifier/sim_encoder_ir.onnx", help="thermal encoder")
+    ap.add_argument("--encoder", default="models/classifier/sim_encoder.onnx")
     ap.add_argument("--rgb-prototypes", default="models/classifier/prototypes_rgb_sim.npz")
     ap.add_argument("--ir-prototypes", default="models/classifier/prototypes_ir_sim.npz")
     ap.add_argument("--seeds", type=int, nargs="+", default=[5, 6, 7], help="suite seeds (tuning seeds)")
@@ -120,8 +115,7 @@ def main() -> None:
     crops = load_parts(parts)
     if args.max_per_class:
         crops = subsample(crops, args.max_per_class)
-    encoders = {"rgb": args.encoder, "ir": args.ir_encoder}
-    result = evaluate(encoders, {"rgb": args.rgb_prototypes, "ir": args.ir_prototypes}, crops)
+    result = evaluate(args.encoder, {"rgb": args.rgb_prototypes, "ir": args.ir_prototypes}, crops)
     print(format_table(result))
     if args.json:
         Path(args.json).write_text(json.dumps(result, indent=2) + "\n")

@@ -13,7 +13,6 @@ TRAINERS = {
     "classifier": ("training.classifier_train", "configs/train/classifier.yaml"),
     "distill": ("training.distill_train", "configs/train/distill_flip.yaml"),
     "classifier_sim": ("training.sim_encoder_train", "configs/train/classifier_sim.yaml"),
-    "classifier_sim_ir": ("training.sim_encoder_train", "configs/train/classifier_sim_ir.yaml"),
 }
 
 

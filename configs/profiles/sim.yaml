@@ -19,13 +19,11 @@ detector:
 # them (the real-camera default halves it).
 tracker:
   refind: {max_dist: 0.2}
-# The simulated camera's own crop encoders (trained on rendered targets of both cameras,
-# training/sim_encoder_train.py) and their prototypes: the thermal camera's has its last backbone
-# blocks fine-tuned (it separates thermal helicopters from drones better), the RGB camera's keeps the
-# frozen backbone (better there); real cameras keep the real-footage encoders and files.
+# The simulated camera's own crop encoder (trained on rendered targets, both cameras) and its
+# prototypes (training/sim_encoder_train.py); real cameras keep the real-footage encoders and files.
 classifier:
   rgb_encoder: models/classifier/sim_encoder.onnx
-  ir_encoder: models/classifier/sim_encoder_ir.onnx
+  ir_encoder: models/classifier/sim_encoder.onnx
   rgb_prototypes: models/classifier/prototypes_rgb_sim.npz
   ir_prototypes: models/classifier/prototypes_ir_sim.npz
 # The simulator is its own world: its targets' sizes are what its generator declares, not the real

@@ -78,7 +78,7 @@ def test_a_sim_source_applies_the_sim_profile_by_itself():
     assert cfg.classifier == AppConfig().classifier.model_copy(
         update={
             "rgb_encoder": "models/classifier/sim_encoder.onnx",
-            "ir_encoder": "models/classifier/sim_encoder_ir.onnx",
+            "ir_encoder": "models/classifier/sim_encoder.onnx",
             "rgb_prototypes": "models/classifier/prototypes_rgb_sim.npz",
             "ir_prototypes": "models/classifier/prototypes_ir_sim.npz",
         }

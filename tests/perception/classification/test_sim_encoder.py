@@ -66,5 +66,4 @@ def test_the_real_camera_keeps_the_real_encoders_and_prototypes():
         "models/classifier/prototypes_rgb.npz",
         "models/classifier/prototypes_ir.npz",
     )
-    assert sim.rgb_encoder == "models/classifier/sim_encoder.onnx"
-    assert sim.ir_encoder == "models/classifier/sim_encoder_ir.onnx"
+    assert sim.rgb_encoder == sim.ir_encoder == "models/classifier/sim_encoder.onnx"
