@@ -13,6 +13,7 @@ from mavlink_bridge.tlog import read_tlog
 from perception.geometry.rotations import matrix_to_euler, quat_to_matrix
 from sim_fixtures.replay import SITL_LOG_DIR
 from sim_fixtures.scenario import REPLAY_SCENARIOS, get_scenario
+from tests.sim_fixtures.camera_rates import camera_yaw_rate_deg
 
 NEW_LOGS = ("d_fast_yaw", "e_gimbal_sweep")
 
@@ -68,16 +69,6 @@ def test_the_gimbal_sweep_log_sweeps_pitch_and_yaw_with_fast_pans_while_the_vehi
     assert pan.max() > 50.0 and pan.min() < -50.0
 
 
-def _camera_yaw_rate_deg(sc, t: float, h: float = 0.05) -> float:
-    def fwd(tt: float) -> np.ndarray:
-        return sc.camera_at(tt).R_ned_from_cam[:, 2]  # optical axis in NED
-
-    a, b = fwd(t - h), fwd(t + h)
-    da = math.atan2(b[1], b[0]) - math.atan2(a[1], a[0])
-    da = (da + math.pi) % (2 * math.pi) - math.pi
-    return math.degrees(da / (2 * h))
-
-
 def _start(name: str) -> float:
     from sim_fixtures.suite import scenario_table
 
@@ -93,7 +84,7 @@ def test_t4s_camera_turns_at_the_logged_yaw_rate_through_the_fast_turns():
     t, _, _, _, heading = _log("d_fast_yaw")
     sc = get_scenario("T4", seed=0, width=96, height=96)
     times = np.arange(0.5, sc.num_frames / sc.fps - 0.5, 0.25)
-    cam = np.array([_camera_yaw_rate_deg(sc, ts) for ts in times])
+    cam = np.array([camera_yaw_rate_deg(sc, ts) for ts in times])
     logged = _rate(t, heading, times + _start("T4"))
     # within the mount's vibration and the tilted optical axis' share of the turn
     assert np.abs(cam - logged).max() < 2.0 and np.median(np.abs(cam - logged)) < 1.0
@@ -104,7 +95,7 @@ def test_t5s_camera_turns_with_the_vehicle_and_the_logged_gimbal_and_sees_its_dr
     t, _, _, g, heading = _log("e_gimbal_sweep")
     sc = get_scenario("T5", seed=0, width=96, height=96)
     times = np.arange(0.5, sc.num_frames / sc.fps - 0.5, 0.25)
-    cam = np.array([_camera_yaw_rate_deg(sc, ts) for ts in times])
+    cam = np.array([camera_yaw_rate_deg(sc, ts) for ts in times])
     at = times + _start("T5")
     logged = _rate(t, heading, at) + _rate(t, g[:, 2], at)  # vehicle turn plus the mount's pan
     assert np.abs(cam - logged).max() < 3.0 and np.median(np.abs(cam - logged)) < 1.0
