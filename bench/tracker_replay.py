@@ -247,8 +247,12 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _base_settings(recs: dict[str, Recording], defaults: bool) -> dict[str, Any]:
-    """The tracker settings a replay starts from: the recording's own, or the current defaults."""
+    """The tracker settings a replay starts from: the recording's own, or the current defaults (for
+    real clips the real profile's, as ``bench real`` runs them, not the sim profile of the default
+    source)."""
     if defaults:
+        if next(iter(recs.values())).meta.get("modality") == "real":
+            return real_clip_config(None).tracker.model_dump()
         return load_app_config(None, {}).tracker.model_dump()
     own = next(iter(recs.values())).meta["tracker"]
     try:

@@ -383,7 +383,7 @@ def available_peers() -> list[str]:
 
 def main(argv: list[str] | None = None) -> int:
     """Command line (see the module docstring)."""
-    from bench.tracker_replay import _base_settings, load, real_clip_config, tracker_config
+    from bench.tracker_replay import _base_settings, load, tracker_config
 
     p = argparse.ArgumentParser(prog="python -m bench.trackers", description=__doc__.split("\n\n")[0])
     p.add_argument("recordings", nargs="+", help="files written by bench.tracker_replay record / record-real")
@@ -417,11 +417,7 @@ def main(argv: list[str] | None = None) -> int:
         for path in args.recordings:
             recs = load(Path(path))
             first = next(iter(recs.values()))
-            base = _base_settings(recs, not args.recorded_settings)
-            if first.meta.get("modality") == "real" and not args.recorded_settings:
-                # Today's defaults as bench real runs them: the real profile's, not the sim's.
-                base = real_clip_config(None).tracker.model_dump()
-            cfg = tracker_config(base, args.set)
+            cfg = tracker_config(_base_settings(recs, not args.recorded_settings), args.set)
             fps = float(first.meta.get("fps") or 30.0)
             if first.meta.get("modality") == "real":
                 fps = 30.0
