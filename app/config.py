@@ -37,8 +37,10 @@ class SourceConfig(StrictModel):
     spec: str = Field(
         "sim:M2", description="video file | camera index | rtsp/http/gstreamer url | sim:<name>"
     )
-    modality: Literal["rgb", "ir"] = Field(
-        "rgb", description="what the camera sees: 'rgb' colour or 'ir' thermal (picks the models and tuning)"
+    modality: Literal["auto", "rgb", "ir"] = Field(
+        "auto",
+        description="what the camera sees: 'rgb' colour or 'ir' thermal (picks the models and tuning); "
+        "'auto': 'ir' when the first frame is grey, else 'rgb' (sim: sources render 'rgb')",
     )
     telemetry: str | None = Field(
         None, description="telemetry.csv or the flight's MAVLink .tlog beside a recorded video"

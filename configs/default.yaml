@@ -8,7 +8,7 @@
 
 source:
   spec: "sim:M2"          # video file | camera index | rtsp://... | gstreamer pipeline | sim:<scenario>
-  modality: rgb           # rgb | ir
+  modality: auto          # auto | rgb | ir; auto: ir when the first frame is grey (a thermal camera), else rgb
   telemetry: null         # telemetry.csv (layout: docs/INTERFACES.md) or the flight's .tlog beside a recorded video
   telemetry_offset_s: 0.0 # telemetry time at the video's first frame (a .tlog counts from its first ATTITUDE)
   hfov_rad: 0.6           # used when the video has no camera.json beside it

@@ -86,12 +86,12 @@ def _run(args: argparse.Namespace) -> int:
     from app.sinks.stream_sink import stream_hint
     from common.redaction import redact_text
 
-    print(f"eyeinsky run: {redact_text(cfg.source.spec)} ({cfg.source.modality}) -> {out_dir}")
+    print(f"eyeinsky run: {redact_text(cfg.source.spec)} -> {out_dir}")
     print(f"profile: {cfg.profile.name} ({cfg.profile.reason})")
     hint = stream_hint(cfg.stream, cfg.source.spec, str(out_dir))
     if hint:
         print(hint)
-    summary = run_session(cfg, out_dir)
+    summary = run_session(cfg, out_dir, announce=print)
     print(format_summary_table(summary))
     print(f"outputs in {out_dir}")
     if summary.get("stopped_by") == PIPELINE_FAILED:

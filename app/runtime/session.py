@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -149,10 +150,13 @@ def run_session(
     extra_sinks: list[Sink] | None = None,
     stop: StopFlag | None = None,
     progress: bool | None = None,
+    announce: Callable[[str], None] | None = None,
 ) -> dict[str, Any]:
     """Run the pipeline over the configured source and return the summary (also in ``summary.json``).
 
     ``pipeline``/``source`` default to the configured ones (tests and benchmarks pass their own).
+    ``announce`` gets one line saying the modality the source resolved to and why (``eyeinsky run``
+    prints it); ``config.json`` and the summary record the resolved modality, not ``auto``.
     Every sink is closed whatever happens, so outputs are complete after an error or a signal.
     """
     if source is None:
@@ -161,6 +165,11 @@ def run_session(
         if not source.info.live and not flown:  # a flown sim renders each frame when it is due
             source = Prefetch(source)
     info = source.info
+    if cfg.source.modality != info.modality:  # "auto", resolved by the source from its first frame
+        cfg = cfg.model_copy(update={"source": cfg.source.model_copy(update={"modality": info.modality})})
+    if announce is not None:
+        why = f" ({info.modality_reason})" if info.modality_reason else ""
+        announce(f"modality: {info.modality}{why}")
     mav_sink = None
     try:
         pipeline = pipeline or build_pipeline(cfg, info.modality, source.warnings)
@@ -269,6 +278,7 @@ def run_session(
     summary["source"] = {
         "name": redact_text(info.name),
         "modality": info.modality,
+        "modality_reason": info.modality_reason,
         "fps": info.fps,
         "live": info.live,
         "width": info.intrinsics.width,

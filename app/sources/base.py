@@ -43,6 +43,7 @@ class SourceInfo:
     num_frames: int | None = None  # None for live streams
     simulated: bool = False
     extra: dict = field(default_factory=dict)
+    modality_reason: str = ""  # why this modality: configured, or guessed from the first frame
 
 
 class FrameSource(Protocol):

@@ -36,7 +36,7 @@ def open_source(cfg: SourceConfig) -> FrameSource:
             raise InputError("sim: needs a scenario name, e.g. --source sim:M2")
         return SimSource(
             name,
-            cfg.modality,
+            "rgb" if cfg.modality == "auto" else cfg.modality,
             seed=cfg.sim_seed,
             width=cfg.sim_width,
             height=cfg.sim_height,

@@ -14,6 +14,7 @@ import cv2
 
 from app.errors import InputError
 from app.sources.base import SourceInfo, SourceItem
+from app.sources.modality_guess import RequestedModality, resolve_modality
 from perception.types import CameraIntrinsics, Frame, Modality
 
 log = logging.getLogger(__name__)
@@ -113,7 +114,7 @@ class LiveSource:
     def __init__(
         self,
         spec: str,
-        modality: Modality = "rgb",
+        modality: RequestedModality = "rgb",
         *,
         hfov_rad: float = 0.6,
         queue_size: int = 1,
@@ -134,6 +135,7 @@ class LiveSource:
         self.reconnects = 0
         self._cap, first = _call_interruptibly(self._open_first, lambda opened: opened[0].release())
         self._clock = clock
+        modality, modality_reason = resolve_modality(modality, first)
         h, w = first.shape[:2]
         rate = float(self._cap.get(cv2.CAP_PROP_FPS) or 0.0)
         rate = rate if 0.0 < rate < 1000.0 else 30.0
@@ -143,6 +145,7 @@ class LiveSource:
             fps=rate,
             intrinsics=CameraIntrinsics.from_hfov(w, h, hfov_rad),
             live=True,
+            modality_reason=modality_reason,
         )
         self.warnings: list[str] = []
         self._modality: Modality = modality

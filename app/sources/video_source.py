@@ -12,6 +12,7 @@ import cv2
 
 from app.errors import InputError
 from app.sources.base import SourceInfo, SourceItem
+from app.sources.modality_guess import RequestedModality, resolve_modality
 from app.sources.mp4_boxes import missing_index_reason
 from app.sources.stderr_capture import captured_stderr, native_reason
 from perception.types import CameraIntrinsics, Frame, Modality
@@ -47,7 +48,12 @@ class VideoFileSource:
     """
 
     def __init__(
-        self, path: str | Path, modality: Modality = "rgb", *, hfov_rad: float = 0.6, fps: float | None = None
+        self,
+        path: str | Path,
+        modality: RequestedModality = "rgb",
+        *,
+        hfov_rad: float = 0.6,
+        fps: float | None = None,
     ) -> None:
         self.path = Path(path)
         if self.path.is_dir():
@@ -71,6 +77,7 @@ class VideoFileSource:
         if native:  # opened after all: what FFmpeg said is a warning, and belongs on stderr as before
             print("\n".join(native), file=sys.stderr)
         self._first = first
+        modality, modality_reason = resolve_modality(modality, first)
         h, w = first.shape[:2]
         rate = fps or float(self._cap.get(cv2.CAP_PROP_FPS) or 0.0)
         if not (0.0 < rate < 1000.0):
@@ -92,6 +99,7 @@ class VideoFileSource:
             live=False,
             num_frames=count if count > 0 else None,
             extra={"gt_path": str(gt)} if gt.is_file() else {},
+            modality_reason=modality_reason,
         )
         self._modality: Modality = modality
 
