@@ -34,7 +34,7 @@ def open_source(cfg: SourceConfig) -> FrameSource:
         name = spec[4:]
         if not name:
             raise InputError("sim: needs a scenario name, e.g. --source sim:M2")
-        return SimSource(
+        sim = SimSource(
             name,
             "rgb" if cfg.modality == "auto" else cfg.modality,
             seed=cfg.sim_seed,
@@ -46,6 +46,9 @@ def open_source(cfg: SourceConfig) -> FrameSource:
             fps=cfg.fps,
             attitude_errors=attitude_errors_of(cfg),
         )
+        if cfg.modality == "auto":
+            sim.info.modality_reason = "auto: a sim: source renders its RGB image; --modality ir for thermal"
+        return sim
     if kind == "live":
         from app.sources.live_source import LiveSource
 

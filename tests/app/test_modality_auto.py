@@ -92,3 +92,17 @@ def test_a_grey_video_with_no_flags_runs_the_thermal_models_and_says_so(tmp_path
     rows = [json.loads(x) for x in (tmp_path / "out" / "tracks.jsonl").read_text().splitlines()]
     # The thermal camera's detector input is the frame itself (RGB frames are halved first).
     assert {r["modality"] for r in rows} == {"ir"} and rows[0]["width"] == 320
+
+
+def test_a_sim_source_renders_rgb_unless_told():
+    from app.config import SourceConfig
+    from app.sources.factory import open_source
+
+    auto = open_source(SourceConfig(spec="sim:M2", modality="auto", sim_duration_s=1.0))
+    told = open_source(SourceConfig(spec="sim:M2", modality="ir", sim_duration_s=1.0))
+    try:
+        assert auto.info.modality == "rgb" and "sim:" in auto.info.modality_reason
+        assert told.info.modality == "ir"
+    finally:
+        auto.close()
+        told.close()
