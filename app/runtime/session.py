@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+import math
 from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -170,6 +171,13 @@ def run_session(
     if announce is not None:
         why = f" ({info.modality_reason})" if info.modality_reason else ""
         announce(f"modality: {info.modality}{why}")
+        k = info.intrinsics
+        fov = math.degrees(2.0 * math.atan(k.width / (2.0 * k.fx)))
+        origin = info.extra.get("intrinsics_from")
+        # Ranges scale with the focal length: a user must see which one the run assumed.
+        announce(
+            f"camera: {k.width}x{k.height}, horizontal FOV {fov:.1f} deg" + (f" ({origin})" if origin else "")
+        )
     mav_sink = None
     try:
         pipeline = pipeline or build_pipeline(cfg, info.modality, source.warnings)

@@ -145,6 +145,7 @@ class LiveSource:
             fps=rate,
             intrinsics=CameraIntrinsics.from_hfov(w, h, hfov_rad),
             live=True,
+            extra={"intrinsics_from": "source.hfov_rad"},
             modality_reason=modality_reason,
         )
         self.warnings: list[str] = []

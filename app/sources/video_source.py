@@ -85,6 +85,7 @@ class VideoFileSource:
             rate = 30.0
         count = int(self._cap.get(cv2.CAP_PROP_FRAME_COUNT) or 0)
         K = read_camera_json(self.path.parent / "camera.json")  # noqa: N806
+        no_json = K is None
         if K is None:
             K = CameraIntrinsics.from_hfov(w, h, hfov_rad)  # noqa: N806
         elif (K.width, K.height) != (w, h):
@@ -98,7 +99,12 @@ class VideoFileSource:
             intrinsics=K,
             live=False,
             num_frames=count if count > 0 else None,
-            extra={"gt_path": str(gt)} if gt.is_file() else {},
+            extra={
+                **({"gt_path": str(gt)} if gt.is_file() else {}),
+                "intrinsics_from": "source.hfov_rad: no camera.json beside the video"
+                if no_json
+                else "camera.json",
+            },
             modality_reason=modality_reason,
         )
         self._modality: Modality = modality
