@@ -199,6 +199,11 @@ class ReentryConfig(StrictModel):
         ge=0.0,
         description="seconds the camera-fixed exit point stays a cue (0 = as long as it waits)",
     )
+    exit_camera_ends_behind: bool = Field(
+        True,
+        description="the camera-fixed exit point stops being a cue for good once the camera has turned "
+        "so far that the carried exit point is behind it (the view no longer looks where the track left)",
+    )
     exit_refute_s: float = Field(
         2.0,
         ge=0.0,

@@ -131,14 +131,22 @@ class ReentryPolicy:
             preds.edge.add(i)
 
     def carry(self, tracks: list[TrackRecord], motion: HomographyTransformation | None) -> None:
-        """Move every exit ray into the current image (kept homogeneous at unit length)."""
+        """Move every exit ray into the current image (kept homogeneous at unit length). Once a ray
+        turns behind the camera, the camera has turned over 90 degrees away from where its track
+        left: the edge it left by is no cue of it any more, even after the camera turns back
+        (``exit_camera_ends_behind``)."""
         if motion is None:
             return
+        drop_edge = self.cfg.exit_camera_ends_behind
         for t in tracks:
-            if t.exit.ray is not None:
-                r = motion.matrix @ t.exit.ray
+            e = t.exit
+            if e.ray is not None:
+                r = motion.matrix @ e.ray
                 n = float(np.linalg.norm(r))
-                t.exit.ray = r / n if n > 0 and np.isfinite(n) else None
+                e.ray = r / n if n > 0 and np.isfinite(n) else None
+                if drop_edge and e.ray is not None and e.ray[2] <= 1e-9 and e.point is not None:
+                    e.point = (math.nan, math.nan, e.point[2], e.point[3])
+                    e.held_edge = None
 
     def refute(self, tracks: list[TrackRecord], image_size: tuple[int, int] | None, clock: float) -> set[int]:
         """Indices of the parked tracks whose carried exit point has been in view for
