@@ -218,7 +218,7 @@ class ByteTracker:
             return preds, set()
         self.memory.prepare(preds, self._tracks, self._means, motion)
         self.reentry.edge_hypotheses(preds, self._tracks, self._clock)
-        self.reentry.carry(self._tracks, motion)
+        self.reentry.carry(self._tracks, motion, frame.image_size)
         return preds, self.reentry.refute(self._tracks, frame.image_size, self._clock)
 
     def _waits_for_heir(self, t: TrackRecord) -> bool:

@@ -199,10 +199,12 @@ class ReentryConfig(StrictModel):
         ge=0.0,
         description="seconds the camera-fixed exit point stays a cue (0 = as long as it waits)",
     )
-    exit_camera_ends_behind: bool = Field(
-        True,
+    exit_camera_max_turn: float = Field(
+        1.0,
+        ge=0.0,
         description="the camera-fixed exit point stops being a cue for good once the camera has turned "
-        "so far that the carried exit point is behind it (the view no longer looks where the track left)",
+        "away from where the track left: its carried exit point lies more than this many frame widths "
+        "(heights) outside the view, or behind the camera (0 = off)",
     )
     exit_refute_s: float = Field(
         2.0,

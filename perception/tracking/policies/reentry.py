@@ -42,6 +42,19 @@ def unit_ray(cx: float, cy: float) -> np.ndarray:
     return np.array([cx, cy, 1.0]) / float(np.hypot(np.hypot(cx, cy), 1.0))
 
 
+def _turned_away(ray: np.ndarray, image_size: tuple[int, int] | None, frames: float) -> bool:
+    """Whether a carried exit ray lies behind the camera, or more than ``frames`` frame widths
+    (heights) outside a view of ``image_size`` (unknown size: behind only)."""
+    x, y, z = ray.tolist()
+    if z <= 1e-9:
+        return True
+    if image_size is None:
+        return False
+    w, h = image_size
+    u, v = x / z, y / z
+    return u < -frames * w or u > (1 + frames) * w or v < -frames * h or v > (1 + frames) * h
+
+
 class ReentryPolicy:
     """Exit cues of tracks that left the view, and when they are matched, parked and dropped."""
 
@@ -130,23 +143,40 @@ class ReentryPolicy:
             preds.still[i] = np.array([cx - w / 2, cy - h / 2, cx + w / 2, cy + h / 2])
             preds.edge.add(i)
 
-    def carry(self, tracks: list[TrackRecord], motion: HomographyTransformation | None) -> None:
+    def carry(
+        self,
+        tracks: list[TrackRecord],
+        motion: HomographyTransformation | None,
+        image_size: tuple[int, int] | None = None,
+    ) -> None:
         """Move every exit ray into the current image (kept homogeneous at unit length). Once a ray
-        turns behind the camera, the camera has turned over 90 degrees away from where its track
-        left: the edge it left by is no cue of it any more, even after the camera turns back
-        (``exit_camera_ends_behind``)."""
+        lies more than ``exit_camera_max_turn`` frame sizes outside the view (or behind the camera),
+        the camera has turned away from where its track left: the edge it left by is no cue of it any
+        more, even after the camera turns back."""
         if motion is None:
             return
-        drop_edge = self.cfg.exit_camera_ends_behind
+        turn = self.cfg.exit_camera_max_turn
         for t in tracks:
             e = t.exit
-            if e.ray is not None:
-                r = motion.matrix @ e.ray
-                n = float(np.linalg.norm(r))
-                e.ray = r / n if n > 0 and np.isfinite(n) else None
-                if drop_edge and e.ray is not None and e.ray[2] <= 1e-9 and e.point is not None:
-                    e.point = (math.nan, math.nan, e.point[2], e.point[3])
-                    e.held_edge = None
+            if e.ray is None:
+                continue
+            r = motion.matrix @ e.ray
+            n = float(np.linalg.norm(r))
+            e.ray = r / n if n > 0 and np.isfinite(n) else None
+            if (
+                turn > 0
+                and e.ray is not None
+                and e.point is not None
+                and self._turned_from(t, image_size, turn)
+            ):
+                e.point = (math.nan, math.nan, e.point[2], e.point[3])
+                e.held_edge = None
+
+    def _turned_from(self, t: TrackRecord, image_size: tuple[int, int] | None, turn: float) -> bool:
+        """Whether the camera has turned away from where track ``t`` left, which it moved out of the
+        view by (a track that kept up with the camera may still be at the edge it left by)."""
+        e = t.exit
+        return _turned_away(e.ray, image_size, turn) and (math.isnan(e.point[0]) or self._camera_moved_it(t))
 
     def refute(self, tracks: list[TrackRecord], image_size: tuple[int, int] | None, clock: float) -> set[int]:
         """Indices of the parked tracks whose carried exit point has been in view for
@@ -249,21 +279,36 @@ class ReentryPolicy:
             wx, wy = u / w, v / w
         t.motion.steps.append((clock, cx - px, cy - py, cx - wx, cy - wy))
 
+    def _exit_motion(self, t: TrackRecord) -> tuple[float, float, float] | None:
+        """(image motion, motion against the world, both in px, and the seconds they span) over
+        the last second of consecutive hits of a track leaving the view; None when too few."""
+        steps = t.motion.steps
+        if len(steps) < 2:
+            return None
+        end = steps[-1][0]
+        recent = np.array([st for st in steps if st[0] >= end - _EXIT_MOTION_S])
+        if len(recent) < 2:
+            return None
+        span = end - recent[0, 0] + (recent[1, 0] - recent[0, 0])  # the first step's own time too
+        s = recent[:, 1:].sum(axis=0)
+        image, world = float(np.hypot(s[0], s[1])), float(np.hypot(s[2], s[3]))
+        if image < _MIN_EXIT_STEP_PX * len(recent):
+            return None
+        return image, world, span
+
+    def _camera_moved_it(self, t: TrackRecord) -> bool:
+        """Whether a track leaving the view moved in the image mostly by the camera's motion (its
+        motion against the world under ``exit_world_frac`` of its image motion)."""
+        frac = self.cfg.exit_world_frac
+        m = self._exit_motion(t) if frac > 0 else None
+        return m is not None and m[1] < frac * m[0]
+
     def _left_with_world(self, t: TrackRecord, image_size: tuple[int, int]) -> bool:
         """Whether a track leaving the view held still in the world while it was seen: over its last
         second of consecutive hits its image motion was mostly the camera's, and what was left is
         slow enough to keep it within the gate for ``max_s``."""
-        frac = self.cfg.exit_world_frac
-        steps = t.motion.steps
-        if frac <= 0 or len(steps) < 2:
+        if not self._camera_moved_it(t):
             return False
-        end = steps[-1][0]
-        recent = np.array([st for st in steps if st[0] >= end - _EXIT_MOTION_S])
-        if len(recent) < 2:
-            return False
-        span = end - recent[0, 0] + (recent[1, 0] - recent[0, 0])  # the first step's own time too
-        s = recent[:, 1:].sum(axis=0)
-        image, world = float(np.hypot(s[0], s[1])), float(np.hypot(s[2], s[3]))
+        _, world, span = self._exit_motion(t)
         drift = world / span * self.cfg.max_s  # px it would drift through the window
-        gate = self.cfg.max_dist * float(np.hypot(*image_size))
-        return image >= _MIN_EXIT_STEP_PX * len(recent) and world < frac * image and drift <= gate
+        return drift <= self.cfg.max_dist * float(np.hypot(*image_size))
