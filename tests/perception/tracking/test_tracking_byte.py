@@ -449,9 +449,11 @@ def test_only_a_target_that_held_still_in_the_world_leaves_its_exit_edge_to_othe
 def test_the_edge_where_a_track_left_stops_being_a_cue_after_exit_camera_max_s():
     # A camera that follows its target catches up within seconds; 10 s on, a target at that edge is a
     # newcomer (the carried exit point is 1800 px away). Kept for as long as the track waits
-    # (exit_camera_max_s 0), the edge hands it the old ID.
+    # (exit_camera_max_s 0, and not dropped for the camera's turn away either), the edge hands it
+    # the old ID.
     assert _leaves_while_the_camera_pans(-2.0, back_at=330) == {2}
-    assert _leaves_while_the_camera_pans(-2.0, back_at=330, cfg=TrackerConfig(exit_camera_max_s=0)) == {1}
+    keep = TrackerConfig(reentry={"exit_camera_max_s": 0, "exit_camera_max_turn": 0})
+    assert _leaves_while_the_camera_pans(-2.0, back_at=330, cfg=keep) == {1}
 
 
 def _still_target_pans_away_and_back(
