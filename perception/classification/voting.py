@@ -113,12 +113,7 @@ class TrackClassifier:
         for st in seen:
             st.since_vote += 1
         if due:
-            crops = [
-                square_crop(
-                    frame.image, t.box, self.encoder.input_size, self.cfg.padding, self.cfg.min_crop_px
-                )
-                for t, _ in due
-            ]
+            crops = [self.crop(frame, t) for t, _ in due]
             results = self.classifier.classify(self.encoder.embed(crops))
             for (_, st), cs in zip(due, results, strict=True):
                 st.add(cs, self.cfg.min_confidence, self.cfg.lock_after_votes)
@@ -130,6 +125,12 @@ class TrackClassifier:
         for k in stale:
             del self._state[k]
         return list(tracks)
+
+    def crop(self, frame: Frame, track: Track) -> np.ndarray:
+        """The encoder's crop of ``track`` in ``frame`` (a replay of recorded crops overrides it)."""
+        return square_crop(
+            frame.image, track.box, self.encoder.input_size, self.cfg.padding, self.cfg.min_crop_px
+        )
 
     def forget(self, track_ids: Sequence[int]) -> None:
         """Drop the votes of tracks the tracker removed."""
