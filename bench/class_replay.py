@@ -99,7 +99,12 @@ def record(cfg, scenarios, modality: str, duration_s: float | None, seed: int) -
         recs.append(rec)
         size = getattr(getattr(pipeline.classifier, "encoder", None), "input_size", cfg.classifier.crop_size)
         r = _Recorder(
-            pipeline.classifier, pipeline.geometry, rec, size, cfg.classifier.padding, cfg.classifier.min_crop_px
+            pipeline.classifier,
+            pipeline.geometry,
+            rec,
+            size,
+            cfg.classifier.padding,
+            cfg.classifier.min_crop_px,
         )
         pipeline.classifier, pipeline.geometry = r, r
 
@@ -137,7 +142,9 @@ class _ReplayClassifier(TrackClassifier):
         return self.crops_by_key[(frame.seq, track.track_id)]
 
 
-def replay(recs: list[ScenarioRecord], cfg, encoder=None, classifier=None, modality: str = "rgb") -> list[SimRun]:
+def replay(
+    recs: list[ScenarioRecord], cfg, encoder=None, classifier=None, modality: str = "rgb"
+) -> list[SimRun]:
     """The classify and geometry stages of ``cfg`` over ``recs``, as :class:`SimRun` objects.
 
     ``encoder`` / ``classifier`` (a :class:`PrototypeClassifier`) default to the configuration's.
@@ -208,6 +215,39 @@ def crop_table(recs: list[ScenarioRecord]) -> list[dict[str, Any]]:
     return rows
 
 
+def implied_sizes(recs: list[ScenarioRecord]) -> dict[str, list[float]]:
+    """Per true class, the target size the tracker's boxes imply: true range x the box's angular size
+    (its longer side, as ``geometry.size_measure: max``), on every frame a box pairs with a target."""
+    import math
+
+    out: dict[str, list[float]] = {}
+    for rec in recs:
+        fx = {fr.seq: fr.intrinsics.scaled_to(fr.width, fr.height).fx for fr in rec.frames}
+        for g, p in pairs(rec.gt, rec.pred):
+            if g.distance_m is None or not g.distance_m > 0 or p.frame not in fx:
+                continue
+            x1, y1, x2, y2 = p.box
+            theta = 2.0 * math.atan(max(x2 - x1, y2 - y1) / (2.0 * fx[p.frame]))
+            out.setdefault(g.label, []).append(g.distance_m * 2.0 * math.tan(theta / 2.0))
+    return out
+
+
+def fit_size_priors(
+    sizes: dict[str, list[float]], min_pairs: int = 100
+) -> dict[str, tuple[float, float, int]]:
+    """Log-normal fit per class of :func:`implied_sizes` (classes with ``min_pairs`` or more):
+    ``(median size m, relative sigma, pairs)``; the sigma is half the 16-84 % range in log size, which a
+    few boxes merged with a neighbour do not inflate as a standard deviation would."""
+    out = {}
+    for c, v in sorted(sizes.items()):
+        if len(v) < min_pairs:
+            continue
+        lv = np.log(np.asarray(v, np.float64))
+        p16, p50, p84 = np.percentile(lv, [16, 50, 84])
+        out[c] = (float(np.exp(p50)), float((p84 - p16) / 2.0), len(v))
+    return out
+
+
 def summary_line(runs: list[SimRun]) -> str:
     """Tracks right, macro-F1, per-class F1, median range error (right class), ±2σ share, per scenario."""
     cr = class_and_range(runs)
@@ -249,7 +289,11 @@ def main(argv: list[str] | None = None) -> int:
     r.add_argument("--scenarios", default=",".join(DEFAULT_SCENARIOS))
     r.add_argument("--duration", type=float, default=6.0)
     r.add_argument("--modalities", default="rgb,thermal")
+    r.add_argument("--fps", type=float, help="render at this frame rate (default: the sim profile's)")
     r.add_argument("--out", required=True, help="pickle written (one per seed)")
+    f = sub.add_parser("priors", help="size priors fitted to the boxes of recordings (training seeds)")
+    f.add_argument("recordings", nargs="+")
+    f.add_argument("--min-pairs", type=int, default=100, help="fewer paired boxes keep a class out")
     p = sub.add_parser("replay", help="classify and range a recording with a configuration")
     p.add_argument("recordings", nargs="+")
     p.add_argument("--config", help="configuration file over the sim profile")
@@ -261,7 +305,10 @@ def main(argv: list[str] | None = None) -> int:
         if args.seed >= 1011:
             print("seeds >= 1011 are the lead's fresh held-out seeds: not recorded here", file=sys.stderr)
             return 2
-        cfg = load_app_config(None, {"runtime": {"progress": False}}, profile="sim")
+        over: dict = {"runtime": {"progress": False}}
+        if args.fps:
+            over["source"] = {"fps": args.fps}
+        cfg = load_app_config(None, over, profile="sim")
         data = {
             m: record(cfg, args.scenarios.split(","), m, args.duration, args.seed)
             for m in args.modalities.split(",")
@@ -270,11 +317,30 @@ def main(argv: list[str] | None = None) -> int:
         out.parent.mkdir(parents=True, exist_ok=True)
         tmp = out.with_suffix(".tmp")
         with open(tmp, "wb") as f:
-            pickle.dump({"seed": args.seed, "duration": args.duration, "modalities": data}, f)
+            pickle.dump(
+                {"seed": args.seed, "duration": args.duration, "fps": cfg.source.fps, "modalities": data}, f
+            )
         tmp.replace(out)  # never a torn recording
         print(f"-> {out}")
         return 0
-    cfg = load_app_config(args.config, {"runtime": {"progress": False}, **_parse_set(args.set)}, profile="sim")
+    if args.cmd == "priors":
+        sizes: dict[str, list[float]] = {}
+        for path in args.recordings:
+            with open(path, "rb") as fh:
+                data = pickle.load(fh)
+            if not 100 <= data["seed"] <= 999:
+                print(f"{path}: seed {data['seed']}: priors are fitted on training seeds 100-999 only")
+                return 2
+            for recs in data["modalities"].values():
+                for c, v in implied_sizes(recs).items():
+                    sizes.setdefault(c, []).extend(v)
+        print("geometry:\n  size_measure: max\n  size_priors:")
+        for c, (size, sig, n) in fit_size_priors(sizes, args.min_pairs).items():
+            print(f"    {c}: {{size_m: {size:.2f}, sigma_rel: {sig:.2f}}}  # {n} boxes")
+        return 0
+    cfg = load_app_config(
+        args.config, {"runtime": {"progress": False}, **_parse_set(args.set)}, profile="sim"
+    )
     for path in args.recordings:
         with open(path, "rb") as f:
             data = pickle.load(f)
