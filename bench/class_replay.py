@@ -150,7 +150,6 @@ def replay(
     ``encoder`` / ``classifier`` (a :class:`PrototypeClassifier`) default to the configuration's.
     """
     from evaluation import Sequence
-
     from perception.classification.voting import build_track_classifier
 
     if encoder is None or classifier is None:
