@@ -85,9 +85,19 @@ def with_runtime_rows(
     crops_per_prototype: int,
     seed: int = 0,
     replace: bool = False,
+    min_class_crops: int = 1,
 ) -> PrototypeClassifier:
-    """``base``'s rows (unless ``replace``) plus up to ``k`` runtime-crop prototypes per class."""
-    protos, owner = class_prototypes(emb, y, k, seed, crops_per_prototype)
+    """``base``'s rows (unless ``replace``) plus up to ``k`` runtime-crop prototypes per class; a class
+    with fewer than ``min_class_crops`` runtime crops gets none (a prototype of a handful of crops of
+    one target is that target, not its class)."""
+    ok = np.isin(y, [c for c in np.unique(y) if np.sum(y == c) >= min_class_crops])
+    if replace and not np.all(np.isin(np.arange(len(base.class_names)), y[ok])):
+        raise ValueError("replace needs runtime crops of every class")
+    if not ok.any() or k == 0:  # no class has enough runtime crops: the base rows alone
+        return PrototypeClassifier(
+            base.prototypes, base.class_names, base.unknown_threshold, base.temperature, base.prototype_class
+        )
+    protos, owner = class_prototypes(emb[ok], y[ok], k, seed, crops_per_prototype)
     if not replace:
         protos = np.concatenate([base.prototypes, protos])
         owner = np.concatenate([base.prototype_class, owner])
@@ -105,7 +115,7 @@ def build(
     per_class: int = 1500,
     step: int = 1,
     replace: bool = False,
-    cache: dict | None = None,
+    min_class_crops: int = 1,
 ) -> tuple[PrototypeClassifier, dict]:
     """The prototype file of ``camera`` ("rgb" | "ir") with runtime-crop rows, and what it was made of."""
     enc = OnnxEncoder(encoder_path, flip_tta=True)
@@ -115,7 +125,9 @@ def build(
     keep = capped(y, per_class)
     emb = embed_all(enc, [crops[i] for i in keep])
     y = y[keep]
-    clf = with_runtime_rows(base, emb, y, k, crops_per_prototype, replace=replace)
+    clf = with_runtime_rows(
+        base, emb, y, k, crops_per_prototype, replace=replace, min_class_crops=min_class_crops
+    )
     info: dict = {"train_crops": np.bincount(y, minlength=len(CLASS_NAMES)).tolist()}
     if calibration:
         ccrops, cy, _ = runtime_crops(calibration, mod)
@@ -139,9 +151,18 @@ def save(clf: PrototypeClassifier, base_path: str, out: Path, info: dict) -> Non
     tmp = out.with_name(out.stem + ".tmp.npz")
     clf.save(tmp, crop_size=crop_size, prototype_source=np.array(source))
     tmp.replace(out)
-    out.with_suffix(".json").write_text(
-        json.dumps({"class_names": list(clf.class_names), **info}, indent=2) + "\n"
+    # The base file's account of how it was made stays; what this step changed is added to it.
+    base_json = Path(base_path).with_suffix(".json")
+    side = (
+        json.loads(base_json.read_text()) if base_json.is_file() else {"class_names": list(clf.class_names)}
     )
+    side.update(
+        temperature=clf.temperature,
+        unknown_threshold=clf.unknown_threshold,
+        prototypes_per_class=info.get("prototypes_per_class", side.get("prototypes_per_class")),
+        runtime_crops=info,
+    )
+    out.with_suffix(".json").write_text(json.dumps(side, indent=2) + "\n")
 
 
 def main() -> None:
@@ -156,6 +177,9 @@ def main() -> None:
     ap.add_argument("--per-class", type=int, default=1500, help="most runtime crops per class")
     ap.add_argument("--step", type=int, default=1, help="every n-th crop of a track")
     ap.add_argument("--replace", action="store_true", help="runtime rows only (drop the base rows)")
+    ap.add_argument(
+        "--min-class-crops", type=int, default=1, help="fewer runtime crops: no rows for the class"
+    )
     ap.add_argument("--out-dir", required=True)
     args = ap.parse_args()
     logging.basicConfig(level=logging.INFO, format="%(message)s")
@@ -172,6 +196,7 @@ def main() -> None:
             args.per_class,
             args.step,
             args.replace,
+            args.min_class_crops,
         )
         info.update(
             train=[str(p) for p in args.train], calibration=list(args.calibration), replace=args.replace
