@@ -121,9 +121,12 @@ def build(
     enc = OnnxEncoder(encoder_path, flip_tta=True)
     base = PrototypeClassifier.load(base_path, expected_dim=enc.dim)
     mod = CAMERAS[camera]
-    crops, y, _ = runtime_crops(train, mod, step)
+    if k == 0:  # a calibration only: no rows, no training crops to embed
+        crops, y = [], np.zeros(0, np.int64)
+    else:
+        crops, y, _ = runtime_crops(train, mod, step)
     keep = capped(y, per_class)
-    emb = embed_all(enc, [crops[i] for i in keep])
+    emb = embed_all(enc, [crops[i] for i in keep]) if len(keep) else np.zeros((0, enc.dim), np.float32)
     y = y[keep]
     clf = with_runtime_rows(
         base, emb, y, k, crops_per_prototype, replace=replace, min_class_crops=min_class_crops
@@ -170,7 +173,7 @@ def main() -> None:
     ap.add_argument("--encoder", default="models/classifier/sim_encoder.onnx")
     ap.add_argument("--rgb-base", default="models/classifier/prototypes_rgb_sim.npz")
     ap.add_argument("--ir-base", default="models/classifier/prototypes_ir_sim.npz")
-    ap.add_argument("--train", nargs="+", required=True, help="class_replay recordings of seeds 100-999")
+    ap.add_argument("--train", nargs="*", default=[], help="class_replay recordings of seeds 100-999")
     ap.add_argument("--calibration", nargs="*", default=[], help="recordings that refit the temperature")
     ap.add_argument("--k", type=int, default=8, help="most runtime prototypes per class")
     ap.add_argument("--crops-per-prototype", type=int, default=50)
