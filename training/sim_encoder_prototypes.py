@@ -201,9 +201,11 @@ def main() -> None:
             args.replace,
             args.min_class_crops,
         )
-        info.update(
-            train=[str(p) for p in args.train], calibration=list(args.calibration), replace=args.replace
-        )
+        if args.k:
+            info.update(train=[str(p) for p in args.train], replace=args.replace)
+        else:  # a calibration only: no rows were added
+            info.pop("train_crops", None)
+        info.update(calibration=list(args.calibration))
         save(clf, base, out / Path(base).name, info)
         log.info("%s: %s", cam, json.dumps(info))
 
