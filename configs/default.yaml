@@ -36,9 +36,12 @@ detector:
 # validation clips the wider gate handed an ID to a new track that was not the lost target.
 # Tracks started on a run's first frame are reported at once (ByteTrack's activation: no earlier
 # frame could have confirmed them); the stage default confirms every track at its second hit.
+# A matched track reports its Kalman box (ByteTrack's output), not the raw detection: the real
+# detector's boxes jitter from frame to frame and the filter averages that out.
 tracker:
   refind: {max_dist: 0.1}
   births: {first_frame: true}
+  output: {box: filtered}
 classifier: {}
 geometry: {}
 mavlink: {}

@@ -16,9 +16,11 @@ detector:
   flip_tta_rgb: false
   flip_tta_ir: true
 # The simulator's targets cross and re-enter often; the wider re-find gate of the stage default serves
-# them (the real-camera default halves it).
+# them (the real-camera default halves it). Its boxes are refined to the blob extent and hardly
+# jitter, so a track reports its detection's box, which the Kalman box only lags behind.
 tracker:
   refind: {max_dist: 0.2}
+  output: {box: detection}
 # The simulated camera's own crop encoder (trained on rendered targets, both cameras) and its
 # prototypes (training/sim_encoder_train.py); real cameras keep the real-footage encoders and files.
 classifier:

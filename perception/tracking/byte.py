@@ -407,9 +407,9 @@ class ByteTracker:
 
     def _outputs(self) -> list[Track]:
         cfg = self.cfg.output
-        tentative, lost = cfg.tentative, cfg.lost
+        tentative, lost, filtered = cfg.tentative, cfg.lost, cfg.box == "filtered"
         out: list[Track] = []
-        boxes = None  # Kalman boxes, for the tracks output without this frame's detection
+        boxes = None  # Kalman boxes: for tracks without this frame's detection, or all when filtered
         vel = self._means[:, 4:6].tolist()
         for i, t in enumerate(self._tracks):
             # A confirmed track that missed this frame has already turned LOST.
@@ -418,7 +418,7 @@ class ByteTracker:
                 state is _LOST and (not lost or self._waits_for_heir(t))
             ):
                 continue
-            box = t.last_det
+            box = None if filtered else t.last_det
             if box is None:
                 if boxes is None:  # rows of a row-major array: an output box is a plain (4,) array
                     boxes = np.ascontiguousarray(means_to_xyxy(self._means))

@@ -59,6 +59,12 @@ class OutputConfig(StrictModel):
 
     tentative: bool = Field(False, description="also return tentative tracks")
     lost: bool = Field(False, description="also return lost tracks still in the ordinary association")
+    box: Literal["detection", "filtered"] = Field(
+        "detection",
+        description="box of a track matched this frame: 'detection', its matched detection's; "
+        "'filtered', the Kalman state after the update (ByteTrack's output), which averages out the "
+        "detector's frame-to-frame jitter; a track output without a detection always gets the state",
+    )
 
 
 class MotionConfig(StrictModel):
@@ -226,6 +232,13 @@ class BirthsConfig(StrictModel):
         False,
         description="tracks started on the tracker's first frame are confirmed at once (ByteTrack's "
         "activation: no earlier frame could have confirmed them)",
+    )
+    first_frame_score: float = Field(
+        1.0,
+        ge=0.0,
+        le=1.0,
+        description="with first_frame: the score a detection of the first frame needs to start a track, "
+        "when below new_track_thresh (ByteTrack starts tracks at its high threshold)",
     )
     persistent: bool = Field(
         True,

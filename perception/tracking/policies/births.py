@@ -127,8 +127,10 @@ class BirthPolicy:
         self._clock += dt
         scores = frame.scores
         leftover = left_high + frame.low
-        out = Births(new=[d for d in leftover if scores[d] >= self.new_track_thresh])
-        if cfg.min_hits <= 1 or (self._frames == 1 and cfg.first_frame):
+        first = self._frames == 1 and cfg.first_frame
+        bar = min(self.new_track_thresh, cfg.first_frame_score) if first else self.new_track_thresh
+        out = Births(new=[d for d in leftover if scores[d] >= bar])
+        if cfg.min_hits <= 1 or first:
             out.confirmed.update(out.new)
         if frame.jump:  # chains are camera-fixed memory, meaningless in the new view
             self._chains = []
