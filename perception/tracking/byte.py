@@ -11,12 +11,13 @@
 6. update the matched tracks and mark the unmatched confirmed ones lost;
 7. start tracks from the unmatched high detections and drop the dead.
 
-The policies extend steps 2, 6 and 7 and can each be switched off in their config section: size and
-appearance memory (:mod:`.policies.memory`), re-find of tracks lost in view (:mod:`.policies.refind`),
-re-entry of tracks that left the view (:mod:`.policies.reentry`) and births of persistent low-score
-detections (:mod:`.policies.births`). A newborn track near where a lost one waits claims it and takes
-its ID once confirmed (:mod:`.policies.heirs`). After step 3 a track whose own box scored low gives a
-look-alike's box of another size back to the low stage (:mod:`.policies.own_box`).
+The policies extend steps 2, 6 and 7 and can each be switched off in their config section:
+size and appearance memory (:mod:`.policies.memory`), re-find of tracks lost in view
+(:mod:`.policies.refind`), re-entry of tracks that left the view (:mod:`.policies.reentry`) and
+births of persistent low-score detections (:mod:`.policies.births`). A newborn track near where a
+lost one waits claims it and takes its ID once confirmed (:mod:`.policies.heirs`). After step 3 a
+track whose own box scored low gives a look-alike's box of another size back to the low stage
+(:mod:`.policies.own_box`).
 """
 
 from __future__ import annotations
@@ -51,7 +52,6 @@ class _Frame:
     boxes: np.ndarray  # (D, 4) xyxy
     scores: np.ndarray  # (D,)
     embs: list[np.ndarray | None]  # appearance of each detection
-    classes: list[np.ndarray | None]  # class probabilities of each detection (the births' cue)
     looks: list[np.ndarray | None]  # what each adds to its track's appearance memory
     high: list[int]
     low: list[int]
@@ -179,7 +179,6 @@ class ByteTracker:
             boxes=boxes,
             scores=scores,
             embs=[d.embedding for d in dets],
-            classes=[d.class_scores for d in dets],
             looks=self.memory.looks(list(dets), boxes, image_size),
             high=high.nonzero()[0].tolist(),
             low=low.nonzero()[0].tolist(),

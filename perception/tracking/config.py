@@ -233,13 +233,6 @@ class BirthsConfig(StrictModel):
         description="tracks started on the tracker's first frame are confirmed at once (ByteTrack's "
         "activation: no earlier frame could have confirmed them)",
     )
-    first_frame_score: float = Field(
-        1.0,
-        ge=0.0,
-        le=1.0,
-        description="with first_frame: the score a detection of the first frame needs to start a track, "
-        "when below new_track_thresh (ByteTrack starts tracks at its high threshold)",
-    )
     persistent: bool = Field(
         True,
         description="also start tracks from leftover detections below new_track_thresh that persist: "
@@ -277,20 +270,6 @@ class BirthsConfig(StrictModel):
         description="rules evidence and either: the evidence a chain needs to be born, the sum over "
         "its detections of (score - evidence_floor) x the frame interval in seconds (0.005 at a floor "
         "of 0.54: 0.125 s at 0.58, 0.5 s at 0.55)",
-    )
-    class_agreement: float = Field(
-        1.01,
-        ge=0.0,
-        le=1.01,
-        description="rules window and either: a chain whose detections agree on a class (the peak of "
-        "their mean class distribution over persist_s at least this) is born at agreed_mean_score "
-        "instead of min_mean_score; a detection without class probabilities never agrees (above 1: off)",
-    )
-    agreed_mean_score: float = Field(
-        0.55,
-        ge=0.0,
-        le=1.0,
-        description="the mean score over persist_s a chain needs when its detections agree on a class",
     )
     max_shift: float = Field(
         0.5,

@@ -15,10 +15,6 @@ This policy adds two births to BYTE's:
   time, reaches ``evidence_s`` (a sequential test: a chain scoring well is born in a few frames,
   one near the floor late or never); ``either``, whichever comes first. A one-frame blip never
   lasts; a detection that jumps around breaks its chain every frame.
-  A second cue, the detector's class probabilities: a chain whose detections agree on one class
-  (the window's mean class distribution peaks at ``class_agreement``) is born by the window at the
-  lower ``agreed_mean_score``. Clutter the detector scores steadily but cannot name (a background
-  patch split between two classes) keeps the score bar; a faint target it names keeps a chain.
   Chains are not tracks: they are never output, matched by the BYTE stages, or heirs of lost tracks
   before they are born.
 - **first frame** (ByteTrack's activation): tracks started on the tracker's first frame are
@@ -49,7 +45,6 @@ class FrameDetections(Protocol):
 
     boxes: np.ndarray  # (D, 4) xyxy of every detection
     scores: np.ndarray  # (D,)
-    classes: list[np.ndarray | None]  # class probabilities of each detection, where it has them
     low: list[int]  # the low-score detections no confirmed track took
     motion: CoordinatesTransformation | None  # previous image -> this one; None: static
     jump: bool  # the view jumped
@@ -72,8 +67,7 @@ class _Chain:
     cy: float
     size: float  # sqrt(w h) of its last detection
     since: float  # the policy's clock at its first detection
-    recent: deque[tuple[float, float, np.ndarray | None]]  # (clock, score, class probabilities)
-    # of its detections within persist_s
+    recent: deque[tuple[float, float]]  # (clock, score) of its detections within persist_s
     evidence: float = 0.0  # sum of (score - evidence_floor) x frame interval over its detections
     hits: int = 1
     vx: float | None = None  # px/s in the current image; None until its second detection
@@ -81,15 +75,7 @@ class _Chain:
 
     def mean_score(self) -> float:
         """Mean score of its detections within the window."""
-        return sum(r[1] for r in self.recent) / len(self.recent)
-
-    def class_agreement(self) -> float:
-        """Peak of the mean class distribution of its detections within the window: high only when
-        they agree on one class with confidence (0 when any of them has no class probabilities)."""
-        probs = [r[2] for r in self.recent]
-        if any(p is None for p in probs):
-            return 0.0
-        return float(np.mean(probs, axis=0).max())
+        return sum(s for _, s in self.recent) / len(self.recent)
 
 
 def _off_tracks(boxes: np.ndarray, dets: list[int], tracks: np.ndarray) -> list[int]:
@@ -127,10 +113,8 @@ class BirthPolicy:
         self._clock += dt
         scores = frame.scores
         leftover = left_high + frame.low
-        first = self._frames == 1 and cfg.first_frame
-        bar = min(self.new_track_thresh, cfg.first_frame_score) if first else self.new_track_thresh
-        out = Births(new=[d for d in leftover if scores[d] >= bar])
-        if cfg.min_hits <= 1 or first:
+        out = Births(new=[d for d in leftover if scores[d] >= self.new_track_thresh])
+        if cfg.min_hits <= 1 or (self._frames == 1 and cfg.first_frame):
             out.confirmed.update(out.new)
         if frame.jump:  # chains are camera-fixed memory, meaningless in the new view
             self._chains = []
@@ -139,8 +123,7 @@ class BirthPolicy:
         faint = [d for d in leftover if cfg.min_score <= scores[d] < self.new_track_thresh]
         if faint:  # a faint box centred on a tracked target is a second box of it, not a newcomer
             faint = _off_tracks(frame.boxes, faint, track_boxes())
-        born = self._extend(frame.boxes, scores, frame.classes, faint, frame.motion, dt)
-        for d, chain in born.items():
+        for d, chain in self._extend(frame.boxes, scores, faint, frame.motion, dt).items():
             # Two chains on one target (the detector's duplicate boxes) reaching the bar together,
             # or a chain on a target starting an ordinary track this frame: one birth.
             if out.new and not _off_tracks(frame.boxes, [d], frame.boxes[out.new]):
@@ -162,7 +145,6 @@ class BirthPolicy:
         self,
         boxes: np.ndarray,
         scores: np.ndarray,
-        classes: list[np.ndarray | None],
         dets: list[int],
         motion: CoordinatesTransformation | None,
         dt: float,
@@ -200,7 +182,7 @@ class BirthPolicy:
                 c.vx = vx if c.vx is None else 0.5 * (c.vx + vx)
                 c.vy = vy if c.vy is None else 0.5 * (c.vy + vy)
             c.cx, c.cy, c.size, c.hits = float(cx), float(cy), float(sizes[j]), c.hits + 1
-            c.recent.append((clock, score, classes[dets[j]]))
+            c.recent.append((clock, score))
             while c.recent[0][0] < clock - cfg.persist_s - 1e-6:
                 c.recent.popleft()
             c.evidence += (score - cfg.evidence_floor) * dt
@@ -214,7 +196,7 @@ class BirthPolicy:
             if j not in taken:
                 cx, cy = float(z[j, 0]), float(z[j, 1])
                 score = float(scores[d])
-                chain = _Chain(cx, cy, float(sizes[j]), clock, deque([(clock, score, classes[d])]))
+                chain = _Chain(cx, cy, float(sizes[j]), clock, deque([(clock, score)]))
                 chain.evidence = (score - cfg.evidence_floor) * dt
                 kept.append(chain)
         self._chains = kept
@@ -228,10 +210,5 @@ class BirthPolicy:
         evidence = c.evidence >= cfg.evidence_s - 1e-12
         if cfg.rule == "evidence":
             return evidence
-        if self._clock - c.since < cfg.persist_s - 1e-6:
-            return cfg.rule == "either" and evidence
-        mean = c.mean_score()
-        window = mean >= cfg.min_mean_score or (
-            cfg.class_agreement <= 1.0 and mean >= cfg.agreed_mean_score and c.class_agreement() >= cfg.class_agreement
-        )
+        window = self._clock - c.since >= cfg.persist_s - 1e-6 and c.mean_score() >= cfg.min_mean_score
         return window or (cfg.rule == "either" and evidence)

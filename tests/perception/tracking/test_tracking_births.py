@@ -23,10 +23,6 @@ class _Frame:
     low: list[int] = field(default_factory=list)
     motion: HomographyTransformation | None = None
     jump: bool = False
-    classes: list = field(default_factory=list)
-
-    def __post_init__(self):
-        self.classes = self.classes or [None] * len(self.scores)
 
 
 def _box(cx, cy, size=20.0):
