@@ -32,6 +32,9 @@ PREVIOUS_REAL_CAMERA = {
 }
 # What configs/default.yaml sets for every camera beyond the stage defaults: first-frame activation.
 APP_TRACKER = {"tracker": {"births": {"first_frame": True}}}
+# What it sets for the real camera only (the sim profile restores the stage default): tracks report
+# their Kalman box.
+REAL_TRACKER = {"tracker": {"output": {"box": "filtered"}}}
 # What configs/default.yaml set for the simulated camera before it moved into configs/profiles/sim.yaml.
 PREVIOUS_SIM_DETECTOR = {
     "model": "models/detector/eyeinsky_det_sim_int8.onnx",
@@ -53,7 +56,7 @@ def test_a_real_source_with_no_config_gets_the_real_camera_settings():
     )
     expected = AppConfig().model_dump()
     expected = deep_merge(expected, PREVIOUS_REAL_CAMERA)
-    expected = deep_merge(expected, APP_TRACKER)
+    expected = deep_merge(deep_merge(expected, APP_TRACKER), REAL_TRACKER)
     got = cfg.model_dump()
     for key in ("profile", "source"):
         got.pop(key), expected.pop(key)
