@@ -10,7 +10,10 @@ compensation (the affine part, which is all BotSort applies); the others, which 
 fed detections in the first frame's coordinates (``+H``: the product of the homographies maps them
 back), the way norfair tracks in absolute coordinates. Peers run at the recording's frame rate with
 our config's score thresholds, lost buffer and confirmation count where they have one, their defaults
-otherwise (IoU gates, Kalman noise).
+otherwise (IoU gates, Kalman noise). boxmot ByteTrack has no birth threshold of its own: it starts
+tracks at its high threshold (our ``high_thresh``), the others at our ``new_track_thresh``. Each
+reports its own boxes: boxmot its Kalman state, roboflow and norfair the detection, ours what
+``tracker.output.box`` says (for real-clip recordings the real camera's setting).
 
     python -m bench.trackers work/rec/rgb.pkl [work/rec/real.pkl ...] [--peers all|none|NAME,...]
         [--per-sequence]
