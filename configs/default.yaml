@@ -37,11 +37,13 @@ detector:
 # Tracks started on a run's first frame are reported at once (ByteTrack's activation: no earlier
 # frame could have confirmed them); the stage default confirms every track at its second hit.
 # A matched track reports its Kalman box (ByteTrack's output), not the raw detection: the real
-# detector's boxes jitter from frame to frame and the filter averages that out.
+# detector's boxes jitter from frame to frame and the filter averages that out. Its velocity noise
+# is ByteTrack's (a quarter of the stage default), so that jitter moves the velocity less.
 tracker:
   refind: {max_dist: 0.1}
   births: {first_frame: true}
   output: {box: filtered}
+  kalman: {std_weight_velocity: 0.00625}
 classifier: {}
 geometry: {}
 mavlink: {}

@@ -17,10 +17,12 @@ detector:
   flip_tta_ir: true
 # The simulator's targets cross and re-enter often; the wider re-find gate of the stage default serves
 # them (the real-camera default halves it). Its boxes are refined to the blob extent and hardly
-# jitter, so a track reports its detection's box, which the Kalman box only lags behind.
+# jitter, so a track reports its detection's box, which the Kalman box only lags behind, and the
+# filter keeps the stage's velocity noise.
 tracker:
   refind: {max_dist: 0.2}
   output: {box: detection}
+  kalman: {std_weight_velocity: 0.025}
 # The simulated camera's own crop encoder (trained on rendered targets, both cameras) and its
 # prototypes (training/sim_encoder_train.py); real cameras keep the real-footage encoders and files.
 classifier:

@@ -32,9 +32,9 @@ PREVIOUS_REAL_CAMERA = {
 }
 # What configs/default.yaml sets for every camera beyond the stage defaults: first-frame activation.
 APP_TRACKER = {"tracker": {"births": {"first_frame": True}}}
-# What it sets for the real camera only (the sim profile restores the stage default): tracks report
-# their Kalman box.
-REAL_TRACKER = {"tracker": {"output": {"box": "filtered"}}}
+# What it sets for the real camera only (the sim profile restores the stage defaults): tracks report
+# their Kalman box, and the filter has ByteTrack's velocity noise.
+REAL_TRACKER = {"tracker": {"output": {"box": "filtered"}, "kalman": {"std_weight_velocity": 0.00625}}}
 # What configs/default.yaml set for the simulated camera before it moved into configs/profiles/sim.yaml.
 PREVIOUS_SIM_DETECTOR = {
     "model": "models/detector/eyeinsky_det_sim_int8.onnx",
