@@ -25,10 +25,15 @@ def _jittered(seed: int, frames: int = 90) -> list[tuple[np.ndarray, Detection]]
     return out
 
 
-def _run(box: str, seed: int) -> tuple[list[float], list[float], list[bool], list[float]]:
+def _run(
+    box: str, seed: int, velocity_noise: float | None = None
+) -> tuple[list[float], list[float], list[bool], list[float]]:
     """IoU with the truth of each reported box and of its detection, whether they are equal, and the
     reported box's centre ahead (+) or behind (-) the truth along the motion, px."""
-    tracker = ByteTracker(validate({"output": {"box": box}}, TrackerConfig, "tracker"))
+    settings: dict = {"output": {"box": box}}
+    if velocity_noise is not None:
+        settings["kalman"] = {"std_weight_velocity": velocity_noise}
+    tracker = ByteTracker(validate(settings, TrackerConfig, "tracker"))
     reported, detected, same, ahead = [], [], [], []
     for k, (truth, det) in enumerate(_jittered(seed)):
         tracks = tracker.update([det], None, k / FPS, (640, 480))
@@ -55,6 +60,15 @@ def test_the_filtered_box_is_nearer_the_truth_than_the_jittering_detections(seed
     assert np.mean(reported[settled]) > np.mean(detected[settled]) + 0.02
     # It follows the moving target rather than lagging behind it (2 px/frame).
     assert abs(np.mean(ahead[settled])) < 1.0
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_a_lower_velocity_noise_lets_the_filtered_box_average_more_of_the_jitter(seed):
+    # The real camera's setting (ByteTrack's velocity noise) against the stage's, same detections.
+    stage, *_ = _run("filtered", seed)
+    real, _, _, ahead = _run("filtered", seed, velocity_noise=0.00625)
+    assert np.mean(real[15:]) > np.mean(stage[15:]) + 0.01
+    assert abs(np.mean(ahead[15:])) < 1.0
 
 
 def test_an_unknown_box_choice_is_one_error_naming_the_key():
