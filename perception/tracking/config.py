@@ -59,6 +59,12 @@ class OutputConfig(StrictModel):
 
     tentative: bool = Field(False, description="also return tentative tracks")
     lost: bool = Field(False, description="also return lost tracks still in the ordinary association")
+    box: Literal["detection", "filtered"] = Field(
+        "detection",
+        description="box of a track matched this frame: 'detection', its matched detection's; "
+        "'filtered', the Kalman state after the update (ByteTrack's output), which averages out the "
+        "detector's frame-to-frame jitter; a track output without a detection always gets the state",
+    )
 
 
 class MotionConfig(StrictModel):
