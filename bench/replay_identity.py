@@ -29,10 +29,13 @@ from perception.tracking import ByteTracker
 FrameTracks = list[tuple[int, str, tuple[float, ...], float, int, int, int, tuple[float, float]]]
 
 
-def replay_tracks(path: Path, settings: list[str] | None = None) -> dict[str, list[FrameTracks]]:
-    """Every frame's output tracks of every recording in ``path`` under its own tracker settings."""
+def replay_tracks(
+    path: Path, settings: list[str] | None = None, defaults: bool = False
+) -> dict[str, list[FrameTracks]]:
+    """Every frame's output tracks of every recording in ``path`` under its own tracker settings
+    (``defaults``: today's default settings, for recordings made by older code)."""
     recs = load(path)
-    cfg = tracker_config(_base_settings(recs, False), settings or [])
+    cfg = tracker_config(_base_settings(recs, defaults), settings or [])
     out: dict[str, list[FrameTracks]] = {}
     for name, r in recs.items():
         tracker = ByteTracker(cfg)
@@ -95,9 +98,12 @@ def main(argv: list[str] | None = None) -> int:
     c.add_argument("--box-tol", type=float, default=0.0, help="largest box difference accepted, px")
     for q in (d, c):
         q.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="tracker setting")
+        q.add_argument(
+            "--defaults", action="store_true", help="today's default settings, not the recording's"
+        )
     args = p.parse_args(argv)
     try:
-        tracks = replay_tracks(Path(args.recording), args.set)
+        tracks = replay_tracks(Path(args.recording), args.set, args.defaults)
         if args.cmd == "dump":
             tmp = Path(args.out + ".tmp")
             with open(tmp, "wb") as f:

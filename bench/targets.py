@@ -80,10 +80,14 @@ def bench_count(
         for d in dets:  # as the pipeline does before its track stage: the look re-entry compares
             d.embedding = box_contrast(img, d.box)
         still = Homography.identity()  # made by the ego-motion stage, outside the track stage
-        t0, c0 = time.perf_counter(), time.thread_time()
+        # The CPU clock is read outside the wall clock's interval: on a KVM guest one read is a
+        # system call of ~5-10 us, which the track stage's wall time would otherwise include.
+        c0 = time.thread_time()
+        t0 = time.perf_counter()
         # The frame size, as the pipeline passes it: re-find and re-entry need it.
         tracks = tracker.update(dets, still, frame.timestamp, (width, height))
-        t1, c1 = time.perf_counter(), time.thread_time()
+        t1 = time.perf_counter()
+        c1 = time.thread_time()
         tracks = classifier.update(frame, tracks)
         t2 = time.perf_counter()
         tracks = [geometry.annotate(t, frame, att, pos) for t in tracks]

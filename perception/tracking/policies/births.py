@@ -123,6 +123,8 @@ class BirthPolicy:
         faint = [d for d in leftover if cfg.min_score <= scores[d] < self.new_track_thresh]
         if faint:  # a faint box centred on a tracked target is a second box of it, not a newcomer
             faint = _off_tracks(frame.boxes, faint, track_boxes())
+        if not faint and not self._chains:  # nothing to extend or start
+            return out
         for d, chain in self._extend(frame.boxes, scores, faint, frame.motion, dt).items():
             # Two chains on one target (the detector's duplicate boxes) reaching the bar together,
             # or a chain on a target starting an ordinary track this frame: one birth.

@@ -21,7 +21,7 @@ import numpy as np
 from perception.tracking.association import Predictions
 from perception.tracking.config import MemoryConfig
 from perception.tracking.motion import HomographyTransformation
-from perception.tracking.state import Memory, TrackRecord, cut_by_border, means_to_xyxy
+from perception.tracking.state import TrackRecord, cut_by_border
 from perception.types import Detection, TrackState
 
 _LOST = TrackState.LOST  # looked up once: enum class attributes are slow
@@ -75,15 +75,24 @@ class MemoryPolicy:
                     tracks[i].motion.last_seen = (p[0], p[1])
         for i, t in enumerate(tracks):
             if t.state is _LOST and t.motion.last_seen is not None:
-                wh = means[i, 2:4] if math.isnan(t.memory.wh[0]) else mem[i]
-                preds.still[i] = means_to_xyxy(np.concatenate([t.motion.last_seen, wh])[None])[0]
+                sized = not math.isnan(t.memory.wh[0])
+                preds.still[i] = _still_box(t.motion.last_seen, None if sized else means[i], t)
 
     @staticmethod
     def on_matches(tracks: list[TrackRecord], boxes: list[list[float]], looks: list) -> None:
         """Fold each matched detection's size (of its (cx, cy, w, h) box) and look (None: none)
         into its track's memory."""
-        with_look = [k for k, look in enumerate(looks) if look is not None]
-        if with_look:
-            Memory.add_appearances([tracks[k].memory for k in with_look], [looks[k] for k in with_look])
-        for t, (_, _, w, h) in zip(tracks, boxes, strict=True):
-            t.memory.add_size(w, h)
+        for t, (_, _, w, h), look in zip(tracks, boxes, looks, strict=True):
+            m = t.memory
+            if look is not None:
+                m.add_appearance(look)
+            m.add_size(w, h)
+
+
+def _still_box(seen: tuple[float, float], mean: np.ndarray | None, t: TrackRecord) -> np.ndarray:
+    """:func:`means_to_xyxy` of the last-seen centre at the remembered size (``mean``'s where there is
+    none), in plain floats: the same operations on one box, without numpy's per-call cost."""
+    cx, cy = seen
+    w, h = t.memory.wh if mean is None else (float(mean[2]), float(mean[3]))
+    hw, hh = max(w, 1.0) / 2, max(h, 1.0) / 2  # max keeps a NaN size NaN, as np.maximum does
+    return np.array([cx - hw, cy - hh, cx + hw, cy + hh])

@@ -24,9 +24,9 @@ from perception.tracking.costs import (
     normalised_centre_distance,
 )
 from perception.tracking.kalman import BoxKalman, _inv2, _inv_spd4
-from perception.tracking.policies.memory import MemoryPolicy
-from perception.tracking.state import Memory, cut_by_border, means_to_xyxy, xyxy_to_cxcywh
-from perception.types import Detection, Homography
+from perception.tracking.policies.memory import MemoryPolicy, _still_box
+from perception.tracking.state import Memory, TrackRecord, cut_by_border, means_to_xyxy, xyxy_to_cxcywh
+from perception.types import Detection, Homography, TrackState
 
 
 def _boxes(rng, n):
@@ -234,6 +234,51 @@ def test_batched_appearance_memory_equals_one_at_a_time():
         np.testing.assert_array_equal(b.appearance, s.appearance)
         np.testing.assert_array_equal(b.appearance_var, s.appearance_var)
         assert b.appearance_spread() == s.appearance_spread() or np.isnan(s.appearance_spread())
+
+
+def test_plain_float_appearance_memory_equals_the_vector_formula_to_the_bit():
+    # The running look is kept as plain floats; the vector form it replaces, on float32 and float64
+    # looks, must give the same mean, variance and spread bit for bit.
+    rng = np.random.default_rng(17)
+    for dtype, channels in itertools.product((np.float32, np.float64), (1, 3, 5)):
+        mem, mean, var = Memory(), None, None
+        for step in range(40):
+            look = (rng.normal(0, 0.3, channels) * 10.0 ** rng.integers(-3, 3)).astype(dtype)
+            mem.add_appearance(look)
+            x = np.asarray(look, dtype=float)
+            if mean is None:
+                mean, var = x.copy(), np.zeros_like(x)
+            else:
+                diff = x - mean
+                mean = mean + 0.2 * diff
+                var = (1 - 0.2) * (var + 0.2 * diff**2)
+            assert mem.appearance.tobytes() == mean.tobytes()
+            assert mem.appearance_var.tobytes() == var.tobytes()
+            spread = float(np.sqrt(var.sum())) if step >= 4 else float("nan")
+            assert mem.appearance_spread() == spread or (
+                np.isnan(spread) and np.isnan(mem.appearance_spread())
+            )
+
+
+def test_still_box_equals_the_kalman_box_formula_to_the_bit():
+    rng = np.random.default_rng(18)
+    for _ in range(500):
+        t = TrackRecord(1, TrackState.LOST, 0.9)
+        seen = tuple(rng.uniform(-50, 700, 2).tolist())
+        mean = np.concatenate([rng.uniform(0, 600, 2), rng.choice([0.2, 1.0, 7.3, np.nan], 2), np.zeros(4)])
+        if rng.random() < 0.5:
+            for _ in range(3):
+                t.memory.add_size(*rng.uniform(0.1, 40, 2).tolist())
+            wh = np.array(t.memory.wh)
+            got = _still_box(seen, None, t)
+        else:
+            wh = mean[2:4]
+            got = _still_box(seen, mean, t)
+        want = means_to_xyxy(np.concatenate([seen, wh])[None])[0]
+        assert (
+            np.array_equal(got, want, equal_nan=True)
+            and got.tobytes() == np.ascontiguousarray(want).tobytes()
+        )
 
 
 def test_box_conversions_round_trip():
