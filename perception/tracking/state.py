@@ -35,13 +35,6 @@ def _sorted_median(v: list[float]) -> float:
     return v[n // 2] if n % 2 else (v[n // 2 - 1] + v[n // 2]) / 2
 
 
-def _channels(emb: np.ndarray) -> list[float]:
-    """A look's channels as float64 values (plain Python floats)."""
-    if isinstance(emb, np.ndarray) and emb.ndim == 1 and emb.dtype.kind == "f" and emb.dtype.itemsize <= 8:
-        return emb.tolist()  # float16/32/64 to Python floats is exact, as to float64
-    return np.asarray(emb, dtype=float).ravel().tolist()
-
-
 @dataclass
 class Memory:
     """Sizes and look of a track's recent matched detections."""
@@ -49,11 +42,9 @@ class Memory:
     recent_w: deque[float] = field(default_factory=lambda: deque(maxlen=SIZE_HISTORY))
     recent_h: deque[float] = field(default_factory=lambda: deque(maxlen=SIZE_HISTORY))
     wh: tuple[float, float] = (float("nan"), float("nan"))  # their median; NaN while too few
+    appearance: np.ndarray | None = None  # running mean of ``Detection.embedding``
+    appearance_var: np.ndarray | None = None  # running variance about it, per channel
     appearance_n: int = 0
-    # The running mean and variance of the look, per channel, as plain floats: a look has a few
-    # channels, where each numpy call costs many times its arithmetic.
-    _mean: list[float] | None = field(default=None, repr=False)
-    _var: list[float] | None = field(default=None, repr=False)
     # recent_w and recent_h kept sorted as well: the median of every matched track, every frame,
     # without sorting the histories again.
     _sorted_w: list[float] = field(default_factory=list, repr=False)
@@ -81,45 +72,51 @@ class Memory:
             return None
         return _sorted_median(self._sorted_w), _sorted_median(self._sorted_h)
 
-    @property
-    def appearance(self) -> np.ndarray | None:
-        """Running mean of ``Detection.embedding``, None before the first."""
-        return None if self._mean is None else np.array(self._mean)
-
-    @property
-    def appearance_var(self) -> np.ndarray | None:
-        """Running variance about it, per channel."""
-        return None if self._var is None else np.array(self._var)
-
     def add_appearance(self, emb: np.ndarray) -> None:
-        """Fold one matched detection's appearance (a vector) into the running mean and variance."""
-        x = _channels(emb)
-        mean, var = self._mean, self._var
-        if mean is None or var is None:
-            self._mean, self._var = x, [0.0] * len(x)
+        """Fold one matched detection's appearance into the running mean and variance."""
+        emb = np.asarray(emb, dtype=float)
+        if self.appearance is None:
+            self.appearance, self.appearance_var = emb.copy(), np.zeros_like(emb)
         else:
-            # The float64 arithmetic of the vector form mean + r (x - mean), (1 - r)(var + r d^2),
-            # channel by channel: the same values.
-            rate, keep = APPEARANCE_RATE, 1 - APPEARANCE_RATE
-            new_mean, new_var = [], []
-            for xc, mc, vc in zip(x, mean, var, strict=True):
-                d = xc - mc
-                new_mean.append(mc + rate * d)
-                new_var.append(keep * (vc + rate * (d * d)))
-            self._mean, self._var = new_mean, new_var
+            diff = emb - self.appearance
+            self.appearance = self.appearance + APPEARANCE_RATE * diff
+            self.appearance_var = (1 - APPEARANCE_RATE) * (self.appearance_var + APPEARANCE_RATE * diff**2)
         self.appearance_n += 1
 
     @staticmethod
     def add_appearances(memories: list[Memory], embs: list[np.ndarray]) -> None:
-        """:meth:`add_appearance` of each memory with its embedding."""
-        for m, e in zip(memories, embs, strict=True):
-            m.add_appearance(e)
+        """:meth:`add_appearance` of each memory with its embedding, the running ones in one batch
+        (the same arithmetic row by row: per-record numpy calls on 3-vectors cost more than it)."""
+        pairs = list(zip(memories, embs, strict=True))
+        running = [(m, e) for m, e in pairs if m.appearance is not None]
+        one_by_one = [(m, e) for m, e in pairs if m.appearance is None]
+        if len(running) < 2:
+            one_by_one += running
+        else:
+            try:
+                e = np.array([x for _, x in running], dtype=float)
+                a = np.array([m.appearance for m, _ in running])
+                v = np.array([m.appearance_var for m, _ in running])
+                ok = e.ndim == 2 and e.shape == a.shape == v.shape
+            except ValueError:  # ragged
+                ok = False
+            if not ok:
+                one_by_one += running
+            else:
+                diff = e - a
+                a = a + APPEARANCE_RATE * diff
+                v = (1 - APPEARANCE_RATE) * (v + APPEARANCE_RATE * diff**2)
+                for (m, _), ar, vr in zip(running, a, v, strict=True):
+                    m.appearance, m.appearance_var = ar, vr
+                    m.appearance_n += 1
+        for m, x in one_by_one:
+            m.add_appearance(x)
 
     def appearance_spread(self) -> float:
         """Norm of the per-channel standard deviation of its appearance, NaN until enough samples."""
-        if self._var is None or self.appearance_n < MIN_APPEARANCE_SAMPLES:
+        if self.appearance_var is None or self.appearance_n < MIN_APPEARANCE_SAMPLES:
             return float("nan")
-        return float(np.sqrt(np.array(self._var).sum()))  # numpy's sum: its order of additions
+        return float(np.sqrt(self.appearance_var.sum()))
 
 
 @dataclass

@@ -21,7 +21,7 @@ import numpy as np
 from perception.tracking.association import Predictions
 from perception.tracking.config import MemoryConfig
 from perception.tracking.motion import HomographyTransformation
-from perception.tracking.state import TrackRecord, cut_by_border
+from perception.tracking.state import Memory, TrackRecord, cut_by_border
 from perception.types import Detection, TrackState
 
 _LOST = TrackState.LOST  # looked up once: enum class attributes are slow
@@ -82,11 +82,11 @@ class MemoryPolicy:
     def on_matches(tracks: list[TrackRecord], boxes: list[list[float]], looks: list) -> None:
         """Fold each matched detection's size (of its (cx, cy, w, h) box) and look (None: none)
         into its track's memory."""
-        for t, (_, _, w, h), look in zip(tracks, boxes, looks, strict=True):
-            m = t.memory
-            if look is not None:
-                m.add_appearance(look)
-            m.add_size(w, h)
+        with_look = [k for k, look in enumerate(looks) if look is not None]
+        if with_look:
+            Memory.add_appearances([tracks[k].memory for k in with_look], [looks[k] for k in with_look])
+        for t, (_, _, w, h) in zip(tracks, boxes, strict=True):
+            t.memory.add_size(w, h)
 
 
 def _still_box(seen: tuple[float, float], mean: np.ndarray | None, t: TrackRecord) -> np.ndarray:

@@ -236,30 +236,6 @@ def test_batched_appearance_memory_equals_one_at_a_time():
         assert b.appearance_spread() == s.appearance_spread() or np.isnan(s.appearance_spread())
 
 
-def test_plain_float_appearance_memory_equals_the_vector_formula_to_the_bit():
-    # The running look is kept as plain floats; the vector form it replaces, on float32 and float64
-    # looks, must give the same mean, variance and spread bit for bit.
-    rng = np.random.default_rng(17)
-    for dtype, channels in itertools.product((np.float32, np.float64), (1, 3, 5)):
-        mem, mean, var = Memory(), None, None
-        for step in range(40):
-            look = (rng.normal(0, 0.3, channels) * 10.0 ** rng.integers(-3, 3)).astype(dtype)
-            mem.add_appearance(look)
-            x = np.asarray(look, dtype=float)
-            if mean is None:
-                mean, var = x.copy(), np.zeros_like(x)
-            else:
-                diff = x - mean
-                mean = mean + 0.2 * diff
-                var = (1 - 0.2) * (var + 0.2 * diff**2)
-            assert mem.appearance.tobytes() == mean.tobytes()
-            assert mem.appearance_var.tobytes() == var.tobytes()
-            spread = float(np.sqrt(var.sum())) if step >= 4 else float("nan")
-            assert mem.appearance_spread() == spread or (
-                np.isnan(spread) and np.isnan(mem.appearance_spread())
-            )
-
-
 def test_still_box_equals_the_kalman_box_formula_to_the_bit():
     rng = np.random.default_rng(18)
     for _ in range(500):
