@@ -16,6 +16,7 @@ NDIM = 4
 _EYE3 = np.eye(3)
 _SIZE_IDX = np.array([2, 3, 6, 7])  # w, h and their velocities in the state
 _SIZE_COLS8 = np.array([2, 3] * 4)  # w, h of the state, once per block of the noise diagonal
+_DT_FLAT = np.arange(NDIM) * (2 * NDIM + 1) + NDIM  # F[i, i + 4] in the flattened 8x8 F
 
 
 class BoxKalman:
@@ -89,9 +90,7 @@ class BoxKalman:
         if len(mean) == 0:
             return mean, cov
         F = self._f  # noqa: N806
-        # The frame interval varies in its last bits: set, not rebuilt (four item writes cost less
-        # than one fancy-indexed write).
-        F[0, 4] = F[1, 5] = F[2, 6] = F[3, 7] = dt
+        F.ravel()[_DT_FLAT] = dt  # the frame interval varies in its last bits: set, not rebuilt
         q = self.process_noise_diag(mean, dt)
         mean = mean @ F.T
         cov = F @ cov @ F.T
@@ -106,13 +105,11 @@ class BoxKalman:
         """
         if len(mean) == 0:
             return mean, cov
-        r = np.maximum(z[:, 2:4], self.min_size)  # R's diagonal: [w, h, w, h] ...
+        r = np.maximum(z[:, _SIZE_COLS8[:NDIM]], self.min_size)  # R's diagonal: [w, h, w, h] ...
         r *= self.wp
         np.square(r, out=r)  # ... as (wp * size)^2
         S = cov[:, :NDIM, :NDIM].copy()  # noqa: N806
-        d = _diagonal(S)
-        d[:, :2] += r  # the centre's and the size's noise both scale with the size
-        d[:, 2:] += r
+        _diagonal(S)[:] += r
         K = cov[:, :, :NDIM] @ _inv_spd4(S)  # noqa: N806  (P H^T S^-1)
         y = z - mean[:, :NDIM]
         mean = mean + (K @ y[:, :, None])[:, :, 0]
