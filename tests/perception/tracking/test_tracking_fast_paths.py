@@ -24,9 +24,9 @@ from perception.tracking.costs import (
     normalised_centre_distance,
 )
 from perception.tracking.kalman import BoxKalman, _inv2, _inv_spd4
-from perception.tracking.policies.memory import MemoryPolicy
-from perception.tracking.state import Memory, cut_by_border, means_to_xyxy, xyxy_to_cxcywh
-from perception.types import Detection, Homography
+from perception.tracking.policies.memory import MemoryPolicy, _still_box
+from perception.tracking.state import Memory, TrackRecord, cut_by_border, means_to_xyxy, xyxy_to_cxcywh
+from perception.types import Detection, Homography, TrackState
 
 
 def _boxes(rng, n):
@@ -234,6 +234,27 @@ def test_batched_appearance_memory_equals_one_at_a_time():
         np.testing.assert_array_equal(b.appearance, s.appearance)
         np.testing.assert_array_equal(b.appearance_var, s.appearance_var)
         assert b.appearance_spread() == s.appearance_spread() or np.isnan(s.appearance_spread())
+
+
+def test_still_box_equals_the_kalman_box_formula_to_the_bit():
+    rng = np.random.default_rng(18)
+    for _ in range(500):
+        t = TrackRecord(1, TrackState.LOST, 0.9)
+        seen = tuple(rng.uniform(-50, 700, 2).tolist())
+        mean = np.concatenate([rng.uniform(0, 600, 2), rng.choice([0.2, 1.0, 7.3, np.nan], 2), np.zeros(4)])
+        if rng.random() < 0.5:
+            for _ in range(3):
+                t.memory.add_size(*rng.uniform(0.1, 40, 2).tolist())
+            wh = np.array(t.memory.wh)
+            got = _still_box(seen, None, t)
+        else:
+            wh = mean[2:4]
+            got = _still_box(seen, mean, t)
+        want = means_to_xyxy(np.concatenate([seen, wh])[None])[0]
+        assert (
+            np.array_equal(got, want, equal_nan=True)
+            and got.tobytes() == np.ascontiguousarray(want).tobytes()
+        )
 
 
 def test_box_conversions_round_trip():
