@@ -87,7 +87,8 @@ def test_a_grey_video_with_no_flags_runs_the_thermal_models_and_says_so(tmp_path
     said: list[str] = []
     summary = run_session(cfg, tmp_path / "out", announce=said.append)
     assert said[0].startswith("modality: ir (auto: the first frame is grey")
-    assert said[1] == "camera: 320x256, horizontal FOV 34.4 deg (source.hfov_rad: no camera.json beside the video)"
+    fov = "camera: 320x256, horizontal FOV 34.4 deg"
+    assert said[1] == f"{fov} (source.hfov_rad: no camera.json beside the video)"
     assert summary["source"]["modality"] == "ir"
     assert json.loads((tmp_path / "out" / "config.json").read_text())["source"]["modality"] == "ir"
     rows = [json.loads(x) for x in (tmp_path / "out" / "tracks.jsonl").read_text().splitlines()]

@@ -11,7 +11,7 @@ from app.config import AppConfig, load_app_config
 from app.config_loading import deep_merge, validate
 from app.runtime.session import run_session
 from app.sources.memory import prerender_sim
-from tests.app.test_config_app import APP_TRACKER, PREVIOUS_REAL_CAMERA
+from tests.app.test_config_app import APP_TRACKER, PREVIOUS_REAL_CAMERA, REAL_TRACKER
 
 FRAMES = 12
 
@@ -33,10 +33,15 @@ def test_a_video_with_no_config_gives_the_detections_of_the_previous_real_camera
     assert new.profile.name == "real"
     before = validate(
         deep_merge(
-            deep_merge(deep_merge(AppConfig().model_dump(), PREVIOUS_REAL_CAMERA), APP_TRACKER), flags
+            deep_merge(
+                deep_merge(deep_merge(AppConfig().model_dump(), PREVIOUS_REAL_CAMERA), APP_TRACKER),
+                REAL_TRACKER,
+            ),
+            flags,
         ),
         AppConfig,
     )
+    # The real camera's tracker output settings (REAL_TRACKER) came after that config: "before" gets them.
     assert new.model_dump(exclude={"profile"}) == before.model_dump(exclude={"profile"})
     outs = []
     for name, cfg in (("new", new), ("before", before)):
