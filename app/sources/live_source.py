@@ -135,7 +135,9 @@ class LiveSource:
         self.reconnects = 0
         self._cap, first = _call_interruptibly(self._open_first, lambda opened: opened[0].release())
         self._clock = clock
-        modality, modality_reason = resolve_modality(modality, first)
+        first_t = clock()
+        looked_at: list[tuple[Any, float]] = []  # frames the modality guess read past the first
+        modality, modality_reason = resolve_modality(modality, self._first_frames(first, looked_at))
         h, w = first.shape[:2]
         rate = float(self._cap.get(cv2.CAP_PROP_FPS) or 0.0)
         rate = rate if 0.0 < rate < 1000.0 else 30.0
@@ -159,9 +161,22 @@ class LiveSource:
         self._stop = threading.Event()
         self._stop_request: StopRequest | None = None
         self._seq = 0
-        self._push(first, self._clock())
+        self._push(first, first_t)
+        for img, t in looked_at:  # delivered like any other frame (or counted as dropped)
+            self._push(img, t)
         self._thread = threading.Thread(target=self._reader, name=f"capture:{spec}", daemon=True)
         self._thread.start()
+
+    def _first_frames(self, first: Any, looked_at: list[tuple[Any, float]]) -> Iterator[Any]:
+        """``first``, then what the camera delivers next (read only if the modality guess asks),
+        each also kept in ``looked_at`` with its grab time so that it still reaches the pipeline."""
+        yield first
+        while True:
+            ok, img = self._cap.read()
+            if not ok or img is None:
+                return
+            looked_at.append((img, self._clock()))
+            yield img
 
     def _open_first(self) -> tuple[Any, Any]:
         cap = self._factory(self._spec)

@@ -38,6 +38,21 @@ def read_camera_json(path: Path) -> CameraIntrinsics | None:
         raise InputError(f"{path}: invalid camera.json ({exc})") from None
 
 
+def _frames_from(first, path: Path) -> Iterator:
+    """``first``, then the file's next frames from a second decoder (only decoded if asked for)."""
+    yield first
+    cap = cv2.VideoCapture(str(path))
+    try:
+        cap.read()  # the first frame again
+        while True:
+            ok, img = cap.read()
+            if not ok or img is None:
+                return
+            yield img
+    finally:
+        cap.release()
+
+
 class VideoFileSource:
     """Decodes a video file frame by frame.
 
@@ -77,7 +92,7 @@ class VideoFileSource:
         if native:  # opened after all: what FFmpeg said is a warning, and belongs on stderr as before
             print("\n".join(native), file=sys.stderr)
         self._first = first
-        modality, modality_reason = resolve_modality(modality, first)
+        modality, modality_reason = resolve_modality(modality, _frames_from(first, self.path))
         h, w = first.shape[:2]
         rate = fps or float(self._cap.get(cv2.CAP_PROP_FPS) or 0.0)
         if not (0.0 < rate < 1000.0):

@@ -49,11 +49,40 @@ def test_an_explicit_modality_wins_over_the_guess(tmp_path):
         assert src.info.modality == "rgb"
     finally:
         src.close()
-    assert resolve_modality("ir", np.zeros((4, 4, 3), np.uint8) + [0, 90, 200])[0] == "ir"
+    assert resolve_modality("ir", [np.zeros((4, 4, 3), np.uint8) + [0, 90, 200]])[0] == "ir"
 
 
 def test_a_single_channel_frame_is_thermal():
-    assert resolve_modality("auto", np.zeros((16, 16), np.uint8))[0] == "ir"
+    rng = np.random.default_rng(0)
+    assert resolve_modality("auto", [rng.integers(0, 255, (16, 16), dtype=np.uint8)])[0] == "ir"
+
+
+def _blank_then(path, picture_grey: bool, blank: int = 5):
+    # A camera that starts with black frames (or a thermal camera's closed shutter), then the picture.
+    src = prerender_sim("M2", "ir" if picture_grey else "rgb", width=320, height=256, frames=FRAMES)
+    w = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"mp4v"), 30.0, (320, 256))
+    for _ in range(blank):
+        w.write(np.zeros((256, 320, 3), np.uint8))
+    for item in src:
+        img = item.frame.image
+        w.write(cv2.cvtColor(img, cv2.COLOR_GRAY2BGR) if img.ndim == 2 else img)
+    w.release()
+    return path
+
+
+def test_blank_first_frames_are_looked_past(tmp_path):
+    for grey, want in ((True, "ir"), (False, "rgb")):
+        src = VideoFileSource(_blank_then(tmp_path / f"{want}.mp4", grey), "auto")
+        try:
+            assert src.info.modality == want, src.info.modality_reason
+            assert next(iter(src)).frame.image.max() == 0  # the run itself still starts at frame 0
+        finally:
+            src.close()
+
+
+def test_frames_that_stay_blank_assume_rgb_and_say_so():
+    modality, why = resolve_modality("auto", (np.zeros((8, 8, 3), np.uint8) for _ in range(100)))
+    assert modality == "rgb" and "blank" in why
 
 
 class _GreyCapture:
@@ -61,7 +90,7 @@ class _GreyCapture:
         return True
 
     def read(self):
-        return True, np.full((24, 32, 3), 80, np.uint8)
+        return True, np.random.default_rng(1).integers(0, 255, (24, 32, 1), dtype=np.uint8).repeat(3, 2)
 
     def get(self, prop):
         return 0.0
@@ -86,7 +115,7 @@ def test_a_grey_video_with_no_flags_runs_the_thermal_models_and_says_so(tmp_path
     assert cfg.source.modality == "auto"
     said: list[str] = []
     summary = run_session(cfg, tmp_path / "out", announce=said.append)
-    assert said[0].startswith("modality: ir (auto: the first frame is grey")
+    assert said[0].startswith("modality: ir (auto: the picture is grey")
     fov = "camera: 320x256, horizontal FOV 34.4 deg"
     assert said[1] == f"{fov} (source.hfov_rad: no camera.json beside the video)"
     assert summary["source"]["modality"] == "ir"
@@ -108,3 +137,29 @@ def test_a_sim_source_renders_rgb_unless_told():
     finally:
         auto.close()
         told.close()
+
+
+class _BlankThenGreyCapture(_GreyCapture):
+    def __init__(self):
+        self.n = 0
+
+    def read(self):
+        self.n += 1
+        if self.n <= 3:
+            return True, np.zeros((24, 32, 3), np.uint8)
+        if self.n > 6:
+            return False, None
+        return super().read()
+
+
+def test_a_live_camera_that_starts_blank_is_judged_on_its_picture_and_loses_no_frame():
+    src = LiveSource(
+        "cam", "auto", capture_factory=lambda s: _BlankThenGreyCapture(), queue_size=16, read_timeout_s=0.1
+    )
+    try:
+        assert src.info.modality == "ir"
+        items = list(src)
+        assert len(items) == 6 and src.dropped == 0  # the frames the guess read past still arrive
+        assert [it.frame.image.max() == 0 for it in items[:4]] == [True, True, True, False]
+    finally:
+        src.close()
