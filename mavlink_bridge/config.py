@@ -220,6 +220,17 @@ class MavlinkConfig(StrictModel):
             raise ValueError(f"unknown MAVLink message name(s) {', '.join(bad)}")
         return v
 
+    @model_validator(mode="after")
+    def _gcs_needs_the_autopilot_link(self) -> MavlinkConfig:
+        # The GCS endpoint carries copies of what the autopilot link sends; alone it would be
+        # accepted and stay silent, which a user cannot tell from a broken ground station.
+        if self.gcs_url is not None and self.url is None:
+            raise ValueError(
+                "gcs_url (--mavlink-gcs) copies the autopilot link's ADSB_VEHICLE to the ground "
+                "station, so it needs url (--mavlink) too"
+            )
+        return self
+
     @field_validator("url", "gcs_url")
     @classmethod
     def _url_shape(cls, v: str | None) -> str | None:

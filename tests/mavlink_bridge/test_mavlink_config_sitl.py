@@ -30,3 +30,10 @@ def test_mavlink_gcs_flag_sets_the_second_endpoint():
 def test_bad_values_name_their_key(key, value, match):
     with pytest.raises(ConfigError, match=match):
         load_app_config(overrides={"mavlink": {key: value}})
+
+
+def test_a_gcs_endpoint_without_the_autopilot_link_is_one_clear_error():
+    # Alone it would be accepted and send nothing: the bridge only starts with the autopilot link.
+    args = build_parser().parse_args(["run", "--mavlink-gcs", "udpout:127.0.0.1:14550"])
+    with pytest.raises(ConfigError, match=r"gcs_url \(--mavlink-gcs\).*needs url \(--mavlink\)"):
+        load_app_config(overrides=cli_overrides(args))
