@@ -157,13 +157,14 @@ class BirthPolicy:
         z = xyxy_to_cxcywh(boxes[dets]) if dets else np.zeros((0, 4))
         sizes = np.sqrt(np.maximum(z[:, 2] * z[:, 3], 0.0))
         chains = self._chains
+        centres = np.array([[c.cx, c.cy] for c in chains]) if chains else np.zeros((0, 2))
         if chains and motion is not None:
-            pts = motion.warp_points(np.array([[c.cx, c.cy] for c in chains]))
-            for c, (px, py) in zip(chains, pts.tolist(), strict=True):
+            centres = motion.warp_points(centres)
+            for c, (px, py) in zip(chains, centres.tolist(), strict=True):
                 c.cx, c.cy = px, py
         matches: list[tuple[int, int]] = []
         if chains and dets:
-            pred = np.array([[c.cx, c.cy] for c in chains])
+            pred = centres.astype(np.float64)  # a copy: the velocity step below adds in place
             young = np.array([c.vx is None for c in chains])
             vel = np.array([(0.0, 0.0) if c.vx is None else (c.vx, c.vy) for c in chains])
             pred += vel * dt
