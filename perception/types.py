@@ -44,6 +44,11 @@ class CameraIntrinsics:
         return cls(fx=f, fy=f, cx=width / 2.0, cy=height / 2.0, width=width, height=height)
 
     @property
+    def hfov_rad(self) -> float:
+        """Horizontal field of view, radians (the inverse of :meth:`from_hfov`)."""
+        return 2.0 * math.atan2(self.width / 2.0, self.fx)
+
+    @property
     def K(self) -> np.ndarray:  # noqa: N802 - K is the standard name
         """3x3 camera matrix."""
         return np.array([[self.fx, 0.0, self.cx], [0.0, self.fy, self.cy], [0.0, 0.0, 1.0]])

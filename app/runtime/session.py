@@ -172,7 +172,7 @@ def run_session(
         why = f" ({info.modality_reason})" if info.modality_reason else ""
         announce(f"modality: {info.modality}{why}")
         k = info.intrinsics
-        fov = math.degrees(2.0 * math.atan(k.width / (2.0 * k.fx)))
+        fov = math.degrees(k.hfov_rad)
         origin = info.extra.get("intrinsics_from")
         # Ranges scale with the focal length: a user must see which one the run assumed.
         announce(

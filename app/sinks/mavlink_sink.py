@@ -20,7 +20,6 @@ monotonic time (TIMESYNC-mapped), so frame timestamps must be host monotonic too
 from __future__ import annotations
 
 import logging
-import math
 import time
 from typing import Any
 
@@ -48,8 +47,7 @@ class MavlinkSink:
         """Tell the bridge the video geometry and start it if the pipeline has not already."""
         intr = ctx.intrinsics
         if intr is not None:
-            hfov = 2.0 * math.atan2(intr.width / 2.0, intr.fx)
-            self.bridge.set_video(intr.width, intr.height, ctx.fps, hfov, ctx.simulated)
+            self.bridge.set_video(intr.width, intr.height, ctx.fps, intr.hfov_rad, ctx.simulated)
         else:
             self.bridge.simulated = ctx.simulated
         if not self.bridge.running:

@@ -14,7 +14,7 @@ import cv2
 
 from app.errors import InputError
 from app.sources.base import SourceInfo, SourceItem
-from app.sources.modality_guess import RequestedModality, resolve_modality
+from app.sources.modality_guess import RequestedModality, read_ahead, resolve_modality
 from perception.types import CameraIntrinsics, Frame, Modality
 
 log = logging.getLogger(__name__)
@@ -137,7 +137,11 @@ class LiveSource:
         self._clock = clock
         first_t = clock()
         looked_at: list[tuple[Any, float]] = []  # frames the modality guess read past the first
-        modality, modality_reason = resolve_modality(modality, self._first_frames(first, looked_at))
+
+        def keep(img: Any) -> None:
+            looked_at.append((img, self._clock()))
+
+        modality, modality_reason = resolve_modality(modality, read_ahead(first, self._cap.read, keep))
         h, w = first.shape[:2]
         rate = float(self._cap.get(cv2.CAP_PROP_FPS) or 0.0)
         rate = rate if 0.0 < rate < 1000.0 else 30.0
@@ -166,17 +170,6 @@ class LiveSource:
             self._push(img, t)
         self._thread = threading.Thread(target=self._reader, name=f"capture:{spec}", daemon=True)
         self._thread.start()
-
-    def _first_frames(self, first: Any, looked_at: list[tuple[Any, float]]) -> Iterator[Any]:
-        """``first``, then what the camera delivers next (read only if the modality guess asks),
-        each also kept in ``looked_at`` with its grab time so that it still reaches the pipeline."""
-        yield first
-        while True:
-            ok, img = self._cap.read()
-            if not ok or img is None:
-                return
-            looked_at.append((img, self._clock()))
-            yield img
 
     def _open_first(self) -> tuple[Any, Any]:
         cap = self._factory(self._spec)

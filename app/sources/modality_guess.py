@@ -12,9 +12,9 @@ printed at start-up and ``--modality`` overrides it.
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 
@@ -61,6 +61,21 @@ def chroma_of(frame: np.ndarray) -> Chroma:
         spread=float(max(bg.std(), rg.std())),
         luma_std=float(f.mean(axis=2).std()),
     )
+
+
+def read_ahead(
+    first: Any, read: Callable[[], tuple[bool, Any]], keep: Callable[[Any], None]
+) -> Iterator[Any]:
+    """The frames for :func:`resolve_modality`: ``first``, then what ``read`` (a capture's) gives,
+    only as far as the guess asks; each read frame goes to ``keep`` so that the source still
+    delivers it."""
+    yield first
+    while True:
+        ok, img = read()
+        if not ok or img is None:
+            return
+        keep(img)
+        yield img
 
 
 def resolve_modality(requested: RequestedModality, frames: Iterable[np.ndarray]) -> tuple[Modality, str]:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import logging
 import sys
+from collections import deque
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -12,7 +13,7 @@ import cv2
 
 from app.errors import InputError
 from app.sources.base import SourceInfo, SourceItem
-from app.sources.modality_guess import RequestedModality, resolve_modality
+from app.sources.modality_guess import RequestedModality, read_ahead, resolve_modality
 from app.sources.mp4_boxes import missing_index_reason
 from app.sources.stderr_capture import captured_stderr, native_reason
 from perception.types import CameraIntrinsics, Frame, Modality
@@ -36,21 +37,6 @@ def read_camera_json(path: Path) -> CameraIntrinsics | None:
         )
     except (ValueError, KeyError, TypeError) as exc:
         raise InputError(f"{path}: invalid camera.json ({exc})") from None
-
-
-def _frames_from(first, path: Path) -> Iterator:
-    """``first``, then the file's next frames from a second decoder (only decoded if asked for)."""
-    yield first
-    cap = cv2.VideoCapture(str(path))
-    try:
-        cap.read()  # the first frame again
-        while True:
-            ok, img = cap.read()
-            if not ok or img is None:
-                return
-            yield img
-    finally:
-        cap.release()
 
 
 class VideoFileSource:
@@ -92,7 +78,10 @@ class VideoFileSource:
         if native:  # opened after all: what FFmpeg said is a warning, and belongs on stderr as before
             print("\n".join(native), file=sys.stderr)
         self._first = first
-        modality, modality_reason = resolve_modality(modality, _frames_from(first, self.path))
+        self._ahead: deque = deque()  # frames the modality guess read past the first, still to deliver
+        modality, modality_reason = resolve_modality(
+            modality, read_ahead(first, self._cap.read, self._ahead.append)
+        )
         h, w = first.shape[:2]
         rate = fps or float(self._cap.get(cv2.CAP_PROP_FPS) or 0.0)
         if not (0.0 < rate < 1000.0):
@@ -138,9 +127,12 @@ class VideoFileSource:
             )
             yield SourceItem(frame=frame)
             i += 1
-            ok, img = self._cap.read()
-            if not ok:
-                img = None
+            if self._ahead:
+                img = self._ahead.popleft()
+            else:
+                ok, img = self._cap.read()
+                if not ok:
+                    img = None
         expected = self.info.num_frames
         if expected is not None and i < expected:
             msg = f"{self.path}: video ended after {i} of {expected} frames (truncated or corrupt file)"
