@@ -7,8 +7,41 @@ from typing import Literal
 from pydantic import Field
 
 from common.config_loading import StrictModel
+from perception.detection.box_refine import RefineParams
 
 DEFAULT_MODEL = "models/detector/eyeinsky_det.onnx"
+
+
+class RefineConfig(StrictModel):
+    """How a small detection's box is read from the image (``perception.detection.box_refine``)."""
+
+    max_size_px: float = Field(24.0, gt=0.0, description="longer box side up to which to refine")
+    threshold_frac: float = Field(0.5, gt=0.0, lt=1.0, description="blob = contrast >= this x peak")
+    max_growth: float = Field(
+        1.5, ge=1.0, le=4.0, description="largest blob accepted, as a multiple of the model box's sides"
+    )
+    retry_window: float = Field(
+        0.0, ge=0.0, le=1.0, description="second try with the window cut to this x the box size (0: none)"
+    )
+    thin_px: int = Field(
+        0, ge=0, le=16, description="blobs at most this thick along an axis lose faint border rows (0: off)"
+    )
+    thin_frac: float = Field(
+        0.5, gt=0.0, lt=1.0, description="a thin blob's border row stays if its contrast >= this x the strongest"
+    )
+    min_score: float = Field(0.25, ge=0.0, le=1.0, description="lower-scored boxes are not refined")
+
+    def params(self) -> RefineParams:
+        """The runtime's parameter set."""
+        return RefineParams(
+            max_size_px=self.max_size_px,
+            threshold_frac=self.threshold_frac,
+            max_growth=self.max_growth,
+            retry_window=self.retry_window,
+            thin_px=self.thin_px,
+            thin_frac=self.thin_frac,
+            min_score=self.min_score,
+        )
 
 
 class DetectorConfig(StrictModel):
@@ -73,9 +106,16 @@ class DetectorConfig(StrictModel):
     refine_small_boxes: bool = Field(
         False, description="tighten small boxes to the object's local contrast (for visible-extent labels)"
     )
-    refine_max_size_px: float = Field(24.0, gt=0.0, description="longer box side up to which to refine")
-    refine_threshold_frac: float = Field(0.5, gt=0.0, lt=1.0, description="blob = contrast >= this x peak")
-    refine_min_score: float = Field(0.25, ge=0.0, le=1.0, description="lower-scored boxes are not refined")
+    refine_rgb: RefineConfig = Field(
+        default_factory=lambda: RefineConfig(max_size_px=64.0, retry_window=0.6, thin_px=4, thin_frac=0.4),
+        description="box refinement on the RGB camera",
+    )
+    # Thermal optics and sensors blur more: the blob's edge sits lower under its peak, and a smaller
+    # window or a thin-axis trim cuts into it.
+    refine_ir: RefineConfig = Field(
+        default_factory=lambda: RefineConfig(threshold_frac=0.4),
+        description="box refinement on the IR camera",
+    )
     # Test-time augmentation: the mirrored frame runs in the same batch and its maps are averaged in
     # (nearly twice the detector's cost, for a small gain: models/detector/MODEL_CARD.md).
     flip_tta_rgb: bool = Field(

@@ -11,7 +11,7 @@ import cv2
 import numpy as np
 
 from common.errors import InputError
-from perception.detection.box_refine import refine_boxes
+from perception.detection.box_refine import RefineParams, refine_boxes
 from perception.detection.config import DetectorConfig
 from perception.detection.cpu_features import chosen_precision, has_int8_dot_product, pick_model
 from perception.detection.decode import decode, nms, scale_boxes
@@ -58,8 +58,10 @@ class CenterNetOnnxDetector:
         box_scale: float = 1.0,
         box_pad: float = 0.0,
         flip_tta: bool = False,
+        refine: RefineParams | None = None,
     ) -> None:
         self.path = Path(path)
+        self.refine = refine
         self.cfg = cfg
         self.scale = scale
         self.flip_tta = flip_tta
@@ -113,15 +115,8 @@ class CenterNetOnnxDetector:
         )
         sx, sy = w0 / w, h0 / h
         boxes = boxes * np.array([sx, sy, sx, sy], np.float32)
-        if self.cfg.refine_small_boxes:
-            boxes = refine_boxes(
-                frame.image,
-                boxes,
-                scores,
-                self.cfg.refine_max_size_px,
-                self.cfg.refine_threshold_frac,
-                self.cfg.refine_min_score,
-            )
+        if self.refine is not None:
+            boxes = refine_boxes(frame.image, boxes, scores, self.refine)
         if (self.box_scale != 1.0 or self.box_pad != 0.0) and len(boxes):
             boxes = scale_boxes(boxes, self.box_scale, self.box_pad)
         boxes[:, [0, 2]] = boxes[:, [0, 2]].clip(0, w0)
@@ -265,4 +260,7 @@ def build_detector(cfg: DetectorConfig, modality: Modality, root: Path | None = 
     box_scale = cfg.box_scale_ir if modality == "ir" else cfg.box_scale_rgb
     box_pad = cfg.box_pad_ir if modality == "ir" else cfg.box_pad_rgb
     flip_tta = cfg.flip_tta_ir if modality == "ir" else cfg.flip_tta_rgb
-    return CenterNetOnnxDetector(path, cfg, scale, box_scale, box_pad, flip_tta)
+    refine = None
+    if cfg.refine_small_boxes:
+        refine = (cfg.refine_ir if modality == "ir" else cfg.refine_rgb).params()
+    return CenterNetOnnxDetector(path, cfg, scale, box_scale, box_pad, flip_tta, refine)

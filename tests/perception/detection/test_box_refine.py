@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from perception.detection import DetectorConfig, build_detector
-from perception.detection.box_refine import refine_box, refine_boxes
+from perception.detection.box_refine import RefineParams, refine_box, refine_boxes
 from perception.types import Frame
 from sim_fixtures.samples import random_training_sample
 
@@ -50,7 +50,7 @@ def test_faint_blob_clutter_and_large_boxes_keep_the_model_box() -> None:
     g = _sky()
     g[40:70, 60:95] = 40
     big = np.array([58.0, 38.0, 97.0, 72.0])  # beyond max_size_px: the model's box is trusted
-    np.testing.assert_array_equal(refine_box(g, big, max_size_px=24.0), big)
+    np.testing.assert_array_equal(refine_box(g, big, RefineParams(max_size_px=24.0)), big)
 
 
 def test_refine_boxes_skips_low_scores_and_does_not_modify_its_input() -> None:
@@ -58,10 +58,48 @@ def test_refine_boxes_skips_low_scores_and_does_not_modify_its_input() -> None:
     g[50:53, 70:74] = 40
     boxes = np.array([[65.5, 45.0, 78.5, 58.0], [65.5, 45.0, 78.5, 58.0]], np.float32)
     before = boxes.copy()
-    out = refine_boxes(np.dstack([g, g, g]), boxes, np.array([0.9, 0.1]), 24.0, 0.5, 0.25)
+    out = refine_boxes(np.dstack([g, g, g]), boxes, np.array([0.9, 0.1]), RefineParams())
     np.testing.assert_array_equal(boxes, before)
     np.testing.assert_allclose(out[0], [70, 50, 74, 53])
     np.testing.assert_array_equal(out[1], before[1])
+
+
+def test_a_blob_a_little_larger_than_the_model_box_is_still_the_object() -> None:
+    """The model's box is a regression of the size: a blob slightly beyond it is the object itself."""
+    g = _sky()
+    g[50:56, 60:76] = 40  # 16 x 6 px drone
+    short = np.array([61.0, 50.5, 75.0, 55.5])  # the model's box, a pixel short in each side
+    np.testing.assert_array_equal(refine_box(g, short, RefineParams(max_growth=1.0)), short)
+    np.testing.assert_allclose(refine_box(g, short, RefineParams(max_growth=1.5)), [60, 50, 76, 56])
+
+
+def test_a_window_reaching_clutter_retries_smaller() -> None:
+    """Foliage around the first window makes its ring's noise swamp the peak; the smaller window's ring
+    lies on clean sky and reads the blob."""
+    rng = np.random.default_rng(0)
+    g = _sky()
+    g[50:53, 70:76] = 40
+    foliage = np.clip(rng.normal(110, 45, g.shape), 0, 255).astype(np.uint8)
+    around = np.ones_like(g, bool)
+    around[38:65, 60:87] = False  # clean sky only near the object
+    g[around] = foliage[around]
+    box = np.array([63.0, 41.5, 83.0, 61.5])  # the model's ~20 px floor
+    np.testing.assert_array_equal(refine_box(g, box, RefineParams(max_size_px=32.0)), box)
+    out = refine_box(g, box, RefineParams(max_size_px=32.0, retry_window=0.6))
+    np.testing.assert_allclose(out, [70, 50, 76, 53])
+
+
+def test_a_thin_blob_loses_its_half_contrast_border_rows() -> None:
+    """Blur spreads a 2 px tall object over a row more on each side at half its contrast."""
+    g = _sky(noise=1.0)
+    g[50:52, 60:74] = 30  # 14 x 2 px, contrast 120
+    g[49, 60:74] = 100  # half-contrast rows above and below
+    g[52, 60:74] = 95
+    box = np.array([58.0, 45.0, 76.0, 57.0])
+    kept = refine_box(g, box, RefineParams(threshold_frac=0.4, max_growth=1.5))
+    np.testing.assert_allclose(kept, [60, 49, 74, 53])
+    trimmed = refine_box(g, box, RefineParams(threshold_frac=0.4, max_growth=1.5, thin_px=4, thin_frac=0.6))
+    np.testing.assert_allclose(trimmed, [60, 50, 74, 52])
 
 
 def test_refinement_raises_iou_on_simulated_frames() -> None:
