@@ -27,7 +27,7 @@ class RefineConfig(StrictModel):
         0, ge=0, le=16, description="blobs at most this thick along an axis lose faint border rows (0: off)"
     )
     thin_frac: float = Field(
-        0.5, gt=0.0, lt=1.0, description="a thin blob's border row stays if its contrast >= this x the strongest"
+        0.5, gt=0.0, lt=1.0, description="a thin blob keeps border rows of contrast >= this x its strongest"
     )
     min_score: float = Field(0.25, ge=0.0, le=1.0, description="lower-scored boxes are not refined")
 
