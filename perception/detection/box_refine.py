@@ -5,8 +5,9 @@ labels carry a margin around small objects. On a camera whose targets are a few 
 birds) that floor alone puts IoU with the true extent below 0.5 (a 4 px drone in a 13 px box has IoU
 ~0.1), which is what cost the thesis most of its AP50/HOTA. A small airborne object is a compact blob
 that differs from the sky/ground around it, so its extent can be read from the image: estimate the
-background from the ring of a window twice the box size, threshold the contrast at a fraction of the
-peak inside the box, and take the bounding box of the connected blob holding the peak.
+background from the ring of a window twice the box size (per row where the scene changes with height),
+threshold the contrast at a fraction of the peak inside the box, and take the bounding box of the
+connected blob holding the peak.
 
 The refined box is used only when the evidence is clear: the peak stands out of the ring's noise, the
 blob does not touch the window edge (that is clutter or a larger object) and is not much larger than
@@ -83,10 +84,7 @@ def _blob_box(grey: np.ndarray, box: np.ndarray, p: RefineParams, r: float) -> n
     win = grey[b0:b1, a0:a1].astype(np.float32)
     if win.shape[0] < 5 or win.shape[1] < 5:
         return None
-    ring = np.concatenate([win[0], win[-1], win[1:-1, 0], win[1:-1, -1]])
-    bg = float(np.median(ring))
-    sigma = 1.4826 * float(np.median(np.abs(ring - bg))) + 1.0  # +1: 8-bit quantisation floor
-    contrast = np.abs(win - bg)
+    contrast, sigma = _contrast(win)
     ix0, iy0 = max(0, int(np.floor(x0)) - a0), max(0, int(np.floor(y0)) - b0)
     ix1, iy1 = min(win.shape[1], int(np.ceil(x1)) - a0), min(win.shape[0], int(np.ceil(y1)) - b0)
     inner = contrast[iy0:iy1, ix0:ix1]
@@ -111,6 +109,27 @@ def _blob_box(grey: np.ndarray, box: np.ndarray, p: RefineParams, r: float) -> n
         if 3 <= sw <= p.thin_px:
             sx, sw = _trim(blob.sum(axis=0), p.thin_frac, sx)
     return np.array([a0 + sx, b0 + sy, a0 + sx + sw, b0 + sy + sh], dtype=box.dtype)
+
+
+def _contrast(win: np.ndarray) -> tuple[np.ndarray, float]:
+    """|window - background| and the background's noise (a robust standard deviation).
+
+    The background is the ring's median, or, where it fits the ring better, a value per row from the
+    window's two outermost columns on each side: near the horizon or a treeline the background
+    changes from row to row, and one level for the whole ring puts half of it far off (its spread
+    then swamps the object's peak).
+    """
+    ring = np.concatenate([win[0], win[-1], win[1:-1, 0], win[1:-1, -1]])
+    bg = float(np.median(ring))
+    sigma = 1.4826 * float(np.median(np.abs(ring - bg))) + 1.0  # +1: 8-bit quantisation floor
+    sides = np.concatenate([win[:, :2], win[:, -2:]], axis=1)
+    per_row = np.median(sides, axis=1)
+    padded = np.pad(per_row, 1, mode="edge")  # a 3-row median: one noisy row does not make an edge
+    per_row = np.median(np.stack([padded[:-2], padded[1:-1], padded[2:]]), axis=0)
+    row_sigma = 1.4826 * float(np.median(np.abs(sides - per_row[:, None]))) + 1.0
+    if row_sigma < sigma:
+        return np.abs(win - per_row[:, None]), row_sigma
+    return np.abs(win - bg), sigma
 
 
 def _trim(profile: np.ndarray, frac: float, start: int) -> tuple[int, int]:

@@ -107,13 +107,15 @@ class DetectorConfig(StrictModel):
         False, description="tighten small boxes to the object's local contrast (for visible-extent labels)"
     )
     refine_rgb: RefineConfig = Field(
-        default_factory=lambda: RefineConfig(max_size_px=64.0, retry_window=0.6, thin_px=4, thin_frac=0.4),
+        default_factory=lambda: RefineConfig(
+            max_size_px=64.0, threshold_frac=0.4, retry_window=0.6, thin_px=4, thin_frac=0.4
+        ),
         description="box refinement on the RGB camera",
     )
     # Thermal optics and sensors blur more: the blob's edge sits lower under its peak, and a smaller
     # window or a thin-axis trim cuts into it.
     refine_ir: RefineConfig = Field(
-        default_factory=lambda: RefineConfig(threshold_frac=0.4),
+        default_factory=lambda: RefineConfig(max_size_px=64.0, threshold_frac=0.3),
         description="box refinement on the IR camera",
     )
     # Test-time augmentation: the mirrored frame runs in the same batch and its maps are averaged in
