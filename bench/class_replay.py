@@ -33,6 +33,9 @@ from perception.geometry.target import TargetGeometry
 from perception.types import Frame, Track, TrackState
 
 DEFAULT_SCENARIOS = ("M2", "X1", "X2", "X3", "S4")
+# Seeds from here on are the lead's fresh held-out seeds, never rendered by a helper's tool; the
+# seeds below it that were looked at before serve as second checks.
+HELD_OUT_FROM = 1016
 
 
 @dataclass
@@ -301,8 +304,11 @@ def main(argv: list[str] | None = None) -> int:
     from app.config import load_app_config
 
     if args.cmd == "record":
-        if args.seed >= 1011:
-            print("seeds >= 1011 are the lead's fresh held-out seeds: not recorded here", file=sys.stderr)
+        if args.seed >= HELD_OUT_FROM:
+            print(
+                f"seeds >= {HELD_OUT_FROM} are the lead's fresh held-out seeds: not recorded here",
+                file=sys.stderr,
+            )
             return 2
         over: dict = {"runtime": {"progress": False}}
         if args.fps:

@@ -223,34 +223,30 @@ def _save(ckpt: Path, model: SimCropEncoder, anchors, opt, epoch: int) -> None:
     tmp.replace(ckpt)
 
 
-def run(config_path: str | None, resume: bool = True, out_dir: str | None = None) -> int:
-    cfg = load_yaml_model(config_path, SimEncoderTrainConfig) if config_path else SimEncoderTrainConfig()
-    out = Path(out_dir or cfg.out_dir)
-    _setup(out)
-    torch.set_num_threads(cfg.threads)
-    torch.manual_seed(cfg.seed)
-    model = SimCropEncoder(cfg.dim, cfg.hidden, cfg.head_dropout, cfg.tail_blocks)
-    train, calib = _data(cfg)
-    log.info(
-        "crops: train %s, calibration %s",
-        np.bincount(train["y"], minlength=NUM_CLASSES).tolist(),
-        np.bincount(calib["y"], minlength=NUM_CLASSES).tolist(),
+def fit(
+    model: SimCropEncoder,
+    views: list[torch.Tensor],
+    labels: torch.Tensor,
+    cfg: SimEncoderTrainConfig,
+    ckpt: Path,
+    resume: bool = True,
+    anchors_init: torch.Tensor | None = None,
+    report=None,
+) -> None:
+    """Train ``model``'s head (and tail) on cached front outputs: ``views`` (the same crops, e.g.
+    plain and mirrored, N x ...) with ``labels`` (N), a checkpoint in ``ckpt`` every epoch.
+
+    ``anchors_init`` (classes x dim) starts the loss's class anchors (a warm-started encoder's class
+    means), else they start random. ``report(epoch)`` adds to each epoch's log line.
+    """
+    anchors = torch.nn.Parameter(
+        anchors_init.clone() if anchors_init is not None else torch.randn(NUM_CLASSES, cfg.dim) * 0.1
     )
-    feats = _features(model, train, out, "train", cfg.modalities)
-    cal_feats = _features(model, calib, out, "calib", cfg.modalities)
-    # Cameras named together train one encoder: a thermal crop is another view of the same class.
-    views = [torch.cat([feats[m] for m in cfg.modalities])]
-    if cfg.flip_augment:
-        flipped = _features(model, train, out, "train", cfg.modalities, flip=True)
-        views.append(torch.cat([flipped[m] for m in cfg.modalities]))
-    labels = torch.from_numpy(np.concatenate([train["y"]] * len(cfg.modalities)))
-    anchors = torch.nn.Parameter(torch.randn(NUM_CLASSES, cfg.dim) * 0.1)
     groups = [{"params": list(model.head.parameters()) + [anchors], "lr": cfg.lr}]
     if model.tail_blocks:
         groups.append({"params": model.tail_parameters(), "lr": cfg.lr * cfg.tail_lr_scale})
     opt = torch.optim.AdamW(groups, lr=cfg.lr, weight_decay=cfg.weight_decay)
     weights = class_weights_from_labels(labels, NUM_CLASSES)
-    ckpt = out / "last.pt"
     start = _resume(ckpt, model, anchors, opt) if resume else 0
     steps = len(labels) // cfg.batch_size
     sched = one_cycle_schedule(opt, [g["lr"] for g in groups], steps, cfg.epochs, start)
@@ -285,12 +281,39 @@ def run(config_path: str | None, resume: bool = True, out_dir: str | None = None
             sched.step()
             tot += loss.item()
         msg = f"epoch {epoch} loss {tot / max(steps, 1):.4f} ({time.time() - t0:.1f}s)"
-        if epoch % 5 == 4 or epoch == cfg.epochs - 1:
-            msg += (
-                f" calibration per-crop macro-F1 {_per_crop(model, feats, train['y'], cal_feats, calib['y'])}"
-            )
-        log.info(msg)
+        log.info(msg + (report(epoch) if report else ""))
         _save(ckpt, model, anchors, opt, epoch)
+
+
+def run(config_path: str | None, resume: bool = True, out_dir: str | None = None) -> int:
+    cfg = load_yaml_model(config_path, SimEncoderTrainConfig) if config_path else SimEncoderTrainConfig()
+    out = Path(out_dir or cfg.out_dir)
+    _setup(out)
+    torch.set_num_threads(cfg.threads)
+    torch.manual_seed(cfg.seed)
+    model = SimCropEncoder(cfg.dim, cfg.hidden, cfg.head_dropout, cfg.tail_blocks)
+    train, calib = _data(cfg)
+    log.info(
+        "crops: train %s, calibration %s",
+        np.bincount(train["y"], minlength=NUM_CLASSES).tolist(),
+        np.bincount(calib["y"], minlength=NUM_CLASSES).tolist(),
+    )
+    feats = _features(model, train, out, "train", cfg.modalities)
+    cal_feats = _features(model, calib, out, "calib", cfg.modalities)
+    # Cameras named together train one encoder: a thermal crop is another view of the same class.
+    views = [torch.cat([feats[m] for m in cfg.modalities])]
+    if cfg.flip_augment:
+        flipped = _features(model, train, out, "train", cfg.modalities, flip=True)
+        views.append(torch.cat([flipped[m] for m in cfg.modalities]))
+    labels = torch.from_numpy(np.concatenate([train["y"]] * len(cfg.modalities)))
+
+    def epoch_report(epoch: int) -> str:
+        if epoch % 5 == 4 or epoch == cfg.epochs - 1:
+            pc = _per_crop(model, feats, train["y"], cal_feats, calib["y"])
+            return f" calibration per-crop macro-F1 {pc}"
+        return ""
+
+    fit(model, views, labels, cfg, out / "last.pt", resume, report=epoch_report)
     model.eval()
     enc_path = export_onnx(model, cfg.export_encoder, cfg.crop_size)
     report = write_prototypes(cfg, model, feats, train, cal_feats, calib)
