@@ -300,6 +300,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("recordings", nargs="+")
     p.add_argument("--config", help="configuration file over the sim profile")
     p.add_argument("--set", action="append", default=[], help="dotted.key=value overrides")
+    p.add_argument("--errors", action="store_true", help="list the wrong tracks, one by one, and why")
     args = ap.parse_args(argv)
     from app.config import load_app_config
 
@@ -346,12 +347,31 @@ def main(argv: list[str] | None = None) -> int:
     cfg = load_app_config(
         args.config, {"runtime": {"progress": False}, **_parse_set(args.set)}, profile="sim"
     )
+    models: dict[str, tuple] = {}
     for path in args.recordings:
         with open(path, "rb") as f:
             data = pickle.load(f)
         for m, recs in data["modalities"].items():
-            print(f"seed {data['seed']} {m}: {summary_line(replay(recs, cfg, modality=m))}")
+            if m not in models:  # one encoder per camera, its embeddings shared by every recording
+                models[m] = _models(cfg, m)
+            enc, clf = models[m]
+            runs = replay(recs, cfg, enc, clf, modality=m)
+            print(f"seed {data['seed']} {m}: {summary_line(runs)}")
+            if args.errors:
+                from bench.class_errors import wrong_tracks
+
+                for w in wrong_tracks(m, recs, runs, enc, clf):
+                    print(f"  wrong: {w.line()}")
     return 0
+
+
+def _models(cfg, modality: str):
+    """The configuration's encoder (embeddings cached by crop) and prototypes for ``modality``."""
+    from app.runtime.build import REPO_ROOT
+    from perception.classification.voting import build_track_classifier
+
+    built = build_track_classifier(cfg.classifier, "rgb" if modality == "rgb" else "ir", root=REPO_ROOT)
+    return CachedEncoder(built.encoder), built.classifier
 
 
 if __name__ == "__main__":

@@ -1,0 +1,88 @@
+"""The wrong tracks of a classifier replay, one by one: what a track was, what it ended as, and why.
+
+For each track whose final label differs from its true class (``bench.class_range``): the scenario,
+the track, the true class, the label, the median box size (longer side, px) while paired, how many
+frames it paired, the share of its crops each class wins on its own (no vote), and a reason:
+
+- ``re-found on another target``: the ID paired with more than one target (the tracker handed it
+  over after a gap), and the label is the other target's class or was decided before the hand-over;
+- ``crops read <class>``: most of the track's own crops read the wrong class (the encoder);
+- ``vote``: most crops read the true class, the vote or lock ended elsewhere.
+"""
+
+from __future__ import annotations
+
+from collections import Counter, defaultdict
+from dataclasses import dataclass
+
+import numpy as np
+
+from bench.class_range import pairs, track_classes
+
+
+@dataclass
+class WrongTrack:
+    """One track whose final label is not its true class."""
+
+    camera: str
+    scenario: str
+    track_id: int
+    true: str
+    label: str
+    size_px: float
+    frames: int
+    targets: int
+    crop_shares: dict[str, float]
+    why: str
+
+    def line(self) -> str:
+        shares = ", ".join(f"{c} {v:.2f}" for c, v in sorted(self.crop_shares.items(), key=lambda kv: -kv[1]))
+        return (
+            f"{self.camera} {self.scenario} id {self.track_id}: {self.true} -> {self.label}, "
+            f"{self.size_px:.0f} px, {self.frames} frames, {self.targets} target(s); crops {shares or '-'}; "
+            f"{self.why}"
+        )
+
+
+def wrong_tracks(camera: str, recs, runs, encoder, classifier) -> list[WrongTrack]:
+    """The wrong tracks of replayed ``runs`` of ``recs`` (the recording's scenarios, in order)."""
+    out = []
+    for rec, run in zip(recs, runs, strict=True):
+        matched = pairs(run.gt, run.pred)
+        per_track: dict[int, list] = defaultdict(list)
+        for g, p in matched:
+            per_track[p.track_id].append((g, p))
+        for tid, (true, label) in sorted(track_classes(run, matched).items()):
+            if true == label:
+                continue
+            ps = per_track[tid]
+            sizes = [max(p.box[2] - p.box[0], p.box[3] - p.box[1]) for _, p in ps]
+            targets = Counter(g.track_id for g, _ in ps)
+            keys = sorted(k for k in rec.crops if k[1] == tid)
+            shares: dict[str, float] = {}
+            if keys:
+                res = classifier.classify(encoder.embed([rec.crops[k] for k in keys]))
+                n = Counter(r.label for r in res)
+                shares = {c: v / len(res) for c, v in n.items()}
+            top = max(shares, key=shares.__getitem__) if shares else None
+            if len(targets) > 1 and targets.most_common(2)[1][1] >= 0.1 * len(ps):
+                why = "re-found on another target"
+            elif top is not None and top != true:
+                why = f"crops read {top}"
+            else:
+                why = "vote"
+            out.append(
+                WrongTrack(
+                    camera,
+                    rec.name,
+                    tid,
+                    true,
+                    label,
+                    float(np.median(sizes)) if sizes else 0.0,
+                    len(ps),
+                    len(targets),
+                    shares,
+                    why,
+                )
+            )
+    return out

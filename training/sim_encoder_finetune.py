@@ -1,0 +1,274 @@
+"""Fine-tune the shipped sim encoder on the runtime's own crops (the tracker's boxes, as cut at run time).
+
+The shipped encoder (``training.sim_encoder_train``) learned from crops cut around ground-truth boxes
+of a few suite seeds and random samples. At run time the crop is centred on the tracker's box: in
+thermal the detector boxes the warm part of a target, a far helicopter is a few blurred pixels, and
+the runtime's crops of small drones and birds look unlike any training crop. This starts from the
+shipped encoder (``training.sim_encoder_warmstart``: its tail and head read back from the ONNX file)
+and trains the same tail and head on, per camera:
+
+- the runtime crops of ``bench.class_replay`` recordings of training seeds (100-999; never a tuning
+  or held-out seed), each labelled with the class of the target its box pairs with (IoU 0.5);
+- random simulator samples (every class; ground-truth boxes, jittered), which keep the looks the
+  recordings do not hold;
+- random samples of helicopters only, the rarest class of the suite (one per mixed scene).
+
+Prototypes per camera are clustered from the training crops' embeddings; the open-set threshold and
+the softmax temperature are fitted on the runtime crops of calibration recordings (other training
+seeds). Resumable as ``training.sim_encoder_train`` (parts, front caches, per-epoch checkpoint).
+
+    python -m training.sim_encoder_finetune --config configs/train/classifier_sim_finetune.yaml
+"""
+
+from __future__ import annotations
+
+import argparse
+import glob
+import hashlib
+import json
+import logging
+from pathlib import Path
+
+import numpy as np
+import torch
+from pydantic import Field
+
+from common.config_loading import load_yaml_model
+from perception.classification.prototypes import PrototypeClassifier
+from perception.types import CLASS_NAMES
+from training.classifier_common import NUM_CLASSES
+from training.classifier_metrics import per_class_f1
+from training.classifier_model import export_onnx
+from training.classifier_train import _setup
+from training.sim_crops import CropParams, _Crops, load_parts
+from training.sim_encoder_model import SimCropEncoder, front_features
+from training.sim_encoder_prototypes import capped, runtime_crops
+from training.sim_encoder_train import SimEncoderTrainConfig, _capped, _embed, fit
+from training.sim_encoder_warmstart import load_onnx_encoder, max_abs_difference
+from training.sim_prototypes import calibrate_temperature, class_prototypes
+
+log = logging.getLogger(__name__)
+CAMERAS = {"rgb": "rgb", "ir": "thermal"}  # prototype file's camera -> recording's modality
+
+
+class SimEncoderFinetuneConfig(SimEncoderTrainConfig):
+    """Settings of the runtime-crop fine-tune (configs/train/classifier_sim_finetune.yaml)."""
+
+    init_encoder: str = Field(
+        "models/classifier/sim_encoder.onnx", description="exported sim encoder the tail and head start from"
+    )
+    runtime_train: list[str] = Field(
+        default_factory=list,
+        description="class_replay recordings (globs) of training seeds 100-999 (calibration ones left out)",
+    )
+    runtime_calibration: list[str] = Field(
+        default_factory=list, description="recordings (globs) of other training seeds: threshold, temperature"
+    )
+    runtime_step: int = Field(1, ge=1, description="every n-th crop of a recorded track")
+    max_runtime_crops_per_class: int = Field(1500, ge=1, description="runtime crops per class and camera")
+    helicopter_samples: int = Field(0, ge=0, description="random samples of helicopters only")
+    helicopter_samples_seed: int = Field(41, description="generator seed of the helicopter samples")
+
+
+def recording_paths(patterns: list[str]) -> list[Path]:
+    """The files the globs name, sorted, each once; a glob that names nothing is an error."""
+    out: list[Path] = []
+    for p in patterns:
+        hits = sorted(glob.glob(p))
+        if not hits:
+            raise SystemExit(f"no recording matches {p!r}")
+        out += [Path(h) for h in hits if Path(h) not in out]
+    return out
+
+
+def train_and_calibration(cfg: SimEncoderFinetuneConfig) -> tuple[list[Path], list[Path]]:
+    """The training and the calibration recordings; a calibration recording never trains."""
+    cal = recording_paths(cfg.runtime_calibration)
+    return [p for p in recording_paths(cfg.runtime_train) if p not in cal], cal
+
+
+def samples_part_of(n: int, seed: int, params: CropParams, classes: tuple[str, ...]) -> _Crops:
+    """Crops of ``n`` random samples of ``classes`` (360 x 360, as the simulated camera renders)."""
+    from sim_fixtures.samples import random_training_sample
+
+    rng = np.random.default_rng(seed)
+    out = _Crops(params, np.random.default_rng([seed, 32]))
+    for i in range(n):
+        s = random_training_sample(rng, width=360, height=360, classes=classes, modalities=("rgb", "thermal"))
+        out.add(s.images["rgb"], s.images["thermal"], s.gt)
+        if (i + 1) % 500 == 0:
+            log.info("samples %s: %d/%d, %d crops", ",".join(classes), i + 1, n, len(out.labels))
+    return out
+
+
+def sample_parts(cfg: SimEncoderFinetuneConfig) -> list[Path]:
+    """Make (or reuse) the random-sample parts; returns their paths."""
+    cache = Path(cfg.cache) / "train"
+    cache.mkdir(parents=True, exist_ok=True)
+    jit = CropParams(cfg.crop_size, cfg.padding, cfg.min_crop_px, cfg.jitter_shift, cfg.jitter_scale)
+    paths = []
+    for n, seed, classes, tag in (
+        (cfg.samples, cfg.samples_seed, CLASS_NAMES, "samples"),
+        (cfg.helicopter_samples, cfg.helicopter_samples_seed, ("helicopter",), "helicopter_samples"),
+    ):
+        if not n:
+            continue
+        path = cache / f"{tag}_{n}_seed{seed}.npz"
+        if not path.is_file():
+            samples_part_of(n, seed, jit, tuple(classes)).save(path)
+        paths.append(path)
+    return paths
+
+
+def _three(crops: list[np.ndarray]) -> np.ndarray:
+    """Crops as N x S x S x 3 (a grey crop replicated, as the runtime feeds it)."""
+    return np.stack([c if c.ndim == 3 else np.repeat(c[..., None], 3, axis=-1) for c in crops])
+
+
+def camera_sets(cfg: SimEncoderFinetuneConfig) -> tuple[dict, dict]:
+    """Training and calibration crops per camera: ``{cam: (images N x S x S x 3, labels N, source N)}``;
+    source 0 is a runtime crop, 1 a sample's."""
+    train_rec, cal_rec = train_and_calibration(cfg)
+    parts = sample_parts(cfg)
+    samples = load_parts(parts) if parts else None
+    if samples is not None:
+        # The first part is the all-class samples (capped per class); helicopters-only are kept whole.
+        samples = _capped(samples, 0, 10**9, cfg.max_sample_crops_per_class, cfg.seed)
+    train, cal = {}, {}
+    for cam in cfg.modalities:
+        mod = CAMERAS[cam]
+        crops, y, _ = runtime_crops(train_rec, mod, cfg.runtime_step)
+        keep = capped(y, cfg.max_runtime_crops_per_class, cfg.seed)
+        imgs = [_three([crops[i] for i in keep])] if len(keep) else []
+        ys, src = [y[keep]], [np.zeros(len(keep), np.int64)]
+        if samples is not None:
+            s_img = samples["rgb"] if cam == "rgb" else np.repeat(samples["thermal"][..., None], 3, axis=-1)
+            imgs.append(s_img)
+            ys.append(samples["y"])
+            src.append(np.ones(len(samples["y"]), np.int64))
+        train[cam] = (np.concatenate(imgs), np.concatenate(ys), np.concatenate(src))
+        ccrops, cy, _ = runtime_crops(cal_rec, mod)
+        cal[cam] = (
+            _three(ccrops) if ccrops else np.zeros((0, cfg.crop_size, cfg.crop_size, 3), np.uint8),
+            cy,
+        )
+    return train, cal
+
+
+def _key(images: np.ndarray) -> str:
+    return hashlib.blake2b(images.tobytes(), digest_size=8).hexdigest()
+
+
+def run(config_path: str | None, resume: bool = True, out_dir: str | None = None) -> int:
+    cfg = (
+        load_yaml_model(config_path, SimEncoderFinetuneConfig) if config_path else SimEncoderFinetuneConfig()
+    )
+    out = Path(out_dir or cfg.out_dir)
+    _setup(out)
+    torch.set_num_threads(cfg.threads)
+    torch.manual_seed(cfg.seed)
+    model = SimCropEncoder(cfg.dim, cfg.hidden, cfg.head_dropout, cfg.tail_blocks)
+    load_onnx_encoder(model, cfg.init_encoder)
+    log.info(
+        "warm start from %s (max difference %.2e)",
+        cfg.init_encoder,
+        max_abs_difference(model, cfg.init_encoder),
+    )
+    train, cal = camera_sets(cfg)
+    for cam in cfg.modalities:
+        log.info(
+            "%s crops: train %s (runtime %d), calibration %s",
+            cam,
+            np.bincount(train[cam][1], minlength=NUM_CLASSES).tolist(),
+            int(np.sum(train[cam][2] == 0)),
+            np.bincount(cal[cam][1], minlength=NUM_CLASSES).tolist(),
+        )
+    kind = f"front{model.split}"
+    feats = {
+        c: front_features(model, train[c][0], out / f"{kind}_train_{c}_{_key(train[c][0])}.pt")
+        for c in cfg.modalities
+    }
+    cal_feats = {
+        c: front_features(model, cal[c][0], out / f"{kind}_calib_{c}_{_key(cal[c][0])}.pt")
+        for c in cfg.modalities
+    }
+    views = [torch.cat([feats[c] for c in cfg.modalities])]
+    labels = torch.from_numpy(np.concatenate([train[c][1] for c in cfg.modalities]))
+    # The loss's class anchors start at the warm encoder's class means, so the first steps do not
+    # pull its embeddings toward random points.
+    emb0 = torch.from_numpy(np.concatenate([_embed(model, feats[c]) for c in cfg.modalities]))
+    anchors = torch.stack([emb0[labels == k].mean(0) for k in range(NUM_CLASSES)])
+    anchors = torch.nn.functional.normalize(anchors, dim=1)
+    fit(model, views, labels, cfg, out / "last.pt", resume, anchors_init=anchors)
+    model.eval()
+    export_onnx(model, cfg.export_encoder, cfg.crop_size)
+    report: dict = {"encoder": cfg.export_encoder}
+    for cam, path in (("rgb", cfg.export_prototypes), ("ir", cfg.export_prototypes_ir)):
+        if cam in cfg.modalities:
+            report[cam] = write_camera_prototypes(
+                cfg, model, cam, feats[cam], train[cam], cal_feats[cam], cal[cam], path
+            )
+    (out / "report.json").write_text(json.dumps(report, indent=2) + "\n")
+    log.info("final: %s", json.dumps(report))
+    return 0
+
+
+def write_camera_prototypes(cfg, model, cam, feats, train, cal_feats, cal, path) -> dict:
+    """One camera's prototype file (k-means rows per class of its training crops; threshold and
+    temperature fitted on its calibration crops) and its ``.json``; returns the calibration figures."""
+    emb = _embed(model, feats)
+    y, src = train[1], train[2]
+    protos, owner = class_prototypes(emb, y, cfg.prototype_k, cfg.seed, cfg.crops_per_prototype)
+    clf = PrototypeClassifier(protos, CLASS_NAMES, -1.0, 0.05, owner)
+    cemb, cy = _embed(model, cal_feats), cal[1]
+    metrics = {}
+    if len(cy):
+        best = clf.similarities(cemb).max(axis=1)
+        clf.unknown_threshold = float(np.percentile(best, cfg.unknown_percentile))
+        clf.temperature = calibrate_temperature(clf, cemb, cy)
+        metrics = per_class_f1(cy, clf.predict_indices(cemb))
+    out = Path(path)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_name(out.stem + ".tmp.npz")
+    clf.save(tmp, crop_size=cfg.crop_size, prototype_source=np.array(["sim_runtime_finetune"] * len(protos)))
+    tmp.replace(out)
+    side = {
+        "class_names": list(CLASS_NAMES),
+        "encoder": Path(cfg.export_encoder).name,
+        "prototypes_per_class": np.bincount(owner, minlength=NUM_CLASSES).tolist(),
+        "unknown_threshold": clf.unknown_threshold,
+        "temperature": clf.temperature,
+        "crop_size": cfg.crop_size,
+        "train": {
+            "init_encoder": Path(cfg.init_encoder).name,
+            "runtime_recordings": [str(p) for p in train_and_calibration(cfg)[0]],
+            "runtime_crops": np.bincount(y[src == 0], minlength=NUM_CLASSES).tolist(),
+            "sample_crops": np.bincount(y[src == 1], minlength=NUM_CLASSES).tolist(),
+        },
+        "calibration": {
+            "runtime_recordings": [str(p) for p in recording_paths(cfg.runtime_calibration)],
+            "crops": np.bincount(cy, minlength=NUM_CLASSES).tolist(),
+            "per_crop": metrics,
+        },
+    }
+    out.with_suffix(".json").write_text(json.dumps(side, indent=2) + "\n")
+    return {"calibration_per_crop": metrics, "temperature": clf.temperature}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--config", default="configs/train/classifier_sim_finetune.yaml")
+    ap.add_argument("--out", help="work directory (checkpoints, log, feature caches)")
+    ap.add_argument("--fresh", action="store_true", help="ignore an existing checkpoint")
+    ap.add_argument("--samples-only", action="store_true", help="render the sample parts and stop")
+    args = ap.parse_args()
+    logging.basicConfig(level=logging.INFO, format="%(message)s")
+    if args.samples_only:
+        cfg = load_yaml_model(args.config, SimEncoderFinetuneConfig)
+        log.info("parts: %s", [str(p) for p in sample_parts(cfg)])
+        raise SystemExit(0)
+    raise SystemExit(run(args.config, resume=not args.fresh, out_dir=args.out))
+
+
+if __name__ == "__main__":
+    main()
