@@ -126,8 +126,9 @@ def _three(crops: list[np.ndarray]) -> np.ndarray:
 
 
 def camera_sets(cfg: SimEncoderFinetuneConfig) -> tuple[dict, dict]:
-    """Training and calibration crops per camera: ``{cam: (images N x S x S x 3, labels N, source N)}``;
-    source 0 is a runtime crop, 1 a sample's."""
+    """Training and calibration crops per camera. Training: ``{cam: [(images N x S x S x 3, labels N,
+    source), ...]}``, one block per source ("runtime", "samples"), each block's front output cached on
+    its own; calibration: ``{cam: (images, labels)}``."""
     train_rec, cal_rec = train_and_calibration(cfg)
     parts = sample_parts(cfg)
     samples = load_parts(parts) if parts else None
@@ -137,17 +138,18 @@ def camera_sets(cfg: SimEncoderFinetuneConfig) -> tuple[dict, dict]:
     train, cal = {}, {}
     for cam in cfg.modalities:
         mod = CAMERAS[cam]
-        crops, y, _ = runtime_crops(train_rec, mod, cfg.runtime_step)
+        blocks = []
+        crops, y, _ = (
+            runtime_crops(train_rec, mod, cfg.runtime_step) if train_rec else ([], np.zeros(0, int), 0)
+        )
         keep = capped(y, cfg.max_runtime_crops_per_class, cfg.seed)
-        imgs = [_three([crops[i] for i in keep])] if len(keep) else []
-        ys, src = [y[keep]], [np.zeros(len(keep), np.int64)]
+        if len(keep):
+            blocks.append((_three([crops[i] for i in keep]), y[keep], "runtime"))
         if samples is not None:
             s_img = samples["rgb"] if cam == "rgb" else np.repeat(samples["thermal"][..., None], 3, axis=-1)
-            imgs.append(s_img)
-            ys.append(samples["y"])
-            src.append(np.ones(len(samples["y"]), np.int64))
-        train[cam] = (np.concatenate(imgs), np.concatenate(ys), np.concatenate(src))
-        ccrops, cy, _ = runtime_crops(cal_rec, mod)
+            blocks.append((s_img, samples["y"], "samples"))
+        train[cam] = blocks
+        ccrops, cy, _ = runtime_crops(cal_rec, mod) if cal_rec else ([], np.zeros(0, int), 0)
         cal[cam] = (
             _three(ccrops) if ccrops else np.zeros((0, cfg.crop_size, cfg.crop_size, 3), np.uint8),
             cy,
@@ -157,6 +159,11 @@ def camera_sets(cfg: SimEncoderFinetuneConfig) -> tuple[dict, dict]:
 
 def _key(images: np.ndarray) -> str:
     return hashlib.blake2b(images.tobytes(), digest_size=8).hexdigest()
+
+
+def _front(model: SimCropEncoder, images: np.ndarray, out: Path, tag: str) -> torch.Tensor:
+    """The front's output of ``images``, cached under a name of their content."""
+    return front_features(model, images, out / f"front{model.split}_{tag}_{_key(images)}.pt")
 
 
 def run(config_path: str | None, resume: bool = True, out_dir: str | None = None) -> int:
@@ -175,25 +182,24 @@ def run(config_path: str | None, resume: bool = True, out_dir: str | None = None
         max_abs_difference(model, cfg.init_encoder),
     )
     train, cal = camera_sets(cfg)
+    y_of = {c: np.concatenate([b[1] for b in train[c]]) for c in cfg.modalities}
+    src_of = {
+        c: np.concatenate([np.full(len(b[1]), b[2] != "runtime") for b in train[c]]) for c in cfg.modalities
+    }
     for cam in cfg.modalities:
         log.info(
             "%s crops: train %s (runtime %d), calibration %s",
             cam,
-            np.bincount(train[cam][1], minlength=NUM_CLASSES).tolist(),
-            int(np.sum(train[cam][2] == 0)),
+            np.bincount(y_of[cam], minlength=NUM_CLASSES).tolist(),
+            int(np.sum(~src_of[cam])),
             np.bincount(cal[cam][1], minlength=NUM_CLASSES).tolist(),
         )
-    kind = f"front{model.split}"
     feats = {
-        c: front_features(model, train[c][0], out / f"{kind}_train_{c}_{_key(train[c][0])}.pt")
-        for c in cfg.modalities
+        c: torch.cat([_front(model, b[0], out, f"{b[2]}_{c}") for b in train[c]]) for c in cfg.modalities
     }
-    cal_feats = {
-        c: front_features(model, cal[c][0], out / f"{kind}_calib_{c}_{_key(cal[c][0])}.pt")
-        for c in cfg.modalities
-    }
+    cal_feats = {c: _front(model, cal[c][0], out, f"calib_{c}") for c in cfg.modalities}
     views = [torch.cat([feats[c] for c in cfg.modalities])]
-    labels = torch.from_numpy(np.concatenate([train[c][1] for c in cfg.modalities]))
+    labels = torch.from_numpy(np.concatenate([y_of[c] for c in cfg.modalities]))
     # The loss's class anchors start at the warm encoder's class means, so the first steps do not
     # pull its embeddings toward random points.
     emb0 = torch.from_numpy(np.concatenate([_embed(model, feats[c]) for c in cfg.modalities]))
@@ -205,8 +211,9 @@ def run(config_path: str | None, resume: bool = True, out_dir: str | None = None
     report: dict = {"encoder": cfg.export_encoder}
     for cam, path in (("rgb", cfg.export_prototypes), ("ir", cfg.export_prototypes_ir)):
         if cam in cfg.modalities:
+            train_cam = (None, y_of[cam], src_of[cam].astype(np.int64))
             report[cam] = write_camera_prototypes(
-                cfg, model, cam, feats[cam], train[cam], cal_feats[cam], cal[cam], path
+                cfg, model, cam, feats[cam], train_cam, cal_feats[cam], cal[cam], path
             )
     (out / "report.json").write_text(json.dumps(report, indent=2) + "\n")
     log.info("final: %s", json.dumps(report))
@@ -260,12 +267,23 @@ def main() -> None:
     ap.add_argument("--config", default="configs/train/classifier_sim_finetune.yaml")
     ap.add_argument("--out", help="work directory (checkpoints, log, feature caches)")
     ap.add_argument("--fresh", action="store_true", help="ignore an existing checkpoint")
-    ap.add_argument("--samples-only", action="store_true", help="render the sample parts and stop")
+    ap.add_argument(
+        "--samples-only", action="store_true", help="render the sample parts, cache their front outputs, stop"
+    )
     args = ap.parse_args()
     logging.basicConfig(level=logging.INFO, format="%(message)s")
     if args.samples_only:
         cfg = load_yaml_model(args.config, SimEncoderFinetuneConfig)
         log.info("parts: %s", [str(p) for p in sample_parts(cfg)])
+        model = SimCropEncoder(cfg.dim, cfg.hidden, cfg.head_dropout, cfg.tail_blocks)
+        torch.set_num_threads(cfg.threads)
+        out = Path(args.out or cfg.out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        for cam, blocks in camera_sets(
+            cfg.model_copy(update={"runtime_train": [], "runtime_calibration": []})
+        )[0].items():
+            for img, _, src in blocks:
+                _front(model, img, out, f"{src}_{cam}")
         raise SystemExit(0)
     raise SystemExit(run(args.config, resume=not args.fresh, out_dir=args.out))
 

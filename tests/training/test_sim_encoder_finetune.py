@@ -78,7 +78,7 @@ def test_a_fine_tune_learns_the_runtime_crops_and_writes_loadable_files(monkeypa
         train = {}
         for cam, seed in (("rgb", 1), ("ir", 2)):
             img, y = _kinds(32, seed)
-            train[cam] = (img, y, np.zeros(len(y), np.int64))
+            train[cam] = [(img[:16], y[:16], "runtime"), (img[16:], y[16:], "samples")]
         cimg, cy = _kinds(16, 3)
         return train, {"rgb": (cimg, cy), "ir": (cimg, cy)}
 
