@@ -127,8 +127,8 @@ def _three(crops: list[np.ndarray]) -> np.ndarray:
 
 def camera_sets(cfg: SimEncoderFinetuneConfig) -> tuple[dict, dict]:
     """Training and calibration crops per camera. Training: ``{cam: [(images N x S x S x 3, labels N,
-    source), ...]}``, one block per source ("runtime", "samples"), each block's front output cached on
-    its own; calibration: ``{cam: (images, labels)}``."""
+    source), ...]}``, one block per recording (source "runtime") and one of samples ("samples"), each
+    block's front output cached on its own; calibration: ``{cam: (images, labels)}``."""
     train_rec, cal_rec = train_and_calibration(cfg)
     parts = sample_parts(cfg)
     samples = load_parts(parts) if parts else None
@@ -139,12 +139,10 @@ def camera_sets(cfg: SimEncoderFinetuneConfig) -> tuple[dict, dict]:
     for cam in cfg.modalities:
         mod = CAMERAS[cam]
         blocks = []
-        crops, y, _ = (
-            runtime_crops(train_rec, mod, cfg.runtime_step) if train_rec else ([], np.zeros(0, int), 0)
-        )
-        keep = capped(y, cfg.max_runtime_crops_per_class, cfg.seed)
-        if len(keep):
-            blocks.append((_three([crops[i] for i in keep]), y[keep], "runtime"))
+        for rec in train_rec:  # one block per recording: its front output is cached as it arrives
+            crops, y, _ = runtime_crops([rec], mod, cfg.runtime_step)
+            if len(y):
+                blocks.append((_three(crops), y, "runtime"))
         if samples is not None:
             s_img = samples["rgb"] if cam == "rgb" else np.repeat(samples["thermal"][..., None], 3, axis=-1)
             blocks.append((s_img, samples["y"], "samples"))
@@ -155,6 +153,28 @@ def camera_sets(cfg: SimEncoderFinetuneConfig) -> tuple[dict, dict]:
             cy,
         )
     return train, cal
+
+
+def select_runtime(
+    blocks: list[tuple[torch.Tensor, np.ndarray, str]], per_class: int, seed: int
+) -> tuple[torch.Tensor, np.ndarray, np.ndarray]:
+    """Front outputs, labels and source (0 runtime, 1 samples) of the training crops: at most
+    ``per_class`` runtime crops of each class over all recordings (drones outnumber the rest), every
+    sample crop."""
+    rt = [b for b in blocks if b[2] == "runtime"]
+    rest = [b for b in blocks if b[2] != "runtime"]
+    f_parts, y_parts, s_parts = [], [], []
+    if rt:
+        y = np.concatenate([b[1] for b in rt])
+        keep = capped(y, per_class, seed)
+        f_parts.append(torch.cat([b[0] for b in rt])[torch.from_numpy(keep)])
+        y_parts.append(y[keep])
+        s_parts.append(np.zeros(len(keep), np.int64))
+    for f, y, _ in rest:
+        f_parts.append(f)
+        y_parts.append(y)
+        s_parts.append(np.ones(len(y), np.int64))
+    return torch.cat(f_parts), np.concatenate(y_parts), np.concatenate(s_parts)
 
 
 def _key(images: np.ndarray) -> str:
@@ -182,21 +202,21 @@ def run(config_path: str | None, resume: bool = True, out_dir: str | None = None
         max_abs_difference(model, cfg.init_encoder),
     )
     train, cal = camera_sets(cfg)
-    y_of = {c: np.concatenate([b[1] for b in train[c]]) for c in cfg.modalities}
-    src_of = {
-        c: np.concatenate([np.full(len(b[1]), b[2] != "runtime") for b in train[c]]) for c in cfg.modalities
-    }
-    for cam in cfg.modalities:
+    feats, y_of, src_of = {}, {}, {}
+    for c in cfg.modalities:
+        f, y, src = select_runtime(
+            [(_front(model, img, out, f"{tag}_{c}"), yb, tag) for img, yb, tag in train[c]],
+            cfg.max_runtime_crops_per_class,
+            cfg.seed,
+        )
+        feats[c], y_of[c], src_of[c] = f, y, src
         log.info(
             "%s crops: train %s (runtime %d), calibration %s",
-            cam,
-            np.bincount(y_of[cam], minlength=NUM_CLASSES).tolist(),
-            int(np.sum(~src_of[cam])),
-            np.bincount(cal[cam][1], minlength=NUM_CLASSES).tolist(),
+            c,
+            np.bincount(y, minlength=NUM_CLASSES).tolist(),
+            int(np.sum(src == 0)),
+            np.bincount(cal[c][1], minlength=NUM_CLASSES).tolist(),
         )
-    feats = {
-        c: torch.cat([_front(model, b[0], out, f"{b[2]}_{c}") for b in train[c]]) for c in cfg.modalities
-    }
     cal_feats = {c: _front(model, cal[c][0], out, f"calib_{c}") for c in cfg.modalities}
     views = [torch.cat([feats[c] for c in cfg.modalities])]
     labels = torch.from_numpy(np.concatenate([y_of[c] for c in cfg.modalities]))
@@ -211,7 +231,7 @@ def run(config_path: str | None, resume: bool = True, out_dir: str | None = None
     report: dict = {"encoder": cfg.export_encoder}
     for cam, path in (("rgb", cfg.export_prototypes), ("ir", cfg.export_prototypes_ir)):
         if cam in cfg.modalities:
-            train_cam = (None, y_of[cam], src_of[cam].astype(np.int64))
+            train_cam = (None, y_of[cam], src_of[cam])
             report[cam] = write_camera_prototypes(
                 cfg, model, cam, feats[cam], train_cam, cal_feats[cam], cal[cam], path
             )
@@ -268,22 +288,23 @@ def main() -> None:
     ap.add_argument("--out", help="work directory (checkpoints, log, feature caches)")
     ap.add_argument("--fresh", action="store_true", help="ignore an existing checkpoint")
     ap.add_argument(
-        "--samples-only", action="store_true", help="render the sample parts, cache their front outputs, stop"
+        "--fronts-only",
+        action="store_true",
+        help="render the sample parts, cache the front outputs of every crop there is so far, stop",
     )
     args = ap.parse_args()
     logging.basicConfig(level=logging.INFO, format="%(message)s")
-    if args.samples_only:
+    if args.fronts_only:
         cfg = load_yaml_model(args.config, SimEncoderFinetuneConfig)
-        log.info("parts: %s", [str(p) for p in sample_parts(cfg)])
         model = SimCropEncoder(cfg.dim, cfg.hidden, cfg.head_dropout, cfg.tail_blocks)
         torch.set_num_threads(cfg.threads)
         out = Path(args.out or cfg.out_dir)
         out.mkdir(parents=True, exist_ok=True)
-        for cam, blocks in camera_sets(
-            cfg.model_copy(update={"runtime_train": [], "runtime_calibration": []})
-        )[0].items():
+        train, cal = camera_sets(cfg)
+        for cam, blocks in train.items():
             for img, _, src in blocks:
                 _front(model, img, out, f"{src}_{cam}")
+            _front(model, cal[cam][0], out, f"calib_{cam}")
         raise SystemExit(0)
     raise SystemExit(run(args.config, resume=not args.fresh, out_dir=args.out))
 

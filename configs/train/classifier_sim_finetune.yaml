@@ -12,7 +12,7 @@ cache: work/classifier/sim_runtime_parts
 init_encoder: models/classifier/sim_encoder.onnx
 runtime_train: ["work/clsrec/train/s1[0-9][0-9].pkl"]
 runtime_calibration: ["work/clsrec/train/s10[0-2].pkl"]
-runtime_step: 1
+runtime_step: 2
 max_runtime_crops_per_class: 1500
 suite_seeds: []
 samples: 1500
