@@ -86,3 +86,51 @@ def wrong_tracks(camera: str, recs, runs, encoder, classifier) -> list[WrongTrac
                 )
             )
     return out
+
+
+SIZE_BINS = ((0, 8), (8, 16), (16, 32), (32, 1e9))
+
+
+def crop_report(recs, encoder, classifier) -> dict:
+    """Per crop, no vote: the recorded crops whose box pairs with a target, classified one by one.
+    Returns ``{"macro_f1", "recall": {class: (right, crops)}, "by_size": {(class, bin): (right, crops)}}``
+    (bins of the box's longer side, px: :data:`SIZE_BINS`)."""
+    from bench.class_replay import crop_table
+    from perception.types import CLASS_NAMES
+
+    rows = [r for r in crop_table(recs) if r["true"] is not None]
+    byname = {r.name: r for r in recs}
+    if not rows:
+        return {"macro_f1": None, "recall": {}, "by_size": {}}
+    res = []
+    for i in range(0, len(rows), 256):
+        chunk = rows[i : i + 256]
+        res += classifier.classify(encoder.embed([byname[r["scenario"]].crops[r["key"]] for r in chunk]))
+    true = [r["true"] for r in rows]
+    pred = [c.label for c in res]
+    f1 = []
+    recall, by_size = {}, {}
+    for c in CLASS_NAMES:
+        tp = sum(t == c and p == c for t, p in zip(true, pred, strict=True))
+        n_t = sum(t == c for t in true)
+        n_p = sum(p == c for p in pred)
+        if n_t or n_p:
+            f1.append(2 * tp / (n_t + n_p))
+        if n_t:
+            recall[c] = (tp, n_t)
+        for lo, hi in SIZE_BINS:
+            sel = [
+                p == c for r, t, p in zip(rows, true, pred, strict=True) if t == c and lo <= r["size_px"] < hi
+            ]
+            if sel:
+                by_size[(c, f"{lo:g}-{hi:g}" if hi < 1e9 else f">{lo:g}")] = (sum(sel), len(sel))
+    return {"macro_f1": float(np.mean(f1)), "recall": recall, "by_size": by_size}
+
+
+def crop_line(rep: dict) -> str:
+    """One line of :func:`crop_report`: per-crop macro-F1, recall per class and size bin."""
+    if rep["macro_f1"] is None:
+        return "no paired crops"
+    parts = [f"{c} {k}/{n}" for c, (k, n) in rep["recall"].items()]
+    sizes = [f"{c} {b} {k}/{n}" for (c, b), (k, n) in rep["by_size"].items()]
+    return f"per-crop macro-F1 {rep['macro_f1']:.3f}; " + ", ".join(parts) + "\n    " + ", ".join(sizes)

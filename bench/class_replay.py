@@ -301,6 +301,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--config", help="configuration file over the sim profile")
     p.add_argument("--set", action="append", default=[], help="dotted.key=value overrides")
     p.add_argument("--errors", action="store_true", help="list the wrong tracks, one by one, and why")
+    p.add_argument("--crops", action="store_true", help="per-crop recall by class and box size (no vote)")
     args = ap.parse_args(argv)
     from app.config import load_app_config
 
@@ -357,6 +358,10 @@ def main(argv: list[str] | None = None) -> int:
             enc, clf = models[m]
             runs = replay(recs, cfg, enc, clf, modality=m)
             print(f"seed {data['seed']} {m}: {summary_line(runs)}")
+            if args.crops:
+                from bench.class_errors import crop_line, crop_report
+
+                print(f"  {crop_line(crop_report(recs, enc, clf))}")
             if args.errors:
                 from bench.class_errors import wrong_tracks
 
