@@ -68,6 +68,9 @@ class SimEncoderFinetuneConfig(SimEncoderTrainConfig):
     max_runtime_crops_per_class: int = Field(1500, ge=1, description="runtime crops per class and camera")
     helicopter_samples: int = Field(0, ge=0, description="random samples of helicopters only")
     helicopter_samples_seed: int = Field(41, description="generator seed of the helicopter samples")
+    helicopter_sample_px: tuple[float, float] = Field(
+        (8.0, 40.0), description="box sizes (longer side, px) of the helicopter samples kept"
+    )
 
 
 def recording_paths(patterns: list[str]) -> list[Path]:
@@ -127,14 +130,21 @@ def _three(crops: list[np.ndarray]) -> np.ndarray:
 
 def camera_sets(cfg: SimEncoderFinetuneConfig) -> tuple[dict, dict]:
     """Training and calibration crops per camera. Training: ``{cam: [(images N x S x S x 3, labels N,
-    source), ...]}``, one block per recording (source "runtime") and one of samples ("samples"), each
-    block's front output cached on its own; calibration: ``{cam: (images, labels)}``."""
+    source, kept mask or None), ...]}``, one block per recording (source "runtime") and one of samples
+    ("samples"), each block's front output cached on its own; calibration: ``{cam: (images, labels)}``."""
     train_rec, cal_rec = train_and_calibration(cfg)
     parts = sample_parts(cfg)
     samples = load_parts(parts) if parts else None
     if samples is not None:
         # The first part is the all-class samples (capped per class); helicopters-only are kept whole.
-        samples = _capped(samples, 0, 10**9, cfg.max_sample_crops_per_class, cfg.seed)
+        all_part = 0 if cfg.samples else None
+        samples = _capped(samples, all_part, 10**9, cfg.max_sample_crops_per_class, cfg.seed)
+        # A helicopter of a few pixels is a blob like any other class's: those samples would teach
+        # the encoder that every blob may be a helicopter.
+        # (Kept as a mask: the front's cache is of the whole capped part.)
+        lo, hi = cfg.helicopter_sample_px
+        heli = samples["part"] == (len(parts) - 1 if cfg.helicopter_samples else -1)
+        samples_keep = ~heli | ((samples["size_px"] >= lo) & (samples["size_px"] <= hi))
     train, cal = {}, {}
     for cam in cfg.modalities:
         mod = CAMERAS[cam]
@@ -142,10 +152,10 @@ def camera_sets(cfg: SimEncoderFinetuneConfig) -> tuple[dict, dict]:
         for rec in train_rec:  # one block per recording: its front output is cached as it arrives
             crops, y, _ = runtime_crops([rec], mod, cfg.runtime_step)
             if len(y):
-                blocks.append((_three(crops), y, "runtime"))
+                blocks.append((_three(crops), y, "runtime", None))
         if samples is not None:
             s_img = samples["rgb"] if cam == "rgb" else np.repeat(samples["thermal"][..., None], 3, axis=-1)
-            blocks.append((s_img, samples["y"], "samples"))
+            blocks.append((s_img, samples["y"], "samples", samples_keep))
         train[cam] = blocks
         ccrops, cy, _ = runtime_crops(cal_rec, mod) if cal_rec else ([], np.zeros(0, int), 0)
         cal[cam] = (
@@ -156,11 +166,11 @@ def camera_sets(cfg: SimEncoderFinetuneConfig) -> tuple[dict, dict]:
 
 
 def select_runtime(
-    blocks: list[tuple[torch.Tensor, np.ndarray, str]], per_class: int, seed: int
+    blocks: list[tuple[torch.Tensor, np.ndarray, str, np.ndarray | None]], per_class: int, seed: int
 ) -> tuple[torch.Tensor, np.ndarray, np.ndarray]:
     """Front outputs, labels and source (0 runtime, 1 samples) of the training crops: at most
-    ``per_class`` runtime crops of each class over all recordings (drones outnumber the rest), every
-    sample crop."""
+    ``per_class`` runtime crops of each class over all recordings (drones outnumber the rest), and
+    the sample crops a block's mask keeps (all without one)."""
     rt = [b for b in blocks if b[2] == "runtime"]
     rest = [b for b in blocks if b[2] != "runtime"]
     f_parts, y_parts, s_parts = [], [], []
@@ -170,10 +180,11 @@ def select_runtime(
         f_parts.append(torch.cat([b[0] for b in rt])[torch.from_numpy(keep)])
         y_parts.append(y[keep])
         s_parts.append(np.zeros(len(keep), np.int64))
-    for f, y, _ in rest:
-        f_parts.append(f)
-        y_parts.append(y)
-        s_parts.append(np.ones(len(y), np.int64))
+    for f, y, _, mask in rest:
+        idx = np.arange(len(y)) if mask is None else np.flatnonzero(mask)
+        f_parts.append(f[torch.from_numpy(idx)])
+        y_parts.append(y[idx])
+        s_parts.append(np.ones(len(idx), np.int64))
     return torch.cat(f_parts), np.concatenate(y_parts), np.concatenate(s_parts)
 
 
@@ -205,7 +216,7 @@ def run(config_path: str | None, resume: bool = True, out_dir: str | None = None
     feats, y_of, src_of = {}, {}, {}
     for c in cfg.modalities:
         f, y, src = select_runtime(
-            [(_front(model, img, out, f"{tag}_{c}"), yb, tag) for img, yb, tag in train[c]],
+            [(_front(model, img, out, f"{tag}_{c}"), yb, tag, keep) for img, yb, tag, keep in train[c]],
             cfg.max_runtime_crops_per_class,
             cfg.seed,
         )
@@ -302,7 +313,7 @@ def main() -> None:
         out.mkdir(parents=True, exist_ok=True)
         train, cal = camera_sets(cfg)
         for cam, blocks in train.items():
-            for img, _, src in blocks:
+            for img, _, src, _ in blocks:
                 _front(model, img, out, f"{src}_{cam}")
             _front(model, cal[cam][0], out, f"calib_{cam}")
         raise SystemExit(0)

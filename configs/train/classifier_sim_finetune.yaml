@@ -10,9 +10,9 @@
 out_dir: work/classifier/sim_runtime
 cache: work/classifier/sim_runtime_parts
 init_encoder: models/classifier/sim_encoder.onnx
-runtime_train: ["work/clsrec/train/s1[0-9][0-9].pkl"]
+runtime_train: ["work/clsrec/train/s1[0-9][0-9]*.pkl"]
 runtime_calibration: ["work/clsrec/train/s10[0-2].pkl"]
-runtime_step: 2
+runtime_step: 1
 max_runtime_crops_per_class: 1500
 suite_seeds: []
 samples: 1500
@@ -20,6 +20,7 @@ samples_seed: 60
 max_sample_crops_per_class: 700
 helicopter_samples: 600
 helicopter_samples_seed: 61
+helicopter_sample_px: [8.0, 40.0]
 jitter_shift: 0.08
 jitter_scale: 0.12
 crop_size: 96
@@ -30,7 +31,7 @@ tail_blocks: 2
 tail_lr_scale: 0.3
 hidden: 256
 head_dropout: 0.2
-lr: 0.0005
+lr: 0.0003
 weight_decay: 0.01
 batch_size: 128
 epochs: 4

@@ -78,7 +78,7 @@ def test_a_fine_tune_learns_the_runtime_crops_and_writes_loadable_files(monkeypa
         train = {}
         for cam, seed in (("rgb", 1), ("ir", 2)):
             img, y = _kinds(32, seed)
-            train[cam] = [(img[:16], y[:16], "runtime"), (img[16:], y[16:], "samples")]
+            train[cam] = [(img[:16], y[:16], "runtime", None), (img[16:], y[16:], "samples", None)]
         cimg, cy = _kinds(16, 3)
         return train, {"rgb": (cimg, cy), "ir": (cimg, cy)}
 
@@ -113,3 +113,20 @@ def test_a_fine_tune_learns_the_runtime_crops_and_writes_loadable_files(monkeypa
         max_abs_difference(load_onnx_encoder(SimCropEncoder(128, 256, 0.2, 2), out / "enc.onnx"), SHIPPED)
         > 1e-3
     )
+
+
+def test_runtime_crops_are_capped_per_class_over_recordings_and_masked_samples_are_left_out():
+    f = [torch.arange(n, dtype=torch.float32)[:, None] + 100 * k for k, n in enumerate((6, 4, 5))]
+    blocks = [
+        (f[0], np.array([0, 0, 0, 0, 1, 1]), "runtime", None),
+        (f[1], np.array([0, 0, 3, 3]), "runtime", None),
+        (f[2], np.array([3, 3, 3, 2, 2]), "samples", np.array([True, False, True, True, False])),
+    ]
+    feats, y, src = sim_encoder_finetune.select_runtime(blocks, per_class=3, seed=0)
+    runtime = src == 0
+    assert np.bincount(y[runtime], minlength=4).tolist() == [3, 2, 0, 2]  # drones 6 -> 3
+    assert y[~runtime].tolist() == [3, 3, 2] and feats[torch.from_numpy(~runtime)].ravel().tolist() == [
+        200,
+        202,
+        203,
+    ]
