@@ -1,16 +1,16 @@
-# Made: models/classifier/sim_encoder_runtime.onnx + prototypes_{rgb,ir}_sim_runtime.* (loaded by
-# configs/profiles/sim.yaml). `python -m training.sim_encoder_finetune --config
-# configs/train/classifier_sim_finetune.yaml`. Starts from the shipped sim encoder
-# (sim_encoder.onnx, made by classifier_sim.yaml, left as it is) and trains its tail and head again
-# on the runtime's crops (the tracker's boxes) of training-seed recordings, random samples of every
-# class and random samples of helicopters. The recordings come from
-# `python -m bench.class_replay record --seed S --fps 10 --duration 25 --scenarios X2,X3 --out
-# work/clsrec/train/sS.pkl` (S from 102; 100-101: --duration 8 --scenarios X1,X2,X3). Training seeds
-# only (100-999).
+# The runtime-crop fine-tune of the sim encoder (`python -m training.sim_encoder_finetune --config
+# configs/train/classifier_sim_finetune.yaml`). Not shipped: on the tuning seeds it tied the shipped
+# sim encoder on tracks (docs/decisions.md, "simulator classes, third pass"), so it writes under
+# work/ and no profile loads it. It starts from the shipped sim encoder (sim_encoder.onnx, made by
+# classifier_sim.yaml) and trains its tail and head again on the runtime's crops (the tracker's
+# boxes) of training-seed recordings, random samples of every class and random samples of
+# helicopters. The recordings: `python -m bench.class_replay record --seed S --fps 10 --duration 25
+# --scenarios X2,X3 --out work/clsrec/train/sS.pkl` for S in 102-108, and `--duration 8 --scenarios
+# X1,X2,X3` for 100-101 (calibration). Training seeds only (100-999).
 out_dir: work/classifier/sim_runtime
 cache: work/classifier/sim_runtime_parts
 init_encoder: models/classifier/sim_encoder.onnx
-runtime_train: ["work/clsrec/train/s1[0-9][0-9]*.pkl"]
+runtime_train: ["work/clsrec/train/s1[0-9][0-9].pkl"]
 runtime_calibration: ["work/clsrec/train/s10[0-2].pkl"]
 runtime_step: 1
 max_runtime_crops_per_class: 1500
@@ -31,7 +31,7 @@ tail_blocks: 2
 tail_lr_scale: 0.3
 hidden: 256
 head_dropout: 0.2
-lr: 0.0003
+lr: 0.0005
 weight_decay: 0.01
 batch_size: 128
 epochs: 4
@@ -45,6 +45,6 @@ unknown_percentile: 2.0
 threads: 1
 seed: 0
 modalities: [rgb, ir]
-export_encoder: models/classifier/sim_encoder_runtime.onnx
-export_prototypes: models/classifier/prototypes_rgb_sim_runtime.npz
-export_prototypes_ir: models/classifier/prototypes_ir_sim_runtime.npz
+export_encoder: work/classifier/sim_runtime/sim_encoder_runtime.onnx
+export_prototypes: work/classifier/sim_runtime/prototypes_rgb_sim_runtime.npz
+export_prototypes_ir: work/classifier/sim_runtime/prototypes_ir_sim_runtime.npz
