@@ -62,3 +62,35 @@ def test_another_classifier_over_the_same_recording_changes_the_labels(recorded)
     known = [k for k in a if a[k] != "unknown"]
     assert known and sum(a[k] != b[k] for k in known) > len(known) // 2
     assert np.isfinite(len(enc._cache)) and enc._cache  # each crop embedded once, then looked up
+
+
+def test_the_error_list_names_exactly_the_wrong_tracks_and_the_crop_report_counts_paired_crops(recorded):
+    from bench.class_errors import crop_report, wrong_tracks
+    from bench.class_range import pairs, track_classes
+    from bench.class_replay import crop_table
+
+    cfg, recs = recorded
+    built = build_track_classifier(cfg.classifier, "ir", root=REPO_ROOT)
+    base = built.classifier
+    shifted = PrototypeClassifier(
+        base.prototypes,
+        base.class_names,
+        base.unknown_threshold,
+        base.temperature,
+        (base.prototype_class + 1) % len(base.class_names),
+    )
+    enc = CachedEncoder(built.encoder)
+    for clf in (base, shifted):
+        runs = replay(recs, cfg, enc, clf, "thermal")
+        classes = track_classes(runs[0], pairs(runs[0].gt, runs[0].pred))
+        wrong = wrong_tracks("thermal", recs, runs, enc, clf)
+        assert {w.track_id for w in wrong} == {t for t, (true, lab) in classes.items() if true != lab}
+        for w in wrong:
+            assert w.true != w.label and w.frames > 0 and abs(sum(w.crop_shares.values()) - 1) < 1e-6
+        rep = crop_report(recs, enc, clf)
+        paired = [r for r in crop_table(recs) if r["true"] is not None]
+        assert sum(n for _, n in rep["recall"].values()) == len(paired)
+        assert sum(n for _, n in rep["by_size"].values()) == len(paired)
+    # Every prototype handed to the next class: every track is wrong, and no crop reads its class.
+    assert len(wrong) == len(classes) > 0
+    assert all(k == 0 for k, _ in rep["recall"].values())
