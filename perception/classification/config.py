@@ -64,18 +64,6 @@ class ClassifierConfig(StrictModel):
     forget_after_s: float = Field(
         3.0, gt=0.0, allow_inf_nan=False, description="votes of a track unseen this long are dropped, s"
     )
-    # The tracker re-finds an ID after a gap, sometimes on another target; the class it locked on the
-    # first one would stay. Off (null): a track's votes and lock stay through gaps.
-    reopen_after_gap_s: float | None = Field(
-        None,
-        gt=0.0,
-        allow_inf_nan=False,
-        description="a track back after a gap this long (s) votes at once; a confident vote for "
-        "another class re-opens its class (null: never)",
-    )
-    reopen_min_confidence: float = Field(
-        0.8, ge=0.0, le=1.0, description="class probability of the vote that re-opens a track's class"
-    )
     # Mirrored-crop test-time augmentation: each crop and its mirror in one encoder batch, embeddings
     # averaged. It raised real validation macro-F1 in both cameras and doubles the encoder's work, which
     # stays small because a track is classified every few frames, confirmed tracks only

@@ -33,8 +33,6 @@ class _TrackVotes:
     # Frames seen since its last vote; starts "due" (the first frame seen confirmed votes).
     since_vote: int = 1 << 30
     last_seen: float = 0.0  # frame timestamp, seconds
-    last_observed: float | None = None  # last frame with a detection of its own
-    recheck: bool = False  # back after a gap: its next vote may re-open the class
     prob_sum: dict[str, float] = field(default_factory=dict)
     votes: int = 0
     unknown_votes: int = 0
@@ -59,13 +57,6 @@ class _TrackVotes:
         if self.streak >= lock_after:
             self.locked_label = cs.label
             self.locked_scores = self.mean_scores()
-
-    def current_label(self) -> str | None:
-        """The locked class, else the soft vote's leader (None before any vote)."""
-        if self.locked_label is not None:
-            return self.locked_label
-        scores = self.mean_scores()
-        return max(scores, key=scores.__getitem__) if scores else None
 
     def mean_scores(self) -> dict[str, float]:
         return {k: v / self.votes for k, v in self.prob_sum.items()} if self.votes else {}
@@ -109,17 +100,7 @@ class TrackClassifier:
             if t.state == TrackState.CONFIRMED and t.time_since_update == 0:
                 if st is None:
                     st = self._state[t.track_id] = _TrackVotes()
-                gap = self.cfg.reopen_after_gap_s
-                if (
-                    gap is not None
-                    and st.votes
-                    and st.last_observed is not None
-                    and now - st.last_observed >= gap
-                ):
-                    # Back after a gap: the tracker may have handed the ID to another target.
-                    st.recheck, st.since_vote = True, 1 << 30
-                st.last_observed = now
-                if (st.locked_label is None or st.recheck) and st.since_vote >= self.cfg.every_n_frames:
+                if st.locked_label is None and st.since_vote >= self.cfg.every_n_frames:
                     due.append((t, st))
                 seen.append(st)
             if st is not None:
@@ -134,11 +115,7 @@ class TrackClassifier:
         if due:
             crops = [self.crop(frame, t) for t, _ in due]
             results = self.classifier.classify(self.encoder.embed(crops))
-            for (t, st), cs in zip(due, results, strict=True):
-                if st.recheck:
-                    st = self._recheck(t.track_id, st, cs)
-                    if st is None:
-                        continue
+            for (_, st), cs in zip(due, results, strict=True):
                 st.add(cs, self.cfg.min_confidence, self.cfg.lock_after_votes)
         for t in tracks:
             st = self._state.get(t.track_id)
@@ -148,19 +125,6 @@ class TrackClassifier:
         for k in stale:
             del self._state[k]
         return list(tracks)
-
-    def _recheck(self, track_id: int, st: _TrackVotes, cs: ClassScores) -> _TrackVotes | None:
-        """The first vote of a track back after a gap: a confident vote for another class than its
-        own re-opens the class (the votes start afresh from this one); otherwise a locked class
-        stays (None: the vote is not counted) and an open one counts it as usual."""
-        st.recheck = False
-        other = cs.label not in (UNKNOWN_LABEL, st.current_label())
-        if other and cs.confidence >= self.cfg.reopen_min_confidence:
-            fresh = self._state[track_id] = _TrackVotes(
-                since_vote=1, last_seen=st.last_seen, last_observed=st.last_observed
-            )
-            return fresh
-        return None if st.locked_label is not None else st
 
     def crop(self, frame: Frame, track: Track) -> np.ndarray:
         """The encoder's crop of ``track`` in ``frame`` (a replay of recorded crops overrides it)."""
