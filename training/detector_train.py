@@ -83,6 +83,16 @@ class DetectorTrainConfig(StrictModel):
             "from there"
         ),
     )
+    init_onnx: str | None = Field(
+        None,
+        description=(
+            "warm start for a new run folder from an exported detector ONNX (training/detector_from_onnx.py): "
+            "its folded weights, a fresh optimiser and schedule, and every BatchNorm kept in eval mode"
+        ),
+    )
+    sim_scale_range: tuple[float, float] = Field(
+        (0.6, 1.7), description="random zoom range of the simulator crops (the runtime sees them at scale 1)"
+    )
     p_copy_paste: float = Field(
         0.3, description="probability of pasting targets from a random frame of the same sensor into a crop"
     )
@@ -231,11 +241,13 @@ class SimPool:
                 self.cls.append(cls[starts[i] : starts[i + 1]])
         return len(self.images)
 
-    def crop(self, rng: np.random.Generator, size: int) -> Sample | None:
+    def crop(
+        self, rng: np.random.Generator, size: int, scale_range: tuple[float, float] = (0.6, 1.7)
+    ) -> Sample | None:
         if not self.images:
             return None
         i = int(rng.integers(len(self.images)))
-        return affine_crop(self.images[i], self.boxes[i], self.cls[i], size, rng)
+        return affine_crop(self.images[i], self.boxes[i], self.cls[i], size, rng, scale_range)
 
 
 def make_batch(caches: dict[str, FrameCache], cfg: DetectorTrainConfig, rng: np.random.Generator, sim_fn):
@@ -244,8 +256,8 @@ def make_batch(caches: dict[str, FrameCache], cfg: DetectorTrainConfig, rng: np.
     for _ in range(cfg.batch):
         s = None
         if sim_fn is not None and rng.random() < cfg.sim_fraction:
-            s = sim_fn.crop(rng, cfg.crop)
-            grey = False
+            s = sim_fn.crop(rng, cfg.crop, cfg.sim_scale_range)
+            grey = s is not None and _is_grey(s.image)
         if s is None:
             sensor = "IR" if rng.random() < cfg.p_ir else "RGB"
             grey = sensor == "IR"
@@ -268,7 +280,9 @@ def make_batch(caches: dict[str, FrameCache], cfg: DetectorTrainConfig, rng: np.
 
 
 @torch.no_grad()
-def evaluate_torch(model: CenterDetector, cache: FrameCache, stride: int = 1, batch: int = 8) -> dict:
+def evaluate_torch(
+    model: CenterDetector, cache: FrameCache, stride: int = 1, batch: int = 8, frozen_bn: bool = False
+) -> dict:
     """F1/P/R at the best threshold and at 0.3, AP50, per distance bin, on cached val frames."""
     model.eval()
     per_bin: dict[str, DetectionStats] = {}
@@ -286,15 +300,23 @@ def evaluate_torch(model: CenterDetector, cache: FrameCache, stride: int = 1, ba
             gt, _ = cache.boxes_of(i)
             b = cache.clip_bins[int(cache.clip_idx[i])]
             per_bin.setdefault(b, DetectionStats()).add(boxes, scores, gt)
-    train_mode(model)
+    train_mode(model, frozen_bn)
     return summarize(per_bin)
 
 
-def train_mode(model: CenterDetector) -> None:
-    """Train the FPN/head; the backbone keeps its BatchNorm statistics (small, mixed-modality batches)."""
+def train_mode(model: CenterDetector, frozen_bn: bool = False) -> None:
+    """Train the FPN/head; the backbone keeps its BatchNorm statistics (small, mixed-modality batches).
+
+    ``frozen_bn``: every BatchNorm stays in eval mode (a model rebuilt from an ONNX, whose BatchNorms
+    are identities with the folded shift: batch statistics would undo them).
+    """
     model.train()
     model.stem.eval()
     model.blocks.eval()
+    if frozen_bn:
+        for m in model.modules():
+            if isinstance(m, torch.nn.BatchNorm2d):
+                m.eval()
 
 
 def summarize(per_bin: dict[str, DetectionStats], fixed_threshold: float = 0.3) -> dict:
@@ -334,14 +356,28 @@ def run(config_path: str | None, resume: bool = True, out_dir: str | None = None
 
     torch.set_num_threads(cfg.threads)
     torch.manual_seed(cfg.seed)
-    cache_dir = Path(cfg.cache_dir)
-    build_all(cache_dir, {"IR": cfg.train_step_ir, "RGB": cfg.train_step_rgb}, cfg.val_step)
-    caches = {s: load_cache(cache_dir, "train", s) for s in ("IR", "RGB")}
-    val = {s: load_cache(cache_dir, "val", s) for s in ("IR", "RGB")}
+    sim_only = cfg.sim_fraction >= 1.0
+    if sim_only and cfg.torch_eval:
+        raise ValueError("torch_eval scores the real validation clips: it needs sim_fraction < 1")
+    caches: dict[str, FrameCache] = {}
+    val: dict[str, FrameCache] = {}
+    if not sim_only:  # a simulator-only run needs no decoded real frames
+        cache_dir = Path(cfg.cache_dir)
+        build_all(cache_dir, {"IR": cfg.train_step_ir, "RGB": cfg.train_step_rgb}, cfg.val_step)
+        caches = {s: load_cache(cache_dir, "train", s) for s in ("IR", "RGB")}
+        val = {s: load_cache(cache_dir, "val", s) for s in ("IR", "RGB")}
     sizes = {f"{k} {s}": len(c) for k, d in (("train", caches), ("val", val)) for s, c in d.items()}
     log(f"frames: {sizes}")
 
-    model = CenterDetector(pretrained=True).to(memory_format=torch.channels_last)
+    frozen_bn = cfg.init_onnx is not None
+    if frozen_bn:
+        from training.detector_from_onnx import detector_from_onnx
+
+        if not Path(cfg.init_onnx).is_file():
+            raise FileNotFoundError(f"init_onnx: no ONNX file at {cfg.init_onnx}")
+        model = detector_from_onnx(cfg.init_onnx).to(memory_format=torch.channels_last)
+    else:
+        model = CenterDetector(pretrained=True).to(memory_format=torch.channels_last)
     for p in list(model.stem.parameters()) + list(model.blocks[: cfg.freeze_blocks].parameters()):
         p.requires_grad_(False)
     opt = torch.optim.AdamW(
@@ -371,6 +407,8 @@ def run(config_path: str | None, resume: bool = True, out_dir: str | None = None
     rng = np.random.default_rng(cfg.seed + step)
     sim_fn = SimPool(cfg.sim_pool_glob, cfg.sim_grey_only)
     log(f"simulator samples in pool: {sim_fn.refresh()}")
+    if sim_only and not sim_fn.images:
+        raise FileNotFoundError(f"sim_fraction 1 needs simulator samples; none at {cfg.sim_pool_glob}")
 
     def save(path: Path) -> None:
         torch.save(
@@ -386,7 +424,7 @@ def run(config_path: str | None, resume: bool = True, out_dir: str | None = None
         )
         path.with_suffix(".tmp").replace(path)
 
-    train_mode(model)
+    train_mode(model, frozen_bn)
     t_start = time.time() - elapsed
     last_ckpt = last_eval = time.time()
     last_sim_check = time.time()
