@@ -86,8 +86,9 @@ class DetectorTrainConfig(StrictModel):
     init_onnx: str | None = Field(
         None,
         description=(
-            "warm start for a new run folder from an exported detector ONNX (training/detector_from_onnx.py): "
-            "its folded weights, a fresh optimiser and schedule, and every BatchNorm kept in eval mode"
+            "warm start for a new run folder from an exported detector ONNX "
+            "(training/detector_from_onnx.py): its folded weights, a fresh optimiser and schedule, and "
+            "every BatchNorm kept in eval mode"
         ),
     )
     sim_scale_range: tuple[float, float] = Field(
