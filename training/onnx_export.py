@@ -4,6 +4,7 @@ Usage::
 
     python -m training.onnx_export work/detector/ckpt_best.pt models/detector/eyeinsky_det.onnx
     python -m training.onnx_export CKPT OUT.onnx --int8 OUT_int8.onnx   # static QDQ, real frames
+    python -m training.onnx_export CKPT OUT.onnx --int8 OUT_int8.onnx --calib-pool 'work/sim/pool/*.npz'
 """
 
 from __future__ import annotations
@@ -100,6 +101,23 @@ def calibration_frames(n: int = 64, seed: int = 0) -> list[np.ndarray]:
     return frames
 
 
+def calibration_frames_sim(pattern: str, n: int = 64, seed: int = 0) -> list[np.ndarray]:
+    """Simulator pool frames (training seeds, RGB and thermal alike), for the simulated camera's int8."""
+    import glob
+
+    files = sorted(glob.glob(pattern))
+    if not files:
+        raise FileNotFoundError(f"--calib-pool: no simulator pool chunks match {pattern}")
+    rng = np.random.default_rng(seed)
+    frames = []
+    for _ in range(n):
+        imgs = np.load(files[int(rng.integers(len(files)))])["images"]
+        img = imgs[int(rng.integers(len(imgs)))]
+        h, w = (img.shape[0] // 16) * 16, (img.shape[1] // 16) * 16
+        frames.append(np.ascontiguousarray(img[:h, :w]))
+    return frames
+
+
 def quantize_static_qdq(fp32_path: str | Path, out_path: str | Path, frames: list[np.ndarray]) -> Path:
     """Static int8 QDQ (uint8 activations, per-channel int8 weights) calibrated on real frames."""
     from onnxruntime.quantization import CalibrationDataReader, QuantFormat, QuantType, quantize_static
@@ -139,6 +157,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("checkpoint")
     ap.add_argument("out")
     ap.add_argument("--int8", help="also write a static-QDQ int8 model here")
+    ap.add_argument(
+        "--calib-pool",
+        help="calibrate the int8 model on frames of these simulator pool chunks (a glob), not real ones",
+    )
     args = ap.parse_args(argv)
     ck = torch.load(args.checkpoint, map_location="cpu", weights_only=True)
     model = load_checkpoint(args.checkpoint)
@@ -150,7 +172,8 @@ def main(argv: list[str] | None = None) -> int:
     diff = check_against_torch(model, path)
     print(json.dumps({"onnx": str(path), "max_diff_vs_torch": diff, "step": ck.get("step")}))
     if args.int8:
-        q = quantize_static_qdq(path, args.int8, calibration_frames())
+        frames = calibration_frames_sim(args.calib_pool) if args.calib_pool else calibration_frames()
+        q = quantize_static_qdq(path, args.int8, frames)
         print(json.dumps({"int8": str(q)}))
     return 0
 
