@@ -64,8 +64,30 @@ def test_refine_boxes_skips_low_scores_and_does_not_modify_its_input() -> None:
     np.testing.assert_array_equal(out[1], before[1])
 
 
-def test_refinement_raises_iou_on_simulated_frames() -> None:
-    """On fresh random simulator frames (not the suite), more GT boxes are found at IoU >= 0.5."""
+def test_refinement_tightens_loose_boxes_on_simulated_frames() -> None:
+    """On fresh random simulator frames (not the suite), boxes with a detector's ~12 px floor around
+    small targets (what the earlier simulator model drew) are refined to their GT extent."""
+    rng = np.random.default_rng(2024)
+    hits = {"loose": 0, "refined": 0}
+    n_gt = 0
+    for _ in range(60):
+        s = random_training_sample(rng, 320, 256, modalities=("rgb",))
+        gts = [np.asarray(g.box, float) for g in s.gt if max(g.box[2] - g.box[0], g.box[3] - g.box[1]) <= 8]
+        if not gts:
+            continue
+        c = np.array([[(g[0] + g[2]) / 2, (g[1] + g[3]) / 2] for g in gts])
+        loose = np.concatenate([c - 6.0, c + 6.0], axis=1)
+        refined = refine_boxes(s.images["rgb"], loose, np.full(len(gts), 0.9), 24.0, 0.5, 0.25)
+        for g, lb, rb in zip(gts, loose, refined, strict=True):
+            n_gt += 1
+            hits["loose"] += _iou(lb, g) >= 0.5
+            hits["refined"] += _iou(rb, g) >= 0.5
+    assert n_gt >= 20
+    assert hits["refined"] >= hits["loose"] + 0.3 * n_gt, hits
+
+
+def test_refinement_keeps_the_shipped_models_hits_on_simulated_frames() -> None:
+    """With the simulated camera's model, refined boxes find at least as many GT boxes at IoU >= 0.5."""
     rng = np.random.default_rng(2024)
     raw = DetectorConfig(
         model="models/detector/eyeinsky_det_sim_int8.onnx",
@@ -90,4 +112,5 @@ def test_refinement_raises_iou_on_simulated_frames() -> None:
                     n_gt += 1
                 hits[name] += any(_iou(b, gb) >= 0.5 for b in boxes)
     assert n_gt >= 30
-    assert hits["refined"] >= hits["raw"] + 0.1 * n_gt, hits
+    assert hits["raw"] >= 0.5 * n_gt, hits
+    assert hits["refined"] >= hits["raw"], hits
