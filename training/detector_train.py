@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import torch
 import torch.nn.functional as F  # noqa: N812
-from pydantic import Field
+from pydantic import Field, field_validator
 
 from common.config_loading import StrictModel, read_yaml, validate
 from perception.detection.decode import decode
@@ -111,6 +111,13 @@ class DetectorTrainConfig(StrictModel):
         False, description="evaluate in torch during and after training and keep the best as ckpt_best.pt"
     )
     seed: int = Field(0, description="seed of torch and of the crop sampler (offset by the resumed step)")
+
+    @field_validator("sim_scale_range")
+    @classmethod
+    def _zoom_range(cls, v: tuple[float, float]) -> tuple[float, float]:
+        if not (0 < v[0] <= v[1]):
+            raise ValueError(f"need 0 < low <= high, got {list(v)}")
+        return v
 
 
 # ----------------------------------------------------------------------------------------------------------

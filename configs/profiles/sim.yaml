@@ -1,8 +1,8 @@
 # The simulated camera (`sim:` sources apply this profile by themselves; `--profile sim` elsewhere).
 # Its ground truth is the tight visible extent of each target, so the detector sees the frame at full
 # resolution and its boxes stay raw, small ones refined to the blob extent (box_refine.py). It runs the
-# detector's second training phase, which saw simulator samples: better on rendered frames, worse on
-# real footage (models/detector/MODEL_CARD.md, "Phase 2").
+# detector fine-tuned on simulator frames only, which real footage never sees
+# (models/detector/MODEL_CARD.md, "Phase 3"); precision.json picks its fp32 twin.
 detector:
   model: models/detector/eyeinsky_det_sim_int8.onnx
   input_scale_rgb: 1.0
