@@ -33,11 +33,13 @@ def _train_config_models() -> dict[str, type[BaseModel]]:
     from training.classifier_train import TrainClassifierConfig
     from training.detector_train import DetectorTrainConfig
     from training.distill_train import DistillConfig
+    from training.sim_encoder_finetune import SimEncoderFinetuneConfig
     from training.sim_encoder_train import SimEncoderTrainConfig
 
     return {
         "classifier.yaml": TrainClassifierConfig,
         "classifier_sim.yaml": SimEncoderTrainConfig,
+        "classifier_sim_finetune.yaml": SimEncoderFinetuneConfig,
         "detector.yaml": DetectorTrainConfig,
         "detector_finetune.yaml": DetectorTrainConfig,
         "detector_long.yaml": DetectorTrainConfig,

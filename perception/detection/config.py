@@ -15,6 +15,7 @@ DEFAULT_MODEL = "models/detector/eyeinsky_det.onnx"
 class RefineConfig(StrictModel):
     """How a small detection's box is read from the image (``perception.detection.box_refine``)."""
 
+    enabled: bool = Field(True, description="refine this camera's boxes (with refine_small_boxes on)")
     max_size_px: float = Field(24.0, gt=0.0, description="longer box side up to which to refine")
     threshold_frac: float = Field(0.5, gt=0.0, lt=1.0, description="blob = contrast >= this x peak")
     max_growth: float = Field(
@@ -112,10 +113,11 @@ class DetectorConfig(StrictModel):
         ),
         description="box refinement on the RGB camera",
     )
-    # Thermal optics and sensors blur more: the blob's edge sits lower under its peak, and a smaller
-    # window or a thin-axis trim cuts into it.
+    # The simulated thermal camera's own model draws boxes tighter than the refinement reads them from
+    # its blurred blobs (models/detector/MODEL_CARD.md, "Small-box refinement"): thermal boxes stay raw.
+    # For a thermal model with a size floor, enable it at about threshold_frac 0.3, max_size_px 64.
     refine_ir: RefineConfig = Field(
-        default_factory=lambda: RefineConfig(max_size_px=64.0, threshold_frac=0.3),
+        default_factory=lambda: RefineConfig(enabled=False, max_size_px=64.0, threshold_frac=0.3),
         description="box refinement on the IR camera",
     )
     # Test-time augmentation: the mirrored frame runs in the same batch and its maps are averaged in

@@ -260,7 +260,6 @@ def build_detector(cfg: DetectorConfig, modality: Modality, root: Path | None = 
     box_scale = cfg.box_scale_ir if modality == "ir" else cfg.box_scale_rgb
     box_pad = cfg.box_pad_ir if modality == "ir" else cfg.box_pad_rgb
     flip_tta = cfg.flip_tta_ir if modality == "ir" else cfg.flip_tta_rgb
-    refine = None
-    if cfg.refine_small_boxes:
-        refine = (cfg.refine_ir if modality == "ir" else cfg.refine_rgb).params()
+    section = cfg.refine_ir if modality == "ir" else cfg.refine_rgb
+    refine = section.params() if cfg.refine_small_boxes and section.enabled else None
     return CenterNetOnnxDetector(path, cfg, scale, box_scale, box_pad, flip_tta, refine)

@@ -152,3 +152,15 @@ def test_refinement_keeps_the_shipped_models_hits_on_simulated_frames() -> None:
     assert n_gt >= 30
     assert hits["raw"] >= 0.5 * n_gt, hits
     assert hits["refined"] >= hits["raw"], hits
+
+
+def test_each_camera_has_its_own_refinement_and_thermal_stays_raw_by_default() -> None:
+    cfg = DetectorConfig(
+        model="models/detector/eyeinsky_det_sim_int8.onnx", refine_small_boxes=True, threads=1
+    )
+    rgb, ir = build_detector(cfg, "rgb", REPO), build_detector(cfg, "ir", REPO)
+    assert rgb.refine == cfg.refine_rgb.params() and rgb.refine.max_growth > 1.0
+    assert ir.refine is None  # the simulated thermal model's boxes beat the refinement's
+    on = cfg.model_copy(update={"refine_ir": cfg.refine_ir.model_copy(update={"enabled": True})})
+    assert build_detector(on, "ir", REPO).refine == on.refine_ir.params()
+    assert build_detector(cfg.model_copy(update={"refine_small_boxes": False}), "rgb", REPO).refine is None
