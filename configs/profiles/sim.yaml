@@ -1,6 +1,7 @@
 # The simulated camera (`sim:` sources apply this profile by themselves; `--profile sim` elsewhere).
 # Its ground truth is the tight visible extent of each target, so the detector sees the frame at full
-# resolution and its boxes stay raw, small ones refined to the blob extent (box_refine.py). It runs the
+# resolution and its boxes stay raw; the RGB camera's are refined to the blob extent (box_refine.py; the
+# thermal model's own boxes are tighter than the refinement reads them: detector.refine_ir). It runs the
 # detector fine-tuned on simulator frames only, which real footage never sees
 # (models/detector/MODEL_CARD.md, "Phase 3"); precision.json picks its fp32 twin.
 detector:
