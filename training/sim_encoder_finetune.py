@@ -43,7 +43,7 @@ from training.classifier_train import _setup
 from training.sim_crops import CropParams, _Crops, load_parts
 from training.sim_encoder_model import SimCropEncoder, front_features
 from training.sim_encoder_prototypes import capped, runtime_crops
-from training.sim_encoder_train import SimEncoderTrainConfig, _capped, _embed, fit
+from training.sim_encoder_train import SimEncoderTrainConfig, _capped, _embed, fit, save_prototype_file
 from training.sim_encoder_warmstart import load_onnx_encoder, max_abs_difference
 from training.sim_prototypes import calibrate_temperature, class_prototypes
 
@@ -265,18 +265,7 @@ def write_camera_prototypes(cfg, model, cam, feats, train, cal_feats, cal, path)
         clf.unknown_threshold = float(np.percentile(best, cfg.unknown_percentile))
         clf.temperature = calibrate_temperature(clf, cemb, cy)
         metrics = per_class_f1(cy, clf.predict_indices(cemb))
-    out = Path(path)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(out.stem + ".tmp.npz")
-    clf.save(tmp, crop_size=cfg.crop_size, prototype_source=np.array(["sim_runtime_finetune"] * len(protos)))
-    tmp.replace(out)
-    side = {
-        "class_names": list(CLASS_NAMES),
-        "encoder": Path(cfg.export_encoder).name,
-        "prototypes_per_class": np.bincount(owner, minlength=NUM_CLASSES).tolist(),
-        "unknown_threshold": clf.unknown_threshold,
-        "temperature": clf.temperature,
-        "crop_size": cfg.crop_size,
+    extra = {
         "train": {
             "init_encoder": Path(cfg.init_encoder).name,
             "runtime_recordings": [str(p) for p in train_and_calibration(cfg)[0]],
@@ -289,7 +278,7 @@ def write_camera_prototypes(cfg, model, cam, feats, train, cal_feats, cal, path)
             "per_crop": metrics,
         },
     }
-    out.with_suffix(".json").write_text(json.dumps(side, indent=2) + "\n")
+    save_prototype_file(clf, cfg, owner, path, "sim_runtime_finetune", extra)
     return {"calibration_per_crop": metrics, "temperature": clf.temperature}
 
 

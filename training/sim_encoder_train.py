@@ -347,25 +347,46 @@ def write_prototypes(
         clf.unknown_threshold = float(np.percentile(best, cfg.unknown_percentile))
         clf.temperature = calibrate_temperature(clf, cal, calib["y"])
         metrics = per_class_f1(calib["y"], clf.predict_indices(cal))
-        out = Path(path)
-        out.parent.mkdir(parents=True, exist_ok=True)
-        tmp = out.with_name(out.stem + ".tmp.npz")
-        clf.save(tmp, crop_size=cfg.crop_size, prototype_source=np.array(["sim"] * len(protos)))
-        tmp.replace(out)
-        side = {
-            "class_names": list(CLASS_NAMES),
-            "encoder": Path(cfg.export_encoder).name,
-            "prototypes_per_class": np.bincount(owner, minlength=NUM_CLASSES).tolist(),
-            "unknown_threshold": clf.unknown_threshold,
-            "temperature": clf.temperature,
-            "crop_size": cfg.crop_size,
-            "train": {"suite_seeds": cfg.suite_seeds, "samples": cfg.samples, "crops": report["train_crops"]},
-            "calibration_seeds": cfg.calibration_seeds,
-            "calibration_per_crop": metrics,
-        }
-        out.with_suffix(".json").write_text(json.dumps(side, indent=2) + "\n")
+        save_prototype_file(
+            clf,
+            cfg,
+            owner,
+            path,
+            "sim",
+            {
+                "train": {
+                    "suite_seeds": cfg.suite_seeds,
+                    "samples": cfg.samples,
+                    "crops": report["train_crops"],
+                },
+                "calibration_seeds": cfg.calibration_seeds,
+                "calibration_per_crop": metrics,
+            },
+        )
         report[m] = {"calibration_per_crop": metrics, "temperature": clf.temperature}
     return report
+
+
+def save_prototype_file(
+    clf: PrototypeClassifier, cfg: SimEncoderTrainConfig, owner: np.ndarray, path, source: str, extra: dict
+) -> None:
+    """``clf`` as a prototype ``.npz`` (written whole, then renamed: never torn) and its ``.json``:
+    the fields every sim prototype file carries, then ``extra`` (how it was made)."""
+    out = Path(path)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_name(out.stem + ".tmp.npz")
+    clf.save(tmp, crop_size=cfg.crop_size, prototype_source=np.array([source] * len(owner)))
+    tmp.replace(out)
+    side = {
+        "class_names": list(CLASS_NAMES),
+        "encoder": Path(cfg.export_encoder).name,
+        "prototypes_per_class": np.bincount(owner, minlength=NUM_CLASSES).tolist(),
+        "unknown_threshold": clf.unknown_threshold,
+        "temperature": clf.temperature,
+        "crop_size": cfg.crop_size,
+        **extra,
+    }
+    out.with_suffix(".json").write_text(json.dumps(side, indent=2) + "\n")
 
 
 def main() -> None:

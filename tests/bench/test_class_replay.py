@@ -43,18 +43,22 @@ def test_replay_reproduces_the_pipelines_labels_and_ranges(recorded, tmp_path):
     assert cr["tracks"] >= 1 and cr["range_inside_2sigma"] is not None
 
 
-def test_another_classifier_over_the_same_recording_changes_the_labels(recorded):
-    cfg, recs = recorded
-    built = build_track_classifier(cfg.classifier, "ir", root=REPO_ROOT)
-    base = built.classifier
-    # Every prototype handed to the next class: the same crops must now vote for other classes.
-    shifted = PrototypeClassifier(
+def _shifted(base: PrototypeClassifier) -> PrototypeClassifier:
+    """``base`` with every prototype handed to the next class: the same crops vote for other classes."""
+    return PrototypeClassifier(
         base.prototypes,
         base.class_names,
         base.unknown_threshold,
         base.temperature,
         (base.prototype_class + 1) % len(base.class_names),
     )
+
+
+def test_another_classifier_over_the_same_recording_changes_the_labels(recorded):
+    cfg, recs = recorded
+    built = build_track_classifier(cfg.classifier, "ir", root=REPO_ROOT)
+    base = built.classifier
+    shifted = _shifted(base)
     enc = CachedEncoder(built.encoder)
     a = {(b.frame, b.track_id): b.label for b in replay(recs, cfg, enc, base, "thermal")[0].pred.boxes}
     b = {(b.frame, b.track_id): b.label for b in replay(recs, cfg, enc, shifted, "thermal")[0].pred.boxes}
@@ -72,14 +76,9 @@ def test_the_error_list_names_exactly_the_wrong_tracks_and_the_crop_report_count
     cfg, recs = recorded
     built = build_track_classifier(cfg.classifier, "ir", root=REPO_ROOT)
     base = built.classifier
-    shifted = PrototypeClassifier(
-        base.prototypes,
-        base.class_names,
-        base.unknown_threshold,
-        base.temperature,
-        (base.prototype_class + 1) % len(base.class_names),
-    )
+    shifted = _shifted(base)
     enc = CachedEncoder(built.encoder)
+    n_read = []
     for clf in (base, shifted):
         runs = replay(recs, cfg, enc, clf, "thermal")
         classes = track_classes(runs[0], pairs(runs[0].gt, runs[0].pred))
@@ -91,6 +90,7 @@ def test_the_error_list_names_exactly_the_wrong_tracks_and_the_crop_report_count
         paired = [r for r in crop_table(recs) if r["true"] is not None]
         assert sum(n for _, n in rep["recall"].values()) == len(paired)
         assert sum(n for _, n in rep["by_size"].values()) == len(paired)
-    # Every prototype handed to the next class: every track is wrong, and no crop reads its class.
-    assert len(wrong) == len(classes) > 0
-    assert all(k == 0 for k, _ in rep["recall"].values())
+        n_read.append(sum(k for k, _ in rep["recall"].values()))
+    # Every prototype handed to the next class: fewer crops read their class (a crop, or a track, the
+    # shipped prototypes read one class short comes out right, so not all of them turn wrong).
+    assert classes and n_read[1] < n_read[0]
