@@ -14,6 +14,7 @@ from __future__ import annotations
 
 from collections import Counter, defaultdict
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -42,6 +43,31 @@ class WrongTrack:
             f"{self.size_px:.0f} px, {self.frames} frames, {self.targets} target(s); crops {shares or '-'}; "
             f"{self.why}"
         )
+
+
+def crop_table(recs: list) -> list[dict[str, Any]]:
+    """Every recorded crop with the ground-truth class of the target its box pairs with (IoU 0.5)."""
+    rows = []
+    for rec in recs:
+        matched = {(p.frame, p.track_id): g for g, p in pairs(rec.gt, rec.pred)}
+        for fr in rec.frames:
+            for t in fr.tracks:
+                key = (fr.seq, t.track_id)
+                if key not in rec.crops:
+                    continue
+                g = matched.get(key)
+                x1, y1, x2, y2 = (float(v) for v in t.box)
+                rows.append(
+                    {
+                        "scenario": rec.name,
+                        "seq": fr.seq,
+                        "track_id": t.track_id,
+                        "true": None if g is None else g.label,
+                        "size_px": max(x2 - x1, y2 - y1),
+                        "key": key,
+                    }
+                )
+    return rows
 
 
 def wrong_tracks(camera: str, recs, runs, encoder, classifier) -> list[WrongTrack]:
@@ -95,7 +121,6 @@ def crop_report(recs, encoder, classifier) -> dict:
     """Per crop, no vote: the recorded crops whose box pairs with a target, classified one by one.
     Returns ``{"macro_f1", "recall": {class: (right, crops)}, "by_size": {(class, bin): (right, crops)}}``
     (bins of the box's longer side, px: :data:`SIZE_BINS`)."""
-    from bench.class_replay import crop_table
     from perception.types import CLASS_NAMES
 
     rows = [r for r in crop_table(recs) if r["true"] is not None]

@@ -190,33 +190,6 @@ def replay(
     return runs
 
 
-def crop_table(recs: list[ScenarioRecord]) -> list[dict[str, Any]]:
-    """Every recorded crop with the ground-truth class of the target its box pairs with (IoU 0.5)."""
-    rows = []
-    for rec in recs:
-        boxes = [b for b in rec.pred.boxes]
-        matched = {(p.frame, p.track_id): g for g, p in pairs(rec.gt, rec.pred)}
-        del boxes
-        for fr in rec.frames:
-            for t in fr.tracks:
-                key = (fr.seq, t.track_id)
-                if key not in rec.crops:
-                    continue
-                g = matched.get(key)
-                x1, y1, x2, y2 = (float(v) for v in t.box)
-                rows.append(
-                    {
-                        "scenario": rec.name,
-                        "seq": fr.seq,
-                        "track_id": t.track_id,
-                        "true": None if g is None else g.label,
-                        "size_px": max(x2 - x1, y2 - y1),
-                        "key": key,
-                    }
-                )
-    return rows
-
-
 def implied_sizes(recs: list[ScenarioRecord]) -> dict[str, list[float]]:
     """Per true class, the target size the tracker's boxes imply: true range x the box's angular size
     (its longer side, as ``geometry.size_measure: max``), on every frame a box pairs with a target."""

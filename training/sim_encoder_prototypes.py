@@ -39,7 +39,7 @@ def runtime_crops(
 ) -> tuple[list[np.ndarray], np.ndarray, np.ndarray]:
     """Crops of ``modality`` ("rgb" | "thermal") in ``class_replay`` recordings whose box pairs with a
     target, their class index and box size (longer side, px); every ``step``-th crop of a track."""
-    from bench.class_replay import crop_table
+    from bench.class_errors import crop_table
 
     crops, y, size = [], [], []
     for path in paths:

@@ -69,9 +69,8 @@ def test_another_classifier_over_the_same_recording_changes_the_labels(recorded)
 
 
 def test_the_error_list_names_exactly_the_wrong_tracks_and_the_crop_report_counts_paired_crops(recorded):
-    from bench.class_errors import crop_report, wrong_tracks
+    from bench.class_errors import crop_report, crop_table, wrong_tracks
     from bench.class_range import pairs, track_classes
-    from bench.class_replay import crop_table
 
     cfg, recs = recorded
     built = build_track_classifier(cfg.classifier, "ir", root=REPO_ROOT)

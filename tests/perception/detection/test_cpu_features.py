@@ -35,13 +35,21 @@ def test_the_fp32_twin_stands_in_only_where_int8_dot_product_is_known_to_lack(tm
     assert model_choice(twin, cfg, "ir", False) == twin  # already fp32
 
 
-def test_the_shipped_thermal_camera_runs_in_fp32_on_a_cpu_without_vnni(monkeypatch):
+def test_the_simulated_camera_loads_the_twin_its_precision_table_names(monkeypatch):
+    """The default (simulated) camera asks for the int8 file; each camera and CPU kind loads the twin
+    ``models/detector/precision.json`` names (today fp32 everywhere: int8 lost F1 on the simulator)."""
+    import json
+    from pathlib import Path
+
     from app.config import load_app_config
 
     cfg = load_app_config(None).detector
     assert cfg.model.endswith("_int8.onnx")
-    for dot, ir_model in ((False, cfg.model.replace("_int8.onnx", ".onnx")), (True, cfg.model)):
+    table = json.loads((Path(__file__).resolve().parents[3] / "models/detector/precision.json").read_text())
+    rows = table[Path(cfg.model).name.removesuffix("_int8.onnx")]
+    for dot, key in ((False, "no_dot"), (True, "dot")):
         monkeypatch.setattr(onnx_detector, "has_int8_dot_product", lambda dot=dot: dot)
-        assert str(build_detector(cfg, "rgb").path).endswith(cfg.model)
-        det = build_detector(cfg, "ir")
-        assert str(det.path).endswith(ir_model) and det.path.is_file()
+        for camera, modality in (("rgb", "rgb"), ("ir", "ir")):
+            det = build_detector(cfg, modality)
+            want = cfg.model if rows[camera][key] == "int8" else cfg.model.replace("_int8.onnx", ".onnx")
+            assert str(det.path).endswith(want) and det.path.is_file(), (camera, key)
