@@ -23,8 +23,11 @@ from torch import nn
 from training.detector_model import CenterDetector
 
 
-def onnx_conv_params(path: str | Path) -> list[tuple[str, np.ndarray, np.ndarray | None]]:
-    """(node name, weight, bias or None) of each Conv node, in graph order."""
+ConvParams = list[tuple[str, np.ndarray, np.ndarray | None]]
+
+
+def onnx_weights(path: str | Path) -> tuple[ConvParams, dict[str, np.ndarray]]:
+    """(node name, weight, bias or None) of each Conv node in graph order, and every initializer by name."""
     model = onnx.load(str(path))
     inits = {i.name: numpy_helper.to_array(i) for i in model.graph.initializer}
     out = []
@@ -33,10 +36,10 @@ def onnx_conv_params(path: str | Path) -> list[tuple[str, np.ndarray, np.ndarray
             continue
         w = inits.get(node.input[1])
         if w is None:
-            raise ValueError(f"{path}: Conv {node.name} has no weight initializer (not an exported detector)")
+            raise ValueError(f"{path}: Conv {node.name} has no weight initializer (not an exported model)")
         b = inits.get(node.input[2]) if len(node.input) > 2 and node.input[2] else None
         out.append((node.name, w, b))
-    return out
+    return out, inits
 
 
 def _forward_order(model: nn.Module, size: int = 64) -> list[nn.Module]:
@@ -60,7 +63,7 @@ def _forward_order(model: nn.Module, size: int = 64) -> list[nn.Module]:
 def detector_from_onnx(path: str | Path, **model_kwargs) -> CenterDetector:
     """A ``CenterDetector`` whose eval-mode output equals the ONNX file's (float32 rounding aside)."""
     model = CenterDetector(pretrained=False, **model_kwargs)
-    params = onnx_conv_params(path)
+    params, _ = onnx_weights(path)
     order = _forward_order(model)
     convs = [(i, m) for i, m in enumerate(order) if isinstance(m, nn.Conv2d)]
     if len(convs) != len(params):

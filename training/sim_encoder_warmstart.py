@@ -16,6 +16,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from training.detector_from_onnx import onnx_weights
 from training.sim_encoder_model import SimCropEncoder
 
 
@@ -32,21 +33,6 @@ def _conv_bn_pairs(model: SimCropEncoder) -> list[tuple[nn.Conv2d, nn.BatchNorm2
     return out
 
 
-def _onnx_convs(path: Path) -> tuple[list[tuple[np.ndarray, np.ndarray | None]], dict[str, np.ndarray]]:
-    import onnx
-    from onnx import numpy_helper
-
-    g = onnx.load(str(path)).graph
-    init = {i.name: numpy_helper.to_array(i) for i in g.initializer}
-    convs = []
-    for n in g.node:
-        if n.op_type == "Conv":
-            w = init[n.input[1]]
-            b = init[n.input[2]] if len(n.input) > 2 and n.input[2] else None
-            convs.append((w, b))
-    return convs, init
-
-
 @torch.no_grad()
 def load_onnx_encoder(model: SimCropEncoder, path: str | Path) -> SimCropEncoder:
     """Set ``model``'s tail and head to those of the exported encoder at ``path`` (in place).
@@ -54,7 +40,8 @@ def load_onnx_encoder(model: SimCropEncoder, path: str | Path) -> SimCropEncoder
     Raises ValueError when the file's graph does not have ``model``'s shape.
     """
     path = Path(path)
-    convs, init = _onnx_convs(path)
+    named, init = onnx_weights(path)
+    convs = [(w, b) for _, w, b in named]
     pairs = _conv_bn_pairs(model)
     if len(convs) != len(pairs):
         raise ValueError(f"{path}: {len(convs)} convolutions, the encoder has {len(pairs)}")

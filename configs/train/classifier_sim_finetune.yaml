@@ -1,12 +1,10 @@
 # The runtime-crop fine-tune of the sim encoder (`python -m training.sim_encoder_finetune --config
-# configs/train/classifier_sim_finetune.yaml`). Not shipped: on the tuning seeds it tied the shipped
-# sim encoder on tracks (docs/decisions.md, "simulator classes, third pass"), so it writes under
-# work/ and no profile loads it. It starts from the shipped sim encoder (sim_encoder.onnx, made by
+# configs/train/classifier_sim_finetune.yaml`). Not shipped (docs/decisions.md, "simulator classes,
+# third pass"), so it writes under work/ and no profile loads it. It starts from the shipped sim encoder (sim_encoder.onnx, made by
 # classifier_sim.yaml) and trains its tail and head again on the runtime's crops (the tracker's
 # boxes) of training-seed recordings, random samples of every class and random samples of
-# helicopters. The recordings: `python -m bench.class_replay record --seed S --fps 10 --duration 25
-# --scenarios X2,X3 --out work/clsrec/train/sS.pkl` for S in 102-108, and `--duration 8 --scenarios
-# X1,X2,X3` for 100-101 (calibration). Training seeds only (100-999).
+# helicopters. The recordings are `bench.class_replay record` runs of the mixed-class scenarios at
+# training seeds (100-999); their commands are in models/classifier/MODEL_CARD.md.
 out_dir: work/classifier/sim_runtime
 cache: work/classifier/sim_runtime_parts
 init_encoder: models/classifier/sim_encoder.onnx

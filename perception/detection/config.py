@@ -34,15 +34,7 @@ class RefineConfig(StrictModel):
 
     def params(self) -> RefineParams:
         """The runtime's parameter set."""
-        return RefineParams(
-            max_size_px=self.max_size_px,
-            threshold_frac=self.threshold_frac,
-            max_growth=self.max_growth,
-            retry_window=self.retry_window,
-            thin_px=self.thin_px,
-            thin_frac=self.thin_frac,
-            min_score=self.min_score,
-        )
+        return RefineParams(**self.model_dump(exclude={"enabled"}))
 
 
 class DetectorConfig(StrictModel):
