@@ -22,7 +22,6 @@ from torch import nn
 
 from training.detector_model import CenterDetector
 
-
 ConvParams = list[tuple[str, np.ndarray, np.ndarray | None]]
 
 
