@@ -38,6 +38,7 @@ class Predictions:
     still: dict[int, np.ndarray] = field(default_factory=dict)  # lost track -> box where last seen
     still_penalty: float = 0.0
     edge: set[int] = field(default_factory=set)  # lost tracks whose still box is where they left: no penalty
+    edge_max_size_ratio: float = 0.0  # size gate of the edge boxes, sqrt-area ratio either way (0: none)
     used_camera: set[int] = field(default_factory=set)  # tracks matched on the camera hypothesis
     used_still: set[int] = field(default_factory=set)  # tracks matched on the still hypothesis
 
@@ -113,6 +114,8 @@ def associate(
         cost_still = np.full_like(cost, np.inf)
         penalty = [0.0 if track_idx[r] in preds.edge else preds.still_penalty for r in rows]
         cost_still[rows] = np.array(penalty)[:, None] + c_all[off : off + len(rows)]
+        if preds.edge and preds.edge_max_size_ratio > 0:
+            _gate_edge_sizes(cost_still, rows, track_idx, preds, dets)
         still_better = cost_still < cost
         cost = np.minimum(cost, cost_still)
     if lost_penalty > 0:
@@ -131,6 +134,25 @@ def associate(
         [track_idx[r] for r in ur],
         [det_idx[c] for c in uc],
     )
+
+
+def _gate_edge_sizes(cost_still: np.ndarray, rows: list[int], track_idx, preds: Predictions, dets) -> None:
+    """Close the edge box of an exited track to detections whose size is not within
+    ``preds.edge_max_size_ratio`` of the size it left with: a target back within seconds has
+    about its old size, and position alone would hand its ID to a smaller one entering there."""
+    edge_rows = [r for r in rows if track_idx[r] in preds.edge]
+    if not edge_rows:
+        return
+    still = np.array([preds.still[track_idx[r]] for r in edge_rows])
+    area_t = np.maximum((still[:, 2] - still[:, 0]) * (still[:, 3] - still[:, 1]), 1e-6)
+    area_d = (dets[:, 2] - dets[:, 0]) * (dets[:, 3] - dets[:, 1])
+    ratio = np.sqrt(area_d[None, :] / area_t[:, None])
+    k = preds.edge_max_size_ratio
+    out = (ratio > k) | (ratio < 1.0 / k)
+    if out.any():
+        block = cost_still[edge_rows]
+        block[out] = np.inf
+        cost_still[edge_rows] = block
 
 
 def _rows(a: np.ndarray, idx) -> np.ndarray:

@@ -181,6 +181,20 @@ class ReentryConfig(StrictModel):
         description="weight of a candidate's size mismatch (|log| of the sqrt-area ratio) relative "
         "to the best-fitting one (0 = off)",
     )
+    max_size_ratio: float = Field(
+        3.0,
+        ge=1.0,
+        description="a detection takes an exited track's ID only when its size (sqrt of the area) is "
+        "within this factor of the size the track left with, either way, whether it comes back in the "
+        "ordinary association (edge hypothesis) or as an heir",
+    )
+    edge_max_size_ratio: float = Field(
+        2.0,
+        ge=0.0,
+        description="the edge hypothesis takes only a detection whose size (sqrt of the area) is within "
+        "this factor of the size the track left with, either way; a poorer fit waits for the heir "
+        "match, which weighs every exited track (0 = no gate)",
+    )
     edge_hypothesis: bool = Field(
         True,
         description="an exited track still in the ordinary association is also sought at the "

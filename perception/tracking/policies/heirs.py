@@ -98,6 +98,7 @@ class HeirMatcher:
             exits,
             image_size,
             gates,
+            max_size_ratio=cfg.max_size_ratio,
             camera_xy=camera,
             appearance=appearance,
             appearance_spread=spread if cfg.appearance_separation > 0 else None,

@@ -142,6 +142,7 @@ class ReentryPolicy:
             cx, cy, w, h = e.point
             preds.still[i] = np.array([cx - w / 2, cy - h / 2, cx + w / 2, cy + h / 2])
             preds.edge.add(i)
+        preds.edge_max_size_ratio = self.cfg.edge_max_size_ratio
 
     def carry(
         self,

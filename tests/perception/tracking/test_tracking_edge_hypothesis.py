@@ -48,3 +48,37 @@ def test_without_it_the_compensated_prediction_misses_the_first_boxes_back():
     ids = _run(edge_hypothesis=False)
     assert ids[22] == []  # its carried prediction is far to the left: only an heir brings it back
     assert ids[23] == [1]  # ... once confirmed
+
+
+def _two_leave_one_back(edge_max_size_ratio: float) -> list[list[int]]:
+    """A near target (16 px) and a far one (5 px) leave a panning view by the right edge, the far one
+    first and higher up; a second later only the far one comes back, lower down, where the near one
+    left. The near one's edge box is the closest cue to it by position, but it is three times the
+    size."""
+    cfg = TrackerConfig(reentry={"edge_max_size_ratio": edge_max_size_ratio})
+    tracker = ByteTracker(cfg)
+    out = []
+    for k in range(40):
+        dets = []
+        if k < 10:
+            dets.append(_det(310 + 5 * k, 130, size=5.0))  # far: 310 .. 355, out first
+        if k < 16:
+            dets.append(_det(280 + 5 * k, 165, size=16.0))  # near: 280 .. 355
+        if k >= 26:
+            dets.append(_det(356 - 4 * (k - 26), 160, size=5.0))  # the far one, back by the same edge
+        out.append([t.track_id for t in tracker.update(dets, _pan(-3.0), k / FPS, SIZE)])
+    return out
+
+
+def test_a_smaller_target_back_where_a_bigger_one_left_gets_its_own_id_back():
+    ids = _two_leave_one_back(edge_max_size_ratio=2.0)
+    (near,) = ids[14]  # only the near one is still in view
+    (far,) = set(ids[8]) - {near}
+    assert ids[26] == []  # its first box back is no longer taken by the near one's edge box...
+    assert all(frame == [far] for frame in ids[27:])  # ... and the heir match gives it its own ID
+
+
+def test_without_the_size_gate_it_takes_the_bigger_ones_id():
+    ids = _two_leave_one_back(edge_max_size_ratio=0.0)
+    (near,) = ids[14]
+    assert all(frame == [near] for frame in ids[26:])
