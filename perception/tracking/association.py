@@ -35,6 +35,7 @@ class Predictions:
     world: np.ndarray  # (N, 4) xyxy, carried by the camera motion
     camera: np.ndarray | None = None  # (N, 4) xyxy without the camera motion, when kept
     memory_wh: np.ndarray | None = None  # (N, 2) median recent size per track, NaN where too few
+    memory_max_size_ratio: float = 0.0  # gate against memory_wh, sqrt-area ratio either way (0: none)
     still: dict[int, np.ndarray] = field(default_factory=dict)  # lost track -> box where last seen
     still_penalty: float = 0.0
     edge: set[int] = field(default_factory=set)  # lost tracks whose still box is where they left: no penalty
@@ -118,6 +119,8 @@ def associate(
             _gate_edge_sizes(cost_still, rows, track_idx, preds, dets)
         still_better = cost_still < cost
         cost = np.minimum(cost, cost_still)
+    if known is not None and preds.memory_max_size_ratio > 0:
+        _gate_memory_sizes(cost, wh, known, dets, preds.memory_max_size_ratio)
     if lost_penalty > 0:
         lost = [tracks[i].time_since_update > 0 for i in track_idx]
         if any(lost):
@@ -134,6 +137,21 @@ def associate(
         [track_idx[r] for r in ur],
         [det_idx[c] for c in uc],
     )
+
+
+def _gate_memory_sizes(cost: np.ndarray, wh: np.ndarray, known: np.ndarray, dets: np.ndarray, k: float) -> None:
+    """Close every hypothesis of a track with a remembered size (rows ``known`` of ``wh``) to
+    detections whose sqrt-area is not within a factor ``k`` of it."""
+    mem = wh[known]
+    area_t = np.maximum(mem[:, 0] * mem[:, 1], 1e-6)
+    area_d = (dets[:, 2] - dets[:, 0]) * (dets[:, 3] - dets[:, 1])
+    r2 = area_d[None, :] / area_t[:, None]  # squared ratio: no square root needed
+    out = (r2 > k * k) | (r2 < 1.0 / (k * k))
+    if out.any():
+        rows = known.nonzero()[0]
+        block = cost[rows]
+        block[out] = np.inf
+        cost[rows] = block
 
 
 def _gate_edge_sizes(cost_still: np.ndarray, rows: list[int], track_idx, preds: Predictions, dets) -> None:

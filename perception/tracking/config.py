@@ -112,6 +112,13 @@ class MemoryConfig(StrictModel):
         True,
         description="price a detection also at the track's median recent size and pay the worse",
     )
+    max_size_ratio: float = Field(
+        4.0,
+        ge=0.0,
+        description="a track with a remembered size takes no detection whose size (sqrt of the area) "
+        "differs from it by more than this factor, either way: one box does not grow or shrink that "
+        "much between frames, a look-alike of another size does (0 = no gate)",
+    )
     still_hypothesis: bool = Field(
         True, description="also seek a lost track where it was last seen, not only where it coasts"
     )

@@ -64,6 +64,7 @@ class MemoryPolicy:
         mem = np.fromiter(chain.from_iterable(t.memory.wh for t in tracks), float, 2 * n).reshape(n, 2)
         if cfg.size:
             preds.memory_wh = mem
+            preds.memory_max_size_ratio = cfg.max_size_ratio
         if not cfg.still_hypothesis:
             return
         preds.still_penalty = cfg.still_penalty
