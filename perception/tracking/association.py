@@ -139,7 +139,9 @@ def associate(
     )
 
 
-def _gate_memory_sizes(cost: np.ndarray, wh: np.ndarray, known: np.ndarray, dets: np.ndarray, k: float) -> None:
+def _gate_memory_sizes(
+    cost: np.ndarray, wh: np.ndarray, known: np.ndarray, dets: np.ndarray, k: float
+) -> None:
     """Close every hypothesis of a track with a remembered size (rows ``known`` of ``wh``) to
     detections whose sqrt-area is not within a factor ``k`` of it."""
     mem = wh[known]
