@@ -39,7 +39,8 @@ class Predictions:
     still: dict[int, np.ndarray] = field(default_factory=dict)  # lost track -> box where last seen
     still_penalty: float = 0.0
     edge: set[int] = field(default_factory=set)  # lost tracks whose still box is where they left: no penalty
-    edge_max_size_ratio: float = 0.0  # size gate of the edge boxes, sqrt-area ratio either way (0: none)
+    edge_max_size_ratio: float = 0.0  # size gate of the edge boxes, either way (0: none)
+    edge_side: dict[int, int] = field(default_factory=dict)  # edge track -> side its gate compares (0 w, 1 h)
     used_camera: set[int] = field(default_factory=set)  # tracks matched on the camera hypothesis
     used_still: set[int] = field(default_factory=set)  # tracks matched on the still hypothesis
 
@@ -158,15 +159,18 @@ def _gate_memory_sizes(
 
 def _gate_edge_sizes(cost_still: np.ndarray, rows: list[int], track_idx, preds: Predictions, dets) -> None:
     """Close the edge box of an exited track to detections whose size is not within
-    ``preds.edge_max_size_ratio`` of the size it left with: a target back within seconds has
-    about its old size, and position alone would hand its ID to a smaller one entering there."""
+    ``preds.edge_max_size_ratio`` of the size it left with: a target back within seconds has about
+    its old size, and position alone would hand its ID to a smaller one entering there. The side
+    compared is the one along the edge (``preds.edge_side``): the border cuts the other while the
+    target enters."""
     edge_rows = [r for r in rows if track_idx[r] in preds.edge]
     if not edge_rows:
         return
     still = np.array([preds.still[track_idx[r]] for r in edge_rows])
-    area_t = np.maximum((still[:, 2] - still[:, 0]) * (still[:, 3] - still[:, 1]), 1e-6)
-    area_d = (dets[:, 2] - dets[:, 0]) * (dets[:, 3] - dets[:, 1])
-    ratio = np.sqrt(area_d[None, :] / area_t[:, None])
+    side = np.array([preds.edge_side.get(track_idx[r], 1) for r in edge_rows])
+    size_t = np.maximum(np.take_along_axis(still[:, 2:] - still[:, :2], side[:, None], axis=1), 1e-6)
+    d_wh = dets[:, 2:] - dets[:, :2]  # (M, 2)
+    ratio = d_wh[:, side].T / size_t  # (edge rows, M)
     k = preds.edge_max_size_ratio
     out = (ratio > k) | (ratio < 1.0 / k)
     if out.any():

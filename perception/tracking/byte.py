@@ -217,7 +217,7 @@ class ByteTracker:
         if not self._tracks:
             return preds, set()
         self.memory.prepare(preds, self._tracks, self._means, motion)
-        self.reentry.edge_hypotheses(preds, self._tracks, self._clock)
+        self.reentry.edge_hypotheses(preds, self._tracks, self._clock, frame.image_size)
         self.reentry.carry(self._tracks, motion, frame.image_size)
         return preds, self.reentry.refute(self._tracks, frame.image_size, self._clock)
 

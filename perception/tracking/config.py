@@ -113,7 +113,7 @@ class MemoryConfig(StrictModel):
         description="price a detection also at the track's median recent size and pay the worse",
     )
     max_size_ratio: float = Field(
-        4.0,
+        6.0,
         ge=0.0,
         description="a track with a remembered size takes no detection whose size (sqrt of the area) "
         "differs from it by more than this factor, either way: one box does not grow or shrink that "

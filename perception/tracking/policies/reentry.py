@@ -55,6 +55,13 @@ def _turned_away(ray: np.ndarray, image_size: tuple[int, int] | None, frames: fl
     return u < -frames * w or u > (1 + frames) * w or v < -frames * h or v > (1 + frames) * h
 
 
+def _side_along_edge(cx: float, cy: float, image_size: tuple[int, int]) -> int:
+    """Which side of a box coming back at exit point (cx, cy) the border leaves whole: 1 (its height)
+    at the left or right edge, 0 (its width) at the top or bottom; the other is cut while it enters."""
+    w, h = image_size
+    return 1 if min(cx, w - cx) <= min(cy, h - cy) else 0
+
+
 class ReentryPolicy:
     """Exit cues of tracks that left the view, and when they are matched, parked and dropped."""
 
@@ -116,7 +123,9 @@ class ReentryPolicy:
         m = self.cfg.exit_camera_max_s
         return m > 0 and not t.exit.in_view and clock - t.exit.time > m + 1e-6
 
-    def edge_hypotheses(self, preds: Predictions, tracks: list[TrackRecord], clock: float) -> None:
+    def edge_hypotheses(
+        self, preds: Predictions, tracks: list[TrackRecord], clock: float, image_size=None
+    ) -> None:
         """Offer the ordinary association each exited track at the camera-fixed point where it left,
         in place of its still box (for an exited track the same place as its carried prediction), at no
         penalty: re-entry trusts the edge as much as the carried point.
@@ -142,6 +151,8 @@ class ReentryPolicy:
             cx, cy, w, h = e.point
             preds.still[i] = np.array([cx - w / 2, cy - h / 2, cx + w / 2, cy + h / 2])
             preds.edge.add(i)
+            if image_size is not None:
+                preds.edge_side[i] = _side_along_edge(cx, cy, image_size)
         preds.edge_max_size_ratio = self.cfg.edge_max_size_ratio
 
     def carry(

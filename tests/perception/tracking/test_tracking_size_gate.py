@@ -16,7 +16,7 @@ def _det(cx: float, cy: float, size: float) -> Detection:
 
 
 def _crossing(max_size_ratio: float | None) -> tuple[list[list[int]], list[list[int]]]:
-    """A 4 px target flies right along y = 180. At frame 14 a 20 px one appears just in front of
+    """A 4 px target flies right along y = 180. At frame 14 a 28 px one appears just in front of
     it (it comes out from behind a cloud) and flies down and left; for three frames the small one is
     hidden in its box. Returns the IDs on the small and on the big target, frame by frame."""
     memory = {} if max_size_ratio is None else {"max_size_ratio": max_size_ratio}
@@ -26,7 +26,7 @@ def _crossing(max_size_ratio: float | None) -> tuple[list[list[int]], list[list[
         xs = 120 + 4 * k
         dets = []
         if k >= 14:
-            dets.append(_det(180 + 2 - 3 * (k - 14), 183 + 2 * (k - 14), 20.0))
+            dets.append(_det(180 + 2 - 3 * (k - 14), 183 + 2 * (k - 14), 28.0))
         if not 14 <= k < 17:
             dets.append(_det(xs, 180, 4.0))
         tracks = tracker.update(dets, None, k / FPS, SIZE)
