@@ -32,6 +32,39 @@ def _default_priors() -> dict[str, SizePrior]:
     }
 
 
+class SizeFilterConfig(StrictModel):
+    """Per-track filter of the box's log angular size (``perception/geometry/size_filter.py``)."""
+
+    enabled: bool = Field(
+        False,
+        description="range from the track's filtered angular size instead of this frame's box alone",
+    )
+    box_sigma_rel: float = Field(
+        0.12,
+        ge=0.0,
+        description="relative 1-sigma error of one box's extent beyond the pixel term (margins, pose, "
+        "blur), the filter's measurement noise with geometry.box_sigma_px",
+    )
+    rate_noise: float = Field(
+        0.3,
+        gt=0.0,
+        description="how fast the log angular size's rate may change, 1/s per sqrt(s) (white noise on "
+        "the rate): larger follows range changes faster and smooths less",
+    )
+    initial_rate_sigma: float = Field(
+        0.5, gt=0.0, description="1-sigma of the log angular size's rate of a new track, 1/s"
+    )
+    restart_sigma: float = Field(
+        4.0,
+        gt=0.0,
+        description="a box further than this many sigma from the prediction restarts the filter there "
+        "(another target under the same ID, or a sudden change of aspect)",
+    )
+    max_gap_s: float = Field(
+        2.0, gt=0.0, description="a track unseen for longer than this restarts its filter, s"
+    )
+
+
 class GeometryConfig(StrictModel):
     """How bearings, ranges and geolocations are derived from a track box."""
 
@@ -58,6 +91,10 @@ class GeometryConfig(StrictModel):
         "the mean of both, the width, or the diagonal (the priors must describe the same extent)",
     )
     box_sigma_px: float = Field(1.0, ge=0.0, description="1-sigma error of the box extent, px")
+    size_filter: SizeFilterConfig = Field(
+        default_factory=SizeFilterConfig,
+        description="per-track filtering of the angular size the range is computed from",
+    )
     min_angular_size_rad: float = Field(1e-5, gt=0.0, description="below this no range is given")
     bearing_sigma_rad: float = Field(0.01, ge=0.0, description="attitude/calibration error for geo sigma")
     geolocate: bool = Field(

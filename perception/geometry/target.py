@@ -10,6 +10,7 @@ import numpy as np
 from perception.geometry.config import GeometryConfig
 from perception.geometry.range_mixture import track_range
 from perception.geometry.rotations import R_GIMBAL_FROM_CAM, camera_rotation, euler_to_matrix
+from perception.geometry.size_filter import AngularSizeFilter
 from perception.types import (
     UNKNOWN_LABEL,
     Attitude,
@@ -88,6 +89,8 @@ class TargetGeometry:
         # annotate() runs once per track with the same attitude: rotations are cached per attitude.
         self._cached_att: Attitude | None = None
         self._cached_rot: tuple[list[list[float]], list[list[float]]] | None = None
+        # Per-track state: one TargetGeometry serves one camera stream.
+        self.size_filter = AngularSizeFilter(self.cfg.size_filter) if self.cfg.size_filter.enabled else None
 
     def _rotations(self, att: Attitude | None) -> tuple[list[list[float]], list[list[float]]] | None:
         """(R_ned_from_cam, R_body_from_cam) for a usable attitude, else None."""
@@ -136,8 +139,11 @@ class TargetGeometry:
         az_n, el_n = az_el_frd(r_ned) if r_ned is not None else (None, None)
         track.bearing = Bearing(az_c, el_c, az_b, el_b, az_n, el_n, ang_w, ang_h)
 
+        key = None
+        if self.size_filter is not None:
+            key = (track.track_id, frame.timestamp, track.time_since_update == 0)
         track.range = self.estimate_range(
-            track.label, ang_w, ang_h, intr, track.class_scores, track.class_locked
+            track.label, ang_w, ang_h, intr, track.class_scores, track.class_locked, key
         )
         track.geo = None
         if self.cfg.geolocate and r_ned is not None and track.range is not None and position is not None:
@@ -152,11 +158,13 @@ class TargetGeometry:
         intr: CameraIntrinsics,
         scores: Mapping[str, float] | None = None,
         locked: bool = False,
+        filter_key: tuple[int, float, bool] | None = None,
     ) -> RangeEstimate | None:
         """Range = prior size / angular size, with prior and pixel errors combined in quadrature.
 
         ``range_model: mixture`` spreads it over the classes ``scores`` allow (``range_mixture``);
-        ``top_label`` uses the label's prior alone.
+        ``top_label`` uses the label's prior alone. ``filter_key`` ``(track id, time s, measured)``
+        routes the angular size through the per-track filter (``geometry.size_filter``) when on.
         """
         cfg = self.cfg
         if cfg.size_measure == "max":
@@ -170,6 +178,10 @@ class TargetGeometry:
         if not math.isfinite(theta) or theta < cfg.min_angular_size_rad:
             return None
         theta_sigma_rel = (cfg.box_sigma_px / max(intr.fx, 1e-9)) / theta
+        if filter_key is not None and self.size_filter is not None:
+            theta, theta_sigma_rel = self.size_filter.update(
+                filter_key[0], filter_key[1], theta, theta_sigma_rel, filter_key[2]
+            )
         if (
             cfg.range_model == "mixture"
             and cfg.size_priors

@@ -1,0 +1,317 @@
+"""Where the simulator's range error comes from, per class and box size, from tracker recordings.
+
+Range is ``class size / angular size``. On every frame a track's box pairs with a ground-truth box
+(IoU >= 0.5, ``bench.class_range.pairs``) the simulator knows the target's class, its true range and
+its visible-extent box, so the error splits into:
+
+- ``own``: the ground-truth box and the target's own size (its implied size, true range x angular
+  size, averaged in log over its frames): what pose alone (wing beats, rotor discs turning) costs;
+- ``floor``: the ground-truth box and the true class's prior: the class's size spread on top (what no
+  box can remove);
+- ``box``: the tracker's box and the true class's prior, per frame (``geometry`` as configured, the
+  size filter off); ``bias`` / ``spread``: the median and robust spread of log(track extent / true
+  extent) (a detector that draws boxes too big has a positive bias);
+- ``filtered``: the same through the per-track angular-size filter (``geometry.size_filter``);
+- ``pipe``: the range the recorded run reported (its own class, scores and geometry) on the frames of
+  tracks whose final class is right (the bench's headline), and ``wrong``: the share of paired frames
+  whose track ends with the wrong class.
+
+Errors are medians of ``|r - true| / true``; ``2σ``: share of true ranges inside ``r exp(+-2 s)``
+with the true class (``filtered`` with the filter's own spread). It reads the recordings only
+(``bench.tracker_replay record``), so a seed takes seconds.
+
+    python -m bench.range_floor work/rec/M_imuflow_s0.pkl work/rec/SX_imuflow_s0.pkl
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from collections import Counter, defaultdict
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+
+from bench.class_range import pairs, track_classes
+from perception.geometry.config import GeometryConfig
+from perception.geometry.target import TargetGeometry
+from perception.types import CLASS_NAMES, CameraIntrinsics, Frame, Track, TrackState
+
+SIZE_BINS_PX = (8.0, 16.0, 32.0, 64.0)  # upper edges of the box-size bins (longer side, px)
+
+
+def size_bin(px: float) -> str:
+    """Label of the box-size bin of a box whose longer side is ``px``."""
+    lo = 0.0
+    for hi in SIZE_BINS_PX:
+        if px < hi:
+            return f"{lo:g}-{hi:g}"
+        lo = hi
+    return f">={lo:g}"
+
+
+BIN_ORDER = [size_bin(v) for v in (0.0, *SIZE_BINS_PX)]
+
+
+@dataclass
+class PairRow:
+    """One paired frame: the truth and each way of ranging it."""
+
+    cls: str
+    bin: str
+    true_m: float
+    own_m: float
+    floor_m: float
+    box_m: float
+    box_sigma_m: float
+    filt_m: float
+    filt_sigma_m: float
+    log_box_ratio: float  # log(track extent / ground-truth extent)
+    log_filt_ratio: float
+    pipe_m: float | None
+    right_track: bool
+
+
+@dataclass
+class Cell:
+    rows: list[PairRow] = field(default_factory=list)
+
+
+def _extent(tg: TargetGeometry, track: Track, frame: Frame) -> float:
+    """The angular extent ``geometry.size_measure`` ranges from (rad), after ``annotate``."""
+    b = track.bearing
+    m = tg.cfg.size_measure
+    if m == "max":
+        return max(b.angular_width, b.angular_height)
+    if m == "mean":
+        return 0.5 * (b.angular_width + b.angular_height)
+    if m == "diagonal":
+        return math.hypot(b.angular_width, b.angular_height)
+    return b.angular_width
+
+
+def _track(tid: int, box, label: str) -> Track:
+    return Track(tid, np.asarray(box, float), 1.0, TrackState.CONFIRMED, label, 1.0, {}, label in CLASS_NAMES)
+
+
+def scenario_rows(rec, geo: GeometryConfig, hfov: float) -> list[PairRow]:
+    """:class:`PairRow` of every paired frame of one tracker recording's scenario."""
+    size = next((s for _, _, _, s in rec.inputs if s is not None), None)
+    if size is None:
+        return []
+    w, h = size
+    intr = CameraIntrinsics.from_hfov(int(w), int(h), hfov)
+    fps = float(rec.meta.get("fps") or 10.0)
+    image = np.broadcast_to(np.zeros((1, 1, 3), np.uint8), (int(h), int(w), 3))
+    plain = TargetGeometry(
+        geo.model_copy(update={"size_filter": geo.size_filter.model_copy(update={"enabled": False})})
+    )
+    filt = TargetGeometry(
+        geo.model_copy(update={"size_filter": geo.size_filter.model_copy(update={"enabled": True})})
+    )
+    matched = pairs(rec.gt, rec.pred)
+    run = SimpleNamespace(gt=rec.gt, pred=rec.pred)
+    right = {t: true == lab for t, (true, lab) in track_classes(run, matched).items()}
+    gt_of = {(p.frame, p.track_id): g for g, p in matched}
+    cls_of_track: dict[int, Counter] = defaultdict(Counter)
+    for g, p in matched:
+        cls_of_track[p.track_id][g.label] += 1
+    # The filter sees every box of a track in frame order, paired or not, as the runtime would.
+    filtered: dict[tuple[int, int], tuple[float, float, float]] = {}
+    for p in sorted(rec.pred.boxes, key=lambda b: (b.frame, b.track_id)):
+        g = gt_of.get((p.frame, p.track_id))
+        c = cls_of_track.get(p.track_id)
+        label = g.label if g is not None else (c.most_common(1)[0][0] if c else "unknown")
+        frame = Frame(image, p.frame / fps, p.frame, rec.meta.get("modality", "rgb"), intr)
+        t = filt.annotate(_track(p.track_id, p.box, label), frame, None, None)
+        if g is not None and t.range is not None:
+            filtered[(p.frame, p.track_id)] = (t.range.range_m, t.range.sigma_m, 0.0)
+    # Each target's own size: true range x its ground-truth angular extent, geometric mean.
+    implied: dict[int, list[float]] = defaultdict(list)
+    gt_theta: dict[tuple[int, int], float] = {}
+    for g in rec.gt.boxes:
+        if g.distance_m is None or not g.distance_m > 0:
+            continue
+        frame = Frame(image, g.frame / fps, g.frame, "rgb", intr)
+        t = plain.annotate(_track(g.track_id, g.box, g.label), frame, None, None)
+        th = _extent(plain, t, frame)
+        if th > 0:
+            gt_theta[(g.frame, g.track_id)] = th
+            implied[g.track_id].append(g.distance_m * 2.0 * math.tan(th / 2.0))
+    own_size = {k: math.exp(float(np.mean(np.log(v)))) for k, v in implied.items()}
+    out = []
+    for g, p in matched:
+        th_g = gt_theta.get((g.frame, g.track_id))
+        fr = filtered.get((p.frame, p.track_id))
+        if th_g is None or fr is None or g.label not in geo.size_priors:
+            continue
+        frame = Frame(image, p.frame / fps, p.frame, "rgb", intr)
+        tb = plain.annotate(_track(p.track_id, p.box, g.label), frame, None, None)
+        tgt = plain.annotate(_track(g.track_id, g.box, g.label), frame, None, None)
+        if tb.range is None or tgt.range is None:
+            continue
+        th_b = _extent(plain, tb, frame)
+        half = 2.0 * math.tan(th_g / 2.0)
+        prior = geo.size_priors[g.label].size_m
+        th_f = 2.0 * math.atan(prior / (2.0 * fr[0]))  # the filtered extent the filtered range used
+        x1, y1, x2, y2 = g.box
+        out.append(
+            PairRow(
+                g.label,
+                size_bin(max(x2 - x1, y2 - y1)),
+                float(g.distance_m),
+                own_size[g.track_id] / half,
+                tgt.range.range_m,
+                tb.range.range_m,
+                tb.range.sigma_m,
+                fr[0],
+                fr[1],
+                math.log(th_b / th_g),
+                math.log(th_f / th_g),
+                p.distance_m,
+                right.get(p.track_id, False),
+            )
+        )
+    return out
+
+
+def _err(rs: list[float], true: list[float]) -> float:
+    return float(np.median(np.abs(np.asarray(rs) - np.asarray(true)) / np.asarray(true)))
+
+
+def best_constant_error(rs: list[float], true: list[float]) -> float:
+    """The lowest median relative error any single rescaling of ``rs`` reaches (a per-class size
+    chosen on the scored frames themselves): what no size prior can beat."""
+    x = np.log(np.asarray(rs, float) / np.asarray(true, float))
+    ks = np.arange(-2.0, 2.0, 0.005)
+    errs = np.median(np.abs(np.exp(x[None, :] - ks[:, None]) - 1.0), axis=1)
+    return float(errs.min())
+
+
+def _inside(rs, sig, true) -> float:
+    r, s, t = (np.asarray(v, float) for v in (rs, sig, true))
+    return float(np.mean(np.abs(np.log(t / r)) <= 2.0 * s / r))
+
+
+def _spread(v: list[float]) -> float:
+    a = np.asarray(v)
+    return float(1.4826 * np.median(np.abs(a - np.median(a))))
+
+
+def cell_stats(rows: list[PairRow]) -> dict[str, float | int | None]:
+    """The table's figures for one group of paired frames."""
+    t = [r.true_m for r in rows]
+    right = [r for r in rows if r.right_track and r.pipe_m]
+    return {
+        "n": len(rows),
+        "own": _err([r.own_m for r in rows], t),
+        "floor": _err([r.floor_m for r in rows], t),
+        "floor_bias": float(np.median(np.log([r.floor_m / r.true_m for r in rows]))),
+        "best": best_constant_error([r.floor_m for r in rows], t),
+        "box": _err([r.box_m for r in rows], t),
+        "filtered": _err([r.filt_m for r in rows], t),
+        "bias": float(np.median([r.log_box_ratio for r in rows])),
+        "spread": _spread([r.log_box_ratio for r in rows]),
+        "filt_spread": _spread([r.log_filt_ratio for r in rows]),
+        "in2s_box": _inside([r.box_m for r in rows], [r.box_sigma_m for r in rows], t),
+        "in2s_filtered": _inside([r.filt_m for r in rows], [r.filt_sigma_m for r in rows], t),
+        "pipe_right": _err([r.pipe_m for r in right], [r.true_m for r in right]) if right else None,
+        "wrong": float(np.mean([not r.right_track for r in rows])),
+    }
+
+
+def _pct(v) -> str:
+    return "-" if v is None else f"{100 * v:.1f}"
+
+
+def table(rows: list[PairRow]) -> str:
+    """Markdown table per class and box size, each class's total and the whole; then the headline
+    (right-class tracks only) as the pipeline had it, per frame and filtered."""
+    head = (
+        "| class | box px | pairs | own % | floor % | floor bias | best % | box % | filtered % | bias "
+        "| spread | filt spread | 2σ box % | 2σ filt % | pipe (right) % | wrong-class % |\n"
+        + "|---" * 16
+        + "|\n"
+    )
+    groups: dict[tuple[str, str], list[PairRow]] = defaultdict(list)
+    for r in rows:
+        groups[(r.cls, r.bin)].append(r)
+        groups[(r.cls, "all")].append(r)
+        groups[("all", "all")].append(r)
+    lines = []
+    for c in [*CLASS_NAMES, "all"]:
+        for b in [*BIN_ORDER, "all"]:
+            g = groups.get((c, b))
+            if not g:
+                continue
+            s = cell_stats(g)
+            bold = "**" if b == "all" else ""
+            lines.append(
+                f"| {bold}{c}{bold} | {b} | {s['n']} | {_pct(s['own'])} | {_pct(s['floor'])} "
+                f"| {s['floor_bias']:+.3f} | {_pct(s['best'])} | {_pct(s['box'])} "
+                f"| {_pct(s['filtered'])} | {s['bias']:+.3f} | {s['spread']:.3f} | {s['filt_spread']:.3f} "
+                f"| {_pct(s['in2s_box'])} | {_pct(s['in2s_filtered'])} | {_pct(s['pipe_right'])} "
+                f"| {_pct(s['wrong'])} |"
+            )
+    right = [r for r in rows if r.right_track]
+    foot = ""
+    if right:
+        t = [r.true_m for r in right]
+        piped = [r for r in right if r.pipe_m]
+        foot = (
+            f"\nright-class tracks ({len(right)} pairs): median relative error, the recorded run "
+            f"{_pct(_err([r.pipe_m for r in piped], [r.true_m for r in piped]) if piped else None)} %, "
+            f"true class per frame {_pct(_err([r.box_m for r in right], t))} %, "
+            f"true class filtered {_pct(_err([r.filt_m for r in right], t))} %, "
+            f"floor {_pct(_err([r.floor_m for r in right], t))} %"
+        )
+    return head + "\n".join(lines) + foot
+
+
+def load_rows(
+    paths: list[Path], geo: GeometryConfig, hfov: float, scenarios: set[str] | None = None
+) -> list[PairRow]:
+    """Paired-frame rows of every scenario (of ``scenarios``, when given) of every recording file."""
+    from bench.tracker_replay import load
+
+    rows: list[PairRow] = []
+    for path in paths:
+        for name, rec in load(path).items():
+            if scenarios is None or name in scenarios:
+                rows += scenario_rows(rec, geo, hfov)
+    return rows
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("recordings", nargs="+", type=Path, help="bench.tracker_replay recordings (sim)")
+    ap.add_argument("--config", help="app config YAML over the defaults and the sim profile")
+    ap.add_argument("--scenarios", help="comma-separated scenario names (default: every one recorded)")
+    ap.add_argument(
+        "--set", action="append", default=[], metavar="KEY=VALUE", help="geometry.size_filter.x=y"
+    )
+    args = ap.parse_args(argv)
+    from app.config import load_app_config
+    from bench.class_replay import _parse_set
+
+    try:
+        cfg = load_app_config(
+            args.config, {"runtime": {"progress": False}, **_parse_set(args.set)}, profile="sim"
+        )
+        scen = set(args.scenarios.split(",")) if args.scenarios else None
+        rows = load_rows(args.recordings, cfg.geometry, cfg.source.hfov_rad, scen)
+    except (OSError, ValueError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+    if not rows:
+        print("error: no paired frames with a true range in these recordings", file=sys.stderr)
+        return 1
+    print(table(rows))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
