@@ -73,14 +73,13 @@ class PairRow:
     log_filt_ratio: float
     pipe_m: float | None
     right_track: bool
+    # Change since the track's previous frame of log(range / true range) (of log(extent / true
+    # extent) without a true range): the part of a range's frame-to-frame jitter that is error.
+    d_box: float = float("nan")
+    d_filt: float = float("nan")
 
 
-@dataclass
-class Cell:
-    rows: list[PairRow] = field(default_factory=list)
-
-
-def _extent(tg: TargetGeometry, track: Track, frame: Frame) -> float:
+def _extent(tg: TargetGeometry, track: Track) -> float:
     """The angular extent ``geometry.size_measure`` ranges from (rad), after ``annotate``."""
     b = track.bearing
     m = tg.cfg.size_measure
@@ -97,21 +96,38 @@ def _track(tid: int, box, label: str) -> Track:
     return Track(tid, np.asarray(box, float), 1.0, TrackState.CONFIRMED, label, 1.0, {}, label in CLASS_NAMES)
 
 
-def scenario_rows(rec, geo: GeometryConfig, hfov: float) -> list[PairRow]:
-    """:class:`PairRow` of every paired frame of one tracker recording's scenario."""
-    size = next((s for _, _, _, s in rec.inputs if s is not None), None)
-    if size is None:
-        return []
-    w, h = size
+@dataclass
+class ScenarioRun:
+    """What the decomposition needs of one recorded scenario: truth, reported tracks, camera."""
+
+    name: str
+    gt: object  # evaluation.Sequence
+    pred: object  # evaluation.Sequence, the recorded run's reported tracks (with their ranges)
+    width: int
+    height: int
+    fps: float
+    modality: str
+    times: dict[int, float] = field(default_factory=dict)  # frame index -> timestamp, s
+
+
+def scenario_rows(rec: ScenarioRun, geo: GeometryConfig, hfov: float) -> list[PairRow]:
+    """:class:`PairRow` of every paired frame of one recorded scenario (range columns NaN where the
+    ground truth has no distance, as on real clips)."""
+    w, h = rec.width, rec.height
     intr = CameraIntrinsics.from_hfov(int(w), int(h), hfov)
-    fps = float(rec.meta.get("fps") or 10.0)
     image = np.broadcast_to(np.zeros((1, 1, 3), np.uint8), (int(h), int(w), 3))
-    plain = TargetGeometry(
-        geo.model_copy(update={"size_filter": geo.size_filter.model_copy(update={"enabled": False})})
-    )
-    filt = TargetGeometry(
-        geo.model_copy(update={"size_filter": geo.size_filter.model_copy(update={"enabled": True})})
-    )
+    off = geo.size_filter.model_copy(update={"enabled": False})
+    on = geo.size_filter.model_copy(update={"enabled": True})
+    plain = TargetGeometry(geo.model_copy(update={"size_filter": off}))
+    filt = TargetGeometry(geo.model_copy(update={"size_filter": on}))
+
+    def frame(i: int) -> Frame:
+        return Frame(image, rec.times.get(i, i / rec.fps), i, rec.modality, intr)
+
+    def extent(box, label: str, tid: int, tg: TargetGeometry, f: Frame) -> tuple[float, Track]:
+        t = tg.annotate(_track(tid, box, label), f, None, None)
+        return _extent(tg, t), t
+
     matched = pairs(rec.gt, rec.pred)
     run = SimpleNamespace(gt=rec.gt, pred=rec.pred)
     right = {t: true == lab for t, (true, lab) in track_classes(run, matched).items()}
@@ -120,50 +136,53 @@ def scenario_rows(rec, geo: GeometryConfig, hfov: float) -> list[PairRow]:
     for g, p in matched:
         cls_of_track[p.track_id][g.label] += 1
     # The filter sees every box of a track in frame order, paired or not, as the runtime would.
-    filtered: dict[tuple[int, int], tuple[float, float, float]] = {}
+    filtered: dict[tuple[int, int], tuple[float, float]] = {}
     for p in sorted(rec.pred.boxes, key=lambda b: (b.frame, b.track_id)):
         g = gt_of.get((p.frame, p.track_id))
         c = cls_of_track.get(p.track_id)
         label = g.label if g is not None else (c.most_common(1)[0][0] if c else "unknown")
-        frame = Frame(image, p.frame / fps, p.frame, rec.meta.get("modality", "rgb"), intr)
-        t = filt.annotate(_track(p.track_id, p.box, label), frame, None, None)
+        t = filt.annotate(_track(p.track_id, p.box, label), frame(p.frame), None, None)
         if g is not None and t.range is not None:
-            filtered[(p.frame, p.track_id)] = (t.range.range_m, t.range.sigma_m, 0.0)
+            filtered[(p.frame, p.track_id)] = (t.range.range_m, t.range.sigma_m)
     # Each target's own size: true range x its ground-truth angular extent, geometric mean.
     implied: dict[int, list[float]] = defaultdict(list)
-    gt_theta: dict[tuple[int, int], float] = {}
     for g in rec.gt.boxes:
-        if g.distance_m is None or not g.distance_m > 0:
-            continue
-        frame = Frame(image, g.frame / fps, g.frame, "rgb", intr)
-        t = plain.annotate(_track(g.track_id, g.box, g.label), frame, None, None)
-        th = _extent(plain, t, frame)
-        if th > 0:
-            gt_theta[(g.frame, g.track_id)] = th
+        if g.distance_m is not None and g.distance_m > 0 and g.label in geo.size_priors:
+            th, _ = extent(g.box, g.label, g.track_id, plain, frame(g.frame))
             implied[g.track_id].append(g.distance_m * 2.0 * math.tan(th / 2.0))
     own_size = {k: math.exp(float(np.mean(np.log(v)))) for k, v in implied.items()}
+    nan = float("nan")
     out = []
-    for g, p in matched:
-        th_g = gt_theta.get((g.frame, g.track_id))
+    prev: dict[int, tuple[int, float, float]] = {}
+    for g, p in sorted(matched, key=lambda gp: gp[1].frame):
         fr = filtered.get((p.frame, p.track_id))
-        if th_g is None or fr is None or g.label not in geo.size_priors:
+        if fr is None or g.label not in geo.size_priors:
             continue
-        frame = Frame(image, p.frame / fps, p.frame, "rgb", intr)
-        tb = plain.annotate(_track(p.track_id, p.box, g.label), frame, None, None)
-        tgt = plain.annotate(_track(g.track_id, g.box, g.label), frame, None, None)
+        f = frame(p.frame)
+        th_b, tb = extent(p.box, g.label, p.track_id, plain, f)
+        th_g, tgt = extent(g.box, g.label, g.track_id, plain, f)
         if tb.range is None or tgt.range is None:
             continue
-        th_b = _extent(plain, tb, frame)
-        half = 2.0 * math.tan(th_g / 2.0)
         prior = geo.size_priors[g.label].size_m
         th_f = 2.0 * math.atan(prior / (2.0 * fr[0]))  # the filtered extent the filtered range used
+        true = float(g.distance_m) if g.distance_m is not None and g.distance_m > 0 else nan
+        own = own_size[g.track_id] / (2.0 * math.tan(th_g / 2.0)) if g.track_id in own_size else nan
         x1, y1, x2, y2 = g.box
+        if math.isfinite(true):
+            e_box, e_filt = math.log(tb.range.range_m / true), math.log(fr[0] / true)
+        else:
+            e_box, e_filt = math.log(th_b / th_g), math.log(th_f / th_g)
+        last = prev.get(p.track_id)
+        d_box = d_filt = nan
+        if last is not None and last[0] == p.frame - 1:
+            d_box, d_filt = e_box - last[1], e_filt - last[2]
+        prev[p.track_id] = (p.frame, e_box, e_filt)
         out.append(
             PairRow(
                 g.label,
                 size_bin(max(x2 - x1, y2 - y1)),
-                float(g.distance_m),
-                own_size[g.track_id] / half,
+                true,
+                own,
                 tgt.range.range_m,
                 tb.range.range_m,
                 tb.range.sigma_m,
@@ -173,6 +192,8 @@ def scenario_rows(rec, geo: GeometryConfig, hfov: float) -> list[PairRow]:
                 math.log(th_f / th_g),
                 p.distance_m,
                 right.get(p.track_id, False),
+                d_box,
+                d_filt,
             )
         )
     return out
@@ -202,40 +223,81 @@ def _spread(v: list[float]) -> float:
 
 
 def cell_stats(rows: list[PairRow]) -> dict[str, float | int | None]:
-    """The table's figures for one group of paired frames."""
-    t = [r.true_m for r in rows]
-    right = [r for r in rows if r.right_track and r.pipe_m]
-    return {
+    """The table's figures for one group of paired frames (range figures None without distances)."""
+    out: dict[str, float | int | None] = {
         "n": len(rows),
-        "own": _err([r.own_m for r in rows], t),
-        "floor": _err([r.floor_m for r in rows], t),
-        "floor_bias": float(np.median(np.log([r.floor_m / r.true_m for r in rows]))),
-        "best": best_constant_error([r.floor_m for r in rows], t),
-        "box": _err([r.box_m for r in rows], t),
-        "filtered": _err([r.filt_m for r in rows], t),
         "bias": float(np.median([r.log_box_ratio for r in rows])),
         "spread": _spread([r.log_box_ratio for r in rows]),
         "filt_spread": _spread([r.log_filt_ratio for r in rows]),
-        "in2s_box": _inside([r.box_m for r in rows], [r.box_sigma_m for r in rows], t),
-        "in2s_filtered": _inside([r.filt_m for r in rows], [r.filt_sigma_m for r in rows], t),
-        "pipe_right": _err([r.pipe_m for r in right], [r.true_m for r in right]) if right else None,
+        "theta_box": float(np.median(np.abs(np.expm1([r.log_box_ratio for r in rows])))),
+        "theta_filt": float(np.median(np.abs(np.expm1([r.log_filt_ratio for r in rows])))),
         "wrong": float(np.mean([not r.right_track for r in rows])),
+        "jitter_box": _median_abs([r.d_box for r in rows]),
+        "jitter_filt": _median_abs([r.d_filt for r in rows]),
     }
+    rows = [r for r in rows if math.isfinite(r.true_m)]
+    keys = ("own", "floor", "floor_bias", "best", "box", "filtered", "in2s_box", "in2s_filtered")
+    out.update(dict.fromkeys((*keys, "pipe_right")))
+    if not rows:
+        return out
+    t = [r.true_m for r in rows]
+    right = [r for r in rows if r.right_track and r.pipe_m]
+    out.update(
+        {
+            "own": _err([r.own_m for r in rows], t),
+            "floor": _err([r.floor_m for r in rows], t),
+            "floor_bias": float(np.median(np.log([r.floor_m / r.true_m for r in rows]))),
+            "best": best_constant_error([r.floor_m for r in rows], t),
+            "box": _err([r.box_m for r in rows], t),
+            "filtered": _err([r.filt_m for r in rows], t),
+            "in2s_box": _inside([r.box_m for r in rows], [r.box_sigma_m for r in rows], t),
+            "in2s_filtered": _inside([r.filt_m for r in rows], [r.filt_sigma_m for r in rows], t),
+            "pipe_right": _err([r.pipe_m for r in right], [r.true_m for r in right]) if right else None,
+        }
+    )
+    return out
+
+
+def _median_abs(v: list[float]) -> float | None:
+    a = np.asarray(v, float)
+    a = a[np.isfinite(a)]
+    return float(np.median(np.abs(a))) if a.size else None
 
 
 def _pct(v) -> str:
     return "-" if v is None else f"{100 * v:.1f}"
 
 
+def _signed(v) -> str:
+    return "-" if v is None else f"{v:+.3f}"
+
+
+COLUMNS = (
+    ("pairs", "n", str),
+    ("own %", "own", _pct),
+    ("floor %", "floor", _pct),
+    ("floor bias", "floor_bias", _signed),
+    ("best %", "best", _pct),
+    ("box %", "box", _pct),
+    ("filtered %", "filtered", _pct),
+    ("box bias", "bias", _signed),
+    ("box spread", "spread", "{:.3f}".format),
+    ("θ box %", "theta_box", _pct),
+    ("θ filtered %", "theta_filt", _pct),
+    ("jitter box %", "jitter_box", _pct),
+    ("jitter filtered %", "jitter_filt", _pct),
+    ("2σ box %", "in2s_box", _pct),
+    ("2σ filtered %", "in2s_filtered", _pct),
+    ("pipe (right) %", "pipe_right", _pct),
+    ("wrong-class %", "wrong", _pct),
+)
+
+
 def table(rows: list[PairRow]) -> str:
     """Markdown table per class and box size, each class's total and the whole; then the headline
-    (right-class tracks only) as the pipeline had it, per frame and filtered."""
-    head = (
-        "| class | box px | pairs | own % | floor % | floor bias | best % | box % | filtered % | bias "
-        "| spread | filt spread | 2σ box % | 2σ filt % | pipe (right) % | wrong-class % |\n"
-        + "|---" * 16
-        + "|\n"
-    )
+    (right-class tracks only) as the recorded run had it, per frame and filtered."""
+    head = "| class | box px | " + " | ".join(c for c, _, _ in COLUMNS) + " |\n"
+    head += "|---" * (len(COLUMNS) + 2) + "|\n"
     groups: dict[tuple[str, str], list[PairRow]] = defaultdict(list)
     for r in rows:
         groups[(r.cls, r.bin)].append(r)
@@ -248,15 +310,9 @@ def table(rows: list[PairRow]) -> str:
             if not g:
                 continue
             s = cell_stats(g)
-            bold = "**" if b == "all" else ""
-            lines.append(
-                f"| {bold}{c}{bold} | {b} | {s['n']} | {_pct(s['own'])} | {_pct(s['floor'])} "
-                f"| {s['floor_bias']:+.3f} | {_pct(s['best'])} | {_pct(s['box'])} "
-                f"| {_pct(s['filtered'])} | {s['bias']:+.3f} | {s['spread']:.3f} | {s['filt_spread']:.3f} "
-                f"| {_pct(s['in2s_box'])} | {_pct(s['in2s_filtered'])} | {_pct(s['pipe_right'])} "
-                f"| {_pct(s['wrong'])} |"
-            )
-    right = [r for r in rows if r.right_track]
+            name = f"**{c}**" if b == "all" else c
+            lines.append(f"| {name} | {b} | " + " | ".join(fmt(s[k]) for _, k, fmt in COLUMNS) + " |")
+    right = [r for r in rows if r.right_track and math.isfinite(r.true_m)]
     foot = ""
     if right:
         t = [r.true_m for r in right]
@@ -271,24 +327,59 @@ def table(rows: list[PairRow]) -> str:
     return head + "\n".join(lines) + foot
 
 
+def load_runs(path: Path) -> list[ScenarioRun]:
+    """The scenarios of a ``bench.tracker_replay`` or a ``bench.class_replay`` recording (the
+    project's own pickles only)."""
+    import pickle
+
+    with open(path, "rb") as f:
+        doc = pickle.load(f)  # noqa: S301 - the project's own recordings only (module docstring)
+    out = []
+    if isinstance(doc, dict) and "modalities" in doc:  # bench.class_replay
+        for modality, recs in doc["modalities"].items():
+            for r in recs:
+                fr, last = r.frames[0], r.frames[-1]
+                span = last.timestamp - fr.timestamp
+                fps = (last.seq - fr.seq) / span if span > 0 else float(doc.get("fps") or 10.0)
+                times = {f.seq: f.timestamp for f in r.frames}
+                out.append(ScenarioRun(r.name, r.gt, r.pred, fr.width, fr.height, fps, modality, times))
+        return out
+    from bench.tracker_replay import load
+
+    for name, r in load(path).items():
+        size = next((s for _, _, _, s in r.inputs if s is not None), None)
+        if size is not None:
+            fps, modality = float(r.meta.get("fps") or 10.0), r.meta.get("modality", "rgb")
+            times = {i: float(ts) for i, (_, _, ts, _) in enumerate(r.inputs)}
+            out.append(ScenarioRun(name, r.gt, r.pred, int(size[0]), int(size[1]), fps, modality, times))
+    return out
+
+
 def load_rows(
     paths: list[Path], geo: GeometryConfig, hfov: float, scenarios: set[str] | None = None
 ) -> list[PairRow]:
     """Paired-frame rows of every scenario (of ``scenarios``, when given) of every recording file."""
-    from bench.tracker_replay import load
-
     rows: list[PairRow] = []
     for path in paths:
-        for name, rec in load(path).items():
-            if scenarios is None or name in scenarios:
-                rows += scenario_rows(rec, geo, hfov)
+        for run in load_runs(path):
+            if scenarios is None or run.name in scenarios:
+                rows += scenario_rows(run, geo, hfov)
     return rows
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("recordings", nargs="+", type=Path, help="bench.tracker_replay recordings (sim)")
+    ap.add_argument(
+        "recordings", nargs="+", type=Path, help="bench.tracker_replay or bench.class_replay recordings (sim)"
+    )
     ap.add_argument("--config", help="app config YAML over the defaults and the sim profile")
+    ap.add_argument(
+        "--profile",
+        default="sim",
+        choices=("sim", "real"),
+        help="configuration profile whose geometry is scored (real: the real-clip recordings of "
+        "bench.tracker_replay record-real, which have boxes but no true range)",
+    )
     ap.add_argument("--scenarios", help="comma-separated scenario names (default: every one recorded)")
     ap.add_argument(
         "--set", action="append", default=[], metavar="KEY=VALUE", help="geometry.size_filter.x=y"
@@ -299,7 +390,7 @@ def main(argv: list[str] | None = None) -> int:
 
     try:
         cfg = load_app_config(
-            args.config, {"runtime": {"progress": False}, **_parse_set(args.set)}, profile="sim"
+            args.config, {"runtime": {"progress": False}, **_parse_set(args.set)}, profile=args.profile
         )
         scen = set(args.scenarios.split(",")) if args.scenarios else None
         rows = load_rows(args.recordings, cfg.geometry, cfg.source.hfov_rad, scen)

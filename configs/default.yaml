@@ -45,7 +45,10 @@ tracker:
   output: {box: filtered}
   kalman: {std_weight_velocity: 0.00625}
 classifier: {}
-geometry: {}
+# A target's size does not change: its range comes from the track's filtered angular size, which
+# averages the boxes' frame-to-frame jitter out (perception/geometry/size_filter.py).
+geometry:
+  size_filter: {enabled: true}
 mavlink: {}
 zenoh: {}
 stream: {}    # live annotated H.264 over RTP/UDP to 127.0.0.1:5600 (live and sim sources; --no-stream)

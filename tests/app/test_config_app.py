@@ -32,6 +32,8 @@ PREVIOUS_REAL_CAMERA = {
 }
 # What configs/default.yaml sets for every camera beyond the stage defaults: first-frame activation.
 APP_TRACKER = {"tracker": {"births": {"first_frame": True}}}
+# And for every camera: ranges from the track's filtered angular size (docs/decisions.md, #30 ranges).
+APP_GEOMETRY = {"geometry": {"size_filter": {"enabled": True}}}
 # What it sets for the real camera only (the sim profile restores the stage defaults): tracks report
 # their Kalman box, and the filter has ByteTrack's velocity noise.
 REAL_TRACKER = {"tracker": {"output": {"box": "filtered"}, "kalman": {"std_weight_velocity": 0.00625}}}
@@ -57,6 +59,7 @@ def test_a_real_source_with_no_config_gets_the_real_camera_settings():
     expected = AppConfig().model_dump()
     expected = deep_merge(expected, PREVIOUS_REAL_CAMERA)
     expected = deep_merge(deep_merge(expected, APP_TRACKER), REAL_TRACKER)
+    expected = deep_merge(expected, APP_GEOMETRY)
     got = cfg.model_dump()
     for key in ("profile", "source"):
         got.pop(key), expected.pop(key)
@@ -74,7 +77,8 @@ def test_a_sim_source_applies_the_sim_profile_by_itself():
     assert cfg.tracker.model_dump() == deep_merge(AppConfig().model_dump(), APP_TRACKER)["tracker"]
     # Ranging keeps its rules; the size priors are the simulator's own (sim_fixtures/size_priors.py).
     geo = cfg.geometry.model_dump(exclude={"size_priors"})
-    assert geo == AppConfig().geometry.model_dump(exclude={"size_priors"})
+    expected_geo = deep_merge(AppConfig().model_dump(), APP_GEOMETRY)["geometry"]
+    assert geo == {k: v for k, v in expected_geo.items() if k != "size_priors"}
     assert set(cfg.geometry.size_priors) == set(AppConfig().geometry.size_priors)
     assert cfg.geometry.size_priors["drone"].size_m > AppConfig().geometry.size_priors["drone"].size_m
     assert cfg.detector == AppConfig().detector.model_copy(update=PREVIOUS_SIM_DETECTOR)
