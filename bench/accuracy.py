@@ -34,6 +34,14 @@ def default_scenarios() -> list[str]:
     return list(SUITE_DEFAULT)
 
 
+def sim_intrinsics(cfg: AppConfig):
+    """The simulated camera's intrinsics (``run_suite`` renders at ``source.sim_width`` x
+    ``sim_height`` with ``source.hfov_rad``)."""
+    from perception.types import CameraIntrinsics
+
+    return CameraIntrinsics.from_hfov(cfg.source.sim_width, cfg.source.sim_height, cfg.source.hfov_rad)
+
+
 def run_suite(
     cfg: AppConfig,
     scenarios: list[str],
@@ -131,6 +139,12 @@ def class_range_table(results: dict[str, Any]) -> str:
     for m, r in results.items():
         cr = r["class_range"]
         per_class = ", ".join(f"{c} {pct(v)}" for c, v in cr["range_inside_2sigma_per_class"].items())
+        err_cls = cr.get("range_median_rel_error_right_class_per_class") or {}
+        floor_cls = cr.get("range_floor_right_class_per_class") or {}
+        per_class_err = ", ".join(
+            f"{c} {pct(v)}" + (f" (floor {pct(floor_cls[c])})" if c in floor_cls else "")
+            for c, v in err_cls.items()
+        )
         rows.append(
             [
                 m,
@@ -139,6 +153,8 @@ def class_range_table(results: dict[str, Any]) -> str:
                 "-" if cr["class_macro_f1"] is None else f"{cr['class_macro_f1']:.3f}",
                 ", ".join(f"{c} {v:.2f}" for c, v in cr["class_f1"].items()),
                 pct(cr["range_median_rel_error_right_class"]),
+                pct(cr.get("range_floor_right_class")),
+                per_class_err or "-",
                 pct(cr["range_inside_2sigma"]),
                 per_class,
             ]
@@ -150,6 +166,8 @@ def class_range_table(results: dict[str, Any]) -> str:
         "class macro-F1 (per track)",
         "per-class F1",
         "median range error (class right)",
+        "floor (true box and class)",
+        "median range error per class (floor)",
         "true range within ±2σ (all)",
         "within ±2σ per class",
     ]
@@ -191,7 +209,7 @@ def run(
             "overall": headline(report),
             "per_sequence": {n: report.tracking.per_sequence[n].hota * 100 for n in report.sequences},
             "pr_curve": thin_curve(report.detection.overall.pr_recall, report.detection.overall.pr_precision),
-            "class_range": class_and_range(runs),
+            "class_range": class_and_range(runs, cfg.geometry, sim_intrinsics(cfg)),
         }
         md.append(render_markdown(report, title).replace("# " + title, "## " + title, 1))
     rows = []

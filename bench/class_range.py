@@ -67,10 +67,35 @@ def track_classes(run, matched) -> dict[int, tuple[str, str]]:
     return {tid: (cls_of_gt[c.most_common(1)[0][0]], last[tid][1]) for tid, c in gt_of.items()}
 
 
-def class_and_range(runs) -> dict[str, Any]:
-    """Per-track class macro-F1 and range error / coverage over a list of :class:`bench.common.SimRun`."""
+def floor_range(g, tg, intr) -> float | None:
+    """Range of a ground-truth box with its true class's prior (``tg``: a stateless
+    :class:`TargetGeometry`): what ranging would give with a perfect box and the right class."""
+    from perception.geometry.target import box_angular_extent
+
+    if g.label not in tg.cfg.size_priors:
+        return None
+    ang_w, ang_h = box_angular_extent(intr, g.box)
+    est = tg.estimate_range(g.label, ang_w, ang_h, intr, None, True)
+    return None if est is None else est.range_m
+
+
+def class_and_range(runs, geometry=None, intrinsics=None) -> dict[str, Any]:
+    """Per-track class macro-F1 and range error / coverage over a list of :class:`bench.common.SimRun`.
+
+    With ``geometry`` (a ``GeometryConfig``) and the camera's ``intrinsics``, also the floor per class:
+    the median error of ranging the same frames' ground-truth boxes with the true class's prior
+    (the class's own size spread, which no box or filter removes; ``bench.range_floor``).
+    """
     true_cls, pred_cls = [], []
     rel_err_right: list[float] = []
+    err_right_cls: dict[str, list[float]] = defaultdict(list)
+    floor_cls: dict[str, list[float]] = defaultdict(list)
+    floor_tg = None
+    if geometry is not None and intrinsics is not None:
+        from perception.geometry.target import TargetGeometry
+
+        off = geometry.size_filter.model_copy(update={"enabled": False})
+        floor_tg = TargetGeometry(geometry.model_copy(update={"size_filter": off}))
     inside: dict[str, list[bool]] = defaultdict(list)
     per_scenario = {}
     for run in runs:
@@ -103,6 +128,10 @@ def class_and_range(runs) -> dict[str, Any]:
             inside[g.label].append(abs(math.log(true / r)) <= 2.0 * s / r)
             if right_track.get(p.track_id):
                 rel_err_right.append(abs(r - true) / true)
+                err_right_cls[g.label].append(abs(r - true) / true)
+                fl = floor_range(g, floor_tg, intrinsics) if floor_tg is not None else None
+                if fl is not None:
+                    floor_cls[g.label].append(abs(fl - true) / true)
     macro, per_class = macro_f1(true_cls, pred_cls)
     all_inside = [v for vs in inside.values() for v in vs]
     return {
@@ -112,6 +141,13 @@ def class_and_range(runs) -> dict[str, Any]:
         "class_f1": per_class,
         "range_median_rel_error_right_class": float(np.median(rel_err_right)) if rel_err_right else None,
         "range_pairs_right_class": len(rel_err_right),
+        "range_median_rel_error_right_class_per_class": {
+            c: float(np.median(v)) for c, v in sorted(err_right_cls.items())
+        },
+        "range_floor_right_class": (
+            float(np.median([v for vs in floor_cls.values() for v in vs])) if floor_cls else None
+        ),
+        "range_floor_right_class_per_class": {c: float(np.median(v)) for c, v in sorted(floor_cls.items())},
         "range_inside_2sigma": float(np.mean(all_inside)) if all_inside else None,
         "range_inside_2sigma_per_class": {c: float(np.mean(v)) for c, v in sorted(inside.items())},
         "per_scenario": per_scenario,

@@ -223,9 +223,10 @@ def fit_size_priors(
     return out
 
 
-def summary_line(runs: list[SimRun]) -> str:
-    """Tracks right, macro-F1, per-class F1, median range error (right class), ±2σ share, per scenario."""
-    cr = class_and_range(runs)
+def summary_line(runs: list[SimRun], geometry=None, intrinsics=None) -> str:
+    """Tracks right, macro-F1, per-class F1, median range error (right class), ±2σ share, per scenario;
+    with ``geometry`` and ``intrinsics``, each class's range error and its floor (``class_and_range``)."""
+    cr = class_and_range(runs, geometry, intrinsics)
 
     def pct(v):
         return "-" if v is None else f"{100 * v:.1f} %"
@@ -236,9 +237,16 @@ def summary_line(runs: list[SimRun]) -> str:
         f"{n}: " + ", ".join(f"{c} {k}/{m}" for c, (k, m) in sc["per_class"].items())
         for n, sc in cr["per_scenario"].items()
     )
+    floor = cr.get("range_floor_right_class_per_class") or {}
+    per_err = ", ".join(
+        f"{c} {pct(v)}" + (f" (floor {pct(floor[c])})" if c in floor else "")
+        for c, v in cr["range_median_rel_error_right_class_per_class"].items()
+    )
+    floor_all = f", floor {pct(cr['range_floor_right_class'])}" if cr.get("range_floor_right_class") else ""
     return (
         f"{cr['tracks_right']}/{cr['tracks']} right, macro-F1 {f1} ({per}); range error "
-        f"{pct(cr['range_median_rel_error_right_class'])}, ±2σ {pct(cr['range_inside_2sigma'])}\n  {scen}"
+        f"{pct(cr['range_median_rel_error_right_class'])}{floor_all}, ±2σ {pct(cr['range_inside_2sigma'])}"
+        f"\n  range error per class: {per_err}\n  {scen}"
     )
 
 
@@ -330,7 +338,9 @@ def main(argv: list[str] | None = None) -> int:
                 models[m] = _models(cfg, m)
             enc, clf = models[m]
             runs = replay(recs, cfg, enc, clf, modality=m)
-            print(f"seed {data['seed']} {m}: {summary_line(runs)}")
+            fr = recs[0].frames[0]
+            intr = fr.intrinsics.scaled_to(fr.width, fr.height)
+            print(f"seed {data['seed']} {m}: {summary_line(runs, cfg.geometry, intr)}")
             if args.crops:
                 from bench.class_errors import crop_line, crop_report
 

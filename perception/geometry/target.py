@@ -71,6 +71,13 @@ def _ray_angle(intr: CameraIntrinsics, u1: float, v1: float, u2: float, v2: floa
     return math.atan2(math.sqrt(cx * cx + cy * cy + cz * cz), ax * bx + ay * by + 1.0)
 
 
+def box_angular_extent(intr: CameraIntrinsics, box) -> tuple[float, float]:
+    """Angular width and height (rad) of an xyxy pixel box, measured through its centre."""
+    x1, y1, x2, y2 = (float(v) for v in box)
+    cu, cv = (x1 + x2) / 2, (y1 + y2) / 2
+    return _ray_angle(intr, x1, cv, x2, cv), _ray_angle(intr, cu, y1, cu, y2)
+
+
 def _usable(att: Attitude | None) -> bool:
     if att is None or not att.is_finite():
         return False
