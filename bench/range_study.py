@@ -132,9 +132,12 @@ def record(
 
 
 def rescore(pairs_: list[RangePair], geo: GeometryConfig, fx: float, box_bias_px: float = 0.0) -> list[tuple]:
-    """``(pair, range_m, sigma_m)`` recomputed with ``geo``; ``box_bias_px`` is taken off both box
-    sides' angular extents first (a detector that draws boxes that much too large)."""
-    tg = TargetGeometry(geo)
+    """``(pair, range_m, sigma_m)`` recomputed with ``geo``, per frame (the pairs skip a track's
+    unpaired frames, so ``geometry.size_filter`` is not replayed: ``bench.range_floor`` does that);
+    ``box_bias_px`` is taken off both box sides' angular extents first (boxes that much too large)."""
+    tg = TargetGeometry(
+        geo.model_copy(update={"size_filter": geo.size_filter.model_copy(update={"enabled": False})})
+    )
     intr = CameraIntrinsics(fx=fx, fy=fx, cx=0.0, cy=0.0, width=1, height=1)
     out = []
     for p in pairs_:
