@@ -131,8 +131,7 @@ class TargetGeometry:
         x1, y1, x2, y2 = (float(v) for v in track.box)
         cu, cv = (x1 + x2) / 2, (y1 + y2) / 2
         r_cam = _ray(intr, cu, cv)
-        ang_w = _ray_angle(intr, x1, cv, x2, cv)
-        ang_h = _ray_angle(intr, cu, y1, cu, y2)
+        ang_w, ang_h = box_angular_extent(intr, (x1, y1, x2, y2))
 
         rot = self._rotations(attitude)
         r_ned: tuple[float, float, float] | None = None
