@@ -136,3 +136,12 @@ def test_tracks_unseen_for_the_gap_are_forgotten():
 def test_a_bad_filter_setting_names_its_key(key, value):
     with pytest.raises(ConfigError, match=f"size_filter.{key}"):
         validate({"size_filter": {key: value}}, GeometryConfig, "geometry")
+
+
+@pytest.mark.parametrize("spec", ["sim:M2", "flight.mp4"])
+def test_both_profiles_range_from_the_filtered_size(spec):
+    from app.config import load_app_config
+
+    cfg = load_app_config(None, {"source": {"spec": spec}})
+    assert cfg.geometry.size_filter.enabled
+    assert TargetGeometry(cfg.geometry).size_filter is not None
