@@ -86,3 +86,15 @@ def test_class_and_range_reports_the_floor_per_class():
         1.0 - PRIOR_M / (SIZE_M * 1.2), abs=3e-3
     )
     assert class_and_range([run])["range_floor_right_class"] is None  # no geometry, no floor
+
+
+def test_the_accuracy_table_prints_each_class_error_beside_its_floor():
+    from bench.accuracy import class_range_table
+
+    rec = _run(scale=1.2, jitter_px=0.0)
+    sigma = {(b.frame, b.track_id): 0.3 * b.distance_m for b in rec.pred.boxes}
+    run = SimpleNamespace(name=rec.name, gt=rec.gt, pred=rec.pred, range_sigma=sigma)
+    md = class_range_table({"rgb": {"class_range": class_and_range([run], _geo(), INTR)}})
+    assert "floor (true box and class)" in md
+    assert "| 20.0 % |" in md  # the overall floor: the prior is 20 % small
+    assert "drone 33.3 % (floor 20.0 %)" in md  # 20 % wide boxes on it: a third short
