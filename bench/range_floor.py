@@ -312,19 +312,25 @@ def table(rows: list[PairRow]) -> str:
             s = cell_stats(g)
             name = f"**{c}**" if b == "all" else c
             lines.append(f"| {name} | {b} | " + " | ".join(fmt(s[k]) for _, k, fmt in COLUMNS) + " |")
+    foot = headline(rows)
+    return head + "\n".join(lines) + (f"\n{foot}" if foot else "")
+
+
+def headline(rows: list[PairRow]) -> str:
+    """One line: the median error of right-class tracks as the recorded run had it, with the true
+    class per frame and filtered, and the floor (empty without true ranges)."""
     right = [r for r in rows if r.right_track and math.isfinite(r.true_m)]
-    foot = ""
-    if right:
-        t = [r.true_m for r in right]
-        piped = [r for r in right if r.pipe_m]
-        foot = (
-            f"\nright-class tracks ({len(right)} pairs): median relative error, the recorded run "
-            f"{_pct(_err([r.pipe_m for r in piped], [r.true_m for r in piped]) if piped else None)} %, "
-            f"true class per frame {_pct(_err([r.box_m for r in right], t))} %, "
-            f"true class filtered {_pct(_err([r.filt_m for r in right], t))} %, "
-            f"floor {_pct(_err([r.floor_m for r in right], t))} %"
-        )
-    return head + "\n".join(lines) + foot
+    if not right:
+        return ""
+    t = [r.true_m for r in right]
+    piped = [r for r in right if r.pipe_m]
+    return (
+        f"right-class tracks ({len(right)} pairs): median relative error, the recorded run "
+        f"{_pct(_err([r.pipe_m for r in piped], [r.true_m for r in piped]) if piped else None)} %, "
+        f"true class per frame {_pct(_err([r.box_m for r in right], t))} %, "
+        f"true class filtered {_pct(_err([r.filt_m for r in right], t))} %, "
+        f"floor {_pct(_err([r.floor_m for r in right], t))} %"
+    )
 
 
 def load_runs(path: Path) -> list[ScenarioRun]:
@@ -384,6 +390,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument(
         "--set", action="append", default=[], metavar="KEY=VALUE", help="geometry.size_filter.x=y"
     )
+    ap.add_argument("--per-file", action="store_true", help="also one headline line per recording file")
     args = ap.parse_args(argv)
     from app.config import load_app_config
     from bench.class_replay import _parse_set
@@ -393,14 +400,18 @@ def main(argv: list[str] | None = None) -> int:
             args.config, {"runtime": {"progress": False}, **_parse_set(args.set)}, profile=args.profile
         )
         scen = set(args.scenarios.split(",")) if args.scenarios else None
-        rows = load_rows(args.recordings, cfg.geometry, cfg.source.hfov_rad, scen)
+        per_file = {p: load_rows([p], cfg.geometry, cfg.source.hfov_rad, scen) for p in args.recordings}
     except (OSError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 1
+    rows = [r for rs in per_file.values() for r in rs]
     if not rows:
-        print("error: no paired frames with a true range in these recordings", file=sys.stderr)
+        print("error: no paired frames in these recordings", file=sys.stderr)
         return 1
     print(table(rows))
+    if args.per_file:
+        for path, rs in per_file.items():
+            print(f"{path}: {headline(rs) or 'no paired frames with a true range'}")
     return 0
 
 

@@ -98,3 +98,17 @@ def test_the_accuracy_table_prints_each_class_error_beside_its_floor():
     assert "floor (true box and class)" in md
     assert "| 20.0 % |" in md  # the overall floor: the prior is 20 % small
     assert "drone 33.3 % (floor 20.0 %)" in md  # 20 % wide boxes on it: a third short
+
+
+def test_the_command_reads_a_tracker_recording_and_prints_a_line_per_file(tmp_path, capsys):
+    from bench.range_floor import main
+    from bench.tracker_replay import Recording, save
+
+    rec = _run(scale=1.2, jitter_px=0.0)
+    inputs = [([], None, f / 10.0, (W, H)) for f in range(40)]
+    path = tmp_path / "rec.pkl"
+    save({"M2": Recording("M2", inputs, rec.gt, None, rec.pred, {"modality": "rgb", "fps": 10.0})}, path)
+    assert main([str(path), "--per-file", "--set", "geometry.size_priors.drone.size_m=0.8"]) == 0
+    out = capsys.readouterr().out
+    assert "| **drone** | all | 40 |" in out
+    assert f"{path}: right-class tracks (40 pairs)" in out and "floor 20.0 %" in out
