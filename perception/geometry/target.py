@@ -10,6 +10,7 @@ import numpy as np
 from perception.geometry.config import GeometryConfig
 from perception.geometry.range_mixture import track_range
 from perception.geometry.rotations import R_GIMBAL_FROM_CAM, camera_rotation, euler_to_matrix
+from perception.geometry.size_filter import AngularSizeFilter
 from perception.types import (
     UNKNOWN_LABEL,
     Attitude,
@@ -70,6 +71,13 @@ def _ray_angle(intr: CameraIntrinsics, u1: float, v1: float, u2: float, v2: floa
     return math.atan2(math.sqrt(cx * cx + cy * cy + cz * cz), ax * bx + ay * by + 1.0)
 
 
+def box_angular_extent(intr: CameraIntrinsics, box) -> tuple[float, float]:
+    """Angular width and height (rad) of an xyxy pixel box, measured through its centre."""
+    x1, y1, x2, y2 = (float(v) for v in box)
+    cu, cv = (x1 + x2) / 2, (y1 + y2) / 2
+    return _ray_angle(intr, x1, cv, x2, cv), _ray_angle(intr, cu, y1, cu, y2)
+
+
 def _usable(att: Attitude | None) -> bool:
     if att is None or not att.is_finite():
         return False
@@ -88,6 +96,8 @@ class TargetGeometry:
         # annotate() runs once per track with the same attitude: rotations are cached per attitude.
         self._cached_att: Attitude | None = None
         self._cached_rot: tuple[list[list[float]], list[list[float]]] | None = None
+        # Per-track state: one TargetGeometry serves one camera stream.
+        self.size_filter = AngularSizeFilter(self.cfg.size_filter) if self.cfg.size_filter.enabled else None
 
     def _rotations(self, att: Attitude | None) -> tuple[list[list[float]], list[list[float]]] | None:
         """(R_ned_from_cam, R_body_from_cam) for a usable attitude, else None."""
@@ -121,8 +131,7 @@ class TargetGeometry:
         x1, y1, x2, y2 = (float(v) for v in track.box)
         cu, cv = (x1 + x2) / 2, (y1 + y2) / 2
         r_cam = _ray(intr, cu, cv)
-        ang_w = _ray_angle(intr, x1, cv, x2, cv)
-        ang_h = _ray_angle(intr, cu, y1, cu, y2)
+        ang_w, ang_h = box_angular_extent(intr, (x1, y1, x2, y2))
 
         rot = self._rotations(attitude)
         r_ned: tuple[float, float, float] | None = None
@@ -136,8 +145,11 @@ class TargetGeometry:
         az_n, el_n = az_el_frd(r_ned) if r_ned is not None else (None, None)
         track.bearing = Bearing(az_c, el_c, az_b, el_b, az_n, el_n, ang_w, ang_h)
 
+        key = None
+        if self.size_filter is not None:
+            key = (track.track_id, frame.timestamp, track.time_since_update == 0)
         track.range = self.estimate_range(
-            track.label, ang_w, ang_h, intr, track.class_scores, track.class_locked
+            track.label, ang_w, ang_h, intr, track.class_scores, track.class_locked, key
         )
         track.geo = None
         if self.cfg.geolocate and r_ned is not None and track.range is not None and position is not None:
@@ -152,11 +164,13 @@ class TargetGeometry:
         intr: CameraIntrinsics,
         scores: Mapping[str, float] | None = None,
         locked: bool = False,
+        filter_key: tuple[int, float, bool] | None = None,
     ) -> RangeEstimate | None:
         """Range = prior size / angular size, with prior and pixel errors combined in quadrature.
 
         ``range_model: mixture`` spreads it over the classes ``scores`` allow (``range_mixture``);
-        ``top_label`` uses the label's prior alone.
+        ``top_label`` uses the label's prior alone. ``filter_key`` ``(track id, time s, measured)``
+        routes the angular size through the per-track filter (``geometry.size_filter``) when on.
         """
         cfg = self.cfg
         if cfg.size_measure == "max":
@@ -170,6 +184,10 @@ class TargetGeometry:
         if not math.isfinite(theta) or theta < cfg.min_angular_size_rad:
             return None
         theta_sigma_rel = (cfg.box_sigma_px / max(intr.fx, 1e-9)) / theta
+        if filter_key is not None and self.size_filter is not None:
+            theta, theta_sigma_rel = self.size_filter.update(
+                filter_key[0], filter_key[1], theta, theta_sigma_rel, filter_key[2]
+            )
         if (
             cfg.range_model == "mixture"
             and cfg.size_priors
