@@ -5,20 +5,37 @@ Usage::
     python -m training.onnx_export work/detector/ckpt_best.pt models/detector/eyeinsky_det.onnx
     python -m training.onnx_export CKPT OUT.onnx --int8 OUT_int8.onnx   # static QDQ, real frames
     python -m training.onnx_export CKPT OUT.onnx --int8 OUT_int8.onnx --calib-pool 'work/sim/pool/*.npz'
+
+The quantisation flags (``--reduce-range``, ``--keep-fp32``, ``--calib-method`` ...) are those of
+``training.onnx_quantize``, which also quantises an existing fp32 ONNX without its checkpoint.
 """
 
 from __future__ import annotations
 
 import argparse
-import contextlib
 import json
-import tempfile
 from pathlib import Path
 
 import numpy as np
 import torch
 
 from training.detector_model import OUT_STRIDE, CenterDetector
+from training.onnx_quantize import (
+    add_quant_args,
+    calibration_frames,
+    calibration_frames_sim,
+    options_from_args,
+    quantize_static_qdq,
+)
+
+__all__ = [
+    "calibration_frames",
+    "calibration_frames_sim",
+    "check_against_torch",
+    "export_onnx",
+    "load_checkpoint",
+    "quantize_static_qdq",
+]
 
 INPUT_NAME = "image"
 OUTPUT_NAMES = ("heat", "ltrb", "cls")
@@ -87,71 +104,6 @@ def check_against_torch(model: CenterDetector, onnx_path: str | Path, sizes=((25
     return worst
 
 
-def calibration_frames(n: int = 64, seed: int = 0) -> list[np.ndarray]:
-    """Real training-clip frames at inference resolution (320x256), for static int8 calibration."""
-    from training.detector_data import load_cache
-
-    rng = np.random.default_rng(seed)
-    frames = []
-    for sensor in ("IR", "RGB"):
-        cache = load_cache(Path("work/detector"), "train", sensor)
-        for i in rng.choice(len(cache), n // 2, replace=False):
-            img = np.asarray(cache.images[int(i)])
-            frames.append(np.repeat(img, 3, axis=2) if img.shape[2] == 1 else img)
-    return frames
-
-
-def calibration_frames_sim(pattern: str, n: int = 64, seed: int = 0) -> list[np.ndarray]:
-    """Simulator pool frames (training seeds, RGB and thermal alike), for the simulated camera's int8."""
-    import glob
-
-    files = sorted(glob.glob(pattern))
-    if not files:
-        raise FileNotFoundError(f"--calib-pool: no simulator pool chunks match {pattern}")
-    rng = np.random.default_rng(seed)
-    frames = []
-    for _ in range(n):
-        imgs = np.load(files[int(rng.integers(len(files)))])["images"]
-        img = imgs[int(rng.integers(len(imgs)))]
-        h, w = (img.shape[0] // 16) * 16, (img.shape[1] // 16) * 16
-        frames.append(np.ascontiguousarray(img[:h, :w]))
-    return frames
-
-
-def quantize_static_qdq(fp32_path: str | Path, out_path: str | Path, frames: list[np.ndarray]) -> Path:
-    """Static int8 QDQ (uint8 activations, per-channel int8 weights) calibrated on real frames."""
-    from onnxruntime.quantization import CalibrationDataReader, QuantFormat, QuantType, quantize_static
-    from onnxruntime.quantization.shape_inference import quant_pre_process
-
-    class Reader(CalibrationDataReader):
-        def __init__(self) -> None:
-            self.it = iter(frames)
-
-        def get_next(self):
-            f = next(self.it, None)
-            if f is None:
-                return None
-            return {INPUT_NAME: f.transpose(2, 0, 1)[None].astype(np.float32)}
-
-    fp32_path, out_path = Path(fp32_path).resolve(), Path(out_path).resolve()
-    # The quantiser writes scratch models (shape-inference and augmented copies) into the working
-    # directory; run it in a temporary one so nothing is left behind in the user's tree.
-    with tempfile.TemporaryDirectory(prefix="eyeinsky-quant-") as tmp, contextlib.chdir(tmp):
-        pre = Path(tmp) / "pre.onnx"
-        # Symbolic shape inference cannot follow the dynamic-size Resize ops; ONNX shape inference is enough.
-        quant_pre_process(str(fp32_path), str(pre), skip_symbolic_shape=True)
-        quantize_static(
-            str(pre),
-            str(out_path),
-            Reader(),
-            quant_format=QuantFormat.QDQ,
-            activation_type=QuantType.QUInt8,
-            weight_type=QuantType.QInt8,
-            per_channel=True,
-        )
-    return out_path
-
-
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("checkpoint")
@@ -161,6 +113,7 @@ def main(argv: list[str] | None = None) -> int:
         "--calib-pool",
         help="calibrate the int8 model on frames of these simulator pool chunks (a glob), not real ones",
     )
+    add_quant_args(ap)
     args = ap.parse_args(argv)
     ck = torch.load(args.checkpoint, map_location="cpu", weights_only=True)
     model = load_checkpoint(args.checkpoint)
@@ -172,8 +125,13 @@ def main(argv: list[str] | None = None) -> int:
     diff = check_against_torch(model, path)
     print(json.dumps({"onnx": str(path), "max_diff_vs_torch": diff, "step": ck.get("step")}))
     if args.int8:
-        frames = calibration_frames_sim(args.calib_pool) if args.calib_pool else calibration_frames()
-        q = quantize_static_qdq(path, args.int8, frames)
+        n, seed = args.calib_frames, args.calib_seed
+        frames = (
+            calibration_frames_sim(args.calib_pool, n, seed)
+            if args.calib_pool
+            else calibration_frames(n, seed)
+        )
+        q = quantize_static_qdq(path, args.int8, frames, options_from_args(args))
         print(json.dumps({"int8": str(q)}))
     return 0
 
