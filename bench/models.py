@@ -16,12 +16,13 @@ from bench.common import md_table
 from bench.detector_latency import measure_latency, time_calls
 from perception.classification.encoder import OnnxEncoder
 from perception.detection.cpu_features import (
-    INT8_SUFFIX,
+    TWIN_SUFFIXES,
     chosen_precision,
     fp32_stem,
     has_int8_dot_product,
     pick_model,
     precision_table,
+    twin_path,
 )
 
 PRECISION_SIZES = ((360, 360), (640, 512))
@@ -70,29 +71,28 @@ def precision_rows(
     for stem, per_mod in precision_table(folder).items():
         if stem.startswith("_") or not isinstance(per_mod, dict):
             continue
-        fp32, int8 = folder / f"{stem}.onnx", folder / f"{stem}{INT8_SUFFIX}"
+        fp32 = folder / f"{stem}.onnx"
+        twins = {p: twin_path(fp32, p) for p in TWIN_SUFFIXES}
         for modality in per_mod:
             for w, h in precision_sizes:
-                ms = {}
-                for name, path in (("fp32", fp32), ("int8", int8)):
+                ms: dict[str, float] = {}
+                for name, path in twins.items():
                     if path.is_file():
                         (r,) = measure_latency(
                             path, [(w, h)], (modality,), runs, warmup, threads=d.threads, cfg=as_given
                         )
-                        ms[name] = r["median_ms"]
-                        ms[name + "_min"] = r["min_ms"]
-                picked = chosen_precision(fp32, modality, dot) or (
-                    "int8" if pick_model(fp32, modality, dot) == int8 else "fp32"
+                        ms[name + "_ms"] = r["median_ms"]
+                        ms[name + "_min_ms"] = r["min_ms"]
+                loaded = pick_model(fp32, modality, dot)
+                picked = chosen_precision(fp32, modality, dot) or next(
+                    (p for p, t in twins.items() if t == loaded), "fp32"
                 )
                 rows.append(
                     {
                         "model": stem,
                         "camera": modality,
                         "frame": f"{w}x{h}",
-                        "fp32_ms": ms.get("fp32"),
-                        "int8_ms": ms.get("int8"),
-                        "fp32_min_ms": ms.get("fp32_min"),
-                        "int8_min_ms": ms.get("int8_min"),
+                        **{f"{p}_{k}": ms.get(f"{p}_{k}") for p in TWIN_SUFFIXES for k in ("ms", "min_ms")},
                         "picked": picked,
                         "default": used[modality] == stem,
                         "why": str(per_mod[modality].get("why", "")),
@@ -104,30 +104,21 @@ def precision_rows(
 def _precision_md(rows: list[dict[str, Any]], dot: bool | None) -> str:
     kind = {True: "with int8 dot-product instructions", False: "without int8 dot-product instructions"}
     head = f"## int8 vs fp32 (detector, no TTA; this CPU: {kind.get(dot, 'unknown')})\n\n"
+    # A column pair per twin any row has (fp32 and int8 always; int8_rr, 7-bit weights, where shipped).
+    precs = [p for p in TWIN_SUFFIXES if p in ("fp32", "int8") or any(r.get(p + "_ms") for r in rows)]
+    cols = [(p, k) for k in ("ms", "min_ms") for p in precs]
+
+    def cell(v):
+        return "-" if v is None else v
+
     return head + md_table(
+        ["model", "camera", "frame"]
+        + [f"{p} {'median' if k == 'ms' else 'min'} ms" for p, k in cols]
+        + ["picked here", "this config loads it"],
         [
-            "model",
-            "camera",
-            "frame",
-            "fp32 median ms",
-            "int8 median ms",
-            "fp32 min ms",
-            "int8 min ms",
-            "picked here",
-            "this config loads it",
-        ],
-        [
-            [
-                r["model"],
-                r["camera"],
-                r["frame"],
-                "-" if r["fp32_ms"] is None else r["fp32_ms"],
-                "-" if r["int8_ms"] is None else r["int8_ms"],
-                "-" if r["fp32_min_ms"] is None else r["fp32_min_ms"],
-                "-" if r["int8_min_ms"] is None else r["int8_min_ms"],
-                r["picked"],
-                "yes" if r["default"] else "",
-            ]
+            [r["model"], r["camera"], r["frame"]]
+            + [cell(r.get(f"{p}_{k}")) for p, k in cols]
+            + [r["picked"], "yes" if r["default"] else ""]
             for r in rows
         ],
     )

@@ -41,12 +41,26 @@ def has_int8_dot_product(cpuinfo_path: str | Path = "/proc/cpuinfo") -> bool | N
 # behind each choice: int8 only where it was as accurate as fp32 (F1 within 0.005) and faster.
 PRECISION_FILE = "precision.json"
 INT8_SUFFIX = "_int8.onnx"
+# Each precision a table may name and the suffix of its file beside the fp32 ``NAME.onnx``. "int8_rr"
+# is an int8 twin with 7-bit (reduced-range) weights: a CPU without dot-product instructions sums two
+# 8-bit products in 16 bits, which full-range weights can overflow and 7-bit ones cannot
+# (training/onnx_quantize.py).
+TWIN_SUFFIXES = {"fp32": ".onnx", "int8": INT8_SUFFIX, "int8_rr": "_rr" + INT8_SUFFIX}
 
 
 def fp32_stem(path: Path) -> str:
-    """``eyeinsky_det`` for ``eyeinsky_det.onnx`` and ``eyeinsky_det_int8.onnx`` alike."""
+    """``eyeinsky_det`` for ``eyeinsky_det.onnx``, ``eyeinsky_det_int8.onnx`` and
+    ``eyeinsky_det_rr_int8.onnx`` alike."""
     name = path.name
-    return name[: -len(INT8_SUFFIX)] if name.endswith(INT8_SUFFIX) else path.stem
+    for suffix in sorted(TWIN_SUFFIXES.values(), key=len, reverse=True):
+        if suffix != ".onnx" and name.endswith(suffix):
+            return name[: -len(suffix)]
+    return path.stem
+
+
+def twin_path(path: Path, precision: str) -> Path:
+    """The file of the ``precision`` twin of ``path``'s model, beside it (it may not exist)."""
+    return path.with_name(fp32_stem(path) + TWIN_SUFFIXES[precision])
 
 
 def precision_table(folder: Path) -> dict:
@@ -61,23 +75,23 @@ def precision_table(folder: Path) -> dict:
 
 
 def chosen_precision(path: Path, modality: str, int8_dot: bool | None) -> str | None:
-    """``"int8"`` / ``"fp32"`` for ``path``'s model on ``modality`` on this CPU kind, None when the
-    table does not say (unknown CPU, or a model it does not list)."""
+    """A precision of ``TWIN_SUFFIXES`` (``"int8"``, ``"int8_rr"``, ``"fp32"``) for ``path``'s model
+    on ``modality`` on this CPU kind, None when the table does not say (unknown CPU, or a model it
+    does not list)."""
     if int8_dot is None:
         return None
     entry = precision_table(path.parent).get(fp32_stem(path), {}).get(modality)
     if not isinstance(entry, dict):
         return None
     want = entry.get("dot" if int8_dot else "no_dot")
-    return want if want in ("int8", "fp32") else None
+    return want if want in TWIN_SUFFIXES else None
 
 
 def pick_model(path: Path, modality: str, int8_dot: bool | None) -> Path:
-    """The int8 or fp32 twin of ``path`` that ``precision.json`` chooses for this CPU, when it exists;
-    ``path`` itself when the table does not say or the twin is not there."""
+    """The twin of ``path`` (fp32, int8, int8_rr) that ``precision.json`` chooses for this CPU, when it
+    exists; ``path`` itself when the table does not say or the twin is not there."""
     want = chosen_precision(path, modality, int8_dot)
     if want is None:
         return path
-    stem = fp32_stem(path)
-    twin = path.with_name(stem + (INT8_SUFFIX if want == "int8" else ".onnx"))
+    twin = twin_path(path, want)
     return twin if twin.is_file() else path

@@ -12,7 +12,13 @@ from perception.classification.config import ClassifierConfig
 from perception.classification.voting import build_track_classifier
 from perception.detection import onnx_detector
 from perception.detection.config import DetectorConfig
-from perception.detection.cpu_features import chosen_precision, pick_model
+from perception.detection.cpu_features import (
+    TWIN_SUFFIXES,
+    chosen_precision,
+    fp32_stem,
+    pick_model,
+    twin_path,
+)
 
 DET = REPO_ROOT / "models" / "detector"
 
@@ -30,6 +36,28 @@ def test_the_table_picks_per_model_camera_and_cpu_kind(tmp_path):
     assert pick_model(tmp_path / "lone.onnx", "rgb", True) == tmp_path / "lone.onnx"
     (tmp_path / "m_int8.onnx").unlink()
     assert pick_model(fp32, "rgb", True) == fp32  # the twin is not there
+
+
+def test_a_table_can_name_the_reduced_range_twin_per_cpu_kind(tmp_path):
+    """``int8_rr`` (7-bit weights) is its own file beside the fp32 and full-range int8 twins; each of the
+    three names the same model, so whichever file a config names, the table's pick loads."""
+    for name in ("m.onnx", "m_int8.onnx", "m_rr_int8.onnx"):
+        (tmp_path / name).write_bytes(b"")
+    table = {"m": {"ir": {"dot": "int8", "no_dot": "int8_rr"}, "rgb": {"dot": "fp32", "no_dot": "int8_rr"}}}
+    (tmp_path / "precision.json").write_text(json.dumps(table))
+    files = {
+        p: tmp_path / n
+        for p, n in (("fp32", "m.onnx"), ("int8", "m_int8.onnx"), ("int8_rr", "m_rr_int8.onnx"))
+    }
+    for asked in files.values():
+        assert fp32_stem(asked) == "m"
+        assert pick_model(asked, "ir", True) == files["int8"]
+        assert pick_model(asked, "ir", False) == files["int8_rr"]
+        assert pick_model(asked, "rgb", True) == files["fp32"]
+        assert pick_model(asked, "rgb", False) == files["int8_rr"]
+    assert chosen_precision(files["fp32"], "rgb", False) == "int8_rr"
+    (tmp_path / "precision.json").write_text(json.dumps({"m": {"ir": {"dot": "int4", "no_dot": "fp32"}}}))
+    assert chosen_precision(files["fp32"], "ir", True) is None  # a precision it does not know: as configured
 
 
 @pytest.mark.parametrize(
@@ -59,10 +87,9 @@ def test_the_shipped_table_lists_every_detector_and_encoder_with_its_file():
                 continue
             assert (folder / f"{stem}.onnx").is_file()
             for entry in per_mod.values():
-                assert entry["dot"] in ("int8", "fp32") and entry["no_dot"] in ("int8", "fp32")
-                assert (entry["dot"] == "fp32" and entry["no_dot"] == "fp32") or (
-                    folder / f"{stem}_int8.onnx"
-                ).is_file()
+                for kind in ("dot", "no_dot"):
+                    assert entry[kind] in TWIN_SUFFIXES, (stem, kind)
+                    assert twin_path(folder / f"{stem}.onnx", entry[kind]).is_file(), (stem, kind)
 
 
 def test_encoders_go_through_the_same_pick(monkeypatch, tmp_path):
