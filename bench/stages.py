@@ -45,6 +45,7 @@ def bench_size(
     """Time ``frames`` frames of ``scenario`` at ``width`` x ``height`` (first ``warmup`` excluded)."""
     src = prerender_sim(scenario, modality, width=width, height=height, frames=frames + warmup)
     pipeline = build_pipeline(cfg, src.info.modality)
+    model_file = getattr(pipeline.detector, "path", None)
     with tempfile.TemporaryDirectory(prefix="eyeinsky-bench-") as tmp:
         sinks = build_sinks(cfg, Path(tmp), live=False)
         ctx = RunContext(
@@ -83,6 +84,8 @@ def bench_size(
         # share of the machine's CPU time the hypervisor gave to other guests meanwhile (None: unknown)
         "cpu_steal": steal,
         "cues": dict(stats.cues),
+        # the detector file the pipeline loaded (the precision.json pick for this CPU and camera)
+        "detector_file": None if model_file is None else Path(model_file).name,
     }
 
 
@@ -145,11 +148,45 @@ def run(
             ],
         ),
     ]
+    files = sorted({r["detector_file"] for r in results if r.get("detector_file")})
+    if files:
+        md += ["", f"Detector loaded: {', '.join(files)} (precision.json's pick for this CPU and camera)."]
+    bars = _company_bars(results, cfg.profile.name, bool(company))
+    if bars:
+        md += ["", *bars]
     hint = _slow_cpu_hint(results, has_int8_dot_product())
     if hint:
         md += ["", hint]
     data = {"scenario": scenario, "modality": modality, "co_load": company, "results": results}
     return data, "\n".join(md)
+
+
+# The latency a companion computer must keep with company (two busy niced processes and the stream
+# encoder), per profile and the frame size it is judged at: (size, fps median at least, p99 at most).
+COMPANY_BARS = {"sim": ("360x360", 80.0, 25.0), "real": ("640x512", 30.0, 50.0)}
+
+
+def _company_bars(results: list[dict[str, Any]], profile: str, with_company: bool) -> list[str]:
+    """The profile's bar with company, PASS/FAIL for its frame size ([] when no row is of that size)."""
+    if profile not in COMPANY_BARS:
+        return []
+    size, fps, p99 = COMPANY_BARS[profile]
+    out = []
+    for r in results:
+        if r["size"] != size:
+            continue
+        ok = r["fps_median"] >= fps and r["latency_p99_ms"] <= p99
+        where = (
+            "with company"
+            if with_company
+            else "alone (the bar is for a run with company: --co-load 2 --co-load-encoder)"
+        )
+        got = f"{r['fps_median']:.1f} fps, p99 {r['latency_p99_ms']:.1f} ms"
+        out.append(
+            f"Bar of the {profile} profile at {size} with company (>= {fps:g} fps median, "
+            f"p99 <= {p99:g} ms): {'PASS' if ok else 'FAIL'} ({got}, {where})."
+        )
+    return out
 
 
 def _slow_cpu_hint(results: list[dict[str, Any]], int8_dot: bool | None) -> str:

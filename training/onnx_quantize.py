@@ -73,17 +73,46 @@ def nodes_kept_fp32(model_path: str | Path, keep: tuple[str, ...]) -> list[str]:
     return names
 
 
-def calibration_frames(n: int = 64, seed: int = 0) -> list[np.ndarray]:
-    """Real training-clip frames at inference resolution (320x256), for static int8 calibration."""
+def calibration_frames(
+    n: int = 64, seed: int = 0, cache_dir: str | Path = "work/detector"
+) -> list[np.ndarray]:
+    """Real training-clip frames at inference resolution (320x256), for static int8 calibration: from
+    the training cache (``training.detector_data``) where it was built, else decoded from the clips."""
     from training.detector_data import load_cache
 
     rng = np.random.default_rng(seed)
     frames = []
     for sensor in ("IR", "RGB"):
-        cache = load_cache(Path("work/detector"), "train", sensor)
+        try:
+            cache = load_cache(Path(cache_dir), "train", sensor)
+        except OSError:
+            frames += calibration_frames_clips(sensor, n // 2, seed)
+            continue
         for i in rng.choice(len(cache), n // 2, replace=False):
             img = np.asarray(cache.images[int(i)])
             frames.append(np.repeat(img, 3, axis=2) if img.shape[2] == 1 else img)
+    return frames
+
+
+def calibration_frames_clips(sensor: str, n: int, seed: int = 0) -> list[np.ndarray]:
+    """``n`` frames of ``sensor``'s TRAIN clips (never validation ones), one every 30th frame of
+    randomly drawn clips, at the size the runtime feeds the model (RGB halved, IR as is; 320x256)."""
+    import cv2
+
+    from evaluation.real_footage import iter_frames, read_manifest, split_clips
+
+    train, _ = split_clips(read_manifest())
+    clips = [c for c in train if c.sensor == sensor]
+    rng = np.random.default_rng(seed)
+    frames: list[np.ndarray] = []
+    for ci in rng.permutation(len(clips)):
+        for k, (_, img) in enumerate(iter_frames(clips[int(ci)], 30)):
+            if k >= 2 or len(frames) >= n:
+                break
+            img = cv2.resize(img, (320, 256), interpolation=cv2.INTER_AREA)
+            frames.append(np.ascontiguousarray(img))
+        if len(frames) >= n:
+            break
     return frames
 
 

@@ -59,3 +59,16 @@ def test_a_failed_bar_on_a_cpu_without_int8_dot_products_points_to_the_lighter_c
     assert stages._slow_cpu_hint(slow, int8_dot=True) == ""  # slow for another reason: no advice
     assert stages._slow_cpu_hint(slow, int8_dot=None) == ""  # unknown CPU
     assert stages._slow_cpu_hint(fast, int8_dot=False) == ""
+
+
+def test_the_company_bar_is_judged_per_profile_at_its_frame_size():
+    sim_ok = {"size": "360x360", "fps_median": 85.0, "latency_p99_ms": 22.0}
+    sim_slow = {"size": "360x360", "fps_median": 85.0, "latency_p99_ms": 31.0}  # fast, but p99 too long
+    real = {"size": "640x512", "fps_median": 31.0, "latency_p99_ms": 48.0}
+    (line,) = stages._company_bars([sim_ok, real], "sim", with_company=True)
+    assert line.startswith("Bar of the sim profile at 360x360") and "PASS" in line and "with company" in line
+    (line,) = stages._company_bars([sim_slow], "sim", with_company=True)
+    assert "FAIL" in line
+    (line,) = stages._company_bars([sim_ok, real], "real", with_company=False)
+    assert "640x512" in line and "PASS" in line and "--co-load 2 --co-load-encoder" in line
+    assert stages._company_bars([sim_ok], "real", with_company=True) == []  # no row of its size
