@@ -6,17 +6,25 @@ import json
 
 from app.config import load_app_config
 from bench import models
+from perception.detection.cpu_features import TWIN_SUFFIXES, has_int8_dot_product
 
 
 def test_models_benchmark_covers_each_model_size_and_tta_setting():
     cfg = load_app_config()
     data, md = models.run(cfg, runs=2, warmup=1, sizes=((96, 80),), precision_sizes=((96, 80),))
     prec = data["precision"]
-    # Both shipped detectors, both cameras, fp32 and int8 timed, the pick of this CPU, the one loaded.
+    # Both shipped detectors, both cameras, every twin timed, the pick of this CPU, the one loaded.
     assert {(r["model"], r["camera"]) for r in prec} == {
         (m, c) for m in ("eyeinsky_det", "eyeinsky_det_sim") for c in ("rgb", "ir")
     }
-    assert all(r["fp32_ms"] > 0 and r["int8_ms"] > 0 and r["picked"] in ("int8", "fp32") for r in prec)
+    assert all(r["fp32_ms"] > 0 and r["int8_ms"] > 0 and r["picked"] in TWIN_SUFFIXES for r in prec)
+    # the simulated camera's 7-bit twin is timed beside the others, and the table picks it on either
+    # CPU kind (where the CPU kind cannot be told, no table pick applies)
+    sim = [r for r in prec if r["model"] == "eyeinsky_det_sim"]
+    assert sim and all(r["int8_rr_ms"] > 0 for r in sim)
+    if has_int8_dot_product() is not None:
+        assert all(r["picked"] == "int8_rr" for r in sim)
+    assert "int8_rr median ms" in md
     assert {(r["model"], r["camera"]) for r in prec if r["default"]} == {
         ("eyeinsky_det_sim", "rgb"),
         ("eyeinsky_det_sim", "ir"),

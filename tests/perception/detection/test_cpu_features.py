@@ -37,13 +37,15 @@ def test_the_fp32_twin_stands_in_only_where_int8_dot_product_is_known_to_lack(tm
 
 def test_the_simulated_camera_loads_the_twin_its_precision_table_names(monkeypatch):
     """The default (simulated) camera asks for the int8 file; each camera and CPU kind loads the twin
-    ``models/detector/precision.json`` names (today fp32 everywhere: int8 lost F1 on the simulator)."""
+    ``models/detector/precision.json`` names (today the 7-bit int8 twin on both kinds: full-range
+    int8 lost F1 on the simulator without dot products, fp32 is slower)."""
     import json
     from pathlib import Path
 
     from app.config import load_app_config
+    from perception.detection.cpu_features import twin_path
 
-    cfg = load_app_config(None).detector
+    cfg = load_app_config(None, {"source": {"spec": "sim:M2"}}).detector
     assert cfg.model.endswith("_int8.onnx")
     table = json.loads((Path(__file__).resolve().parents[3] / "models/detector/precision.json").read_text())
     rows = table[Path(cfg.model).name.removesuffix("_int8.onnx")]
@@ -51,5 +53,5 @@ def test_the_simulated_camera_loads_the_twin_its_precision_table_names(monkeypat
         monkeypatch.setattr(onnx_detector, "has_int8_dot_product", lambda dot=dot: dot)
         for camera, modality in (("rgb", "rgb"), ("ir", "ir")):
             det = build_detector(cfg, modality)
-            want = cfg.model if rows[camera][key] == "int8" else cfg.model.replace("_int8.onnx", ".onnx")
-            assert str(det.path).endswith(want) and det.path.is_file(), (camera, key)
+            want = twin_path(Path(cfg.model), rows[camera][key]).name
+            assert det.path.name == want and det.path.is_file(), (camera, key)

@@ -66,9 +66,11 @@ def test_a_table_can_name_the_reduced_range_twin_per_cpu_kind(tmp_path):
         ("eyeinsky_det.onnx", "rgb", True, "eyeinsky_det.onnx"),  # int8 loses distant targets
         ("eyeinsky_det.onnx", "ir", True, "eyeinsky_det_int8.onnx"),
         ("eyeinsky_det.onnx", "ir", False, "eyeinsky_det.onnx"),
-        ("eyeinsky_det_sim_int8.onnx", "rgb", False, "eyeinsky_det_sim.onnx"),  # int8 loses F1 here
-        ("eyeinsky_det_sim_int8.onnx", "ir", False, "eyeinsky_det_sim.onnx"),
-        ("eyeinsky_det_sim_int8.onnx", "ir", True, "eyeinsky_det_sim.onnx"),  # int8 not measured there
+        # full-range int8 saturates without dot products; the 7-bit twin scores as fp32 and runs faster
+        ("eyeinsky_det_sim_int8.onnx", "rgb", False, "eyeinsky_det_sim_rr_int8.onnx"),
+        ("eyeinsky_det_sim_int8.onnx", "ir", False, "eyeinsky_det_sim_rr_int8.onnx"),
+        ("eyeinsky_det_sim.onnx", "ir", True, "eyeinsky_det_sim_rr_int8.onnx"),
+        ("eyeinsky_det_sim_rr_int8.onnx", "rgb", True, "eyeinsky_det_sim_rr_int8.onnx"),
     ],
 )
 def test_the_shipped_detectors_load_the_precision_of_the_table(monkeypatch, model, modality, dot, loaded):
