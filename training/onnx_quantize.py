@@ -44,6 +44,9 @@ class QuantOptions:
     per_channel: bool = True
     calibrate_method: str = "minmax"
     keep_fp32: tuple[str, ...] = ()  # NODE_GROUPS keys, or node-name substrings
+    # With reduce_range: depthwise convolutions keep 8-bit weights. onnxruntime's depthwise kernel
+    # sums in 32 bits on every x86 CPU, so only the GEMM-based convolutions need the 7-bit ones.
+    full_range_depthwise: bool = False
     extra: dict = field(default_factory=dict)  # further quantize_static extra_options
 
     def describe(self) -> dict:
@@ -55,6 +58,7 @@ class QuantOptions:
             "per_channel": self.per_channel,
             "calibrate_method": self.calibrate_method,
             "keep_fp32": ",".join(self.keep_fp32),
+            "full_range_depthwise": self.full_range_depthwise,
             **{k: str(v) for k, v in self.extra.items()},
         }
 
@@ -192,20 +196,21 @@ def quantize_static_qdq(
         pre = Path(tmp) / "pre.onnx"
         # Symbolic shape inference cannot follow the dynamic-size Resize ops; ONNX shape inference is enough.
         quant_pre_process(str(fp32_path), str(pre), skip_symbolic_shape=True)
-        scratch = Path(tmp) / "int8.onnx"
-        quantize_static(
-            str(pre),
-            str(scratch),
-            Reader(),
+        kwargs = dict(
             quant_format=QuantFormat.QDQ,
             activation_type=act,
             weight_type=weight,
             per_channel=opt.per_channel,
-            reduce_range=opt.reduce_range,
             calibrate_method=method,
             nodes_to_exclude=exclude,
             extra_options=dict(opt.extra),
         )
+        scratch = Path(tmp) / "int8.onnx"
+        quantize_static(str(pre), str(scratch), Reader(), reduce_range=opt.reduce_range, **kwargs)
+        if opt.reduce_range and opt.full_range_depthwise:
+            full = Path(tmp) / "int8_full.onnx"
+            quantize_static(str(pre), str(full), Reader(), reduce_range=False, **kwargs)
+            _take_depthwise_weights(scratch, full, pre)
         m = onnx.load(str(scratch))
         for k, v in opt.describe().items():
             p = m.metadata_props.add()
@@ -217,6 +222,46 @@ def quantize_static_qdq(
     return out_path
 
 
+def _depthwise_convs(model) -> list[str]:
+    """Names of the depthwise convolutions (one input channel per group) of an fp32 ONNX model."""
+    inits = {i.name: i for i in model.graph.initializer}
+    out = []
+    for n in model.graph.node:
+        group = next((a.i for a in n.attribute if a.name == "group"), 1)
+        w = inits.get(n.input[1]) if n.op_type == "Conv" and len(n.input) > 1 else None
+        if w is not None and group > 1 and group == w.dims[0] and w.dims[1] == 1:
+            out.append(n.name)
+    return out
+
+
+def _take_depthwise_weights(target: Path, source: Path, fp32: Path) -> None:
+    """Copy the quantised weights and biases (values and scales) of the depthwise convolutions of
+    ``source`` into ``target``, in place. Both come from the same calibration, so their activation
+    scales agree and a bias scale (activation scale x weight scale) moves with its weight's."""
+    import onnx
+
+    dw = set(_depthwise_convs(onnx.load(str(fp32))))
+    tgt, src = onnx.load(str(target)), onnx.load(str(source))
+    src_inits = {i.name: i for i in src.graph.initializer}
+    producer = {o: n for n in tgt.graph.node for o in n.output}
+    names = set()
+    for n in tgt.graph.node:
+        if n.op_type != "Conv" or n.name not in dw:
+            continue
+        for inp in n.input[1:]:
+            dq = producer.get(inp)
+            if dq is not None and dq.op_type == "DequantizeLinear":
+                names.update(dq.input)
+    swapped = 0
+    for i, init in enumerate(tgt.graph.initializer):
+        if init.name in names and init.name in src_inits:
+            tgt.graph.initializer[i].CopyFrom(src_inits[init.name])
+            swapped += 1
+    if dw and not swapped:
+        raise RuntimeError("full_range_depthwise: no depthwise weights found to take over")
+    onnx.save(tgt, str(target))
+
+
 def options_from_args(args: argparse.Namespace) -> QuantOptions:
     """QuantOptions from the flags ``add_quant_args`` defines."""
     return QuantOptions(
@@ -226,6 +271,7 @@ def options_from_args(args: argparse.Namespace) -> QuantOptions:
         per_channel=not args.per_tensor,
         calibrate_method=args.calib_method,
         keep_fp32=tuple(k for k in (args.keep_fp32 or "").split(",") if k),
+        full_range_depthwise=args.full_range_depthwise,
     )
 
 
@@ -242,6 +288,11 @@ def add_quant_args(ap: argparse.ArgumentParser) -> None:
         "--keep-fp32",
         default="",
         help=f"comma-separated node groups ({', '.join(NODE_GROUPS)}) or node-name substrings left in fp32",
+    )
+    ap.add_argument(
+        "--full-range-depthwise",
+        action="store_true",
+        help="with --reduce-range: depthwise convolutions keep 8-bit weights (their kernel cannot saturate)",
     )
     ap.add_argument("--calib-frames", type=int, default=64, help="calibration frames")
     ap.add_argument("--calib-seed", type=int, default=0, help="which calibration frames are drawn")

@@ -13,14 +13,19 @@ from onnx import TensorProto, helper, numpy_helper
 from training.onnx_quantize import QuantOptions, nodes_kept_fp32, quantize_static_qdq
 
 
-def _tiny_convnet(path: Path) -> Path:
-    """image -> /stem/Conv (3->8, 3x3) -> Relu -> /head/Conv (8->8) -> Relu -> /out_heat/Conv (8->1)."""
+def _tiny_convnet(path: Path, depthwise_head: bool = False) -> Path:
+    """image -> /stem/Conv (3->8, 3x3) -> Relu -> /head/Conv (8->8, or depthwise) -> Relu ->
+    /out_heat/Conv (8->1)."""
     rng = np.random.default_rng(0)
 
     def conv(name: str, cin: int, cout: int, k: int, x: str, y: str) -> tuple:
-        w = numpy_helper.from_array((rng.normal(0, 0.3, (cout, cin, k, k))).astype(np.float32), name + "_w")
+        group = cout if depthwise_head and name == "/head/Conv" else 1
+        shape = (cout, cin // group, k, k)
+        w = numpy_helper.from_array((rng.normal(0, 0.3, shape)).astype(np.float32), name + "_w")
         b = numpy_helper.from_array(rng.normal(0, 0.1, cout).astype(np.float32), name + "_b")
-        node = helper.make_node("Conv", [x, name + "_w", name + "_b"], [y], name=name, pads=[k // 2] * 4)
+        node = helper.make_node(
+            "Conv", [x, name + "_w", name + "_b"], [y], name=name, pads=[k // 2] * 4, group=group
+        )
         return node, [w, b]
 
     nodes, inits = [], []
@@ -118,3 +123,31 @@ def test_bad_option_names_are_refused_by_name(fp32_model, tmp_path):
             fp32_model, tmp_path / "x.onnx", _frames(), QuantOptions(calibrate_method="median")
         )
     assert not (tmp_path / "x.onnx").exists()
+
+
+def test_full_range_depthwise_keeps_8_bit_weights_where_the_kernel_sums_in_32_bits(tmp_path):
+    fp32 = _tiny_convnet(tmp_path / "dw.onnx", depthwise_head=True)
+    opt = QuantOptions(reduce_range=True, full_range_depthwise=True)
+    q = onnx.load(str(quantize_static_qdq(fp32, tmp_path / "dw_int8.onnx", _frames(), opt)))
+    inits = {i.name: numpy_helper.to_array(i) for i in q.graph.initializer}
+    producer = {o: n for n in q.graph.node for o in n.output}
+    convs = {n.name: n for n in q.graph.node if n.op_type == "Conv"}
+
+    def weight_and_bias(conv: str) -> tuple:
+        w_dq, b_dq = (producer[x] for x in convs[conv].input[1:3])
+        return inits[w_dq.input[0]], inits[w_dq.input[1]], inits[b_dq.input[0]], inits[b_dq.input[1]]
+
+    w, w_scale, b, b_scale = weight_and_bias("/head/Conv")
+    assert int(np.abs(w).max()) == 127  # the depthwise convolution keeps its 8 bits
+    for conv in ("/stem/Conv", "/out_heat/Conv"):
+        assert int(np.abs(weight_and_bias(conv)[0]).max()) <= 64  # the GEMM ones get 7
+    # the bias moved with its weight: its scale is the input's scale times the new weight scale
+    x_dq = producer[convs["/head/Conv"].input[0]]
+    np.testing.assert_allclose(b_scale, inits[x_dq.input[1]] * w_scale, rtol=1e-5)
+    np.testing.assert_allclose(
+        b * b_scale,
+        numpy_helper.to_array(
+            next(i for i in onnx.load(str(fp32)).graph.initializer if i.name == "/head/Conv_b")
+        ),
+        atol=float(b_scale.max()),
+    )
