@@ -85,6 +85,50 @@ def time_calls(fn: Callable[[Any], object], arg: Any, runs: int, warmup: int) ->
     }
 
 
+def measure_interleaved(
+    model_paths: dict[str, str | Path],
+    size: tuple[int, int],
+    modality: Modality,
+    runs: int = 50,
+    warmup: int = 5,
+    threads: int = 2,
+    cfg: DetectorConfig | None = None,
+) -> dict[str, dict[str, float]]:
+    """Median/p90/min ms of ``detect()`` for several models on one frame, their calls alternating.
+
+    On a shared machine the load drifts over seconds; timing the models in turn, one call each, gives
+    every model the same share of that drift, where one model's runs after another's would not.
+    """
+    base = (cfg or DetectorConfig()).model_dump()
+    base.update(model_ir=None, threads=threads, providers=["CPUExecutionProvider"])
+    w, h = size
+    img = np.random.default_rng(0).integers(0, 255, (h, w, 3), dtype=np.uint8)
+    frame = Frame(
+        image=img, timestamp=0.0, seq=0, modality=modality, intrinsics=CameraIntrinsics.from_hfov(w, h, 0.6)
+    )
+    dets = {
+        name: build_detector(DetectorConfig(**{**base, "model": str(Path(p).resolve())}), modality)
+        for name, p in model_paths.items()
+    }
+    for det in dets.values():
+        for _ in range(warmup):
+            det.detect(frame)
+    times: dict[str, list[float]] = {name: [] for name in dets}
+    for _ in range(runs):
+        for name, det in dets.items():
+            t0 = time.perf_counter()
+            det.detect(frame)
+            times[name].append((time.perf_counter() - t0) * 1000.0)
+    return {
+        name: {
+            "median_ms": float(np.median(t)),
+            "p90_ms": float(np.percentile(t, 90)),
+            "min_ms": float(np.min(t)),
+        }
+        for name, t in times.items()
+    }
+
+
 def format_table(rows: list[dict]) -> str:
     """Markdown table of :func:`measure_latency` rows."""
     lines = ["| frame | modality | model input | median ms | p90 ms | min ms |", "|---|---|---|---|---|---|"]

@@ -13,7 +13,7 @@ import numpy as np
 
 from app.config import AppConfig, resolve_repo_path
 from bench.common import md_table
-from bench.detector_latency import measure_latency, time_calls
+from bench.detector_latency import measure_interleaved, measure_latency, time_calls
 from perception.classification.encoder import OnnxEncoder
 from perception.detection.cpu_features import (
     TWIN_SUFFIXES,
@@ -24,6 +24,7 @@ from perception.detection.cpu_features import (
     precision_table,
     twin_path,
 )
+from perception.detection.onnx_detector import model_choice
 
 PRECISION_SIZES = ((360, 360), (640, 512))
 
@@ -57,8 +58,8 @@ def _encoder_rows(path: Path, name: str, runs: int, warmup: int) -> list[dict[st
 def precision_rows(
     cfg: AppConfig, runs: int, warmup: int, precision_sizes: tuple[tuple[int, int], ...] = PRECISION_SIZES
 ) -> list[dict[str, Any]]:
-    """int8 vs fp32 detector ms per shipped model, camera and frame size (back to back, interleaved
-    per size), the precision ``precision.json`` picks on this CPU, and whether this config loads it."""
+    """int8 vs fp32 detector ms per shipped model, camera and frame size (the twins' calls alternate),
+    the precision ``precision.json`` picks on this CPU, and whether this config loads it."""
     dot = has_int8_dot_product()
     d = cfg.detector
     folder = resolve_repo_path(d.model).parent
@@ -75,14 +76,14 @@ def precision_rows(
         twins = {p: twin_path(fp32, p) for p in TWIN_SUFFIXES}
         for modality in per_mod:
             for w, h in precision_sizes:
+                present = {name: path for name, path in twins.items() if path.is_file()}
+                timing = measure_interleaved(
+                    present, (w, h), modality, runs, warmup, threads=d.threads, cfg=as_given
+                )
                 ms: dict[str, float] = {}
-                for name, path in twins.items():
-                    if path.is_file():
-                        (r,) = measure_latency(
-                            path, [(w, h)], (modality,), runs, warmup, threads=d.threads, cfg=as_given
-                        )
-                        ms[name + "_ms"] = r["median_ms"]
-                        ms[name + "_min_ms"] = r["min_ms"]
+                for name, r in timing.items():
+                    ms[name + "_ms"] = r["median_ms"]
+                    ms[name + "_min_ms"] = r["min_ms"]
                 loaded = pick_model(fp32, modality, dot)
                 picked = chosen_precision(fp32, modality, dot) or next(
                     (p for p, t in twins.items() if t == loaded), "fp32"
@@ -142,8 +143,10 @@ def run(
     prec_rows = precision_rows(cfg, runs, warmup, precision_sizes or PRECISION_SIZES)
     det_rows: list[dict[str, Any]] = []
     d = cfg.detector
+    loaded = {}
     for modality in ("rgb", "ir"):
         path = d.model_ir if modality == "ir" and d.model_ir else d.model
+        loaded[modality] = model_choice(resolve_repo_path(path), d, modality, has_int8_dot_product()).name
         for tta in (False, True):
             tcfg = d.model_copy(update={"flip_tta_rgb": tta, "flip_tta_ir": tta})
             for r in measure_latency(
@@ -155,7 +158,7 @@ def run(
                 threads=d.threads,
                 cfg=tcfg,
             ):
-                det_rows.append({**r, "file": str(path), "flip_tta": tta})
+                det_rows.append({**r, "file": str(path), "loaded": loaded[modality], "flip_tta": tta})
     c = cfg.classifier
     enc_rows = _encoder_rows(Path(c.rgb_encoder), "rgb encoder", runs, warmup)
     enc_rows += _encoder_rows(Path(c.ir_encoder), "ir encoder", runs, warmup)
@@ -163,7 +166,8 @@ def run(
         _precision_md(prec_rows, has_int8_dot_product())
         + "\n\n"
         + f"## Detector ONNX latency ({Path(d.model).name}; resize + onnxruntime + decode, "
-        f"{d.threads} threads)\n\n"
+        f"{d.threads} threads)\n\nLoaded on this CPU: rgb {loaded['rgb']}, ir {loaded['ir']} "
+        "(precision.json's pick).\n\n"
         + md_table(
             ["frame", "camera", "model input", "flip TTA", "median ms", "p90 ms", "min ms"],
             [

@@ -25,6 +25,8 @@ def test_models_benchmark_covers_each_model_size_and_tta_setting():
     if has_int8_dot_product() is not None:
         assert all(r["picked"] == "int8_rr" for r in sim)
     assert "int8_rr median ms" in md
+    if has_int8_dot_product() is not None:  # the detector section names the twin it timed
+        assert "Loaded on this CPU: rgb eyeinsky_det_sim_rr_int8.onnx, ir eyeinsky_det_sim_rr_int8.onnx" in md
     assert {(r["model"], r["camera"]) for r in prec if r["default"]} == {
         ("eyeinsky_det_sim", "rgb"),
         ("eyeinsky_det_sim", "ir"),
