@@ -150,7 +150,8 @@ def run(
     ]
     files = sorted({r["detector_file"] for r in results if r.get("detector_file")})
     if files:
-        md += ["", f"Detector loaded: {', '.join(files)} (precision.json's pick for this CPU and camera)."]
+        why = "the config's model, or the twin precision.json picks for this CPU and camera"
+        md += ["", f"Detector loaded: {', '.join(files)} ({why})."]
     bars = _company_bars(results, cfg.profile.name, bool(company))
     if bars:
         md += ["", *bars]
