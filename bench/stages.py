@@ -196,10 +196,11 @@ def _slow_cpu_hint(results: list[dict[str, Any]], int8_dot: bool | None) -> str:
     if not failed or int8_dot is not False:
         return ""
     return (
-        "This CPU has no 8-bit dot-product instructions (VNNI/AMX), so the int8 detector runs ~4x slower "
-        "than where it was tuned. configs/examples/cpu_without_vnni.yaml (detector at 0.75 scale, lighter "
-        "flow and classification) ran at 31-34 fps, p99 40-44 ms on such a Xeon for 1.2 HOTA points of "
-        "the RGB suite (docs/decisions.md)."
+        "This CPU has no 8-bit dot-product instructions (VNNI/AMX): its int8 kernels are several "
+        "times slower than where the bars were set, and some models run fp32 here "
+        "(models/detector/precision.json). configs/examples/cpu_without_vnni.yaml (detector at "
+        "0.75 scale, lighter flow and classification) ran at 31-34 fps, p99 40-44 ms on such a Xeon "
+        "for 1.2 HOTA points of the RGB suite (docs/decisions.md)."
     )
 
 

@@ -9,7 +9,8 @@
 #   busy-waiting on the two cores the other stages need (the default now does the same).
 # - Flow at 0.4 scale and the classifier without its mirrored-crop TTA shorten the median frame and
 #   halve the classify spike every third frame.
-# The thermal camera loads the fp32 twin on such a CPU and keeps its mirrored-frame TTA; set
+# Both cameras load the detector's 7-bit int8 twin on such a CPU (models/detector/precision.json:
+# its 16-bit sums cannot saturate); the thermal camera keeps its mirrored-frame TTA; set
 # flip_tta_ir: false where speed matters more than the last point of thermal accuracy.
 detector:
   spin_wait: false
