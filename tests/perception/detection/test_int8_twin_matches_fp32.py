@@ -85,3 +85,32 @@ def test_the_int8_twin_finds_what_fp32_finds_on_rendered_frames(stem, camera, pr
         misses += [("int8 only", i, m) for m in _unmatched(b, a)]
     assert n_confident >= 30  # the frames hold targets the model is sure of
     assert len(misses) <= 0.08 * n_confident, misses
+
+
+@pytest.mark.parametrize(("stem", "camera", "precision"), _picked_int8_twins())
+def test_the_int8_twin_computes_its_exact_integer_arithmetic_on_this_cpu(stem, camera, precision):
+    """The twin's fused integer kernels give what its QDQ graph computes with no integer kernel at all
+    (graph optimisation off: dequantised fp32, the sums a VNNI/AMX CPU makes exactly), so nothing
+    saturates here and its accuracy is the same on every CPU kind. A full-range twin on a CPU without
+    dot products differs by five times the bound or more."""
+    import onnxruntime as ort
+
+    path = twin_path(DET / f"{stem}.onnx", precision)
+
+    def session(fused: bool):
+        opts = ort.SessionOptions()
+        opts.intra_op_num_threads = 1
+        if not fused:
+            opts.graph_optimization_level = ort.GraphOptimizationLevel.ORT_DISABLE_ALL
+        return ort.InferenceSession(str(path), opts, providers=["CPUExecutionProvider"])
+
+    fused, exact = session(True), session(False)
+    rng = np.random.default_rng(11)
+    key = "thermal" if camera == "ir" else "rgb"
+    worst = 0.0
+    for _ in range(4):
+        img = random_training_sample(rng, 224, 224, modalities=(key,)).images[key]
+        img = img if img.ndim == 3 else np.repeat(img[:, :, None], 3, axis=2)
+        x = {"image": np.ascontiguousarray(img.transpose(2, 0, 1)[None], dtype=np.float32)}
+        worst = max(worst, float(np.abs(fused.run(["heat"], x)[0] - exact.run(["heat"], x)[0]).max()))
+    assert worst < 0.06
