@@ -13,16 +13,18 @@ import numpy as np
 
 from app.config import AppConfig, resolve_repo_path
 from bench.common import md_table
-from bench.detector_latency import measure_latency, time_calls
+from bench.detector_latency import measure_interleaved, measure_latency, time_calls
 from perception.classification.encoder import OnnxEncoder
 from perception.detection.cpu_features import (
-    INT8_SUFFIX,
+    TWIN_SUFFIXES,
     chosen_precision,
     fp32_stem,
     has_int8_dot_product,
     pick_model,
     precision_table,
+    twin_path,
 )
+from perception.detection.onnx_detector import model_choice
 
 PRECISION_SIZES = ((360, 360), (640, 512))
 
@@ -56,8 +58,8 @@ def _encoder_rows(path: Path, name: str, runs: int, warmup: int) -> list[dict[st
 def precision_rows(
     cfg: AppConfig, runs: int, warmup: int, precision_sizes: tuple[tuple[int, int], ...] = PRECISION_SIZES
 ) -> list[dict[str, Any]]:
-    """int8 vs fp32 detector ms per shipped model, camera and frame size (back to back, interleaved
-    per size), the precision ``precision.json`` picks on this CPU, and whether this config loads it."""
+    """int8 vs fp32 detector ms per shipped model, camera and frame size (the twins' calls alternate),
+    the precision ``precision.json`` picks on this CPU, and whether this config loads it."""
     dot = has_int8_dot_product()
     d = cfg.detector
     folder = resolve_repo_path(d.model).parent
@@ -70,29 +72,28 @@ def precision_rows(
     for stem, per_mod in precision_table(folder).items():
         if stem.startswith("_") or not isinstance(per_mod, dict):
             continue
-        fp32, int8 = folder / f"{stem}.onnx", folder / f"{stem}{INT8_SUFFIX}"
+        fp32 = folder / f"{stem}.onnx"
+        twins = {p: twin_path(fp32, p) for p in TWIN_SUFFIXES}
         for modality in per_mod:
             for w, h in precision_sizes:
-                ms = {}
-                for name, path in (("fp32", fp32), ("int8", int8)):
-                    if path.is_file():
-                        (r,) = measure_latency(
-                            path, [(w, h)], (modality,), runs, warmup, threads=d.threads, cfg=as_given
-                        )
-                        ms[name] = r["median_ms"]
-                        ms[name + "_min"] = r["min_ms"]
-                picked = chosen_precision(fp32, modality, dot) or (
-                    "int8" if pick_model(fp32, modality, dot) == int8 else "fp32"
+                present = {name: path for name, path in twins.items() if path.is_file()}
+                timing = measure_interleaved(
+                    present, (w, h), modality, runs, warmup, threads=d.threads, cfg=as_given
+                )
+                ms: dict[str, float] = {}
+                for name, r in timing.items():
+                    ms[name + "_ms"] = r["median_ms"]
+                    ms[name + "_min_ms"] = r["min_ms"]
+                loaded = pick_model(fp32, modality, dot)
+                picked = chosen_precision(fp32, modality, dot) or next(
+                    (p for p, t in twins.items() if t == loaded), "fp32"
                 )
                 rows.append(
                     {
                         "model": stem,
                         "camera": modality,
                         "frame": f"{w}x{h}",
-                        "fp32_ms": ms.get("fp32"),
-                        "int8_ms": ms.get("int8"),
-                        "fp32_min_ms": ms.get("fp32_min"),
-                        "int8_min_ms": ms.get("int8_min"),
+                        **{f"{p}_{k}": ms.get(f"{p}_{k}") for p in TWIN_SUFFIXES for k in ("ms", "min_ms")},
                         "picked": picked,
                         "default": used[modality] == stem,
                         "why": str(per_mod[modality].get("why", "")),
@@ -104,30 +105,21 @@ def precision_rows(
 def _precision_md(rows: list[dict[str, Any]], dot: bool | None) -> str:
     kind = {True: "with int8 dot-product instructions", False: "without int8 dot-product instructions"}
     head = f"## int8 vs fp32 (detector, no TTA; this CPU: {kind.get(dot, 'unknown')})\n\n"
+    # A column pair per twin any row has (fp32 and int8 always; int8_rr, 7-bit weights, where shipped).
+    precs = [p for p in TWIN_SUFFIXES if p in ("fp32", "int8") or any(r.get(p + "_ms") for r in rows)]
+    cols = [(p, k) for k in ("ms", "min_ms") for p in precs]
+
+    def cell(v):
+        return "-" if v is None else v
+
     return head + md_table(
+        ["model", "camera", "frame"]
+        + [f"{p} {'median' if k == 'ms' else 'min'} ms" for p, k in cols]
+        + ["picked here", "this config loads it"],
         [
-            "model",
-            "camera",
-            "frame",
-            "fp32 median ms",
-            "int8 median ms",
-            "fp32 min ms",
-            "int8 min ms",
-            "picked here",
-            "this config loads it",
-        ],
-        [
-            [
-                r["model"],
-                r["camera"],
-                r["frame"],
-                "-" if r["fp32_ms"] is None else r["fp32_ms"],
-                "-" if r["int8_ms"] is None else r["int8_ms"],
-                "-" if r["fp32_min_ms"] is None else r["fp32_min_ms"],
-                "-" if r["int8_min_ms"] is None else r["int8_min_ms"],
-                r["picked"],
-                "yes" if r["default"] else "",
-            ]
+            [r["model"], r["camera"], r["frame"]]
+            + [cell(r.get(f"{p}_{k}")) for p, k in cols]
+            + [r["picked"], "yes" if r["default"] else ""]
             for r in rows
         ],
     )
@@ -151,8 +143,10 @@ def run(
     prec_rows = precision_rows(cfg, runs, warmup, precision_sizes or PRECISION_SIZES)
     det_rows: list[dict[str, Any]] = []
     d = cfg.detector
+    loaded = {}
     for modality in ("rgb", "ir"):
         path = d.model_ir if modality == "ir" and d.model_ir else d.model
+        loaded[modality] = model_choice(resolve_repo_path(path), d, modality, has_int8_dot_product()).name
         for tta in (False, True):
             tcfg = d.model_copy(update={"flip_tta_rgb": tta, "flip_tta_ir": tta})
             for r in measure_latency(
@@ -164,7 +158,7 @@ def run(
                 threads=d.threads,
                 cfg=tcfg,
             ):
-                det_rows.append({**r, "file": str(path), "flip_tta": tta})
+                det_rows.append({**r, "file": str(path), "loaded": loaded[modality], "flip_tta": tta})
     c = cfg.classifier
     enc_rows = _encoder_rows(Path(c.rgb_encoder), "rgb encoder", runs, warmup)
     enc_rows += _encoder_rows(Path(c.ir_encoder), "ir encoder", runs, warmup)
@@ -172,7 +166,8 @@ def run(
         _precision_md(prec_rows, has_int8_dot_product())
         + "\n\n"
         + f"## Detector ONNX latency ({Path(d.model).name}; resize + onnxruntime + decode, "
-        f"{d.threads} threads)\n\n"
+        f"{d.threads} threads)\n\nLoaded on this CPU: rgb {loaded['rgb']}, ir {loaded['ir']} "
+        "(precision.json's pick).\n\n"
         + md_table(
             ["frame", "camera", "model input", "flip TTA", "median ms", "p90 ms", "min ms"],
             [
