@@ -41,6 +41,8 @@ class Predictions:
     edge: set[int] = field(default_factory=set)  # lost tracks whose still box is where they left: no penalty
     edge_max_size_ratio: float = 0.0  # size gate of the edge boxes, either way (0: none)
     edge_side: dict[int, int] = field(default_factory=dict)  # edge track -> side its gate compares (0 w, 1 h)
+    exited: set[int] = field(default_factory=set)  # lost tracks that left the view and wait to come back
+    exited_gate_px: float = np.inf  # how far from a detection an exited track's box may be to claim it
     used_camera: set[int] = field(default_factory=set)  # tracks matched on the camera hypothesis
     used_still: set[int] = field(default_factory=set)  # tracks matched on the still hypothesis
 
@@ -158,21 +160,39 @@ def _gate_memory_sizes(
 
 
 def _gate_edge_sizes(cost_still: np.ndarray, rows: list[int], track_idx, preds: Predictions, dets) -> None:
-    """Close the edge box of an exited track to detections whose size is not within
-    ``preds.edge_max_size_ratio`` of the size it left with: a target back within seconds has about
-    its old size, and position alone would hand its ID to a smaller one entering there. The side
-    compared is the one along the edge (``preds.edge_side``): the border cuts the other while the
-    target enters."""
+    """Close the edge box of an exited track to a detection whose size is not within
+    ``preds.edge_max_size_ratio`` of the size it left with, when another lost track's box fits
+    that detection's size within the same factor: of two targets that left by one edge, the one of
+    the newcomer's size is the likelier to be back, and position alone would hand the ID to the
+    other. A sole candidate is never vetoed by its size, since a target entering the view shows a
+    part of itself. The side compared is the one along the edge (``preds.edge_side``): the border
+    cuts the other while the target enters."""
     edge_rows = [r for r in rows if track_idx[r] in preds.edge]
-    if not edge_rows:
+    if not edge_rows or len(preds.exited) < 2:
         return
+    k = preds.edge_max_size_ratio
     still = np.array([preds.still[track_idx[r]] for r in edge_rows])
     side = np.array([preds.edge_side.get(track_idx[r], 1) for r in edge_rows])
     size_t = np.maximum(np.take_along_axis(still[:, 2:] - still[:, :2], side[:, None], axis=1), 1e-6)
     d_wh = dets[:, 2:] - dets[:, :2]  # (M, 2)
     ratio = d_wh[:, side].T / size_t  # (edge rows, M)
-    k = preds.edge_max_size_ratio
     out = (ratio > k) | (ratio < 1.0 / k)
+    if not out.any():
+        return
+    # Which exited tracks' boxes fit each detection's size, within the heir match's gate: every one,
+    # also those outside this stage (one already claimed by a newborn heir is the likelier owner).
+    lost = [i for i in preds.still if i in preds.exited]
+    boxes = np.array([preds.still[i] for i in lost])
+    area_t = np.maximum((boxes[:, 2] - boxes[:, 0]) * (boxes[:, 3] - boxes[:, 1]), 1e-6)
+    r2 = (d_wh[:, 0] * d_wh[:, 1])[None, :] / area_t[:, None]
+    gap = np.hypot(
+        (boxes[:, 0, None] + boxes[:, 2, None]) / 2 - (dets[None, :, 0] + dets[None, :, 2]) / 2,
+        (boxes[:, 1, None] + boxes[:, 3, None]) / 2 - (dets[None, :, 1] + dets[None, :, 3]) / 2,
+    )
+    fits = (r2 <= k * k) & (r2 >= 1.0 / (k * k)) & (gap <= preds.exited_gate_px)  # (lost tracks, M)
+    own = np.array([lost.index(track_idx[r]) for r in edge_rows])
+    others_fit = fits.sum(axis=0)[None, :] - fits[own]  # (edge rows, M)
+    out &= others_fit > 0
     if out.any():
         block = cost_still[edge_rows]
         block[out] = np.inf

@@ -139,6 +139,8 @@ class ReentryPolicy:
             if t.state is not _LOST:
                 continue
             e = t.exit
+            if e.point is not None and not e.in_view:
+                preds.exited.add(i)
             if (
                 t.claimed
                 or e.in_view
@@ -154,6 +156,8 @@ class ReentryPolicy:
             if image_size is not None:
                 preds.edge_side[i] = _side_along_edge(cx, cy, image_size)
         preds.edge_max_size_ratio = self.cfg.edge_max_size_ratio
+        if image_size is not None:
+            preds.exited_gate_px = self.cfg.max_dist * float(np.hypot(*image_size))
 
     def carry(
         self,
