@@ -51,11 +51,11 @@ class DetectorConfig(StrictModel):
     )
     model: str = Field(DEFAULT_MODEL, description="ONNX file; relative paths are relative to the repo root")
     model_ir: str | None = Field(None, description="separate model for IR frames (default: same as model)")
-    # On a CPU without 8-bit dot-product instructions (no VNNI/AMX, no Arm dotprod) onnxruntime's int8
-    # convolutions saturate (perception/detection/cpu_features.py). For these modalities an int8 model
-    # `NAME_int8.onnx` is then replaced by its fp32 twin `NAME.onnx` beside it, when there is one. Thermal
-    # loses accuracy to that saturation, RGB does not and keeps the faster int8 model (docs/decisions.md,
-    # "House — config descriptions").
+    # On a CPU without 8-bit dot-product instructions (no VNNI/AMX, no Arm dotprod) onnxruntime's
+    # full-range int8 convolutions saturate (perception/detection/cpu_features.py). The shipped models'
+    # twins are chosen per camera and CPU kind by precision.json beside them; this list applies only to
+    # a user's int8 model that precision.json does not list: for these modalities its fp32 twin
+    # `NAME.onnx` beside it is loaded instead, when there is one.
     int8_fp32_twin: list[Literal["rgb", "ir"]] = Field(
         default_factory=lambda: ["ir"],
         description="modalities whose int8 model gives way to its fp32 twin "
