@@ -3,9 +3,10 @@
 # resolution and its boxes stay raw; the RGB camera's are refined to the blob extent (box_refine.py; the
 # thermal model's own boxes are tighter than the refinement reads them: detector.refine_ir). It runs the
 # detector fine-tuned on simulator frames only, which real footage never sees
-# (models/detector/MODEL_CARD.md, "Phase 3"); precision.json picks its fp32 twin.
+# (models/detector/MODEL_CARD.md, "Phase 3"), as its 7-bit int8 twin: as accurate as fp32 with or
+# without int8 dot-product instructions, and faster (precision.json, which `precision: auto` reads).
 detector:
-  model: models/detector/eyeinsky_det_sim_int8.onnx
+  model: models/detector/eyeinsky_det_sim_rr_int8.onnx
   input_scale_rgb: 1.0
   box_scale_rgb: 1.0
   box_scale_ir: 1.0

@@ -39,7 +39,7 @@ APP_GEOMETRY = {"geometry": {"size_filter": {"enabled": True}}}
 REAL_TRACKER = {"tracker": {"output": {"box": "filtered"}, "kalman": {"std_weight_velocity": 0.00625}}}
 # What configs/default.yaml set for the simulated camera before it moved into configs/profiles/sim.yaml.
 PREVIOUS_SIM_DETECTOR = {
-    "model": "models/detector/eyeinsky_det_sim_int8.onnx",
+    "model": "models/detector/eyeinsky_det_sim_rr_int8.onnx",
     "input_scale_rgb": 1.0,
     "box_scale_rgb": 1.0,
     "box_scale_ir": 1.0,

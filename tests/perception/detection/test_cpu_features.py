@@ -43,12 +43,12 @@ def test_the_simulated_camera_loads_the_twin_its_precision_table_names(monkeypat
     from pathlib import Path
 
     from app.config import load_app_config
-    from perception.detection.cpu_features import twin_path
+    from perception.detection.cpu_features import fp32_stem, twin_path
 
     cfg = load_app_config(None, {"source": {"spec": "sim:M2"}}).detector
     assert cfg.model.endswith("_int8.onnx")
     table = json.loads((Path(__file__).resolve().parents[3] / "models/detector/precision.json").read_text())
-    rows = table[Path(cfg.model).name.removesuffix("_int8.onnx")]
+    rows = table[fp32_stem(Path(cfg.model))]
     for dot, key in ((False, "no_dot"), (True, "dot")):
         monkeypatch.setattr(onnx_detector, "has_int8_dot_product", lambda dot=dot: dot)
         for camera, modality in (("rgb", "rgb"), ("ir", "ir")):
