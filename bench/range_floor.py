@@ -37,7 +37,7 @@ import numpy as np
 
 from bench.class_range import pairs, track_classes
 from perception.geometry.config import GeometryConfig
-from perception.geometry.target import TargetGeometry
+from perception.geometry.target import TargetGeometry, size_extent
 from perception.types import CLASS_NAMES, CameraIntrinsics, Frame, Track, TrackState
 
 SIZE_BINS_PX = (8.0, 16.0, 32.0, 64.0)  # upper edges of the box-size bins (longer side, px)
@@ -82,14 +82,7 @@ class PairRow:
 def _extent(tg: TargetGeometry, track: Track) -> float:
     """The angular extent ``geometry.size_measure`` ranges from (rad), after ``annotate``."""
     b = track.bearing
-    m = tg.cfg.size_measure
-    if m == "max":
-        return max(b.angular_width, b.angular_height)
-    if m == "mean":
-        return 0.5 * (b.angular_width + b.angular_height)
-    if m == "diagonal":
-        return math.hypot(b.angular_width, b.angular_height)
-    return b.angular_width
+    return size_extent(b.angular_width, b.angular_height, tg.cfg.size_measure)
 
 
 def _track(tid: int, box, label: str) -> Track:

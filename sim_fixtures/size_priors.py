@@ -25,6 +25,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from perception.geometry.target import size_extent
+
 # Seeds only this derivation uses: no benchmark scores them, so the priors never see a scored draw.
 DERIVATION_SEEDS = tuple(range(500, 520))
 SAMPLE_EVERY_S = 0.5
@@ -97,26 +99,13 @@ def extent_samples(
     return dict(out)
 
 
-def measure(w: float, h: float, name: str) -> float:
-    """The extent ``geometry.size_measure`` matches to the prior (``TargetGeometry.estimate_range``)."""
-    if name == "max":
-        return max(w, h)
-    if name == "mean":
-        return 0.5 * (w + h)
-    if name == "diagonal":
-        return math.hypot(w, h)
-    if name == "width":
-        return w
-    raise ValueError(f"unknown size measure {name!r}")
-
-
 def fit_priors(
     samples: dict[str, list[tuple[float, float]]], size_measure: str = "max"
 ) -> dict[str, ExtentPrior]:
     """Log-normal fit of each class's extents, measured as ``size_measure``."""
     fits = {}
     for cls, wh in sorted(samples.items()):
-        vals = [measure(w, h, size_measure) for w, h in wh]
+        vals = [size_extent(w, h, size_measure) for w, h in wh]
         logs = np.log(np.asarray(vals, float))
         fits[cls] = ExtentPrior(
             size_m=float(np.exp(logs.mean())),

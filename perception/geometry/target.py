@@ -71,6 +71,20 @@ def _ray_angle(intr: CameraIntrinsics, u1: float, v1: float, u2: float, v2: floa
     return math.atan2(math.sqrt(cx * cx + cy * cy + cz * cz), ax * bx + ay * by + 1.0)
 
 
+def size_extent(w: float, h: float, measure: str) -> float:
+    """The one extent of a ``w`` x ``h`` box that ``geometry.size_measure`` names and the size priors
+    describe: the larger side, the mean of both, the diagonal or the width."""
+    if measure == "max":
+        return max(w, h)
+    if measure == "mean":
+        return 0.5 * (w + h)
+    if measure == "diagonal":
+        return math.hypot(w, h)
+    if measure == "width":
+        return w
+    raise ValueError(f"unknown size measure {measure!r}")
+
+
 def box_angular_extent(intr: CameraIntrinsics, box) -> tuple[float, float]:
     """Angular width and height (rad) of an xyxy pixel box, measured through its centre."""
     x1, y1, x2, y2 = (float(v) for v in box)
@@ -173,14 +187,7 @@ class TargetGeometry:
         routes the angular size through the per-track filter (``geometry.size_filter``) when on.
         """
         cfg = self.cfg
-        if cfg.size_measure == "max":
-            theta = max(ang_w, ang_h)
-        elif cfg.size_measure == "mean":
-            theta = 0.5 * (ang_w + ang_h)
-        elif cfg.size_measure == "diagonal":
-            theta = math.hypot(ang_w, ang_h)
-        else:
-            theta = ang_w
+        theta = size_extent(ang_w, ang_h, cfg.size_measure)
         if not math.isfinite(theta) or theta < cfg.min_angular_size_rad:
             return None
         theta_sigma_rel = (cfg.box_sigma_px / max(intr.fx, 1e-9)) / theta

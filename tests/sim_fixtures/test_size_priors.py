@@ -11,8 +11,9 @@ import pytest
 from app.config import load_app_config
 from perception.geometry import TargetGeometry
 from perception.geometry.config import GeometryConfig
+from perception.geometry.target import size_extent
 from perception.types import CameraIntrinsics
-from sim_fixtures.size_priors import DERIVATION_SEEDS, derive, extent_samples, measure, silhouette_extent
+from sim_fixtures.size_priors import DERIVATION_SEEDS, derive, extent_samples, silhouette_extent
 
 INTR = CameraIntrinsics.from_hfov(360, 360, 0.6)
 
@@ -69,7 +70,7 @@ def test_a_simulator_sized_drone_gets_a_range_within_its_sigma():
     err, inside, err_real = [], [], []
     for w, h in wh:
         px = rng.uniform(4, 60)
-        r = measure(w, h, geo.size_measure) * INTR.fx / px
+        r = size_extent(w, h, geo.size_measure) * INTR.fx / px
         est = _ranged(geo, w, h, r)
         err.append(abs(est.range_m - r) / r)
         inside.append(abs(math.log(r / est.range_m)) <= 2 * est.sigma_m / est.range_m)
