@@ -150,23 +150,18 @@ def _gate_memory_sizes(
     mem = wh[known]
     area_t = np.maximum(mem[:, 0] * mem[:, 1], 1e-6)
     area_d = (dets[:, 2] - dets[:, 0]) * (dets[:, 3] - dets[:, 1])
-    r2 = area_d[None, :] / area_t[:, None]  # squared ratio: no square root needed
-    out = (r2 > k * k) | (r2 < 1.0 / (k * k))
-    if out.any():
-        rows = known.nonzero()[0]
-        block = cost[rows]
-        block[out] = np.inf
-        cost[rows] = block
+    out = ~_within_area_ratio(area_d[None, :] / area_t[:, None], k)
+    _close(cost, known.nonzero()[0], out)
 
 
 def _gate_edge_sizes(cost_still: np.ndarray, rows: list[int], track_idx, preds: Predictions, dets) -> None:
     """Close the edge box of an exited track to a detection whose size is not within
-    ``preds.edge_max_size_ratio`` of the size it left with, when another lost track's box fits
-    that detection's size within the same factor: of two targets that left by one edge, the one of
-    the newcomer's size is the likelier to be back, and position alone would hand the ID to the
-    other. A sole candidate is never vetoed by its size, since a target entering the view shows a
-    part of itself. The side compared is the one along the edge (``preds.edge_side``): the border
-    cuts the other while the target enters."""
+    ``preds.edge_max_size_ratio`` of the size it left with, when another exited track's box within
+    ``preds.exited_gate_px`` fits that detection's size (sqrt of the area) within the same factor:
+    of two targets that left by one edge, the one of the newcomer's size is the likelier to be back,
+    and position alone would hand the ID to the other. A sole candidate is never vetoed by its size,
+    since a target entering the view shows a part of itself. The side compared is the one along the
+    edge (``preds.edge_side``): the border cuts the other while the target enters."""
     edge_rows = [r for r in rows if track_idx[r] in preds.edge]
     if not edge_rows or len(preds.exited) < 2:
         return
@@ -184,19 +179,28 @@ def _gate_edge_sizes(cost_still: np.ndarray, rows: list[int], track_idx, preds: 
     lost = [i for i in preds.still if i in preds.exited]
     boxes = np.array([preds.still[i] for i in lost])
     area_t = np.maximum((boxes[:, 2] - boxes[:, 0]) * (boxes[:, 3] - boxes[:, 1]), 1e-6)
-    r2 = (d_wh[:, 0] * d_wh[:, 1])[None, :] / area_t[:, None]
+    sized = _within_area_ratio((d_wh[:, 0] * d_wh[:, 1])[None, :] / area_t[:, None], k)
     gap = np.hypot(
         (boxes[:, 0, None] + boxes[:, 2, None]) / 2 - (dets[None, :, 0] + dets[None, :, 2]) / 2,
         (boxes[:, 1, None] + boxes[:, 3, None]) / 2 - (dets[None, :, 1] + dets[None, :, 3]) / 2,
     )
-    fits = (r2 <= k * k) & (r2 >= 1.0 / (k * k)) & (gap <= preds.exited_gate_px)  # (lost tracks, M)
+    fits = sized & (gap <= preds.exited_gate_px)  # (exited tracks, M)
     own = np.array([lost.index(track_idx[r]) for r in edge_rows])
     others_fit = fits.sum(axis=0)[None, :] - fits[own]  # (edge rows, M)
-    out &= others_fit > 0
+    _close(cost_still, edge_rows, out & (others_fit > 0))
+
+
+def _within_area_ratio(area_ratio: np.ndarray, k: float) -> np.ndarray:
+    """Where an area ratio is within ``k`` squared either way: sizes (sqrt of the area) within ``k``."""
+    return (area_ratio <= k * k) & (area_ratio >= 1.0 / (k * k))
+
+
+def _close(cost: np.ndarray, rows, out: np.ndarray) -> None:
+    """Set ``cost[rows]`` to inf where ``out`` (rows x columns) is true."""
     if out.any():
-        block = cost_still[edge_rows]
+        block = cost[rows]
         block[out] = np.inf
-        cost_still[edge_rows] = block
+        cost[rows] = block
 
 
 def _rows(a: np.ndarray, idx) -> np.ndarray:

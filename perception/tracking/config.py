@@ -191,16 +191,16 @@ class ReentryConfig(StrictModel):
     max_size_ratio: float = Field(
         3.0,
         ge=1.0,
-        description="a detection takes an exited track's ID only when its size (sqrt of the area) is "
-        "within this factor of the size the track left with, either way, whether it comes back in the "
-        "ordinary association (edge hypothesis) or as an heir",
+        description="a newborn track becomes an exited track's heir only when its size (sqrt of the "
+        "area) is within this factor of the size the track left with, either way",
     )
     edge_max_size_ratio: float = Field(
         2.0,
         ge=0.0,
-        description="the edge hypothesis takes only a detection whose size (sqrt of the area) is within "
-        "this factor of the size the track left with, either way; a poorer fit waits for the heir "
-        "match, which weighs every exited track (0 = no gate)",
+        description="the edge hypothesis takes no detection whose side along the edge differs from the "
+        "track's at exit by more than this factor, either way, when another exited track within "
+        "max_dist fits the detection's size (sqrt of the area) within it; that one may take it as an "
+        "heir (0 = no gate)",
     )
     edge_hypothesis: bool = Field(
         True,
