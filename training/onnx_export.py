@@ -20,22 +20,7 @@ import numpy as np
 import torch
 
 from training.detector_model import OUT_STRIDE, CenterDetector
-from training.onnx_quantize import (
-    add_quant_args,
-    calibration_frames,
-    calibration_frames_sim,
-    options_from_args,
-    quantize_static_qdq,
-)
-
-__all__ = [
-    "calibration_frames",
-    "calibration_frames_sim",
-    "check_against_torch",
-    "export_onnx",
-    "load_checkpoint",
-    "quantize_static_qdq",
-]
+from training.onnx_quantize import add_quant_args, frames_from_args, options_from_args, quantize_static_qdq
 
 INPUT_NAME = "image"
 OUTPUT_NAMES = ("heat", "ltrb", "cls")
@@ -109,10 +94,6 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("checkpoint")
     ap.add_argument("out")
     ap.add_argument("--int8", help="also write a static-QDQ int8 model here")
-    ap.add_argument(
-        "--calib-pool",
-        help="calibrate the int8 model on frames of these simulator pool chunks (a glob), not real ones",
-    )
     add_quant_args(ap)
     args = ap.parse_args(argv)
     ck = torch.load(args.checkpoint, map_location="cpu", weights_only=True)
@@ -125,13 +106,7 @@ def main(argv: list[str] | None = None) -> int:
     diff = check_against_torch(model, path)
     print(json.dumps({"onnx": str(path), "max_diff_vs_torch": diff, "step": ck.get("step")}))
     if args.int8:
-        n, seed = args.calib_frames, args.calib_seed
-        frames = (
-            calibration_frames_sim(args.calib_pool, n, seed)
-            if args.calib_pool
-            else calibration_frames(n, seed)
-        )
-        q = quantize_static_qdq(path, args.int8, frames, options_from_args(args))
+        q = quantize_static_qdq(path, args.int8, frames_from_args(args), options_from_args(args))
         print(json.dumps({"int8": str(q)}))
     return 0
 

@@ -294,26 +294,31 @@ def add_quant_args(ap: argparse.ArgumentParser) -> None:
         action="store_true",
         help="with --reduce-range: depthwise convolutions keep 8-bit weights (their kernel cannot saturate)",
     )
+    ap.add_argument(
+        "--calib-pool",
+        help="calibrate on frames of these simulator pool chunks (a glob); default: real train frames",
+    )
     ap.add_argument("--calib-frames", type=int, default=64, help="calibration frames")
     ap.add_argument("--calib-seed", type=int, default=0, help="which calibration frames are drawn")
+
+
+def frames_from_args(args: argparse.Namespace) -> list[np.ndarray]:
+    """The calibration frames ``add_quant_args``' flags name: simulator pool or real train frames."""
+    n, seed = args.calib_frames, args.calib_seed
+    if args.calib_pool:
+        return calibration_frames_sim(args.calib_pool, n, seed)
+    return calibration_frames(n, seed)
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("fp32", help="the fp32 ONNX to quantise (left untouched)")
     ap.add_argument("out", help="where the int8 QDQ model is written")
-    ap.add_argument(
-        "--calib-pool",
-        help="calibrate on frames of these simulator pool chunks (a glob); default: real train frames",
-    )
     add_quant_args(ap)
     args = ap.parse_args(argv)
     if Path(args.out).resolve() == Path(args.fp32).resolve():
         ap.error("out must differ from the fp32 model")
-    n, seed = args.calib_frames, args.calib_seed
-    frames = (
-        calibration_frames_sim(args.calib_pool, n, seed) if args.calib_pool else calibration_frames(n, seed)
-    )
+    frames = frames_from_args(args)
     opt = options_from_args(args)
     q = quantize_static_qdq(args.fp32, args.out, frames, opt)
     print(json.dumps({"int8": str(q), "frames": len(frames), **opt.describe()}))
