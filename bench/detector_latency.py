@@ -50,14 +50,7 @@ def measure_latency(
     for modality in modalities:
         det = build_detector(DetectorConfig(**base), modality)
         for w, h in sizes:
-            img = rng.integers(0, 255, (h, w, 3), dtype=np.uint8)
-            frame = Frame(
-                image=img,
-                timestamp=0.0,
-                seq=0,
-                modality=modality,
-                intrinsics=CameraIntrinsics.from_hfov(w, h, 0.6),
-            )
+            frame = _noise_frame(rng, w, h, modality)
             timing = time_calls(det.detect, frame, runs, warmup)
             iw, ih = det.input_size(w, h) if hasattr(det, "input_size") else (w, h)
             rows.append(
@@ -78,11 +71,24 @@ def time_calls(fn: Callable[[Any], object], arg: Any, runs: int, warmup: int) ->
         t0 = time.perf_counter()
         fn(arg)
         times.append((time.perf_counter() - t0) * 1000.0)
+    return _stats(times)
+
+
+def _stats(times_ms: list[float]) -> dict[str, float]:
+    """Median, p90 and min of call times in ms."""
     return {
-        "median_ms": float(np.median(times)),
-        "p90_ms": float(np.percentile(times, 90)),
-        "min_ms": float(np.min(times)),
+        "median_ms": float(np.median(times_ms)),
+        "p90_ms": float(np.percentile(times_ms, 90)),
+        "min_ms": float(np.min(times_ms)),
     }
+
+
+def _noise_frame(rng: np.random.Generator, w: int, h: int, modality: Modality) -> Frame:
+    """A ``w`` x ``h`` frame of uniform noise (the detector's cost does not depend on the content)."""
+    img = rng.integers(0, 255, (h, w, 3), dtype=np.uint8)
+    return Frame(
+        image=img, timestamp=0.0, seq=0, modality=modality, intrinsics=CameraIntrinsics.from_hfov(w, h, 0.6)
+    )
 
 
 def measure_interleaved(
@@ -101,11 +107,7 @@ def measure_interleaved(
     """
     base = (cfg or DetectorConfig()).model_dump()
     base.update(model_ir=None, threads=threads, providers=["CPUExecutionProvider"])
-    w, h = size
-    img = np.random.default_rng(0).integers(0, 255, (h, w, 3), dtype=np.uint8)
-    frame = Frame(
-        image=img, timestamp=0.0, seq=0, modality=modality, intrinsics=CameraIntrinsics.from_hfov(w, h, 0.6)
-    )
+    frame = _noise_frame(np.random.default_rng(0), *size, modality)
     dets = {
         name: build_detector(DetectorConfig(**{**base, "model": str(Path(p).resolve())}), modality)
         for name, p in model_paths.items()
@@ -119,14 +121,7 @@ def measure_interleaved(
             t0 = time.perf_counter()
             det.detect(frame)
             times[name].append((time.perf_counter() - t0) * 1000.0)
-    return {
-        name: {
-            "median_ms": float(np.median(t)),
-            "p90_ms": float(np.percentile(t, 90)),
-            "min_ms": float(np.min(t)),
-        }
-        for name, t in times.items()
-    }
+    return {name: _stats(t) for name, t in times.items()}
 
 
 def format_table(rows: list[dict]) -> str:
