@@ -172,16 +172,16 @@ def _company_bars(results: list[dict[str, Any]], profile: str, with_company: boo
     if profile not in COMPANY_BARS:
         return []
     size, fps, p99 = COMPANY_BARS[profile]
+    where = (
+        "with company"
+        if with_company
+        else "alone (the bar is for a run with company: --co-load 2 --co-load-encoder)"
+    )
     out = []
     for r in results:
         if r["size"] != size:
             continue
         ok = r["fps_median"] >= fps and r["latency_p99_ms"] <= p99
-        where = (
-            "with company"
-            if with_company
-            else "alone (the bar is for a run with company: --co-load 2 --co-load-encoder)"
-        )
         got = f"{r['fps_median']:.1f} fps, p99 {r['latency_p99_ms']:.1f} ms"
         out.append(
             f"Bar of the {profile} profile at {size} with company (>= {fps:g} fps median, "
