@@ -152,6 +152,15 @@ class ReentryConfig(StrictModel):
         "its ID (0 = max_s)",
     )
     max_dist: float = Field(0.3, gt=0.0, le=2.0, description="gate, fraction of the image diagonal")
+    gate_per_sweep: float = Field(
+        0.05,
+        ge=0.0,
+        description="a newborn track that no exited track's max_dist gate takes may still become the "
+        "heir of one whose gate, widened by this fraction of the image diagonal for every image "
+        "diagonal the camera motion has moved the view since it left, holds it and no other newborn, "
+        "when no other exited track's widened gate holds it: a carried exit point drifts with the "
+        "error of every homography it went through (0 = off)",
+    )
     border_frac: float = Field(
         0.05,
         ge=0.0,

@@ -48,6 +48,58 @@ def _size_ratio(det_cxcywh: np.ndarray, exits: np.ndarray) -> np.ndarray:
     return np.sqrt(det_area[None, :] / exit_area[:, None])
 
 
+def _cue_distance(
+    det_cxcywh: np.ndarray, warped_cxcywh: np.ndarray, exits: np.ndarray, camera_xy: np.ndarray | None
+) -> np.ndarray:
+    """(T, D) px from each detection centre to each track's nearest cue (exit point, warped
+    prediction, camera-fixed coast); inf where a track has none."""
+    d_world = np.linalg.norm(det_cxcywh[None, :, :2] - warped_cxcywh[:, None, :2], axis=2)
+    d_exit = np.linalg.norm(det_cxcywh[None, :, :2] - exits[:, None, :2], axis=2)
+    dist = np.fmin(d_world, d_exit)
+    if camera_xy is not None:
+        d_cam = np.linalg.norm(det_cxcywh[None, :, :2] - camera_xy[:, None, :2], axis=2)
+        dist = np.fmin(dist, d_cam)
+    dist[np.isnan(dist)] = np.inf
+    return dist
+
+
+def lone_swept_pairs(
+    det_cxcywh: np.ndarray,
+    warped_cxcywh: np.ndarray,
+    exits: np.ndarray,
+    image_size: tuple[int, int],
+    swept_gates: np.ndarray,
+    taken: list[tuple[int, int]],
+    max_size_ratio: float,
+    camera_xy: np.ndarray | None = None,
+) -> list[tuple[int, int]]:
+    """Pairs (track row, detection row) that the ordinary gates missed but the gates widened by the
+    camera's sweep since exit (``swept_gates``, fractions of the diagonal, per track) admit, where
+    the pair is unambiguous: the detection's only candidate within its widened gate and size gate,
+    and the track's only such detection. Rows and columns in ``taken`` are out.
+
+    A carried exit point drifts with the error of every homography it went through; a wider gate
+    finds it, but is no ground for choosing between two targets, so only a lone candidate is taken."""
+    if not len(det_cxcywh) or not len(exits):
+        return []
+    dist = _cue_distance(det_cxcywh, warped_cxcywh, exits, camera_xy) / float(np.hypot(*image_size))
+    ratio = _size_ratio(det_cxcywh, exits)
+    ok = (dist <= swept_gates[:, None]) & (ratio <= max_size_ratio) & (ratio >= 1 / max_size_ratio)
+    rows = {r for r, _ in taken}
+    cols = {c for _, c in taken}
+    pairs = []
+    for c in range(ok.shape[1]):
+        if c in cols:
+            continue
+        cand = np.flatnonzero(ok[:, c])
+        if len(cand) != 1 or int(cand[0]) in rows:
+            continue
+        r = int(cand[0])
+        if ok[r].sum() == 1:
+            pairs.append((r, c))
+    return pairs
+
+
 def match_reentries(
     det_cxcywh: np.ndarray,
     warped_cxcywh: np.ndarray,

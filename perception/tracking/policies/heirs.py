@@ -12,7 +12,7 @@ import numpy as np
 
 from perception.tracking.association import Predictions
 from perception.tracking.config import ReentryConfig, RefindConfig
-from perception.tracking.policies.heir_match import match_reentries
+from perception.tracking.policies.heir_match import lone_swept_pairs, match_reentries
 from perception.tracking.policies.reentry import ReentryPolicy
 from perception.tracking.policies.refind import RefindPolicy
 from perception.tracking.state import TrackRecord, xyxy_to_cxcywh
@@ -105,6 +105,18 @@ class HeirMatcher:
             appearance_separation=cfg.appearance_separation,
             size_weight=cfg.size_weight,
         )
+        if cfg.gate_per_sweep > 0:
+            swept = np.array([0.0 if tracks[i].exit.in_view else self.reentry.swept(tracks[i]) for i in cand])
+            pairs += lone_swept_pairs(
+                xyxy_to_cxcywh(boxes[new]),
+                world,
+                exits,
+                image_size,
+                gates + cfg.gate_per_sweep * swept,
+                pairs,
+                cfg.max_size_ratio,
+                camera,
+            )
         out = {}
         for r, c in pairs:
             rec = tracks[cand[r]]
