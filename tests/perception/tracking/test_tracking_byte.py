@@ -894,10 +894,11 @@ def _servo_returns(cfg: TrackerConfig) -> set[int]:
 def test_a_target_seen_while_the_servo_still_slides_in_waits_for_the_view_to_settle():
     # Confirmed on its second hit, still 88 px off, the returning target gets a fresh ID; waiting
     # jump_settle_s (0.2 s) after the step, it is matched where the view has settled, and keeps its ID.
-    # (A 4-s re-entry window: the 5-s absence makes it an heir's case, not the ordinary association's.)
-    cfg = TrackerConfig(reentry_max_dist=0.15, reentry_max_s=4.0)
-    assert _servo_returns(TrackerConfig(reentry_max_dist=0.15, reentry_max_s=4.0, jump_settle_s=0.0)) == {2}
-    assert _servo_returns(cfg) == {1}
+    # (A 4-s re-entry window: the 5-s absence makes it an heir's case, not the ordinary association's;
+    # the gate stays fixed, which the swept gate would widen by the step's sweep.)
+    reentry = {"max_dist": 0.15, "max_s": 4.0, "gate_per_sweep": 0.0}
+    assert _servo_returns(TrackerConfig(reentry=reentry, motion={"jump_settle_s": 0.0})) == {2}
+    assert _servo_returns(TrackerConfig(reentry=reentry)) == {1}
 
 
 def test_a_jump_of_the_view_drops_camera_fixed_memory_of_a_track_lost_in_view():
