@@ -199,10 +199,11 @@ class ReentryPolicy:
 
     def _swept_step(self, motion: HomographyTransformation, image_size: tuple[int, int] | None) -> float:
         """How far this frame's camera motion moves the image centre, in image diagonals, when the
-        gate grows with it (0 otherwise; a step behind the camera counts as one diagonal)."""
+        gate grows with it (a step behind the camera, or an undefined one, counts as one diagonal)."""
         if image_size is None:
             return 0.0
-        return min(motion.centre_shift(image_size) / float(np.hypot(*image_size)), 1.0)
+        shift = motion.centre_shift(image_size) / float(np.hypot(*image_size))
+        return min(shift, 1.0) if math.isfinite(shift) else 1.0
 
     def swept(self, t: TrackRecord) -> float:
         """Image diagonals the camera motion has moved the view since exited track ``t`` left (counted
