@@ -203,6 +203,13 @@ class ReentryConfig(StrictModel):
         description="a newborn track becomes an exited track's heir only when its size (sqrt of the "
         "area) is within this factor of the size the track left with, either way",
     )
+    smaller_size_ratio: float = Field(
+        3.5,
+        ge=0.0,
+        description="a newborn track may be this many times smaller (sqrt of the area) than the size "
+        "a track left with and still become its heir: a target coming back into view, or detected "
+        "in part, shows a part of itself (0 = max_size_ratio, the same both ways)",
+    )
     edge_max_size_ratio: float = Field(
         2.0,
         ge=0.0,

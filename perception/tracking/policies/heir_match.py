@@ -48,6 +48,12 @@ def _size_ratio(det_cxcywh: np.ndarray, exits: np.ndarray) -> np.ndarray:
     return np.sqrt(det_area[None, :] / exit_area[:, None])
 
 
+def _sizes_fit(ratio: np.ndarray, max_ratio: float, smaller_ratio: float) -> np.ndarray:
+    """Where a detection's size over a track's size at exit (sqrt-area ratio) is within the heir
+    match's gate: at most ``max_ratio`` larger, at most ``smaller_ratio`` (0: ``max_ratio``) smaller."""
+    return (ratio <= max_ratio) & (ratio >= 1 / (smaller_ratio or max_ratio))
+
+
 def _cue_distance(
     det_cxcywh: np.ndarray, warped_cxcywh: np.ndarray, exits: np.ndarray, camera_xy: np.ndarray | None
 ) -> np.ndarray:
@@ -72,6 +78,7 @@ def lone_swept_pairs(
     taken: list[tuple[int, int]],
     max_size_ratio: float,
     camera_xy: np.ndarray | None = None,
+    smaller_size_ratio: float = 0.0,
 ) -> list[tuple[int, int]]:
     """Pairs (track row, detection row) that the ordinary gates missed but the gates widened by the
     camera's sweep since exit (``swept_gates``, fractions of the diagonal, per track) admit, where
@@ -84,7 +91,7 @@ def lone_swept_pairs(
         return []
     dist = _cue_distance(det_cxcywh, warped_cxcywh, exits, camera_xy) / float(np.hypot(*image_size))
     ratio = _size_ratio(det_cxcywh, exits)
-    ok = (dist <= swept_gates[:, None]) & (ratio <= max_size_ratio) & (ratio >= 1 / max_size_ratio)
+    ok = (dist <= swept_gates[:, None]) & _sizes_fit(ratio, max_size_ratio, smaller_size_ratio)
     rows = {r for r, _ in taken}
     cols = {c for _, c in taken}
     pairs = []
@@ -112,6 +119,7 @@ def match_reentries(
     appearance_spread: np.ndarray | None = None,
     appearance_separation: float = 0.0,
     size_weight: float = 0.0,
+    smaller_size_ratio: float = 0.0,
 ) -> list[tuple[int, int]]:
     """Pairs (exited track row, detection row) by the Hungarian method.
 
@@ -128,6 +136,9 @@ def match_reentries(
         image_size: (width, height).
         max_dist: gate, fraction of the image diagonal: one for all tracks or one per track (T,).
         max_size_ratio: gate on sqrt(area) ratio, either way.
+        smaller_size_ratio: a detection may be this many times smaller than the size at exit (a
+            target coming back into view, or detected in part, shows a part of itself; 0:
+            ``max_size_ratio``).
         camera_xy: (T, 2) where each track's image velocity at loss has carried it (NaN: none).
         appearance: (track appearances (T, C), detection appearances (D, C), weight): a pair's cost
             grows by ``weight`` times how much farther its appearance is than the detection's
@@ -152,7 +163,7 @@ def match_reentries(
     cost[np.isnan(cost)] = np.inf
     gate = np.broadcast_to(np.asarray(max_dist, dtype=float).reshape(-1, 1), cost.shape)
     ratio = _size_ratio(det_cxcywh, exits)
-    cost[(ratio > max_size_ratio) | (ratio < 1 / max_size_ratio)] = 1e6
+    cost[~_sizes_fit(ratio, max_size_ratio, smaller_size_ratio)] = 1e6
     if size_weight > 0:
         # Two targets that left by one edge may differ in size where their looks do not. As with the
         # appearance below, a candidate pays only for fitting worse than the best-fitting one in the

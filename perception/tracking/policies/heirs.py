@@ -104,6 +104,7 @@ class HeirMatcher:
             appearance_spread=spread if cfg.appearance_separation > 0 else None,
             appearance_separation=cfg.appearance_separation,
             size_weight=cfg.size_weight,
+            smaller_size_ratio=cfg.smaller_size_ratio,
         )
         if cfg.gate_per_sweep > 0:
             swept = np.array([0.0 if tracks[i].exit.in_view else self.reentry.swept(tracks[i]) for i in cand])
@@ -116,6 +117,7 @@ class HeirMatcher:
                 pairs,
                 cfg.max_size_ratio,
                 camera,
+                cfg.smaller_size_ratio,
             )
         out = {}
         for r, c in pairs:
