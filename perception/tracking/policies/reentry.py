@@ -13,6 +13,10 @@ expires after ``exit_camera_max_s``. A carried point that has been in view for `
 with nobody found there refutes the track (it did not hold still): past ``max_s`` it is dropped,
 within it the edge it left by is its cue again (``exit_edge_on_refute``).
 
+The policy also counts how far the camera motion has moved the view since each track left: the heir
+match may take, as a lone candidate, an exited track whose carried point has drifted out of its gate
+by up to ``gate_per_sweep`` of the diagonal per diagonal swept.
+
 A jump of the view (a gimbal step: the homography moves the image centre by more than
 ``view_jump_frac`` of the diagonal) voids every camera-fixed cue, and tracks it carries out of the
 image become exited ones whose only cue is their carried point.
