@@ -12,7 +12,7 @@ import numpy as np
 
 from perception.tracking.association import Predictions
 from perception.tracking.config import ReentryConfig, RefindConfig
-from perception.tracking.policies.heir_match import match_reentries
+from perception.tracking.policies.heir_match import lone_swept_pairs, match_reentries
 from perception.tracking.policies.reentry import ReentryPolicy
 from perception.tracking.policies.refind import RefindPolicy
 from perception.tracking.state import TrackRecord, xyxy_to_cxcywh
@@ -104,7 +104,21 @@ class HeirMatcher:
             appearance_spread=spread if cfg.appearance_separation > 0 else None,
             appearance_separation=cfg.appearance_separation,
             size_weight=cfg.size_weight,
+            smaller_size_ratio=cfg.smaller_size_ratio,
         )
+        if cfg.gate_per_sweep > 0:
+            swept = np.array([0.0 if tracks[i].exit.in_view else self.reentry.swept(tracks[i]) for i in cand])
+            pairs += lone_swept_pairs(
+                xyxy_to_cxcywh(boxes[new]),
+                world,
+                exits,
+                image_size,
+                gates + cfg.gate_per_sweep * swept,
+                pairs,
+                cfg.max_size_ratio,
+                camera,
+                cfg.smaller_size_ratio,
+            )
         out = {}
         for r, c in pairs:
             rec = tracks[cand[r]]
