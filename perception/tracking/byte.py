@@ -34,13 +34,14 @@ from perception.tracking.motion import FollowHypothesis, HomographyTransformatio
 from perception.tracking.policies.births import BirthPolicy
 from perception.tracking.policies.heirs import HeirMatcher
 from perception.tracking.policies.memory import MemoryPolicy
-from perception.tracking.policies.own_box import give_back, refuse_odd_low
+from perception.tracking.policies.own_box import give_back
 from perception.tracking.policies.reentry import ReentryPolicy
 from perception.tracking.policies.refind import RefindPolicy
 from perception.tracking.state import TrackRecord, means_to_xyxy, xyxy_to_cxcywh
 from perception.types import UNKNOWN_LABEL, Detection, Homography, Track, TrackState
 
-# Enum members as module constants (an enum attribute lookup costs ~0.2 us, tested often per frame).
+# Enum members as module constants: a class attribute lookup on the enum costs ~0.2 us, and the
+# steps test every track's state several times a frame.
 _TENTATIVE, _CONFIRMED, _LOST = TrackState.TENTATIVE, TrackState.CONFIRMED, TrackState.LOST
 
 
@@ -252,11 +253,9 @@ class ByteTracker:
     def _associate_low(self, preds: Predictions, frame: _Frame, unmatched: list[int]) -> Matches:
         """Step 4: the confirmed tracks still unmatched vs the low detections; those left are lost."""
         pool = [i for i in unmatched if self._tracks[i].state is _CONFIRMED]
-        low_thresh, ratio = self.cfg.low_match_thresh, self.cfg.cost.low_size_ratio
-        matched, still_unmatched, frame.low = self._stage(preds, pool, frame, frame.low, low_thresh)
-        matched, off, freed = refuse_odd_low(preds, matched, frame.boxes, ratio)  # a merge, a fragment
-        if off:
-            still_unmatched, frame.low = still_unmatched + off, sorted(frame.low + freed)
+        matched, still_unmatched, frame.low = self._stage(
+            preds, pool, frame, frame.low, self.cfg.low_match_thresh
+        )
         for i in still_unmatched:
             self._mark_lost(i, preds.world[i], frame.image_size)
         return matched

@@ -52,13 +52,6 @@ class CostConfig(StrictModel):
         "expected size by more than this factor gives the box back when a low-score box of its own "
         "size is cheaper for it (the low stage then takes that one; 0 = off)",
     )
-    low_size_ratio: float = Field(
-        0.0,
-        ge=0.0,
-        description="a confirmed track takes no low-score box whose square-root area differs from "
-        "its expected size by more than this factor: a faint box of another size is mostly a merge "
-        "of two targets or a fragment, and the track coasts on its own motion instead (0 = off)",
-    )
 
 
 class OutputConfig(StrictModel):

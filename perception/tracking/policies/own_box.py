@@ -80,27 +80,3 @@ def give_back(
         preds.used_camera.discard(ti[k])
         preds.used_still.discard(ti[k])
     return kept, [ti[k] for k in sorted(back)], [di[k] for k in sorted(back)]
-
-
-def refuse_odd_low(
-    preds: Predictions, matched: Matches, boxes: np.ndarray, ratio: float
-) -> tuple[Matches, list[int], list[int]]:
-    """Split the low stage's ``matched`` into (kept, tracks refused, detections freed): a pair whose
-    box differs from the track's expected size by more than ``ratio`` (square-root area, either way)
-    is refused. A low box is a weak cue, and one of another size mostly covers two targets or a part
-    of one; its offset centre would turn into a velocity the track then coasts on (0: none)."""
-    if ratio <= 0 or not matched:
-        return matched, [], []
-    ti = [t for t, _ in matched]
-    di = [d for _, d in matched]
-    wh = expected_sizes(preds, ti)
-    det_wh = boxes[di, 2:] - boxes[di, :2]
-    a = np.sqrt(np.maximum(wh[:, 0] * wh[:, 1], 1e-9) / np.maximum(det_wh[:, 0] * det_wh[:, 1], 1e-9))
-    off = np.maximum(a, 1.0 / a) > ratio
-    if not np.count_nonzero(off):
-        return matched, [], []
-    for k in np.flatnonzero(off):  # it was not matched on any hypothesis after all
-        preds.used_camera.discard(ti[k])
-        preds.used_still.discard(ti[k])
-    kept = [m for k, m in enumerate(matched) if not off[k]]
-    return kept, [ti[k] for k in np.flatnonzero(off)], [di[k] for k in np.flatnonzero(off)]
