@@ -153,14 +153,7 @@ def match_reentries(
             track's size at exit (|log| of the square root of the area ratio) than it fits the
             best-fitting candidate's within the gates: a tie-breaker, like the appearance (0: off).
     """
-    diag = float(np.hypot(*image_size))
-    d_world = np.linalg.norm(det_cxcywh[None, :, :2] - warped_cxcywh[:, None, :2], axis=2)
-    d_exit = np.linalg.norm(det_cxcywh[None, :, :2] - exits[:, None, :2], axis=2)
-    cost = np.fmin(d_world, d_exit) / diag
-    if camera_xy is not None:
-        d_cam = np.linalg.norm(det_cxcywh[None, :, :2] - camera_xy[:, None, :2], axis=2)
-        cost = np.fmin(cost, d_cam / diag)
-    cost[np.isnan(cost)] = np.inf
+    cost = _cue_distance(det_cxcywh, warped_cxcywh, exits, camera_xy) / float(np.hypot(*image_size))
     gate = np.broadcast_to(np.asarray(max_dist, dtype=float).reshape(-1, 1), cost.shape)
     ratio = _size_ratio(det_cxcywh, exits)
     cost[~_sizes_fit(ratio, max_size_ratio, smaller_size_ratio)] = 1e6
