@@ -150,11 +150,14 @@ class ExitState:
     ray_in_view_since: float | None = None  # clock since when the carried point is inside the view
     held_edge: tuple[float, float] | None = None  # the edge it left by, held back (world-still exit)
     ray_refuted: bool = False  # the carried point was in view without it: it flew on
+    # Image diagonals the camera motion has moved the view since it left (counted while the
+    # re-entry's swept gate is on): how far its carried point may have drifted.
+    swept: float = 0.0
 
     def clear(self) -> None:
         """Forget every cue (a match, or a fresh loss)."""
         self.point, self.ray, self.ray_in_view_since = None, None, None
-        self.held_edge, self.ray_refuted = None, False
+        self.held_edge, self.ray_refuted, self.swept = None, False, 0.0
 
 
 @dataclass

@@ -92,8 +92,9 @@ class HeirMatcher:
                 ta = np.array([a if a is not None else np.full(n_ch, np.nan) for a in trk_app], dtype=float)
                 appearance = (ta, da, cfg.appearance_weight)
                 spread = np.array([tracks[i].memory.appearance_spread() for i in cand])
+        new_cxcywh = xyxy_to_cxcywh(boxes[new])
         pairs = match_reentries(
-            xyxy_to_cxcywh(boxes[new]),
+            new_cxcywh,
             world,
             exits,
             image_size,
@@ -107,9 +108,9 @@ class HeirMatcher:
             smaller_size_ratio=cfg.smaller_size_ratio,
         )
         if cfg.gate_per_sweep > 0:
-            swept = np.array([0.0 if tracks[i].exit.in_view else self.reentry.swept(tracks[i]) for i in cand])
+            swept = np.array([0.0 if tracks[i].exit.in_view else tracks[i].exit.swept for i in cand])
             pairs += lone_swept_pairs(
-                xyxy_to_cxcywh(boxes[new]),
+                new_cxcywh,
                 world,
                 exits,
                 image_size,

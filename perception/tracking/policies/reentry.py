@@ -72,8 +72,6 @@ class ReentryPolicy:
     def __init__(self, cfg: ReentryConfig, motion: MotionConfig) -> None:
         self.cfg = cfg
         self.jump_frac = motion.view_jump_frac
-        # id(exit state) -> image diagonals the camera motion moved the view since the track left
-        self._swept: dict[int, float] = {}
 
     @property
     def enabled(self) -> bool:
@@ -130,7 +128,11 @@ class ReentryPolicy:
         return m > 0 and not t.exit.in_view and clock - t.exit.time > m + 1e-6
 
     def edge_hypotheses(
-        self, preds: Predictions, tracks: list[TrackRecord], clock: float, image_size=None
+        self,
+        preds: Predictions,
+        tracks: list[TrackRecord],
+        clock: float,
+        image_size: tuple[int, int] | None = None,
     ) -> None:
         """Offer the ordinary association each exited track at the camera-fixed point where it left,
         in place of its still box (for an exited track the same place as its carried prediction), at no
@@ -178,15 +180,13 @@ class ReentryPolicy:
         if motion is None:
             return
         turn = self.cfg.exit_camera_max_turn
-        grow = self.cfg.gate_per_sweep > 0
-        swept = self._swept_step(motion, image_size) if grow else 0.0
-        alive: dict[int, float] = {}
+        swept = self._swept_step(motion, image_size) if self.cfg.gate_per_sweep > 0 else 0.0
         for t in tracks:
             e = t.exit
             if e.ray is None:
+                e.swept = 0.0
                 continue
-            if grow:
-                alive[id(e)] = self._swept.get(id(e), 0.0) + swept
+            e.swept += swept
             r = motion.matrix @ e.ray
             n = float(np.linalg.norm(r))
             e.ray = r / n if n > 0 and np.isfinite(n) else None
@@ -198,8 +198,6 @@ class ReentryPolicy:
             ):
                 e.point = (math.nan, math.nan, e.point[2], e.point[3])
                 e.held_edge = None
-        if grow:
-            self._swept = alive
 
     def _swept_step(self, motion: HomographyTransformation, image_size: tuple[int, int] | None) -> float:
         """How far this frame's camera motion moves the image centre, in image diagonals, when the
@@ -208,11 +206,6 @@ class ReentryPolicy:
             return 0.0
         shift = motion.centre_shift(image_size) / float(np.hypot(*image_size))
         return min(shift, 1.0) if math.isfinite(shift) else 1.0
-
-    def swept(self, t: TrackRecord) -> float:
-        """Image diagonals the camera motion has moved the view since exited track ``t`` left (counted
-        only while ``gate_per_sweep`` is on)."""
-        return self._swept.get(id(t.exit), 0.0)
 
     def _turned_from(self, t: TrackRecord, image_size: tuple[int, int] | None, turn: float) -> bool:
         """Whether the camera has turned away from where track ``t`` left, which it moved out of the
