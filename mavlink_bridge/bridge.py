@@ -22,6 +22,7 @@ it needs (the shared :class:`~mavlink_bridge.link_state.LinkState`, the
 * ``camera_commands``: COMMAND_LONG / COMMAND_INT to our components;
 * ``stream_requests``: SET_MESSAGE_INTERVAL, its ACKs, re-requests when a stream's rate falls;
 * ``timesync_exchange``: TIMESYNC requests and answers;
+* ``frame_queue``: the frames handed over by the pipeline thread;
 * ``frame_output``: each frame's messages and the output's own timers.
 """
 
@@ -43,6 +44,7 @@ from mavlink_bridge.camera_commands import CameraCommands
 from mavlink_bridge.command_policy import CommandPolicy
 from mavlink_bridge.config import MavlinkConfig
 from mavlink_bridge.frame_output import FrameOutput
+from mavlink_bridge.frame_queue import FrameQueue
 from mavlink_bridge.gcs_link import GcsLink
 from mavlink_bridge.inbound import InboundRouter, PushTarget, TelemetryIntake
 from mavlink_bridge.link_counters import RateMeter, link_counters
@@ -89,8 +91,6 @@ class MavlinkBridge:
         self._wake_r, self._wake_w = socket.socketpair()
         self._wake_r.setblocking(False)
         self._wake_w.setblocking(False)
-        self._out_lock = threading.Lock()
-        self._out: collections.deque[FrameSnapshot] = collections.deque(maxlen=cfg.output_queue_size)
         self.identity = VehicleIdentity(
             cfg.system_id, cfg.vehicle_adopt_heartbeats, cfg.vehicle_adopt_window_s
         )
@@ -102,6 +102,7 @@ class MavlinkBridge:
         self.rejections: collections.Counter[str] = collections.Counter()  # impossible values, by reason
         self.acks: collections.Counter[str] = collections.Counter()  # SET_MESSAGE_INTERVAL outcomes
         self.counters: collections.Counter[str] = collections.Counter()
+        self._queue = FrameQueue(cfg.output_queue_size, self.counters)
         self._attitude_rate = RateMeter()
         self.rate_watch = RateWatch()
         self.gcs_link = (
@@ -110,69 +111,33 @@ class MavlinkBridge:
         self.obstacles = ObstacleOutput(
             cfg.obstacle_min_distance_m, cfg.obstacle_max_distance_m, cfg.obstacle_clear_interval_s
         )
-        self.process_ms: collections.deque[float] = collections.deque(maxlen=2000)  # bridge thread, per frame
-        self.write_to_sent_ms: collections.deque[float] = collections.deque(maxlen=2000)  # submit -> sent
+        self.process_ms = self._queue.process_ms  # bridge thread, per frame (ms)
+        self.write_to_sent_ms = self._queue.write_to_sent_ms  # submit -> sent (ms)
 
+        # The parts, each given only what it needs (see the module docstring).
         onboard, cam = cfg.onboard_component_id, cfg.camera_component_id
-        self._outbox = Outbox(self.counters, self.gcs_link)
-        send_interval = interval_sender(self._outbox, self._state, onboard)
-        self._streams = StreamRequests(cfg, self.rate_watch, self.counters, self.acks, send_interval)
-        self._timesync = TimesyncExchange(
-            cfg.timesync_interval_s, self.clock, self._outbox, onboard, self.counters
-        )
+        st, n = self._state, self.counters
+        out = self._outbox = Outbox(n, self.gcs_link)
+        self._streams = StreamRequests(cfg, self.rate_watch, n, self.acks, interval_sender(out, st, onboard))
+        self._timesync = TimesyncExchange(cfg.timesync_interval_s, self.clock, out, onboard, n)
         self._link = LinkLife(
-            cfg,
-            self._state,
-            self._outbox,
-            self.counters,
-            self.identity,
-            self.policy,
-            on_up=self._resync,
-            on_down=self._streams.link_lost,
+            cfg, st, out, n, self.identity, self.policy, on_up=self._resync, on_down=self._streams.link_lost
         )
         self._frames = FrameOutput(
-            cfg,
-            self.selector,
-            self.camera,
-            self.obstacles,
-            self.adsb_skipped,
-            self._outbox,
-            self.counters,
-            self._state.uptime_ms,
+            cfg, self.selector, self.camera, self.obstacles, self.adsb_skipped, out, n, st.uptime_ms
         )
         commands = CameraCommands(
-            cfg,
-            self._state,
-            self.policy,
-            self.camera,
-            self.selector,
-            self._outbox,
-            self.counters,
-            trust_sender=self._link.trust_sender,
-            on_track=self._frames.tracking_changed,
-        )
+            cfg, st, self.policy, self.camera, self.selector, out, n,
+            trust_sender=self._link.trust_sender, on_track=self._frames.tracking_changed
+        )  # fmt: skip
         telemetry = TelemetryIntake(
-            self.decoder,
-            self.clock,
-            self.boot_clock,
-            attitude_buffer,
-            position_buffer,
-            self._attitude_rate,
-            self.counters,
-            self.rejections,
-            on_reboot=self._restart_requests,
-        )
+            self.decoder, self.clock, self.boot_clock, attitude_buffer, position_buffer,
+            self._attitude_rate, n, self.rejections, on_reboot=self._restart_requests
+        )  # fmt: skip
         self._inbound = InboundRouter(
-            (onboard, cam),
-            self._state,
-            self.counters,
-            self._link,
-            commands,
-            telemetry,
-            self._timesync,
-            self._streams,
-            self.rate_watch,
-        )
+            (onboard, cam), st, n, self._link, commands, telemetry, self._timesync, self._streams,
+            self.rate_watch
+        )  # fmt: skip
 
     # ----------------------------------------------------------------- link state (read-only views)
     @property
@@ -197,7 +162,7 @@ class MavlinkBridge:
 
     @simulated.setter
     def simulated(self, value: bool) -> None:
-        self._frames.simulated = bool(value)
+        self._frames.simulated = value
 
     # ----------------------------------------------------------------- public API
     def start(self) -> MavlinkBridge:
@@ -225,17 +190,12 @@ class MavlinkBridge:
 
     def submit(self, snap: FrameSnapshot) -> None:
         """Queue one frame's output for the bridge thread; never blocks (the oldest frame is dropped)."""
-        with self._out_lock:
-            if len(self._out) == self._out.maxlen:
-                self.counters["frames_dropped"] += 1
-            self._out.append(snap)
-            self.counters["frames_in"] += 1
+        self._queue.put(snap)
         self._wake()
 
     def pending_frames(self) -> int:
         """Frames queued and not yet sent."""
-        with self._out_lock:
-            return len(self._out)
+        return len(self._queue)
 
     def set_video(self, width: int, height: int, fps: float, hfov_rad: float | None, simulated: bool) -> None:
         """Video geometry for CAMERA_INFORMATION / VIDEO_STREAM_INFORMATION, and the SIMULATED flag."""
@@ -289,7 +249,7 @@ class MavlinkBridge:
             "primary_target": self.selector.locked_id
             if self.selector.locked_id is not None
             else self.selector._auto_id,
-            "counters": {**self._counters_copy(), **self.obstacles.counters},
+            "counters": {**_copy(self.counters), **self.obstacles.counters},
             "adsb_skipped": self.adsb_skipped.as_dict(),
             "gcs_link": None if self.gcs_link is None else self.gcs_link.status(),
             "rejections": _copy(self.rejections),
@@ -314,7 +274,7 @@ class MavlinkBridge:
         """rx ok/bad/foreign, rejections by reason, reboots, ACK outcomes, commands (see link_counters),
         the requested streams' received rates, and the targets withheld from ADSB / obstacles by reason."""
         now = time.monotonic()
-        out = link_counters(self._counters_copy(), _copy(self.rejections), _copy(self.acks))
+        out = link_counters(_copy(self.counters), _copy(self.rejections), _copy(self.acks))
         out["attitude_rate_hz"] = round(self._attitude_rate.rate(now), 2)
         out["link_up"] = bool(self.link_up)
         out["system_id"] = self.system_id
@@ -322,15 +282,6 @@ class MavlinkBridge:
         out["adsb_skipped"] = self.adsb_skipped.as_dict()
         out["obstacles"] = dict(self.obstacles.counters)
         return out
-
-    def _counters_copy(self) -> dict[str, int]:
-        # The bridge thread may add a key while we copy; retrying is cheaper than locking every count.
-        for _ in range(5):
-            try:
-                return dict(self.counters)
-            except RuntimeError:
-                continue
-        return {}
 
     # ----------------------------------------------------------------- thread
     def _wake(self) -> None:
@@ -374,7 +325,7 @@ class MavlinkBridge:
                 if msg is None:
                     break
                 self._inbound.handle(msg, time.monotonic())
-        self._drain_outputs()
+        self._queue.drain(lambda: self._outbox.ready, self._frames.frame)
         self._timers(time.monotonic())
 
     def _next_timer(self) -> float:
@@ -420,33 +371,10 @@ class MavlinkBridge:
         self._streams.restart()
         self._timesync.restart()
 
-    def _drain_outputs(self) -> None:
-        while True:
-            with self._out_lock:
-                if not self._out:
-                    return
-                snap = self._out.popleft()
-            t0 = time.perf_counter()
-            if self._outbox.ready:
-                try:
-                    self._frames.frame(snap, time.monotonic())
-                    self.counters["frames_sent"] += 1
-                except OSError:
-                    raise  # the link itself failed: reconnect
-                except Exception as exc:  # a value no message can carry: drop this frame, not the link
-                    self.counters["frame_errors"] += 1
-                    if self.counters["frame_errors"] & (self.counters["frame_errors"] - 1) == 0:
-                        log.warning(
-                            "MAVLink: could not encode a frame's output (%s: %s)", type(exc).__name__, exc
-                        )
-            else:
-                self.counters["frames_unsent"] += 1  # no system id yet (no autopilot heartbeat)
-            self.process_ms.append((time.perf_counter() - t0) * 1000.0)
-            self.write_to_sent_ms.append((time.monotonic() - snap.t_write) * 1000.0)
-
 
 def _copy(c: collections.Counter) -> dict:
-    # Another thread may add a key while we copy (see _counters_copy).
+    # The bridge thread may add a key while another thread copies; retrying is cheaper than
+    # locking every count.
     for _ in range(5):
         try:
             return dict(c)
