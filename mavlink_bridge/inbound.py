@@ -147,9 +147,6 @@ class InboundRouter:
         self.counters = counters
         self.link = link
         self.commands = commands
-        self.telemetry = telemetry
-        self.timesync = timesync
-        self.streams = streams
         self.rate_watch = rate_watch
         self._by_type: dict[str, Callable[[Any, float], None]] = {
             "ATTITUDE": telemetry.on_attitude,
