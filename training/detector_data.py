@@ -245,9 +245,11 @@ def copy_paste(sample: Sample, donor: Sample, rng: np.random.Generator, max_n: i
     return Sample(img, np.concatenate(boxes).astype(np.float32), np.concatenate(cls))
 
 
-def sample_from_cache(cache: FrameCache, size: int, rng: np.random.Generator, grey: bool) -> Sample:
-    """One augmented crop from a random cached frame; 3-channel output."""
-    i = int(rng.integers(len(cache)))
+def sample_from_cache(
+    cache: FrameCache, size: int, rng: np.random.Generator, grey: bool, p: np.ndarray | None = None
+) -> Sample:
+    """One augmented crop from a random cached frame (drawn with probabilities ``p`` if given); 3-channel."""
+    i = int(rng.integers(len(cache))) if p is None else int(rng.choice(len(cache), p=p))
     img = np.asarray(cache.images[i])
     if img.shape[2] == 1:
         img = np.repeat(img, 3, axis=2)

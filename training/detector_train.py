@@ -23,6 +23,7 @@ from pydantic import Field, field_validator
 from common.config_loading import StrictModel, read_yaml, validate
 from perception.detection.decode import decode
 from training.detector_data import (
+    DISTANCE_BINS,
     FrameCache,
     Sample,
     affine_crop,
@@ -34,6 +35,7 @@ from training.detector_data import (
 )
 from training.detector_eval import DetectionStats
 from training.detector_model import OUT_STRIDE, CenterDetector, cell_centres
+from training.detector_sampling import frame_probabilities
 
 
 class DetectorTrainConfig(StrictModel):
@@ -97,6 +99,14 @@ class DetectorTrainConfig(StrictModel):
     p_copy_paste: float = Field(
         0.3, description="probability of pasting targets from a random frame of the same sensor into a crop"
     )
+    sample_weights: dict[str, dict[str, float]] = Field(
+        default_factory=dict,
+        description=(
+            "oversampling of real frames per sensor (IR, RGB): {sensor: {key: weight}}, key a distance "
+            "bin (CLOSE, MEDIUM, DISTANT) or a class (drone, bird, airplane, helicopter); a frame weighs "
+            "the product of its clip's bin and class weights (missing keys 1), for crops and paste donors"
+        ),
+    )
     giou_weight: float = Field(2.0, description="weight of the GIoU box loss (heatmap focal loss weighs 1)")
     cls_weight: float = Field(
         0.2, description="weight of the class cross-entropy (heatmap focal loss weighs 1)"
@@ -111,6 +121,23 @@ class DetectorTrainConfig(StrictModel):
         False, description="evaluate in torch during and after training and keep the best as ckpt_best.pt"
     )
     seed: int = Field(0, description="seed of torch and of the crop sampler (offset by the resumed step)")
+
+    @field_validator("sample_weights")
+    @classmethod
+    def _sample_weights(cls, v: dict[str, dict[str, float]]) -> dict[str, dict[str, float]]:
+        from training.detector_sampling import SAMPLE_WEIGHT_KEYS
+
+        for sensor, w in v.items():
+            if sensor not in ("IR", "RGB"):
+                raise ValueError(f"sensor {sensor!r}: use IR or RGB")
+            for key, val in w.items():
+                if key not in SAMPLE_WEIGHT_KEYS:
+                    raise ValueError(
+                        f"{sensor}.{key}: not a distance bin or class of {list(SAMPLE_WEIGHT_KEYS)}"
+                    )
+                if not val > 0:
+                    raise ValueError(f"{sensor}.{key}: weight must be > 0, got {val}")
+        return v
 
     @field_validator("sim_scale_range")
     @classmethod
@@ -258,7 +285,15 @@ class SimPool:
         return affine_crop(self.images[i], self.boxes[i], self.cls[i], size, rng, scale_range)
 
 
-def make_batch(caches: dict[str, FrameCache], cfg: DetectorTrainConfig, rng: np.random.Generator, sim_fn):
+def make_batch(
+    caches: dict[str, FrameCache],
+    cfg: DetectorTrainConfig,
+    rng: np.random.Generator,
+    sim_fn,
+    probs: dict[str, np.ndarray | None] | None = None,
+):
+    """One batch of augmented crops and their targets; ``probs``: per-sensor frame probabilities."""
+    probs = probs or {}
     imgs, targets = [], []
     h = w = cfg.crop // OUT_STRIDE
     for _ in range(cfg.batch):
@@ -269,9 +304,9 @@ def make_batch(caches: dict[str, FrameCache], cfg: DetectorTrainConfig, rng: np.
         if s is None:
             sensor = "IR" if rng.random() < cfg.p_ir else "RGB"
             grey = sensor == "IR"
-            s = sample_from_cache(caches[sensor], cfg.crop, rng, grey)
+            s = sample_from_cache(caches[sensor], cfg.crop, rng, grey, probs.get(sensor))
             if rng.random() < cfg.p_copy_paste:
-                donor = sample_from_cache(caches[sensor], cfg.crop, rng, grey)
+                donor = sample_from_cache(caches[sensor], cfg.crop, rng, grey, probs.get(sensor))
                 s = copy_paste(s, donor, rng)
         s = finish(s, rng, grey)
         imgs.append(s.image)
@@ -376,6 +411,14 @@ def run(config_path: str | None, resume: bool = True, out_dir: str | None = None
         val = {s: load_cache(cache_dir, "val", s) for s in ("IR", "RGB")}
     sizes = {f"{k} {s}": len(c) for k, d in (("train", caches), ("val", val)) for s, c in d.items()}
     log(f"frames: {sizes}")
+    probs = {s: frame_probabilities(c, cfg.sample_weights.get(s, {})) for s, c in caches.items()}
+    for s, p in probs.items():
+        if p is not None:
+            share = {
+                b: float(p[[caches[s].clip_bins[i] == b for i in caches[s].clip_idx]].sum())
+                for b in DISTANCE_BINS
+            }
+            log(f"{s} sampling share per bin: " + " ".join(f"{b} {v:.2f}" for b, v in share.items()))
 
     frozen_bn = cfg.init_onnx is not None
     if frozen_bn:
@@ -447,7 +490,7 @@ def run(config_path: str | None, resume: bool = True, out_dir: str | None = None
         for g in opt.param_groups:
             g["lr"] = g["base"] * f
         t0 = time.time()
-        x, t = make_batch(caches, cfg, rng, sim_fn)
+        x, t = make_batch(caches, cfg, rng, sim_fn, probs)
         x = x.contiguous(memory_format=torch.channels_last)
         t_data += time.time() - t0
         loss, parts = compute_loss(model, x, t, cfg)
