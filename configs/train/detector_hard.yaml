@@ -1,9 +1,9 @@
-# Candidate for models/detector/eyeinsky_det.onnx: a hard-example fine-tune of the shipped real-camera
+# Tried as a successor of models/detector/eyeinsky_det.onnx, not shipped (docs/decisions.md, "#30 —
+# real-camera detector, hard-example fine-tune"): a hard-example fine-tune of the shipped real-camera
 # detector. Warm start from its ONNX (training/detector_from_onnx.py: folded weights, every BatchNorm
 # frozen), a low-learning-rate warm restart on a short cosine, real clips only (this model serves real
 # cameras; the simulator has its own), with the weak subsets oversampled by clip distance bin and
 # class (sample_weights). Same architecture and runtime input scales, so latency and size are unchanged.
-#   python -m training.detector_from_onnx is not needed: init_onnx rebuilds the model on start.
 #   cp models/detector/eyeinsky_det.onnx work/det4/init.onnx
 #   nice -n 10 eyeinsky train detector --config configs/train/detector_hard.yaml
 #   python -m training.onnx_export work/det4/ckpt_last.pt work/det4/cand.onnx
