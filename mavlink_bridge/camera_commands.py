@@ -32,6 +32,11 @@ _CAMERA_COMMANDS = {
 _REFUSAL_LOG_S = 10.0  # at most one refusal warning per this many seconds
 
 
+def _requested_message_id(param1: float) -> int | None:
+    """The message id a REQUEST_MESSAGE's param1 names (a 24-bit id), None when it names none."""
+    return int(param1) if math.isfinite(param1) and 0 <= param1 < 2**24 else None
+
+
 class CameraCommands:
     """Answers the commands addressed to us; ``on_track`` runs after each accepted TRACK command."""
 
@@ -83,11 +88,10 @@ class CameraCommands:
     def _camera_provides(self, msg: Any) -> bool:
         """A broadcast REQUEST_MESSAGE for a message the camera component sends (others stay silent:
         the autopilot or another component answers those)."""
-        if msg.command != M.MAV_CMD_REQUEST_MESSAGE or not (
-            math.isfinite(msg.param1) and 0 <= msg.param1 < 2**24
-        ):
+        msg_id = _requested_message_id(msg.param1)
+        if msg.command != M.MAV_CMD_REQUEST_MESSAGE or msg_id is None:
             return False
-        return self.camera.message(int(msg.param1), self.state.uptime_ms()) is not None
+        return self.camera.message(msg_id, self.state.uptime_ms()) is not None
 
     def _ack(self, from_comp: int, cmd: int, result: int, src: int, comp: int) -> None:
         enc = self.outbox.encoder(from_comp)
@@ -99,11 +103,12 @@ class CameraCommands:
         cam = self.cfg.camera_component_id
         cmd = msg.command
         p = [float(msg.param1), float(msg.param2), float(msg.param3), float(msg.param4)]
-        if cmd == M.MAV_CMD_REQUEST_MESSAGE and not (math.isfinite(p[0]) and 0 <= p[0] < 2**24):
+        requested = _requested_message_id(p[0])
+        if cmd == M.MAV_CMD_REQUEST_MESSAGE and requested is None:
             self._ack(cam, cmd, M.MAV_RESULT_DENIED, src, comp)  # no message id (found by the fuzz test)
             return
         if cmd == M.MAV_CMD_REQUEST_MESSAGE or cmd in LEGACY_REQUESTS:
-            msg_id = int(p[0]) if cmd == M.MAV_CMD_REQUEST_MESSAGE else LEGACY_REQUESTS[cmd]
+            msg_id = requested if cmd == M.MAV_CMD_REQUEST_MESSAGE else LEGACY_REQUESTS[cmd]
             out = self.camera.message(msg_id, self.state.uptime_ms())
             self._ack(
                 cam, cmd, M.MAV_RESULT_ACCEPTED if out is not None else M.MAV_RESULT_UNSUPPORTED, src, comp
