@@ -64,7 +64,9 @@ def test_a_table_can_name_the_reduced_range_twin_per_cpu_kind(tmp_path):
     ("model", "modality", "dot", "loaded"),
     [
         ("eyeinsky_det.onnx", "rgb", True, "eyeinsky_det.onnx"),  # int8 loses distant targets
-        ("eyeinsky_det.onnx", "ir", True, "eyeinsky_det_int8.onnx"),
+        # as accurate per frame, but more false tracks: the real camera runs fp32 on every CPU
+        ("eyeinsky_det.onnx", "ir", True, "eyeinsky_det.onnx"),
+        ("eyeinsky_det_int8.onnx", "ir", True, "eyeinsky_det.onnx"),
         ("eyeinsky_det.onnx", "ir", False, "eyeinsky_det.onnx"),
         # full-range int8 saturates without dot products; the 7-bit twin scores as fp32 and runs faster
         ("eyeinsky_det_sim_int8.onnx", "rgb", False, "eyeinsky_det_sim_rr_int8.onnx"),
