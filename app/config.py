@@ -154,6 +154,12 @@ class RuntimeConfig(StrictModel):
         description="a frame farther than this (seconds) from the nearest attitude sample gets no attitude",
     )
     vehicle: str = Field("uav1", description="vehicle name in outputs and the Zenoh key prefix ({vehicle})")
+    shed_load: bool = Field(
+        True,
+        description="on a live source, turn the detector's mirrored-frame pass (flip TTA) off while frames "
+        "take longer than the camera's frame interval, and back on once they fit with it "
+        "(app/runtime/load_shedding.py); files and the simulator always run it as configured",
+    )
 
 
 class ActiveProfile(StrictModel):

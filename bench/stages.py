@@ -16,6 +16,7 @@ from typing import Any
 from app.config import AppConfig
 from app.runtime.build import build_pipeline, build_sinks
 from app.runtime.cpu_steal import STEAL_WARN, cpu_times, steal_note, steal_share
+from app.runtime.load_shedding import LoadShedder
 from app.runtime.loop import run_loop
 from app.runtime.stats import latency_stats
 from app.sinks.base import RunContext
@@ -40,11 +41,22 @@ def parse_sizes(text: str) -> tuple[tuple[int, int], ...]:
 
 
 def bench_size(
-    cfg: AppConfig, width: int, height: int, frames: int, scenario: str, modality: str, warmup: int = 10
+    cfg: AppConfig,
+    width: int,
+    height: int,
+    frames: int,
+    scenario: str,
+    modality: str,
+    warmup: int = 10,
+    live_fps: float | None = None,
 ) -> dict[str, Any]:
-    """Time ``frames`` frames of ``scenario`` at ``width`` x ``height`` (first ``warmup`` excluded)."""
+    """Time ``frames`` frames of ``scenario`` at ``width`` x ``height`` (first ``warmup`` excluded);
+    with ``live_fps``, as a live camera of that rate is run (the load shedder holds its interval)."""
     src = prerender_sim(scenario, modality, width=width, height=height, frames=frames + warmup)
     pipeline = build_pipeline(cfg, src.info.modality)
+    shedder = None
+    if live_fps and cfg.runtime.shed_load:
+        shedder = LoadShedder.for_source(pipeline.detector, live_fps)
     model_file = getattr(pipeline.detector, "path", None)
     with tempfile.TemporaryDirectory(prefix="eyeinsky-bench-") as tmp:
         sinks = build_sinks(cfg, Path(tmp), live=False)
@@ -60,7 +72,7 @@ def bench_size(
             s.open(ctx)
         try:
             t0, c0, host0 = time.perf_counter(), time.process_time(), cpu_times()
-            stats = run_loop(src, pipeline, sinks)
+            stats = run_loop(src, pipeline, sinks, shedder=shedder)
         finally:
             for s in sinks:
                 s.close()
@@ -86,6 +98,7 @@ def bench_size(
         "cues": dict(stats.cues),
         # the detector file the pipeline loaded (the precision.json pick for this CPU and camera)
         "detector_file": None if model_file is None else Path(model_file).name,
+        "load_shedding": None if shedder is None else shedder.report(),
     }
 
 
@@ -97,18 +110,20 @@ def run(
     sizes=SIZES,
     co_load_n: int = 0,
     co_load_encoder: bool = False,
+    live_fps: float | None = None,
 ) -> tuple[dict[str, Any], str]:
     """All sizes; returns the result dict and its markdown.
 
     ``co_load_n`` busy ``nice -n 15`` processes (and with ``co_load_encoder`` an H.264 encoder of the
-    frame size at 30 fps) run beside each size's measurement (``bench/co_load.py``).
+    frame size at 30 fps) run beside each size's measurement (``bench/co_load.py``). ``live_fps``
+    runs the frames as a live camera of that rate would be run (``runtime.shed_load``).
     """
     from bench.co_load import co_load
 
     results, company = [], []
     for w, h in sizes:
         with co_load(co_load_n, (w, h, 30.0) if co_load_encoder else None) as what:
-            results.append(bench_size(cfg, w, h, frames, scenario, modality))
+            results.append(bench_size(cfg, w, h, frames, scenario, modality, live_fps=live_fps))
         company = what
     rows = []
     for r in results:
@@ -148,6 +163,15 @@ def run(
             ],
         ),
     ]
+    shed = [(r["size"], r["load_shedding"]) for r in results if r.get("load_shedding")]
+    if shed:
+        md += [""] + [
+            f"As a live {live_fps:g} fps camera at {size}: the detector's mirrored pass was off for "
+            f"{ls['frames_without_flip_pass']} frames, shed {ls['times_shed']} times (runtime.shed_load)."
+            for size, ls in shed
+        ]
+    elif live_fps:
+        md += ["", f"As a live {live_fps:g} fps camera: nothing to shed (no mirrored pass configured)."]
     files = sorted({r["detector_file"] for r in results if r.get("detector_file")})
     if files:
         why = "the config's model, or the twin precision.json picks for this CPU and camera"
@@ -158,7 +182,13 @@ def run(
     hint = _slow_cpu_hint(results, has_int8_dot_product())
     if hint:
         md += ["", hint]
-    data = {"scenario": scenario, "modality": modality, "co_load": company, "results": results}
+    data = {
+        "scenario": scenario,
+        "modality": modality,
+        "co_load": company,
+        "live_fps": live_fps,
+        "results": results,
+    }
     return data, "\n".join(md)
 
 

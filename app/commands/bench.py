@@ -55,6 +55,7 @@ def _run(args: argparse.Namespace) -> int:
                 modality=args.modality,
                 co_load_n=args.co_load,
                 co_load_encoder=args.co_load_encoder,
+                live_fps=args.live_fps,
             )
         elif what == "targets":
             from bench import targets
@@ -224,6 +225,13 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--co-load-encoder",
         action="store_true",
         help="stages: also run an H.264 encoder (PyAV libx264, 30 fps, the frame size) beside it",
+    )
+    p.add_argument(
+        "--live-fps",
+        type=number(1, 1000),
+        default=None,
+        help="stages: run the frames as a live camera of this rate is run: the load shedder "
+        "(runtime.shed_load) drops the detector's mirrored pass while frames take longer than its interval",
     )
     p.add_argument("--scenarios", help="comma-separated scenario names (accuracy, ablation)")
     p.add_argument("--modalities", help="accuracy: comma-separated, of rgb,thermal,pseudo_ir (default all)")

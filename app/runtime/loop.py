@@ -7,6 +7,7 @@ import time
 from collections.abc import Callable, Sequence
 
 from app.runtime.attitude import AttitudeGate
+from app.runtime.load_shedding import LoadShedder
 from app.runtime.pipeline import Pipeline
 from app.runtime.signals import StopFlag
 from app.runtime.stats import RunStats
@@ -31,12 +32,14 @@ def run_loop(
     max_frames: int | None = None,
     progress: bool = False,
     on_item: Callable[[SourceItem], None] | None = None,
+    shedder: LoadShedder | None = None,
 ) -> RunStats:
     """Process ``source`` until it ends, ``stop`` is set or ``max_frames`` frames are done.
 
     Source and sinks must already be open; the caller closes them (also after an exception). Telemetry that
     rides on an item (the simulator) wins over ``telemetry`` (a buffer read at the frame time).
     ``on_item`` sees every item before processing (the run uses it to collect simulator GT).
+    ``shedder`` sees every processed frame's timings (a live source's load shedding).
     """
     stop = stop or StopFlag()
     stop_on = getattr(source, "stop_on", None)
@@ -109,6 +112,8 @@ def run_loop(
             if live:  # capture to output, queueing included (live timestamps are host monotonic)
                 timings["capture_to_output"] = (time.monotonic() - frame.timestamp) * 1e3
             stats.add(timings, result.homography.source)
+            if shedder is not None:
+                shedder.observe(timings, frame.timestamp, item.dropped_before)
             if bar is not None:
                 bar.update(1)
             if max_frames is not None and stats.frames >= max_frames:

@@ -23,6 +23,7 @@ from app.runtime.build import (
     stream_advert,
 )
 from app.runtime.cpu_steal import STEAL_WARN, cpu_times, steal_share
+from app.runtime.load_shedding import LoadShedder
 from app.runtime.loop import TelemetryFn, run_loop
 from app.runtime.pipeline import Pipeline
 from app.runtime.position import PositionBuffer
@@ -233,6 +234,16 @@ def run_session(
         seen_frames = item.frame.seq + 1
 
     stop = stop or StopFlag()
+    # A live camera does not wait for a late frame: shed optional work rather than drop frames.
+    shedder = None
+    if cfg.runtime.shed_load and info.live:
+        shedder = LoadShedder.for_source(pipeline.detector, info.fps)
+    if shedder is not None and announce is not None:
+        announce(
+            "load shedding: the detector's mirrored pass goes off while frames take longer than the "
+            f"camera's frame interval (measured from its frames; it reports {info.fps:g} fps; "
+            "runtime.shed_load)"
+        )
     opened: list[Sink] = []
     try:
         for s in sinks:
@@ -249,6 +260,7 @@ def run_session(
                 max_frames=cfg.runtime.max_frames,
                 progress=cfg.runtime.progress if progress is None else progress,
                 on_item=collect,
+                shedder=shedder,
             )
     finally:
         source.close()
@@ -271,6 +283,14 @@ def run_session(
         if starved:
             log.warning(starved)
             summary["warnings"].append(starved)
+    if shedder is not None:
+        summary["load_shedding"] = shedder.report()
+        if shedder.frames_shed:
+            summary["warnings"].append(
+                f"the detector's mirrored-frame pass was off for {shedder.frames_shed} of {stats.frames} "
+                f"frames: with it the frames took longer than the camera's {shedder.interval_ms:.0f} ms "
+                "(runtime.shed_load)"
+            )
     summary["warnings"].extend(f"sink {n}: {msg}" for n, msg in sink_errors(opened).items())
     reports, sink_stages = sink_reports(opened)
     if reports:
