@@ -85,7 +85,8 @@ class LoadShedder:
         if on and late > SHED_ABOVE * self.interval_ms:
             self._switch(False)
             self.switches_off += 1
-            log.info(
+            # The first time is news; the probes that follow under the same load are not.
+            (log.info if self.switches_off == 1 else log.debug)(
                 "frames take %.0f ms against the camera's %.0f ms: the detector's mirrored pass is off "
                 "until they fit",
                 late,
