@@ -117,9 +117,11 @@ class LoadShedder:
         self._since_switch = 0
 
     def report(self) -> dict[str, Any]:
-        """What the summary records: the frame interval held and how often the pass was off."""
+        """What the summary and the Zenoh status record: the frame interval held, whether the pass runs
+        now and how often it was off."""
         return {
             "interval_ms": round(self.interval_ms, 2),
+            "flip_pass_on": bool(self.detector.flip_tta),
             "frames_without_flip_pass": self.frames_shed,
             "times_shed": self.switches_off,
         }

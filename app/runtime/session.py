@@ -238,6 +238,10 @@ def run_session(
     shedder = None
     if cfg.runtime.shed_load and info.live:
         shedder = LoadShedder.for_source(pipeline.detector, info.fps)
+    if shedder is not None:
+        for s in sinks:
+            if hasattr(s, "add_status_source"):  # ground tools see when the pass is shed
+                s.add_status_source("load_shedding", shedder.report)
     if shedder is not None and announce is not None:
         announce(
             "load shedding: the detector's mirrored pass goes off while frames take longer than the "

@@ -163,6 +163,7 @@ def test_a_live_camera_too_slow_with_the_pass_runs_without_it_and_says_so(tmp_pa
     assert not any(det.passes[judged:])  # 8 ms without it, +40 would not fit 33 ms: off to the end
     assert summary["load_shedding"] == {
         "interval_ms": 33.33,
+        "flip_pass_on": False,
         "frames_without_flip_pass": FRAMES - judged,
         "times_shed": 1,
     }

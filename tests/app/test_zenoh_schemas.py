@@ -92,6 +92,24 @@ def test_status_payload_validates():
     assert status["latency_ms"] == 31.25 and status["timings_ms"]["detect"] is None
     assert status["tracks"] == {"total": 3, "confirmed": 1}
     assert validation_errors("status", status) == []
+    # A live run's load shedding, as the run registers it.
+    from app.runtime.load_shedding import LoadShedder
+
+    class _Det:
+        flip_tta = True
+
+    shedder = LoadShedder.for_source(_Det(), 30.0)
+    sink.add_status_source("load_shedding", shedder.report)
+    status = json.loads(json.dumps(sink._status("running"), allow_nan=False))
+    assert status["load_shedding"] == {
+        "interval_ms": 33.33,
+        "flip_pass_on": True,
+        "frames_without_flip_pass": 0,
+        "times_shed": 0,
+    }
+    assert validation_errors("status", status) == []
+    status["load_shedding"]["flip_pass_on"] = "yes"
+    assert validation_errors("status", status)
 
 
 @pytest.mark.parametrize(
