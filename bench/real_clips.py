@@ -37,9 +37,12 @@ HEAD = [
 ]
 
 
-def run_clips(cfg: AppConfig, clips: list, duration_s: float | None, on_pipeline=None) -> list[SimRun]:
+def run_clips(
+    cfg: AppConfig, clips: list, duration_s: float | None, on_pipeline=None, jpeg_quality: int | None = None
+) -> list[SimRun]:
     """One :class:`SimRun` per clip, ground truth cut to the frames the pipeline saw
-    (``on_pipeline(name, pipeline)``: called before each clip runs, e.g. to wrap a stage)."""
+    (``on_pipeline(name, pipeline)``: called before each clip runs, e.g. to wrap a stage; with
+    ``jpeg_quality`` every frame is JPEG-compressed first, as an MJPEG camera stream delivers it)."""
     from app.sources.video_source import VideoFileSource
     from evaluation.real_clips import clip_sequence
     from evaluation.sequences import Sequence
@@ -49,6 +52,10 @@ def run_clips(cfg: AppConfig, clips: list, duration_s: float | None, on_pipeline
         frames = None if duration_s is None else max(1, int(round(duration_s * clip.fps)))
         run_cfg = cfg.model_copy(update={"runtime": cfg.runtime.model_copy(update={"max_frames": frames})})
         src = VideoFileSource(clip.video_path, clip.modality)
+        if jpeg_quality is not None:
+            from bench.compressed_source import JpegSource
+
+            src = JpegSource(src, jpeg_quality)
         pipeline = build_pipeline(run_cfg, clip.modality)
         if on_pipeline is not None:
             on_pipeline(clip.name, pipeline)
@@ -100,8 +107,10 @@ def run(
     sensors: tuple[str, ...] = ("IR", "RGB"),
     root: Path | None = None,
     limit: int = 0,
+    jpeg_quality: int | None = None,
 ) -> tuple[dict[str, Any], str]:
-    """Every validation clip of ``sensors``; a row per sensor and per (sensor, class)."""
+    """Every validation clip of ``sensors``; a row per sensor and per (sensor, class); with
+    ``jpeg_quality``, every frame JPEG-compressed at that quality first."""
     from evaluation import real_footage as rf
 
     _, val = rf.split_clips(rf.read_manifest(root))
@@ -111,13 +120,15 @@ def run(
         clips = sorted((c for c in val if c.sensor == sensor), key=lambda c: c.name)[: limit or None]
         if not clips:
             continue
-        runs = run_clips(cfg, clips, duration_s)
+        runs = run_clips(cfg, clips, duration_s, jpeg_quality=jpeg_quality)
         rows.append(_row(sensor, "all", runs, thr))
         by_class: dict[str, list[SimRun]] = {}
         for clip, r in zip(clips, runs, strict=True):
             by_class.setdefault(clip.cls.lower(), []).append(r)
         rows += [_row(sensor, k, v, thr) for k, v in sorted(by_class.items())]
     span = "whole clips" if duration_s is None else f"first {duration_s:g} s of each"
+    if jpeg_quality is not None:
+        span += f", every frame JPEG-compressed at quality {jpeg_quality}"
     md = (
         f"## Real validation clips ({span}; drone-detection-dataset, held out by clip)\n\n"
         f"Recall/Precision: the thesis's 3 px centre rule on the detections scored >= {thr:g} (the "
@@ -125,5 +136,9 @@ def run(
         "tracks; classification: the last (locked) label of each predicted track matched to a GT track.\n\n"
         + md_table(HEAD, rows)
     )
-    data = {"duration_s": duration_s, "rows": [dict(zip(HEAD, r, strict=True)) for r in rows]}
+    data = {
+        "duration_s": duration_s,
+        "jpeg_quality": jpeg_quality,
+        "rows": [dict(zip(HEAD, r, strict=True)) for r in rows],
+    }
     return data, md

@@ -82,7 +82,9 @@ def _run(args: argparse.Namespace) -> int:
         elif what == "real":
             from bench import real_clips
 
-            data, md = real_clips.run(cfg, duration_s=duration, limit=args.limit)
+            data, md = real_clips.run(
+                cfg, duration_s=duration, limit=args.limit, jpeg_quality=args.jpeg_quality
+            )
         elif what == "ablation":
             from bench import ablation
 
@@ -207,6 +209,12 @@ def register(sub: argparse._SubParsersAction) -> None:
         type=number(0, integer=True),
         default=0,
         help="real: at most this many clips per sensor (0: all)",
+    )
+    p.add_argument(
+        "--jpeg-quality",
+        type=number(1, 100, integer=True),
+        default=None,
+        help="real: JPEG-compress every frame at this quality first, as an MJPEG camera stream delivers it",
     )
     p.add_argument("--sizes", help="WxH,WxH... frame sizes (stages; default 360x360,640x512,1280x720)")
     p.add_argument(
