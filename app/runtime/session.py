@@ -144,6 +144,29 @@ def _ground_truth(info, gt_objects: list[GTObject]) -> EvalSequence | None:
     return read_mot_gt(gt_path) if gt_path else None
 
 
+def _load_shedder(
+    cfg: AppConfig, pipeline: Pipeline, info, sinks: list[Sink], announce
+) -> LoadShedder | None:
+    """A live camera does not wait for a late frame: the shedder that drops optional work instead of
+    frames (None when the source is not live, shedding is off or there is nothing to shed); the Zenoh
+    status reports it and start-up says so."""
+    if not (cfg.runtime.shed_load and info.live):
+        return None
+    shedder = LoadShedder.for_source(pipeline.detector, info.fps)
+    if shedder is None:
+        return None
+    for s in sinks:
+        if hasattr(s, "add_status_source"):  # ground tools see when the pass is shed
+            s.add_status_source("load_shedding", shedder.report)
+    if announce is not None:
+        announce(
+            "load shedding: the detector's mirrored pass goes off while frames take longer than the "
+            f"camera's frame interval (measured from its frames; it reports {info.fps:g} fps; "
+            "runtime.shed_load)"
+        )
+    return shedder
+
+
 def run_session(
     cfg: AppConfig,
     out_dir: Path | None,
@@ -234,20 +257,7 @@ def run_session(
         seen_frames = item.frame.seq + 1
 
     stop = stop or StopFlag()
-    # A live camera does not wait for a late frame: shed optional work rather than drop frames.
-    shedder = None
-    if cfg.runtime.shed_load and info.live:
-        shedder = LoadShedder.for_source(pipeline.detector, info.fps)
-    if shedder is not None:
-        for s in sinks:
-            if hasattr(s, "add_status_source"):  # ground tools see when the pass is shed
-                s.add_status_source("load_shedding", shedder.report)
-    if shedder is not None and announce is not None:
-        announce(
-            "load shedding: the detector's mirrored pass goes off while frames take longer than the "
-            f"camera's frame interval (measured from its frames; it reports {info.fps:g} fps; "
-            "runtime.shed_load)"
-        )
+    shedder = _load_shedder(cfg, pipeline, info, sinks, announce)
     opened: list[Sink] = []
     try:
         for s in sinks:

@@ -141,7 +141,28 @@ def _source(n: int, live: bool) -> MemorySource:
     return MemorySource(items, SourceInfo("cam", "rgb", 30.0, K, live=live, num_frames=None if live else n))
 
 
-def _run(tmp_path, live: bool, shed_load: bool = True):
+class StatusSink:
+    """A sink with a status message, as the Zenoh sink has: records what the run adds to it."""
+
+    name = "status"
+
+    def __init__(self) -> None:
+        self.sources: dict = {}
+
+    def add_status_source(self, name, fn) -> None:
+        self.sources[name] = fn
+
+    def open(self, ctx) -> None:
+        pass
+
+    def write(self, result) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
+
+
+def _run(tmp_path, live: bool, shed_load: bool = True, status: StatusSink | None = None):
     det = FlipDetector(base_ms=8.0, pass_ms=40.0)  # 48 ms with the pass: a 30 fps camera cannot wait
     pipeline = Pipeline(FakeEgo(), det, NearestTracker(), FixedLabel(), NoGeometry())
     cfg = load_app_config(
@@ -152,12 +173,17 @@ def _run(tmp_path, live: bool, shed_load: bool = True):
             "foxglove": {"mcap": False},
         }
     )
-    summary = run_session(cfg, tmp_path / "run", pipeline=pipeline, source=_source(FRAMES, live))
+    extra = [status] if status is not None else None
+    summary = run_session(
+        cfg, tmp_path / "run", pipeline=pipeline, source=_source(FRAMES, live), extra_sinks=extra
+    )
     return det, summary
 
 
 def test_a_live_camera_too_slow_with_the_pass_runs_without_it_and_says_so(tmp_path):
-    det, summary = _run(tmp_path, live=True)
+    status = StatusSink()
+    det, summary = _run(tmp_path, live=True, status=status)
+    assert status.sources["load_shedding"]() == summary["load_shedding"]  # the status message's part
     judged = WARMUP + WINDOW  # the warm-up, then one window of late frames
     assert det.passes[:judged] == [True] * judged
     assert not any(det.passes[judged:])  # 8 ms without it, +40 would not fit 33 ms: off to the end
@@ -173,7 +199,8 @@ def test_a_live_camera_too_slow_with_the_pass_runs_without_it_and_says_so(tmp_pa
 
 
 def test_a_recorded_video_and_a_run_with_shedding_off_keep_the_pass(tmp_path):
-    det, summary = _run(tmp_path / "file", live=False)
-    assert all(det.passes) and "load_shedding" not in summary
+    status = StatusSink()
+    det, summary = _run(tmp_path / "file", live=False, status=status)
+    assert all(det.passes) and "load_shedding" not in summary and not status.sources
     det, summary = _run(tmp_path / "off", live=True, shed_load=False)
     assert all(det.passes) and "load_shedding" not in summary
