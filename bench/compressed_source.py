@@ -1,5 +1,6 @@
-"""A frame source seen through JPEG compression, as a camera streaming MJPEG (or a low-bitrate codec)
-delivers it: ``bench real --jpeg-quality Q`` measures how the models hold up on such frames."""
+"""Frame sources seen through a codec, as a camera's stream delivers them: JPEG (an MJPEG camera) and
+live-stream H.264 (RTP/RTSP) at a bitrate; ``bench real --jpeg-quality Q`` / ``--h264-kbps K`` measure
+how the models hold up on such frames."""
 
 from __future__ import annotations
 
@@ -7,6 +8,7 @@ from collections.abc import Iterator
 from dataclasses import replace
 
 import cv2
+import numpy as np
 
 from app.sources.base import FrameSource, SourceItem
 
@@ -31,6 +33,49 @@ class JpegSource:
                 continue
             image = cv2.imdecode(buf, cv2.IMREAD_UNCHANGED)
             yield replace(item, frame=replace(item.frame, image=image))
+
+    def close(self) -> None:
+        self._source.close()
+
+
+class H264Source:
+    """Wraps ``source``: every frame goes through a live-stream H.264 encoder (the stream sink's:
+    libx264 ultrafast / zerolatency, one keyframe a second) at ``bitrate_kbps`` and a decoder, as a
+    camera streaming RTP/RTSP delivers it."""
+
+    def __init__(self, source: FrameSource, bitrate_kbps: int) -> None:
+        if bitrate_kbps < 1:
+            raise ValueError(f"H.264 bitrate must be at least 1 kbit/s, got {bitrate_kbps}")
+        self._source = source
+        self.bitrate_kbps = bitrate_kbps
+        self.info = source.info
+        self.warnings = source.warnings
+
+    def __iter__(self) -> Iterator[SourceItem]:
+        import av
+
+        from app.sinks.h264 import CLOCK_HZ, EncoderSettings, H264Encoder
+
+        fps = self.info.fps if self.info.fps and self.info.fps > 0 else 30.0
+        encoder = H264Encoder(EncoderSettings(fps=fps, bitrate_kbps=self.bitrate_kbps))
+        decoder = av.CodecContext.create("h264", "r")
+        try:
+            for n, item in enumerate(self._source):
+                img = item.frame.image
+                grey = img.ndim == 2
+                h, w = img.shape[:2]
+                units = encoder.encode(
+                    cv2.cvtColor(img, cv2.COLOR_GRAY2BGR) if grey else img, round(n * CLOCK_HZ / fps)
+                )
+                frames = [f for u in units for f in decoder.decode(av.Packet(u.data))]
+                if not frames:  # the encoder held the frame back (it does not with zerolatency)
+                    yield item
+                    continue
+                out = frames[-1].to_ndarray(format="bgr24")[:h, :w]
+                out = cv2.cvtColor(out, cv2.COLOR_BGR2GRAY) if grey else np.ascontiguousarray(out)
+                yield replace(item, frame=replace(item.frame, image=out))
+        finally:
+            encoder.close()
 
     def close(self) -> None:
         self._source.close()

@@ -38,11 +38,17 @@ HEAD = [
 
 
 def run_clips(
-    cfg: AppConfig, clips: list, duration_s: float | None, on_pipeline=None, jpeg_quality: int | None = None
+    cfg: AppConfig,
+    clips: list,
+    duration_s: float | None,
+    on_pipeline=None,
+    jpeg_quality: int | None = None,
+    h264_kbps: int | None = None,
 ) -> list[SimRun]:
     """One :class:`SimRun` per clip, ground truth cut to the frames the pipeline saw
     (``on_pipeline(name, pipeline)``: called before each clip runs, e.g. to wrap a stage; with
-    ``jpeg_quality`` every frame is JPEG-compressed first, as an MJPEG camera stream delivers it)."""
+    ``jpeg_quality`` every frame is JPEG-compressed first, as an MJPEG camera stream delivers it; with
+    ``h264_kbps`` it goes through a live H.264 encoder at that bitrate, as an RTP/RTSP camera's does)."""
     from app.sources.video_source import VideoFileSource
     from evaluation.real_clips import clip_sequence
     from evaluation.sequences import Sequence
@@ -56,6 +62,10 @@ def run_clips(
             from bench.compressed_source import JpegSource
 
             src = JpegSource(src, jpeg_quality)
+        if h264_kbps is not None:
+            from bench.compressed_source import H264Source
+
+            src = H264Source(src, h264_kbps)
         pipeline = build_pipeline(run_cfg, clip.modality)
         if on_pipeline is not None:
             on_pipeline(clip.name, pipeline)
@@ -108,6 +118,7 @@ def run(
     root: Path | None = None,
     limit: int = 0,
     jpeg_quality: int | None = None,
+    h264_kbps: int | None = None,
 ) -> tuple[dict[str, Any], str]:
     """Every validation clip of ``sensors``; a row per sensor and per (sensor, class); with
     ``jpeg_quality``, every frame JPEG-compressed at that quality first."""
@@ -120,7 +131,7 @@ def run(
         clips = sorted((c for c in val if c.sensor == sensor), key=lambda c: c.name)[: limit or None]
         if not clips:
             continue
-        runs = run_clips(cfg, clips, duration_s, jpeg_quality=jpeg_quality)
+        runs = run_clips(cfg, clips, duration_s, jpeg_quality=jpeg_quality, h264_kbps=h264_kbps)
         rows.append(_row(sensor, "all", runs, thr))
         by_class: dict[str, list[SimRun]] = {}
         for clip, r in zip(clips, runs, strict=True):
@@ -129,6 +140,8 @@ def run(
     span = "whole clips" if duration_s is None else f"first {duration_s:g} s of each"
     if jpeg_quality is not None:
         span += f", every frame JPEG-compressed at quality {jpeg_quality}"
+    if h264_kbps is not None:
+        span += f", every frame through a live H.264 encoder at {h264_kbps} kbit/s"
     md = (
         f"## Real validation clips ({span}; drone-detection-dataset, held out by clip)\n\n"
         f"Recall/Precision: the thesis's 3 px centre rule on the detections scored >= {thr:g} (the "
@@ -139,6 +152,7 @@ def run(
     data = {
         "duration_s": duration_s,
         "jpeg_quality": jpeg_quality,
+        "h264_kbps": h264_kbps,
         "rows": [dict(zip(HEAD, r, strict=True)) for r in rows],
     }
     return data, md

@@ -216,6 +216,13 @@ def register(sub: argparse._SubParsersAction) -> None:
         default=None,
         help="real: JPEG-compress every frame at this quality first, as an MJPEG camera stream delivers it",
     )
+    p.add_argument(
+        "--h264-kbps",
+        type=number(1, 100000, integer=True),
+        default=None,
+        help="real: pass every frame through a live H.264 encoder at this bitrate first, as an RTP/RTSP "
+        "camera stream delivers it",
+    )
     p.add_argument("--sizes", help="WxH,WxH... frame sizes (stages; default 360x360,640x512,1280x720)")
     p.add_argument(
         "--modality",
