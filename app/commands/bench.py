@@ -83,7 +83,11 @@ def _run(args: argparse.Namespace) -> int:
             from bench import real_clips
 
             data, md = real_clips.run(
-                cfg, duration_s=duration, limit=args.limit, jpeg_quality=args.jpeg_quality
+                cfg,
+                duration_s=duration,
+                limit=args.limit,
+                jpeg_quality=args.jpeg_quality,
+                h264_kbps=args.h264_kbps,
             )
         elif what == "ablation":
             from bench import ablation

@@ -109,3 +109,32 @@ def test_bench_real_command_prints_the_table_and_writes_files(
     text = capsys.readouterr().out
     assert "whole clips" in text and "| IR | all | 2 | 48 |" in text
     assert (out / "real.md").is_file() and (out / "real.json").is_file()
+
+
+@pytest.mark.parametrize(
+    ("flags", "says"),
+    [
+        (["--jpeg-quality", "60"], "every frame JPEG-compressed at quality 60"),
+        (["--h264-kbps", "300"], "every frame through a live H.264 encoder at 300 kbit/s"),
+    ],
+)
+def test_bench_real_runs_the_clips_through_the_codec_asked_for(
+    fake_root, tmp_path, blob_pipeline, monkeypatch, capsys, flags, says
+):
+    """The codec flags reach the clips: the pipeline sees the codec's frames, and the table says so."""
+    from app.cli import main
+    from bench import compressed_source
+
+    seen: list[str] = []
+    for cls in (compressed_source.JpegSource, compressed_source.H264Source):
+        orig = cls.__iter__
+
+        def spy(self, orig=orig, name=cls.__name__):
+            seen.append(name)
+            return orig(self)
+
+        monkeypatch.setattr(cls, "__iter__", spy)
+    monkeypatch.setenv("EYEINSKY_REAL_DATA", str(fake_root))
+    assert main(["bench", "real", "--duration", "0", "--out", str(tmp_path / "b"), *flags]) == 0
+    assert says in capsys.readouterr().out
+    assert seen and set(seen) == {"JpegSource" if "--jpeg-quality" in flags else "H264Source"}
