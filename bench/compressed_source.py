@@ -13,16 +13,27 @@ import numpy as np
 from app.sources.base import FrameSource, SourceItem
 
 
-class JpegSource:
+class _Wrapped:
+    """A source that yields ``source``'s items with other images: its info, warnings and close are the
+    wrapped source's."""
+
+    def __init__(self, source: FrameSource) -> None:
+        self._source = source
+        self.info = source.info
+        self.warnings = source.warnings
+
+    def close(self) -> None:
+        self._source.close()
+
+
+class JpegSource(_Wrapped):
     """Wraps ``source``: every frame's image is JPEG-encoded at ``quality`` (1-100) and decoded again."""
 
     def __init__(self, source: FrameSource, quality: int) -> None:
         if not 1 <= quality <= 100:
             raise ValueError(f"JPEG quality must be 1-100, got {quality}")
-        self._source = source
+        super().__init__(source)
         self.quality = quality
-        self.info = source.info
-        self.warnings = source.warnings
 
     def __iter__(self) -> Iterator[SourceItem]:
         params = [cv2.IMWRITE_JPEG_QUALITY, self.quality]
@@ -34,11 +45,8 @@ class JpegSource:
             image = cv2.imdecode(buf, cv2.IMREAD_UNCHANGED)
             yield replace(item, frame=replace(item.frame, image=image))
 
-    def close(self) -> None:
-        self._source.close()
 
-
-class H264Source:
+class H264Source(_Wrapped):
     """Wraps ``source``: every frame goes through a live-stream H.264 encoder (the stream sink's:
     libx264 ultrafast / zerolatency, one keyframe a second) at ``bitrate_kbps`` and a decoder, as a
     camera streaming RTP/RTSP delivers it."""
@@ -46,10 +54,8 @@ class H264Source:
     def __init__(self, source: FrameSource, bitrate_kbps: int) -> None:
         if bitrate_kbps < 1:
             raise ValueError(f"H.264 bitrate must be at least 1 kbit/s, got {bitrate_kbps}")
-        self._source = source
+        super().__init__(source)
         self.bitrate_kbps = bitrate_kbps
-        self.info = source.info
-        self.warnings = source.warnings
 
     def __iter__(self) -> Iterator[SourceItem]:
         import av
@@ -76,6 +82,3 @@ class H264Source:
                 yield replace(item, frame=replace(item.frame, image=out))
         finally:
             encoder.close()
-
-    def close(self) -> None:
-        self._source.close()
