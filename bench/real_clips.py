@@ -15,6 +15,7 @@ from typing import Any
 from app.config import AppConfig
 from app.runtime.build import build_pipeline
 from bench.common import SimRun, md_table, run_sequence
+from bench.compressed_source import H264Source, JpegSource
 
 HEAD = [
     "sensor",
@@ -59,12 +60,8 @@ def run_clips(
         run_cfg = cfg.model_copy(update={"runtime": cfg.runtime.model_copy(update={"max_frames": frames})})
         src = VideoFileSource(clip.video_path, clip.modality)
         if jpeg_quality is not None:
-            from bench.compressed_source import JpegSource
-
             src = JpegSource(src, jpeg_quality)
         if h264_kbps is not None:
-            from bench.compressed_source import H264Source
-
             src = H264Source(src, h264_kbps)
         pipeline = build_pipeline(run_cfg, clip.modality)
         if on_pipeline is not None:
@@ -121,7 +118,7 @@ def run(
     h264_kbps: int | None = None,
 ) -> tuple[dict[str, Any], str]:
     """Every validation clip of ``sensors``; a row per sensor and per (sensor, class); with
-    ``jpeg_quality``, every frame JPEG-compressed at that quality first."""
+    ``jpeg_quality`` / ``h264_kbps``, every frame through that codec first (:func:`run_clips`)."""
     from evaluation import real_footage as rf
 
     _, val = rf.split_clips(rf.read_manifest(root))
