@@ -160,6 +160,20 @@ class RuntimeConfig(StrictModel):
         "take longer than the camera's frame interval, and back on once they fit with it "
         "(app/runtime/load_shedding.py); files and the simulator always run it as configured",
     )
+    overlap_egomotion: bool = Field(
+        True,
+        description="run the ego-motion stage on a worker thread while the detector runs on the same "
+        "frame (the two are independent; the flow fills the cores the detector leaves idle between its "
+        "parallel sections); the results are the same either way, only the frame time differs",
+    )
+    opencv_threads: int | None = Field(
+        1,
+        ge=1,
+        description="OpenCV's worker threads for the whole process (cv2.setNumThreads); its pool busy-waits "
+        "for work and then competes with onnxruntime's threads for the cores, so 1 runs each OpenCV call on "
+        "the thread that makes it (the ego-motion worker beside the detector); null leaves OpenCV's own "
+        "default of one per core",
+    )
 
 
 class ActiveProfile(StrictModel):

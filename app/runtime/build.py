@@ -40,13 +40,20 @@ def build_classifier(cfg: AppConfig, modality: Modality, warnings: list[str] | N
 
 
 def build_pipeline(cfg: AppConfig, modality: Modality, warnings: list[str] | None = None) -> Pipeline:
-    """The five stages for one camera of ``modality``, configured from ``cfg``."""
+    """The five stages for one camera of ``modality``, configured from ``cfg``.
+
+    Also applies ``runtime.opencv_threads``, which is process-wide: the stages' threading is fixed here.
+    """
+    import cv2
+
     from perception.detection import build_detector
     from perception.egomotion import EgoMotionEstimator
     from perception.geometry import TargetGeometry
     from perception.tracking import ByteTracker
     from perception.tracking.appearance import box_contrast
 
+    if cfg.runtime.opencv_threads is not None:
+        cv2.setNumThreads(cfg.runtime.opencv_threads)
     return Pipeline(
         egomotion=EgoMotionEstimator(cfg.egomotion),
         detector=build_detector(cfg.detector, modality, root=REPO_ROOT),
@@ -54,6 +61,7 @@ def build_pipeline(cfg: AppConfig, modality: Modality, warnings: list[str] | Non
         classifier=build_classifier(cfg, modality, warnings),
         geometry=TargetGeometry(cfg.geometry),
         appearance=box_contrast if cfg.tracker.reentry.appearance_weight > 0 else None,
+        overlap_egomotion=cfg.runtime.overlap_egomotion,
     )
 
 

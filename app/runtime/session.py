@@ -278,6 +278,7 @@ def run_session(
             )
     finally:
         source.close()
+        pipeline.close()
         for s in opened:
             try:
                 s.close()
