@@ -17,13 +17,23 @@ def test_stage_benchmark_measures_every_stage():
     assert set(st) == set(stages.STAGE_KEYS)
     for k in stages.STAGE_KEYS:
         assert st[k]["n"] == 8 and 0 <= st[k]["p50"] <= st[k]["p99"]
-    # the pipeline total is the sum of its stages, and a frame is the total plus the sink hand-off
+    # Ego-motion runs beside the detector by default: the total is the longer of the two plus the
+    # stages after them, and at most the sum of all; a frame is the total plus the sink hand-off.
     parts = sum(st[k]["mean"] for k in ("egomotion", "detect", "track", "classify", "geometry"))
-    assert st["total"]["mean"] == pytest.approx(parts, rel=0.05, abs=0.05)
+    after = sum(st[k]["mean"] for k in ("track", "classify", "geometry"))
+    longer = max(st["egomotion"]["mean"], st["detect"]["mean"])
+    assert longer + after - 0.05 <= st["total"]["mean"] <= parts * 1.05 + 0.05
     assert st["frame"]["mean"] == pytest.approx(st["total"]["mean"] + st["sinks"]["mean"], rel=0.01)
     assert r["fps_median"] == pytest.approx(1000 / st["frame"]["p50"])
     assert r["cpu_ms_per_frame"] > 0
     assert r["cpu_steal"] is None or 0.0 <= r["cpu_steal"] <= 1.0
+
+
+def test_in_sequence_the_total_is_the_sum_of_the_stages():
+    cfg = load_app_config(None, {"runtime": {"overlap_egomotion": False}})
+    st = stages.bench_size(cfg, 160, 128, frames=8, scenario="S1", modality="rgb", warmup=2)["stages_ms"]
+    parts = sum(st[k]["mean"] for k in ("egomotion", "detect", "track", "classify", "geometry"))
+    assert st["total"]["mean"] == pytest.approx(parts, rel=0.05, abs=0.05)
 
 
 def test_sizes_option_parses_and_names_bad_entries():
