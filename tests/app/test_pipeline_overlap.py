@@ -2,17 +2,12 @@
 
 from __future__ import annotations
 
-import threading
-
 import cv2
 import numpy as np
-import pytest
 
 from app.config import load_app_config
 from app.runtime.build import build_pipeline
-from app.runtime.pipeline import Pipeline
 from app.sources.factory import open_source
-from perception.types import CameraIntrinsics, Detection, Frame, Homography
 
 
 def _run(overlap: bool, opencv_threads: int, frames: int = 45):
@@ -51,62 +46,6 @@ def test_overlapped_single_threaded_opencv_gives_the_same_homographies_and_track
             np.testing.assert_array_equal(b_s, b_o)
     assert moved > 20, "the scenario's camera must move for the comparison to mean anything"
     assert any(t for _, t in seq), "and it must have tracks"
-
-
-class _ThreadRecordingEgo:
-    def __init__(self, fail: bool = False):
-        self.threads: list[str] = []
-        self.fail = fail
-
-    def update(self, frame, attitude, exclude_boxes=None):
-        self.threads.append(threading.current_thread().name)
-        if self.fail:
-            raise RuntimeError("flow failed")
-        return Homography.identity()
-
-
-class _OneBox:
-    def detect(self, frame):
-        return [Detection(np.array([40.0, 40.0, 48.0, 46.0]), 0.9)]
-
-
-class _NoTracks:
-    def update(self, dets, H, timestamp, image_size=None):  # noqa: N803
-        return []
-
-
-class _Pass:
-    def update(self, frame, tracks):
-        return tracks
-
-    def annotate(self, track, frame, attitude, position):
-        return track
-
-
-def _frame(i: int = 0) -> Frame:
-    k = CameraIntrinsics.from_hfov(64, 64, 1.0)
-    return Frame(np.full((64, 64, 3), 200, np.uint8), i / 30.0, i, "rgb", k)
-
-
-def test_overlap_runs_ego_motion_on_one_worker_thread_and_close_stops_it():
-    ego = _ThreadRecordingEgo()
-    p = Pipeline(ego, _OneBox(), _NoTracks(), _Pass(), _Pass(), overlap_egomotion=True)
-    for i in range(3):
-        r = p.process(_frame(i))
-        assert set(r.timings_ms) >= {"egomotion", "detect", "total"}
-    assert len(set(ego.threads)) == 1 and ego.threads[0] != threading.current_thread().name
-    p.close()
-    assert not any(t.name.startswith("egomotion") for t in threading.enumerate())
-    Pipeline(ego, _OneBox(), _NoTracks(), _Pass(), _Pass()).process(_frame())
-    assert ego.threads[-1] == threading.current_thread().name
-
-
-def test_an_ego_motion_failure_on_the_worker_reaches_the_caller():
-    ego = _ThreadRecordingEgo(fail=True)
-    p = Pipeline(ego, _OneBox(), _NoTracks(), _Pass(), _Pass(), overlap_egomotion=True)
-    with pytest.raises(RuntimeError, match="flow failed"):
-        p.process(_frame())
-    p.close()
 
 
 def test_the_default_config_overlaps_ego_motion_with_opencv_on_one_thread():

@@ -1,8 +1,12 @@
-"""The pipeline hands the tracker each detection's appearance when the tracker uses it."""
+"""The pipeline: each detection's appearance reaches the tracker when it uses it, and ego-motion on its
+worker thread beside the detector (the results' equality is in test_pipeline_overlap.py)."""
 
 from __future__ import annotations
 
+import threading
+
 import numpy as np
+import pytest
 
 from app.config import load_app_config
 from app.runtime.build import build_pipeline
@@ -66,3 +70,36 @@ def test_the_built_pipeline_measures_appearance_as_the_tracker_config_says():
         }
     )
     assert build_pipeline(off, "rgb").appearance is None
+
+
+class _ThreadRecordingEgo:
+    def __init__(self, fail: bool = False):
+        self.threads: list[str] = []
+        self.fail = fail
+
+    def update(self, frame, attitude, exclude_boxes=None):
+        self.threads.append(threading.current_thread().name)
+        if self.fail:
+            raise RuntimeError("flow failed")
+        return Homography.identity()
+
+
+def test_overlap_runs_ego_motion_on_one_worker_thread_and_close_stops_it():
+    ego = _ThreadRecordingEgo()
+    p = Pipeline(ego, _OneBox(), _Seen(), _Pass(), _Pass(), overlap_egomotion=True)
+    for _ in range(3):
+        r = p.process(_frame())
+        assert set(r.timings_ms) >= {"egomotion", "detect", "total"}
+    assert len(set(ego.threads)) == 1 and ego.threads[0] != threading.current_thread().name
+    p.close()
+    assert not any(t.name.startswith("egomotion") for t in threading.enumerate())
+    Pipeline(ego, _OneBox(), _Seen(), _Pass(), _Pass()).process(_frame())
+    assert ego.threads[-1] == threading.current_thread().name
+
+
+def test_an_ego_motion_failure_on_the_worker_reaches_the_caller():
+    ego = _ThreadRecordingEgo(fail=True)
+    p = Pipeline(ego, _OneBox(), _Seen(), _Pass(), _Pass(), overlap_egomotion=True)
+    with pytest.raises(RuntimeError, match="flow failed"):
+        p.process(_frame())
+    p.close()
