@@ -250,7 +250,8 @@ def _stages(st: dict[str, Any], plot_dir: Path, plt) -> list[str]:
         "## Latency per stage",
         "",
         _provenance(st, "eyeinsky bench stages"),
-        f"sim:{st.get('scenario', 'M2')} frames, {st.get('modality', 'rgb')}; stages in ms.",
+        f"sim:{st.get('scenario', 'M2')} frames, {st.get('modality', 'rgb')}; stages in ms (ego-motion runs "
+        "beside the detector, so the total is less than the stages' sum).",
         "",
         _table(["size", "stage", "mean ms", "p50 ms", "p99 ms"], rows),
         "",
