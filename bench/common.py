@@ -160,6 +160,7 @@ def run_sequence(
         stats = run_loop(source, pipeline, [sink], on_item=on_item, max_frames=cfg.runtime.max_frames)
     finally:
         source.close()
+        pipeline.close()  # its ego-motion worker thread
     n = stats.frames
     return SimRun(
         name=name,

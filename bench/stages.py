@@ -74,6 +74,7 @@ def bench_size(
             t0, c0, host0 = time.perf_counter(), time.process_time(), cpu_times()
             stats = run_loop(src, pipeline, sinks, shedder=shedder)
         finally:
+            pipeline.close()
             for s in sinks:
                 s.close()
             wall_incl_close = time.perf_counter() - t0
