@@ -86,19 +86,18 @@ class Pipeline:
         clock = self.clock
         t0 = clock()
         # Last frame's targets move by themselves: keep them out of the background-motion fit.
+        pending = None
         if self.overlap_egomotion:
             if self._pool is None:
                 self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="egomotion")
             pending = self._pool.submit(self._egomotion, frame, attitude, self._last_boxes)
-            t1 = clock()
-            dets = self._detect(frame)
-            t_det = clock()
-            H, ego_ms = pending.result()  # noqa: N806  (re-raises the stage's exception here)
         else:
             H, ego_ms = self._egomotion(frame, attitude, self._last_boxes)  # noqa: N806
-            t1 = clock()
-            dets = self._detect(frame)
-            t_det = clock()
+        t1 = clock()
+        dets = self._detect(frame)
+        t_det = clock()
+        if pending is not None:
+            H, ego_ms = pending.result()  # noqa: N806  (re-raises the stage's exception here)
         t2 = clock()
         h, w = frame.image.shape[:2]
         tracks = self.tracker.update(dets, H, frame.timestamp, (w, h))
