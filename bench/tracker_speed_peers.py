@@ -11,7 +11,10 @@ same three conditions, so the comparison is of trackers:
 - ``back-to-back``: nothing between two calls (the code's own cost, caches warm);
 - ``encoder``: the classifier's encoder embeds one crop per target between calls, as in
   ``bench targets`` and in the pipeline;
-- ``idle``: the thread sleeps ``--idle-ms`` between calls (a frame period with the core given away).
+- ``idle``: the thread sleeps ``--idle-ms`` between calls (a frame period with the core given away);
+- ``spin`` (asked for with ``--conditions``): the thread spins on the clock for ``--idle-ms``, keeping
+  the core and touching almost no memory. If the tracker is slower after it than back to back, what
+  evicted its code and data was not our work but the time that passed on a shared core.
 
 Peers need the optional ``peers`` extra (see docs/TRACKING.md); without it only ours is timed::
 
@@ -35,7 +38,8 @@ from bench.common import md_table
 from bench.tracker_alone import WARMUP, scene
 from perception.types import Homography
 
-CONDITIONS = ("back-to-back", "encoder", "idle")
+CONDITIONS = ("back-to-back", "encoder", "idle", "spin")
+DEFAULT_CONDITIONS = CONDITIONS[:3]
 DEFAULT_PEERS = (
     "trackers ByteTrack",
     "trackers ByteTrack+H",
@@ -51,6 +55,14 @@ def gap_work(condition: str, n: int, idle_ms: float, encoder: Any) -> Callable[[
         return lambda: None
     if condition == "idle":
         return lambda: time.sleep(idle_ms / 1e3)
+    if condition == "spin":
+
+        def spin() -> None:
+            end = time.perf_counter() + idle_ms / 1e3
+            while time.perf_counter() < end:
+                pass
+
+        return spin
     if condition == "encoder":
         if encoder is None:
             raise ValueError("the encoder condition needs the classifier's encoder model")
@@ -87,7 +99,7 @@ def factories(cfg: Any, peers: list[str]) -> dict[str, Callable[[], Any]]:
 
 
 def run(
-    n: int, frames: int, rounds: int, idle_ms: float, peers: list[str], conditions=CONDITIONS
+    n: int, frames: int, rounds: int, idle_ms: float, peers: list[str], conditions=DEFAULT_CONDITIONS
 ) -> tuple[dict[str, dict[str, list[float]]], dict[str, int]]:
     """Every tracker under every condition, ``rounds`` times interleaved: per tracker and condition the
     per-round wall p50s (µs), and per tracker the tracks it reported on the last frame."""
@@ -130,15 +142,25 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--targets", type=int, default=20, help="targets in the scene")
     p.add_argument("--frames", type=int, default=150, help="timed frames per run")
     p.add_argument("--rounds", type=int, default=3, help="interleaved rounds (the median is reported)")
-    p.add_argument("--idle-ms", type=float, default=10.0, help="the idle condition's sleep between calls")
+    p.add_argument(
+        "--idle-ms", type=float, default=10.0, help="the idle and spin conditions' gap between calls"
+    )
+    p.add_argument(
+        "--conditions",
+        default=",".join(DEFAULT_CONDITIONS),
+        help=f"comma-separated, of {', '.join(CONDITIONS)}",
+    )
     p.add_argument("--peers", default=",".join(DEFAULT_PEERS), help="comma-separated peer names, or none")
     args = p.parse_args(argv)
     peers = [] if args.peers == "none" else [s.strip() for s in args.peers.split(",") if s.strip()]
-    times, tracks = run(args.targets, args.frames, args.rounds, args.idle_ms, peers)
+    conditions = tuple(c.strip() for c in args.conditions.split(",") if c.strip())
+    for c in conditions:
+        gap_work(c, 1, 0.0, object())  # an unknown name stops here, before any tracker runs
+    times, tracks = run(args.targets, args.frames, args.rounds, args.idle_ms, peers, conditions)
     missing = [s for s in peers if s not in times]
     print(
         f"## Tracker cost by what runs between calls ({args.targets} targets, {args.frames} frames, "
-        f"median of {args.rounds} rounds; idle = {args.idle_ms:g} ms asleep)\n"
+        f"median of {args.rounds} rounds; idle / spin = {args.idle_ms:g} ms asleep / spinning)\n"
     )
     print(table(times, tracks))
     if missing:

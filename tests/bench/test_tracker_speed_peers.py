@@ -28,14 +28,17 @@ def test_what_runs_between_calls_does_not_change_the_tracks():
         p50, last = speed.time_tracker(Ours(cfg, 30.0), frames, between)
         reported.append([(i, box.tolist(), score) for i, box, score in last])
         assert p50 > 0
-    assert reported[0] == reported[1] == reported[2] and len(reported[0]) == 6
+    assert all(r == reported[0] for r in reported) and len(reported[0]) == 6
     assert encoder_calls == [6] * len(frames)  # one crop per target, before every call
 
 
-def test_the_idle_condition_sleeps_and_unknown_names_are_refused():
-    t0 = time.perf_counter()
-    speed.gap_work("idle", 1, 20.0, None)()
-    assert time.perf_counter() - t0 >= 0.019
+def test_idle_sleeps_spin_keeps_the_core_and_unknown_names_are_refused():
+    for condition in ("idle", "spin"):
+        t0, c0 = time.perf_counter(), time.thread_time()
+        speed.gap_work(condition, 1, 20.0, None)()
+        wall, cpu = time.perf_counter() - t0, time.thread_time() - c0
+        assert wall >= 0.019
+        assert (cpu > 0.5 * wall) == (condition == "spin")  # asleep gives the core away, spinning keeps it
     with pytest.raises(ValueError, match="unknown condition"):
         speed.gap_work("busy", 1, 1.0, None)
     with pytest.raises(ValueError, match="needs the classifier"):
