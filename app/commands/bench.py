@@ -30,7 +30,7 @@ def _run(args: argparse.Namespace) -> int:
         if not args.recordings:
             print("error: bench trackers needs --recordings FILE[,FILE...] (bench.tracker_replay record)")
             return 1
-        return trackers.main([*args.recordings.split(","), "--peers", args.peers])
+        return trackers.main([*args.recordings.split(","), "--peers", args.peers, *_sets(args.set)])
     attitude_errors = _attitude_errors(args)  # before any work: a bad flag is a one-line error
     overrides: dict = {"runtime": {"progress": False}}
     if args.fps is not None:
@@ -93,7 +93,7 @@ def _run(args: argparse.Namespace) -> int:
             from bench import ablation
 
             if args.recordings:  # the bar from recorded runs (bench.tracker_replay record)
-                data, md = ablation.run_replays(Path(args.recordings), seeds=_seeds(args.seeds))
+                data, md = ablation.run_replays(Path(args.recordings), _seeds(args.seeds), args.set)
             else:
                 data, md = ablation.run(
                     cfg,
@@ -159,6 +159,11 @@ def _attitude_errors(args: argparse.Namespace):
             raise ConfigError(f"{flag} {given}: as source.{key} = {value}: {why}") from None
     e = AttitudeErrors(*(v for _, v in flags.values()))
     return None if e.exact else e
+
+
+def _sets(settings: list[str]) -> list[str]:
+    """``--set`` overrides as bench.trackers' arguments."""
+    return [a for kv in settings for a in ("--set", kv)]
 
 
 def _seeds(text: str | None) -> list[int] | None:
@@ -260,6 +265,14 @@ def register(sub: argparse._SubParsersAction) -> None:
         "PREFIX_imuflow_sSEED.pkl recordings (bench.tracker_replay record), replayed instead of rendered",
     )
     p.add_argument("--seeds", help="ablation --recordings: seeds to use, e.g. 1001-1005 or 1001,1003")
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="ablation --recordings, trackers: a tracker setting over today's defaults, e.g. "
+        "reentry.max_s=0 (repeatable)",
+    )
     p.add_argument(
         "--peers", default="all", help="trackers: all (installed), none, or names (bench.trackers)"
     )

@@ -40,3 +40,27 @@ def test_one_switch_per_scenario_passes(tmp_path):
     data, md = run_replays(tmp_path)
     assert data["idsw_mean_per_scenario"] == {"M M1": 1.0}
     assert "0 of 1 scenarios over 1.0" in md and "PASS" in md.splitlines()[-1]
+
+
+def test_a_tracker_setting_from_the_command_line_reaches_the_replays(tmp_path, capsys):
+    """A lost buffer longer than the 6-s gap keeps the track in the association: no switch."""
+    from app.cli import main
+
+    save({"M1": _recording(gaps=1)}, tmp_path / "M_imuflow_s0.pkl")
+    assert run_replays(tmp_path)[0]["idsw_mean_per_scenario"] == {"M M1": 1.0}
+    data, _ = run_replays(tmp_path, None, ["max_lost_s=10"])
+    assert data["idsw_mean_per_scenario"] == {"M M1": 0.0}
+    args = [
+        "bench",
+        "ablation",
+        "--recordings",
+        str(tmp_path),
+        "--set",
+        "max_lost_s=10",
+        "--out",
+        str(tmp_path / "o2"),
+    ]
+    assert main(args) == 0
+    assert "0 of 1 scenarios over 1.0" in capsys.readouterr().out
+    assert main([*args[:-2], "--set", "no_such_setting=1", "--out", str(tmp_path / "o3")]) != 0
+    assert "no_such_setting" in capsys.readouterr().err

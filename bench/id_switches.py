@@ -1,0 +1,123 @@
+"""Where a tracker's ID switches are: each one with its frame, the true object, and the track IDs before
+and after.
+
+trackeval's CLEAR metrics count the switches; this finds them, by the same rule. In each frame, true
+objects and reported tracks are paired by the Hungarian method over IoU of at least 0.5. A pair that
+continues from the previous frame is preferred. A switch is a true object paired with a track other
+than the last one it was paired with (in any earlier frame). So the counts here equal the IDSW of
+``bench accuracy``, ``bench ablation`` and ``bench trackers`` on the same run. A recording of the tracker's
+inputs (``python -m bench.tracker_replay record``) is replayed under today's tracker, or with
+``--set`` overrides, and each switch is printed::
+
+    python -m bench.id_switches work/rec/rgb_imuflow_s1001.pkl --scenarios M7,S8 [--no-homography]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+from evaluation import Sequence
+from perception.tracking.costs import iou_matrix
+
+MATCH_IOU = 0.5  # CLEAR's threshold
+
+
+@dataclass(frozen=True)
+class IdSwitch:
+    """One ID switch: ``truth`` was last paired with track ``before`` (in frame ``before_frame``) and
+    is paired with track ``after`` in ``frame``."""
+
+    frame: int
+    truth: int
+    before: int
+    before_frame: int
+    after: int
+    before_still_reported: bool  # the old track is reported in this frame too (it moved to another object)
+    truth_box: tuple[float, float, float, float]
+
+
+def _by_frame(seq: Sequence) -> dict[int, list]:
+    out: dict[int, list] = {}
+    for b in seq.boxes:
+        out.setdefault(b.frame, []).append(b)
+    return out
+
+
+def locate(gt: Sequence, pred: Sequence, iou: float = MATCH_IOU) -> list[IdSwitch]:
+    """Every ID switch of ``pred`` against ``gt``, in frame order (trackeval CLEAR's pairing rule)."""
+    gts, preds = _by_frame(gt), _by_frame(pred)
+    last: dict[int, tuple[int, int]] = {}  # truth -> (track, frame) of its last pairing
+    prev_step: dict[int, int] = {}  # truth -> track paired in the previous frame
+    out: list[IdSwitch] = []
+    for f in range(gt.frame_count(pred)):
+        g, p = gts.get(f, []), preds.get(f, [])
+        step: dict[int, int] = {}
+        if g and p:
+            sim = iou_matrix(np.array([b.box for b in g], float), np.array([b.box for b in p], float))
+            cont = np.array([[prev_step.get(a.track_id) == b.track_id for b in p] for a in g])
+            score = np.where(sim >= iou - np.finfo(float).eps, 1000.0 * cont + sim, 0.0)
+            rows, cols = linear_sum_assignment(-score)
+            reported = {b.track_id for b in p}
+            for r, c in zip(rows, cols, strict=True):
+                if score[r, c] <= np.finfo(float).eps:
+                    continue
+                truth, track = g[r].track_id, p[c].track_id
+                if truth in last and last[truth][0] != track:
+                    before, when = last[truth]
+                    out.append(IdSwitch(f, truth, before, when, track, before in reported, tuple(g[r].box)))
+                last[truth] = (track, f)
+                step[truth] = track
+        prev_step = step
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Command line (see the module docstring)."""
+    from bench.tracker_replay import _base_settings, load, replay, tracker_config
+
+    p = argparse.ArgumentParser(prog="python -m bench.id_switches", description=__doc__.split("\n\n")[0])
+    p.add_argument("recording", help="a file written by bench.tracker_replay record / record-real")
+    p.add_argument("--scenarios", help="comma-separated names (default: every one in the recording)")
+    p.add_argument("--no-homography", action="store_true", help="replay with every homography dropped")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="tracker setting")
+    p.add_argument(
+        "--recorded-settings",
+        action="store_true",
+        help="start from the recording's own tracker settings instead of today's defaults",
+    )
+    args = p.parse_args(argv)
+    try:
+        recs = load(args.recording)
+        if args.scenarios:
+            names = [s.strip() for s in args.scenarios.split(",") if s.strip()]
+            if unknown := [n for n in names if n not in recs]:
+                raise ValueError(f"{args.recording}: no scenario {unknown}; it holds {list(recs)}")
+            recs = {n: recs[n] for n in names}
+        cfg = tracker_config(_base_settings(recs, not args.recorded_settings), args.set)
+    except (OSError, ValueError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+    if args.no_homography:
+        from bench.ablation import without_motion
+
+        recs = without_motion(recs)
+    for run in replay(recs, cfg):
+        switches = locate(run.gt, run.pred)
+        print(f"{run.name}: {len(switches)} ID switch(es)")
+        for s in switches:
+            moved = "still reported elsewhere" if s.before_still_reported else "not reported"
+            box = ", ".join(f"{v:.0f}" for v in s.truth_box)
+            print(
+                f"  frame {s.frame}: truth {s.truth} track {s.before} (last frame {s.before_frame}) -> "
+                f"{s.after}; track {s.before} {moved}; truth box ({box})"
+            )
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
