@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
+from common.errors import EyeInSkyError
 from evaluation import Sequence
 from perception.tracking.costs import iou_matrix
 
@@ -99,7 +100,7 @@ def main(argv: list[str] | None = None) -> int:
                 raise ValueError(f"{args.recording}: no scenario {unknown}; it holds {list(recs)}")
             recs = {n: recs[n] for n in names}
         cfg = tracker_config(_base_settings(recs, not args.recorded_settings), args.set)
-    except (OSError, ValueError) as exc:
+    except (EyeInSkyError, OSError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 1
     if args.no_homography:

@@ -62,3 +62,5 @@ def test_the_command_replays_a_recording_and_prints_each_switch(tmp_path, capsys
     assert "frame 81: truth 1 track 1 (last frame 19) -> 2; track 1 not reported" in out
     assert main([str(tmp_path / "rec.pkl"), "--scenarios", "M9"]) == 1
     assert "no scenario ['M9']" in capsys.readouterr().err
+    assert main([str(tmp_path / "rec.pkl"), "--set", "no_such_setting=1"]) == 1
+    assert "error: tracker: no_such_setting" in capsys.readouterr().err
