@@ -42,21 +42,15 @@ class IdSwitch:
     truth_box: tuple[float, float, float, float]
 
 
-def _by_frame(seq: Sequence) -> dict[int, list]:
-    out: dict[int, list] = {}
-    for b in seq.boxes:
-        out.setdefault(b.frame, []).append(b)
-    return out
-
-
 def locate(gt: Sequence, pred: Sequence, iou: float = MATCH_IOU) -> list[IdSwitch]:
     """Every ID switch of ``pred`` against ``gt``, in frame order (trackeval CLEAR's pairing rule)."""
-    gts, preds = _by_frame(gt), _by_frame(pred)
+    n = gt.frame_count(pred)
+    gts, preds = gt.by_frame(n), pred.by_frame(n)
     last: dict[int, tuple[int, int]] = {}  # truth -> (track, frame) of its last pairing
     prev_step: dict[int, int] = {}  # truth -> track paired in the previous frame
     out: list[IdSwitch] = []
-    for f in range(gt.frame_count(pred)):
-        g, p = gts.get(f, []), preds.get(f, [])
+    for f in range(n):
+        g, p = gts[f], preds[f]
         step: dict[int, int] = {}
         if g and p:
             sim = iou_matrix(np.array([b.box for b in g], float), np.array([b.box for b in p], float))

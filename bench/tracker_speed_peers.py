@@ -154,8 +154,8 @@ def main(argv: list[str] | None = None) -> int:
     args = p.parse_args(argv)
     peers = [] if args.peers == "none" else [s.strip() for s in args.peers.split(",") if s.strip()]
     conditions = tuple(c.strip() for c in args.conditions.split(",") if c.strip())
-    for c in conditions:
-        gap_work(c, 1, 0.0, object())  # an unknown name stops here, before any tracker runs
+    if unknown := [c for c in conditions if c not in CONDITIONS]:
+        p.error(f"unknown condition(s) {unknown}; known: {', '.join(CONDITIONS)}")
     times, tracks = run(args.targets, args.frames, args.rounds, args.idle_ms, peers, conditions)
     missing = [s for s in peers if s not in times]
     print(
