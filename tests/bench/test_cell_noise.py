@@ -1,0 +1,61 @@
+"""``bench.cell_noise``: the per-cell HOTA comparison of the ego-motion floor, against replays whose
+homographies carry extra sub-pixel noise (tracker replays of tiny hand-made recordings)."""
+
+import numpy as np
+
+from bench.cell_noise import jittered, main, measure, summary
+from bench.tracker_replay import Recording, save
+from evaluation import EvalBox, Sequence
+from perception.types import Detection, Homography
+
+SIZE = (360, 360)
+
+
+def _recording(n: int = 60) -> Recording:
+    """A lone drone 40 px right of the centre on a static camera whose homographies are the
+    identity, detected on every frame but every third (no box is reported then: HOTA about 2/3)."""
+    gt, inputs = [], []
+    for f in range(n):
+        box = (200.0, 170.0, 220.0, 180.0)
+        gt.append(EvalBox(frame=f, track_id=1, box=box))
+        dets = [] if f % 3 == 2 else [Detection(np.array(box), 0.9)]
+        inputs.append((dets, None if f == 0 else Homography(np.eye(3), "imu+flow", 1.0), f / 10, SIZE))
+    seq = Sequence("S1", gt, num_frames=n, meta={"camera": "Stationary", "description": "hover"})
+    return Recording("S1", inputs, gt=seq, detections=None, pred=Sequence("S1", [], num_frames=n))
+
+
+def test_jitter_moves_each_homography_by_a_seeded_translation_and_nothing_else():
+    rec = {"S1": _recording(400)}
+    a, b, c = jittered(rec, 0.5, 0)["S1"], jittered(rec, 0.5, 0)["S1"], jittered(rec, 0.5, 1)["S1"]
+    assert a.inputs[0][1] is None  # a frame without a homography keeps none
+    shifts = np.array([H.matrix[:2, 2] for _, H, _, _ in a.inputs[1:]])
+    assert np.allclose([H.matrix[:2, :2] for _, H, _, _ in a.inputs[1:]], np.eye(2))
+    assert 0.45 < shifts.std() < 0.55 and abs(shifts.mean()) < 0.06
+    assert np.array_equal(shifts, [H.matrix[:2, 2] for _, H, _, _ in b.inputs[1:]])  # same seed
+    assert not np.array_equal(shifts, [H.matrix[:2, 2] for _, H, _, _ in c.inputs[1:]])
+    assert [d for d, *_ in a.inputs] == [d for d, *_ in rec["S1"].inputs]  # detections untouched
+    assert rec["S1"].inputs[1][1].matrix[0, 2] == 0.0  # the original is not modified
+
+
+def test_sub_pixel_noise_leaves_a_steady_track_alone_and_a_gross_one_is_counted(tmp_path):
+    save({"S1": _recording()}, tmp_path / "S_imuflow_s0.pkl")
+    cells = measure([tmp_path / "S_imuflow_s0.pkl"], sigma_px=0.2, draws=2)
+    assert len(cells) == 1 and not cells[0].moving
+    h = cells[0].hota
+    assert h["imu+flow"] > 60 and h["jitter 0"] == h["imu+flow"] == h["jitter 1"] == h["none"]
+    data, md = summary(cells, 2)
+    assert all(not c["under"] for c in data["comparisons"].values())
+    # Homographies off by 30 px a frame carry the coasting track away from its drone on every miss.
+    cells = measure([tmp_path / "S_imuflow_s0.pkl"], sigma_px=30.0, draws=1)
+    data, md = summary(cells, 1)
+    assert cells[0].hota["jitter 0"] < 0.98 * cells[0].hota["imu+flow"]
+    under = data["comparisons"]["jitter 0 / imu+flow"]["under"]
+    assert [u[:2] for u in under] == [("S_imuflow_s0.pkl", "S1")]
+    assert "jitter 0 / imu+flow: S1 S_imuflow_s0.pkl" in md
+    assert "| jitter 0 / imu+flow | 0 / 0 | 0 | 0.00 | 1 / 1 |" in md
+
+
+def test_a_folder_without_recordings_is_one_error_line(tmp_path, capsys):
+    assert main([str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: no *_imuflow_s*.pkl recordings") and len(err.splitlines()) == 1
