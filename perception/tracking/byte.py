@@ -17,7 +17,8 @@ size and appearance memory (:mod:`.policies.memory`), re-find of tracks lost in 
 births of persistent low-score detections (:mod:`.policies.births`). A newborn track near where a
 lost one waits claims it and takes its ID once confirmed (:mod:`.policies.heirs`). After step 3 a
 track whose own box scored low gives a look-alike's box of another size back to the low stage
-(:mod:`.policies.own_box`).
+(:mod:`.policies.own_box`). After step 4 a track lost inside the box a neighbour took rides with it,
+and the pair share the boxes when it parts (:mod:`.policies.merged`, part of re-find).
 """
 
 from __future__ import annotations
@@ -34,10 +35,11 @@ from perception.tracking.motion import FollowHypothesis, HomographyTransformatio
 from perception.tracking.policies.births import BirthPolicy
 from perception.tracking.policies.heirs import HeirMatcher
 from perception.tracking.policies.memory import MemoryPolicy
+from perception.tracking.policies.merged import MergedPolicy
 from perception.tracking.policies.own_box import give_back
 from perception.tracking.policies.reentry import ReentryPolicy
 from perception.tracking.policies.refind import RefindPolicy
-from perception.tracking.state import TrackRecord, means_to_xyxy, xyxy_to_cxcywh
+from perception.tracking.state import TrackRecord, means_to_xyxy, valid_boxes, xyxy_to_cxcywh
 from perception.types import UNKNOWN_LABEL, Detection, Homography, Track, TrackState
 
 # Enum members as module constants: a class attribute lookup on the enum costs ~0.2 us, and the
@@ -61,17 +63,6 @@ class _Frame:
     settling: bool  # new tracks wait to be confirmed while the view settles after a jump
 
 
-def _valid_boxes(boxes: np.ndarray) -> np.ndarray | None:
-    """Which (N, 4) xyxy boxes are finite with positive width and height; None when all are."""
-    if len(boxes):
-        # Usually every box is: two reductions of the sizes say so (a NaN or an infinite corner
-        # makes a size NaN or infinite and fails them), else the box-by-box test.
-        wh = boxes[:, 2:] - boxes[:, :2]
-        if np.minimum.reduce(wh, axis=None) > 0 and np.maximum.reduce(wh, axis=None) < np.inf:
-            return None
-    return np.isfinite(boxes).all(axis=1) & (boxes[:, 2:] > boxes[:, :2]).all(axis=1)
-
-
 class ByteTracker:
     """Two-stage (BYTE) tracker over detections of one camera.
 
@@ -86,6 +77,7 @@ class ByteTracker:
         self.kf = BoxKalman(k.std_weight_position, k.std_weight_velocity, k.nominal_fps, k.min_noise_size_px)
         self.memory = MemoryPolicy(self.cfg.memory)
         self.refind = RefindPolicy(self.cfg.refind, self.cfg.max_lost_s)
+        self.merged = MergedPolicy(self.cfg.refind.merged, self.cfg.high_thresh)
         self.reentry = ReentryPolicy(self.cfg.reentry, self.cfg.motion)
         self.heirs = HeirMatcher(self.reentry, self.refind)
         self.births = BirthPolicy(self.cfg.births, self.cfg.new_track_thresh)
@@ -140,10 +132,13 @@ class ByteTracker:
         raw = self._predict(dt, frame)  # 1
         preds, refuted = self._warp(frame, raw, dt)  # 2
         matched, unmatched, left_high = self._associate_high(preds, frame)  # 3
-        matched += self._associate_low(preds, frame, unmatched)  # 4
+        matched += self._associate_low(preds, frame, unmatched, matched)  # 4
+        rows = (self._tracks, self._means, self._covs, preds.world)
+        matched, left_high = self.merged.part(*rows, matched, left_high, frame, self._clock)  # 4, parting
         tentative, left_high, unmatched_tentative = self._associate_tentative(preds, frame, left_high)  # 5
         matched += tentative
         self._update_matched(preds, frame, raw, matched)  # 6
+        self.merged.follow(self._tracks, self._means, self._clock)
         dead = self._handle_unmatched(matched, unmatched_tentative) | refuted
         self._births_and_deaths(preds, frame, left_high, dead, dt)  # 7
         return self._outputs()
@@ -168,7 +163,7 @@ class ByteTracker:
             scores = np.array([float(d.score) for d in dets])
         else:
             boxes, scores = np.zeros((0, 4)), np.zeros(0)
-        ok = _valid_boxes(boxes)
+        ok = valid_boxes(boxes)
         if jump := self.reentry.is_jump(motion, image_size):
             self._jump_clock = self._clock
         self.heirs.note_view(settling := self._clock - self._jump_clock < cfg.motion.jump_settle_s)
@@ -240,7 +235,7 @@ class ByteTracker:
         pool += [
             i
             for i, t in enumerate(self._tracks)
-            if t.state is _LOST and not t.claimed and not self._waits_for_heir(t)
+            if t.state is _LOST and not t.claimed and t.merge is None and not self._waits_for_heir(t)
         ]
         matched, unmatched, left = self._stage(preds, pool, frame, frame.high, self.cfg.match_thresh)
         c = self.cfg.cost
@@ -250,14 +245,18 @@ class ByteTracker:
             unmatched, left = sorted(unmatched + back_t), sorted(left + back_d)
         return matched, unmatched, left
 
-    def _associate_low(self, preds: Predictions, frame: _Frame, unmatched: list[int]) -> Matches:
-        """Step 4: the confirmed tracks still unmatched vs the low detections; those left are lost."""
+    def _associate_low(self, preds: Predictions, frame: _Frame, unmatched: list[int], high: Matches):
+        """Step 4: the confirmed tracks still unmatched vs the low detections; those left are lost
+        (inside the box a neighbour took, when the merged-box policy finds them there)."""
         pool = [i for i in unmatched if self._tracks[i].state is _CONFIRMED]
         matched, still_unmatched, frame.low = self._stage(
             preds, pool, frame, frame.low, self.cfg.low_match_thresh
         )
         for i in still_unmatched:
             self._mark_lost(i, preds.world[i], frame.image_size)
+        if still_unmatched and self.merged.enabled:
+            args = (preds.world, high + matched, still_unmatched, frame.boxes, self._clock)
+            self.merged.note(self._tracks, self._means, *args)
         return matched
 
     def _associate_tentative(

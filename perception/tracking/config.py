@@ -131,11 +131,50 @@ class MemoryConfig(StrictModel):
     )
 
 
+class MergedConfig(StrictModel):
+    """A track lost inside a neighbour's box (two targets the detector sees as one) rides with that
+    neighbour, and takes one of the boxes back when the box parts, by how the two moved before."""
+
+    enabled: bool = Field(True, description="follow tracks lost inside a neighbour's box (false = off)")
+    min_cover: float = Field(
+        0.6,
+        gt=0.0,
+        le=1.0,
+        description="share of a just-lost track's predicted box that the detection a neighbour took "
+        "must cover for the track to count as inside it",
+    )
+    max_s: float = Field(
+        2.0,
+        gt=0.0,
+        description="seconds a track rides inside its neighbour's box before it waits as "
+        "an ordinary lost track where the box is",
+    )
+    gate: float = Field(
+        1.0,
+        gt=0.0,
+        description="a box nobody took counts as part of the parting pair when its centre is within "
+        "this many times the sum of the pair's typical larger sides of the neighbour's prediction",
+    )
+    min_score: float = Field(
+        0.3, ge=0.0, le=1.0, description="the lowest score a low-score box of the parting pair may have"
+    )
+    size_weight: float = Field(
+        1.0,
+        ge=0.0,
+        description="at the parting, weight of a box's size mismatch (absolute log ratio of square-root "
+        "areas to a track's own before the meeting) against its distance from where the track is "
+        "expected (in units of the gate)",
+    )
+
+
 class RefindConfig(StrictModel):
     """Re-find: a track lost inside the view waits for a new track born near it to take its ID."""
 
     max_s: float = Field(4.0, ge=0.0, description="seconds a track lost in view waits (0 = off)")
     max_dist: float = Field(0.2, gt=0.0, le=2.0, description="gate, fraction of the image diagonal")
+    merged: MergedConfig = Field(
+        default_factory=MergedConfig, description="tracks lost inside a neighbour's box"
+    )
 
 
 class ReentryConfig(StrictModel):

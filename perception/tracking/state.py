@@ -3,7 +3,8 @@
 The bottom of the tracking package: it imports nothing from the tracker, and the core
 (:mod:`perception.tracking.byte`) and every policy (:mod:`perception.tracking.policies`) import it.
 A record holds what BYTE needs (ID, life cycle, hits, last box) and one small section per memory a
-policy keeps: where a lost track may come back (:class:`ExitState`), how it moved in the image and
+policy keeps: where a lost track may come back (:class:`ExitState`), inside which neighbour's box it
+went (:class:`MergeState`), how it moved in the image and
 against the world (:class:`MotionHistory`), and its typical size and look (:class:`Memory`).
 """
 
@@ -161,6 +162,18 @@ class ExitState:
 
 
 @dataclass
+class MergeState:
+    """A lost track whose box went inside a neighbour's detection (two targets seen as one box)."""
+
+    holder: TrackRecord  # the track that took the shared detection
+    since: float  # tracker clock when it went inside
+    velocity: tuple[float, float]  # its own image velocity then, px/s
+    holder_velocity: tuple[float, float]  # the holder's then
+    size: float  # its typical sqrt(w h) then, px
+    holder_size: float  # the holder's
+
+
+@dataclass
 class TrackRecord:
     """Internal state of one track (the public view is :class:`perception.types.Track`)."""
 
@@ -178,6 +191,7 @@ class TrackRecord:
     memory: Memory = field(default_factory=Memory)
     motion: MotionHistory = field(default_factory=MotionHistory)
     exit: ExitState = field(default_factory=ExitState)
+    merge: MergeState | None = None  # lost inside a neighbour's box (re-find policy)
     # Its velocity is still the filter's prior (zero): no two consecutive hits since it was born or
     # restarted at rest (it left the view, or was found where it stood).
     at_rest: bool = True
@@ -191,6 +205,7 @@ class TrackRecord:
         self.last_update_time = clock
         self.exit.point = None
         self.exit.in_view = False
+        self.merge = None
         self.last_det = box.copy() if copy else box
 
     def lost_for(self, clock: float) -> float:
@@ -241,3 +256,14 @@ def cut_by_border(boxes: np.ndarray, image_size: tuple[int, int] | None, tol_px:
     w, h = image_size
     # Both axes at once: the left/top corner near the near borders, the right/bottom near the far ones.
     return (b[:, :2] <= tol_px) | (b[:, 2:] >= np.array([w - tol_px, h - tol_px]))
+
+
+def valid_boxes(boxes: np.ndarray) -> np.ndarray | None:
+    """Which (N, 4) xyxy boxes are finite with positive width and height; None when all are."""
+    if len(boxes):
+        # Usually every box is: two reductions of the sizes say so (a NaN or an infinite corner
+        # makes a size NaN or infinite and fails them), else the box-by-box test.
+        wh = boxes[:, 2:] - boxes[:, :2]
+        if np.minimum.reduce(wh, axis=None) > 0 and np.maximum.reduce(wh, axis=None) < np.inf:
+            return None
+    return np.isfinite(boxes).all(axis=1) & (boxes[:, 2:] > boxes[:, :2]).all(axis=1)

@@ -797,8 +797,11 @@ def test_size_memory_and_the_still_hypothesis_keep_the_ids_of_two_drones_that_co
     before, after = ids(on[2], 10, 36), ids(on[2], 48, 70)
     assert len(before) == 1 and after == before
     assert ids(on[1], 10, 36) != before  # and the small one had the other ID
-    # Without both (the previous tracker): the small drone's track ends up on the big one.
-    old = _recorded_ids(TrackerConfig(size_memory=False, lost_hypotheses="coast"))
+    # Without both (the previous tracker, nor the merged-box policy, which also holds the pair apart
+    # here): the small drone's track ends up on the big one.
+    old = _recorded_ids(
+        TrackerConfig(size_memory=False, lost_hypotheses="coast", refind={"merged": {"enabled": False}})
+    )
     assert ids(old[2], 48, 70) == ids(old[1], 10, 36)
 
 

@@ -14,7 +14,6 @@ import numpy as np
 import pytest
 
 from perception.tracking import ByteTracker
-from perception.tracking.byte import _valid_boxes
 from perception.tracking.config import MemoryConfig
 from perception.tracking.costs import (
     association_cost,
@@ -25,7 +24,14 @@ from perception.tracking.costs import (
 )
 from perception.tracking.kalman import BoxKalman, _inv2, _inv_spd4
 from perception.tracking.policies.memory import MemoryPolicy, _still_box
-from perception.tracking.state import Memory, TrackRecord, cut_by_border, means_to_xyxy, xyxy_to_cxcywh
+from perception.tracking.state import (
+    Memory,
+    TrackRecord,
+    cut_by_border,
+    means_to_xyxy,
+    valid_boxes,
+    xyxy_to_cxcywh,
+)
 from perception.types import Detection, Homography, TrackState
 
 
@@ -98,12 +104,12 @@ def test_box_conversions_equal_the_column_formulas_to_the_bit():
 def test_valid_box_shortcut_equals_the_box_by_box_test():
     rng = np.random.default_rng(13)
     good = _boxes(rng, 12)
-    assert _valid_boxes(good) is None  # every box valid: no mask needed
+    assert valid_boxes(good) is None  # every box valid: no mask needed
     for bad in ([np.nan, 0, 0, 0], [0, 0, np.inf, 5], [-np.inf, 0, 3, 5], [5, 0, 5, 4], [6, 0, 5, 4]):
         b = good.copy()
         b[3] = bad
         expect = np.isfinite(b).all(axis=1) & (b[:, 2:] > b[:, :2]).all(axis=1)
-        np.testing.assert_array_equal(_valid_boxes(b), expect)
+        np.testing.assert_array_equal(valid_boxes(b), expect)
         assert not expect[3] and expect.sum() == 11
 
 
