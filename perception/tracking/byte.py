@@ -134,7 +134,7 @@ class ByteTracker:
         matched, unmatched, left_high = self._associate_high(preds, frame)  # 3
         matched += self._associate_low(preds, frame, unmatched, matched)  # 4
         rows = (self._tracks, self._means, self._covs, preds.world)
-        matched, left_high = self.merged.part(*rows, matched, left_high, frame, self._clock)  # 4, parting
+        matched, left_high = self.merged.part(rows, matched, left_high, frame, self._clock)  # 4, parting
         tentative, left_high, unmatched_tentative = self._associate_tentative(preds, frame, left_high)  # 5
         matched += tentative
         self._update_matched(preds, frame, raw, matched)  # 6

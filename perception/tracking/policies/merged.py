@@ -34,6 +34,8 @@ from perception.tracking.state import MergeState, TrackRecord, xyxy_to_cxcywh
 from perception.types import TrackState
 
 Matches = list[tuple[int, int]]
+# The tracker's records, Kalman means and covariances and this frame's predicted boxes, row-aligned.
+Rows = tuple[list[TrackRecord], np.ndarray, np.ndarray, np.ndarray]
 
 
 class FrameDetections(Protocol):
@@ -91,15 +93,7 @@ class MergedPolicy:
                 )  # fmt: skip
 
     def part(
-        self,
-        tracks: list[TrackRecord],
-        means: np.ndarray,
-        covs: np.ndarray,
-        pred_boxes: np.ndarray,
-        matched: Matches,
-        left_high: list[int],
-        frame: FrameDetections,
-        clock: float,
+        self, rows: Rows, matched: Matches, left_high: list[int], frame: FrameDetections, clock: float
     ) -> tuple[Matches, list[int]]:
         """Where boxes nobody took (``left_high``, and ``frame.low`` from ``min_score``) appear by a
         holder of members, share them and the holder's own box among the pair by their motion before
@@ -109,7 +103,7 @@ class MergedPolicy:
         if not self.cfg.enabled:
             return matched, left_high
         free = left_high + [d for d in frame.low if frame.scores[d] >= self.cfg.min_score]
-        matched, taken, freed = self._part(tracks, means, covs, pred_boxes, matched, free, frame.boxes, clock)
+        matched, taken, freed = self._part(rows, matched, free, frame.boxes, clock)
         if taken or freed:
             back = [d for d in freed if frame.scores[d] >= self.high_thresh]
             left_high = sorted([d for d in left_high if d not in taken] + back)
@@ -117,18 +111,11 @@ class MergedPolicy:
         return matched, left_high
 
     def _part(
-        self,
-        tracks: list[TrackRecord],
-        means: np.ndarray,
-        covs: np.ndarray,
-        pred_boxes: np.ndarray,
-        matched: Matches,
-        free: list[int],
-        boxes: np.ndarray,
-        clock: float,
+        self, rows: Rows, matched: Matches, free: list[int], boxes: np.ndarray, clock: float
     ) -> tuple[Matches, set[int], set[int]]:
         """:meth:`part` over the ``free`` boxes: the matches, the free boxes taken, and holders' own
         boxes that none of their pair took."""
+        tracks, means, covs, pred_boxes = rows
         groups = self._groups(tracks, clock)
         taken: set[int] = set()
         freed: set[int] = set()
