@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from perception.tracking import ByteTracker, TrackerConfig
-from perception.types import Detection
+from perception.types import Detection, Homography
 
 SIZE = (360, 360)
 FPS = 10.0
@@ -103,3 +103,47 @@ def test_alone_it_keeps_the_ids_of_two_recorded_drones_that_collide():
     before = ids(alone[2], 10, 36)
     assert len(before) == 1 and ids(alone[2], 48, 70) == before
     assert ids(alone[1], 10, 36) != before
+
+
+def test_through_random_crowds_members_stay_consistent_and_ids_unique():
+    """Many targets on crossing paths, boxes merged and dropped at random, a camera that jumps now and
+    then: every member is a lost track whose holder is alive and not itself a member, is released
+    within max_s, and the reported IDs are unique per frame."""
+    rng = np.random.default_rng(7)
+    cfg = TrackerConfig(refind={"merged": {"max_s": 0.5}})
+    tracker = ByteTracker(cfg)
+    n, members_seen = 8, 0
+    pos = rng.uniform(60, 300, size=(n, 2))
+    vel = rng.normal(0, 4, size=(n, 2))
+    for f in range(400):
+        pos += vel
+        vel[(pos < 20) | (pos > 340)] *= -1
+        boxes = [np.array([x - 10, y - 3, x + 10, y + 3]) for x, y in pos]
+        dets = []
+        for i, b in enumerate(boxes):
+            near = [j for j in range(i) if np.abs(pos[i] - pos[j]).max() < 15]
+            if near:  # seen as one box with a neighbour
+                j = near[0]
+                dets[j] = Detection(
+                    np.minimum(b, boxes[j]).tolist()[:2] + np.maximum(b, boxes[j]).tolist()[2:], 0.7
+                )
+                dets.append(Detection(b, 0.0))
+            elif rng.random() < 0.1:
+                dets.append(Detection(b, 0.0))  # missed
+            else:
+                dets.append(Detection(b, float(rng.uniform(0.3, 0.95))))
+        dets = [Detection(np.asarray(d.box, dtype=float), d.score) for d in dets if d.score > 0]
+        H = None
+        if f % 97 == 50:  # a gimbal step: the view jumps by a third of the frame
+            H = Homography(np.array([[1.0, 0, 120.0], [0, 1.0, 0], [0, 0, 1.0]]), "imu", 1.0)
+        out = tracker.update(dets, H, f / FPS, SIZE)
+        ids = [t.track_id for t in out]
+        assert len(ids) == len(set(ids))
+        alive = {id(r) for r in tracker._tracks}
+        for r in tracker._tracks:
+            if r.merge is not None:
+                members_seen += 1
+                assert r.state.name == "LOST"
+                assert id(r.merge.holder) in alive and r.merge.holder.merge is None
+                assert f / FPS - r.merge.since <= 0.5 + 1e-6
+    assert members_seen > 20  # the scene did exercise the policy
