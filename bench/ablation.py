@@ -133,15 +133,18 @@ def _replay_groups(groups: dict[str, dict[int, dict]]) -> dict[int, list[str]]:
 
 
 def run_replays(
-    folder: Path, seeds: list[int] | None = None, settings: list[str] | None = None
+    folder: Path, seeds: list[int] | None = None, settings: list[str] | None = None, noise_px: float = 0.0
 ) -> tuple[dict[str, Any], str]:
     """The ego-motion bar from recordings: today's tracker replayed on each seed's compensated
     (imu+flow) recording and on the same without its homographies; HOTA ratio per scenario, the
-    median over seeds of the SITL-attitude scenarios' combined ratio, and the smallest ratio anywhere."""
+    median over seeds of the SITL-attitude scenarios' combined ratio, and the smallest ratio anywhere.
+    With ``noise_px``, also how many cells fall under the floor when the only change to the imu+flow
+    replay is that much random translation on each homography (:mod:`bench.cell_noise`)."""
     import statistics
 
     from app.config import load_app_config
     from bench.accuracy import tracking_report
+    from bench.cell_noise import jittered
     from bench.tracker_replay import load, replay, tracker_config
 
     cfg = tracker_config(load_app_config(None, {}).tracker.model_dump(), settings or [])
@@ -150,6 +153,7 @@ def run_replays(
         raise ValueError(f"{folder}: no PREFIX_imuflow_sSEED.pkl recordings")
     data: dict[str, Any] = {"groups": {}}
     parts, replay_ratios, floor = [], [], (float("inf"), "")
+    cells, under, noise_under = 0, 0, 0
     idsw: dict[str, list[int]] = {}  # "prefix scenario" -> imu+flow ID switches per seed
     # seed -> cue set -> that seed's SITL-attitude recordings of every group (T1-T3 and T4-T5 may be
     # recorded apart): the bar's ratio of a seed is over all of them together.
@@ -163,6 +167,12 @@ def run_replays(
             names = names or list(reps["none"].per_sequence)
             hota = {k: {n: 100 * r.per_sequence[n].hota for n in names} for k, r in reps.items()}
             ratio = {n: _ratio(hota["imu+flow"][n], hota["none"][n]) for n in names}
+            cells, under = cells + len(names), under + sum(r < BAR_FLOOR for r in ratio.values())
+            if noise_px > 0:
+                noisy = tracking_report(replay(jittered(comp, noise_px, seed), cfg)).per_sequence
+                noise_under += sum(
+                    _ratio(100 * noisy[n].hota, hota["imu+flow"][n]) < BAR_FLOOR for n in names
+                )
             for n in names:
                 floor = min(floor, (ratio[n], f"{n}, seed {seed}"))
                 idsw.setdefault(f"{prefix} {n}", []).append(reps["imu+flow"].per_sequence[n].idsw)
@@ -211,11 +221,21 @@ def run_replays(
         f"- SITL-attitude scenarios, imu+flow / none HOTA, median over {len(replay_ratios)} seed(s): "
         + (f"{med:.3f} (bar >= {BAR_MEDIAN}: {'PASS' if med >= BAR_MEDIAN else 'FAIL'})" if med else "n/a"),
         f"- smallest ratio on any scenario and seed: {floor[0]:.3f} at {floor[1]} "
-        f"(bar >= {BAR_FLOOR}: {'PASS' if floor[0] >= BAR_FLOOR else 'FAIL'})",
+        f"(bar >= {BAR_FLOOR}: {'PASS' if floor[0] >= BAR_FLOOR else 'FAIL'}); {under} of {cells} cells "
+        f"under {BAR_FLOOR}",
         f"- imu+flow ID switches per scenario, mean over seeds: {len(over)} of {len(mean_idsw)} "
         f"scenarios over {BAR_IDSW} (bar <= {BAR_IDSW} on each: {'PASS' if not over else 'FAIL'})"
         + "".join(f"; {k} {mean_idsw[k]:.1f}" for k in over),
     ]
+    if noise_px > 0:
+        data["noise_cells_under_floor"] = noise_under
+        verdict.insert(
+            2,
+            f"  (the comparison's own noise: with only {noise_px:g} px of random translation added to "
+            f"each frame's homography, {noise_under} of {cells} cells fall under {BAR_FLOOR} of the "
+            "imu+flow replay)",
+        )
+    data["cells_under_floor"] = under
     if "replay_ratio_per_seed" in data:
         verdict.insert(
             1,

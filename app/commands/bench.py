@@ -93,7 +93,9 @@ def _run(args: argparse.Namespace) -> int:
             from bench import ablation
 
             if args.recordings:  # the bar from recorded runs (bench.tracker_replay record)
-                data, md = ablation.run_replays(Path(args.recordings), _seeds(args.seeds), args.set)
+                data, md = ablation.run_replays(
+                    Path(args.recordings), _seeds(args.seeds), args.set, args.noise_px
+                )
             else:
                 data, md = ablation.run(
                     cfg,
@@ -265,6 +267,13 @@ def register(sub: argparse._SubParsersAction) -> None:
         "PREFIX_imuflow_sSEED.pkl recordings (bench.tracker_replay record), replayed instead of rendered",
     )
     p.add_argument("--seeds", help="ablation --recordings: seeds to use, e.g. 1001-1005 or 1001,1003")
+    p.add_argument(
+        "--noise-px",
+        type=number(0.0),
+        default=0.0,
+        help="ablation --recordings: also count the cells under the floor when only this much random "
+        "translation (px per axis, per frame) is added to each homography: the comparison's own noise",
+    )
     p.add_argument(
         "--set",
         action="append",

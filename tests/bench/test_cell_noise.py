@@ -2,6 +2,7 @@
 homographies carry extra sub-pixel noise (tracker replays of tiny hand-made recordings)."""
 
 import numpy as np
+import pytest
 
 from bench.cell_noise import jittered, main, measure, summary
 from bench.tracker_replay import Recording, save
@@ -59,3 +60,38 @@ def test_a_folder_without_recordings_is_one_error_line(tmp_path, capsys):
     assert main([str(tmp_path)]) == 2
     err = capsys.readouterr().err
     assert err.startswith("error: no *_imuflow_s*.pkl recordings") and len(err.splitlines()) == 1
+
+
+def test_bench_ablation_prints_the_noise_count_beside_the_floor(tmp_path):
+    from bench.ablation import run_replays
+
+    save({"S1": _recording()}, tmp_path / "S_imuflow_s0.pkl")
+    data, md = run_replays(tmp_path)
+    assert data["cells_under_floor"] == 0 and "noise_cells_under_floor" not in data
+    assert "0 of 1 cells under 0.98" in md and "own noise" not in md
+    data, md = run_replays(tmp_path, noise_px=0.2)
+    assert data["noise_cells_under_floor"] == 0
+    data, md = run_replays(tmp_path, noise_px=30.0)
+    assert data["noise_cells_under_floor"] == 1
+    assert "with only 30 px of random translation added to each frame's homography, 1 of 1 cells" in md
+
+
+def test_the_noise_count_from_the_command_line(tmp_path, capsys):
+    from app.cli import main as cli
+
+    save({"S1": _recording()}, tmp_path / "S_imuflow_s0.pkl")
+    args = [
+        "bench",
+        "ablation",
+        "--recordings",
+        str(tmp_path),
+        "--noise-px",
+        "30",
+        "--out",
+        str(tmp_path / "o"),
+    ]
+    assert cli(args) == 0
+    assert "30 px of random translation" in capsys.readouterr().out
+    with pytest.raises(SystemExit) as exc:  # argparse: one usage line naming the option, exit 2
+        cli([*args[:4], "--noise-px", "-1", "--out", str(tmp_path / "o2")])
+    assert exc.value.code == 2 and "--noise-px" in capsys.readouterr().err
