@@ -112,16 +112,6 @@ def find_recordings(folder: Path, seeds: list[int] | None = None) -> dict[str, d
     return out
 
 
-def without_motion(recs: dict) -> dict:
-    """The same recordings with every homography dropped: what the tracker gets with
-    ``egomotion.mode: none``. The detections do not depend on the cue set (the ego-motion stage runs
-    beside the detector), so this equals a recording made without compensation."""
-    return {
-        n: dataclasses.replace(r, inputs=[(d, None, t, s) for d, _, t, s in r.inputs])
-        for n, r in recs.items()
-    }
-
-
 def _replay_groups(groups: dict[str, dict[int, dict]]) -> dict[int, list[str]]:
     """seed -> the recording groups holding SITL-attitude scenarios for it."""
     out: dict[int, list[str]] = {}
@@ -144,8 +134,7 @@ def run_replays(
 
     from app.config import load_app_config
     from bench.accuracy import tracking_report
-    from bench.cell_noise import jittered
-    from bench.tracker_replay import load, replay, tracker_config
+    from bench.tracker_replay import jittered, load, replay, tracker_config, without_motion
 
     cfg = tracker_config(load_app_config(None, {}).tracker.model_dump(), settings or [])
     groups = find_recordings(folder, seeds)

@@ -17,13 +17,10 @@ The comparison is the ablation's: trackeval HOTA per scenario, ratio ``a / b`` (
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import statistics
 import sys
 from dataclasses import dataclass
 from pathlib import Path
-
-import numpy as np
 
 from bench.common import md_table
 from common.argtypes import number
@@ -42,29 +39,11 @@ class Cell:
     hota: dict[str, float]  # replay name -> HOTA
 
 
-def jittered(recs: dict, sigma_px: float, seed: int) -> dict:
-    """The same recordings with each frame's homography followed by a random translation of
-    ``sigma_px`` per axis (one draw per frame); frames without a homography keep none."""
-    rng = np.random.default_rng(seed)
-    out = {}
-    for name, r in recs.items():
-        inputs = []
-        for dets, H, ts, size in r.inputs:  # noqa: N806
-            if H is not None:
-                shift = np.eye(3)
-                shift[:2, 2] = rng.normal(0.0, sigma_px, 2)
-                H = dataclasses.replace(H, matrix=shift @ H.matrix)  # noqa: N806
-            inputs.append((dets, H, ts, size))
-        out[name] = dataclasses.replace(r, inputs=inputs)
-    return out
-
-
 def measure(paths: list[Path], sigma_px: float, draws: int, settings: list[str] | None = None) -> list[Cell]:
     """Replay each recording as recorded, without homographies, and ``draws`` times jittered."""
     from app.config import load_app_config
-    from bench.ablation import without_motion
     from bench.accuracy import tracking_report
-    from bench.tracker_replay import load, replay, tracker_config
+    from bench.tracker_replay import jittered, load, replay, tracker_config, without_motion
     from bench.trackers import group_of
 
     cfg = tracker_config(load_app_config(None, {}).tracker.model_dump(), settings or [])

@@ -98,7 +98,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {exc}", file=sys.stderr)
         return 1
     if args.no_homography:
-        from bench.ablation import without_motion
+        from bench.tracker_replay import without_motion
 
         recs = without_motion(recs)
     for run in replay(recs, cfg):

@@ -140,6 +140,33 @@ def replay(recordings: dict[str, Recording], tracker_cfg: TrackerConfig):
     return runs
 
 
+def without_motion(recs: dict) -> dict:
+    """The same recordings with every homography dropped: what the tracker gets with
+    ``egomotion.mode: none``. The detections do not depend on the cue set (the ego-motion stage runs
+    beside the detector), so this equals a recording made without compensation."""
+    return {
+        n: dataclasses.replace(r, inputs=[(d, None, t, s) for d, _, t, s in r.inputs])
+        for n, r in recs.items()
+    }
+
+
+def jittered(recs: dict, sigma_px: float, seed: int) -> dict:
+    """The same recordings with each frame's homography followed by a random translation of
+    ``sigma_px`` per axis (one draw per frame); frames without a homography keep none."""
+    rng = np.random.default_rng(seed)
+    out = {}
+    for name, r in recs.items():
+        inputs = []
+        for dets, H, ts, size in r.inputs:  # noqa: N806
+            if H is not None:
+                shift = np.eye(3)
+                shift[:2, 2] = rng.normal(0.0, sigma_px, 2)
+                H = dataclasses.replace(H, matrix=shift @ H.matrix)  # noqa: N806
+            inputs.append((dets, H, ts, size))
+        out[name] = dataclasses.replace(r, inputs=inputs)
+    return out
+
+
 def save(recordings: dict[str, Recording], path: Path) -> None:
     """Write atomically, so an interrupted recording never leaves a truncated file."""
     path.parent.mkdir(parents=True, exist_ok=True)

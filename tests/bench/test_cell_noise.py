@@ -4,8 +4,8 @@ homographies carry extra sub-pixel noise (tracker replays of tiny hand-made reco
 import numpy as np
 import pytest
 
-from bench.cell_noise import jittered, main, measure, summary
-from bench.tracker_replay import Recording, save
+from bench.cell_noise import main, measure, summary
+from bench.tracker_replay import Recording, jittered, save
 from evaluation import EvalBox, Sequence
 from perception.types import Detection, Homography
 
