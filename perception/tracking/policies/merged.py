@@ -17,7 +17,8 @@ This policy keeps the lost one with the holder:
   the holder and its members share the holder's box and those boxes. Each is predicted at the pair's
   centre plus its own velocity from before the meeting, relative to the pair's mean velocity, times
   the time since. Targets that meet keep their relative motion, so the one that came from the left
-  leaves on the right after a crossing. The assignment is the Hungarian method over those distances.
+  leaves on the right after a crossing. The assignment is the Hungarian method over those distances
+  plus ``size_weight`` times each box's size mismatch to the track's own before the meeting.
 - **release**: after ``max_s``, or when the holder is lost, a member waits as an ordinary lost track
   where the pair was (re-find's heirs can still take its ID).
 """
@@ -145,8 +146,8 @@ class MergedPolicy:
             box_size = np.sqrt(np.maximum(wh[:, 0] * wh[:, 1], 1e-9))
             own_size = np.array(self._sizes(tracks, group))
             cost += self.cfg.size_weight * np.abs(np.log(box_size[None, :] / own_size[:, None]))
-            rows, cols = linear_sum_assignment(cost)
-            got = {group[r]: cand[k] for r, k in zip(rows.tolist(), cols.tolist(), strict=True)}
+            who, which = linear_sum_assignment(cost)
+            got = {group[r]: cand[k] for r, k in zip(who.tolist(), which.tolist(), strict=True)}
             if got.get(j) == own and len(got) == 1:
                 continue
             matched = [m for m in matched if m[0] != j]
