@@ -147,3 +147,19 @@ def test_through_random_crowds_members_stay_consistent_and_ids_unique():
                 assert id(r.merge.holder) in alive and r.merge.holder.merge is None
                 assert f / FPS - r.merge.since <= 0.5 + 1e-6
     assert members_seen > 20  # the scene did exercise the policy
+
+
+def test_on_the_bare_core_it_alone_keeps_the_pair_apart():
+    """Every other policy off (the core of ``test_tracking_policies``), the merged-box policy on: the
+    meeting of two drones still ends with each ID on its own drone, and without it they swap."""
+    core = {
+        "memory": {"size": False, "still_hypothesis": False},
+        "reentry": {"max_s": 0.0, "wait_s": 0.0},
+        "motion": {"camera_hypothesis": False},
+    }
+    alone = TrackerConfig(**core, refind={"max_s": 0.0})
+    before, after, _ = _meeting(ByteTracker(alone), part_down=6.0)
+    assert after == before
+    bare = TrackerConfig(**core, refind={"max_s": 0.0, "merged": {"enabled": False}})
+    before, after, _ = _meeting(ByteTracker(bare), part_down=6.0)
+    assert after != before

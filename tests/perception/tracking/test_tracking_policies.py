@@ -18,7 +18,7 @@ from perception.types import Detection, Homography, TrackState
 SIZE = (360, 360)
 CORE_ONLY = TrackerConfig(
     memory={"size": False, "still_hypothesis": False},
-    refind={"max_s": 0.0},
+    refind={"max_s": 0.0, "merged": {"enabled": False}},
     reentry={"max_s": 0.0, "wait_s": 0.0},
     motion={"camera_hypothesis": False},
 )
