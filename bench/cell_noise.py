@@ -22,11 +22,11 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
+from bench.ablation import BAR_FLOOR as FLOOR
+from bench.ablation import _ratio as ratio
 from bench.common import md_table
 from common.argtypes import number
 from common.errors import EyeInSkyError
-
-FLOOR = 0.98  # the ablation's per-cell floor
 
 
 @dataclass(frozen=True)
@@ -57,13 +57,6 @@ def measure(paths: list[Path], sigma_px: float, draws: int, settings: list[str] 
             hota = {k: 100 * r[n].hota for k, r in reps.items()}
             cells.append(Cell(path.name, n, group_of(rec) == "moving", hota))
     return cells
-
-
-def ratio(a: float, b: float) -> float:
-    """``a / b`` as the ablation takes it: 1 where both are zero."""
-    if a <= 1e-9 and b <= 1e-9:
-        return 1.0
-    return a / max(b, 1e-9)
 
 
 def _first(pair: tuple) -> float:
