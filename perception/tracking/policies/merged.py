@@ -101,10 +101,11 @@ class MergedPolicy:
         they met. Returns the matches and the high boxes still left; the low ones taken leave
         ``frame.low``. The states of the tracks that part restart on their boxes at the pair's
         velocity."""
-        if not self.cfg.enabled:
+        groups = self._groups(rows[0], clock) if self.cfg.enabled else None
+        if not groups:  # nobody rides inside a neighbour's box: the usual frame
             return matched, left_high
         free = left_high + [d for d in frame.low if frame.scores[d] >= self.cfg.min_score]
-        matched, taken, freed = self._part(rows, matched, free, frame.boxes, clock)
+        matched, taken, freed = self._part(rows, groups, matched, free, frame.boxes, clock)
         if taken or freed:
             back = [d for d in freed if frame.scores[d] >= self.high_thresh]
             left_high = sorted([d for d in left_high if d not in taken] + back)
@@ -112,15 +113,21 @@ class MergedPolicy:
         return matched, left_high
 
     def _part(
-        self, rows: Rows, matched: Matches, free: list[int], boxes: np.ndarray, clock: float
+        self,
+        rows: Rows,
+        groups: dict[int, list[int]],
+        matched: Matches,
+        free: list[int],
+        boxes: np.ndarray,
+        clock: float,
     ) -> tuple[Matches, set[int], set[int]]:
-        """:meth:`part` over the ``free`` boxes: the matches, the free boxes taken, and holders' own
-        boxes that none of their pair took."""
+        """:meth:`part` of each holder's ``groups`` (holder row -> member rows) over the ``free``
+        boxes: the matches, the free boxes taken, and holders' own boxes that none of their pair
+        took."""
         tracks, means, covs, pred_boxes = rows
-        groups = self._groups(tracks, clock)
         taken: set[int] = set()
         freed: set[int] = set()
-        if not groups or not free:
+        if not free:
             return matched, taken, freed
         det_of = dict(matched)
         for j, members in groups.items():
