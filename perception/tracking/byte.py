@@ -17,8 +17,7 @@ size and appearance memory (:mod:`.policies.memory`), re-find of tracks lost in 
 births of persistent low-score detections (:mod:`.policies.births`). A newborn track near where a
 lost one waits claims it and takes its ID once confirmed (:mod:`.policies.heirs`). After step 3 a
 track whose own box scored low gives a look-alike's box of another size back to the low stage
-(:mod:`.policies.own_box`); step 4 ends with the pairs that are each other's only candidate
-(:mod:`.policies.lone_low`). After it a track lost inside the box a neighbour took rides with it,
+(:mod:`.policies.own_box`). After step 4 a track lost inside the box a neighbour took rides with it,
 and the pair share the boxes when it parts (:mod:`.policies.merged`, part of re-find).
 """
 
@@ -35,7 +34,6 @@ from perception.tracking.kalman import BoxKalman
 from perception.tracking.motion import FollowHypothesis, HomographyTransformation, from_homography
 from perception.tracking.policies.births import BirthPolicy
 from perception.tracking.policies.heirs import HeirMatcher
-from perception.tracking.policies.lone_low import lone_matches
 from perception.tracking.policies.memory import MemoryPolicy
 from perception.tracking.policies.merged import MergedPolicy
 from perception.tracking.policies.own_box import give_back
@@ -160,8 +158,11 @@ class ByteTracker:
         self, dets: Sequence[Detection], motion: HomographyTransformation | None, image_size
     ) -> _Frame:
         cfg = self.cfg
-        boxes = np.array([d.box for d in dets], dtype=float).reshape(-1, 4)  # (0, 4) for none
-        scores = np.array([float(d.score) for d in dets], dtype=float)
+        if dets:
+            boxes = np.array([d.box for d in dets], dtype=float).reshape(-1, 4)
+            scores = np.array([float(d.score) for d in dets])
+        else:
+            boxes, scores = np.zeros((0, 4)), np.zeros(0)
         ok = valid_boxes(boxes)
         if jump := self.reentry.is_jump(motion, image_size):
             self._jump_clock = self._clock
@@ -245,15 +246,12 @@ class ByteTracker:
         return matched, unmatched, left
 
     def _associate_low(self, preds: Predictions, frame: _Frame, unmatched: list[int], high: Matches):
-        """Step 4: the confirmed tracks still unmatched vs the low detections, then at a looser cost the
-        pairs that are each other's only candidate; those left are lost (inside the box a neighbour
-        took, when the merged-box policy finds them there)."""
-        tracks, c, candidates = self._tracks, self.cfg.cost, frame.high + frame.low
-        pool = [i for i in unmatched if tracks[i].state is _CONFIRMED]
-        matched, left, frame.low = self._stage(preds, pool, frame, frame.low, self.cfg.low_match_thresh)
-        args = (frame.boxes, frame.low, candidates, c.lone_low_thresh, c.distance_min_px)
-        lone, still_unmatched, frame.low = lone_matches(preds.world, tracks, left, *args)
-        matched += lone
+        """Step 4: the confirmed tracks still unmatched vs the low detections; those left are lost
+        (inside the box a neighbour took, when the merged-box policy finds them there)."""
+        pool = [i for i in unmatched if self._tracks[i].state is _CONFIRMED]
+        matched, still_unmatched, frame.low = self._stage(
+            preds, pool, frame, frame.low, self.cfg.low_match_thresh
+        )
         for i in still_unmatched:
             self._mark_lost(i, preds.world[i], frame.image_size)
         if still_unmatched and self.merged.enabled:

@@ -52,14 +52,6 @@ class CostConfig(StrictModel):
         "expected size by more than this factor gives the box back when a low-score box of its own "
         "size is cheaper for it (the low stage then takes that one; 0 = off)",
     )
-    lone_low_thresh: float = Field(
-        0.7,
-        ge=0.0,
-        le=1.0,
-        description="max cost at which a confirmed track the low stage left unmatched still takes a "
-        "leftover low-score box, when that box is the track's only detection within this cost and no "
-        "other track's prediction is within it of the box (0 = off)",
-    )
 
 
 class OutputConfig(StrictModel):

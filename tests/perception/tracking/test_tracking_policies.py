@@ -21,7 +21,6 @@ CORE_ONLY = TrackerConfig(
     refind={"max_s": 0.0, "merged": {"enabled": False}},
     reentry={"max_s": 0.0, "wait_s": 0.0},
     motion={"camera_hypothesis": False},
-    cost={"own_box_ratio": 0.0, "lone_low_thresh": 0.0},
 )
 
 
