@@ -5,28 +5,12 @@ import numpy as np
 import pytest
 
 from bench.cell_noise import main, measure, summary
-from bench.tracker_replay import Recording, jittered, save
-from evaluation import EvalBox, Sequence
-from perception.types import Detection, Homography
-
-SIZE = (360, 360)
-
-
-def _recording(n: int = 60) -> Recording:
-    """A lone drone 40 px right of the centre on a static camera whose homographies are the
-    identity, detected on every frame but every third (no box is reported then: HOTA about 2/3)."""
-    gt, inputs = [], []
-    for f in range(n):
-        box = (200.0, 170.0, 220.0, 180.0)
-        gt.append(EvalBox(frame=f, track_id=1, box=box))
-        dets = [] if f % 3 == 2 else [Detection(np.array(box), 0.9)]
-        inputs.append((dets, None if f == 0 else Homography(np.eye(3), "imu+flow", 1.0), f / 10, SIZE))
-    seq = Sequence("S1", gt, num_frames=n, meta={"camera": "Stationary", "description": "hover"})
-    return Recording("S1", inputs, gt=seq, detections=None, pred=Sequence("S1", [], num_frames=n))
+from bench.tracker_replay import jittered, save
+from tests.bench.hover_recording import hover_recording
 
 
 def test_jitter_moves_each_homography_by_a_seeded_translation_and_nothing_else():
-    rec = {"S1": _recording(400)}
+    rec = {"S1": hover_recording(400)}
     a, b, c = jittered(rec, 0.5, 0)["S1"], jittered(rec, 0.5, 0)["S1"], jittered(rec, 0.5, 1)["S1"]
     assert a.inputs[0][1] is None  # a frame without a homography keeps none
     shifts = np.array([H.matrix[:2, 2] for _, H, _, _ in a.inputs[1:]])
@@ -39,7 +23,7 @@ def test_jitter_moves_each_homography_by_a_seeded_translation_and_nothing_else()
 
 
 def test_sub_pixel_noise_leaves_a_steady_track_alone_and_a_gross_one_is_counted(tmp_path):
-    save({"S1": _recording()}, tmp_path / "S_imuflow_s0.pkl")
+    save({"S1": hover_recording()}, tmp_path / "S_imuflow_s0.pkl")
     cells = measure([tmp_path / "S_imuflow_s0.pkl"], sigma_px=0.2, draws=2)
     assert len(cells) == 1 and not cells[0].moving
     h = cells[0].hota
@@ -65,7 +49,7 @@ def test_a_folder_without_recordings_is_one_error_line(tmp_path, capsys):
 def test_bench_ablation_prints_the_noise_count_beside_the_floor(tmp_path):
     from bench.ablation import run_replays
 
-    save({"S1": _recording()}, tmp_path / "S_imuflow_s0.pkl")
+    save({"S1": hover_recording()}, tmp_path / "S_imuflow_s0.pkl")
     data, md = run_replays(tmp_path)
     assert data["cells_under_floor"] == 0 and "noise_cells_under_floor" not in data
     assert "0 of 1 cells under 0.98" in md and "own noise" not in md
@@ -79,7 +63,7 @@ def test_bench_ablation_prints_the_noise_count_beside_the_floor(tmp_path):
 def test_the_noise_count_from_the_command_line(tmp_path, capsys):
     from app.cli import main as cli
 
-    save({"S1": _recording()}, tmp_path / "S_imuflow_s0.pkl")
+    save({"S1": hover_recording()}, tmp_path / "S_imuflow_s0.pkl")
     args = [
         "bench",
         "ablation",
