@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
+from common.argtypes import seed_list
 from evaluation.tracking import box_ious
 from perception.detection.box_refine import RefineParams, refine_boxes
 
@@ -45,10 +46,7 @@ class RefineSample:
 
 def parse_seeds(text: str) -> list[int]:
     """``"100-102"`` or ``"100,105"`` -> seeds; only training seeds (100-999) are accepted."""
-    seeds: list[int] = []
-    for part in text.split(","):
-        lo, _, hi = part.partition("-")
-        seeds += list(range(int(lo), int(hi or lo) + 1))
+    seeds = seed_list(text)
     bad = [s for s in seeds if not 100 <= s <= 999]
     if bad:
         raise SystemExit(

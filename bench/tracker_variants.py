@@ -27,7 +27,7 @@ from typing import Any
 
 from bench.ablation import BAR_FLOOR, BAR_IDSW, run_replays
 from bench.common import md_table
-from common.argtypes import number
+from common.argtypes import number, seed_list
 from common.errors import EyeInSkyError
 
 
@@ -39,22 +39,16 @@ def settings_of(variant: str) -> list[str]:
 def summarise(data: dict[str, Any]) -> dict[str, Any]:
     """One variant's row from :func:`bench.ablation.run_replays`' data: HOTA per group, switches and
     floor cells."""
-    hota, floor = {}, []
+    hota = {}
     for prefix, by_seed in data["groups"].items():
         per_seed = [statistics.mean(d["hota"]["imu+flow"].values()) for d in by_seed.values()]
         hota[prefix] = statistics.mean(per_seed)
-        floor += [
-            f"{prefix} {name}@{seed}"
-            for seed, d in by_seed.items()
-            for name, r in d["ratio"].items()
-            if r < BAR_FLOOR
-        ]
     idsw = data["idsw_mean_per_scenario"]
     return {
         "hota": hota,
         "idsw_sum": sum(idsw.values()),
         "over": {k: idsw[k] for k in data["idsw_over_bar"]},
-        "floor": floor,
+        "floor_cells": data["cells_under_floor"],
     }
 
 
@@ -88,7 +82,7 @@ def table(variants: list[str], rows: list[dict[str, Any]]) -> str:
                 *(f"{r['hota'][g]:.2f}" for g in groups),
                 f"{r['idsw_sum']:.1f}",
                 over,
-                len(r["floor"]),
+                r["floor_cells"],
             ]
         )
     head = [
@@ -114,16 +108,17 @@ def main(argv: list[str] | None = None) -> int:
         help="tracker settings over the defaults, ';'-separated; repeat for each variant ('' = defaults; "
         "the first is the baseline of --changes). Default: the defaults alone",
     )
-    p.add_argument("--seeds", help="comma-separated seeds (default: every seed in the folder)")
+    p.add_argument(
+        "--seeds", type=seed_list, help="seeds, e.g. 1065-1069 or 1,3 (default: every seed in the folder)"
+    )
     p.add_argument("--changes", action="store_true", help="also list the cells that moved against the first")
     p.add_argument(
         "--min-change", type=number(0.0), default=0.5, help="with --changes: HOTA points a cell must move"
     )
     args = p.parse_args(argv)
     variants = args.variant or [""]
-    seeds = [int(s) for s in args.seeds.split(",")] if args.seeds else None
     try:
-        rows, raw = compare(Path(args.folder), variants, seeds)
+        rows, raw = compare(Path(args.folder), variants, args.seeds)
     except (EyeInSkyError, ValueError, OSError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

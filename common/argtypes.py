@@ -37,3 +37,15 @@ def number(
 
     parse.__name__ = "integer" if integer else "number"  # argparse shows it in "invalid ... value"
     return parse
+
+
+def seed_list(text: str) -> list[int]:
+    """``"1001-1005"`` or ``"1,2,5"`` (or both, comma-separated) as a list of seeds."""
+    out: list[int] = []
+    for part in text.split(","):
+        lo, _, hi = part.strip().partition("-")
+        try:
+            out += list(range(int(lo), int(hi or lo) + 1))
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"not a seed or a range of seeds: {part!r}") from None
+    return out

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from app.commands.argtypes import number
+from app.commands.argtypes import number, seed_list
 from app.config import load_app_config
 
 WHAT = (
@@ -93,9 +93,7 @@ def _run(args: argparse.Namespace) -> int:
             from bench import ablation
 
             if args.recordings:  # the bar from recorded runs (bench.tracker_replay record)
-                data, md = ablation.run_replays(
-                    Path(args.recordings), _seeds(args.seeds), args.set, args.noise_px
-                )
+                data, md = ablation.run_replays(Path(args.recordings), args.seeds, args.set, args.noise_px)
             else:
                 data, md = ablation.run(
                     cfg,
@@ -166,17 +164,6 @@ def _attitude_errors(args: argparse.Namespace):
 def _sets(settings: list[str]) -> list[str]:
     """``--set`` overrides as bench.trackers' arguments."""
     return [a for kv in settings for a in ("--set", kv)]
-
-
-def _seeds(text: str | None) -> list[int] | None:
-    """``1001-1005`` or ``1,2,5`` as a list (None: every seed found)."""
-    if not text:
-        return None
-    out: list[int] = []
-    for part in text.split(","):
-        lo, _, hi = part.partition("-")
-        out += list(range(int(lo), int(hi or lo) + 1))
-    return out
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -266,7 +253,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="trackers: comma-separated recordings; ablation: a folder of PREFIX_none_sSEED.pkl / "
         "PREFIX_imuflow_sSEED.pkl recordings (bench.tracker_replay record), replayed instead of rendered",
     )
-    p.add_argument("--seeds", help="ablation --recordings: seeds to use, e.g. 1001-1005 or 1001,1003")
+    p.add_argument(
+        "--seeds", type=seed_list, help="ablation --recordings: seeds to use, e.g. 1001-1005 or 1001,1003"
+    )
     p.add_argument(
         "--noise-px",
         type=number(0.0),

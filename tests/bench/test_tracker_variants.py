@@ -1,8 +1,11 @@
 """``bench.tracker_variants``: tracker settings compared on a folder of recordings (tracker replays of a
 tiny hand-made recording)."""
 
+import pytest
+
 from bench.tracker_replay import save
 from bench.tracker_variants import main, settings_of
+from common.argtypes import seed_list
 from tests.bench.hover_recording import hover_recording
 
 
@@ -31,3 +34,14 @@ def test_a_bad_setting_is_one_error_line_naming_the_key(tmp_path, capsys):
     assert main([str(tmp_path), "--variant", "low_match_thresh=2"]) == 2
     err = capsys.readouterr().err
     assert err.startswith("error:") and "low_match_thresh" in err and len(err.splitlines()) == 1
+
+
+def test_seeds_are_a_list_or_a_range_and_a_bad_one_is_a_usage_error(tmp_path, capsys):
+    assert seed_list("1065-1067,1070") == [1065, 1066, 1067, 1070]
+    save({"S1": hover_recording()}, tmp_path / "rgb_imuflow_s0.pkl")
+    save({"S1": hover_recording()}, tmp_path / "rgb_imuflow_s1.pkl")
+    assert main([str(tmp_path), "--seeds", "1"]) == 0
+    assert "| (defaults) |" in capsys.readouterr().out
+    with pytest.raises(SystemExit) as exc:
+        main([str(tmp_path), "--seeds", "10-x"])
+    assert exc.value.code == 2 and "--seeds" in capsys.readouterr().err
