@@ -7,7 +7,9 @@ continues from the previous frame is preferred. A switch is a true object paired
 than the last one it was paired with (in any earlier frame). So the counts here equal the IDSW of
 ``bench accuracy``, ``bench ablation`` and ``bench trackers`` on the same run. A recording of the tracker's
 inputs (``python -m bench.tracker_replay record``) is replayed under today's tracker, or with
-``--set`` overrides, and each switch is printed::
+``--set`` overrides, and each switch is printed with its cause: since its last pairing the true
+object met another (their boxes overlapped, so the detector may have seen one), was out of view, or
+stayed in view::
 
     python -m bench.id_switches work/rec/rgb_imuflow_s1001.pkl --scenarios M7,S8 [--no-homography]
 """
@@ -26,6 +28,10 @@ from evaluation import Sequence
 from perception.tracking.costs import iou_matrix
 
 MATCH_IOU = 0.5  # CLEAR's threshold
+# Two truths "met" when this share of the smaller box lies inside the other: two targets that close
+# are often one detection, and CLEAR then pairs that box with whichever truth it overlaps more.
+MET_COVER = 0.5
+CAUSES = ("met", "out of view", "in view")
 
 
 @dataclass(frozen=True)
@@ -40,6 +46,18 @@ class IdSwitch:
     after: int
     before_still_reported: bool  # the old track is reported in this frame too (it moved to another object)
     truth_box: tuple[float, float, float, float]
+    unseen: int = (
+        0  # frames since ``before_frame`` in which the truth was not in the ground truth (out of view)
+    )
+    met: int | None = None  # another truth it overlapped since ``before_frame`` (see :data:`MET_COVER`)
+
+    @property
+    def cause(self) -> str:
+        """What happened to the truth since its last pairing: ``met`` another target (the two boxes
+        overlapped, so the detector may have seen one), was ``out of view``, or stayed ``in view``."""
+        if self.met is not None:
+            return "met"
+        return "out of view" if self.unseen > 0 else "in view"
 
 
 def locate(gt: Sequence, pred: Sequence, iou: float = MATCH_IOU) -> list[IdSwitch]:
@@ -64,11 +82,39 @@ def locate(gt: Sequence, pred: Sequence, iou: float = MATCH_IOU) -> list[IdSwitc
                 truth, track = g[r].track_id, p[c].track_id
                 if truth in last and last[truth][0] != track:
                     before, when = last[truth]
-                    out.append(IdSwitch(f, truth, before, when, track, before in reported, tuple(g[r].box)))
+                    unseen, met = _since(gts, truth, when, f)
+                    out.append(
+                        IdSwitch(
+                            f, truth, before, when, track, before in reported, tuple(g[r].box), unseen, met
+                        )
+                    )
                 last[truth] = (track, f)
                 step[truth] = track
         prev_step = step
     return out
+
+
+def _since(gts: list, truth: int, first: int, last: int) -> tuple[int, int | None]:
+    """Over frames ``first``..``last`` of the ground truth: the frames without ``truth``, and the other
+    truth whose box it overlapped most (None when none reached :data:`MET_COVER`)."""
+    unseen, best, met = 0, MET_COVER, None
+    for f in range(first, last + 1):
+        own = [b for b in gts[f] if b.track_id == truth]
+        if not own:
+            unseen += 1
+            continue
+        a = np.array(own[0].box, float)
+        for b in gts[f]:
+            if b.track_id == truth:
+                continue
+            o = np.array(b.box, float)
+            iw = min(a[2], o[2]) - max(a[0], o[0])
+            ih = min(a[3], o[3]) - max(a[1], o[1])
+            smaller = min((a[2] - a[0]) * (a[3] - a[1]), (o[2] - o[0]) * (o[3] - o[1]))
+            cover = max(iw, 0.0) * max(ih, 0.0) / max(smaller, 1e-9)
+            if cover >= best:
+                best, met = cover, b.track_id
+    return unseen, met
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -101,16 +147,23 @@ def main(argv: list[str] | None = None) -> int:
         from bench.tracker_replay import without_motion
 
         recs = without_motion(recs)
+    totals = dict.fromkeys(CAUSES, 0)
     for run in replay(recs, cfg):
         switches = locate(run.gt, run.pred)
         print(f"{run.name}: {len(switches)} ID switch(es)")
         for s in switches:
+            totals[s.cause] += 1
             moved = "still reported elsewhere" if s.before_still_reported else "not reported"
             box = ", ".join(f"{v:.0f}" for v in s.truth_box)
+            parts = [f"met truth {s.met}"] * (s.met is not None) + [
+                f"{s.unseen} frame(s) out of view"
+            ] * bool(s.unseen)
+            why = ", ".join(parts) or "in view"
             print(
                 f"  frame {s.frame}: truth {s.truth} track {s.before} (last frame {s.before_frame}) -> "
-                f"{s.after}; track {s.before} {moved}; truth box ({box})"
+                f"{s.after}; track {s.before} {moved}; truth box ({box}); {why}"
             )
+    print("by cause: " + ", ".join(f"{k} {v}" for k, v in totals.items()))
     return 0
 
 

@@ -45,6 +45,30 @@ def test_a_new_id_after_a_gap_is_a_switch_and_a_pair_that_continues_is_kept():
     assert len(found) == _idsw(gt, pred) == 1
 
 
+def test_each_switch_says_whether_its_truth_met_another_left_the_view_or_stayed_in_it():
+    """Three truths: 1 and 2 cross (their boxes coincide on frames 5-6) and the tracks swap after;
+    3 leaves the view on frames 4-7 and comes back under a new ID; and 4 stays in view, far from
+    everyone, and its track is replaced on frame 8."""
+    gt_rows = [(f, 1, 40.0 + 10 * f, 100.0) for f in range(12)]
+    gt_rows += [(f, 2, 150.0 - 12 * f if f <= 5 else 90.0 - 10 * (f - 5), 100.0) for f in range(12)]
+    gt_rows += [(f, 3, 300.0, 300.0) for f in range(12) if not 4 <= f <= 7]
+    gt_rows += [(f, 4, 500.0, 400.0) for f in range(12)]
+    gt = _seq("C", gt_rows)
+    rows = []
+    for f, i, x, y in gt_rows:
+        if i in (1, 2) and 5 <= f <= 6:
+            continue  # one box for the pair: neither track is reported
+        if i in (1, 2):
+            rows.append((f, i + 10 if f < 5 else 13 - i, x, y))  # 11 <-> 12 after the meeting
+        elif i == 3:
+            rows.append((f, 13 if f < 4 else 14, x, y))
+        else:
+            rows.append((f, 15 if f < 8 else 16, x, y))
+    found = locate(gt, _seq("C", rows))
+    causes = {s.truth: (s.cause, s.met, s.unseen) for s in found}
+    assert causes == {1: ("met", 2, 0), 2: ("met", 1, 0), 3: ("out of view", None, 4), 4: ("in view", None, 0)}
+
+
 def test_the_command_replays_a_recording_and_prints_each_switch(tmp_path, capsys):
     """One hovering drone, missed for 6 s (past every buffer): it comes back under a new ID."""
     box, n = (170.0, 100.0, 190.0, 110.0), 100
@@ -60,6 +84,8 @@ def test_the_command_replays_a_recording_and_prints_each_switch(tmp_path, capsys
     assert out.splitlines()[0] == "M1: 1 ID switch(es)"
     # The new track is reported from its confirmation, on the second frame back.
     assert "frame 81: truth 1 track 1 (last frame 19) -> 2; track 1 not reported" in out
+    assert out.splitlines()[1].endswith("; in view")  # missed, not gone: the truth stayed in the frame
+    assert out.splitlines()[-1] == "by cause: met 0, out of view 0, in view 1"
     assert main([str(tmp_path / "rec.pkl"), "--scenarios", "M9"]) == 1
     assert "no scenario ['M9']" in capsys.readouterr().err
     assert main([str(tmp_path / "rec.pkl"), "--set", "no_such_setting=1"]) == 1
