@@ -66,7 +66,12 @@ def test_each_switch_says_whether_its_truth_met_another_left_the_view_or_stayed_
             rows.append((f, 15 if f < 8 else 16, x, y))
     found = locate(gt, _seq("C", rows))
     causes = {s.truth: (s.cause, s.met, s.unseen) for s in found}
-    assert causes == {1: ("met", 2, 0), 2: ("met", 1, 0), 3: ("out of view", None, 4), 4: ("in view", None, 0)}
+    assert causes == {
+        1: ("met", 2, 0),
+        2: ("met", 1, 0),
+        3: ("out of view", None, 4),
+        4: ("in view", None, 0),
+    }
 
 
 def test_the_command_replays_a_recording_and_prints_each_switch(tmp_path, capsys):
