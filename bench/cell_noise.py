@@ -77,7 +77,10 @@ def summary(cells: list[Cell], draws: int) -> tuple[dict, str]:
             rs = [(ratio(c.hota[a], c.hota[b]), c) for c in groups[group]]
             under = [(r, c) for r, c in rs if r < FLOOR]
             over = [r for r, _ in rs if r > 1 / FLOOR]
-            row += [f"{len(under)} / {len(rs)}", len(over), statistics.mean(r for r, _ in rs) if rs else 0.0]
+            # The ratio of the mean HOTA, not the mean of the ratios: a cell that one replay loses
+            # entirely (HOTA 0) would make the latter unbounded.
+            means = [statistics.mean(c.hota[k] for c in groups[group]) for k in (a, b)] if rs else None
+            row += [f"{len(under)} / {len(rs)}", len(over), ratio(*means) if means else "-"]
             under_all += under
         data["comparisons"][label] = {
             "under": [(c.recording, c.scenario, r) for r, c in under_all],
@@ -91,7 +94,11 @@ def summary(cells: list[Cell], draws: int) -> tuple[dict, str]:
             )
     headers = ["replay / against"]
     for group in ("moving", "static"):
-        headers += [f"{group}: cells < {FLOOR}", f"{group}: cells > 1/{FLOOR}", f"{group}: mean ratio"]
+        headers += [
+            f"{group}: cells < {FLOOR}",
+            f"{group}: cells > 1/{FLOOR}",
+            f"{group}: ratio of mean HOTA",
+        ]
     md = (
         f"## Per-cell HOTA ratios ({len(cells)} scenario cells)\n\n"
         + md_table(headers, rows)

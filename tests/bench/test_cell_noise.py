@@ -4,7 +4,7 @@ homographies carry extra sub-pixel noise (tracker replays of tiny hand-made reco
 import numpy as np
 import pytest
 
-from bench.cell_noise import main, measure, summary
+from bench.cell_noise import Cell, main, measure, summary
 from bench.tracker_replay import jittered, save
 from tests.bench.hover_recording import hover_recording
 
@@ -37,7 +37,19 @@ def test_sub_pixel_noise_leaves_a_steady_track_alone_and_a_gross_one_is_counted(
     under = data["comparisons"]["jitter 0 / imu+flow"]["under"]
     assert [u[:2] for u in under] == [("S_imuflow_s0.pkl", "S1")]
     assert "jitter 0 / imu+flow: S1 S_imuflow_s0.pkl" in md
-    assert "| jitter 0 / imu+flow | 0 / 0 | 0 | 0.00 | 1 / 1 |" in md
+    assert "| jitter 0 / imu+flow | 0 / 0 | 0 | - | 1 / 1 |" in md
+
+
+def test_a_scenario_lost_entirely_without_compensation_keeps_the_group_ratio_bounded():
+    """A cell whose uncompensated HOTA is 0 counts as a gain; the group's ratio is that of its mean
+    HOTA (70 / 35 here), where a mean of the cells' ratios would be unbounded."""
+    cells = [
+        Cell("M_imuflow_s0.pkl", "M3", True, {"imu+flow": 55.0, "none": 0.0, "jitter 0": 55.0}),
+        Cell("M_imuflow_s0.pkl", "M1", True, {"imu+flow": 85.0, "none": 70.0, "jitter 0": 85.0}),
+    ]
+    data, md = summary(cells, 1)
+    assert not data["comparisons"]["imu+flow / none"]["under"]
+    assert "| imu+flow / none | 0 / 2 | 2 | 2.00 | 0 / 0 | 0 | - |" in md
 
 
 def test_a_folder_without_recordings_is_one_error_line(tmp_path, capsys):
