@@ -46,9 +46,8 @@ class IdSwitch:
     after: int
     before_still_reported: bool  # the old track is reported in this frame too (it moved to another object)
     truth_box: tuple[float, float, float, float]
-    unseen: int = (
-        0  # frames since ``before_frame`` in which the truth was not in the ground truth (out of view)
-    )
+    # Frames since ``before_frame`` in which the truth was not in the ground truth (out of view).
+    unseen: int = 0
     met: int | None = None  # another truth it overlapped since ``before_frame`` (see :data:`MET_COVER`)
 
     @property
@@ -155,10 +154,10 @@ def main(argv: list[str] | None = None) -> int:
             totals[s.cause] += 1
             moved = "still reported elsewhere" if s.before_still_reported else "not reported"
             box = ", ".join(f"{v:.0f}" for v in s.truth_box)
-            parts = [f"met truth {s.met}"] * (s.met is not None) + [
-                f"{s.unseen} frame(s) out of view"
-            ] * bool(s.unseen)
-            why = ", ".join(parts) or "in view"
+            parts = [f"met truth {s.met}"] if s.met is not None else []
+            if s.unseen:
+                parts.append(f"{s.unseen} frame(s) out of view")
+            why = ", ".join(parts) or s.cause
             print(
                 f"  frame {s.frame}: truth {s.truth} track {s.before} (last frame {s.before_frame}) -> "
                 f"{s.after}; track {s.before} {moved}; truth box ({box}); {why}"

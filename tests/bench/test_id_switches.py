@@ -46,9 +46,9 @@ def test_a_new_id_after_a_gap_is_a_switch_and_a_pair_that_continues_is_kept():
 
 
 def test_each_switch_says_whether_its_truth_met_another_left_the_view_or_stayed_in_it():
-    """Three truths: 1 and 2 cross (their boxes coincide on frames 5-6) and the tracks swap after;
-    3 leaves the view on frames 4-7 and comes back under a new ID; and 4 stays in view, far from
-    everyone, and its track is replaced on frame 8."""
+    """Four truths: 1 and 2 cross (their boxes coincide on frame 5, and neither track is reported on
+    frames 5-6) and the tracks swap after; 3 leaves the view on frames 4-7 and comes back under a new
+    ID; and 4 stays in view, far from everyone, and its track is replaced on frame 8."""
     gt_rows = [(f, 1, 40.0 + 10 * f, 100.0) for f in range(12)]
     gt_rows += [(f, 2, 150.0 - 12 * f if f <= 5 else 90.0 - 10 * (f - 5), 100.0) for f in range(12)]
     gt_rows += [(f, 3, 300.0, 300.0) for f in range(12) if not 4 <= f <= 7]
